@@ -1,0 +1,55 @@
+// sdtk: discrete-time, sampled-data control toolkit. Exit codes: 0 success, 1 usage error,
+// 2 bad input (file, key, dimension), 3 numerical failure (a solver precondition), 4 other.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <iostream>
+
+#include "command_registry.h"
+#include "sdtk/model/error.h"
+#include "sdtk/model/io.h"
+
+namespace sdtk::cli {
+
+namespace {
+std::vector<CommandGroup>& groups() {
+  static std::vector<CommandGroup> all;
+  return all;
+}
+}  // namespace
+
+int register_commands(CommandGroup group) {
+  groups().push_back(std::move(group));
+  return 0;
+}
+
+const std::vector<CommandGroup>& command_groups() { return groups(); }
+
+qball::Parameters model_or_default(const std::string& model_path) {
+  return model_path.empty() ? qball::Parameters{} : load_qball_parameters(model_path);
+}
+
+void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+
+}  // namespace sdtk::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"sdtk: design, discretize, identify and run sampled-data controllers (QBall-X4 by default)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "sdtk 0.1.0");
+  for (const auto& group : sdtk::cli::command_groups()) group(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const sdtk::InputError& e) {
+    fmt::print(stderr, "sdtk: error: {}\n", e.what());
+    return 2;
+  } catch (const sdtk::NumericalError& e) {
+    fmt::print(stderr, "sdtk: numerical error: {}\n", e.what());
+    return 3;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sdtk: error: {}\n", e.what());
+    return 4;
+  }
+  return 0;
+}

@@ -1,0 +1,75 @@
+#pragma once
+// The Quanser QBall-X4 quadrotor of the thesis (chapter 3): parameters of Table 3.1, the
+// decoupled linear subsystems (3.27)-(3.32), the nonlinear model (3.16) with the
+// actuator dynamics (3.26), and the generalized plant of the H2 design (5.79)-(5.83).
+//
+// One state and input order is used everywhere (linear and nonlinear alike):
+//   states  [X, X', theta, theta', v_theta,  Y, Y', phi, phi', v_phi,  Z, Z', v_z,  psi, psi']
+//   inputs  [u_theta, u_phi, u_z, u_psi]   (PWM commands; u_z is per rotor)
+// X, Y, Z in m, angles in rad, v_* the actuator states (PWM units, as u).
+#include <Eigen/Dense>
+
+#include "sdtk/model/state_space.h"
+
+namespace sdtk::qball {
+
+/// Table 3.1, SI units.
+struct Parameters {
+  double Kf = 120.0;    ///< thrust gain, N per PWM unit
+  double Ky = 4.0;      ///< reaction torque gain, N m per PWM unit
+  double delta = 15.0;  ///< motor bandwidth, rad/s
+  double m = 1.4;       ///< mass, kg
+  double l = 0.2;       ///< arm length, m
+  double Ixx = 0.03;    ///< kg m^2
+  double Iyy = 0.03;    ///< kg m^2
+  double Izz = 0.04;    ///< kg m^2
+  double g = 9.81;      ///< m/s^2
+
+  /// Per-rotor command that holds hover: 4 Kf u_z = m g.
+  double hover_command() const { return m * g / (4.0 * Kf); }
+  /// Throws InputError naming the field unless every value is finite and positive.
+  void validate(const std::string& what = "QBall-X4 parameters") const;
+};
+
+inline constexpr int kStates = 15;
+inline constexpr int kInputs = 4;
+using State = Eigen::Matrix<double, kStates, 1>;
+using Input = Eigen::Matrix<double, kInputs, 1>;
+
+/// X-position subsystem (3.32): states [X, X', theta, theta', v_theta], input u_theta, C = I5.
+StateSpace x_position(const Parameters& p);
+/// Y-position subsystem (3.29): states [Y, Y', phi, phi', v_phi], input u_phi, C = I5.
+StateSpace y_position(const Parameters& p);
+/// Altitude (3.31) about hover: states [Z, Z', v_z], input u_z, C = I3. The gravity term
+/// Omega of (3.27) is cancelled by the hover command, so u_z here is the deviation from it.
+StateSpace altitude(const Parameters& p);
+/// Yaw (3.30): states [psi, psi'], input u_psi, C = I2.
+StateSpace yaw(const Parameters& p);
+/// The four subsystems side by side (block diagonal), 15 states, 4 inputs, C = I15.
+StateSpace decoupled(const Parameters& p);
+
+/// Nonlinear right-hand side (3.16) with the actuator lag (3.26): dx/dt = f(x, u) with the
+/// absolute commands u (u_z includes the hover command) and v_z the absolute thrust state.
+State nonlinear_rhs(const Parameters& p, const State& x, const Input& u);
+/// The hover equilibrium of nonlinear_rhs at the given position: (x, u) with f(x, u) = 0.
+std::pair<State, Input> hover(const Parameters& p, double X = 0, double Y = 0, double Z = 0);
+
+/// Weights of the thesis H2 design (5.80), (5.83).
+struct H2Weights {
+  Eigen::Matrix<double, 5, 1> W1 = (Eigen::Matrix<double, 5, 1>() << 0, 0.0198, 0, 0.011, 0).finished();
+  double W2 = 0.01;          ///< measurement noise weight, W2 = 0.01 I5
+  double U2 = 0.01;          ///< control weight
+  double wind_A = -0.2;      ///< wind filter A_w1, 1/s
+  double wind_B = 0.6;       ///< B_w1
+  double wind_C = 1.0;       ///< C_w1
+  Eigen::Matrix<double, 5, 1> measured = (Eigen::Matrix<double, 5, 1>() << 1, 0, 1, 0, 0).finished();
+};
+
+/// Generalized plant (5.81)-(5.82) for a 5-state position subsystem (x_position or
+/// y_position): state [x; x_w1], w = [w1; w2] (1 + 5), u = u_theta, z = [X; U2 u],
+/// y = C2 x + W2 w2 with C2 = diag(measured).
+GeneralizedPlant h2_position_plant(const StateSpace& position_subsystem, const H2Weights& w = {});
+/// The seed's H2 plant: h2_position_plant(x_position(p)).
+GeneralizedPlant h2_seed_plant(const Parameters& p, const H2Weights& w = {});
+
+}  // namespace sdtk::qball

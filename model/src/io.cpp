@@ -1,0 +1,290 @@
+#include "sdtk/model/io.h"
+
+#include <cmath>
+#include <fmt/format.h>
+#include <fstream>
+
+#include "sdtk/model/error.h"
+
+namespace sdtk {
+namespace {
+
+std::string where(const std::string& file, const std::string& key, const YAML::Node& node) {
+  if (node.Mark().is_null()) return fmt::format("{}: key '{}'", file, key);
+  return fmt::format("{}:{}: key '{}'", file, node.Mark().line + 1, key);
+}
+
+double number(const YAML::Node& v, const std::string& context) {
+  if (!v.IsScalar()) throw InputError(fmt::format("{}: expected a number", context));
+  double x;
+  try {
+    x = v.as<double>();
+  } catch (const YAML::Exception&) {
+    throw InputError(fmt::format("{}: '{}' is not a number", context, v.Scalar()));
+  }
+  if (!std::isfinite(x)) throw InputError(fmt::format("{}: entry {} is not finite", context, v.Scalar()));
+  return x;
+}
+
+void check_symmetric(const Eigen::MatrixXd& m, const std::string& file, const std::string& key) {
+  if (m.rows() != m.cols())
+    throw InputError(fmt::format("{}: key '{}' is {}x{}, must be square", file, key, m.rows(), m.cols()));
+  const double scale = std::max(1.0, m.cwiseAbs().maxCoeff());
+  if ((m - m.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale)
+    throw InputError(fmt::format("{}: key '{}' is not symmetric", file, key));
+}
+
+void require_shape(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols,
+                   const std::string& file, const std::string& key, const std::string& why) {
+  if (m.rows() != rows || m.cols() != cols)
+    throw InputError(fmt::format("{}: key '{}' is {}x{}, expected {}x{} ({})", file, key, m.rows(),
+                                 m.cols(), rows, cols, why));
+}
+
+double optional_ts(const YAML::Node& root, const std::string& file) {
+  if (!root["Ts"]) return 0.0;
+  const double ts = scalar_from_yaml(root, "Ts", file);
+  if (ts < 0.0) throw InputError(fmt::format("{}: key 'Ts' = {} must be >= 0 s", file, ts));
+  return ts;
+}
+
+}  // namespace
+
+YAML::Node load_yaml_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot open file", path));
+  try {
+    YAML::Node root = YAML::Load(in);
+    if (!root.IsMap()) throw InputError(fmt::format("{}: expected a map of keys at the top level", path));
+    return root;
+  } catch (const YAML::ParserException& e) {
+    throw InputError(fmt::format("{}:{}:{}: syntax error: {}", path, e.mark.line + 1, e.mark.column + 1, e.msg));
+  }
+}
+
+std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node, const std::string& key,
+                                                         const std::string& file) {
+  const YAML::Node v = node[key];
+  if (!v) return std::nullopt;
+  const std::string ctx = where(file, key, v);
+  if (v.IsScalar()) return Eigen::MatrixXd::Constant(1, 1, number(v, ctx));
+  if (!v.IsSequence()) throw InputError(fmt::format("{}: expected a matrix (list of rows)", ctx));
+  if (v.size() == 0) return Eigen::MatrixXd(0, 0);
+  if (v[0].IsScalar()) {  // a flat list is a row vector
+    Eigen::MatrixXd m(1, v.size());
+    for (std::size_t j = 0; j < v.size(); ++j) m(0, j) = number(v[j], fmt::format("{} entry {}", ctx, j + 1));
+    return m;
+  }
+  const std::size_t cols = v[0].size();
+  Eigen::MatrixXd m(v.size(), cols);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].IsSequence() || v[i].size() != cols)
+      throw InputError(fmt::format("{}: row {} has {} entries, row 1 has {}", ctx, i + 1,
+                                   v[i].IsSequence() ? v[i].size() : 1, cols));
+    for (std::size_t j = 0; j < cols; ++j)
+      m(i, j) = number(v[i][j], fmt::format("{} row {} column {}", ctx, i + 1, j + 1));
+  }
+  return m;
+}
+
+Eigen::MatrixXd matrix_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file) {
+  auto m = optional_matrix_from_yaml(node, key, file);
+  if (!m) throw InputError(fmt::format("{}: missing key '{}'", file, key));
+  return *m;
+}
+
+double scalar_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file) {
+  const YAML::Node v = node[key];
+  if (!v) throw InputError(fmt::format("{}: missing key '{}'", file, key));
+  return number(v, where(file, key, v));
+}
+
+void emit_matrix(YAML::Emitter& out, const Eigen::Ref<const Eigen::MatrixXd>& m) {
+  out << YAML::Flow << YAML::BeginSeq;
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    out << YAML::Flow << YAML::BeginSeq;
+    for (Eigen::Index j = 0; j < m.cols(); ++j) out << m(i, j);
+    out << YAML::EndSeq;
+  }
+  out << YAML::EndSeq;
+}
+
+nlohmann::json matrix_to_json(const Eigen::Ref<const Eigen::MatrixXd>& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+nlohmann::json eigenvalues_to_json(const Eigen::Ref<const Eigen::VectorXcd>& eig) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < eig.size(); ++i) out.push_back({eig(i).real(), eig(i).imag()});
+  return out;
+}
+
+qball::Parameters load_qball_parameters(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  const YAML::Node params = root["parameters"];
+  if (!params || !params.IsMap()) throw InputError(fmt::format("{}: missing map 'parameters'", path));
+  qball::Parameters p;
+  std::map<std::string, double*> fields = {{"Kf", &p.Kf},   {"Ky", &p.Ky},   {"delta", &p.delta},
+                                           {"m", &p.m},     {"l", &p.l},     {"Ixx", &p.Ixx},
+                                           {"Iyy", &p.Iyy}, {"Izz", &p.Izz}, {"g", &p.g}};
+  for (const auto& kv : params) {
+    const auto key = kv.first.as<std::string>();
+    auto it = fields.find(key);
+    if (it == fields.end())
+      throw InputError(fmt::format("{}: unknown key 'parameters.{}' (known: Kf, Ky, delta, m, l, Ixx, Iyy, Izz, g)",
+                                   path, key));
+    *it->second = number(kv.second, where(path, "parameters." + key, kv.second));
+  }
+  p.validate(path);
+  return p;
+}
+
+void save_qball_parameters(const std::string& path, const qball::Parameters& p,
+                           const std::map<std::string, std::string>& provenance) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << YAML::BeginMap << YAML::Key << "model" << YAML::Value << "qball_x4";
+  out << YAML::Key << "parameters" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "Kf" << YAML::Value << p.Kf << YAML::Comment("N");
+  out << YAML::Key << "Ky" << YAML::Value << p.Ky << YAML::Comment("N m");
+  out << YAML::Key << "delta" << YAML::Value << p.delta << YAML::Comment("rad/s");
+  out << YAML::Key << "m" << YAML::Value << p.m << YAML::Comment("kg");
+  out << YAML::Key << "l" << YAML::Value << p.l << YAML::Comment("m");
+  out << YAML::Key << "Ixx" << YAML::Value << p.Ixx << YAML::Comment("kg m^2");
+  out << YAML::Key << "Iyy" << YAML::Value << p.Iyy << YAML::Comment("kg m^2");
+  out << YAML::Key << "Izz" << YAML::Value << p.Izz << YAML::Comment("kg m^2");
+  out << YAML::Key << "g" << YAML::Value << p.g << YAML::Comment("m/s^2");
+  out << YAML::EndMap;
+  if (!provenance.empty()) {
+    out << YAML::Key << "provenance" << YAML::Value << YAML::BeginMap;
+    for (const auto& [k, v] : provenance) out << YAML::Key << k << YAML::Value << v;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndMap;
+  std::ofstream f(path);
+  if (!f) throw InputError(fmt::format("{}: cannot write file", path));
+  f << out.c_str() << "\n";
+}
+
+StateSpace load_state_space(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  StateSpace s;
+  s.A = matrix_from_yaml(root, "A", path);
+  require_shape(s.A, s.A.rows(), s.A.rows(), path, "A", "A must be square");
+  const auto n = s.A.rows();
+  s.B = matrix_from_yaml(root, "B", path);
+  require_shape(s.B, n, s.B.cols(), path, "B", "rows of A");
+  s.C = optional_matrix_from_yaml(root, "C", path).value_or(Eigen::MatrixXd::Identity(n, n));
+  require_shape(s.C, s.C.rows(), n, path, "C", "columns of A");
+  s.D = optional_matrix_from_yaml(root, "D", path).value_or(Eigen::MatrixXd::Zero(s.C.rows(), s.B.cols()));
+  require_shape(s.D, s.C.rows(), s.B.cols(), path, "D", "rows of C by columns of B");
+  s.Ts = optional_ts(root, path);
+  return s;
+}
+
+bool is_generalized_plant_file(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  return root["B1"] || root["B2"];
+}
+
+GeneralizedPlant load_generalized_plant(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  GeneralizedPlant g;
+  g.A = matrix_from_yaml(root, "A", path);
+  require_shape(g.A, g.A.rows(), g.A.rows(), path, "A", "A must be square");
+  const auto n = g.A.rows();
+  g.B1 = matrix_from_yaml(root, "B1", path);
+  require_shape(g.B1, n, g.B1.cols(), path, "B1", "rows of A");
+  g.B2 = matrix_from_yaml(root, "B2", path);
+  require_shape(g.B2, n, g.B2.cols(), path, "B2", "rows of A");
+  g.C1 = matrix_from_yaml(root, "C1", path);
+  require_shape(g.C1, g.C1.rows(), n, path, "C1", "columns of A");
+  g.C2 = matrix_from_yaml(root, "C2", path);
+  require_shape(g.C2, g.C2.rows(), n, path, "C2", "columns of A");
+  const auto nw = g.B1.cols(), nu = g.B2.cols(), nz = g.C1.rows(), ny = g.C2.rows();
+  auto block = [&](const char* key, Eigen::Index r, Eigen::Index c, const char* why) {
+    auto m = optional_matrix_from_yaml(root, key, path).value_or(Eigen::MatrixXd::Zero(r, c));
+    require_shape(m, r, c, path, key, why);
+    return m;
+  };
+  g.D11 = block("D11", nz, nw, "rows of C1 by columns of B1");
+  g.D12 = block("D12", nz, nu, "rows of C1 by columns of B2");
+  g.D21 = block("D21", ny, nw, "rows of C2 by columns of B1");
+  g.D22 = block("D22", ny, nu, "rows of C2 by columns of B2");
+  g.Ts = optional_ts(root, path);
+  return g;
+}
+
+RiccatiProblem load_riccati_problem(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  RiccatiProblem p;
+  p.A = matrix_from_yaml(root, "A", path);
+  require_shape(p.A, p.A.rows(), p.A.rows(), path, "A", "A must be square");
+  const auto n = p.A.rows();
+  p.B = matrix_from_yaml(root, "B", path);
+  require_shape(p.B, n, p.B.cols(), path, "B", "rows of A");
+  const auto m = p.B.cols();
+  p.Q = matrix_from_yaml(root, "Q", path);
+  require_shape(p.Q, n, n, path, "Q", "n x n with n the order of A");
+  check_symmetric(p.Q, path, "Q");
+  p.R = matrix_from_yaml(root, "R", path);
+  require_shape(p.R, m, m, path, "R", "m x m with m the columns of B");
+  check_symmetric(p.R, path, "R");
+  p.S = optional_matrix_from_yaml(root, "S", path).value_or(Eigen::MatrixXd::Zero(n, m));
+  require_shape(p.S, n, m, path, "S", "rows of A by columns of B");
+  p.E = optional_matrix_from_yaml(root, "E", path).value_or(Eigen::MatrixXd::Identity(n, n));
+  require_shape(p.E, n, n, path, "E", "same as A");
+  return p;
+}
+
+void save_controller(const std::string& path, const ControllerFile& c) {
+  c.controller.validate("controller");
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << YAML::BeginMap;
+  out << YAML::Key << "kind" << YAML::Value << "controller";
+  out << YAML::Key << "Ts" << YAML::Value << c.controller.Ts
+      << YAML::Comment(c.controller.is_discrete() ? "s" : "s; 0 = continuous");
+  for (const auto& [key, m] : {std::pair{"Ak", &c.controller.A}, std::pair{"Bk", &c.controller.B},
+                               std::pair{"Ck", &c.controller.C}, std::pair{"Dk", &c.controller.D}}) {
+    out << YAML::Key << key << YAML::Value;
+    emit_matrix(out, *m);
+  }
+  out << YAML::Key << "provenance" << YAML::Value << YAML::BeginMap;
+  for (const auto& [k, v] : c.provenance) out << YAML::Key << k << YAML::Value << v;
+  out << YAML::EndMap << YAML::EndMap;
+  std::ofstream f(path);
+  if (!f) throw InputError(fmt::format("{}: cannot write file", path));
+  f << out.c_str() << "\n";
+  if (!f) throw InputError(fmt::format("{}: write failed", path));
+}
+
+ControllerFile load_controller(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  ControllerFile c;
+  auto& k = c.controller;
+  k.Ts = optional_ts(root, path);
+  k.D = matrix_from_yaml(root, "Dk", path);
+  const auto nu = k.D.rows(), ny = k.D.cols();
+  k.A = optional_matrix_from_yaml(root, "Ak", path).value_or(Eigen::MatrixXd(0, 0));
+  require_shape(k.A, k.A.rows(), k.A.rows(), path, "Ak", "Ak must be square");
+  const auto n = k.A.rows();
+  k.B = optional_matrix_from_yaml(root, "Bk", path).value_or(Eigen::MatrixXd(0, ny));
+  if (k.B.size() == 0) k.B.resize(n, ny);
+  require_shape(k.B, n, ny, path, "Bk", "rows of Ak by columns of Dk");
+  k.C = optional_matrix_from_yaml(root, "Ck", path).value_or(Eigen::MatrixXd(nu, 0));
+  if (k.C.size() == 0) k.C.resize(nu, n);
+  require_shape(k.C, nu, n, path, "Ck", "rows of Dk by columns of Ak");
+  if (const auto prov = root["provenance"]; prov && prov.IsMap()) {
+    for (const auto& kv : prov) c.provenance[kv.first.as<std::string>()] = kv.second.as<std::string>();
+  }
+  return c;
+}
+
+}  // namespace sdtk

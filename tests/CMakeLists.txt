@@ -1,0 +1,28 @@
+# One Catch2 executable per part: tests/<part>/*.cpp -> test_<part>, registered with ctest.
+include(Catch)
+add_library(sdtk_catch_main OBJECT catch_main.cpp)
+target_link_libraries(sdtk_catch_main PUBLIC Catch2::Catch2)
+
+# sdtk_add_test(<name> DEPS <targets...>): builds tests/<name>/*.cpp into test_<name>.
+function(sdtk_add_test name)
+  cmake_parse_arguments(T "" "" "DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.c)
+  add_executable(test_${name} ${sources} $<TARGET_OBJECTS:sdtk_catch_main>)
+  target_link_libraries(test_${name} PRIVATE Catch2::Catch2 ${T_DEPS})
+  target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_${name} PRIVATE
+    SDTK_SHARED_DIR="${SDTK_SHARED_DIR}" SDTK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    SDTK_CLI="$<TARGET_FILE:sdtk>")
+  add_dependencies(test_${name} sdtk)
+  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " PROPERTIES LABELS ${name})
+endfunction()
+
+# Each tests/<part>/ folder declares its dependencies in deps.cmake (one line:
+# set(TEST_DEPS sdtk::<part> ...)); the glob picks up every .cpp in it.
+foreach(dir IN ITEMS model synthesis discretize identify runtime apps)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/deps.cmake)
+    include(${CMAKE_CURRENT_SOURCE_DIR}/${dir}/deps.cmake)
+    sdtk_add_test(${dir} DEPS ${TEST_DEPS})
+  endif()
+endforeach()

@@ -1,0 +1,72 @@
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "sdtk/model/error.h"
+#include "sdtk/model/io.h"
+#include "sdtk/model/qball_x4.h"
+
+using namespace sdtk;
+
+namespace {
+nlohmann::json reference() {
+  std::ifstream in(std::string(SDTK_SHARED_DIR) + "/reference/qball_x4.json");
+  REQUIRE(in);
+  return nlohmann::json::parse(in);
+}
+Eigen::MatrixXd from_json(const nlohmann::json& j) {
+  Eigen::MatrixXd m(j.size(), j[0].size());
+  for (std::size_t i = 0; i < j.size(); ++i)
+    for (std::size_t k = 0; k < j[0].size(); ++k) m(i, k) = j[i][k].get<double>();
+  return m;
+}
+}  // namespace
+
+TEST_CASE("X subsystem matches the reference (3.32)") {
+  const auto ref = reference();
+  const auto x = qball::x_position(qball::Parameters{});
+  CHECK((x.A - from_json(ref["A"])).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((x.B - from_json(ref["B"])).cwiseAbs().maxCoeff() == 0.0);
+  CHECK(x.C.isIdentity());
+}
+
+TEST_CASE("linearizing the nonlinear model at hover gives the decoupled model") {
+  const qball::Parameters p;
+  const auto [x0, u0] = qball::hover(p, 0.3, -0.2, 1.0);
+  CHECK(qball::nonlinear_rhs(p, x0, u0).cwiseAbs().maxCoeff() < 1e-14);
+  const auto lin = qball::decoupled(p);
+  const double h = 1e-6;
+  Eigen::MatrixXd A(15, 15), B(15, 4);
+  for (int j = 0; j < 15; ++j) {
+    qball::State dx = qball::State::Zero();
+    dx(j) = h;
+    A.col(j) = (qball::nonlinear_rhs(p, x0 + dx, u0) - qball::nonlinear_rhs(p, x0 - dx, u0)) / (2 * h);
+  }
+  for (int j = 0; j < 4; ++j) {
+    qball::Input du = qball::Input::Zero();
+    du(j) = h;
+    B.col(j) = (qball::nonlinear_rhs(p, x0, u0 + du) - qball::nonlinear_rhs(p, x0, u0 - du)) / (2 * h);
+  }
+  CHECK((A - lin.A).cwiseAbs().maxCoeff() < 1e-6);
+  CHECK((B - lin.B).cwiseAbs().maxCoeff() < 1e-6);
+}
+
+TEST_CASE("seed H2 plant has the dimensions of (5.82)") {
+  const auto g = qball::h2_seed_plant(qball::Parameters{});
+  g.validate();
+  CHECK(g.states() == 6);
+  CHECK(g.disturbances() == 6);
+  CHECK(g.controls() == 1);
+  CHECK(g.performance_outputs() == 2);
+  CHECK(g.measurements() == 5);
+  CHECK((g.D12.transpose() * g.C1).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((g.B1 * g.D21.transpose()).cwiseAbs().maxCoeff() == 0.0);
+}
+
+TEST_CASE("example model file loads as Table 3.1") {
+  const auto p = load_qball_parameters(std::string(SDTK_SOURCE_DIR) + "/examples/qball_x4.yaml");
+  const qball::Parameters def;
+  CHECK(p.Kf == def.Kf);
+  CHECK(p.delta == def.delta);
+  CHECK(p.Izz == def.Izz);
+}
