@@ -1,0 +1,98 @@
+#pragma once
+// Continuous (CARE) and discrete (DARE) algebraic Riccati equations with cross term S and
+// descriptor matrix E, solved for the stabilizing solution by an ordered generalized Schur
+// (QZ) decomposition of the extended Hamiltonian / symplectic pencil (LAPACK dgges +
+// dtgsen), with scaling and one Newton refinement step.
+//
+//   CARE: A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0,   K = R^-1 (B'XE + S')
+//   DARE: A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0,
+//         K = (R + B'XB)^-1 (B'XA + S')
+// The control law is u = -K x; the closed loop is (A - BK, E).
+//
+// Preconditions (each checked; a violation throws RiccatiError with its failure code):
+// square A and E of one order n, B n x m, Q n x n symmetric, R m x m symmetric, S n x m,
+// all finite, E nonsingular; for CARE R positive definite; for DARE R may be singular
+// (the extended pencil needs no R^-1) but R + B'XB must be nonsingular. (A, B) must be
+// stabilizable and the pencil must have no eigenvalues on the stability boundary
+// (imaginary axis / unit circle), which with Q - S R^-1 S' >= 0 is detectability.
+#include <Eigen/Dense>
+#include <string>
+
+#include "sdtk/model/error.h"
+
+namespace sdtk {
+
+enum class RiccatiFailure {
+  kDimensionMismatch,      ///< a matrix has the wrong shape
+  kNonFinite,              ///< NaN or Inf in the data
+  kNotSymmetric,           ///< Q or R not symmetric
+  kRNotPositiveDefinite,   ///< CARE needs R > 0
+  kSingularE,              ///< E is singular
+  kNotStabilizable,        ///< (A, B) has an unstable uncontrollable mode
+  kNotDetectable,          ///< an unobservable mode on or outside the stability boundary
+  kBoundaryEigenvalues,    ///< the pencil has eigenvalues on the imaginary axis / unit circle
+  kNoStabilizingSolution,  ///< the stable deflating subspace is not a graph (U11 singular)
+  kSingularClosedLoopR,    ///< DARE: R + B'XB is singular
+};
+
+/// Short name of a failure ("not stabilizable", ...), for messages and JSON.
+const char* to_string(RiccatiFailure f);
+
+class RiccatiError : public NumericalError {
+ public:
+  RiccatiError(RiccatiFailure failure, const std::string& message)
+      : NumericalError(message), failure_(failure) {}
+  RiccatiFailure failure() const { return failure_; }
+
+ private:
+  RiccatiFailure failure_;
+};
+
+struct RiccatiSolution {
+  Eigen::MatrixXd X;  ///< the stabilizing solution (symmetric)
+  Eigen::MatrixXd K;  ///< the gain, u = -K x
+  Eigen::VectorXcd closed_loop_eigenvalues;  ///< eigenvalues of (A - B K, E)
+  double relative_residual = 0;  ///< ||residual||_F / (||Q||_F + ||A'XE||_F + ... ), see .cpp
+  double rcond = 0;  ///< reciprocal condition estimate of U11 (basis of the stable subspace)
+};
+
+struct RiccatiOptions {
+  bool balance = true;         ///< scale the pencil before QZ
+  int refinement_steps = 1;    ///< Newton steps after the Schur solution (0 = none)
+};
+
+/// Stabilizing solution of the CARE. Empty S means 0, empty E means I. Throws RiccatiError.
+RiccatiSolution care(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                     const Eigen::Ref<const Eigen::MatrixXd>& B,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                     const Eigen::Ref<const Eigen::MatrixXd>& R,
+                     const Eigen::Ref<const Eigen::MatrixXd>& S = Eigen::MatrixXd(),
+                     const Eigen::Ref<const Eigen::MatrixXd>& E = Eigen::MatrixXd(),
+                     const RiccatiOptions& options = {});
+
+/// Stabilizing solution of the DARE. Empty S means 0, empty E means I. Throws RiccatiError.
+RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                     const Eigen::Ref<const Eigen::MatrixXd>& B,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                     const Eigen::Ref<const Eigen::MatrixXd>& R,
+                     const Eigen::Ref<const Eigen::MatrixXd>& S = Eigen::MatrixXd(),
+                     const Eigen::Ref<const Eigen::MatrixXd>& E = Eigen::MatrixXd(),
+                     const RiccatiOptions& options = {});
+
+/// Residual matrices of the equations above (for tests and reports).
+Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X);
+Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X);
+
+}  // namespace sdtk
