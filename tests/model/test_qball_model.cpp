@@ -1,32 +1,19 @@
 #include <catch2/catch.hpp>
-#include <fstream>
-#include <nlohmann/json.hpp>
 
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
+#include "support.h"
 
 using namespace sdtk;
 
-namespace {
-nlohmann::json reference() {
-  std::ifstream in(std::string(SDTK_SHARED_DIR) + "/reference/qball_x4.json");
-  REQUIRE(in);
-  return nlohmann::json::parse(in);
-}
-Eigen::MatrixXd from_json(const nlohmann::json& j) {
-  Eigen::MatrixXd m(j.size(), j[0].size());
-  for (std::size_t i = 0; i < j.size(); ++i)
-    for (std::size_t k = 0; k < j[0].size(); ++k) m(i, k) = j[i][k].get<double>();
-  return m;
-}
-}  // namespace
+using test::matrix_from_json;
 
 TEST_CASE("X subsystem matches the reference (3.32)") {
-  const auto ref = reference();
+  const auto ref = test::qball_reference();
   const auto x = qball::x_position(qball::Parameters{});
-  CHECK((x.A - from_json(ref["A"])).cwiseAbs().maxCoeff() == 0.0);
-  CHECK((x.B - from_json(ref["B"])).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((x.A - matrix_from_json(ref["A"])).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((x.B - matrix_from_json(ref["B"])).cwiseAbs().maxCoeff() == 0.0);
   CHECK(x.C.isIdentity());
 }
 
@@ -64,7 +51,7 @@ TEST_CASE("seed H2 plant has the dimensions of (5.82)") {
 }
 
 TEST_CASE("example model file loads as Table 3.1") {
-  const auto p = load_qball_parameters(std::string(SDTK_SOURCE_DIR) + "/examples/qball_x4.yaml");
+  const auto p = load_qball_parameters(test::source_path("examples/qball_x4.yaml"));
   const qball::Parameters def;
   CHECK(p.Kf == def.Kf);
   CHECK(p.delta == def.delta);
