@@ -1,1 +1,3 @@
-sdtk_add_part(model DEPS Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json fmt::fmt)
+sdtk_add_part(model DEPS Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json fmt::fmt Boost::headers)
+# odeint's state wrappers trip a false -Wmaybe-uninitialized with fixed-size Eigen vectors.
+set_source_files_properties(src/simulate.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

@@ -3,6 +3,7 @@
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
+#include "sdtk/model/simulate.h"
 #include "support.h"
 
 using namespace sdtk;
@@ -56,4 +57,22 @@ TEST_CASE("example model file loads as Table 3.1") {
   CHECK(p.Kf == def.Kf);
   CHECK(p.delta == def.delta);
   CHECK(p.Izz == def.Izz);
+}
+
+TEST_CASE("advance integrates the linear subsystem exactly where the model is linear") {
+  // Pure altitude motion stays in the linear regime of (3.31): the actuator lag and double
+  // integrator have a closed form under a held command.
+  const qball::Parameters p;
+  auto [x, u] = qball::hover(p);
+  const double du = 0.01, T = 0.05;
+  u(2) += du;
+  const qball::State x1 = qball::advance(p, x, u, T);
+  const double d = p.delta, k = 4 * p.Kf / p.m;
+  const double v = du * (1 - std::exp(-d * T));  // v_z deviation
+  const double zdot = k * du * (T - (1 - std::exp(-d * T)) / d);
+  const double z = k * du * (T * T / 2 - T / d + (1 - std::exp(-d * T)) / (d * d));
+  CHECK(x1(12) - p.hover_command() == Approx(v).epsilon(1e-8));
+  CHECK(x1(11) == Approx(zdot).epsilon(1e-8));
+  CHECK(x1(10) == Approx(z).epsilon(1e-8));
+  CHECK_THROWS_AS(qball::advance(p, x, u, 0.0), InputError);
 }
