@@ -1,0 +1,444 @@
+// CARE / DARE by the extended-pencil method of Van Dooren (as in SLICOT SB02OD):
+// the (2n+m) pencil is compressed to 2n by a QR factorization of its B-column block, balanced,
+// ordered by QZ (dgges with a stable-half select function) and the stabilizing solution is read
+// from the stable deflating subspace. Newton steps on the residual then refine it.
+#include "sdtk/synthesis/riccati.h"
+
+#include <complex>
+#define lapack_complex_float std::complex<float>
+#define lapack_complex_double std::complex<double>
+#include <lapacke.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <fmt/format.h>
+#include <limits>
+#include <optional>
+
+#include "sdtk/synthesis/lyapunov.h"
+
+namespace sdtk {
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXcd;
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+// A pencil or closed-loop eigenvalue this close to the stability boundary (relative, see
+// boundary_distance) counts as on it: a double eigenvalue on the boundary splits by about
+// sqrt(eps) in floating point, so a tighter test would not see it.
+constexpr double kBoundaryTolerance = 1e-7;
+// [A - lambda E, B] (or [A - lambda E; Q]) with a smallest singular value below this, relative to
+// the data's norm, has lost rank: the mode is uncontrollable (unobservable).
+constexpr double kRankTolerance = 1e-9;
+
+enum class Kind { kContinuous, kDiscrete };
+
+const char* equation_name(Kind kind) { return kind == Kind::kContinuous ? "care" : "dare"; }
+
+[[noreturn]] void fail(Kind kind, RiccatiFailure failure, const std::string& message) {
+  throw RiccatiError(failure, fmt::format("{}: {}", equation_name(kind), message));
+}
+
+/// The validated problem, with S and E made explicit and Q, R symmetrized.
+struct Problem {
+  Kind kind;
+  Index n, m;
+  MatrixXd A, B, Q, R, S, E;
+  bool descriptor;  ///< E != I
+};
+
+void require_shape(Kind kind, const char* name, const Eigen::Ref<const MatrixXd>& M, Index rows,
+                   Index cols) {
+  if (M.rows() != rows || M.cols() != cols)
+    fail(kind, RiccatiFailure::kDimensionMismatch,
+         fmt::format("{} is {}x{}, expected {}x{}", name, M.rows(), M.cols(), rows, cols));
+  if (!M.allFinite()) fail(kind, RiccatiFailure::kNonFinite, fmt::format("{} has a NaN or Inf entry", name));
+}
+
+void require_symmetric(Kind kind, const char* name, const MatrixXd& M) {
+  const double asymmetry = (M - M.transpose()).cwiseAbs().maxCoeff();
+  if (asymmetry > 1e-12 * M.cwiseAbs().maxCoeff())
+    fail(kind, RiccatiFailure::kNotSymmetric,
+         fmt::format("{} is not symmetric (max |{} - {}'| = {:.3g})", name, name, name, asymmetry));
+}
+
+Problem validate(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B,
+                 const Eigen::Ref<const MatrixXd>& Q, const Eigen::Ref<const MatrixXd>& R,
+                 const Eigen::Ref<const MatrixXd>& S, const Eigen::Ref<const MatrixXd>& E) {
+  const Index n = A.rows(), m = B.cols();
+  if (n == 0 || A.cols() != n)
+    fail(kind, RiccatiFailure::kDimensionMismatch,
+         fmt::format("A is {}x{}, expected square and non-empty", A.rows(), A.cols()));
+  if (m == 0) fail(kind, RiccatiFailure::kDimensionMismatch, "B has no columns (m = 0)");
+  require_shape(kind, "A", A, n, n);
+  require_shape(kind, "B", B, n, m);
+  require_shape(kind, "Q", Q, n, n);
+  require_shape(kind, "R", R, m, m);
+  if (S.size() > 0) require_shape(kind, "S", S, n, m);
+  if (E.size() > 0) require_shape(kind, "E", E, n, n);
+
+  Problem p{kind, n, m, A, B, Q, R,
+            S.size() > 0 ? MatrixXd(S) : MatrixXd::Zero(n, m),
+            E.size() > 0 ? MatrixXd(E) : MatrixXd::Identity(n, n), false};
+  require_symmetric(kind, "Q", p.Q);
+  require_symmetric(kind, "R", p.R);
+  p.Q = 0.5 * (p.Q + p.Q.transpose());
+  p.R = 0.5 * (p.R + p.R.transpose());
+  p.descriptor = !p.E.isIdentity(0.0);
+
+  if (kind == Kind::kContinuous) {
+    const Eigen::LLT<MatrixXd> llt(p.R);
+    if (llt.info() != Eigen::Success || llt.rcond() <= m * kEps)
+      fail(kind, RiccatiFailure::kRNotPositiveDefinite,
+           "R is not positive definite (its Cholesky factorization fails or is singular)");
+  }
+  if (p.descriptor) {
+    const Eigen::PartialPivLU<MatrixXd> lu(p.E);
+    const double rcond = lu.rcond();
+    if (!(rcond > n * kEps))
+      fail(kind, RiccatiFailure::kSingularE, fmt::format("E is singular (rcond = {:.3g})", rcond));
+  }
+  return p;
+}
+
+/// How far a (finite) eigenvalue is from the stability boundary, relative to its size, and
+/// whether it lies on the stable side. `scale` is the magnitude of a typical eigenvalue of the
+/// pencil (continuous time: the imaginary axis is judged relative to max(|lambda|, scale)).
+struct BoundaryDistance {
+  double distance;
+  bool stable;
+};
+BoundaryDistance boundary_distance(Kind kind, std::complex<double> lambda, double scale) {
+  if (kind == Kind::kContinuous)
+    return {std::abs(lambda.real()) / std::max({std::abs(lambda), scale, std::numeric_limits<double>::min()}),
+            lambda.real() < 0.0};
+  const double r = std::abs(lambda);
+  return {std::abs(r - 1.0) / std::max(1.0, r), r < 1.0};
+}
+
+/// The residual matrix and the sum of the norms of its terms (denominator of the relative residual).
+struct Residual {
+  MatrixXd F;
+  double term_norms;
+  double relative() const {
+    const double f = F.norm();
+    return term_norms > 0.0 ? f / term_norms : f;
+  }
+};
+
+/// Gain and residual for a candidate X; nullopt when the gain's matrix (R, or R + B'XB) is singular.
+struct Evaluation {
+  MatrixXd K;
+  Residual residual;
+};
+
+std::optional<Evaluation> evaluate(const Problem& p, const MatrixXd& X) {
+  if (p.kind == Kind::kContinuous) {
+    const MatrixXd XE = X * p.E;
+    const MatrixXd N = XE.transpose() * p.B + p.S;  // E'XB + S
+    const MatrixXd K = p.R.llt().solve(N.transpose());
+    const MatrixXd AtXE = p.A.transpose() * XE;
+    const MatrixXd NK = N * K;
+    MatrixXd F = AtXE + AtXE.transpose() - NK + p.Q;
+    F = 0.5 * (F + F.transpose());
+    return Evaluation{K, {F, p.Q.norm() + 2.0 * AtXE.norm() + NK.norm()}};
+  }
+  const MatrixXd XB = X * p.B;
+  const MatrixXd N = p.A.transpose() * XB + p.S;  // A'XB + S
+  const MatrixXd G = p.R + p.B.transpose() * XB;  // R + B'XB
+  const Eigen::PartialPivLU<MatrixXd> lu(G);
+  if (!(lu.rcond() > p.m * kEps)) return std::nullopt;
+  const MatrixXd K = lu.solve(N.transpose());
+  const MatrixXd AtXA = p.A.transpose() * X * p.A;
+  const MatrixXd EtXE = p.E.transpose() * X * p.E;
+  const MatrixXd NK = N * K;
+  MatrixXd F = AtXA - EtXE - NK + p.Q;
+  F = 0.5 * (F + F.transpose());
+  return Evaluation{K, {F, p.Q.norm() + AtXA.norm() + EtXE.norm() + NK.norm()}};
+}
+
+/// One Newton (Kleinman / Hewer) step from X: solves the Lyapunov equation of the closed loop
+/// for the correction. nullopt when that equation cannot be solved.
+std::optional<MatrixXd> newton_step(const Problem& p, const MatrixXd& X, const Evaluation& e) {
+  const MatrixXd Ac = p.A - p.B * e.K;
+  // Ac' D E + E' D Ac = -F (continuous) or Ac' D Ac - E' D E = -F (discrete); with E != I both
+  // reduce to the standard form in Ahat = Ac E^-1 and E^-T F E^-1.
+  MatrixXd Ahat = Ac, Fhat = e.residual.F;
+  if (p.descriptor) {
+    const Eigen::PartialPivLU<MatrixXd> luEt(p.E.transpose());
+    Ahat = luEt.solve(Ac.transpose()).transpose();
+    Fhat = luEt.solve(luEt.solve(e.residual.F).transpose());
+  }
+  try {
+    const MatrixXd D = p.kind == Kind::kContinuous ? lyapunov(Ahat.transpose(), Fhat)
+                                                   : discrete_lyapunov(Ahat.transpose(), Fhat);
+    return MatrixXd(X + D);
+  } catch (const NumericalError&) {
+    return std::nullopt;
+  }
+}
+
+VectorXcd closed_loop_eigenvalues(const Problem& p, const MatrixXd& K) {
+  MatrixXd Ac = p.A - p.B * K;
+  if (p.descriptor) Ac = p.E.partialPivLu().solve(Ac);
+  return Eigen::EigenSolver<MatrixXd>(Ac, false).eigenvalues();
+}
+
+/// Smallest singular value of [A - lambda E, B] (controllability) or [A - lambda E; C]
+/// (observability) relative to the norm of the data.
+double pbh_margin(const MatrixXd& A, const MatrixXd& E, const MatrixXd& BorC, std::complex<double> lambda,
+                  bool columns) {
+  const Index n = A.rows();
+  const Eigen::MatrixXcd pencil = A.cast<std::complex<double>>() - lambda * E.cast<std::complex<double>>();
+  Eigen::MatrixXcd M;
+  if (columns) {
+    M.resize(n, n + BorC.cols());
+    M << pencil, BorC.cast<std::complex<double>>();
+  } else {
+    M.resize(n + BorC.rows(), n);
+    M << pencil, BorC.cast<std::complex<double>>();
+  }
+  const Eigen::VectorXd sv = Eigen::JacobiSVD<Eigen::MatrixXcd>(M).singularValues();
+  const double scale = std::max({A.norm(), E.norm(), BorC.norm(), std::numeric_limits<double>::min()});
+  return sv(sv.size() - 1) / scale;
+}
+
+/// Eigenvalues of the pencil (A, E), E nonsingular.
+VectorXcd pencil_eigenvalues(const MatrixXd& A, const MatrixXd& E, bool descriptor) {
+  return Eigen::EigenSolver<MatrixXd>(descriptor ? MatrixXd(E.partialPivLu().solve(A)) : A, false)
+      .eigenvalues();
+}
+
+/// Called when the Schur method did not deliver a stabilizing solution: finds the precondition that
+/// fails (PBH test on the non-stable modes, then the boundary) and throws; `fallback` says what was
+/// seen when no precondition can be blamed.
+[[noreturn]] void diagnose(const Problem& p, bool boundary_seen, const std::string& fallback) {
+  const double scale = std::max(p.A.norm(), p.E.norm());
+  for (const auto& lambda : pencil_eigenvalues(p.A, p.E, p.descriptor)) {
+    const auto d = boundary_distance(p.kind, lambda, scale);
+    if (d.stable && d.distance > kBoundaryTolerance) continue;
+    if (pbh_margin(p.A, p.E, p.B, lambda, true) <= kRankTolerance)
+      fail(p.kind, RiccatiFailure::kNotStabilizable,
+           fmt::format("(A, B) is not stabilizable: the mode {:.6g}{:+.6g}i is uncontrollable "
+                       "(PBH test: rank [A - lambda E, B] < n)",
+                       lambda.real(), lambda.imag()));
+  }
+  if (boundary_seen) {
+    // With Q - S R^-1 S' >= 0, a boundary eigenvalue of the pencil is an unobservable mode of
+    // (A - B R^-1 S', Q - S R^-1 S') on the boundary.
+    const Eigen::FullPivLU<MatrixXd> luR(p.R);
+    if (luR.isInvertible()) {
+      const MatrixXd RinvSt = luR.solve(p.S.transpose());
+      const MatrixXd Qt = p.Q - p.S * RinvSt;
+      const MatrixXd At = p.A - p.B * RinvSt;
+      const Eigen::SelfAdjointEigenSolver<MatrixXd> eigQ(0.5 * (Qt + Qt.transpose()), Eigen::EigenvaluesOnly);
+      const bool semidefinite = eigQ.eigenvalues().minCoeff() >= -1e3 * kEps * std::max(1.0, Qt.norm());
+      if (semidefinite) {
+        for (const auto& lambda : pencil_eigenvalues(At, p.E, p.descriptor)) {
+          if (boundary_distance(p.kind, lambda, scale).distance > kBoundaryTolerance) continue;
+          if (pbh_margin(At, p.E, Qt, lambda, false) <= kRankTolerance)
+            fail(p.kind, RiccatiFailure::kNotDetectable,
+                 fmt::format("not detectable: the mode {:.6g}{:+.6g}i on the stability boundary is "
+                             "unobservable from Q - S R^-1 S'",
+                             lambda.real(), lambda.imag()));
+        }
+      }
+    }
+    fail(p.kind, RiccatiFailure::kBoundaryEigenvalues,
+         fmt::format("the {} pencil has eigenvalues on the {} (to a relative {:.0e}); no stabilizing "
+                     "solution exists",
+                     p.kind == Kind::kContinuous ? "Hamiltonian" : "symplectic",
+                     p.kind == Kind::kContinuous ? "imaginary axis" : "unit circle", kBoundaryTolerance));
+  }
+  fail(p.kind, RiccatiFailure::kNoStabilizingSolution, fallback);
+}
+
+lapack_logical select_stable_continuous(const double* alphar, const double*, const double* beta) {
+  return *beta > 0.0 && *alphar < 0.0;
+}
+lapack_logical select_stable_discrete(const double* alphar, const double* alphai, const double* beta) {
+  return std::hypot(*alphar, *alphai) < *beta;
+}
+
+RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
+  const Index n = p.n, m = p.m, n2 = 2 * n, N = n2 + m;
+  const bool continuous = p.kind == Kind::kContinuous;
+
+  // Extended pencil L - lambda M on [x; y; u] with y = X E x and u = -K x:
+  //   continuous  L = [A 0 B; Q A' S; S' B' R],    M = [E 0 0; 0 -E' 0; 0 0 0]
+  //   discrete    L = [A 0 B; -Q E' -S; S' 0 R],   M = [E 0 0; 0 A' 0; 0 -B' 0]
+  MatrixXd LM = MatrixXd::Zero(N, 2 * n2);  // [L(:, 1:2n)  M(:, 1:2n)]
+  MatrixXd W(N, m);                         // L(:, 2n+1:end); M is zero there
+  auto L = LM.leftCols(n2);
+  auto M = LM.rightCols(n2);
+  L.topLeftCorner(n, n) = p.A;
+  M.topLeftCorner(n, n) = p.E;
+  L.bottomLeftCorner(m, n) = p.S.transpose();
+  W.topRows(n) = p.B;
+  W.bottomRows(m) = p.R;
+  if (continuous) {
+    L.block(n, 0, n, n) = p.Q;
+    L.block(n, n, n, n) = p.A.transpose();
+    L.block(n2, n, m, n) = p.B.transpose();
+    M.block(n, n, n, n) = -p.E.transpose();
+    W.middleRows(n, n) = p.S;
+  } else {
+    L.block(n, 0, n, n) = -p.Q;
+    L.block(n, n, n, n) = p.E.transpose();
+    M.block(n, n, n, n) = p.A.transpose();
+    M.block(n2, n, m, n) = -p.B.transpose();
+    W.middleRows(n, n) = -p.S;
+  }
+
+  // Compress: with W = Qw [Rw; 0], the last 2n rows of Qw' [L M] form a 2n pencil with the same
+  // finite eigenvalues and deflating subspaces in x, y (Van Dooren 1981).
+  const Eigen::HouseholderQR<MatrixXd> qr(W);
+  const double wmax = W.cwiseAbs().maxCoeff();
+  for (Index k = 0; k < m; ++k) {
+    if (!(std::abs(qr.matrixQR()(k, k)) > N * kEps * wmax)) {
+      if (continuous) fail(p.kind, RiccatiFailure::kRNotPositiveDefinite, "[B; S; R] is rank deficient");
+      fail(p.kind, RiccatiFailure::kSingularClosedLoopR,
+           "[B; -S; R] is rank deficient, so R + B'XB is singular for every X");
+    }
+  }
+  LM.applyOnTheLeft(qr.householderQ().transpose());
+  MatrixXd Lr = LM.block(m, 0, n2, n2);
+  MatrixXd Mr = LM.block(m, n2, n2, n2);
+
+  const char job = options.balance ? 'B' : 'N';
+  lapack_int ilo = 1, ihi = static_cast<lapack_int>(n2);
+  Eigen::VectorXd lscale(n2), rscale(n2);
+  if (LAPACKE_dggbal(LAPACK_COL_MAJOR, job, n2, Lr.data(), n2, Mr.data(), n2, &ilo, &ihi, lscale.data(),
+                     rscale.data()) != 0)
+    fail(p.kind, RiccatiFailure::kNoStabilizingSolution, "balancing the pencil (dggbal) failed");
+
+  const double pencil_scale = Lr.norm() / std::max(Mr.norm(), std::numeric_limits<double>::min());
+  lapack_int sdim = 0;
+  Eigen::VectorXd alphar(n2), alphai(n2), beta(n2);
+  MatrixXd Z(n2, n2);
+  const lapack_int info = LAPACKE_dgges(
+      LAPACK_COL_MAJOR, 'N', 'V', 'S', continuous ? select_stable_continuous : select_stable_discrete, n2,
+      Lr.data(), n2, Mr.data(), n2, &sdim, alphar.data(), alphai.data(), beta.data(), nullptr, 1, Z.data(), n2);
+  if (info < 0 || (info > 0 && info <= n2))
+    fail(p.kind, RiccatiFailure::kNoStabilizingSolution, fmt::format("the QZ algorithm failed (dgges info {})", info));
+
+  bool boundary = false;
+  for (Index k = 0; k < n2; ++k) {
+    if (beta(k) <= 0.0) continue;  // infinite eigenvalue: unstable side, far from the boundary
+    const std::complex<double> lambda(alphar(k) / beta(k), alphai(k) / beta(k));
+    if (boundary_distance(p.kind, lambda, pencil_scale).distance <= kBoundaryTolerance) boundary = true;
+  }
+  if (boundary) diagnose(p, true, "");
+  if (info > 0)  // n2 + 2: reordering failed; n2 + 3: roundoff moved eigenvalues across the boundary
+    diagnose(p, false, fmt::format("reordering the generalized Schur form failed (dgges info {})", info));
+  if (sdim != n)
+    diagnose(p, false, fmt::format("the pencil has {} stable eigenvalues, expected n = {}", sdim, n));
+
+  MatrixXd U = Z.leftCols(n);
+  if (options.balance)
+    LAPACKE_dggbak(LAPACK_COL_MAJOR, job, 'R', n2, ilo, ihi, lscale.data(), rscale.data(), n, U.data(), n2);
+  // Orthonormal basis of the stable deflating subspace (balancing scaled Z's rows).
+  U = Eigen::HouseholderQR<MatrixXd>(U).householderQ() * MatrixXd::Identity(n2, n);
+  const MatrixXd U1 = U.topRows(n), U2 = U.bottomRows(n);
+  const Eigen::PartialPivLU<MatrixXd> luU1(U1);
+  const double rcond = luU1.rcond();
+  if (!(rcond > kEps))
+    diagnose(p, false, fmt::format("the stable deflating subspace is not a graph: U11 is singular "
+                                   "(rcond = {:.3g})",
+                                   rcond));
+
+  // X E U1 = U2, i.e. (E U1)' X = U2' for symmetric X.
+  MatrixXd X = p.descriptor ? MatrixXd((p.E * U1).transpose().partialPivLu().solve(U2.transpose()))
+                            : MatrixXd(luU1.transpose().solve(U2.transpose()));
+  X = 0.5 * (X + X.transpose());
+
+  auto e = evaluate(p, X);
+  if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
+  for (int step = 0; step < options.refinement_steps; ++step) {
+    auto refined = newton_step(p, X, *e);
+    if (!refined) break;
+    MatrixXd X1 = 0.5 * (*refined + refined->transpose());
+    auto e1 = evaluate(p, X1);
+    if (!e1 || !(e1->residual.relative() < e->residual.relative())) break;
+    X = std::move(X1);
+    e = std::move(e1);
+  }
+
+  RiccatiSolution s;
+  s.closed_loop_eigenvalues = closed_loop_eigenvalues(p, e->K);
+  const double scale = std::max(p.A.norm(), p.E.norm());
+  for (const auto& lambda : s.closed_loop_eigenvalues) {
+    const auto d = boundary_distance(p.kind, lambda, scale);
+    if (d.distance <= kBoundaryTolerance) diagnose(p, true, "");
+    if (!d.stable)
+      diagnose(p, false, fmt::format("the closed loop has the unstable eigenvalue {:.6g}{:+.6g}i",
+                                     lambda.real(), lambda.imag()));
+  }
+  s.X = std::move(X);
+  s.K = std::move(e->K);
+  s.relative_residual = e->residual.relative();
+  s.rcond = rcond;
+  return s;
+}
+
+}  // namespace
+
+const char* to_string(RiccatiFailure f) {
+  switch (f) {
+    case RiccatiFailure::kDimensionMismatch: return "dimension mismatch";
+    case RiccatiFailure::kNonFinite: return "non-finite data";
+    case RiccatiFailure::kNotSymmetric: return "not symmetric";
+    case RiccatiFailure::kRNotPositiveDefinite: return "R not positive definite";
+    case RiccatiFailure::kSingularE: return "singular E";
+    case RiccatiFailure::kNotStabilizable: return "not stabilizable";
+    case RiccatiFailure::kNotDetectable: return "not detectable";
+    case RiccatiFailure::kBoundaryEigenvalues: return "eigenvalues on the stability boundary";
+    case RiccatiFailure::kNoStabilizingSolution: return "no stabilizing solution";
+    case RiccatiFailure::kSingularClosedLoopR: return "R + B'XB singular";
+  }
+  return "unknown";
+}
+
+RiccatiSolution care(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                     const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
+                     const RiccatiOptions& options) {
+  return solve(validate(Kind::kContinuous, A, B, Q, R, S, E), options);
+}
+
+RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                     const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
+                     const RiccatiOptions& options) {
+  return solve(validate(Kind::kDiscrete, A, B, Q, R, S, E), options);
+}
+
+Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X) {
+  const Problem p = validate(Kind::kContinuous, A, B, Q, R, S, E);
+  require_shape(p.kind, "X", X, p.n, p.n);
+  return evaluate(p, X)->residual.F;
+}
+
+Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X) {
+  const Problem p = validate(Kind::kDiscrete, A, B, Q, R, S, E);
+  require_shape(p.kind, "X", X, p.n, p.n);
+  const auto e = evaluate(p, X);
+  if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the given X");
+  return e->residual.F;
+}
+
+}  // namespace sdtk
