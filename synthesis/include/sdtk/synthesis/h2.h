@@ -1,0 +1,81 @@
+#pragma once
+// H2-optimal output feedback for the generalized plant (5.7) by the two Riccati equations
+// (5.59)-(5.60), generalized to cross terms (thesis assumption 6 is not required):
+//   X:  care/dare(A,  B2,  C1'C1, D12'D12, S = C1'D12),  F = -K_X  (u = F x_hat)
+//   Y:  care/dare(A', C2', B1 B1', D21 D21', S = B1 D21'), L = -K_Y' (thesis sign, L C2 < 0)
+// The controller returned is the observer-based realization (5.55) whose state is the
+// estimate x_hat of the plant state:
+//   x_hat' = A x_hat + B2 u + L (C2 x_hat - y),  u = F x_hat
+//   =>  Ak = A + B2 F + L C2,  Bk = -L,  Ck = F,  Dk = 0.
+// (5.57)-(5.58) (Bk = L, Ck = -F) is the same controller with the state sign flipped, -x_hat.
+// In discrete time the same formulas with the DARE solutions give the predictor form
+// (x_hat[k+1] uses y[k], u[k] = F x_hat[k|k-1]): the optimal strictly proper controller.
+//
+// gamma = ||T_zw||_2 is computed from the Lyapunov Gramian of the closed loop (5.61)-(5.62)
+// (h2_norm(closed_loop(...))); gamma_riccati from the Riccati formula
+//   continuous  gamma^2 = tr(B1'X B1) + tr(D12'D12 F Y F')
+//   discrete    gamma^2 = tr(B1'X B1) + tr(D11'D11) + tr((D12'D12 + B2'X B2) F Y F')
+// (completion of squares with u = F x + v, v = -F e, e = x - x_hat of covariance Y).
+// D22 != 0 is handled by the loop shift: the controller is designed for y - D22 u and then
+// Ak becomes Ak - Bk D22 Ck (exact since Dk = 0); gamma is that of the shifted loop.
+#include <Eigen/Dense>
+#include <string>
+
+#include "sdtk/model/error.h"
+#include "sdtk/model/state_space.h"
+#include "sdtk/synthesis/riccati.h"
+
+namespace sdtk {
+
+/// The assumptions of thesis section 5.2 that can fail (2 and 6 are handled, not required).
+enum class H2Failure {
+  kD11NonZero,              ///< 1) continuous time needs D11 = 0 for a finite H2 norm
+  kNotStabilizable,         ///< 3) (A, B2) has an uncontrollable mode that is not stable
+  kNotDetectable,           ///< 3) (C2, A) has an unobservable mode that is not stable
+  kD12RankDeficient,        ///< 4) D12 does not have full column rank
+  kD21RankDeficient,        ///< 4) D21 does not have full row rank
+  kControlZeroOnBoundary,   ///< 5) [A - jw I, B2; C1, D12] loses column rank (unit circle: z)
+  kSensorZeroOnBoundary,    ///< 5) [A - jw I, B1; C2, D21] loses row rank
+};
+
+/// "assumption 3: (A, B2) not stabilizable", ...: the assumption's number and its condition.
+const char* to_string(H2Failure f);
+/// The number of the thesis assumption (1, 3, 4 or 5).
+int assumption_number(H2Failure f);
+
+class H2AssumptionError : public NumericalError {
+ public:
+  H2AssumptionError(H2Failure failure, const std::string& message)
+      : NumericalError(message), failure_(failure) {}
+  H2Failure failure() const { return failure_; }
+
+ private:
+  H2Failure failure_;
+};
+
+/// Checks assumptions 1, 3, 4, 5 (continuous: imaginary axis; discrete, plant.Ts > 0: unit
+/// circle; assumption 1 only in continuous time). Rank decisions use singular values
+/// relative to the data's norm (1e-10), boundary decisions |Re s| resp. ||z| - 1| <= 1e-8
+/// relative. Throws InputError for inconsistent dimensions, H2AssumptionError naming the
+/// first assumption that fails.
+void check_h2_assumptions(const GeneralizedPlant& plant);
+
+struct H2Design {
+  StateSpace controller;  ///< Ak, Bk, Ck, Dk (= 0), Ts = plant.Ts; realization above
+  Eigen::MatrixXd F;      ///< state feedback, u = F x_hat
+  Eigen::MatrixXd L;      ///< estimator gain (thesis sign)
+  RiccatiSolution x;      ///< the X equation (x.X, x.K = -F, residual, rcond)
+  RiccatiSolution y;      ///< the Y equation (y.X is Y, y.K = -L')
+  double gamma = 0;          ///< ||T_zw||_2 from the closed-loop Gramian
+  double gamma_riccati = 0;  ///< from the Riccati formula above
+  Eigen::VectorXcd closed_loop_eigenvalues;  ///< of the closed-loop A (5.62), 2n of them
+  bool loop_shifted = false;  ///< D22 != 0 was handled by the loop shift
+};
+
+/// The H2-optimal controller of `plant` (continuous or discrete by plant.Ts). Checks the
+/// assumptions first (H2AssumptionError), then solves the two Riccati equations
+/// (RiccatiError if one fails anyway) and verifies that the closed loop is stable
+/// (NumericalError otherwise).
+H2Design h2_synthesis(const GeneralizedPlant& plant);
+
+}  // namespace sdtk

@@ -1,0 +1,199 @@
+#include "sdtk/synthesis/h2.h"
+
+#include <cmath>
+#include <fmt/format.h>
+
+#include "sdtk/synthesis/lyapunov.h"
+
+namespace sdtk {
+namespace {
+
+constexpr double kRankTolerance = 1e-10;
+constexpr double kBoundaryTolerance = 1e-8;
+
+double norm_scale(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return std::max({1.0, a.norm(), b.norm()});
+}
+
+// Eigenvalues of A on the uncontrollable subspace of (A, B), from the orthogonal
+// controllability staircase: each step splits off the directions B (or the coupling from the
+// part already reached) excites, with SVD rank decisions at `tol`.
+Eigen::VectorXcd uncontrollable_modes(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double tol) {
+  Eigen::MatrixXd a = A, b = B;
+  while (a.rows() > 0) {
+    if (b.cols() == 0) return a.eigenvalues();
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(b, Eigen::ComputeFullU);
+    const Eigen::VectorXd& s = svd.singularValues();
+    Eigen::Index rank = 0;
+    while (rank < s.size() && s(rank) > tol) ++rank;
+    if (rank == 0) return a.eigenvalues();
+    if (rank == a.rows()) break;
+    const Eigen::MatrixXd t = svd.matrixU().transpose() * a * svd.matrixU();
+    const Eigen::Index rest = a.rows() - rank;
+    b = t.bottomLeftCorner(rest, rank);
+    a = t.bottomRightCorner(rest, rest);
+  }
+  return Eigen::VectorXcd();
+}
+
+bool on_boundary(std::complex<double> s, bool discrete, double scale) {
+  return discrete ? std::abs(std::abs(s) - 1.0) <= kBoundaryTolerance
+                  : std::abs(s.real()) <= kBoundaryTolerance * scale;
+}
+
+bool not_stable(std::complex<double> s, bool discrete, double scale) {
+  return discrete ? std::abs(s) >= 1.0 - kBoundaryTolerance : s.real() >= -kBoundaryTolerance * scale;
+}
+
+std::string format_mode(std::complex<double> s) {
+  return s.imag() == 0.0 ? fmt::format("{:.6g}", s.real()) : fmt::format("{:.6g}{:+.6g}i", s.real(), s.imag());
+}
+
+// The first of `modes` for which `bad` holds, formatted, or "" when there is none.
+template <typename Predicate>
+std::string first_mode(const Eigen::VectorXcd& modes, Predicate bad) {
+  for (Eigen::Index i = 0; i < modes.size(); ++i)
+    if (bad(modes(i))) return format_mode(modes(i));
+  return "";
+}
+
+bool full_rank(const Eigen::MatrixXd& m, bool columns) {
+  if (columns ? m.rows() < m.cols() : m.cols() < m.rows()) return false;
+  if (m.size() == 0) return true;
+  const Eigen::VectorXd s = Eigen::JacobiSVD<Eigen::MatrixXd>(m).singularValues();
+  return s(s.size() - 1) > kRankTolerance * std::max(s(0), std::numeric_limits<double>::min());
+}
+
+Eigen::MatrixXd symmetric(const Eigen::MatrixXd& m) { return 0.5 * (m + m.transpose()); }
+
+RiccatiSolution solve(bool discrete, const char* which, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                      const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R, const Eigen::MatrixXd& S) {
+  try {
+    return discrete ? dare(A, B, Q, R, S) : care(A, B, Q, R, S);
+  } catch (const RiccatiError& e) {
+    throw RiccatiError(e.failure(), fmt::format("H2 {} Riccati equation (5.60): {}", which, e.what()));
+  }
+}
+
+}  // namespace
+
+const char* to_string(H2Failure f) {
+  switch (f) {
+    case H2Failure::kD11NonZero: return "assumption 1: D11 != 0 (infinite continuous-time H2 norm)";
+    case H2Failure::kNotStabilizable: return "assumption 3: (A, B2) not stabilizable";
+    case H2Failure::kNotDetectable: return "assumption 3: (C2, A) not detectable";
+    case H2Failure::kD12RankDeficient: return "assumption 4: D12 does not have full column rank";
+    case H2Failure::kD21RankDeficient: return "assumption 4: D21 does not have full row rank";
+    case H2Failure::kControlZeroOnBoundary:
+      return "assumption 5: [A - sI, B2; C1, D12] loses column rank on the stability boundary";
+    case H2Failure::kSensorZeroOnBoundary:
+      return "assumption 5: [A - sI, B1; C2, D21] loses row rank on the stability boundary";
+  }
+  return "unknown H2 assumption";
+}
+
+int assumption_number(H2Failure f) {
+  switch (f) {
+    case H2Failure::kD11NonZero: return 1;
+    case H2Failure::kNotStabilizable:
+    case H2Failure::kNotDetectable: return 3;
+    case H2Failure::kD12RankDeficient:
+    case H2Failure::kD21RankDeficient: return 4;
+    case H2Failure::kControlZeroOnBoundary:
+    case H2Failure::kSensorZeroOnBoundary: return 5;
+  }
+  return 0;
+}
+
+void check_h2_assumptions(const GeneralizedPlant& p) {
+  p.validate();
+  const bool discrete = p.is_discrete();
+  auto fail = [](H2Failure f, const std::string& detail) {
+    throw H2AssumptionError(f, fmt::format("H2 synthesis: {}{}", to_string(f), detail));
+  };
+  if (!discrete && p.D11.size() > 0 && p.D11.cwiseAbs().maxCoeff() != 0.0)
+    fail(H2Failure::kD11NonZero, fmt::format(" (max |D11| = {:.3g})", p.D11.cwiseAbs().maxCoeff()));
+
+  const double scale = norm_scale(p.A, p.B2);
+  const auto unstable = [&](std::complex<double> s) { return not_stable(s, discrete, scale); };
+  const auto boundary = [&](std::complex<double> s) { return on_boundary(s, discrete, scale); };
+  if (auto m = first_mode(uncontrollable_modes(p.A, p.B2, kRankTolerance * scale), unstable); !m.empty())
+    fail(H2Failure::kNotStabilizable, fmt::format(" (uncontrollable mode {})", m));
+  const double obs_scale = norm_scale(p.A, p.C2);
+  if (auto m = first_mode(uncontrollable_modes(p.A.transpose(), p.C2.transpose(), kRankTolerance * obs_scale),
+                          unstable);
+      !m.empty())
+    fail(H2Failure::kNotDetectable, fmt::format(" (unobservable mode {})", m));
+
+  if (!full_rank(p.D12, true)) fail(H2Failure::kD12RankDeficient, "");
+  if (!full_rank(p.D21, false)) fail(H2Failure::kD21RankDeficient, "");
+
+  // With D12 of full column rank, [A - sI, B2; C1, D12] has full column rank exactly where
+  // (C1~, A~) is observable, A~ = A - B2 R1^-1 D12'C1, C1~ = (I - D12 R1^-1 D12') C1;
+  // dually for the sensor side with D21 of full row rank.
+  const Eigen::MatrixXd R1 = p.D12.transpose() * p.D12;
+  const Eigen::MatrixXd gain_x = R1.ldlt().solve(p.D12.transpose() * p.C1);
+  const Eigen::MatrixXd Ax = p.A - p.B2 * gain_x;
+  const Eigen::MatrixXd Cx = p.C1 - p.D12 * gain_x;
+  if (auto m = first_mode(uncontrollable_modes(Ax.transpose(), Cx.transpose(), kRankTolerance * norm_scale(Ax, Cx)),
+                          boundary);
+      !m.empty())
+    fail(H2Failure::kControlZeroOnBoundary, fmt::format(" (invariant zero {})", m));
+
+  const Eigen::MatrixXd R2 = p.D21 * p.D21.transpose();
+  const Eigen::MatrixXd gain_y = R2.ldlt().solve(p.D21 * p.B1.transpose()).transpose();
+  const Eigen::MatrixXd Ay = p.A - gain_y * p.C2;
+  const Eigen::MatrixXd By = p.B1 - gain_y * p.D21;
+  if (auto m = first_mode(uncontrollable_modes(Ay, By, kRankTolerance * norm_scale(Ay, By)), boundary); !m.empty())
+    fail(H2Failure::kSensorZeroOnBoundary, fmt::format(" (invariant zero {})", m));
+}
+
+H2Design h2_synthesis(const GeneralizedPlant& p) {
+  check_h2_assumptions(p);
+  const bool discrete = p.is_discrete();
+  H2Design d;
+  d.x = solve(discrete, "X", p.A, p.B2, symmetric(p.C1.transpose() * p.C1), symmetric(p.D12.transpose() * p.D12),
+              p.C1.transpose() * p.D12);
+  d.y = solve(discrete, "Y", p.A.transpose(), p.C2.transpose(), symmetric(p.B1 * p.B1.transpose()),
+              symmetric(p.D21 * p.D21.transpose()), p.B1 * p.D21.transpose());
+  d.F = -d.x.K;
+  d.L = -d.y.K.transpose();
+
+  StateSpace& k = d.controller;
+  k.A = p.A + p.B2 * d.F + d.L * p.C2;
+  k.B = -d.L;
+  k.C = d.F;
+  k.D = Eigen::MatrixXd::Zero(p.controls(), p.measurements());
+  k.Ts = p.Ts;
+
+  // The controller above is designed for the measurement y - D22 u; its closed loop with the
+  // plant with D22 removed is the closed loop of the loop-shifted controller with the plant.
+  GeneralizedPlant shifted = p;
+  shifted.D22.setZero();
+  const StateSpace cl = closed_loop(shifted, k);
+  d.closed_loop_eigenvalues = cl.A.eigenvalues();
+  std::string reason;
+  d.gamma = h2_norm(cl, &reason);
+  if (!std::isfinite(d.gamma))
+    throw NumericalError("H2 synthesis: the closed loop (5.61) of the DGKF controller has no finite H2 norm: " +
+                         reason);
+
+  const Eigen::MatrixXd& X = d.x.X;
+  const Eigen::MatrixXd& Y = d.y.X;
+  Eigen::MatrixXd control_weight = p.D12.transpose() * p.D12;
+  double gamma2 = (p.B1.transpose() * X * p.B1).trace();
+  if (discrete) {
+    control_weight += p.B2.transpose() * X * p.B2;
+    gamma2 += (p.D11.transpose() * p.D11).trace();
+  }
+  gamma2 += (control_weight * d.F * Y * d.F.transpose()).trace();
+  d.gamma_riccati = std::sqrt(std::max(gamma2, 0.0));
+
+  if (p.D22.size() > 0 && p.D22.cwiseAbs().maxCoeff() != 0.0) {
+    k.A -= k.B * p.D22 * k.C;
+    d.loop_shifted = true;
+  }
+  return d;
+}
+
+}  // namespace sdtk
