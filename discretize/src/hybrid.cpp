@@ -51,8 +51,8 @@ class MetricsTracker {
   }
   void add_command(double u) { m_.peak_u = std::max(m_.peak_u, std::abs(u)); }
   void add_chord_error(double e) { m_.intersample_error_m = std::max(m_.intersample_error_m, e); }
-  HybridMetrics finish(double end_t, bool stopped_early) {
-    if (!m_.diverged && !stopped_early && last_outside_ < end_t) m_.settling_time_s = last_outside_;
+  HybridMetrics finish(double end_t) {
+    if (!m_.diverged && last_outside_ < end_t) m_.settling_time_s = last_outside_;
     return m_;
   }
 
@@ -87,8 +87,7 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
   HybridResult result;
   std::vector<std::pair<double, double>> inside;  // (t, X) at the steps of one period
   bool ok = tracker.add(0.0, x(0));
-  long period = 0;
-  for (; ok && period < periods; ++period) {
+  for (long period = 0; ok && period < periods; ++period) {
     const double t0 = period * Ts;
     y = s.measurement * x.head<kAxisStates>();
     qball::State disturbance = qball::State::Zero();
@@ -115,7 +114,7 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
     }
     ok = tracker.add(t0 + Ts, X_end) && ok;
   }
-  result.metrics = tracker.finish(periods * Ts, period < periods);
+  result.metrics = tracker.finish(periods * Ts);
   return result;
 }
 
@@ -148,9 +147,8 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
   MetricsTracker tracker(s.initial_X_m);
   HybridResult result;
   bool ok = true;
-  long i = 0;
   stepper.initialize(z, 0.0, dt / 4);
-  for (; ok && i <= steps; ++i) {
+  for (long i = 0; ok && i <= steps; ++i) {
     const double t = i * dt;
     while (stepper.current_time() < t) stepper.do_step(rhs);
     stepper.calc_state(t, z);
@@ -159,7 +157,7 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
     tracker.add_command(u);
     if (s.record) result.trajectory.push_back({t, z(0), z(2), u});
   }
-  result.metrics = tracker.finish(steps * dt, i <= steps);
+  result.metrics = tracker.finish(steps * dt);
   return result;
 }
 
