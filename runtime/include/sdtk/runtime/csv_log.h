@@ -1,0 +1,52 @@
+#pragma once
+// A CSV log written by its own thread. The control thread only copies a fixed-size row into
+// a bounded single-producer/single-consumer queue (no lock, no allocation, no system call);
+// the writer thread formats the rows (shortest round-trip decimal, so values read back
+// exactly) with a header row, as `sdtk identify` reads CSV logs.
+#include <array>
+#include <atomic>
+#include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace sdtk::runtime {
+
+class CsvLog {
+ public:
+  static constexpr std::size_t kMaxColumns = 32;
+  using Row = std::array<double, kMaxColumns>;
+
+  /// Opens `path` and writes the header. Throws InputError when the file cannot be opened
+  /// or there are more than kMaxColumns columns.
+  CsvLog(const std::string& path, std::vector<std::string> header, std::size_t capacity_rows = 1 << 15);
+  ~CsvLog();
+  CsvLog(const CsvLog&) = delete;
+  CsvLog& operator=(const CsvLog&) = delete;
+
+  std::size_t columns() const { return columns_; }
+  /// Queues one row (the first columns() entries of `row`). Never blocks: when the queue is
+  /// full the row is dropped and counted. Only one thread may push.
+  void push(const Row& row) noexcept;
+  /// Rows dropped because the writer fell behind.
+  std::size_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
+  /// Writes what is queued, stops the writer thread and closes the file; throws InputError
+  /// naming the file when a write failed. Called by the destructor (which does not throw).
+  void close();
+
+ private:
+  void drain();
+  void write_loop();
+
+  std::string path_;
+  std::size_t columns_;
+  std::vector<Row> ring_;
+  std::atomic<std::size_t> head_{0}, tail_{0};  // written by push, resp. by the writer
+  std::atomic<std::size_t> dropped_{0};
+  std::atomic<bool> stop_{false};
+  std::FILE* file_ = nullptr;
+  bool write_failed_ = false;
+  std::thread writer_;
+};
+
+}  // namespace sdtk::runtime

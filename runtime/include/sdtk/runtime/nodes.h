@@ -1,0 +1,150 @@
+#pragma once
+// The two processes of the runtime: the controller node (sdtk run controller) and the
+// QBall-X4 plant node (sdtk run plant), joined by the Measurement and Command topics.
+//
+// Real time: the plant integrates the nonlinear model (qball::advance) against the wall clock,
+// holding each command from its arrival until the next, and publishes a measurement every
+// period; the controller wakes on absolute CLOCK_MONOTONIC deadlines, takes the newest
+// measurement and publishes a command. Lockstep: the plant publishes sample k, waits for
+// the command answering it and advances exactly one period; the controller answers each
+// measurement as it arrives. Lockstep runs are deterministic and equal simulate_hybrid().
+#include <Eigen/Dense>
+#include <atomic>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "sdtk/model/qball_x4.h"
+#include "sdtk/runtime/controller_step.h"
+#include "sdtk/runtime/dds.h"
+#include "sdtk/runtime/realtime.h"
+#include "sdtk/runtime/stats.h"
+
+namespace sdtk::runtime {
+
+/// What both nodes need to meet on DDS.
+struct NodeConfig {
+  int domain = 0;
+  QosSettings qos;
+  std::string cyclone_config;  ///< Cyclone XML; empty: CYCLONEDDS_URI (or Cyclone's defaults)
+};
+
+/// A runtime configuration file (YAML): keys domain, partition, reliability ("reliable" or
+/// "best-effort"), history_depth, max_blocking_s and cyclonedds (a Cyclone XML string).
+/// Absent keys keep their defaults; an unknown key or a bad value throws InputError naming
+/// the file and the key.
+NodeConfig load_node_config(const std::string& path);
+
+/// Controller steps are logged with these columns (QBall-X4 names, qball_x4.h order).
+std::vector<std::string> controller_log_header();
+/// Plant samples are logged with these columns.
+std::vector<std::string> plant_log_header();
+
+struct ControllerNodeOptions {
+  NodeConfig dds;
+  double duration_s = 0;     ///< stop after this long (0: at a signal, or lockstep: the plant's last sample)
+  bool lockstep = false;
+  double max_age_s = 0;      ///< a measurement older than this is stale (0: three periods)
+  int hold_periods = 10;     ///< periods the last command is held before the safe output
+  Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)
+  int max_consecutive_overruns = 50;  ///< more stop the loop
+  double wait_s = 10;        ///< wait this long for the plant to match; lockstep: for each sample
+  RealtimeOptions realtime;
+  std::string log_path;      ///< CSV of every step (controller_log_header()); empty: none
+};
+
+struct ControllerSummary {
+  long steps = 0;            ///< periods executed (each logged)
+  long fresh = 0;            ///< steps computed from a fresh measurement
+  long held = 0;             ///< steps that held the last command
+  long safe = 0;             ///< steps that commanded the safe output
+  long rejected_nonfinite = 0;  ///< measurements with NaN or Inf, rejected
+  long rejected_stale = 0;   ///< measurements taken but too old or not newer than the last
+  long rejected_dimension = 0;  ///< measurements with the wrong number of outputs
+  long recoveries = 0;       ///< returns to fresh data after hold or safe
+  long missed_periods = 0;   ///< deadlines skipped after overruns
+  long overruns = 0;         ///< steps that ended after the next deadline
+  long max_consecutive_overruns = 0;
+  long log_dropped = 0;
+  std::string stop_reason;   ///< "duration", "signal", "plant finished", "overruns"
+  RealtimeState realtime;
+  double rate_hz = 0;
+  Distribution compute_ns;   ///< controller update alone
+  Distribution wake_error_ns;  ///< wake-up minus deadline (real time only)
+  Distribution age_ns;       ///< measurement age when used (write stamp to use)
+
+  /// Keys as the fields, distributions as stats.h to_json, realtime as
+  /// {"fifo", "priority", "cpu", "memory_locked", "warnings"}.
+  nlohmann::json to_json() const;
+};
+
+/// Runs the controller node until the duration, a stop request (`stop`, set by a signal
+/// handler), the plant's last sample (lockstep) or too many consecutive overruns. Faults:
+/// a missing, stale, non-finite or wrongly sized measurement never reaches the controller
+/// state; the last command is held for hold_periods, then the safe output is commanded,
+/// until fresh data returns. Throws InputError for bad options (safe output size), DdsError,
+/// and Error when the plant does not appear within wait_s (lockstep: a sample is late).
+ControllerSummary run_controller_node(ControllerStep& step, const ControllerNodeOptions& options,
+                                      const std::atomic<bool>& stop);
+
+/// Injected measurement faults of the plant node, for tests of the controller's handling.
+struct PlantFaults {
+  double drop_probability = 0;   ///< each measurement independently not published
+  double outage_from_s = -1;     ///< no measurement published in [from, from + for) s
+  double outage_for_s = 0;
+  double delay_from_s = -1;      ///< measurements sampled in [from, from + for) s ...
+  double delay_for_s = 0;
+  double delay_s = 0;            ///< ... are published this much later (stamped at sampling)
+  std::vector<long> nan_at;      ///< sequence numbers whose outputs are NaN
+  std::vector<long> inf_at;      ///< sequence numbers whose outputs are +Inf
+};
+
+struct PlantNodeOptions {
+  NodeConfig dds;
+  qball::Parameters parameters;
+  double rate_hz = 500;          ///< measurement rate; lockstep: 1 / the sample period
+  double duration_s = 10;        ///< simulated time
+  bool lockstep = false;
+  double wait_s = 10;            ///< wait for the controller to match; lockstep: for each command
+  double noise_std = 0;          ///< Gaussian measurement noise, each output's unit
+  bool wind = false;             ///< the wind disturbance (5.80) on X and Y
+  unsigned seed = 1;             ///< noise, wind and drops
+  qball::State initial = qball::hover(qball::Parameters{}).first;
+  PlantFaults faults;
+  RealtimeOptions realtime{0, -2, false};
+  std::string log_path;          ///< CSV of every sample (plant_log_header()); empty: none
+};
+
+struct PlantSummary {
+  long samples = 0;      ///< measurements sampled
+  long published = 0;
+  long dropped = 0;      ///< by drop_probability or the outage
+  long delayed = 0;
+  long corrupted = 0;    ///< NaN / Inf injected
+  long commands = 0;     ///< commands received
+  long answered = 0;     ///< samples answered by an "ok" command (latency measured)
+  std::string stop_reason;  ///< "duration", "signal"
+  qball::State final_state;
+  Distribution latency_ns;  ///< measurement written to its command received, plant clock
+
+  nlohmann::json to_json() const;
+};
+
+/// Runs the plant node (see the file comment). Throws DdsError, and Error when the
+/// controller does not appear within wait_s or (lockstep) a command does not come.
+PlantSummary run_plant_node(const PlantNodeOptions& options, const std::atomic<bool>& stop);
+
+/// One sample of simulate_hybrid: plant sample time, measurement (the state) and command.
+struct HybridSample {
+  double t_s;
+  qball::State y;
+  qball::Input u;
+};
+
+/// The lockstep loop in one process, without DDS: y_k = x_k, u_k = step.update(t_k, y_k)
+/// for k = 0 .. samples (samples + 1 entries), x_{k+1} = qball::advance(p, x_k, u_k, Ts).
+/// The step must read 15 outputs and write 4 commands (InputError otherwise).
+std::vector<HybridSample> simulate_hybrid(const qball::Parameters& p, ControllerStep& step,
+                                          const qball::State& x0, int samples);
+
+}  // namespace sdtk::runtime

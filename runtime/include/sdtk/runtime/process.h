@@ -1,0 +1,42 @@
+#pragma once
+// Child processes for the demo, the benchmark and the tests: the nodes (and ddsperf,
+// cyclictest) run as separate programs, started with posix_spawnp, with stdout and stderr
+// redirected to files and a timeout, so that a hung child cannot hang its parent.
+#include <chrono>
+#include <string>
+#include <sys/types.h>
+#include <vector>
+
+namespace sdtk::runtime {
+
+class ChildProcess {
+ public:
+  /// Starts argv[0] (searched in PATH) with argv; the environment is the parent's plus
+  /// `env` entries ("NAME=value", replacing the parent's). stdout and stderr go to the
+  /// given files (empty: /dev/null). Throws Error when it cannot be started.
+  ChildProcess(const std::vector<std::string>& argv, const std::string& stdout_path,
+               const std::string& stderr_path = "", const std::vector<std::string>& env = {});
+  /// Kills (SIGKILL) and reaps a child that is still running.
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  pid_t pid() const { return pid_; }
+  bool running();
+  /// Sends `signal` if the child is still running.
+  void signal(int signal);
+  /// Waits up to `timeout`; then SIGTERM, one more second, SIGKILL. Returns the exit code,
+  /// or 128 + the signal number for a child killed by a signal (-1 if it timed out).
+  int wait(std::chrono::milliseconds timeout);
+
+ private:
+  pid_t pid_ = -1;
+  int status_ = -1;
+};
+
+/// The whole content of a text file (empty when it cannot be read).
+std::string read_text_file(const std::string& path);
+/// The path of the running executable (/proc/self/exe), to start nodes of the same build.
+std::string self_executable();
+
+}  // namespace sdtk::runtime

@@ -1,0 +1,47 @@
+#include <fmt/format.h>
+
+#include <set>
+
+#include "sdtk/model/io.h"
+#include "sdtk/runtime/nodes.h"
+
+namespace sdtk::runtime {
+
+NodeConfig load_node_config(const std::string& path) {
+  const YAML::Node root = load_yaml_file(path);
+  if (!root.IsMap()) throw InputError(fmt::format("{}: a runtime configuration is a map of keys", path));
+  static const std::set<std::string> known{"domain", "partition", "reliability", "history_depth",
+                                           "max_blocking_s", "cyclonedds"};
+  for (const auto& kv : root) {
+    const auto key = kv.first.as<std::string>();
+    if (!known.count(key))
+      throw InputError(fmt::format("{}: line {}: unknown key '{}' (known: domain, partition, reliability, "
+                                   "history_depth, max_blocking_s, cyclonedds)",
+                                   path, kv.first.Mark().line + 1, key));
+  }
+  NodeConfig c;
+  const auto integer = [&](const char* key, double lo, double hi) {
+    const double v = scalar_from_yaml(root, key, path);
+    if (v != std::floor(v) || v < lo || v > hi)
+      throw InputError(fmt::format("{}: {} = {} must be an integer in [{}, {}]", path, key, v, lo, hi));
+    return static_cast<int>(v);
+  };
+  if (root["domain"]) c.domain = integer("domain", 0, 232);
+  if (root["history_depth"]) c.qos.history_depth = integer("history_depth", 1, 1000);
+  if (root["max_blocking_s"]) {
+    c.qos.max_blocking_s = scalar_from_yaml(root, "max_blocking_s", path);
+    if (c.qos.max_blocking_s < 0) throw InputError(fmt::format("{}: max_blocking_s must not be negative", path));
+  }
+  if (root["partition"]) c.qos.partition = root["partition"].as<std::string>();
+  if (root["reliability"]) {
+    const auto r = root["reliability"].as<std::string>();
+    if (r != "reliable" && r != "best-effort")
+      throw InputError(fmt::format("{}: line {}: reliability '{}' must be reliable or best-effort", path,
+                                   root["reliability"].Mark().line + 1, r));
+    c.qos.reliable = r == "reliable";
+  }
+  if (root["cyclonedds"]) c.cyclone_config = root["cyclonedds"].as<std::string>();
+  return c;
+}
+
+}  // namespace sdtk::runtime

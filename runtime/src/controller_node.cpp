@@ -1,0 +1,238 @@
+#include <fmt/format.h>
+
+#include <cmath>
+#include <memory>
+
+#include "sdtk/runtime/csv_log.h"
+#include "sdtk/runtime/messages.h"
+#include "sdtk/runtime/nodes.h"
+
+namespace sdtk::runtime {
+
+namespace {
+
+constexpr const char* kStateNames[] = {"X",   "dX",   "theta", "dtheta", "v_theta", "Y",  "dY",  "phi",
+                                       "dphi", "v_phi", "Z",    "dZ",     "v_z",     "psi", "dpsi"};
+constexpr const char* kInputNames[] = {"u_theta", "u_phi", "u_z", "u_psi"};
+
+}  // namespace
+
+std::vector<std::string> controller_log_header() {
+  std::vector<std::string> h{"t", "step", "seq"};
+  for (const char* s : kStateNames) h.emplace_back(s);
+  for (const char* u : kInputNames) h.emplace_back(u);
+  for (const char* c : {"status", "compute_ns", "wake_error_ns", "age_ns"}) h.emplace_back(c);
+  return h;
+}
+
+std::vector<std::string> plant_log_header() {
+  std::vector<std::string> h{"t", "seq"};
+  for (const char* s : kStateNames) h.emplace_back(s);
+  for (const char* u : kInputNames) h.emplace_back(u);
+  for (const char* c : {"status", "latency_ns"}) h.emplace_back(c);
+  return h;
+}
+
+nlohmann::json ControllerSummary::to_json() const {
+  return {{"steps", steps},
+          {"fresh", fresh},
+          {"held", held},
+          {"safe", safe},
+          {"rejected_nonfinite", rejected_nonfinite},
+          {"rejected_stale", rejected_stale},
+          {"rejected_dimension", rejected_dimension},
+          {"recoveries", recoveries},
+          {"missed_periods", missed_periods},
+          {"overruns", overruns},
+          {"max_consecutive_overruns", max_consecutive_overruns},
+          {"log_dropped", log_dropped},
+          {"stop_reason", stop_reason},
+          {"rate_hz", rate_hz},
+          {"realtime",
+           {{"fifo", realtime.fifo},
+            {"priority", realtime.priority},
+            {"cpu", realtime.cpu},
+            {"memory_locked", realtime.memory_locked},
+            {"warnings", realtime.warnings}}},
+          {"compute_ns", runtime::to_json(compute_ns)},
+          {"wake_error_ns", runtime::to_json(wake_error_ns)},
+          {"age_ns", runtime::to_json(age_ns)}};
+}
+
+ControllerSummary run_controller_node(ControllerStep& step, const ControllerNodeOptions& o,
+                                      const std::atomic<bool>& stop) {
+  const int ny = step.outputs(), nu = step.inputs();
+  const double Ts = step.period_s();
+  const auto period_ns = static_cast<std::int64_t>(std::llround(Ts * 1e9));
+  InputVector safe = o.safe_output.size() == 0 ? step.trim() : InputVector(o.safe_output);
+  if (safe.size() != nu || !safe.allFinite())
+    throw InputError(fmt::format("safe output: {} finite values needed, one per command", nu));
+  if (o.hold_periods < 0 || o.max_consecutive_overruns < 1)
+    throw InputError("hold periods must be >= 0 and the overrun limit >= 1");
+  const auto max_age_ns = static_cast<std::int64_t>((o.max_age_s > 0 ? o.max_age_s : 3 * Ts) * 1e9);
+
+  ControllerSummary s;
+  s.rate_hz = 1.0 / Ts;
+  const long expected = o.duration_s > 0 ? static_cast<long>(o.duration_s / Ts) + 2 : 1 << 20;
+  std::vector<double> compute, wake_error, age;
+  compute.reserve(expected);
+  wake_error.reserve(expected);
+  age.reserve(expected);
+
+  std::unique_ptr<CsvLog> log;
+  if (!o.log_path.empty()) log = std::make_unique<CsvLog>(o.log_path, controller_log_header());
+  if (log && (ny > kMaxOutputs || 7 + ny + nu > static_cast<int>(CsvLog::kMaxColumns)))
+    throw InputError("controller too large for the step log");
+
+  Participant participant(o.dds.domain, o.dds.cyclone_config);
+  Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
+  Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
+  Reader reader(participant, mtopic, o.dds.qos);
+  Writer writer(participant, ctopic, o.dds.qos);
+  WaitSet waitset(participant);
+  waitset.attach(reader);
+  const auto wait = std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9));
+  if (o.lockstep && !wait_for_match(writer, reader, wait, stop) && !stop.load())
+    throw Error(fmt::format("lockstep: no plant node matched within {} s (domain, partition and network "
+                            "settings must agree)", o.wait_s));
+
+  s.realtime = apply_realtime(o.realtime);
+
+  Measurement m{};
+  Command cmd{};
+  cmd.n_inputs = static_cast<unsigned>(nu);
+  for (int i = 0; i < nu; ++i) cmd.u[i] = step.trim()[i];  // nothing computed yet: hover
+  bool have_source = false;
+  unsigned long long last_source = 0, last_seq = 0;
+  long stale_periods = o.hold_periods + 1;  // no command computed yet: the safe output
+  long consecutive_overruns = 0;
+  CsvLog::Row row{};
+
+  const std::int64_t start = monotonic_ns();
+  std::int64_t deadline = start + period_ns;
+  const std::int64_t end = o.duration_s > 0 ? start + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
+  for (long index = 0;; ++index) {
+    if (o.lockstep) {
+      // The plant waits for each answer, so arrival drives the step; wait in slices to see `stop`.
+      const std::int64_t give_up = monotonic_ns() + wait.count();
+      while (!stop.load() && !waitset.wait(std::chrono::milliseconds(100))) {
+        if (monotonic_ns() > give_up)
+          throw Error(fmt::format("lockstep: no measurement within {} s after sample {}", o.wait_s, last_seq));
+      }
+    } else {
+      sleep_until(deadline, &stop);
+    }
+    const std::int64_t wake = monotonic_ns();
+    if (stop.load()) {
+      s.stop_reason = "signal";
+      break;
+    }
+
+    // Take the newest measurement and decide whether it may enter the controller.
+    const int taken = reader.take_newest(m);
+    const std::int64_t now_rt = realtime_ns();
+    bool fresh = false;
+    if (taken > 0) {
+      const bool newer = !have_source || m.source != last_source || m.seq > last_seq;
+      const std::int64_t a = now_rt - m.write_time_ns;
+      const bool finite = m.n_outputs <= static_cast<unsigned>(kMaxOutputs) &&
+                          Eigen::Map<const Eigen::VectorXd>(m.y, m.n_outputs).allFinite() &&
+                          std::isfinite(m.sample_time_s);
+      if (m.n_outputs != static_cast<unsigned>(ny)) {
+        ++s.rejected_dimension;
+      } else if (!finite) {
+        ++s.rejected_nonfinite;
+      } else if (!newer || (!o.lockstep && a > max_age_ns)) {
+        ++s.rejected_stale;
+      } else {
+        fresh = true;
+        age.push_back(static_cast<double>(a));
+      }
+      // A rejected sample is answered (lockstep waits for it) and consumed too.
+      cmd.measurement_source = m.source;
+      cmd.measurement_seq = m.seq;
+      cmd.measurement_write_time_ns = m.write_time_ns;
+      have_source = true;
+      last_source = m.source;
+      last_seq = m.seq;
+    }
+
+    std::int64_t compute_ns = 0;
+    CommandStatus status;
+    if (fresh) {
+      if (stale_periods > 0 && s.steps > 0) ++s.recoveries;
+      stale_periods = 0;
+      const std::int64_t t0 = monotonic_ns();
+      step.update(m.sample_time_s, m.y, cmd.u);
+      compute_ns = monotonic_ns() - t0;
+      compute.push_back(static_cast<double>(compute_ns));
+      status = CommandStatus::kOk;
+      ++s.fresh;
+    } else if (++stale_periods <= o.hold_periods) {
+      status = CommandStatus::kHold;  // cmd.u keeps the last command
+      ++s.held;
+    } else {
+      status = CommandStatus::kSafe;
+      for (int i = 0; i < nu; ++i) cmd.u[i] = safe[i];
+      ++s.safe;
+    }
+    cmd.step = static_cast<unsigned long long>(index);
+    cmd.status = static_cast<unsigned>(status);
+    writer.write(&cmd);
+    const std::int64_t wake_error_ns = o.lockstep ? 0 : wake - deadline;
+    if (!o.lockstep) wake_error.push_back(static_cast<double>(wake_error_ns));
+    ++s.steps;
+
+    if (log) {
+      std::size_t c = 0;
+      row[c++] = fresh ? m.sample_time_s : static_cast<double>(wake - start) * 1e-9;
+      row[c++] = static_cast<double>(index);
+      row[c++] = static_cast<double>(cmd.measurement_seq);
+      for (int i = 0; i < ny; ++i) row[c++] = fresh ? m.y[i] : std::nan("");
+      for (int i = 0; i < nu; ++i) row[c++] = cmd.u[i];
+      row[c++] = static_cast<double>(cmd.status);
+      row[c++] = static_cast<double>(compute_ns);
+      row[c++] = static_cast<double>(wake_error_ns);
+      row[c++] = fresh ? age.back() : std::nan("");
+      log->push(row);
+    }
+
+    if (o.lockstep) {
+      if (taken > 0 && m.last) {
+        s.stop_reason = "plant finished";
+        break;
+      }
+      continue;
+    }
+    // Next deadline; a step that ended after it is an overrun, and the periods it covered are skipped.
+    deadline += period_ns;
+    const std::int64_t done = monotonic_ns();
+    if (done > deadline) {
+      ++s.overruns;
+      const std::int64_t missed = (done - deadline) / period_ns + 1;
+      s.missed_periods += missed;
+      deadline += missed * period_ns;
+      s.max_consecutive_overruns = std::max(s.max_consecutive_overruns, ++consecutive_overruns);
+      if (consecutive_overruns > o.max_consecutive_overruns) {
+        s.stop_reason = "overruns";
+        break;
+      }
+    } else {
+      consecutive_overruns = 0;
+    }
+    if (deadline > end) {
+      s.stop_reason = "duration";
+      break;
+    }
+  }
+  if (log) {
+    log->close();
+    s.log_dropped = static_cast<long>(log->dropped());
+  }
+  s.compute_ns = summarize(std::move(compute));
+  s.wake_error_ns = summarize(std::move(wake_error));
+  s.age_ns = summarize(std::move(age));
+  return s;
+}
+
+}  // namespace sdtk::runtime

@@ -1,0 +1,73 @@
+#include "sdtk/runtime/csv_log.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+
+#include "sdtk/model/error.h"
+
+namespace sdtk::runtime {
+
+CsvLog::CsvLog(const std::string& path, std::vector<std::string> header, std::size_t capacity_rows)
+    : path_(path), columns_(header.size()), ring_(capacity_rows) {
+  if (columns_ == 0 || columns_ > kMaxColumns)
+    throw InputError(fmt::format("{}: a log has 1 to {} columns, not {}", path, kMaxColumns, columns_));
+  file_ = std::fopen(path.c_str(), "w");
+  if (!file_) throw InputError(fmt::format("{}: cannot open the log for writing", path));
+  fmt::print(file_, "{}\n", fmt::join(header, ","));
+  writer_ = std::thread([this] { write_loop(); });
+}
+
+CsvLog::~CsvLog() {
+  try {
+    close();
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sdtk: {}\n", e.what());
+  }
+}
+
+void CsvLog::push(const Row& row) noexcept {
+  const auto head = head_.load(std::memory_order_relaxed);
+  if (head - tail_.load(std::memory_order_acquire) >= ring_.size()) {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  ring_[head % ring_.size()] = row;
+  head_.store(head + 1, std::memory_order_release);
+}
+
+void CsvLog::drain() {
+  fmt::memory_buffer line;
+  auto tail = tail_.load(std::memory_order_relaxed);
+  const auto head = head_.load(std::memory_order_acquire);
+  for (; tail != head; ++tail) {
+    const Row& row = ring_[tail % ring_.size()];
+    line.clear();
+    for (std::size_t c = 0; c < columns_; ++c) {
+      if (c) line.push_back(',');
+      fmt::format_to(std::back_inserter(line), "{}", row[c]);
+    }
+    line.push_back('\n');
+    if (std::fwrite(line.data(), 1, line.size(), file_) != line.size()) write_failed_ = true;
+    tail_.store(tail + 1, std::memory_order_release);
+  }
+}
+
+void CsvLog::write_loop() {
+  while (!stop_.load(std::memory_order_acquire)) {
+    drain();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  drain();
+}
+
+void CsvLog::close() {
+  if (!file_) return;
+  stop_.store(true, std::memory_order_release);
+  if (writer_.joinable()) writer_.join();
+  const bool failed = write_failed_ || std::fclose(file_) != 0;
+  file_ = nullptr;
+  if (failed) throw InputError(fmt::format("{}: writing the log failed", path_));
+}
+
+}  // namespace sdtk::runtime
