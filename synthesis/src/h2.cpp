@@ -15,46 +15,64 @@ double norm_scale(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return std::max({1.0, a.norm(), b.norm()});
 }
 
-// Eigenvalues of A on the uncontrollable subspace of (A, B), from the orthogonal
-// controllability staircase: each step splits off the directions B (or the coupling from the
-// part already reached) excites, with SVD rank decisions at `tol`.
-Eigen::VectorXcd uncontrollable_modes(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double tol) {
+// A restricted to the uncontrollable subspace of (A, B) (its eigenvalues are the
+// uncontrollable modes), from the orthogonal controllability staircase: each step splits off the
+// directions that B (or the coupling from the part already reached) excites, with SVD rank
+// decisions at `tol`. Empty when (A, B) is controllable.
+Eigen::MatrixXd uncontrollable_block(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double tol) {
   Eigen::MatrixXd a = A, b = B;
   while (a.rows() > 0) {
-    if (b.cols() == 0) return a.eigenvalues();
+    if (b.cols() == 0) return a;
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(b, Eigen::ComputeFullU);
     const Eigen::VectorXd& s = svd.singularValues();
     Eigen::Index rank = 0;
     while (rank < s.size() && s(rank) > tol) ++rank;
-    if (rank == 0) return a.eigenvalues();
+    if (rank == 0) return a;
     if (rank == a.rows()) break;
     const Eigen::MatrixXd t = svd.matrixU().transpose() * a * svd.matrixU();
     const Eigen::Index rest = a.rows() - rank;
     b = t.bottomLeftCorner(rest, rank);
     a = t.bottomRightCorner(rest, rest);
   }
-  return Eigen::VectorXcd();
-}
-
-bool on_boundary(std::complex<double> s, bool discrete, double scale) {
-  return discrete ? std::abs(std::abs(s) - 1.0) <= kBoundaryTolerance
-                  : std::abs(s.real()) <= kBoundaryTolerance * scale;
-}
-
-bool not_stable(std::complex<double> s, bool discrete, double scale) {
-  return discrete ? std::abs(s) >= 1.0 - kBoundaryTolerance : s.real() >= -kBoundaryTolerance * scale;
+  return Eigen::MatrixXd(0, 0);
 }
 
 std::string format_mode(std::complex<double> s) {
   return s.imag() == 0.0 ? fmt::format("{:.6g}", s.real()) : fmt::format("{:.6g}{:+.6g}i", s.real(), s.imag());
 }
 
-// The first of `modes` for which `bad` holds, formatted, or "" when there is none.
-template <typename Predicate>
-std::string first_mode(const Eigen::VectorXcd& modes, Predicate bad) {
-  for (Eigen::Index i = 0; i < modes.size(); ++i)
-    if (bad(modes(i))) return format_mode(modes(i));
+// The point of the stability boundary nearest to s.
+std::complex<double> nearest_boundary_point(std::complex<double> s, bool discrete) {
+  if (!discrete) return {0.0, s.imag()};
+  return std::abs(s) == 0.0 ? std::complex<double>(1.0, 0.0) : s / std::abs(s);
+}
+
+// A mode of `a` (a block of uncontrollable or unobservable modes) on the stability boundary, or
+// "" when there is none. Tested by the smallest singular value of a - mu I at the boundary point
+// mu nearest each computed eigenvalue: unlike the computed eigenvalues themselves, which scatter
+// by eps^(1/k) around a k-fold defective eigenvalue (the integrator chain of the QBall), this
+// stays small for a Jordan block on the boundary.
+std::string boundary_mode(const Eigen::MatrixXd& a, bool discrete, double scale) {
+  if (a.size() == 0) return "";
+  const Eigen::VectorXcd eig = a.eigenvalues();
+  for (Eigen::Index i = 0; i < eig.size(); ++i) {
+    const std::complex<double> mu = nearest_boundary_point(eig(i), discrete);
+    const Eigen::MatrixXcd shifted =
+        a.cast<std::complex<double>>() - mu * Eigen::MatrixXcd::Identity(a.rows(), a.rows());
+    const Eigen::VectorXd s = Eigen::JacobiSVD<Eigen::MatrixXcd>(shifted).singularValues();
+    if (s(s.size() - 1) <= kBoundaryTolerance * scale) return format_mode(mu);
+  }
   return "";
+}
+
+// A mode of `a` that is not asymptotically stable (outside or on the boundary), or "".
+std::string unstable_mode(const Eigen::MatrixXd& a, bool discrete, double scale) {
+  if (a.size() == 0) return "";
+  const Eigen::VectorXcd eig = a.eigenvalues();
+  for (Eigen::Index i = 0; i < eig.size(); ++i) {
+    if (discrete ? std::abs(eig(i)) > 1.0 : eig(i).real() > 0.0) return format_mode(eig(i));
+  }
+  return boundary_mode(a, discrete, scale);
 }
 
 bool full_rank(const Eigen::MatrixXd& m, bool columns) {
@@ -115,13 +133,11 @@ void check_h2_assumptions(const GeneralizedPlant& p) {
     fail(H2Failure::kD11NonZero, fmt::format(" (max |D11| = {:.3g})", p.D11.cwiseAbs().maxCoeff()));
 
   const double scale = norm_scale(p.A, p.B2);
-  const auto unstable = [&](std::complex<double> s) { return not_stable(s, discrete, scale); };
-  const auto boundary = [&](std::complex<double> s) { return on_boundary(s, discrete, scale); };
-  if (auto m = first_mode(uncontrollable_modes(p.A, p.B2, kRankTolerance * scale), unstable); !m.empty())
+  if (auto m = unstable_mode(uncontrollable_block(p.A, p.B2, kRankTolerance * scale), discrete, scale); !m.empty())
     fail(H2Failure::kNotStabilizable, fmt::format(" (uncontrollable mode {})", m));
   const double obs_scale = norm_scale(p.A, p.C2);
-  if (auto m = first_mode(uncontrollable_modes(p.A.transpose(), p.C2.transpose(), kRankTolerance * obs_scale),
-                          unstable);
+  if (auto m = unstable_mode(uncontrollable_block(p.A.transpose(), p.C2.transpose(), kRankTolerance * obs_scale),
+                             discrete, obs_scale);
       !m.empty())
     fail(H2Failure::kNotDetectable, fmt::format(" (unobservable mode {})", m));
 
@@ -135,8 +151,9 @@ void check_h2_assumptions(const GeneralizedPlant& p) {
   const Eigen::MatrixXd gain_x = R1.ldlt().solve(p.D12.transpose() * p.C1);
   const Eigen::MatrixXd Ax = p.A - p.B2 * gain_x;
   const Eigen::MatrixXd Cx = p.C1 - p.D12 * gain_x;
-  if (auto m = first_mode(uncontrollable_modes(Ax.transpose(), Cx.transpose(), kRankTolerance * norm_scale(Ax, Cx)),
-                          boundary);
+  const double x_scale = norm_scale(Ax, Cx);
+  if (auto m = boundary_mode(uncontrollable_block(Ax.transpose(), Cx.transpose(), kRankTolerance * x_scale),
+                             discrete, x_scale);
       !m.empty())
     fail(H2Failure::kControlZeroOnBoundary, fmt::format(" (invariant zero {})", m));
 
@@ -144,7 +161,8 @@ void check_h2_assumptions(const GeneralizedPlant& p) {
   const Eigen::MatrixXd gain_y = R2.ldlt().solve(p.D21 * p.B1.transpose()).transpose();
   const Eigen::MatrixXd Ay = p.A - gain_y * p.C2;
   const Eigen::MatrixXd By = p.B1 - gain_y * p.D21;
-  if (auto m = first_mode(uncontrollable_modes(Ay, By, kRankTolerance * norm_scale(Ay, By)), boundary); !m.empty())
+  const double y_scale = norm_scale(Ay, By);
+  if (auto m = boundary_mode(uncontrollable_block(Ay, By, kRankTolerance * y_scale), discrete, y_scale); !m.empty())
     fail(H2Failure::kSensorZeroOnBoundary, fmt::format(" (invariant zero {})", m));
 }
 

@@ -29,7 +29,7 @@ DualProblem dual_weights(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen
   if (noise.Nn.size() != 0) require_shape("Nn", noise.Nn, q, p);
   DualProblem d;
   d.Q = noise.G * noise.Qn * noise.G.transpose();
-  d.Q = 0.5 * (d.Q + d.Q.transpose());  // G Qn G' is symmetric only up to rounding
+  d.Q = (0.5 * (d.Q + d.Q.transpose())).eval();  // G Qn G' is symmetric only up to rounding
   d.S = noise.Nn.size() == 0 ? Eigen::MatrixXd::Zero(noise.G.rows(), noise.Rn.rows())
                              : Eigen::MatrixXd(noise.G * noise.Nn);
   return d;
@@ -61,7 +61,7 @@ DiscreteKalmanGain dlqe(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen:
   // M = P C' (C P C' + Rn)^-1, solved rather than inverted; dare has checked nonsingularity.
   k.M = innovation.transpose().lu().solve(C * s.X.transpose()).transpose();
   k.Z = s.X - k.M * innovation * k.M.transpose();
-  k.Z = 0.5 * (k.Z + k.Z.transpose());
+  k.Z = (0.5 * (k.Z + k.Z.transpose())).eval();
   k.estimator_eigenvalues = s.closed_loop_eigenvalues;
   k.relative_residual = s.relative_residual;
   k.rcond = s.rcond;
