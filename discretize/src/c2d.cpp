@@ -126,9 +126,9 @@ SplitRoots split_roots(const std::vector<std::complex<double>>& roots) {
   return r;
 }
 
-/// Series connection of biproper real sections prod (z - zeros)/(z - poles) times gain,
-/// in block lower-triangular form: the poles stay on the diagonal blocks, so they are as
-/// accurate as the mapped values. Needs as many zeros as poles.
+/// Series connection of real sections prod (z - zeros)/(z - poles) times gain, in block
+/// lower-triangular form: the poles stay on the diagonal blocks, so they are as accurate
+/// as the mapped values. Needs as many zeros as poles, or one fewer (strictly proper).
 StateSpace cascade(const std::vector<std::complex<double>>& pole_list,
                    const std::vector<std::complex<double>>& zero_list, double gain, double Ts) {
   auto p = split_roots(pole_list), z = split_roots(zero_list);
@@ -137,14 +137,14 @@ StateSpace cascade(const std::vector<std::complex<double>>& pole_list,
     double d;
   };
   std::vector<Section> sections;
-  // A 2x2 section with den(z) = det(zI - A), numerator z^2 + n1 z + n0 with b = [0; 1]:
-  // H = 1 + (c1 A12 + c2 (z - A11))/den.
-  auto second_order = [&](const MatrixXd& A, double n1, double n0) {
+  // A 2x2 section with den(z) = det(zI - A), numerator n2 z^2 + n1 z + n0 (n2 = 0 or 1),
+  // b = [0; 1]: H = n2 + (c1 A12 + c2 (z - A11))/den.
+  auto second_order = [&](const MatrixXd& A, double n2, double n1, double n0) {
     const double a1 = -A.trace(), a0 = A.determinant();
-    const double beta1 = n1 - a1, beta0 = n0 - a0;
+    const double beta1 = n1 - n2 * a1, beta0 = n0 - n2 * a0;
     MatrixXd c(1, 2);
     c << (beta0 + beta1 * A(0, 0)) / A(0, 1), beta1;
-    sections.push_back({A, (MatrixXd(2, 1) << 0, 1).finished(), c, 1.0});
+    sections.push_back({A, (MatrixXd(2, 1) << 0, 1).finished(), c, n2});
   };
   auto take_zero_pair = [&](double& n1, double& n0) {
     if (!z.pairs.empty()) {
@@ -161,10 +161,25 @@ StateSpace cascade(const std::vector<std::complex<double>>& pole_list,
       n0 = q1 * q2;
     }
   };
+  auto rotation = [](std::complex<double> q) {
+    return (MatrixXd(2, 2) << q.real(), q.imag(), -q.imag(), q.real()).finished();
+  };
+  // One zero fewer than poles: one strictly proper section, 1/(z - a) for a real pole a,
+  // else (z - q)/((z - p)(z - conj p)) with a real zero q (there is one: n - 1 is odd).
+  if (zero_list.size() + 1 == pole_list.size()) {
+    if (!p.reals.empty()) {
+      sections.push_back({MatrixXd::Constant(1, 1, p.reals.back()), MatrixXd::Ones(1, 1), MatrixXd::Ones(1, 1), 0.0});
+      p.reals.pop_back();
+    } else {
+      second_order(rotation(p.pairs.back()), 0.0, 1.0, -z.reals.back());
+      p.pairs.pop_back();
+      z.reals.pop_back();
+    }
+  }
   for (const auto& q : p.pairs) {
     double n1, n0;
     take_zero_pair(n1, n0);
-    second_order((MatrixXd(2, 2) << q.real(), q.imag(), -q.imag(), q.real()).finished(), n1, n0);
+    second_order(rotation(q), 1.0, n1, n0);
   }
   // Real poles take real zeros one by one; a remaining complex zero pair goes with two.
   while (!p.reals.empty()) {
@@ -180,7 +195,7 @@ StateSpace cascade(const std::vector<std::complex<double>>& pole_list,
       p.reals.pop_back();
       double n1, n0;
       take_zero_pair(n1, n0);
-      second_order((MatrixXd(2, 2) << a1, 1.0, 0.0, a2).finished(), n1, n0);
+      second_order((MatrixXd(2, 2) << a1, 1.0, 0.0, a2).finished(), 1.0, n1, n0);
     }
   }
   int n = 0;
@@ -240,7 +255,7 @@ StateSpace matched_zero_pole(const StateSpace& sys, double Ts) {
     zd.push_back(std::exp(x * Ts));
     if (std::abs(x) > tiny) k0 *= -x, kd *= (1.0 - zd.back());
   }
-  for (int i = 0; i < r; ++i) zd.emplace_back(-1.0, 0.0), kd *= 2.0;
+  for (int i = 0; i + 1 < r; ++i) zd.emplace_back(-1.0, 0.0), kd *= 2.0;
   // Discrete asymptote ((z - 1)/T)^k H_d(z) -> gd kd T^-k as z -> 1.
   kd *= std::pow(Ts, -k);
   if (!(std::abs(kd) > 0.0) || !std::isfinite(std::abs(kd)))

@@ -10,10 +10,12 @@
 //                   [[A B 0],[0 0 I/T],[0 0 0]] T.
 //   tustin          s = (2/T) (z - 1)/(z + 1).
 //   prewarp         s = (w / tan(w T/2)) (z - 1)/(z + 1): Tustin matching H at w rad/s.
-//   matched         SISO pole-zero matching: poles and finite zeros mapped by z = exp(s T),
-//                   every zero at infinity mapped to z = -1 (MATLAB's rule), DC gain
-//                   matched (for a pole at s = 0 the gain of (s - 0)H(s) at s = 0, i.e.
-//                   the same low-frequency asymptote, is matched instead).
+//   matched         SISO pole-zero matching: poles and finite zeros mapped by z = exp(s T);
+//                   of the r zeros at infinity, r - 1 are mapped to z = -1 and one stays at
+//                   infinity, so that a strictly proper plant keeps one sample of delay
+//                   (the rule of MATLAB and Octave). DC gain matched; with k more poles
+//                   than zeros at s = 0, the low-frequency asymptotes s^k H(s) and
+//                   ((z - 1)/T)^k H_d(z) are matched instead.
 //   impulse         impulse invariant with MATLAB's scaling: h_d[k] = T h(kT), so
 //                   Dd = T C B, Bd = T e^{AT} B; requires D = 0 (a Dirac cannot be sampled).
 //   euler           forward Euler, s = (z - 1)/T: Ad = I + A T, Bd = B T.
