@@ -35,6 +35,9 @@ constexpr double kRankTolerance = 1e-9;
 
 enum class Kind { kContinuous, kDiscrete };
 
+/// (M + M') / 2 as a new matrix (assigning the expression to M itself would alias).
+MatrixXd symmetric_part(const MatrixXd& M) { return 0.5 * (M + M.transpose()); }
+
 const char* equation_name(Kind kind) { return kind == Kind::kContinuous ? "care" : "dare"; }
 
 [[noreturn]] void fail(Kind kind, RiccatiFailure failure, const std::string& message) {
@@ -84,8 +87,8 @@ Problem validate(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eigen::Re
             E.size() > 0 ? MatrixXd(E) : MatrixXd::Identity(n, n), false};
   require_symmetric(kind, "Q", p.Q);
   require_symmetric(kind, "R", p.R);
-  p.Q = 0.5 * (p.Q + p.Q.transpose());
-  p.R = 0.5 * (p.R + p.R.transpose());
+  p.Q = symmetric_part(p.Q);
+  p.R = symmetric_part(p.R);
   p.descriptor = !p.E.isIdentity(0.0);
 
   if (kind == Kind::kContinuous) {
@@ -95,8 +98,8 @@ Problem validate(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eigen::Re
            "R is not positive definite (its Cholesky factorization fails or is singular)");
   }
   if (p.descriptor) {
-    const Eigen::PartialPivLU<MatrixXd> lu(p.E);
-    const double rcond = lu.rcond();
+    const Eigen::VectorXd sv = Eigen::JacobiSVD<MatrixXd>(p.E).singularValues();
+    const double rcond = sv(n - 1) / sv(0);
     if (!(rcond > n * kEps))
       fail(kind, RiccatiFailure::kSingularE, fmt::format("E is singular (rcond = {:.3g})", rcond));
   }
@@ -141,8 +144,7 @@ std::optional<Evaluation> evaluate(const Problem& p, const MatrixXd& X) {
     const MatrixXd K = p.R.llt().solve(N.transpose());
     const MatrixXd AtXE = p.A.transpose() * XE;
     const MatrixXd NK = N * K;
-    MatrixXd F = AtXE + AtXE.transpose() - NK + p.Q;
-    F = 0.5 * (F + F.transpose());
+    const MatrixXd F = symmetric_part(AtXE + AtXE.transpose() - NK + p.Q);
     return Evaluation{K, {F, p.Q.norm() + 2.0 * AtXE.norm() + NK.norm()}};
   }
   const MatrixXd XB = X * p.B;
@@ -154,8 +156,7 @@ std::optional<Evaluation> evaluate(const Problem& p, const MatrixXd& X) {
   const MatrixXd AtXA = p.A.transpose() * X * p.A;
   const MatrixXd EtXE = p.E.transpose() * X * p.E;
   const MatrixXd NK = N * K;
-  MatrixXd F = AtXA - EtXE - NK + p.Q;
-  F = 0.5 * (F + F.transpose());
+  const MatrixXd F = symmetric_part(AtXA - EtXE - NK + p.Q);
   return Evaluation{K, {F, p.Q.norm() + AtXA.norm() + EtXE.norm() + NK.norm()}};
 }
 
@@ -169,13 +170,13 @@ std::optional<MatrixXd> newton_step(const Problem& p, const MatrixXd& X, const E
   if (p.descriptor) {
     const Eigen::PartialPivLU<MatrixXd> luEt(p.E.transpose());
     Ahat = luEt.solve(Ac.transpose()).transpose();
-    Fhat = luEt.solve(luEt.solve(e.residual.F).transpose());
+    Fhat = symmetric_part(luEt.solve(luEt.solve(e.residual.F).transpose()));
   }
   try {
     const MatrixXd D = p.kind == Kind::kContinuous ? lyapunov(Ahat.transpose(), Fhat)
                                                    : discrete_lyapunov(Ahat.transpose(), Fhat);
     return MatrixXd(X + D);
-  } catch (const NumericalError&) {
+  } catch (const Error&) {  // no unique correction (closed loop near the boundary)
     return std::nullopt;
   }
 }
@@ -324,6 +325,12 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   if (info < 0 || (info > 0 && info <= n2))
     fail(p.kind, RiccatiFailure::kNoStabilizingSolution, fmt::format("the QZ algorithm failed (dgges info {})", info));
 
+  // A singular pencil (det(L - lambda M) = 0 for all lambda) shows as alpha = beta = 0.
+  const double l_norm = Lr.norm(), m_norm = Mr.norm();
+  for (Index k = 0; k < n2; ++k)
+    if (std::hypot(alphar(k), alphai(k)) <= 10 * n2 * kEps * l_norm && beta(k) <= 10 * n2 * kEps * m_norm)
+      diagnose(p, false, "the extended pencil is singular: the equation has no unique solution");
+
   bool boundary = false;
   for (Index k = 0; k < n2; ++k) {
     if (beta(k) <= 0.0) continue;  // infinite eigenvalue: unstable side, far from the boundary
@@ -352,14 +359,14 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   // X E U1 = U2, i.e. (E U1)' X = U2' for symmetric X.
   MatrixXd X = p.descriptor ? MatrixXd((p.E * U1).transpose().partialPivLu().solve(U2.transpose()))
                             : MatrixXd(luU1.transpose().solve(U2.transpose()));
-  X = 0.5 * (X + X.transpose());
+  X = symmetric_part(X);
 
   auto e = evaluate(p, X);
   if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
   for (int step = 0; step < options.refinement_steps; ++step) {
     auto refined = newton_step(p, X, *e);
     if (!refined) break;
-    MatrixXd X1 = 0.5 * (*refined + refined->transpose());
+    MatrixXd X1 = symmetric_part(*refined);
     auto e1 = evaluate(p, X1);
     if (!e1 || !(e1->residual.relative() < e->residual.relative())) break;
     X = std::move(X1);
@@ -415,6 +422,19 @@ RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
   return solve(validate(Kind::kDiscrete, A, B, Q, R, S, E), options);
 }
 
+namespace {
+Residual residual_for(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B,
+                      const Eigen::Ref<const MatrixXd>& Q, const Eigen::Ref<const MatrixXd>& R,
+                      const Eigen::Ref<const MatrixXd>& S, const Eigen::Ref<const MatrixXd>& E,
+                      const Eigen::Ref<const MatrixXd>& X) {
+  const Problem p = validate(kind, A, B, Q, R, S, E);
+  require_shape(kind, "X", X, p.n, p.n);
+  auto e = evaluate(p, X);
+  if (!e) fail(kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the given X");
+  return std::move(e->residual);
+}
+}  // namespace
+
 Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
                               const Eigen::Ref<const Eigen::MatrixXd>& B,
                               const Eigen::Ref<const Eigen::MatrixXd>& Q,
@@ -422,9 +442,7 @@ Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
                               const Eigen::Ref<const Eigen::MatrixXd>& S,
                               const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X) {
-  const Problem p = validate(Kind::kContinuous, A, B, Q, R, S, E);
-  require_shape(p.kind, "X", X, p.n, p.n);
-  return evaluate(p, X)->residual.F;
+  return residual_for(Kind::kContinuous, A, B, Q, R, S, E, X).F;
 }
 
 Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
@@ -434,11 +452,27 @@ Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
                               const Eigen::Ref<const Eigen::MatrixXd>& S,
                               const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X) {
-  const Problem p = validate(Kind::kDiscrete, A, B, Q, R, S, E);
-  require_shape(p.kind, "X", X, p.n, p.n);
-  const auto e = evaluate(p, X);
-  if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the given X");
-  return e->residual.F;
+  return residual_for(Kind::kDiscrete, A, B, Q, R, S, E, X).F;
+}
+
+double care_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X) {
+  return residual_for(Kind::kContinuous, A, B, Q, R, S, E, X).relative();
+}
+
+double dare_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X) {
+  return residual_for(Kind::kDiscrete, A, B, Q, R, S, E, X).relative();
 }
 
 }  // namespace sdtk

@@ -52,7 +52,9 @@ struct RiccatiSolution {
   Eigen::MatrixXd X;  ///< the stabilizing solution (symmetric)
   Eigen::MatrixXd K;  ///< the gain, u = -K x
   Eigen::VectorXcd closed_loop_eigenvalues;  ///< eigenvalues of (A - B K, E)
-  double relative_residual = 0;  ///< ||residual||_F / (||Q||_F + ||A'XE||_F + ... ), see .cpp
+  /// ||F(X)||_F divided by the sum of the Frobenius norms of the terms of F (see
+  /// care_relative_residual / dare_relative_residual).
+  double relative_residual = 0;
   double rcond = 0;  ///< reciprocal condition estimate of U11 (basis of the stable subspace)
 };
 
@@ -79,7 +81,9 @@ RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A,
                      const Eigen::Ref<const Eigen::MatrixXd>& E = Eigen::MatrixXd(),
                      const RiccatiOptions& options = {});
 
-/// Residual matrices of the equations above (for tests and reports).
+/// Residual matrices F(X) of the equations above (for tests and reports). Same preconditions on
+/// the data as care / dare (RiccatiError otherwise); X must be n x n. dare_residual throws
+/// kSingularClosedLoopR when R + B'XB is singular.
 Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
                               const Eigen::Ref<const Eigen::MatrixXd>& B,
                               const Eigen::Ref<const Eigen::MatrixXd>& Q,
@@ -88,6 +92,25 @@ Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
                               const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X);
 Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X);
+
+/// The relative residual that RiccatiSolution reports, for any X:
+///   CARE  ||F||_F / (||Q||_F + 2 ||A'XE||_F + ||(E'XB + S) K||_F)
+///   DARE  ||F||_F / (||Q||_F + ||A'XA||_F + ||E'XE||_F + ||(A'XB + S) K||_F)
+/// with K the gain that X defines. Throws like care_residual / dare_residual.
+double care_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                              const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S,
+                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+                              const Eigen::Ref<const Eigen::MatrixXd>& X);
+double dare_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
                               const Eigen::Ref<const Eigen::MatrixXd>& B,
                               const Eigen::Ref<const Eigen::MatrixXd>& Q,
                               const Eigen::Ref<const Eigen::MatrixXd>& R,
