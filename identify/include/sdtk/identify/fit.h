@@ -1,0 +1,107 @@
+#pragma once
+// Fitting the rotor model (motor_model.h) to one or several logs with Ceres: the
+// simulation (output) error criterion, started from an equation-error (ARX least squares)
+// estimate, trust region with bounds delta > 0, Kf > 0, automatic differentiation through
+// the exact lag propagation, and the covariance from ceres::Covariance scaled by the
+// residual variance sigma^2 = SSR / (N - p).
+//
+// Shared by all logs: delta (rad/s) and Kf (output per command unit). Per log: offset and
+// initial state x0 (command logs) or the step times and amplitude (step logs), and the
+// input delay (command logs, estimated unless fixed). With several logs the residuals of
+// each log are divided by its own robust noise scale, so logs in different units weigh
+// alike.
+#include <Eigen/Dense>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sdtk/identify/log.h"
+#include "sdtk/identify/motor_model.h"
+
+namespace sdtk::identify {
+
+enum class Loss { kSquared, kHuber, kCauchy };
+/// "squared", "huber", "cauchy"; inverse throws InputError.
+const char* to_string(Loss loss);
+Loss loss_from_string(const std::string& s);
+
+struct FitOptions {
+  Loss loss = Loss::kSquared;  ///< Huber / Cauchy for logs with spikes (scale 1.345 / 2.385 sigma)
+  std::optional<double> delay_s;  ///< fixed input delay (s); unset: grid + continuous estimate
+  double max_delay_s = 0.1;       ///< search range of the estimated delay, s
+  int max_iterations = 200;
+  /// A positive-scale parameter (delta, Kf, a step amplitude) whose standard error exceeds
+  /// this fraction of its value is reported as not identifiable.
+  double max_relative_std = 0.5;
+  /// Scaled-Jacobian singular values below this fraction of the largest make the
+  /// parameters in their directions not identifiable (rank-deficient).
+  double rank_tolerance = 1e-8;
+  int autocorrelation_lags = 20;
+};
+
+/// One estimated quantity. `std` is from ceres::Covariance times sigma^2 (white residuals);
+/// `std_colored` from the sandwich covariance over blocks of correlated residuals; the
+/// interval and the identifiability test use the larger. When `identifiable` is false,
+/// `reason` says why; a rank-deficient direction has no standard error (NaN).
+struct Estimate {
+  std::string name;
+  std::string unit;
+  double value = 0.0;
+  double std = 0.0;
+  double std_colored = 0.0;
+  double ci95_low = 0.0, ci95_high = 0.0;  ///< value -+ 1.96 max(std, std_colored)
+  bool estimated = true;      ///< false: held fixed (given by the user, or absent)
+  bool identifiable = true;
+  std::string reason;
+};
+
+struct ResidualStatistics {
+  int samples = 0;
+  double rms = 0.0;            ///< output units
+  double fit_percent = 0.0;    ///< NRMSE fit, 100 (1 - |y - yhat| / |y - mean y|)
+  Eigen::VectorXd autocorrelation;  ///< lags 1..L of the (unweighted) residual
+  double band95 = 0.0;         ///< 1.96 / sqrt(N): whiteness band
+  int outside_band = 0;        ///< lags with |rho| > band95
+};
+
+struct LogFit {
+  std::string name;
+  LogKind kind = LogKind::kStand;
+  std::vector<Estimate> parameters;  ///< offset, x0, delay  |  amplitude, offset, step_time_i
+  LogParameters values;              ///< the same as values, for simulate_output
+  ResidualStatistics residuals;
+  double weight_scale = 1.0;         ///< noise scale the residuals were divided by (output units)
+};
+
+struct FitResult {
+  Estimate delta;  ///< rad/s
+  Estimate Kf;     ///< output units per command unit (not estimated if no log determines it)
+  std::vector<LogFit> logs;
+  double start_delta = 0.0, start_Kf = 0.0;  ///< the equation-error start
+  int parameters = 0;          ///< number estimated
+  int samples = 0;
+  double sigma = 0.0;          ///< residual standard deviation of the weighted residuals
+  double rms = 0.0;            ///< over all logs, output units (meaningful for one unit)
+  double fit_percent = 0.0;    ///< over all logs
+  int iterations = 0;
+  double time_s = 0.0;         ///< wall time of the fit including the covariance
+  bool converged = false;
+  std::string termination;     ///< Ceres' message
+  Loss loss = Loss::kSquared;
+};
+
+/// Fits the logs. Throws InputError for an empty list or an invalid log (MotorLog::validate)
+/// and FitError (error.h) when the problem cannot be set up or solved (non-finite cost).
+FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options = {});
+
+/// The result as JSON: {"parameters": {"delta": E, "Kf": E}, "logs": [...], "fit": {...},
+/// "start": {...}}, each E = {value, std, ci95: [low, high], identifiable, unit, ...}
+/// (the keys are documented in docs/identify.md). NaN is written as null.
+nlohmann::json to_json(const FitResult& result);
+
+/// A readable multi-line summary of the result.
+std::string summary(const FitResult& result);
+
+}  // namespace sdtk::identify
