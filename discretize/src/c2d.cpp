@@ -357,17 +357,25 @@ StateSpace d2c(const StateSpace& sys, C2dMethod method, const C2dOptions& option
 Eigen::MatrixXcd transfer_at(const StateSpace& sys, std::complex<double> p) {
   const auto n = sys.states();
   const Eigen::MatrixXcd M = p * Eigen::MatrixXcd::Identity(n, n) - sys.A.cast<std::complex<double>>();
+  if (n == 0) return sys.D.cast<std::complex<double>>();
+  // Near a multiple pole (the QBall's four integrators) rcond is tiny while the solve is
+  // still accurate, so only an exactly singular M is refused.
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
-  if (n > 0 && !(lu.rcond() > 1e3 * std::numeric_limits<double>::epsilon()))
+  const Eigen::MatrixXcd H =
+      sys.C.cast<std::complex<double>>() * lu.solve(sys.B.cast<std::complex<double>>()) + sys.D.cast<std::complex<double>>();
+  if (!(lu.rcond() > 0.0) || !H.allFinite())
     throw DiscretizeError(fmt::format("transfer_at: {:.6g}{:+.6g}i is a pole of the system", p.real(), p.imag()));
-  const Eigen::MatrixXcd X = n > 0 ? Eigen::MatrixXcd(lu.solve(sys.B.cast<std::complex<double>>()))
-                                   : Eigen::MatrixXcd::Zero(0, sys.inputs());
-  return sys.C.cast<std::complex<double>>() * X + sys.D.cast<std::complex<double>>();
+  return H;
 }
 
 std::optional<Eigen::MatrixXd> dc_gain(const StateSpace& sys) {
+  const auto n = sys.states();
+  const double at = sys.is_discrete() ? 1.0 : 0.0;
+  // A pole at s = 0 / z = 1 computed with rounding leaves M merely near singular.
+  const MatrixXd M = at * MatrixXd::Identity(n, n) - sys.A;
+  if (n > 0 && !(Eigen::PartialPivLU<MatrixXd>(M).rcond() > 1e-12)) return std::nullopt;
   try {
-    return transfer_at(sys, sys.is_discrete() ? 1.0 : 0.0).real();
+    return transfer_at(sys, at).real();
   } catch (const DiscretizeError&) {
     return std::nullopt;
   }

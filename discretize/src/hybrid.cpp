@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <array>
 #include <random>
 
 #include "sdtk/discretize/van_loan.h"
@@ -20,6 +21,7 @@ using Eigen::VectorXd;
 constexpr int kAxisStates = 5;  // [X, X', theta, theta', v_theta] are the first five states
 constexpr double kSettlingBand = 0.02;
 constexpr double kDivergence = 100.0;
+constexpr double kFlipped_rad = 1.5;  // past ~86 degrees of pitch the vehicle is lost
 const qball::IntegrationTolerance kTolerance{1e-10, 1e-8};
 
 void check(const StateSpace& k, const HybridSetup& s, const char* what) {
@@ -40,8 +42,8 @@ class MetricsTracker {
  public:
   explicit MetricsTracker(double X0) : X0_(X0) {}
   // Returns false once the response has diverged.
-  bool add(double t, double X) {
-    if (!std::isfinite(X) || std::abs(X) > kDivergence * std::abs(X0_)) {
+  bool add(double t, double X, double theta) {
+    if (!std::isfinite(X) || std::abs(X) > kDivergence * std::abs(X0_) || !(std::abs(theta) < kFlipped_rad)) {
       m_.diverged = true;
       return false;
     }
@@ -85,8 +87,8 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
   double u_previous = 0.0;
   MetricsTracker tracker(s.initial_X_m);
   HybridResult result;
-  std::vector<std::pair<double, double>> inside;  // (t, X) at the steps of one period
-  bool ok = tracker.add(0.0, x(0));
+  std::vector<std::array<double, 3>> inside;  // (t, X, theta) at the steps of one period
+  bool ok = tracker.add(0.0, x(0), x(2));
   for (long period = 0; ok && period < periods; ++period) {
     const double t0 = period * Ts;
     y = s.measurement * x.head<kAxisStates>();
@@ -104,15 +106,15 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
     inside.clear();
     const double X_start = x(0);
     x = qball::advance(s.parameters, x, u, Ts, disturbance, kTolerance, [&](double t, const qball::State& xt) {
-      inside.emplace_back(t, xt(0));
+      inside.push_back({t, xt(0), xt(2)});
       if (s.record) result.trajectory.push_back({t0 + t, xt(0), xt(2), u(0)});
     });
     const double X_end = x(0);
-    for (const auto& [t, X] : inside) {
-      ok = tracker.add(t0 + t, X) && ok;
+    for (const auto& [t, X, theta] : inside) {
+      ok = tracker.add(t0 + t, X, theta) && ok;
       tracker.add_chord_error(std::abs(X - (X_start + (X_end - X_start) * t / Ts)));
     }
-    ok = tracker.add(t0 + Ts, X_end) && ok;
+    ok = tracker.add(t0 + Ts, X_end, x(2)) && ok;
   }
   result.metrics = tracker.finish(periods * Ts);
   return result;
@@ -153,7 +155,7 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
     while (stepper.current_time() < t) stepper.do_step(rhs);
     stepper.calc_state(t, z);
     const double u = command(z);
-    ok = tracker.add(t, z(0));
+    ok = tracker.add(t, z(0), z(2));
     tracker.add_command(u);
     if (s.record) result.trajectory.push_back({t, z(0), z(2), u});
   }

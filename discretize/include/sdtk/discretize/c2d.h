@@ -79,11 +79,13 @@ StateSpace c2d(const StateSpace& sys, double Ts, C2dMethod method, const C2dOpti
 StateSpace d2c(const StateSpace& sys, C2dMethod method, const C2dOptions& options = {});
 
 /// C (p I - A)^-1 B + D at the complex point p (s for continuous, z for discrete systems).
-/// Throws DiscretizeError when p is an eigenvalue of A (to working precision).
+/// Throws DiscretizeError when p I - A is exactly singular (p an exact pole) or the result
+/// is not finite.
 Eigen::MatrixXcd transfer_at(const StateSpace& sys, std::complex<double> p);
 
 /// The DC gain: transfer_at(sys, 0) continuous, transfer_at(sys, 1) discrete; nullopt
-/// when A has an eigenvalue there (an integrator: infinite DC gain).
+/// when A has an eigenvalue there (an integrator: infinite DC gain), decided by a
+/// reciprocal condition of 0 I - A resp. I - A below 1e-12.
 std::optional<Eigen::MatrixXd> dc_gain(const StateSpace& sys);
 
 /// Eigenvalues of A.

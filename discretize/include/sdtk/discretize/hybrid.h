@@ -23,7 +23,7 @@ struct HybridSetup {
   /// ny x 5: y = measurement [X, X', theta, theta', v_theta] (+ noise); I5 for state feedback.
   Eigen::MatrixXd measurement = Eigen::MatrixXd::Identity(5, 5);
   double initial_X_m = 0.5;  ///< thesis initial state [0.5 0 0 0 0], hover otherwise
-  double duration_s = 10.0;
+  double duration_s = 15.0;
   bool computation_delay = false;  ///< u[k] applied at t_{k+1}
   bool disturbances = false;       ///< wind through W1 and measurement noise W2
   qball::H2Weights weights;        ///< W1, W2 and the wind filter
@@ -39,7 +39,7 @@ struct HybridMetrics {
   /// Largest |X(t) - chord through X(t_k), X(t_k+1)| inside a period, at the integrator's
   /// accepted steps: what the sampled model does not see, m.
   double intersample_error_m = 0;
-  bool diverged = false;  ///< |X| exceeded 100 |X(0)| (or became non-finite); run stopped
+  bool diverged = false;  ///< |X| > 100 |X(0)| or |theta| > 1.5 rad (flipped); run stopped there
 };
 
 struct TrajectoryPoint {

@@ -1,0 +1,131 @@
+#pragma once
+// The method comparison behind `sdtk compare`: one continuous plant and design, a set of
+// sample rates, and for each way of getting a discrete controller (emulation by ZOH,
+// Tustin, prewarped Tustin; direct design by dlqr, lqrd, discrete H2) the numbers that
+// decide which one to fly: poles and spectral radius of the sampled loop, the largest
+// stable period, the exact sampled-data cost, the hybrid H2 norm (sampled_data.h) and the
+// hybrid simulation of the nonlinear QBall-X4 (hybrid.h).
+#include <Eigen/Dense>
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sdtk/discretize/hybrid.h"
+#include "sdtk/discretize/sampled_data.h"
+#include "sdtk/model/qball_x4.h"
+
+namespace sdtk {
+
+enum class CompareMethod { kContinuous, kZoh, kTustin, kPrewarp, kDlqr, kLqrd, kDh2 };
+/// "continuous", "zoh", "tustin", "prewarp", "dlqr", "lqrd", "dh2".
+const char* to_string(CompareMethod method);
+/// True for zoh, tustin and prewarp (a continuous controller discretized at each Ts).
+bool is_emulation(CompareMethod method);
+
+/// One continuous design with what its comparison needs.
+struct CompareDesign {
+  std::string name;         ///< "lqr" or "h2" (the `design` key of the JSON)
+  GeneralizedPlant plant;   ///< continuous; the controller measures y = C2 x (+ D21 w)
+  StateSpace controller;    ///< continuous: xk' = Ak xk + Bk y, u = Ck xk + Dk y
+  QuadraticCost cost;       ///< weights of the cost numbers (and of dlqr / lqrd)
+  Eigen::VectorXd x0;       ///< initial plant state of the cost
+  /// Methods in report order. State feedback designs (static gain): continuous, zoh, dlqr,
+  /// lqrd (Tustin of a static gain is the gain itself). Output feedback: continuous, zoh,
+  /// tustin, prewarp, dh2.
+  std::vector<CompareMethod> methods;
+  bool report_h2 = false;   ///< compute h2 norms (the plant's B1, D21 are its noise model)
+  /// When set, the nonlinear QBall-X4 X loop is simulated with this ny x 5 measurement of
+  /// [X, X', theta, theta', v_theta]; the plant's first five states must be those.
+  std::optional<Eigen::MatrixXd> qball_measurement;
+};
+
+/// Chapter 4 LQR of the X subsystem (3.32): Q = C'C = I5, R = rho, x0 = [0.5 0 0 0 0].
+CompareDesign qball_lqr_design(const qball::Parameters& p, double rho = 1.0);
+/// Chapter 5 H2 controller on h2_seed_plant (5.81)-(5.83); cost z'z (Q = C1'C1,
+/// R = D12'D12, N = C1'D12), x0 = [0.5 0 0 0 0 0] (wind state 0); X and theta measured.
+CompareDesign qball_h2_design(const qball::Parameters& p);
+
+/// Gain crossover of the loop broken at the plant input, L(s) = -K(s) P22(s): the largest
+/// frequency (rad/s) where the largest singular value of L(jw) falls through 1, searched on
+/// 0.1 .. 1e5 rad/s (600 log-spaced points) and refined by bisection. nullopt when |L| never crosses 1.
+std::optional<double> crossover_frequency(const GeneralizedPlant& plant, const StateSpace& controller);
+
+/// 10 Hz to 1 kHz log-spaced (4 per decade), plus lab_rate_hz and 100 Hz (OptiTrack),
+/// sorted descending, duplicates removed.
+std::vector<double> default_rates_hz(double lab_rate_hz);
+
+struct CompareOptions {
+  std::vector<double> rates_hz;      ///< sample rates, Hz (> 0)
+  double lab_rate_hz = 500.0;        ///< the rate the report recommends for (in rates_hz)
+  bool computation_delay = false;    ///< one sample of delay in every sampled loop
+  std::uint64_t seed = 1;            ///< of the disturbed simulation
+  qball::Parameters parameters;      ///< of the nonlinear simulation
+  double simulation_s = 15.0;        ///< simulated time, s
+  bool simulate = true;
+  StabilityLimitSearch stability_search;
+};
+
+struct RateResult {
+  double Ts_s = 0;                     ///< 0 for the continuous design
+  bool stable = false;
+  std::optional<double> spectral_radius;  ///< nullopt for continuous or no discretization
+  Eigen::VectorXcd poles;              ///< z-plane (s-plane for continuous)
+  std::optional<double> cost, cost_ratio, h2_norm;
+  std::optional<HybridMetrics> simulation, simulation_disturbed;
+  std::vector<TrajectoryPoint> response;  ///< undisturbed, at the lab rate (and continuous)
+  std::string note;                    ///< why a value is missing (discretization failed, ...)
+};
+
+struct MethodResult {
+  std::string design;
+  CompareMethod method = CompareMethod::kContinuous;
+  std::optional<double> Ts_max_s;  ///< emulation only; nullopt also when unbounded
+  bool Ts_max_unbounded = false;   ///< no instability up to the search's Ts_max_s
+  std::vector<RateResult> rates;   ///< in CompareOptions::rates_hz order (one entry, Ts 0, for continuous)
+};
+
+struct DesignSummary {
+  std::string design;
+  double continuous_cost = 0;            ///< J of the continuous loop from x0 (x0'P x0 for LQR)
+  std::optional<double> continuous_h2;   ///< H2 norm of the continuous loop
+  std::optional<double> prewarp_rad_s;   ///< the crossover used for prewarp
+};
+
+/// For one design at the lab rate: the method to fly and the numbers behind the choice.
+struct Recommendation {
+  std::string design;
+  std::optional<CompareMethod> method;  ///< nullopt: nothing is stable at the lab rate
+  std::string criterion;                ///< "cost_ratio" or "h2_norm"
+  std::string reason;                   ///< one sentence built from the numbers
+};
+
+struct Comparison {
+  CompareOptions options;
+  std::vector<DesignSummary> summaries;
+  std::vector<MethodResult> results;
+  std::vector<Recommendation> recommendations;
+};
+
+/// Called after each unit of work with (done, total, what).
+using CompareProgress = std::function<void(int, int, const std::string&)>;
+
+/// Runs the comparison. Throws InputError for empty or non-positive rates, a lab rate not
+/// among them, or a design whose parts do not fit; NumericalError when a continuous design
+/// is not stabilizing. A discrete design that fails at one rate (no stabilizing DARE,
+/// Tustin singular) is reported as not stable there, with a note.
+Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptions& options,
+                   const CompareProgress& progress = {});
+
+/// The recommendation rule: among the sampled methods stable at the lab rate, the one with
+/// the smallest H2 norm (designs that report it) or cost ratio. Methods are taken in the
+/// design's order (simplest first: emulations, then direct designs); a later one replaces
+/// the best so far only when it is better by more than 0.1 %.
+std::vector<Recommendation> recommend(const Comparison& c);
+
+/// The JSON object of `sdtk compare --json` (keys documented in docs/compare.md).
+nlohmann::json to_json(const Comparison& c);
+
+}  // namespace sdtk

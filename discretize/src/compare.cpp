@@ -1,0 +1,448 @@
+#include "sdtk/discretize/compare.h"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <numbers>
+#include <thread>
+
+#include "sdtk/discretize/c2d.h"
+#include "sdtk/discretize/lqrd.h"
+#include "sdtk/model/io.h"
+#include "sdtk/synthesis/h2.h"
+#include "sdtk/synthesis/lqr.h"
+#include "sdtk/synthesis/lyapunov.h"
+
+namespace sdtk {
+namespace {
+
+using Eigen::MatrixXd;
+
+StateSpace static_gain(const MatrixXd& D, double Ts) {
+  return {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, D.cols()), MatrixXd::Zero(D.rows(), 0), D, Ts};
+}
+
+LqrWeights weights_of(const QuadraticCost& c) { return {c.Q, c.R, c.N}; }
+
+void require_state_feedback(const CompareDesign& d, CompareMethod m) {
+  const auto n = d.plant.states();
+  if (d.plant.C2.rows() != n || !d.plant.C2.isIdentity())
+    throw InputError(fmt::format("compare: {} is a state feedback design; design '{}' does not measure the full state "
+                                 "(C2 != I)",
+                                 to_string(m), d.name));
+}
+
+// The discrete controller of method m at period Ts.
+StateSpace discrete_controller(const CompareDesign& d, CompareMethod m, double Ts, std::optional<double> prewarp) {
+  switch (m) {
+    case CompareMethod::kZoh: return discretize_controller(d.controller, Ts, C2dMethod::kZoh);
+    case CompareMethod::kTustin: return discretize_controller(d.controller, Ts, C2dMethod::kTustin);
+    case CompareMethod::kPrewarp:
+      if (!prewarp) throw DiscretizeError("prewarp: the loop has no gain crossover to prewarp at");
+      if (*prewarp * Ts >= std::numbers::pi)
+        throw DiscretizeError(fmt::format("prewarp: w Ts = {:.3g} >= pi, the crossover {:.4g} rad/s is above Nyquist",
+                                          *prewarp * Ts, *prewarp));
+      return discretize_controller(d.controller, Ts, C2dMethod::kPrewarp, {*prewarp});
+    case CompareMethod::kDlqr:
+      require_state_feedback(d, m);
+      return static_gain(-dlqr_zoh(d.plant.A, d.plant.B2, weights_of(d.cost), Ts).K, Ts);
+    case CompareMethod::kLqrd:
+      require_state_feedback(d, m);
+      return static_gain(-lqrd(d.plant.A, d.plant.B2, weights_of(d.cost), Ts).riccati.K, Ts);
+    case CompareMethod::kDh2: return h2_synthesis(sampled_h2_plant(d.plant, Ts)).controller;
+    case CompareMethod::kContinuous: break;
+  }
+  throw InputError("compare: the continuous design has no discrete controller");
+}
+
+HybridSetup simulation_setup(const CompareDesign& d, const CompareOptions& o) {
+  HybridSetup s;
+  s.parameters = o.parameters;
+  s.measurement = *d.qball_measurement;
+  s.initial_X_m = d.x0(0);
+  s.duration_s = o.simulation_s;
+  s.computation_delay = o.computation_delay;
+  s.seed = o.seed;
+  return s;
+}
+
+RateResult continuous_result(const CompareDesign& d, const DesignSummary& summary, const CompareOptions& o) {
+  RateResult r;
+  r.Ts_s = 0.0;
+  const StateSpace cl = closed_loop(d.plant, d.controller);
+  r.poles = cl.A.eigenvalues();
+  r.stable = r.poles.real().maxCoeff() < 0.0;
+  r.cost = summary.continuous_cost;
+  r.cost_ratio = 1.0;
+  r.h2_norm = summary.continuous_h2;
+  if (o.simulate && d.qball_measurement) {
+    HybridSetup s = simulation_setup(d, o);
+    s.record = true;
+    HybridResult sim = simulate_continuous(d.controller, s);
+    r.simulation = sim.metrics;
+    r.response = std::move(sim.trajectory);
+    r.note = "disturbed simulation only for sampled loops";
+  }
+  return r;
+}
+
+RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, const DesignSummary& summary,
+                          const CompareOptions& o, bool record) {
+  RateResult r;
+  r.Ts_s = Ts;
+  StateSpace k;
+  try {
+    k = discrete_controller(d, m, Ts, summary.prewarp_rad_s);
+  } catch (const NumericalError& e) {
+    r.note = e.what();
+    return r;
+  }
+  const SampledLoop loop = sample_loop(d.plant, k, o.computation_delay);
+  r.poles = loop_poles(loop);
+  r.spectral_radius = spectral_radius(loop);
+  r.stable = *r.spectral_radius < 1.0;
+  if (r.stable) {
+    r.cost = sampled_data_cost(loop, d.cost, d.x0);
+    r.cost_ratio = *r.cost / summary.continuous_cost;
+    if (d.report_h2) r.h2_norm = sampled_data_h2_norm(d.plant, k, o.computation_delay);
+  }
+  if (o.simulate && d.qball_measurement) {
+    HybridSetup s = simulation_setup(d, o);
+    s.record = record;
+    HybridResult clean = simulate_hybrid(k, s);
+    r.simulation = clean.metrics;
+    r.response = std::move(clean.trajectory);
+    s.record = false;
+    s.disturbances = true;
+    r.simulation_disturbed = simulate_hybrid(k, s).metrics;
+  }
+  return r;
+}
+
+void validate(const std::vector<CompareDesign>& designs, const CompareOptions& o) {
+  if (o.rates_hz.empty()) throw InputError("compare: no sample rates given");
+  for (double f : o.rates_hz)
+    if (!(f > 0.0) || !std::isfinite(f)) throw InputError(fmt::format("compare: rate {} Hz must be positive", f));
+  if (std::find(o.rates_hz.begin(), o.rates_hz.end(), o.lab_rate_hz) == o.rates_hz.end())
+    throw InputError(fmt::format("compare: the lab rate {} Hz is not among the rates", o.lab_rate_hz));
+  for (const auto& d : designs) {
+    d.plant.validate(fmt::format("compare: design '{}' plant", d.name));
+    d.controller.validate(fmt::format("compare: design '{}' controller", d.name));
+    if (d.plant.is_discrete() || d.controller.is_discrete())
+      throw InputError(fmt::format("compare: design '{}' must be continuous (plant and controller Ts = 0)", d.name));
+    if (d.x0.size() != d.plant.states())
+      throw InputError(fmt::format("compare: design '{}' x0 has {} entries, the plant {} states", d.name, d.x0.size(),
+                                   d.plant.states()));
+    if (d.qball_measurement && (d.plant.states() < 5 || d.qball_measurement->cols() != 5))
+      throw InputError(fmt::format("compare: design '{}' cannot drive the QBall-X4 simulation", d.name));
+  }
+}
+
+// Runs tasks on the machine's cores; each task writes only its own result slot.
+void run_parallel(std::vector<std::function<void()>>& tasks) {
+  const unsigned workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(), tasks.size()));
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto work = [&] {
+    for (std::size_t i; (i = next++) < tasks.size();) {
+      try {
+        tasks[i]();
+      } catch (...) {
+        std::lock_guard lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+std::optional<double> value_or_null(const std::optional<double>& v) {
+  return v && std::isfinite(*v) ? v : std::nullopt;
+}
+
+nlohmann::json to_json(const std::optional<double>& v) {
+  return value_or_null(v) ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
+nlohmann::json to_json(const std::optional<HybridMetrics>& m) {
+  if (!m) return nullptr;
+  return {{"settling_time_s", to_json(m->settling_time_s)},
+          {"overshoot_percent", m->overshoot_percent},
+          {"peak_u", m->peak_u},
+          {"intersample_error_m", m->intersample_error_m},
+          {"diverged", m->diverged}};
+}
+
+}  // namespace
+
+const char* to_string(CompareMethod m) {
+  switch (m) {
+    case CompareMethod::kContinuous: return "continuous";
+    case CompareMethod::kZoh: return "zoh";
+    case CompareMethod::kTustin: return "tustin";
+    case CompareMethod::kPrewarp: return "prewarp";
+    case CompareMethod::kDlqr: return "dlqr";
+    case CompareMethod::kLqrd: return "lqrd";
+    case CompareMethod::kDh2: return "dh2";
+  }
+  return "?";
+}
+
+bool is_emulation(CompareMethod m) {
+  return m == CompareMethod::kZoh || m == CompareMethod::kTustin || m == CompareMethod::kPrewarp;
+}
+
+CompareDesign qball_lqr_design(const qball::Parameters& p, double rho) {
+  const StateSpace x = qball::x_position(p);
+  const LqrWeights w = output_weights(x.C, x.inputs(), rho);
+  const int n = x.states(), m = x.inputs();
+  CompareDesign d;
+  d.name = "lqr";
+  d.plant.A = x.A;
+  d.plant.B1 = MatrixXd::Zero(n, 0);
+  d.plant.B2 = x.B;
+  d.plant.C1 = MatrixXd::Zero(n + m, n);
+  d.plant.C1.topRows(n) = x.C;
+  d.plant.D12 = MatrixXd::Zero(n + m, m);
+  d.plant.D12.bottomRows(m) = std::sqrt(rho) * MatrixXd::Identity(m, m);
+  d.plant.D11 = MatrixXd::Zero(n + m, 0);
+  d.plant.C2 = MatrixXd::Identity(n, n);
+  d.plant.D21 = MatrixXd::Zero(n, 0);
+  d.plant.D22 = MatrixXd::Zero(n, m);
+  d.controller = static_gain(-lqr(x.A, x.B, w).K, 0.0);
+  d.cost = {w.Q, w.R, MatrixXd::Zero(n, m)};
+  d.x0 = Eigen::VectorXd::Zero(n);
+  d.x0(0) = 0.5;
+  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kDlqr, CompareMethod::kLqrd};
+  d.qball_measurement = MatrixXd::Identity(5, 5);
+  return d;
+}
+
+CompareDesign qball_h2_design(const qball::Parameters& p) {
+  CompareDesign d;
+  d.name = "h2";
+  d.plant = qball::h2_seed_plant(p);
+  d.controller = h2_synthesis(d.plant).controller;
+  d.cost = {d.plant.C1.transpose() * d.plant.C1, d.plant.D12.transpose() * d.plant.D12,
+            d.plant.C1.transpose() * d.plant.D12};
+  d.x0 = Eigen::VectorXd::Zero(d.plant.states());
+  d.x0(0) = 0.5;
+  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kTustin, CompareMethod::kPrewarp,
+               CompareMethod::kDh2};
+  d.report_h2 = true;
+  d.qball_measurement = d.plant.C2.leftCols(5);
+  return d;
+}
+
+std::optional<double> crossover_frequency(const GeneralizedPlant& plant, const StateSpace& k) {
+  const StateSpace p22{plant.A, plant.B2, plant.C2, MatrixXd::Zero(plant.measurements(), plant.controls()), 0.0};
+  const auto gain = [&](double w) {
+    const std::complex<double> s(0.0, w);
+    const Eigen::MatrixXcd L = -transfer_at(k, s) * transfer_at(p22, s);
+    return Eigen::JacobiSVD<Eigen::MatrixXcd>(L).singularValues()(0);
+  };
+  const int points = 601;
+  const double lo = -1.0, hi = 5.0;
+  std::optional<double> crossing;
+  double prev_w = std::pow(10.0, lo), prev_g = gain(prev_w);
+  for (int i = 1; i < points; ++i) {
+    const double w = std::pow(10.0, lo + (hi - lo) * i / (points - 1)), g = gain(w);
+    if (prev_g >= 1.0 && g < 1.0) {
+      double a = std::log(prev_w), b = std::log(w);
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (a + b);
+        (gain(std::exp(mid)) >= 1.0 ? a : b) = mid;
+      }
+      crossing = std::exp(0.5 * (a + b));
+    }
+    prev_w = w;
+    prev_g = g;
+  }
+  return crossing;
+}
+
+std::vector<double> default_rates_hz(double lab_rate_hz) {
+  std::vector<double> rates;
+  for (int i = 0; i <= 8; ++i) rates.push_back(std::round(std::pow(10.0, 1.0 + i / 4.0) * 1e6) / 1e6);
+  rates.push_back(lab_rate_hz);
+  rates.push_back(100.0);
+  std::sort(rates.begin(), rates.end(), std::greater<>());
+  rates.erase(std::unique(rates.begin(), rates.end()), rates.end());
+  return rates;
+}
+
+Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptions& o,
+                   const CompareProgress& progress) {
+  validate(designs, o);
+  Comparison c;
+  c.options = o;
+  std::vector<std::function<void()>> tasks;
+  // Slots first (tasks hold references into them), then the work.
+  for (const auto& d : designs) {
+    DesignSummary s;
+    s.design = d.name;
+    s.continuous_cost = continuous_loop_cost(d.plant, d.controller, d.cost, d.x0);
+    if (!std::isfinite(s.continuous_cost))
+      throw NumericalError(fmt::format("compare: the continuous design '{}' does not stabilize its plant", d.name));
+    if (d.report_h2) s.continuous_h2 = h2_norm(closed_loop(d.plant, d.controller));
+    if (std::find(d.methods.begin(), d.methods.end(), CompareMethod::kPrewarp) != d.methods.end())
+      s.prewarp_rad_s = crossover_frequency(d.plant, d.controller);
+    c.summaries.push_back(s);
+    for (CompareMethod m : d.methods) {
+      MethodResult r;
+      r.design = d.name;
+      r.method = m;
+      r.rates.resize(m == CompareMethod::kContinuous ? 1 : o.rates_hz.size());
+      c.results.push_back(std::move(r));
+    }
+  }
+  std::size_t slot = 0;
+  std::mutex progress_mutex;
+  std::atomic<int> done{0};
+  int total = 0;
+  const auto report = [&](const std::string& what) {
+    const int now = ++done;
+    if (progress) {
+      std::lock_guard lock(progress_mutex);
+      progress(now, total, what);
+    }
+  };
+  for (std::size_t di = 0; di < designs.size(); ++di) {
+    const CompareDesign& d = designs[di];
+    const DesignSummary& s = c.summaries[di];
+    for (CompareMethod m : d.methods) {
+      MethodResult& r = c.results[slot++];
+      const std::string label = fmt::format("{} {}", d.name, to_string(m));
+      if (m == CompareMethod::kContinuous) {
+        tasks.push_back([&, label] {
+          r.rates[0] = continuous_result(d, s, o);
+          report(label);
+        });
+        continue;
+      }
+      for (std::size_t i = 0; i < o.rates_hz.size(); ++i) {
+        const double f = o.rates_hz[i];
+        tasks.push_back([&, m, f, i, label] {
+          r.rates[i] = sampled_result(d, m, 1.0 / f, s, o, f == o.lab_rate_hz);
+          report(fmt::format("{} at {:g} Hz", label, f));
+        });
+      }
+      if (is_emulation(m)) {
+        tasks.push_back([&, m, label] {
+          r.Ts_max_s = largest_stable_period(
+              [&](double Ts) { return sample_loop(d.plant, discrete_controller(d, m, Ts, s.prewarp_rad_s),
+                                                  o.computation_delay); },
+              o.stability_search);
+          r.Ts_max_unbounded = !r.Ts_max_s;
+          report(label + " Ts_max");
+        });
+      }
+    }
+  }
+  total = static_cast<int>(tasks.size());
+  // The long simulations first, so that the cores stay busy to the end.
+  std::reverse(tasks.begin(), tasks.end());
+  run_parallel(tasks);
+  c.recommendations = recommend(c);
+  return c;
+}
+
+std::vector<Recommendation> recommend(const Comparison& c) {
+  const auto lab = std::find(c.options.rates_hz.begin(), c.options.rates_hz.end(), c.options.lab_rate_hz);
+  const std::size_t li = static_cast<std::size_t>(lab - c.options.rates_hz.begin());
+  std::vector<Recommendation> out;
+  for (const auto& s : c.summaries) {
+    Recommendation rec;
+    rec.design = s.design;
+    rec.criterion = s.continuous_h2 ? "h2_norm" : "cost_ratio";
+    const auto criterion = [&](const RateResult& r) {
+      return value_or_null(s.continuous_h2 ? r.h2_norm : r.cost_ratio);
+    };
+    const MethodResult* best = nullptr;
+    std::vector<std::string> others;
+    for (const auto& r : c.results) {
+      if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
+      const RateResult& at = r.rates[li];
+      if (!at.stable || !criterion(at)) {
+        others.push_back(fmt::format("{} unstable", to_string(r.method)));
+        continue;
+      }
+      others.push_back(fmt::format("{} {:.6g}", to_string(r.method), *criterion(at)));
+      // Methods come in order of simplicity; a later one must be better by more than 0.1 %.
+      if (!best || *criterion(at) < *criterion(best->rates[li]) * (1.0 - 1e-3)) best = &r;
+    }
+    if (!best) {
+      rec.reason = fmt::format("no sampled {} controller is stable at {:g} Hz", s.design, c.options.lab_rate_hz);
+    } else {
+      const RateResult& at = best->rates[li];
+      rec.method = best->method;
+      rec.reason = fmt::format("at {:g} Hz {} has the smallest {} ({:.6g}; {}; continuous {:.6g}), spectral radius "
+                               "{:.6g}",
+                               c.options.lab_rate_hz, to_string(best->method), rec.criterion, *criterion(at),
+                               fmt::join(others, ", "), s.continuous_h2 ? *s.continuous_h2 : 1.0,
+                               at.spectral_radius.value_or(0.0));
+      if (at.simulation && at.simulation->settling_time_s)
+        rec.reason += fmt::format(", settles in {:.3g} s on the nonlinear plant", *at.simulation->settling_time_s);
+      if (best->Ts_max_s)
+        rec.reason += fmt::format(", stable up to Ts = {:.4g} s ({:.3g} times the lab period)", *best->Ts_max_s,
+                                  *best->Ts_max_s * c.options.lab_rate_hz);
+    }
+    out.push_back(rec);
+  }
+  return out;
+}
+
+nlohmann::json to_json(const Comparison& c) {
+  nlohmann::json j;
+  j["lab_rate_hz"] = c.options.lab_rate_hz;
+  j["rates_hz"] = c.options.rates_hz;
+  j["computation_delay"] = c.options.computation_delay;
+  j["seed"] = c.options.seed;
+  j["simulation_s"] = c.options.simulate ? nlohmann::json(c.options.simulation_s) : nlohmann::json(nullptr);
+  j["summaries"] = nlohmann::json::array();
+  for (const auto& s : c.summaries)
+    j["summaries"].push_back({{"design", s.design},
+                              {"continuous_cost", s.continuous_cost},
+                              {"continuous_h2_norm", to_json(s.continuous_h2)},
+                              {"prewarp_rad_s", to_json(s.prewarp_rad_s)}});
+  j["designs"] = nlohmann::json::array();
+  for (const auto& r : c.results) {
+    nlohmann::json rates = nlohmann::json::array();
+    for (const auto& x : r.rates) {
+      rates.push_back({{"Ts", x.Ts_s},
+                       {"rate_hz", x.Ts_s > 0 ? nlohmann::json(1.0 / x.Ts_s) : nlohmann::json(nullptr)},
+                       {"stable", x.stable},
+                       {"spectral_radius", to_json(x.spectral_radius)},
+                       {"poles", eigenvalues_to_json(x.poles)},
+                       {"cost", to_json(x.cost)},
+                       {"cost_ratio", to_json(x.cost_ratio)},
+                       {"h2_norm", to_json(x.h2_norm)},
+                       {"simulation", to_json(x.simulation)},
+                       {"simulation_disturbed", to_json(x.simulation_disturbed)},
+                       {"note", x.note}});
+    }
+    j["designs"].push_back({{"design", r.design},
+                            {"method", to_string(r.method)},
+                            {"Ts_max", to_json(r.Ts_max_s)},
+                            {"Ts_max_unbounded", r.Ts_max_unbounded},
+                            {"rates", rates}});
+  }
+  j["recommendations"] = nlohmann::json::array();
+  for (const auto& rec : c.recommendations)
+    j["recommendations"].push_back({{"design", rec.design},
+                                    {"method", rec.method ? nlohmann::json(to_string(*rec.method)) : nlohmann::json(nullptr)},
+                                    {"criterion", rec.criterion},
+                                    {"reason", rec.reason}});
+  return j;
+}
+
+}  // namespace sdtk
