@@ -26,9 +26,13 @@ using Eigen::VectorXcd;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 // A pencil or closed-loop eigenvalue this close to the stability boundary (relative, see
-// boundary_distance) counts as on it: a double eigenvalue on the boundary splits by about
-// sqrt(eps) in floating point, so a tighter test would not see it.
-constexpr double kBoundaryTolerance = 1e-7;
+// boundary_distance) counts as on it. The test is deliberately tight: genuine problems have
+// stable eigenvalues at 1e-13 relative distance (CAREX 2.8) or pencil eigenvalues split by
+// 1e-7 (CAREX 2.4), while a boundary eigenvalue that the data put there exactly (an undamped
+// unobservable mode) is computed within a few ulps. A defective boundary eigenvalue that
+// rounding splits by ~sqrt(eps) is not caught here; the closed-loop eigenvalues then show
+// a damping of that order.
+constexpr double kBoundaryTolerance = 100 * kEps;
 // [A - lambda E, B] (or [A - lambda E; Q]) with a smallest singular value below this, relative to
 // the data's norm, has lost rank: the mode is uncontrollable (unobservable).
 constexpr double kRankTolerance = 1e-9;
@@ -263,9 +267,18 @@ lapack_logical select_stable_discrete(const double* alphar, const double* alphai
   return std::hypot(*alphar, *alphai) < *beta;
 }
 
-RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
+/// One Schur solve with or without balancing, then Newton refinement.
+RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps) {
   const Index n = p.n, m = p.m, n2 = 2 * n, N = n2 + m;
   const bool continuous = p.kind == Kind::kContinuous;
+
+  // Problem scaling (as SB02OD): Q, R, S divided by sigma = ||Q||_1 + ||R||_1 + ||S||_1 leave K
+  // unchanged and divide X by sigma, so the weights no longer dwarf A, B, E in the pencil
+  // (DAREX 2.4, CAREX 2.6 have weights of 1e6 and lose digits without it).
+  const double q_norm = p.Q.cwiseAbs().colwise().sum().maxCoeff();
+  const double r_norm = p.R.cwiseAbs().colwise().sum().maxCoeff();
+  const double s_norm = p.S.cwiseAbs().colwise().sum().maxCoeff();
+  const double sigma = q_norm + r_norm + s_norm > 0.0 ? q_norm + r_norm + s_norm : 1.0;
 
   // Extended pencil L - lambda M on [x; y; u] with y = X E x and u = -K x:
   //   continuous  L = [A 0 B; Q A' S; S' B' R],    M = [E 0 0; 0 -E' 0; 0 0 0]
@@ -276,21 +289,21 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   auto M = LM.rightCols(n2);
   L.topLeftCorner(n, n) = p.A;
   M.topLeftCorner(n, n) = p.E;
-  L.bottomLeftCorner(m, n) = p.S.transpose();
+  L.bottomLeftCorner(m, n) = p.S.transpose() / sigma;
   W.topRows(n) = p.B;
-  W.bottomRows(m) = p.R;
+  W.bottomRows(m) = p.R / sigma;
   if (continuous) {
-    L.block(n, 0, n, n) = p.Q;
+    L.block(n, 0, n, n) = p.Q / sigma;
     L.block(n, n, n, n) = p.A.transpose();
     L.block(n2, n, m, n) = p.B.transpose();
     M.block(n, n, n, n) = -p.E.transpose();
-    W.middleRows(n, n) = p.S;
+    W.middleRows(n, n) = p.S / sigma;
   } else {
-    L.block(n, 0, n, n) = -p.Q;
+    L.block(n, 0, n, n) = -p.Q / sigma;
     L.block(n, n, n, n) = p.E.transpose();
     M.block(n, n, n, n) = p.A.transpose();
     M.block(n2, n, m, n) = -p.B.transpose();
-    W.middleRows(n, n) = -p.S;
+    W.middleRows(n, n) = -p.S / sigma;
   }
 
   // Compress: with W = Qw [Rw; 0], the last 2n rows of Qw' [L M] form a 2n pencil with the same
@@ -308,7 +321,7 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   MatrixXd Lr = LM.block(m, 0, n2, n2);
   MatrixXd Mr = LM.block(m, n2, n2, n2);
 
-  const char job = options.balance ? 'B' : 'N';
+  const char job = balance ? 'B' : 'N';
   lapack_int ilo = 1, ihi = static_cast<lapack_int>(n2);
   Eigen::VectorXd lscale(n2), rscale(n2);
   if (LAPACKE_dggbal(LAPACK_COL_MAJOR, job, n2, Lr.data(), n2, Mr.data(), n2, &ilo, &ihi, lscale.data(),
@@ -344,7 +357,7 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
     diagnose(p, false, fmt::format("the pencil has {} stable eigenvalues, expected n = {}", sdim, n));
 
   MatrixXd U = Z.leftCols(n);
-  if (options.balance)
+  if (balance)
     LAPACKE_dggbak(LAPACK_COL_MAJOR, job, 'R', n2, ilo, ihi, lscale.data(), rscale.data(), n, U.data(), n2);
   // Orthonormal basis of the stable deflating subspace (balancing scaled Z's rows).
   U = Eigen::HouseholderQR<MatrixXd>(U).householderQ() * MatrixXd::Identity(n2, n);
@@ -359,11 +372,11 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   // X E U1 = U2, i.e. (E U1)' X = U2' for symmetric X.
   MatrixXd X = p.descriptor ? MatrixXd((p.E * U1).transpose().partialPivLu().solve(U2.transpose()))
                             : MatrixXd(luU1.transpose().solve(U2.transpose()));
-  X = symmetric_part(X);
+  X = symmetric_part(X) * sigma;
 
   auto e = evaluate(p, X);
   if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
-  for (int step = 0; step < options.refinement_steps; ++step) {
+  for (int step = 0; step < refinement_steps && e->residual.relative() > kEps; ++step) {
     auto refined = newton_step(p, X, *e);
     if (!refined) break;
     MatrixXd X1 = symmetric_part(*refined);
@@ -388,6 +401,28 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   s.relative_residual = e->residual.relative();
   s.rcond = rcond;
   return s;
+}
+
+// Above this relative residual the balanced solution is cross-checked with the unbalanced one.
+constexpr double kRetryResidual = 1e-12;
+
+RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
+  if (!options.balance) return solve_once(p, false, options.refinement_steps);
+  std::optional<RiccatiSolution> balanced;
+  try {
+    balanced = solve_once(p, true, options.refinement_steps);
+    if (balanced->relative_residual <= kRetryResidual) return *balanced;
+  } catch (const RiccatiError& e) {
+    // Only the numerical stage depends on balancing; failed preconditions are final.
+    if (e.failure() != RiccatiFailure::kNoStabilizingSolution) throw;
+  }
+  try {
+    RiccatiSolution plain = solve_once(p, false, options.refinement_steps);
+    if (!balanced || plain.relative_residual < balanced->relative_residual) return plain;
+  } catch (const RiccatiError&) {
+    if (!balanced) throw;
+  }
+  return *balanced;
 }
 
 }  // namespace

@@ -59,8 +59,15 @@ struct RiccatiSolution {
 };
 
 struct RiccatiOptions {
-  bool balance = true;         ///< scale the pencil before QZ
-  int refinement_steps = 1;    ///< Newton steps after the Schur solution (0 = none)
+  /// Balance the compressed pencil (LAPACK dggbal) before QZ. When the balanced solve finds no
+  /// stabilizing solution or leaves a relative residual above 1e-12, the unbalanced pencil is
+  /// solved too and the better result kept (balancing helps CAREX 2.1 and DAREX 2.3 but hurts
+  /// DAREX 2.4). With balance = false only the unbalanced pencil is used.
+  bool balance = true;
+  /// At most this many Newton (Kleinman / Hewer) steps after the Schur solution (0 = none);
+  /// a step is kept only if it lowers the relative residual, and refinement stops at the
+  /// first step that does not or once the residual is below machine epsilon.
+  int refinement_steps = 3;
 };
 
 /// Stabilizing solution of the CARE. Empty S means 0, empty E means I. Throws RiccatiError.
