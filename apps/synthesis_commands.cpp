@@ -32,7 +32,7 @@ std::string matrix_text(const Eigen::Ref<const MatrixXd>& m) {
   std::string out;
   for (Eigen::Index i = 0; i < m.rows(); ++i) {
     out += " ";
-    for (Eigen::Index j = 0; j < m.cols(); ++j) out += fmt::format(" {:>13.6g}", m(i, j));
+    for (Eigen::Index j = 0; j < m.cols(); ++j) out += fmt::format(" {:>13.6g}", m(i, j) + 0.0);  // no "-0"
     out += "\n";
   }
   return out;

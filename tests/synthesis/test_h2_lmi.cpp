@@ -14,9 +14,11 @@ TEST_CASE("LMI gamma equals the Riccati gamma on the seed plant (1e-4 relative)"
   INFO("Riccati gamma " << ric.gamma << ", LMI gamma " << lmi.gamma << ", LMI bound " << lmi.bound
                         << ", CSDP status " << lmi.csdp_status);
   CHECK(std::abs(lmi.gamma - ric.gamma) / ric.gamma < 1e-4);
-  // The Riccati optimum bounds every stabilizing controller from below; sqrt(trace W_L) is the
-  // LMI's bound from above, up to CSDP's feasibility tolerance.
-  CHECK(lmi.gamma >= ric.gamma * (1 - 1e-9));
+  // The Riccati optimum bounds every stabilizing controller from below. The recovered
+  // realization is ill-conditioned (I - P_L Q_L is nearly singular at the optimum), so its
+  // Gramian gamma is only good to ~1e-7; sqrt(trace W_L) is the LMI's bound from above, up to
+  // CSDP's feasibility tolerance.
+  CHECK(lmi.gamma >= ric.gamma * (1 - 1e-6));
   CHECK(std::abs(lmi.bound - lmi.gamma) / lmi.gamma < 1e-3);
   CHECK(lmi.closed_loop_eigenvalues.real().maxCoeff() < 0.0);
   CHECK(lmi.controller.D.isZero(0.0));
