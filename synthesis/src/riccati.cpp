@@ -267,6 +267,10 @@ lapack_logical select_stable_discrete(const double* alphar, const double* alphai
   return std::hypot(*alphar, *alphai) < *beta;
 }
 
+// Newton refinement runs only above this relative residual: below it the Schur solution is
+// already at the level of SB02OD's and a step would cost as much as the solve for small n.
+constexpr double kRefineAbove = 1e-14;
+
 /// One Schur solve with or without balancing, then Newton refinement.
 RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps) {
   const Index n = p.n, m = p.m, n2 = 2 * n, N = n2 + m;
@@ -376,7 +380,7 @@ RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps)
 
   auto e = evaluate(p, X);
   if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
-  for (int step = 0; step < refinement_steps && e->residual.relative() > kEps; ++step) {
+  for (int step = 0; step < refinement_steps && e->residual.relative() > kRefineAbove; ++step) {
     auto refined = newton_step(p, X, *e);
     if (!refined) break;
     MatrixXd X1 = symmetric_part(*refined);
