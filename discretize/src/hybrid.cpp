@@ -7,6 +7,7 @@
 #include <cmath>
 #include <array>
 #include <random>
+#include <vector>
 
 #include "sdtk/discretize/van_loan.h"
 #include "sdtk/model/error.h"
@@ -128,21 +129,26 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
   const int nk = k.states();
   const qball::Parameters& p = s.parameters;
   auto [x_hover, u_hover] = qball::hover(p);
-  const auto command = [&](const VectorXd& z) {
-    const VectorXd y = s.measurement * z.head<kAxisStates>();
-    return (k.C * z.tail(nk) + k.D * y)(0);
+  using Vector = std::vector<double>;
+  const int size = qball::kStates + nk;
+  const auto command = [&](const Vector& z) {
+    const Eigen::Map<const VectorXd> v(z.data(), size);
+    const VectorXd y = s.measurement * v.head<kAxisStates>();
+    return (k.C * v.tail(nk) + k.D * y)(0);
   };
-  const auto rhs = [&](const VectorXd& z, VectorXd& dz, double) {
+  const auto rhs = [&](const Vector& z, Vector& dz, double) {
+    const Eigen::Map<const VectorXd> v(z.data(), size);
+    Eigen::Map<VectorXd> dv(dz.data(), size);
     qball::Input u = u_hover;
     u(0) = command(z);
-    dz.resize(z.size());
-    dz.head<qball::kStates>() = qball::nonlinear_rhs(p, z.head<qball::kStates>(), u);
-    dz.tail(nk) = k.A * z.tail(nk) + k.B * (s.measurement * z.head<kAxisStates>());
+    const qball::State x = v.head<qball::kStates>();
+    dv.head<qball::kStates>() = qball::nonlinear_rhs(p, x, u);
+    dv.tail(nk) = k.A * v.tail(nk) + k.B * (s.measurement * v.head<kAxisStates>());
   };
-  VectorXd z = VectorXd::Zero(qball::kStates + nk);
-  z.head<qball::kStates>() = x_hover;
-  z(0) = s.initial_X_m;
-  using Stepper = odeint::runge_kutta_dopri5<VectorXd, double, VectorXd, double, odeint::vector_space_algebra>;
+  Vector z(size, 0.0);
+  for (int i = 0; i < qball::kStates; ++i) z[i] = x_hover(i);
+  z[0] = s.initial_X_m;
+  using Stepper = odeint::runge_kutta_dopri5<Vector>;
   auto stepper = odeint::make_dense_output(kTolerance.absolute, kTolerance.relative, Stepper());
   const double dt = 1e-3;
   const auto steps = static_cast<long>(std::ceil(s.duration_s / dt - 1e-9));
@@ -152,12 +158,14 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
   stepper.initialize(z, 0.0, dt / 4);
   for (long i = 0; ok && i <= steps; ++i) {
     const double t = i * dt;
-    while (stepper.current_time() < t) stepper.do_step(rhs);
-    stepper.calc_state(t, z);
+    if (i > 0) {  // the dense output has nothing to interpolate before its first step
+      while (stepper.current_time() < t) stepper.do_step(rhs);
+      stepper.calc_state(t, z);
+    }
     const double u = command(z);
-    ok = tracker.add(t, z(0), z(2));
+    ok = tracker.add(t, z[0], z[2]);
     tracker.add_command(u);
-    if (s.record) result.trajectory.push_back({t, z(0), z(2), u});
+    if (s.record) result.trajectory.push_back({t, z[0], z[2], u});
   }
   result.metrics = tracker.finish(steps * dt);
   return result;

@@ -1,0 +1,204 @@
+// sdtk compare: which discrete controller to fly (discretize/compare.h).
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "command_registry.h"
+#include "compare_report.h"
+#include "sdtk/discretize/compare.h"
+#include "sdtk/model/io.h"
+#include "sdtk/synthesis/h2.h"
+#include "sdtk/synthesis/lqr.h"
+
+namespace sdtk::cli {
+namespace {
+
+struct CompareArgs {
+  std::string model, plant, controller, out;
+  std::vector<double> rates, x0;
+  double rate = 500.0, rho = 1.0, duration = 15.0;
+  bool delay = false, json = false, no_simulation = false;
+  std::uint64_t seed = 1;
+};
+
+// --controller FILE: a continuous controller that must fit the design's plant.
+StateSpace load_continuous_controller(const std::string& path, const GeneralizedPlant& plant) {
+  const ControllerFile file = load_controller(path);
+  const StateSpace& k = file.controller;
+  if (k.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (compare discretizes it)", path));
+  if (k.inputs() != plant.measurements() || k.outputs() != plant.controls())
+    throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; the plant has {} measurements and "
+                                 "{} controls",
+                                 path, k.inputs(), k.outputs(), plant.measurements(), plant.controls()));
+  return k;
+}
+
+std::vector<CompareDesign> designs_from(const CompareArgs& a) {
+  std::vector<CompareDesign> designs;
+  if (a.plant.empty()) {
+    const qball::Parameters p = model_or_default(a.model);
+    designs = {qball_lqr_design(p, a.rho), qball_h2_design(p)};
+  } else if (is_generalized_plant_file(a.plant)) {
+    CompareDesign d;
+    d.name = "h2";
+    d.plant = load_generalized_plant(a.plant);
+    if (d.plant.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (a continuous plant)", a.plant));
+    d.controller = h2_synthesis(d.plant).controller;
+    d.cost = {d.plant.C1.transpose() * d.plant.C1, d.plant.D12.transpose() * d.plant.D12,
+              d.plant.C1.transpose() * d.plant.D12};
+    d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kTustin, CompareMethod::kPrewarp,
+                 CompareMethod::kDh2};
+    d.report_h2 = true;
+    designs = {d};
+  } else {
+    const StateSpace s = load_state_space(a.plant);
+    if (s.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (a continuous plant)", a.plant));
+    const LqrWeights w = output_weights(s.C, s.inputs(), a.rho);
+    const int n = s.states(), m = s.inputs();
+    CompareDesign d;
+    d.name = "lqr";
+    d.plant = GeneralizedPlant{s.A, Eigen::MatrixXd::Zero(n, 0), s.B, Eigen::MatrixXd::Zero(0, n),
+                               Eigen::MatrixXd::Identity(n, n), Eigen::MatrixXd::Zero(0, 0),
+                               Eigen::MatrixXd::Zero(0, m), Eigen::MatrixXd::Zero(n, 0),
+                               Eigen::MatrixXd::Zero(n, m), 0.0};
+    d.controller = {Eigen::MatrixXd::Zero(0, 0), Eigen::MatrixXd::Zero(0, n), Eigen::MatrixXd::Zero(m, 0),
+                    -lqr(s.A, s.B, w).K, 0.0};
+    d.cost = {w.Q, w.R, Eigen::MatrixXd::Zero(n, m)};
+    d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kDlqr, CompareMethod::kLqrd};
+    designs = {d};
+  }
+  for (auto& d : designs) {
+    if (!a.plant.empty()) {
+      d.x0 = Eigen::VectorXd::Zero(d.plant.states());
+      d.x0(0) = 0.5;
+    }
+    if (!a.x0.empty()) {
+      if (static_cast<int>(a.x0.size()) > d.plant.states())
+        throw InputError(fmt::format("--x0 has {} entries, the {} plant {} states", a.x0.size(), d.name,
+                                     d.plant.states()));
+      d.x0.setZero();
+      for (std::size_t i = 0; i < a.x0.size(); ++i) d.x0(i) = a.x0[i];
+      if (d.qball_measurement && d.x0(0) == 0.0) throw InputError("--x0: the QBall-X4 simulation needs X(0) != 0");
+    }
+  }
+  if (!a.controller.empty()) {
+    // Without --plant: a dynamic controller replaces the H2 one, a static gain the LQR.
+    const ControllerFile probe = load_controller(a.controller);
+    const std::string target = !a.plant.empty() ? designs.front().name
+                               : probe.controller.states() > 0 ? "h2" : "lqr";
+    for (auto& d : designs)
+      if (d.name == target) d.controller = load_continuous_controller(a.controller, d.plant);
+  }
+  return designs;
+}
+
+std::string number(const std::optional<double>& v, const char* spec = "{:.4g}") {
+  return v && std::isfinite(*v) ? fmt::format(fmt::runtime(spec), *v) : "-";
+}
+
+void print_table(const Comparison& c) {
+  const auto& rates = c.options.rates_hz;
+  const std::size_t lab =
+      static_cast<std::size_t>(std::find(rates.begin(), rates.end(), c.options.lab_rate_hz) - rates.begin());
+  fmt::print("sdtk compare: {} designs, rates {} Hz, lab rate {:g} Hz{}\n", c.summaries.size(),
+             fmt::join(rates, ", "), c.options.lab_rate_hz,
+             c.options.computation_delay ? ", one-sample computation delay" : "");
+  for (const auto& s : c.summaries) {
+    fmt::print("\n{}: continuous cost {:.6g}{}{}\n", s.design, s.continuous_cost,
+               s.continuous_h2 ? fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2) : "",
+               s.prewarp_rad_s ? fmt::format(", prewarp at the gain crossover {:.4g} rad/s", *s.prewarp_rad_s) : "");
+    fmt::print("  at {:g} Hz:\n  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>9}\n",
+               c.options.lab_rate_hz, "method", "Ts_max[s]", "stable", "radius", "cost_ratio", "h2_norm", "settle[s]",
+               "overshoot%", "peak|u|", "ripple[m]");
+    for (const auto& r : c.results) {
+      if (r.design != s.design) continue;
+      const RateResult& x = r.method == CompareMethod::kContinuous ? r.rates[0] : r.rates[lab];
+      const auto sim = x.simulation;
+      fmt::print("  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>9}\n", to_string(r.method),
+                 r.Ts_max_unbounded ? "inf" : number(r.Ts_max_s), x.stable ? "yes" : "NO",
+                 number(x.spectral_radius, "{:.6f}"), number(x.cost_ratio, "{:.6f}"), number(x.h2_norm, "{:.5g}"),
+                 sim ? number(sim->settling_time_s, "{:.3f}") : "-",
+                 sim ? fmt::format("{:.2f}", sim->overshoot_percent) : "-",
+                 sim ? fmt::format("{:.4g}", sim->peak_u) : "-",
+                 sim ? fmt::format("{:.2e}", sim->intersample_error_m) : "-");
+    }
+    const bool h2 = s.continuous_h2.has_value();
+    fmt::print("  {} against rate:\n  {:<11}", h2 ? "h2_norm" : "cost_ratio", "method");
+    for (double f : rates) fmt::print(" {:>9}", fmt::format("{:g}Hz", f));
+    fmt::print("\n");
+    for (const auto& r : c.results) {
+      if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
+      fmt::print("  {:<11}", to_string(r.method));
+      for (const auto& x : r.rates) fmt::print(" {:>9}", x.stable ? number(h2 ? x.h2_norm : x.cost_ratio, "{:.5g}") : "unstable");
+      fmt::print("\n");
+    }
+  }
+  fmt::print("\n");
+  for (const auto& rec : c.recommendations)
+    fmt::print("fly ({}): {} - {}\n", rec.design, rec.method ? to_string(*rec.method) : "none", rec.reason);
+}
+
+// A one-line bar on stderr, redrawn in place.
+class ProgressBar {
+ public:
+  void operator()(int done, int total, const std::string& what) {
+    const int width = 30, filled = total > 0 ? width * done / total : width;
+    fmt::print(stderr, "\r[{}{}] {:3d}/{:d} {:<40.40}", std::string(filled, '#'), std::string(width - filled, '.'),
+               done, total, what);
+    if (done == total) fmt::print(stderr, "\n");
+    std::fflush(stderr);
+  }
+};
+
+void add_compare(CLI::App& app) {
+  auto args = std::make_shared<CompareArgs>();
+  auto* cmd = app.add_subcommand(
+      "compare", "Compare discrete controllers (emulation by ZOH/Tustin/prewarp, dlqr, lqrd, discrete H2) "
+                 "over sample rates: poles, Ts_max, exact sampled-data cost, H2 norm, nonlinear simulation");
+  cmd->add_option("--model", args->model, "QBall-X4 parameter file (default: Table 3.1)");
+  cmd->add_option("--plant", args->plant, "plant file (LQR design) or generalized plant file (H2 design)");
+  cmd->add_option("--controller", args->controller, "continuous controller file replacing the design's controller");
+  cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")->capture_default_str();
+  cmd->add_option("--rates", args->rates, "sample rates in Hz, replacing the default sweep (e.g. 1000,500,100)")
+      ->delimiter(',');
+  cmd->add_option("--rho", args->rho, "LQR input weight R = rho I")->capture_default_str();
+  cmd->add_option("--x0", args->x0, "initial plant state of the cost (default 0.5 on the first state)")
+      ->delimiter(',');
+  cmd->add_option("--duration", args->duration, "simulated time, s")->capture_default_str();
+  cmd->add_option("--seed", args->seed, "seed of the disturbance and noise")->capture_default_str();
+  cmd->add_flag("--delay", args->delay, "one sample of computation delay in every sampled loop");
+  cmd->add_flag("--no-simulation", args->no_simulation, "skip the nonlinear simulations");
+  cmd->add_flag("--json", args->json, "print one JSON object instead of the table");
+  cmd->add_option("--out", args->out, "write CSV, PNG figures and report.md into this directory");
+  cmd->callback([args] {
+    const CompareArgs& a = *args;
+    CompareOptions o;
+    o.lab_rate_hz = a.rate;
+    o.rates_hz = a.rates.empty() ? default_rates_hz(a.rate) : a.rates;
+    if (!a.rates.empty() && std::find(o.rates_hz.begin(), o.rates_hz.end(), a.rate) == o.rates_hz.end())
+      o.rates_hz.push_back(a.rate);
+    o.computation_delay = a.delay;
+    o.seed = a.seed;
+    o.parameters = model_or_default(a.model);
+    o.simulation_s = a.duration;
+    o.simulate = !a.no_simulation;
+    const std::vector<CompareDesign> designs = designs_from(a);
+    ProgressBar bar;
+    const Comparison c = compare(designs, o, bar);
+    if (!a.out.empty()) write_compare_report(c, a.out);
+    if (a.json) {
+      print_json(to_json(c));
+    } else {
+      print_table(c);
+      if (!a.out.empty()) fmt::print("report written to {}/report.md\n", a.out);
+    }
+  });
+}
+
+SDTK_REGISTER_COMMANDS(add_compare);
+
+}  // namespace
+}  // namespace sdtk::cli

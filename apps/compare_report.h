@@ -1,0 +1,15 @@
+#pragma once
+// The files of `sdtk compare --out DIR`: CSV data, gnuplot figures (PNG) and report.md.
+#include <string>
+
+#include "sdtk/discretize/compare.h"
+
+namespace sdtk::cli {
+
+/// Writes into `dir` (created if missing): rates.csv, ts_max.csv, poles.csv, responses.csv,
+/// the figures response_<design>.png, cost_ratio.png, spectral_radius.png, ts_max.png,
+/// poles_<design>.png, and report.md. Throws InputError when the directory cannot be
+/// written and std::runtime_error when gnuplot fails.
+void write_compare_report(const Comparison& c, const std::string& dir);
+
+}  // namespace sdtk::cli
