@@ -2,13 +2,9 @@
 # plant nodes, the step log, and the process helpers of the demo, the benchmark and tests.
 idlc_generate(TARGET sdtk_runtime_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/sdtk_messages.idl
               DEFAULT_EXTENSIBILITY final)
-set(runtime_deps sdtk::model CycloneDDS::ddsc Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
-    Threads::Threads)
-foreach(optional IN ITEMS synthesis discretize)
-  if(TARGET sdtk::${optional})
-    list(APPEND runtime_deps sdtk::${optional})
-  endif()
-endforeach()
+# synthesis and discretize design the demo's controller (demo.h).
+set(runtime_deps sdtk::model sdtk::synthesis sdtk::discretize CycloneDDS::ddsc Eigen3::Eigen fmt::fmt
+    nlohmann_json::nlohmann_json Threads::Threads)
 # The generated .c is compiled into the library (PRIVATE: its interface sources must not be
 # compiled again by every consumer); the generated header is public.
 sdtk_add_part(runtime DEPS ${runtime_deps} PRIVATE_DEPS sdtk_runtime_idl)

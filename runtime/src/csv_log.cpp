@@ -3,6 +3,9 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "sdtk/model/error.h"
 
@@ -68,6 +71,36 @@ void CsvLog::close() {
   const bool failed = write_failed_ || std::fclose(file_) != 0;
   file_ = nullptr;
   if (failed) throw InputError(fmt::format("{}: writing the log failed", path_));
+}
+
+int CsvTable::column(const std::string& name) const {
+  for (std::size_t i = 0; i < header.size(); ++i)
+    if (header[i] == name) return static_cast<int>(i);
+  throw InputError(fmt::format("log has no column '{}' (columns: {})", name, fmt::join(header, ", ")));
+}
+
+CsvTable read_csv_table(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot open the log", path));
+  CsvTable t;
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(fmt::format("{}: empty log", path));
+  std::stringstream hs(line);
+  for (std::string h; std::getline(hs, h, ',');) t.header.push_back(h);
+  for (int number = 2; std::getline(in, line); ++number) {
+    std::vector<double> row;
+    std::stringstream rs(line);
+    int col = 1;
+    for (std::string cell; std::getline(rs, cell, ','); ++col) {
+      char* end = nullptr;
+      const double v = cell.empty() ? std::nan("") : std::strtod(cell.c_str(), &end);
+      if (!cell.empty() && *end != '\0')
+        throw InputError(fmt::format("{}: line {}, column {}: '{}' is not a number", path, number, col, cell));
+      row.push_back(v);
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
 }
 
 }  // namespace sdtk::runtime

@@ -216,7 +216,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
         ++s.published;
       }
     }
-    x = qball::advance(o.parameters, x, u, t + Ts - integrated_s, disturbance);
+    if (t + Ts > integrated_s + 1e-9) x = qball::advance(o.parameters, x, u, t + Ts - integrated_s, disturbance);
     integrated_s = t + Ts;
   }
   if (log) log->close();

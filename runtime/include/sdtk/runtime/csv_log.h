@@ -49,4 +49,17 @@ class CsvLog {
   std::thread writer_;
 };
 
+/// A CSV log read back (the demo's report, tests): header names and rows of numbers.
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+  /// Index of the column `name`; throws InputError naming the file's columns otherwise.
+  int column(const std::string& name) const;
+};
+
+/// Reads a CSV file with a header row; empty cells and "nan" read as NaN. Throws InputError
+/// naming the file when it cannot be read, is empty, or a cell is not a number (with the
+/// line and column).
+CsvTable read_csv_table(const std::string& path);
+
 }  // namespace sdtk::runtime

@@ -1,0 +1,121 @@
+// sdtk bench runtime: per-step latency of the DDS loop and its baselines (runtime/bench.h).
+#include <fmt/format.h>
+#include <stdlib.h>
+
+#include <filesystem>
+#include <memory>
+
+#include "command_registry.h"
+#include "sdtk/model/error.h"
+#include "sdtk/runtime/bench.h"
+#include "sdtk/runtime/process.h"
+
+namespace sdtk::cli {
+namespace {
+
+using namespace sdtk::runtime;
+
+struct BenchArgs {
+  std::vector<double> rates;
+  double duration_s = 5;
+  int domain = 0;
+  int priority = 80;
+  int cpu = -1;
+  std::string out_dir;
+  bool json = false;
+};
+
+std::string row(const char* name, const nlohmann::json& d) {
+  return fmt::format("  {:<20} p50 {:>9}  p90 {:>9}  p99 {:>9}  p99.9 {:>9}  max {:>9}", name,
+                     format_duration_ns(d["p50_ns"]), format_duration_ns(d["p90_ns"]), format_duration_ns(d["p99_ns"]),
+                     format_duration_ns(d["p99_9_ns"]), format_duration_ns(d["max_ns"]));
+}
+
+void print_histogram(const char* name, const nlohmann::json& d) {
+  Distribution dist;
+  for (const auto& b : d["histogram"]) dist.histogram.push_back({b["from_ns"], b["to_ns"], b["count"]});
+  fmt::print("  {} histogram:\n{}", name, format_histogram(dist, "    "));
+}
+
+void run_bench_runtime(const BenchArgs& a) {
+  std::string dir = a.out_dir;
+  if (dir.empty()) {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "sdtk-bench-XXXXXX").string();
+    if (!mkdtemp(tmpl.data())) throw Error("cannot create a temporary directory");
+    dir = tmpl;
+  }
+  const std::vector<double> rates = a.rates.empty() ? std::vector<double>{100, 200, 500, 1000} : a.rates;
+  const auto machine = machine_description();
+  nlohmann::json runs = nlohmann::json::array();
+  if (!a.json)
+    fmt::print("machine: {} ({} CPUs), {} {}\n", machine["cpu"].get<std::string>(), machine["online_cpus"].get<long>(),
+               machine["kernel"].get<std::string>(), machine["kernel_version"].get<std::string>());
+  for (double rate : rates) {
+    BenchOptions o;
+    o.rate_hz = rate;
+    o.duration_s = a.duration_s;
+    o.domain = a.domain;
+    o.fifo_priority = a.priority;
+    o.cpu = a.cpu;
+    o.work_dir = dir;
+    o.sdtk = self_executable();
+    const auto j = to_json(run_runtime_benchmark(o));
+    runs.push_back(j);
+    if (a.json) continue;
+    fmt::print("\n{} Hz, {} s, payload {} B, controller {}\n", rate, a.duration_s, j["payload_bytes"].get<long>(),
+               j["controller"]["realtime"]["fifo"].get<bool>()
+                   ? fmt::format("SCHED_FIFO {}", j["controller"]["realtime"]["priority"].get<int>())
+                   : std::string("default scheduling"));
+    fmt::print("{}\n", row("controller update", j["compute_ns"]));
+    const auto& fl = j["flops"];
+    fmt::print("  {:<20} {} flop -> {} at the scalar rate {:.2f} Gflop/s; 6-state H2 update {} flop: {:.1f} ns "
+               "measured, {} bound\n",
+               "  baseline", fl["update"].get<long>(), format_duration_ns(fl["update_bound_ns"]),
+               fl["scalar_flops_per_s"].get<double>() / 1e9, fl["h2_update"].get<long>(), fl["h2_update_ns"].get<double>(),
+               format_duration_ns(fl["h2_update_bound_ns"]));
+    fmt::print("{}\n", row("sensor-to-command", j["latency_ns"]));
+    const auto& dp = j["ddsperf"];
+    if (dp["ran"].get<bool>())
+      fmt::print("  {:<20} ddsperf round trip p50 {} (printed half {}), p99 half {}, max half {}; ratio p50 {:.2f}\n",
+                 "  baseline", format_duration_ns(dp["rtt_p50_ns"]), format_duration_ns(dp["half_rtt_p50_ns"]),
+                 format_duration_ns(dp["half_rtt_p99_ns"]), format_duration_ns(dp["half_rtt_max_ns"]),
+                 j["ratios"]["latency_p50_over_rtt"].get<double>());
+    else
+      fmt::print("  {:<20} ddsperf: {}\n", "  baseline", dp["error"].get<std::string>());
+    fmt::print("{}\n", row("wake-up error", j["wake_error_ns"]));
+    const auto& ct = j["cyclictest"];
+    if (ct["ran"].get<bool>())
+      fmt::print("{}; ratio p99 {:.2f}\n", row("  cyclictest", ct["latency_ns"]),
+                 j["ratios"]["wake_p99_over_cyclictest"].get<double>());
+    else
+      fmt::print("  {:<20} cyclictest: {}\n", "  baseline", ct["error"].get<std::string>());
+    fmt::print("  steps {}, overruns {}, missed periods {}\n", j["controller"]["steps"].get<long>(),
+               j["controller"]["overruns"].get<long>(), j["controller"]["missed_periods"].get<long>());
+    print_histogram("sensor-to-command", j["latency_ns"]);
+    print_histogram("wake-up error", j["wake_error_ns"]);
+  }
+  if (a.json) print_json({{"machine", machine}, {"runs", runs}, {"out_dir", dir}});
+  else fmt::print("\nlogs and raw baseline output: {}\n", dir);
+}
+
+void register_bench(CLI::App& app) {
+  const auto bench = app.get_subcommands([](CLI::App* s) { return s->get_name() == "bench"; });
+  CLI::App* group = bench.empty() ? app.add_subcommand("bench", "Benchmarks") : bench.front();
+  group->require_subcommand(1);
+  auto a = std::make_shared<BenchArgs>();
+  auto* r = group->add_subcommand("runtime", "Per-step latency of the DDS loop with ddsperf, cyclictest and flop baselines");
+  r->add_option("--rate", a->rates, "loop rate(s), Hz (default 100 200 500 1000)");
+  r->add_option("--duration", a->duration_s, "seconds per rate and per baseline")->capture_default_str();
+  r->add_option("--domain", a->domain, "DDS domain id")->capture_default_str();
+  r->add_option("--priority", a->priority, "SCHED_FIFO priority of the controller and cyclictest (0: none)")
+      ->capture_default_str();
+  r->add_option("--cpu", a->cpu, "CPU of the controller and cyclictest (-1: the last)")->capture_default_str();
+  r->add_option("--out-dir", a->out_dir, "logs and raw baseline output (default: a new temporary directory)");
+  r->add_flag("--json", a->json, "print one JSON object");
+  r->callback([a] { run_bench_runtime(*a); });
+}
+
+SDTK_REGISTER_COMMANDS(register_bench);
+
+}  // namespace
+}  // namespace sdtk::cli

@@ -1,0 +1,73 @@
+#pragma once
+// sdtk bench runtime: the real-time loop of the demo controller against the plant (both as
+// processes over DDS, like the lab), with its baselines measured in the same run on the
+// same machine: ddsperf ping/pong (same payload size and rate), cyclictest (same interval,
+// SCHED_FIFO priority and CPU) and the update's flop count against the scalar flop rate.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "sdtk/runtime/stats.h"
+
+namespace sdtk::runtime {
+
+/// ddsperf's latency lines (one per second). ddsperf prints half the round trip; these are
+/// the printed values: the round trip is twice them.
+struct DdsperfBaseline {
+  bool ran = false;
+  std::string error;         ///< why it did not run
+  long count = 0;            ///< round trips
+  double half_rtt_p50_ns = 0;  ///< count-weighted mean of the per-second medians
+  double half_rtt_p90_ns = 0;  ///< ... of the per-second 90 % points
+  double half_rtt_p99_ns = 0;  ///< the largest per-second 99 % point
+  double half_rtt_max_ns = 0;
+};
+
+/// cyclictest's histogram (1 us bins) as a distribution of wake-up latency.
+struct CyclictestBaseline {
+  bool ran = false;
+  std::string error;
+  Distribution latency_ns;
+};
+
+struct RuntimeBenchmark {
+  double rate_hz = 0;
+  double duration_s = 0;
+  std::size_t payload_bytes = 0;  ///< sizeof(Measurement)
+  nlohmann::json controller;  ///< the controller node's summary (ControllerSummary::to_json)
+  nlohmann::json plant;       ///< the plant node's summary (PlantSummary::to_json)
+  DdsperfBaseline ddsperf;
+  CyclictestBaseline cyclictest;
+  long update_flops = 0;       ///< of the demo controller's update
+  long h2_update_flops = 0;    ///< of the 6-state H2 X-position controller alone
+  double h2_update_ns = 0;     ///< its measured update time (median of repeated batches)
+  double scalar_flops_per_s = 0;
+};
+
+struct BenchOptions {
+  double rate_hz = 500;
+  double duration_s = 5;
+  int domain = 0;
+  int fifo_priority = 80;  ///< the controller's and cyclictest's
+  int cpu = -1;            ///< the controller's and cyclictest's (-1: last CPU)
+  std::string work_dir;    ///< logs and summaries
+  std::string sdtk;        ///< the sdtk executable that runs the nodes
+};
+
+/// Runs the loop and its baselines once. Throws Error when a node fails; a missing ddsperf
+/// or cyclictest only leaves that baseline empty with its error.
+RuntimeBenchmark run_runtime_benchmark(const BenchOptions& options);
+
+/// Keys: rate_hz, duration_s, payload_bytes, compute_ns, latency_ns, wake_error_ns (stats.h
+/// to_json), ddsperf {ran, error, count, half_rtt_p50_ns, ..., rtt_p50_ns}, cyclictest
+/// {ran, error, latency_ns}, flops {update, h2_update, h2_update_ns, scalar_flops_per_s,
+/// update_bound_ns, h2_update_bound_ns}, ratios {latency_p50_over_rtt, wake_p99_over_cyclictest},
+/// controller, plant (the node summaries).
+nlohmann::json to_json(const RuntimeBenchmark& b);
+
+/// Scalar (not vectorized) double multiply-add throughput of this machine, flop/s.
+double measure_scalar_flop_rate();
+
+/// CPU model, online CPUs, kernel release and version (uname), for reports.
+nlohmann::json machine_description();
+
+}  // namespace sdtk::runtime

@@ -1,0 +1,45 @@
+#pragma once
+// The flight of section 5.6: the waypoint square with 0.3 m corners, back to the origin,
+// flown by one block-diagonal discrete controller for the whole QBall-X4 (15 measured
+// states in, 4 commands out): X and Y by the H2 design (5.81)-(5.83) or by LQR, altitude
+// and yaw by their own LQR loops, all about the hover trim.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sdtk/model/io.h"
+#include "sdtk/model/qball_x4.h"
+#include "sdtk/runtime/controller_step.h"
+
+namespace sdtk::runtime {
+
+/// (X, Y) in m: (0.3, 0.3), (-0.3, 0.3), (-0.3, -0.3), (0.3, -0.3), (0, 0).
+std::vector<std::pair<double, double>> waypoint_square();
+
+/// Set-points of the 15 measured states: waypoint i from i * hold_s on, each the hover
+/// equilibrium there (qball::hover), so that v_z's set-point is the hover command. With
+/// ramp_s > 0 the set-point moves from the previous waypoint (the origin before the first)
+/// in kRampSteps equal steps over ramp_s: a 0.6 m step at once tips the H2 loop over.
+/// Throws InputError unless 0 < hold_s and 0 <= ramp_s < hold_s.
+inline constexpr int kRampSteps = 20;
+std::vector<Setpoint> waypoint_schedule(const qball::Parameters& p,
+                                        const std::vector<std::pair<double, double>>& xy, double hold_s,
+                                        double ramp_s = 0);
+
+/// Parses "x,y;x,y;..." (m) or "square". Throws InputError naming the bad entry.
+std::vector<std::pair<double, double>> parse_waypoints(const std::string& text);
+
+enum class DemoDesign { kH2, kLqr };
+
+/// The composed controller file for the QBall-X4 with period Ts (s): X and Y by
+/// h2_synthesis(h2_position_plant(...)) discretized by Tustin (kH2) or by continuous LQR
+/// with Q = I5, R = 1 (kLqr, a static gain); altitude and yaw by LQR with Q = I, R = 1.
+/// Provenance names each block. Throws what the designs throw.
+ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, double Ts_s);
+
+/// The checks `sdtk run controller` makes before any DDS entity exists: discrete, and
+/// reading the 15 QBall-X4 states and writing its 4 commands; `file` names it in messages.
+/// Throws InputError saying which command to use instead.
+void require_qball_controller(const StateSpace& controller, const std::string& file);
+
+}  // namespace sdtk::runtime

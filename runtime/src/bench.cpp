@@ -1,0 +1,249 @@
+#include "sdtk/runtime/bench.h"
+
+#include <fmt/format.h>
+#include <sys/utsname.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "sdtk/model/io.h"
+#include "sdtk/runtime/controller_step.h"
+#include "sdtk/runtime/demo.h"
+#include "sdtk/runtime/messages.h"
+#include "sdtk/runtime/process.h"
+#include "sdtk/discretize/c2d.h"
+#include "sdtk/synthesis/h2.h"
+
+namespace sdtk::runtime {
+
+namespace {
+
+using namespace std::chrono_literals;
+
+std::string file_in(const std::string& dir, const std::string& name) {
+  return (std::filesystem::path(dir) / name).string();
+}
+
+// "... size 168 mean 108.582us min 37.515us 50% 61.412us 90% 119.141us 99% 1414.211us max 1414.211us cnt 99"
+DdsperfBaseline parse_ddsperf(const std::string& text) {
+  DdsperfBaseline b;
+  static const std::regex line(
+      R"(50% ([0-9.]+)us 90% ([0-9.]+)us 99% ([0-9.]+)us max ([0-9.]+)us cnt ([0-9]+))");
+  double w50 = 0, w90 = 0;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator(); ++it) {
+    const auto& m = *it;
+    const long cnt = std::stol(m[5]);
+    w50 += std::stod(m[1]) * 1e3 * cnt;
+    w90 += std::stod(m[2]) * 1e3 * cnt;
+    b.half_rtt_p99_ns = std::max(b.half_rtt_p99_ns, std::stod(m[3]) * 1e3);
+    b.half_rtt_max_ns = std::max(b.half_rtt_max_ns, std::stod(m[4]) * 1e3);
+    b.count += cnt;
+  }
+  if (b.count > 0) {
+    b.ran = true;
+    b.half_rtt_p50_ns = w50 / static_cast<double>(b.count);
+    b.half_rtt_p90_ns = w90 / static_cast<double>(b.count);
+  } else {
+    b.error = "ddsperf printed no latency lines";
+  }
+  return b;
+}
+
+DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload) {
+  const std::string domain = std::to_string(o.domain), secs = fmt::format("{}", std::ceil(o.duration_s) + 2);
+  try {
+    ChildProcess pong({"ddsperf", "-i", domain, "-D", fmt::format("{}", std::ceil(o.duration_s) + 4), "pong"},
+                      file_in(o.work_dir, "ddsperf_pong.txt"), file_in(o.work_dir, "ddsperf_pong.err"));
+    ChildProcess ping({"ddsperf", "-i", domain, "-D", secs, "ping", fmt::format("{}Hz", o.rate_hz), "size",
+                       std::to_string(payload)},
+                      file_in(o.work_dir, "ddsperf_ping.txt"), file_in(o.work_dir, "ddsperf_ping.err"));
+    ping.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000)));
+    pong.signal(SIGTERM);
+    pong.wait(5s);
+  } catch (const Error& e) {
+    DdsperfBaseline b;
+    b.error = e.what();
+    return b;
+  }
+  return parse_ddsperf(read_text_file(file_in(o.work_dir, "ddsperf_ping.txt")));
+}
+
+CyclictestBaseline run_cyclictest(const BenchOptions& o) {
+  CyclictestBaseline b;
+  const long interval_us = std::lround(1e6 / o.rate_hz);
+  const long loops = std::max(1L, std::lround(o.duration_s * o.rate_hz));
+  const int cpu = o.cpu >= 0 ? o.cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1;
+  std::vector<std::string> cmd{"cyclictest", "-q", "-m", "-i", std::to_string(interval_us), "-l", std::to_string(loops),
+                               "-h", "100000", "-a", std::to_string(cpu)};
+  if (o.fifo_priority > 0) cmd.insert(cmd.end(), {"-p", std::to_string(o.fifo_priority), "--policy=fifo"});
+  else cmd.insert(cmd.end(), {"--policy=other"});
+  const std::string out = file_in(o.work_dir, "cyclictest.txt");
+  try {
+    ChildProcess c(cmd, out, file_in(o.work_dir, "cyclictest.err"));
+    if (const int rc = c.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000))); rc != 0) {
+      b.error = fmt::format("cyclictest exited with {}: {}", rc, read_text_file(file_in(o.work_dir, "cyclictest.err")));
+      return b;
+    }
+  } catch (const Error& e) {
+    b.error = e.what();
+    return b;
+  }
+  // Histogram lines "latency_us count"; expand them into a sample at 1 us resolution.
+  std::vector<double> samples;
+  std::istringstream in(read_text_file(out));
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    long us, count;
+    if (ls >> us >> count)
+      for (long i = 0; i < count; ++i) samples.push_back(static_cast<double>(us) * 1e3);
+  }
+  b.ran = !samples.empty();
+  if (!b.ran) b.error = "cyclictest printed no histogram";
+  b.latency_ns = summarize(std::move(samples));
+  return b;
+}
+
+// Median over batches of the per-update time of the 6-state H2 X controller.
+double time_h2_update(const StateSpace& k) {
+  ControllerStep step(k, Eigen::VectorXd::Zero(1));
+  double y[5] = {0.01, 0.0, 0.002, 0.0, 0.0}, u[1];
+  std::vector<double> per_update;
+  constexpr int kBatch = 20000;
+  for (int b = 0; b < 15; ++b) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < kBatch; ++i) {
+      step.update(0.0, y, u);
+      y[0] = u[0] * 1e-9;  // a dependency, so that the calls are not hoisted
+    }
+    per_update.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() / kBatch);
+  }
+  std::nth_element(per_update.begin(), per_update.begin() + per_update.size() / 2, per_update.end());
+  return per_update[per_update.size() / 2];
+}
+
+}  // namespace
+
+__attribute__((optimize("no-tree-vectorize"))) double measure_scalar_flop_rate() {
+  // Eight independent multiply-add chains hide the latency; two flops per element and step.
+  constexpr int kChains = 8;
+  constexpr long kSteps = 20'000'000;
+  volatile double seed = 0.999999;
+  double acc[kChains];
+  for (int c = 0; c < kChains; ++c) acc[c] = 1.0 + c * 1e-3;
+  const double a = seed, b = 1e-7;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (long i = 0; i < kSteps; ++i)
+    for (int c = 0; c < kChains; ++c) acc[c] = acc[c] * a + b;
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  double sink = 0;
+  for (double v : acc) sink += v;
+  seed = sink;  // keep the result alive
+  return 2.0 * kChains * static_cast<double>(kSteps) / s;
+}
+
+nlohmann::json machine_description() {
+  std::string cpu = "unknown";
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line);) {
+    if (line.rfind("model name", 0) == 0) {
+      cpu = line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  utsname u{};
+  uname(&u);
+  return {{"cpu", cpu},
+          {"online_cpus", sysconf(_SC_NPROCESSORS_ONLN)},
+          {"kernel", std::string(u.sysname) + " " + u.release},
+          {"kernel_version", u.version},
+          {"machine", u.machine}};
+}
+
+RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
+  if (!(o.rate_hz > 0) || !(o.duration_s > 0)) throw InputError("bench: rate and duration must be positive");
+  std::filesystem::create_directories(o.work_dir);
+  RuntimeBenchmark b;
+  b.rate_hz = o.rate_hz;
+  b.duration_s = o.duration_s;
+  b.payload_bytes = sizeof(Measurement);
+  const double Ts = 1.0 / o.rate_hz;
+  const qball::Parameters p;
+  const ControllerFile demo = demo_controller(p, DemoDesign::kH2, Ts);
+  const std::string controller = file_in(o.work_dir, fmt::format("controller_{}hz.yaml", o.rate_hz));
+  save_controller(controller, demo);
+  b.update_flops = ControllerStep(demo.controller, qball::hover(p).second).flops();
+  const StateSpace h2x =
+      discretize_controller(h2_synthesis(qball::h2_seed_plant(p)).controller, Ts, C2dMethod::kTustin);
+  b.h2_update_flops = ControllerStep(h2x, Eigen::VectorXd::Zero(1)).flops();
+  b.h2_update_ns = time_h2_update(h2x);
+  b.scalar_flops_per_s = measure_scalar_flop_rate();
+
+  // The loop: both nodes in real time, the controller with the requested scheduling.
+  const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
+  const std::string tag = fmt::format("{}hz", o.rate_hz);
+  {
+    ChildProcess ctrl({o.sdtk, "run", "controller", "--controller", controller, "--rate", rate, "--domain", domain,
+                       "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu), "--json",
+                       "--log", file_in(o.work_dir, "controller_" + tag + ".csv")},
+                      file_in(o.work_dir, "controller_" + tag + ".json"), file_in(o.work_dir, "controller_" + tag + ".err"));
+    ChildProcess plant({o.sdtk, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", o.duration_s),
+                        "--domain", domain, "--json", "--log", file_in(o.work_dir, "plant_" + tag + ".csv")},
+                       file_in(o.work_dir, "plant_" + tag + ".json"), file_in(o.work_dir, "plant_" + tag + ".err"));
+    const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
+    ctrl.signal(SIGINT);
+    const int crc = ctrl.wait(15s);
+    if (prc != 0 || crc != 0)
+      throw Error(fmt::format("bench: plant exited with {}, controller with {}: {}{}", prc, crc,
+                              read_text_file(file_in(o.work_dir, "plant_" + tag + ".err")),
+                              read_text_file(file_in(o.work_dir, "controller_" + tag + ".err"))));
+    b.controller = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "controller_" + tag + ".json")));
+    b.plant = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "plant_" + tag + ".json")));
+  }
+  b.ddsperf = run_ddsperf(o, b.payload_bytes);
+  b.cyclictest = run_cyclictest(o);
+  return b;
+}
+
+nlohmann::json to_json(const RuntimeBenchmark& b) {
+  const double rtt50 = 2 * b.ddsperf.half_rtt_p50_ns;
+  const double lat50 = b.plant["latency_ns"]["p50_ns"].get<double>();
+  const double wake99 = b.controller["wake_error_ns"]["p99_ns"].get<double>();
+  const double cyc99 = b.cyclictest.latency_ns.p99_ns;
+  return {{"rate_hz", b.rate_hz},
+          {"duration_s", b.duration_s},
+          {"payload_bytes", b.payload_bytes},
+          {"compute_ns", b.controller["compute_ns"]},
+          {"latency_ns", b.plant["latency_ns"]},
+          {"wake_error_ns", b.controller["wake_error_ns"]},
+          {"ddsperf",
+           {{"ran", b.ddsperf.ran},
+            {"error", b.ddsperf.error},
+            {"count", b.ddsperf.count},
+            {"half_rtt_p50_ns", b.ddsperf.half_rtt_p50_ns},
+            {"half_rtt_p90_ns", b.ddsperf.half_rtt_p90_ns},
+            {"half_rtt_p99_ns", b.ddsperf.half_rtt_p99_ns},
+            {"half_rtt_max_ns", b.ddsperf.half_rtt_max_ns},
+            {"rtt_p50_ns", rtt50}}},
+          {"cyclictest", {{"ran", b.cyclictest.ran}, {"error", b.cyclictest.error}, {"latency_ns", to_json(b.cyclictest.latency_ns)}}},
+          {"flops",
+           {{"update", b.update_flops},
+            {"h2_update", b.h2_update_flops},
+            {"h2_update_ns", b.h2_update_ns},
+            {"scalar_flops_per_s", b.scalar_flops_per_s},
+            {"update_bound_ns", 1e9 * static_cast<double>(b.update_flops) / b.scalar_flops_per_s},
+            {"h2_update_bound_ns", 1e9 * static_cast<double>(b.h2_update_flops) / b.scalar_flops_per_s}}},
+          {"ratios",
+           {{"latency_p50_over_rtt", rtt50 > 0 ? lat50 / rtt50 : 0.0},
+            {"wake_p99_over_cyclictest", cyc99 > 0 ? wake99 / cyc99 : 0.0}}},
+          {"controller", b.controller},
+          {"plant", b.plant}};
+}
+
+}  // namespace sdtk::runtime

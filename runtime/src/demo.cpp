@@ -1,0 +1,113 @@
+#include "sdtk/runtime/demo.h"
+
+#include <fmt/format.h>
+
+#include <sstream>
+
+#include "sdtk/discretize/c2d.h"
+#include "sdtk/synthesis/h2.h"
+#include "sdtk/synthesis/lqr.h"
+
+namespace sdtk::runtime {
+
+std::vector<std::pair<double, double>> waypoint_square() {
+  return {{0.3, 0.3}, {-0.3, 0.3}, {-0.3, -0.3}, {0.3, -0.3}, {0.0, 0.0}};
+}
+
+std::vector<Setpoint> waypoint_schedule(const qball::Parameters& p,
+                                        const std::vector<std::pair<double, double>>& xy, double hold_s,
+                                        double ramp_s) {
+  if (!(hold_s > 0) || !(ramp_s >= 0) || !(ramp_s < hold_s))
+    throw InputError(fmt::format("waypoint hold {} s must be positive and the ramp {} s shorter", hold_s, ramp_s));
+  std::vector<Setpoint> s;
+  std::pair<double, double> from{0.0, 0.0};
+  for (std::size_t i = 0; i < xy.size(); ++i) {
+    const double start = static_cast<double>(i) * hold_s;
+    const int steps = ramp_s > 0 ? kRampSteps : 1;
+    for (int j = 1; j <= steps; ++j) {
+      const double f = static_cast<double>(j) / steps;
+      s.push_back({start + ramp_s * (j - 1) / steps,
+                   qball::hover(p, from.first + f * (xy[i].first - from.first),
+                                from.second + f * (xy[i].second - from.second)).first});
+    }
+    from = xy[i];
+  }
+  return s;
+}
+
+std::vector<std::pair<double, double>> parse_waypoints(const std::string& text) {
+  if (text == "square") return waypoint_square();
+  std::vector<std::pair<double, double>> out;
+  std::stringstream points(text);
+  std::string point;
+  while (std::getline(points, point, ';')) {
+    double x, y;
+    char comma, rest;
+    std::stringstream ps(point);
+    if (!(ps >> x >> comma >> y) || comma != ',' || (ps >> rest) || !std::isfinite(x) || !std::isfinite(y))
+      throw InputError(fmt::format("--waypoints: '{}' (entry {}) is not 'x,y' in m", point, out.size() + 1));
+    out.emplace_back(x, y);
+  }
+  if (out.empty()) throw InputError("--waypoints: no waypoint given");
+  return out;
+}
+
+namespace {
+
+StateSpace static_gain(const Eigen::MatrixXd& K, double Ts) {
+  StateSpace s;
+  s.A = Eigen::MatrixXd(0, 0);
+  s.B = Eigen::MatrixXd(0, K.cols());
+  s.C = Eigen::MatrixXd(K.rows(), 0);
+  s.D = -K;
+  s.Ts = Ts;
+  return s;
+}
+
+StateSpace lqr_loop(const StateSpace& sub, double Ts) {
+  const int n = sub.states();
+  return static_gain(lqr(sub, output_weights(Eigen::MatrixXd::Identity(n, n), sub.inputs(), 1.0)).K, Ts);
+}
+
+}  // namespace
+
+ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, double Ts) {
+  ControllerFile f;
+  std::vector<StateSpace> blocks;
+  for (const StateSpace& sub : {qball::x_position(p), qball::y_position(p)}) {
+    if (design == DemoDesign::kH2) {
+      const H2Design d = h2_synthesis(qball::h2_position_plant(sub));
+      blocks.push_back(discretize_controller(d.controller, Ts, C2dMethod::kTustin));
+    } else {
+      blocks.push_back(lqr_loop(sub, Ts));
+    }
+  }
+  blocks.push_back(lqr_loop(qball::altitude(p), Ts));
+  blocks.push_back(lqr_loop(qball::yaw(p), Ts));
+  f.controller = block_diagonal(blocks);
+  const char* xy = design == DemoDesign::kH2 ? "h2 (5.81)-(5.83), tustin" : "lqr Q = I5, R = 1";
+  f.provenance = {{"design", design == DemoDesign::kH2 ? "h2" : "lqr"},
+                  {"X", xy},
+                  {"Y", xy},
+                  {"Z", "lqr Q = I3, R = 1 about hover"},
+                  {"psi", "lqr Q = I2, R = 1"},
+                  {"structure", "block diagonal: inputs are the 15 QBall-X4 states, outputs its 4 commands"},
+                  {"Ts", fmt::format("{}", Ts)},
+                  {"command", "sdtk run demo"}};
+  return f;
+}
+
+void require_qball_controller(const StateSpace& k, const std::string& file) {
+  k.validate(file);
+  if (!k.is_discrete())
+    throw InputError(fmt::format("{}: Ts = 0, a continuous controller; discretize it for the lab rate first "
+                                 "(sdtk c2d --Ts 0.002 {})",
+                                 file, file));
+  if (k.inputs() != qball::kStates || k.outputs() != qball::kInputs)
+    throw InputError(fmt::format("{}: the controller reads {} measurements and writes {} commands; the QBall-X4 plant "
+                                 "publishes its {} states and takes {} commands (a full controller, e.g. "
+                                 "sdtk run demo --save-controller FILE)",
+                                 file, k.inputs(), k.outputs(), qball::kStates, qball::kInputs));
+}
+
+}  // namespace sdtk::runtime
