@@ -10,6 +10,7 @@ namespace {
 
 constexpr double kRankTolerance = 1e-10;
 constexpr double kBoundaryTolerance = 1e-8;
+constexpr double kGammaAgreement = 1e-6;  // relative
 
 double norm_scale(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return std::max({1.0, a.norm(), b.norm()});
@@ -206,6 +207,12 @@ H2Design h2_synthesis(const GeneralizedPlant& p) {
   }
   gamma2 += (control_weight * d.F * Y * d.F.transpose()).trace();
   d.gamma_riccati = std::sqrt(std::max(gamma2, 0.0));
+  // The two routes to gamma share only X and Y; a disagreement means one of them is inaccurate.
+  if (std::abs(d.gamma - d.gamma_riccati) > kGammaAgreement * d.gamma)
+    throw NumericalError(fmt::format("H2 synthesis: gamma from the closed-loop Gramian ({:.12g}) and from the "
+                                     "Riccati formula ({:.12g}) disagree; X or Y is inaccurate (residuals {:.3g}, "
+                                     "{:.3g})",
+                                     d.gamma, d.gamma_riccati, d.x.relative_residual, d.y.relative_residual));
 
   if (p.D22.size() > 0 && p.D22.cwiseAbs().maxCoeff() != 0.0) {
     k.A -= k.B * p.D22 * k.C;

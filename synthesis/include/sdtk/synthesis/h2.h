@@ -74,8 +74,8 @@ struct H2Design {
 
 /// The H2-optimal controller of `plant` (continuous or discrete by plant.Ts). Checks the
 /// assumptions first (H2AssumptionError), then solves the two Riccati equations
-/// (RiccatiError if one fails anyway) and verifies that the closed loop is stable
-/// (NumericalError otherwise).
+/// (RiccatiError if one fails anyway) and verifies that the closed loop is stable and that
+/// gamma and gamma_riccati agree to 1e-6 relative (NumericalError otherwise).
 H2Design h2_synthesis(const GeneralizedPlant& plant);
 
 }  // namespace sdtk
