@@ -548,6 +548,15 @@ FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options
       }
       row += n;
     }
+    if (!covariance_ok) {
+      // Ceres' rank test works on the unscaled Jacobian and refuses columns that are merely
+      // small (a lag far faster than the sampling); the normalized QR gives the same
+      // sigma^2 (J'J)^-1, and the relative-error test below then flags the weak parameter.
+      C = Rinv * Rinv.transpose() * (result.sigma * result.sigma);
+      for (Eigen::Index c = 0; c < m; ++c)
+        for (Eigen::Index d = 0; d < m; ++d) C(c, d) /= norms[kept[c]] * norms[kept[d]];
+      covariance_ok = true;
+    }
     const double dof_correction = static_cast<double>(result.samples) / dof;
     C_colored = Rinv * Rinv.transpose() * meat * Rinv * Rinv.transpose() * dof_correction;
     for (Eigen::Index c = 0; c < m; ++c)  // back from normalized columns to the blocks
