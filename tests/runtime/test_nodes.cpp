@@ -1,0 +1,210 @@
+// Both nodes as processes over Cyclone DDS (loopback): lockstep equality with the in-process
+// hybrid simulation, real time, and the fault handling. No latency is asserted here.
+#include <catch2/catch.hpp>
+#include <csignal>
+#include <thread>
+
+#include "node_fixture.h"
+#include "sdtk/model/io.h"
+#include "sdtk/runtime/demo.h"
+#include "sdtk/runtime/nodes.h"
+
+using namespace sdtk;
+using namespace sdtk::runtime;
+using namespace std::chrono_literals;
+
+namespace {
+
+constexpr double kTs = 0.005;  // 200 Hz keeps the tests short on a shared machine
+const std::string kRate = "200";
+
+std::string write_demo_controller(const test::NodeFixture& f, DemoDesign design = DemoDesign::kH2) {
+  const std::string path = f.path("controller.yaml");
+  save_controller(path, demo_controller(qball::Parameters{}, design, kTs));
+  return path;
+}
+
+// Real-time controller options for tests: no SCHED_FIFO or pinning (other suites share the CPUs).
+std::vector<std::string> realtime_controller_args(const std::string& controller, const std::string& log,
+                                                  const std::string& duration) {
+  return {"--controller", controller, "--rate", kRate, "--duration", duration, "--log", log,
+          "--json", "--priority", "0", "--cpu", "-2", "--waypoints", "0.1,0", "--waypoint-hold", "100"};
+}
+
+std::vector<int> statuses(const CsvTable& log) {
+  std::vector<int> s;
+  const int c = log.column("status");
+  for (const auto& r : log.rows) s.push_back(static_cast<int>(r[c]));
+  return s;
+}
+
+// Every executed step is logged once, in order.
+void check_every_step_logged(const CsvTable& log, const nlohmann::json& summary) {
+  REQUIRE(log.rows.size() == summary["steps"].get<std::size_t>());
+  const int c = log.column("step");
+  for (std::size_t i = 1; i < log.rows.size(); ++i) REQUIRE(log.rows[i][c] > log.rows[i - 1][c]);
+  CHECK(summary["log_dropped"] == 0);
+}
+
+}  // namespace
+
+TEST_CASE("lockstep: the DDS closed loop equals the in-process hybrid simulation and reaches the waypoints") {
+  test::NodeFixture f(1);
+  const std::string controller = write_demo_controller(f);
+  const double hold = 6.0;
+  const std::string duration = fmt::format("{}", hold * 5);
+  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
+                                                                  "--lockstep", "--waypoints", "square",
+                                                                  "--waypoint-hold", fmt::format("{}", hold), "--waypoint-ramp", "2",
+                                                                  "--log", f.path("controller.csv"), "--json"}));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", duration, "--lockstep",
+                                                         "--log", f.path("plant.csv"), "--json"}));
+  REQUIRE(plant->wait(120s) == 0);
+  REQUIRE(ctrl->wait(30s) == 0);
+  INFO(f.errors("controller") << f.errors("plant"));
+  const auto cs = f.summary("controller");
+  CHECK(cs["stop_reason"] == "plant finished");
+  CHECK(cs["held"] == 0);
+
+  const qball::Parameters p;
+  ControllerStep step(load_controller(controller).controller, qball::hover(p).second,
+                      waypoint_schedule(p, waypoint_square(), hold, 2.0));
+  const int samples = static_cast<int>(std::lround(hold * 5 / kTs));
+  const auto hybrid = simulate_hybrid(p, step, qball::hover(p).first, samples);
+  const CsvTable log = read_csv_table(f.path("controller.csv"));
+  REQUIRE(log.rows.size() == hybrid.size());
+  const int y0 = log.column("X"), u0 = log.column("u_theta"), t = log.column("t");
+  double worst = 0;
+  for (std::size_t k = 0; k < hybrid.size(); ++k) {
+    REQUIRE(log.rows[k][t] == Approx(hybrid[k].t_s).margin(1e-12));
+    for (int i = 0; i < qball::kStates; ++i) worst = std::max(worst, std::abs(log.rows[k][y0 + i] - hybrid[k].y(i)));
+    for (int i = 0; i < qball::kInputs; ++i) worst = std::max(worst, std::abs(log.rows[k][u0 + i] - hybrid[k].u(i)));
+  }
+  CHECK(worst <= 1e-9);
+  const auto wps = waypoint_square();
+  for (std::size_t i = 0; i < wps.size(); ++i) {
+    const auto& row = log.rows[static_cast<std::size_t>(std::lround((i + 1) * hold / kTs))];
+    CHECK(std::hypot(row[y0] - wps[i].first, row[y0 + 5] - wps[i].second) < 0.05);
+  }
+}
+
+TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, every step logged") {
+  test::NodeFixture f(3);
+  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "5")));
+  {
+    auto first = f.start("plant1", f.node_command("plant", {"--rate", kRate, "--duration", "30"}));
+    std::this_thread::sleep_for(1500ms);
+    first->signal(SIGKILL);
+    CHECK(first->wait(10s) == 128 + SIGKILL);
+  }
+  std::this_thread::sleep_for(500ms);
+  auto second = f.start("plant2", f.node_command("plant", {"--rate", kRate, "--duration", "1.5", "--json"}));
+  REQUIRE(second->wait(60s) == 0);
+  REQUIRE(ctrl->wait(60s) == 0);
+  INFO(f.errors("controller"));
+  const auto cs = f.summary("controller");
+  const CsvTable log = read_csv_table(f.path("c.csv"));
+  check_every_step_logged(log, cs);
+  // After the kill: exactly --hold-periods (10) held steps, then the safe output, then fresh
+  // data again from the restarted plant. (Single held steps from clock jitter may come earlier.)
+  const auto s = statuses(log);
+  const auto first_ok = std::find(s.begin(), s.end(), 0);
+  REQUIRE(first_ok != s.end());
+  const auto safe = std::find(first_ok, s.end(), 2);
+  REQUIRE(safe != s.end());
+  REQUIRE(std::distance(first_ok, safe) > 10);
+  for (auto it = safe - 10; it != safe; ++it) CHECK(*it == 1);
+  CHECK(*(safe - 11) == 0);
+  CHECK(std::find(safe, s.end(), 0) != s.end());
+  CHECK(cs["recoveries"].get<long>() >= 1);
+  // Safe output is the hover trim.
+  const int uz = log.column("u_z"), uth = log.column("u_theta");
+  CHECK(log.rows[std::distance(s.begin(), safe)][uz] == Approx(qball::Parameters{}.hover_command()));
+  CHECK(log.rows[std::distance(s.begin(), safe)][uth] == 0.0);
+}
+
+TEST_CASE("faults: delayed and dropped measurements are held, counted and recovered from") {
+  test::NodeFixture f(4);
+  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "3.5")));
+  // 0.1 s late during [1, 1.5) s: older than the 3-period age limit (15 ms); then 30 % dropped.
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "3", "--json", "--delay",
+                                                         "1:0.5:0.1", "--drop-probability", "0.3", "--seed", "5"}));
+  REQUIRE(plant->wait(60s) == 0);
+  REQUIRE(ctrl->wait(60s) == 0);
+  INFO(f.errors("controller") << f.errors("plant"));
+  const auto cs = f.summary("controller"), ps = f.summary("plant");
+  CHECK(ps["delayed"].get<long>() > 50);  // 100 sampled in the window, less the dropped ones
+  CHECK(ps["dropped"].get<long>() > 0);
+  CHECK(cs["rejected_stale"].get<long>() > 50);
+  CHECK(cs["held"].get<long>() > 0);
+  CHECK(cs["fresh"].get<long>() > 0);
+  CHECK(cs["recoveries"].get<long>() >= 1);
+  check_every_step_logged(read_csv_table(f.path("c.csv")), cs);
+}
+
+TEST_CASE("faults: NaN and Inf measurements are rejected and never reach the controller state") {
+  test::NodeFixture f(5);
+  const std::string controller = write_demo_controller(f);
+  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
+                                                                  "--lockstep", "--waypoints", "0.2,0",
+                                                                  "--log", f.path("c.csv"), "--json"}));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--lockstep", "--json",
+                                                         "--nan-at", "50,51", "--inf-at", "120"}));
+  REQUIRE(plant->wait(60s) == 0);
+  REQUIRE(ctrl->wait(30s) == 0);
+  INFO(f.errors("controller"));
+  const auto cs = f.summary("controller");
+  CHECK(cs["rejected_nonfinite"] == 3);
+  CHECK(cs["held"] == 3);
+  const CsvTable log = read_csv_table(f.path("c.csv"));
+  const auto s = statuses(log);
+  CHECK(s[50] == 1);
+  CHECK(s[51] == 1);
+  CHECK(s[120] == 1);
+  CHECK(s[52] == 0);
+  const int u0 = log.column("u_theta");
+  for (const auto& r : log.rows)
+    for (int i = 0; i < qball::kInputs; ++i) REQUIRE(std::isfinite(r[u0 + i]));
+  // A held step repeats the previous command exactly.
+  CHECK(log.rows[50][u0] == log.rows[49][u0]);
+  CHECK(log.rows[51][u0] == log.rows[49][u0]);
+}
+
+TEST_CASE("bad controller files are refused before any DDS entity is created") {
+  test::NodeFixture f(6);
+  const StateSpace good = demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs).controller;
+  StateSpace x_only = good;  // the X block alone: 5 measurements, 1 command
+  x_only.D = good.D.topLeftCorner(1, 5);
+  x_only.B.resize(0, 5);
+  x_only.C.resize(1, 0);
+  save_controller(f.path("x_only.yaml"), {x_only, {}});
+  StateSpace continuous = good;
+  continuous.Ts = 0;
+  save_controller(f.path("continuous.yaml"), {continuous, {}});
+  save_controller(f.path("good.yaml"), {good, {}});
+  // An unusable Cyclone configuration: creating any DDS entity fails with a DDS error (exit 4),
+  // so exit 2 with the file's message shows that the check came first.
+  setenv("CYCLONEDDS_URI",
+         "<CycloneDDS><Domain><General><Interfaces><NetworkInterface address=\"203.0.113.7\"/></Interfaces>"
+         "</General></Domain></CycloneDDS>",
+         1);
+  const auto run = [&](const std::string& file, const std::string& extra = "--rate 200") {
+    return test::run_cli("run controller --controller " + f.path(file) + " --duration 1 --priority 0 "
+                         "--cpu -2 --domain 3 " + extra, true);
+  };
+  const auto wrong = run("x_only.yaml");
+  CHECK(wrong.exit_code == 2);
+  CHECK_THAT(wrong.out, Catch::Contains("reads 5 measurements and writes 1 commands"));
+  const auto cont = run("continuous.yaml");
+  CHECK(cont.exit_code == 2);
+  CHECK_THAT(cont.out, Catch::Contains("continuous") && Catch::Contains("sdtk c2d"));
+  const auto rate = run("good.yaml", "--rate 500");
+  CHECK(rate.exit_code == 2);
+  CHECK_THAT(rate.out, Catch::Contains("Ts = 0.005 s"));
+  const auto dds = run("good.yaml");
+  unsetenv("CYCLONEDDS_URI");
+  CHECK(dds.exit_code == 4);
+  CHECK_THAT(dds.out, Catch::Contains("dds_create"));
+}
