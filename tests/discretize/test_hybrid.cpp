@@ -1,0 +1,83 @@
+// Hybrid simulation of the nonlinear QBall-X4 X loop (hybrid.h).
+#include <catch2/catch.hpp>
+
+#include "sdtk/discretize/c2d.h"
+#include "sdtk/discretize/compare.h"
+#include "sdtk/discretize/hybrid.h"
+
+namespace {
+
+using namespace sdtk;
+
+HybridSetup lqr_setup() {
+  HybridSetup s;
+  s.duration_s = 8.0;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("fast sampling of the LQR reproduces the continuous nonlinear loop", "[hybrid]") {
+  const CompareDesign d = qball_lqr_design({});
+  const HybridMetrics continuous = simulate_continuous(d.controller, lqr_setup()).metrics;
+  const HybridMetrics sampled =
+      simulate_hybrid(discretize_controller(d.controller, 1e-3, C2dMethod::kZoh), lqr_setup()).metrics;
+  REQUIRE(continuous.settling_time_s.has_value());
+  REQUIRE(sampled.settling_time_s.has_value());
+  // At 1 kHz the hold delays the loop by ~Ts/2 = 0.5 ms: settling within 1 %, peak command
+  // (the first sample, K x0 = 0.5) within 1 %, overshoot within 0.2 percentage points.
+  CHECK(*sampled.settling_time_s == Approx(*continuous.settling_time_s).epsilon(0.01));
+  CHECK(sampled.peak_u == Approx(continuous.peak_u).epsilon(0.01));
+  CHECK(sampled.overshoot_percent == Approx(continuous.overshoot_percent).margin(0.2));
+  CHECK_FALSE(continuous.diverged);
+  CHECK(continuous.peak_u == Approx(0.5).epsilon(1e-6));  // u(0) = -K x0, K(0) = 1.000 (reference)
+  CHECK_FALSE(sampled.diverged);
+}
+
+TEST_CASE("the inter-sample error grows with the sample period", "[hybrid]") {
+  const CompareDesign d = qball_lqr_design({});
+  double previous = 0.0;
+  for (double Ts : {1e-3, 3e-3, 8e-3}) {  // all below the zoh Ts_max of 9.4 ms
+    const double e =
+        simulate_hybrid(discretize_controller(d.controller, Ts, C2dMethod::kZoh), lqr_setup()).metrics.intersample_error_m;
+    INFO("Ts = " << Ts << " s: inter-sample error " << e << " m");
+    CHECK(e > previous);
+    previous = e;
+  }
+  CHECK(previous > 1e-6);  // at 125 Hz the chord misses the motion by more than 1 um
+}
+
+TEST_CASE("disturbed runs are reproducible by seed and differ between seeds", "[hybrid]") {
+  const CompareDesign d = qball_lqr_design({});
+  HybridSetup s = lqr_setup();
+  s.disturbances = true;
+  const StateSpace k = discretize_controller(d.controller, 0.005, C2dMethod::kZoh);
+  const auto a = simulate_hybrid(k, s).metrics;
+  const auto b = simulate_hybrid(k, s).metrics;
+  s.seed = 2;
+  const auto c = simulate_hybrid(k, s).metrics;
+  CHECK(a.peak_u == b.peak_u);
+  CHECK(a.overshoot_percent == b.overshoot_percent);
+  CHECK(a.peak_u != c.peak_u);
+  s.disturbances = false;
+  CHECK(simulate_hybrid(k, s).metrics.peak_u != a.peak_u);
+}
+
+TEST_CASE("an unstable sampled loop is reported as diverged", "[hybrid]") {
+  const CompareDesign d = qball_lqr_design({});
+  const HybridMetrics m =
+      simulate_hybrid(discretize_controller(d.controller, 0.2, C2dMethod::kZoh), lqr_setup()).metrics;
+  CHECK(m.diverged);
+  CHECK_FALSE(m.settling_time_s.has_value());
+}
+
+TEST_CASE("hybrid simulation rejects mismatched controllers", "[hybrid]") {
+  const CompareDesign d = qball_lqr_design({});
+  CHECK_THROWS_AS(simulate_hybrid(d.controller, lqr_setup()), InputError);  // continuous
+  HybridSetup s = lqr_setup();
+  s.measurement = Eigen::MatrixXd::Identity(3, 5);
+  CHECK_THROWS_AS(simulate_hybrid(discretize_controller(d.controller, 0.01, C2dMethod::kZoh), s), InputError);
+  s = lqr_setup();
+  s.disturbances = true;
+  CHECK_THROWS_AS(simulate_continuous(d.controller, s), InputError);
+}
