@@ -26,6 +26,14 @@ void require_period(double Ts, const char* fn) {
 
 Eigen::MatrixXd symmetric_part(const Eigen::MatrixXd& M) { return 0.5 * (M + M.transpose()); }
 
+/// Halvings that bring ||A||_1 Ts to at most 1: the block exponential contains e^{-A Ts},
+/// which overflows for stiff A (e^{+200} at -1e4 1/s, 20 ms), so the integral is taken
+/// over Ts / 2^k and doubled k times.
+int halvings(const Eigen::Ref<const Eigen::MatrixXd>& A, double Ts) {
+  const double size = A.cwiseAbs().colwise().sum().maxCoeff() * Ts;
+  return size > 1.0 ? static_cast<int>(std::ceil(std::log2(size))) : 0;
+}
+
 }  // namespace
 
 SampledCost van_loan_cost(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
@@ -44,13 +52,20 @@ SampledCost van_loan_cost(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eige
   F.topRightCorner(n, m) = B;
   const Eigen::MatrixXd Nm = N.size() != 0 ? Eigen::MatrixXd(N) : Eigen::MatrixXd::Zero(n, m);
   W << symmetric_part(Q), Nm, Nm.transpose(), symmetric_part(R);
+  const int doublings = halvings(F, Ts);
+  const double h = std::ldexp(Ts, -doublings);
   Eigen::MatrixXd M = Eigen::MatrixXd::Zero(2 * k, 2 * k);
-  M.topLeftCorner(k, k) = -F.transpose() * Ts;
-  M.topRightCorner(k, k) = W * Ts;
-  M.bottomRightCorner(k, k) = F * Ts;
+  M.topLeftCorner(k, k) = -F.transpose() * h;
+  M.topRightCorner(k, k) = W * h;
+  M.bottomRightCorner(k, k) = F * h;
   const Eigen::MatrixXd E = M.exp();
-  const Eigen::MatrixXd Phi = E.bottomRightCorner(k, k);  // e^{F Ts}
-  const Eigen::MatrixXd cost = symmetric_part(Phi.transpose() * E.topRightCorner(k, k));
+  Eigen::MatrixXd Phi = E.bottomRightCorner(k, k);  // e^{F h}
+  Eigen::MatrixXd cost = symmetric_part(Phi.transpose() * E.topRightCorner(k, k));
+  // int_0^{2h} = int_0^h + e^{F'h} (int_0^h) e^{Fh}.
+  for (int i = 0; i < doublings; ++i) {
+    cost = symmetric_part(cost + Phi.transpose() * cost * Phi);
+    Phi = Phi * Phi;
+  }
   return {Phi.topLeftCorner(n, n), Phi.topRightCorner(n, m), cost.topLeftCorner(n, n), cost.bottomRightCorner(m, m),
           cost.topRightCorner(n, m)};
 }
@@ -62,13 +77,21 @@ SampledNoise van_loan_noise(const Eigen::Ref<const Eigen::MatrixXd>& A, const Ei
   require_shape(G, n, q, "van_loan_noise", "G");
   require_shape(Qn, q, q, "van_loan_noise", "Qn");
   require_period(Ts, "van_loan_noise");
+  const int doublings = halvings(A, Ts);
+  const double h = std::ldexp(Ts, -doublings);
   Eigen::MatrixXd M = Eigen::MatrixXd::Zero(2 * n, 2 * n);
-  M.topLeftCorner(n, n) = -A * Ts;
-  M.topRightCorner(n, n) = G * symmetric_part(Qn) * G.transpose() * Ts;
-  M.bottomRightCorner(n, n) = A.transpose() * Ts;
+  M.topLeftCorner(n, n) = -A * h;
+  M.topRightCorner(n, n) = G * symmetric_part(Qn) * G.transpose() * h;
+  M.bottomRightCorner(n, n) = A.transpose() * h;
   const Eigen::MatrixXd E = M.exp();
-  const Eigen::MatrixXd Ad = E.bottomRightCorner(n, n).transpose();
-  return {Ad, symmetric_part(Ad * E.topRightCorner(n, n))};
+  Eigen::MatrixXd Ad = E.bottomRightCorner(n, n).transpose();  // e^{A h}
+  Eigen::MatrixXd Qd = symmetric_part(Ad * E.topRightCorner(n, n));
+  // int_0^{2h} = int_0^h + e^{Ah} (int_0^h) e^{A'h}.
+  for (int i = 0; i < doublings; ++i) {
+    Qd = symmetric_part(Qd + Ad * Qd * Ad.transpose());
+    Ad = Ad * Ad;
+  }
+  return {Ad, Qd};
 }
 
 }  // namespace sdtk

@@ -17,7 +17,9 @@ struct SampledCost {
 };
 
 /// Computes SampledCost from one exponential of the 2(n+m) block matrix
-/// [[-F', W],[0, F]] Ts with F = [[A B],[0 0]], W = [[Q N],[N' R]]. Empty N means 0.
+/// [[-F', W],[0, F]] h with F = [[A B],[0 0]], W = [[Q N],[N' R]], h = Ts / 2^k the
+/// largest with ||F||_1 h <= 1 (k doublings of the integral then reach Ts; k = 0 unless
+/// the plant is stiff at this Ts). Empty N means 0.
 /// Requires A n x n, B n x m, Q n x n, R m x m, N n x m, all finite, Ts > 0 (s); throws
 /// InputError naming the argument otherwise. Q and R are symmetrized.
 SampledCost van_loan_cost(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
@@ -26,7 +28,8 @@ SampledCost van_loan_cost(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eige
 
 /// Covariance of the sampled process noise of x' = A x + G w with white w of intensity
 /// Qn:  Qd = int_0^Ts e^{A s} G Qn G' e^{A' s} ds  (symmetric), and Ad = e^{A Ts}, from one
-/// exponential of [[-A, G Qn G'],[0, A']] Ts. Requires matching sizes, finite data, Ts > 0.
+/// exponential of [[-A, G Qn G'],[0, A']] h, h as in van_loan_cost. Requires matching
+/// sizes, finite data, Ts > 0.
 struct SampledNoise {
   Eigen::MatrixXd Ad, Qd;
 };
