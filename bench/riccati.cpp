@@ -2,6 +2,9 @@
 // (fixed seed), n = 2 ... 100. Prints one table row per (equation, n): median wall time of each
 // solver over repeated calls, the ratio SB02OD / sdtk (> 1: sdtk is faster) and both
 // relative residuals (same definition for both, care_relative_residual / dare_relative_residual).
+// The structured doubling fast path (riccati_doubling.h) is timed in the same run: its
+// dynamic-size median, the ratio SB02OD / doubling, its residual, and the fixed-size
+// instantiation's median where one exists (n = 2, 5; "-" elsewhere).
 //
 //   bench_riccati [--quick]     (--quick: fewer repetitions)
 #include <algorithm>
@@ -9,10 +12,12 @@
 #include <cstring>
 #include <fmt/format.h>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "../tests/synthesis/slicot_routines.h"
 #include "sdtk/synthesis/riccati.h"
+#include "sdtk/synthesis/riccati_doubling.h"
 
 namespace {
 
@@ -59,6 +64,28 @@ double median_seconds(F f, int repetitions) {
   return t[repetitions / 2];
 }
 
+/// Median time of the fixed-size doubling solver instantiated for (N, M) on p.
+template <int N, int M>
+double fixed_doubling_seconds(const Problem& p, bool discrete, int repetitions) {
+  const Eigen::Matrix<double, N, N> A(p.A), Q(p.Q);
+  const Eigen::Matrix<double, N, M> B(p.B), S(p.S);
+  const Eigen::Matrix<double, M, M> R(p.R);
+  return median_seconds(
+      [&] { discrete ? sdtk::dare_doubling_fixed<N, M>(A, B, Q, R, S) : sdtk::care_doubling_fixed<N, M>(A, B, Q, R, S); },
+      repetitions);
+}
+
+/// The fixed-size median as a table cell, "-" for sizes without an instantiation.
+std::string fixed_doubling_cell(const Problem& p, bool discrete, int repetitions) {
+  double t = 0;
+  switch (p.A.rows()) {
+    case 2: t = fixed_doubling_seconds<2, 1>(p, discrete, repetitions); break;
+    case 5: t = fixed_doubling_seconds<5, 1>(p, discrete, repetitions); break;
+    default: return "-";
+  }
+  return fmt::format("{:.1f} us", t * 1e6);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -66,8 +93,12 @@ int main(int argc, char** argv) {
   std::mt19937 rng(20261213);
   sdtk::slicot::Sb02od sb02od;
   const MatrixXd none;
-  fmt::print("| eq.  |   n |  m | sdtk median | SB02OD median | SB02OD / sdtk | sdtk residual | SB02OD residual |\n");
-  fmt::print("|------|-----|----|-------------|---------------|---------------|---------------|-----------------|\n");
+  fmt::print(
+      "| eq.  |   n |  m | sdtk median | SB02OD median | SB02OD / sdtk | sdtk residual | SB02OD residual "
+      "| SDA median | SB02OD / SDA | SDA residual | SDA fixed-size median |\n");
+  fmt::print(
+      "|------|-----|----|-------------|---------------|---------------|---------------|-----------------"
+      "|------------|--------------|--------------|-----------------------|\n");
   for (const bool discrete : {false, true}) {
     for (const int n : {2, 5, 10, 20, 50, 100}) {
       const Problem p = random_problem(n, discrete, rng);
@@ -83,9 +114,19 @@ int main(int argc, char** argv) {
           theirs.info != 0 ? std::numeric_limits<double>::quiet_NaN()
           : discrete       ? sdtk::dare_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X)
                            : sdtk::care_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X);
-      fmt::print("| {} | {:3d} | {:2d} | {:9.1f} us | {:11.1f} us | {:13.2f} | {:13.2e} | {:15.2e} |\n",
-                 discrete ? "DARE" : "CARE", n, static_cast<int>(p.B.cols()), t_ours * 1e6, t_slicot * 1e6,
-                 t_slicot / t_ours, ours.relative_residual, res_slicot);
+      sdtk::RiccatiSolution sda;
+      const double t_sda = median_seconds(
+          [&] {
+            sda = discrete ? sdtk::dare_doubling(p.A, p.B, p.Q, p.R, p.S) : sdtk::care_doubling(p.A, p.B, p.Q, p.R, p.S);
+          },
+          reps);
+      const std::string fixed = fixed_doubling_cell(p, discrete, reps);
+      fmt::print(
+          "| {} | {:3d} | {:2d} | {:9.1f} us | {:11.1f} us | {:13.2f} | {:13.2e} | {:15.2e} "
+          "| {:8.1f} us | {:12.2f} | {:12.2e} | {:>21} |\n",
+          discrete ? "DARE" : "CARE", n, static_cast<int>(p.B.cols()), t_ours * 1e6, t_slicot * 1e6,
+          t_slicot / t_ours, ours.relative_residual, res_slicot, t_sda * 1e6, t_slicot / t_sda,
+          sda.relative_residual, fixed);
     }
   }
   return 0;

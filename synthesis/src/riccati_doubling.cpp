@@ -173,25 +173,25 @@ RiccatiSolution care_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A, const 
 }
 
 template <int N, int M>
-RiccatiSolution dare_doubling(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
+RiccatiSolution dare_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
                               const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
                               const Eigen::Matrix<double, N, M>& S) {
   return solve<N, M>(Equation::kDiscrete, A, B, Q, R, S);
 }
 
 template <int N, int M>
-RiccatiSolution care_doubling(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
+RiccatiSolution care_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
                               const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
                               const Eigen::Matrix<double, N, M>& S) {
   return solve<N, M>(Equation::kContinuous, A, B, Q, R, S);
 }
 
 #define SDTK_DOUBLING_SIZE(N, M)                                                                          \
-  template RiccatiSolution dare_doubling<N, M>(                                                          \
+  template RiccatiSolution dare_doubling_fixed<N, M>(                                                          \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
       const Eigen::Matrix<double, N, M>&);                                                               \
-  template RiccatiSolution care_doubling<N, M>(                                                          \
+  template RiccatiSolution care_doubling_fixed<N, M>(                                                          \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
       const Eigen::Matrix<double, N, M>&);

@@ -48,20 +48,20 @@ RiccatiSolution care_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A,
 /// results and errors. Instantiated for (N, M) = (2, 1) and (5, 1) (the QBall-X4 5-state model);
 /// other sizes use the dynamic-size functions.
 template <int N, int M>
-RiccatiSolution dare_doubling(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
+RiccatiSolution dare_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
                               const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
                               const Eigen::Matrix<double, N, M>& S = Eigen::Matrix<double, N, M>::Zero());
 template <int N, int M>
-RiccatiSolution care_doubling(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
+RiccatiSolution care_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
                               const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
                               const Eigen::Matrix<double, N, M>& S = Eigen::Matrix<double, N, M>::Zero());
 
 #define SDTK_DOUBLING_SIZE(N, M)                                                                          \
-  extern template RiccatiSolution dare_doubling<N, M>(                                                   \
+  extern template RiccatiSolution dare_doubling_fixed<N, M>(                                                   \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
       const Eigen::Matrix<double, N, M>&);                                                               \
-  extern template RiccatiSolution care_doubling<N, M>(                                                   \
+  extern template RiccatiSolution care_doubling_fixed<N, M>(                                                   \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
       const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
       const Eigen::Matrix<double, N, M>&);
