@@ -114,19 +114,26 @@ int main(int argc, char** argv) {
           theirs.info != 0 ? std::numeric_limits<double>::quiet_NaN()
           : discrete       ? sdtk::dare_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X)
                            : sdtk::care_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X);
-      sdtk::RiccatiSolution sda;
-      const double t_sda = median_seconds(
-          [&] {
-            sda = discrete ? sdtk::dare_doubling(p.A, p.B, p.Q, p.R, p.S) : sdtk::care_doubling(p.A, p.B, p.Q, p.R, p.S);
-          },
-          reps);
-      const std::string fixed = fixed_doubling_cell(p, discrete, reps);
+      // The doubling path refuses (RiccatiError) where it cannot reach its residual bound;
+      // a caller then falls back to the QZ solver, so the table says "refused".
+      const auto solve_sda = [&] {
+        return discrete ? sdtk::dare_doubling(p.A, p.B, p.Q, p.R, p.S) : sdtk::care_doubling(p.A, p.B, p.Q, p.R, p.S);
+      };
+      std::string sda_time = "refused", sda_ratio = "-", sda_residual = "-", fixed = "-";
+      try {
+        sdtk::RiccatiSolution sda = solve_sda();
+        const double t_sda = median_seconds([&] { sda = solve_sda(); }, reps);
+        sda_time = fmt::format("{:.1f} us", t_sda * 1e6);
+        sda_ratio = fmt::format("{:.2f}", t_slicot / t_sda);
+        sda_residual = fmt::format("{:.2e}", sda.relative_residual);
+        fixed = fixed_doubling_cell(p, discrete, reps);
+      } catch (const sdtk::RiccatiError&) {
+      }
       fmt::print(
           "| {} | {:3d} | {:2d} | {:9.1f} us | {:11.1f} us | {:13.2f} | {:13.2e} | {:15.2e} "
-          "| {:8.1f} us | {:12.2f} | {:12.2e} | {:>21} |\n",
+          "| {:>11} | {:>12} | {:>12} | {:>21} |\n",
           discrete ? "DARE" : "CARE", n, static_cast<int>(p.B.cols()), t_ours * 1e6, t_slicot * 1e6,
-          t_slicot / t_ours, ours.relative_residual, res_slicot, t_sda * 1e6, t_slicot / t_sda,
-          sda.relative_residual, fixed);
+          t_slicot / t_ours, ours.relative_residual, res_slicot, sda_time, sda_ratio, sda_residual, fixed);
     }
   }
   return 0;
