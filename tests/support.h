@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <sys/wait.h>
@@ -38,6 +39,18 @@ inline Eigen::MatrixXd matrix_from_json(const nlohmann::json& j) {
 inline double relative_difference(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff());
 }
+
+/// An i.i.d. standard normal matrix (column by column, so results depend only on the seed).
+inline Eigen::MatrixXd random_matrix(std::mt19937& rng, int rows, int cols) {
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd m(rows, cols);
+  for (int j = 0; j < cols; ++j)
+    for (int i = 0; i < rows; ++i) m(i, j) = normal(rng);
+  return m;
+}
+
+inline double spectral_radius(const Eigen::VectorXcd& eig) { return eig.cwiseAbs().maxCoeff(); }
+inline double max_real_part(const Eigen::VectorXcd& eig) { return eig.real().maxCoeff(); }
 
 struct CliResult {
   int exit_code;

@@ -12,15 +12,11 @@
 
 using Eigen::MatrixXd;
 
-namespace {
+using sdtk::test::max_real_part;
+using sdtk::test::random_matrix;
+using sdtk::test::spectral_radius;
 
-MatrixXd random_matrix(std::mt19937& rng, int rows, int cols) {
-  std::normal_distribution<double> normal;
-  MatrixXd M(rows, cols);
-  for (int j = 0; j < cols; ++j)
-    for (int i = 0; i < rows; ++i) M(i, j) = normal(rng);
-  return M;
-}
+namespace {
 
 MatrixXd random_symmetric(std::mt19937& rng, int n) {
   const MatrixXd G = random_matrix(rng, n, n);

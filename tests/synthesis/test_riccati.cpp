@@ -13,23 +13,17 @@ using Eigen::MatrixXd;
 using sdtk::RiccatiError;
 using sdtk::RiccatiFailure;
 
-namespace {
+using sdtk::test::max_real_part;
+using sdtk::test::random_matrix;
+using sdtk::test::spectral_radius;
 
-MatrixXd random_matrix(std::mt19937& rng, int rows, int cols) {
-  std::normal_distribution<double> normal;
-  MatrixXd M(rows, cols);
-  for (int j = 0; j < cols; ++j)
-    for (int i = 0; i < rows; ++i) M(i, j) = normal(rng);
-  return M;
-}
+namespace {
 
 MatrixXd random_spd(std::mt19937& rng, int n) {
   const MatrixXd G = random_matrix(rng, n, n);
   return G * G.transpose() + n * MatrixXd::Identity(n, n);
 }
 
-double max_real_part(const Eigen::VectorXcd& eig) { return eig.real().maxCoeff(); }
-double spectral_radius(const Eigen::VectorXcd& eig) { return eig.cwiseAbs().maxCoeff(); }
 
 RiccatiFailure care_failure(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
                             const MatrixXd& S = MatrixXd(), const MatrixXd& E = MatrixXd()) {

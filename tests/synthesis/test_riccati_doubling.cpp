@@ -12,15 +12,11 @@ using sdtk::RiccatiFailure;
 using sdtk::test::matrix_from_json;
 using sdtk::test::relative_difference;
 
-namespace {
+using sdtk::test::max_real_part;
+using sdtk::test::random_matrix;
+using sdtk::test::spectral_radius;
 
-MatrixXd random_matrix(std::mt19937& rng, int rows, int cols) {
-  std::normal_distribution<double> normal;
-  MatrixXd M(rows, cols);
-  for (int j = 0; j < cols; ++j)
-    for (int i = 0; i < rows; ++i) M(i, j) = normal(rng);
-  return M;
-}
+namespace {
 
 /// A dense B makes (A, B) controllable almost surely; A has unstable modes; Q = C'C + I, R > 0
 /// and a small cross term keep Q - S R^-1 S' > 0.
@@ -40,8 +36,6 @@ Problem random_problem(std::mt19937& rng, int n, int m, bool discrete) {
   return p;
 }
 
-double spectral_radius(const Eigen::VectorXcd& v) { return v.cwiseAbs().maxCoeff(); }
-double max_real_part(const Eigen::VectorXcd& v) { return v.real().maxCoeff(); }
 
 template <class F>
 void require_failure(F f, RiccatiFailure expected) {
