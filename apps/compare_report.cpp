@@ -99,7 +99,7 @@ void write_figures(const Comparison& c, const fs::path& dir) {
     script += fmt::format(
         "set output 'response_{0}.png'\nset multiplot layout 2,1 title '{0}: nonlinear QBall-X4 from X = 0.5 m, "
         "each method at {1:g} Hz against the continuous design'\nset xlabel 't [s]'\nset ylabel 'X [m]'\nplot {2}\n"
-        "set ylabel 'u_theta [PWM]'\nplot {3}\nunset multiplot\n",
+        "set ylabel 'u_theta [PWM]' noenhanced\nplot {3}\nunset multiplot\n",
         d, c.options.lab_rate_hz, plot_list(f, "1:2", "lines lw 2"), plot_list(f, "1:3", "steps lw 1.5"));
   }
   // Cost ratio, spectral radius and H2 norm against rate.
@@ -139,7 +139,7 @@ void write_figures(const Comparison& c, const fs::path& dir) {
       if (is_emulation(r.method) && r.Ts_max_s) out << fmt::format("\"{}\" {:.8g}\n", series_name(r), *r.Ts_max_s);
     script += fmt::format(
         "set output 'ts_max.png'\nset title 'Largest stable sample period of each emulated design (lab period "
-        "{:.4g} s dashed)'\nset xlabel ''\nset ylabel 'Ts_max [s]'\nset style fill solid 0.6\nset boxwidth 0.6\n"
+        "{:.4g} s dashed)'\nset xlabel ''\nset ylabel 'Ts_max [s]' noenhanced\nset style fill solid 0.6\nset boxwidth 0.6\n"
         "set yrange [0:*]\nunset key\nplot 'ts_max.dat' using 0:2:xtic(1) with boxes, '' using 0:2:(sprintf('%.4g s', "
         "$2)) with labels offset 0,1, {:.8g} with lines dt 2 lc 'black'\nset key outside right\nset yrange [*:*]\n"
         "set xtics autofreq\n",
