@@ -123,6 +123,7 @@ struct ControllerArgs {
   double rate_hz = 500;
   double duration_s = 0;
   bool lockstep = false;
+  bool free_running = false;
   int hold_periods = 10;
   std::string safe_output;
   double max_age_s = 0;
@@ -144,6 +145,7 @@ void print_controller_summary(const ControllerSummary& s, const std::string& fil
   fmt::print("  controller update : {}\n", format_percentiles(s.compute_ns));
   fmt::print("  wake-up error     : {}\n", format_percentiles(s.wake_error_ns));
   fmt::print("  measurement age   : {}\n", format_percentiles(s.age_ns));
+  if (s.phase_lock) fmt::print("  wait for arrival  : {}\n", format_percentiles(s.arrival_wait_ns));
 }
 
 void run_controller_command(const ControllerArgs& a) {
@@ -152,8 +154,9 @@ void run_controller_command(const ControllerArgs& a) {
   require_qball_controller(file.controller, a.controller);
   if (!(a.rate_hz > 0)) throw InputError(fmt::format("--rate {} Hz must be positive", a.rate_hz));
   if (std::abs(file.controller.Ts * a.rate_hz - 1.0) > 1e-9)
-    throw InputError(fmt::format("{}: Ts = {} s, but --rate {} Hz runs it every {} s; discretize it for this rate "
-                                 "(sdtk c2d --Ts {}) or pass --rate {}",
+    throw InputError(fmt::format("{}: Ts = {} s, but --rate {} Hz runs it every {} s; discretize the continuous "
+                                 "design for this rate (sdtk c2d --controller CONTINUOUS.yaml --Ts {} --out FILE) "
+                                 "or pass --rate {}",
                                  a.controller, file.controller.Ts, a.rate_hz, 1.0 / a.rate_hz, 1.0 / a.rate_hz,
                                  1.0 / file.controller.Ts));
   const qball::Parameters p = model_or_default(a.dds.model);
@@ -167,6 +170,7 @@ void run_controller_command(const ControllerArgs& a) {
   o.dds = node_config(a.dds);
   o.duration_s = a.duration_s;
   o.lockstep = a.lockstep;
+  o.phase_lock = !a.free_running;
   o.max_age_s = a.max_age_s;
   o.hold_periods = a.hold_periods;
   if (!a.safe_output.empty()) o.safe_output = parse_vector(a.safe_output, "--safe-output");
@@ -373,6 +377,8 @@ void register_run(CLI::App& app) {
   c->add_option("--rate", ca->rate_hz, "loop rate, Hz (must be 1 / Ts of the file)")->capture_default_str();
   c->add_option("--duration", ca->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)");
   c->add_flag("--lockstep", ca->lockstep, "answer each measurement as it arrives (deterministic tests)");
+  c->add_flag("--free-running", ca->free_running,
+              "real time: wake on the own clock only, not phase-locked to the measurements");
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
       ->capture_default_str();
   c->add_option("--safe-output", ca->safe_output, "commands after the hold, u_theta,u_phi,u_z,u_psi (default hover)");

@@ -56,7 +56,9 @@ nlohmann::json ControllerSummary::to_json() const {
             {"warnings", realtime.warnings}}},
           {"compute_ns", runtime::to_json(compute_ns)},
           {"wake_error_ns", runtime::to_json(wake_error_ns)},
-          {"age_ns", runtime::to_json(age_ns)}};
+          {"age_ns", runtime::to_json(age_ns)},
+          {"phase_lock", phase_lock},
+          {"arrival_wait_ns", runtime::to_json(arrival_wait_ns)}};
 }
 
 ControllerSummary run_controller_node(ControllerStep& step, const ControllerNodeOptions& o,
@@ -74,10 +76,16 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   ControllerSummary s;
   s.rate_hz = 1.0 / Ts;
   const long expected = o.duration_s > 0 ? static_cast<long>(o.duration_s / Ts) + 2 : 1 << 20;
-  std::vector<double> compute, wake_error, age;
+  std::vector<double> compute, wake_error, age, arrival_wait;
   compute.reserve(expected);
   wake_error.reserve(expected);
   age.reserve(expected);
+  arrival_wait.reserve(expected);
+  s.phase_lock = o.phase_lock && !o.lockstep;
+  // Phase lock: wake this long before the measurement is due (a margin for its arrival jitter),
+  // and wait for it until half a period after the deadline; later ones belong to the next step.
+  const std::int64_t lead_ns = period_ns / 5;
+  const std::int64_t window_ns = period_ns / 2;
 
   std::unique_ptr<CsvLog> log;
   if (!o.log_path.empty()) log = std::make_unique<CsvLog>(o.log_path, controller_log_header());
@@ -123,6 +131,17 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       sleep_until(deadline, &stop);
     }
     const std::int64_t wake = monotonic_ns();
+    // Phase lock: -1 when the measurement was already there at the wake-up (we woke late).
+    std::int64_t arrival = -1;
+    if (s.phase_lock && !stop.load() && !waitset.wait(std::chrono::nanoseconds(0))) {
+      const std::int64_t window_end = deadline + window_ns;
+      if (waitset.wait(std::chrono::nanoseconds(std::max<std::int64_t>(window_end - wake, 0)))) {
+        arrival = monotonic_ns();
+        arrival_wait.push_back(static_cast<double>(arrival - wake));
+      } else {
+        arrival = window_end;  // nothing came: keep the schedule
+      }
+    }
     if (stop.load()) {
       s.stop_reason = "signal";
       break;
@@ -205,7 +224,12 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       continue;
     }
     // Next deadline; a step that ended after it is an overrun, and the periods it covered are skipped.
-    deadline += period_ns;
+    // Phase lock: re-anchor on an arrival we waited for; after one that was already there,
+    // wake a quarter period earlier to find the arrival again.
+    if (s.phase_lock && taken > 0 && fresh)
+      deadline = arrival >= 0 ? arrival + period_ns - lead_ns : deadline + period_ns - period_ns / 4;
+    else
+      deadline += period_ns;
     const std::int64_t done = monotonic_ns();
     if (done > deadline) {
       ++s.overruns;
@@ -232,6 +256,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   s.compute_ns = summarize(std::move(compute));
   s.wake_error_ns = summarize(std::move(wake_error));
   s.age_ns = summarize(std::move(age));
+  s.arrival_wait_ns = summarize(std::move(arrival_wait));
   return s;
 }
 

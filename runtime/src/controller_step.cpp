@@ -11,7 +11,7 @@ ControllerStep::ControllerStep(const StateSpace& k, const Eigen::Ref<const Eigen
     : n_(k.states()), ny_(k.inputs()), nu_(k.outputs()), Ts_(k.Ts) {
   k.validate("controller");
   if (!k.is_discrete())
-    throw InputError("controller: Ts = 0 (continuous); discretize it first with `sdtk c2d`");
+    throw InputError("controller: Ts = 0 (continuous); discretize it first with `sdtk c2d --controller FILE --Ts T`");
   if (n_ > kMaxControllerStates || ny_ > kMaxOutputs || nu_ > kMaxInputs)
     throw InputError(fmt::format(
         "controller: {} states, {} measurements, {} commands exceed the runtime's {}, {}, {}", n_, ny_, nu_,

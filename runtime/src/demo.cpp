@@ -100,8 +100,8 @@ ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, do
 void require_qball_controller(const StateSpace& k, const std::string& file) {
   k.validate(file);
   if (!k.is_discrete())
-    throw InputError(fmt::format("{}: Ts = 0, a continuous controller; discretize it for the lab rate first "
-                                 "(sdtk c2d --Ts 0.002 {})",
+    throw InputError(fmt::format("{}: Ts = 0, a continuous controller; discretize it for the lab rate first, e.g. "
+                                 "sdtk c2d --controller {} --Ts 0.002 --method tustin --out discrete.yaml",
                                  file, file));
   if (k.inputs() != qball::kStates || k.outputs() != qball::kInputs)
     throw InputError(fmt::format("{}: the controller reads {} measurements and writes {} commands; the QBall-X4 plant "

@@ -43,6 +43,16 @@ class Wind {
   std::array<double, 2> xw_{0.0, 0.0};
 };
 
+// A closed loop that diverges would otherwise drive the adaptive integrator into ever smaller
+// steps (the node then seems to hang); past 90 degrees of pitch or roll the vehicle has flipped.
+void require_in_envelope(const qball::State& x, double t_s) {
+  const double tilt = std::max(std::abs(x(2)), std::abs(x(7)));
+  if (!x.allFinite() || tilt > M_PI / 2)
+    throw Error(fmt::format("plant: the vehicle left its flight envelope at t = {:.3f} s (pitch {:.3g} rad, roll "
+                            "{:.3g} rad): the closed loop is unstable",
+                            t_s, x(2), x(7)));
+}
+
 bool in_window(double t, double from, double length) { return from >= 0 && t >= from && t < from + length; }
 bool listed(const std::vector<long>& seqs, unsigned long long seq) {
   return std::find(seqs.begin(), seqs.end(), static_cast<long>(seq)) != seqs.end();
@@ -193,6 +203,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
       }
       if (stop.load()) continue;
       x = qball::advance(o.parameters, x, u, Ts, disturbance);
+      require_in_envelope(x, t + Ts);
       continue;
     }
     // Real time: until the next sample instant, apply each command from its arrival on
@@ -218,6 +229,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     }
     if (t + Ts > integrated_s + 1e-9) x = qball::advance(o.parameters, x, u, t + Ts - integrated_s, disturbance);
     integrated_s = t + Ts;
+    require_in_envelope(x, integrated_s);
   }
   if (log) log->close();
   s.final_state = x;

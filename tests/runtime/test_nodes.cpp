@@ -124,9 +124,7 @@ TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, 
   CHECK(log.rows[std::distance(s.begin(), safe)][uth] == 0.0);
 }
 
-// Hidden ([.]): in this form the plant node does not finish its 3 s run within 60 s when the
-// delay and drop faults are combined (found at integration, not yet diagnosed; see issue 5).
-TEST_CASE("faults: delayed and dropped measurements are held, counted and recovered from", "[.][faults]") {
+TEST_CASE("faults: delayed and dropped measurements are held, counted and recovered from") {
   test::NodeFixture f(4);
   const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
   auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "3.5")));
@@ -201,7 +199,7 @@ TEST_CASE("bad controller files are refused before any DDS entity is created") {
   CHECK_THAT(wrong.out, Catch::Contains("reads 5 measurements and writes 1 commands"));
   const auto cont = run("continuous.yaml");
   CHECK(cont.exit_code == 2);
-  CHECK_THAT(cont.out, Catch::Contains("continuous") && Catch::Contains("sdtk c2d"));
+  CHECK_THAT(cont.out, Catch::Contains("continuous") && Catch::Contains("sdtk c2d --controller"));
   const auto rate = run("good.yaml", "--rate 500");
   CHECK(rate.exit_code == 2);
   CHECK_THAT(rate.out, Catch::Contains("Ts = 0.005 s"));
@@ -209,4 +207,22 @@ TEST_CASE("bad controller files are refused before any DDS entity is created") {
   unsetenv("CYCLONEDDS_URI");
   CHECK(dds.exit_code == 4);
   CHECK_THAT(dds.out, Catch::Contains("dds_create"));
+}
+
+TEST_CASE("an unstable closed loop stops the plant with a clear message instead of hanging the integrator") {
+  test::NodeFixture f(7);
+  ControllerFile destabilizing = demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs);
+  destabilizing.controller.D *= -1.0;  // positive feedback
+  const std::string controller = f.path("positive_feedback.yaml");
+  save_controller(controller, destabilizing);
+  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
+                                                                  "--lockstep", "--json"}));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "30", "--lockstep",
+                                                         "--initial", "0.1,0,0", "--json"}));
+  const int rc = plant->wait(60s);
+  INFO(f.errors("plant"));
+  CHECK(rc != 0);
+  CHECK_THAT(f.errors("plant"), Catch::Contains("left its flight envelope") && Catch::Contains("unstable"));
+  ctrl->signal(SIGTERM);
+  ctrl->wait(30s);
 }

@@ -5,7 +5,10 @@
 // Real time: the plant integrates the nonlinear model (qball::advance) against the wall clock,
 // holding each command from its arrival until the next, and publishes a measurement every
 // period; the controller wakes on absolute CLOCK_MONOTONIC deadlines, takes the newest
-// measurement and publishes a command. Lockstep: the plant publishes sample k, waits for
+// measurement and publishes a command. Its deadlines are phase-locked to the measurements:
+// it wakes a little before a measurement is due and waits for it on the DDS wait set, so
+// a command follows its measurement by one transport hop and the update, not by up to a
+// period (a free-running clock would add an arbitrary phase, i.e. a delay of [0, Ts)). Lockstep: the plant publishes sample k, waits for
 // the command answering it and advances exactly one period; the controller answers each
 // measurement as it arrives. Lockstep runs are deterministic and equal simulate_hybrid().
 #include <Eigen/Dense>
@@ -44,6 +47,9 @@ struct ControllerNodeOptions {
   NodeConfig dds;
   double duration_s = 0;     ///< stop after this long (0: at a signal, or lockstep: the plant's last sample)
   bool lockstep = false;
+  /// Real time: phase-lock the deadlines to the measurement arrivals (see the file comment);
+  /// false: a free-running clock.
+  bool phase_lock = true;
   double max_age_s = 0;      ///< a measurement older than this is stale (0: three periods)
   int hold_periods = 10;     ///< periods the last command is held before the safe output
   Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)
@@ -72,8 +78,11 @@ struct ControllerSummary {
   Distribution compute_ns;   ///< controller update alone
   Distribution wake_error_ns;  ///< wake-up minus deadline (real time only)
   Distribution age_ns;       ///< measurement age when used (write stamp to use)
+  bool phase_lock = false;
+  /// Phase lock: time from the wake-up to the measurement's arrival, for the steps that waited.
+  Distribution arrival_wait_ns;
 
-  /// Keys as the fields, distributions as stats.h to_json, realtime as
+  /// Keys as the fields (phase_lock as "phase_lock"), distributions as stats.h to_json, realtime as
   /// {"fifo", "priority", "cpu", "memory_locked", "warnings"}.
   nlohmann::json to_json() const;
 };
@@ -131,7 +140,8 @@ struct PlantSummary {
 };
 
 /// Runs the plant node (see the file comment). Throws DdsError, and Error when the
-/// controller does not appear within wait_s or (lockstep) a command does not come.
+/// controller does not appear within wait_s, (lockstep) a command does not come, or the
+/// vehicle leaves its flight envelope (non-finite state, pitch or roll beyond 90 degrees).
 PlantSummary run_plant_node(const PlantNodeOptions& options, const std::atomic<bool>& stop);
 
 /// One sample of simulate_hybrid: plant sample time, measurement (the state) and command.
