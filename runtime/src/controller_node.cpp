@@ -83,9 +83,10 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   arrival_wait.reserve(expected);
   s.phase_lock = o.phase_lock && !o.lockstep;
   // Phase lock: wake this long before the measurement is due (a margin for its arrival jitter),
-  // and wait for it until half a period after the deadline; later ones belong to the next step.
+  // and wait for it almost until the next deadline: a late measurement is used the moment it
+  // comes (a held step would leave a dynamic controller's state a sample behind).
   const std::int64_t lead_ns = period_ns / 5;
-  const std::int64_t window_ns = period_ns / 2;
+  const std::int64_t window_ns = period_ns - period_ns / 10;
 
   std::unique_ptr<CsvLog> log;
   if (!o.log_path.empty()) log = std::make_unique<CsvLog>(o.log_path, controller_log_header());

@@ -88,6 +88,46 @@ TEST_CASE("lockstep: the DDS closed loop equals the in-process hybrid simulation
   }
 }
 
+TEST_CASE("real time: the loop reaches the waypoints and follows the in-process hybrid simulation") {
+  test::NodeFixture f(8);
+  // LQR: well damped, so that the small real-time effects (a command applied one transport hop
+  // after its sample, clock jitter) stay small; the H2 design's slow oscillation amplifies them.
+  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  const double hold = 4.0, ramp = 1.0;
+  const std::string waypoints = "0.3,0.3;0,0";
+  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
+                                                                  "--duration", "8.5", "--waypoints", waypoints,
+                                                                  "--waypoint-hold", fmt::format("{}", hold),
+                                                                  "--waypoint-ramp", fmt::format("{}", ramp),
+                                                                  "--priority", "0", "--cpu", "-2", "--json"}));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", fmt::format("{}", 2 * hold),
+                                                         "--log", f.path("plant.csv"), "--json"}));
+  REQUIRE(plant->wait(60s) == 0);
+  REQUIRE(ctrl->wait(60s) == 0);
+  INFO(f.errors("controller") << f.errors("plant"));
+  const auto cs = f.summary("controller");
+  CHECK(cs["phase_lock"] == true);
+
+  const qball::Parameters p;
+  ControllerStep step(load_controller(controller).controller, qball::hover(p).second,
+                      waypoint_schedule(p, parse_waypoints(waypoints), hold, ramp));
+  const auto hybrid = simulate_hybrid(p, step, qball::hover(p).first, static_cast<int>(std::lround(2 * hold / kTs)));
+  const CsvTable log = read_csv_table(f.path("plant.csv"));
+  REQUIRE(log.rows.size() == hybrid.size());
+  const int x = log.column("X"), y = log.column("Y");
+  double worst = 0;
+  for (std::size_t k = 0; k < hybrid.size(); ++k)
+    worst = std::max({worst, std::abs(log.rows[k][x] - hybrid[k].y(0)), std::abs(log.rows[k][y] - hybrid[k].y(5))});
+  // A lost or late measurement holds one command for a period; a few of them move the path by
+  // well under a centimetre (measured here: 0.05 mm).
+  CHECK(worst < 0.01);
+  const auto wps = parse_waypoints(waypoints);
+  for (std::size_t i = 0; i < wps.size(); ++i) {
+    const auto& row = log.rows[static_cast<std::size_t>(std::lround((i + 1) * hold / kTs))];
+    CHECK(std::hypot(row[x] - wps[i].first, row[y] - wps[i].second) < 0.03);
+  }
+}
+
 TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, every step logged") {
   test::NodeFixture f(3);
   const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
