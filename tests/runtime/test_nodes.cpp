@@ -131,7 +131,8 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
 TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, every step logged") {
   test::NodeFixture f(3);
   const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
-  auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "5")));
+  // The controller runs until told (duration 0), so a slow restart on a loaded machine cannot end it first.
+  auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "0")));
   {
     auto first = f.start("plant1", f.node_command("plant", {"--rate", kRate, "--duration", "30"}));
     std::this_thread::sleep_for(1500ms);
@@ -141,9 +142,11 @@ TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, 
   std::this_thread::sleep_for(500ms);
   auto second = f.start("plant2", f.node_command("plant", {"--rate", kRate, "--duration", "1.5", "--json"}));
   REQUIRE(second->wait(60s) == 0);
+  ctrl->signal(SIGINT);
   REQUIRE(ctrl->wait(60s) == 0);
   INFO(f.errors("controller"));
   const auto cs = f.summary("controller");
+  CHECK(cs["stop_reason"] == "signal");
   const CsvTable log = read_csv_table(f.path("c.csv"));
   check_every_step_logged(log, cs);
   // After the kill: exactly --hold-periods (10) held steps, then the safe output, then fresh
