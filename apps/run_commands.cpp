@@ -123,7 +123,7 @@ struct ControllerArgs {
   double rate_hz = 500;
   double duration_s = 0;
   bool lockstep = false;
-  bool free_running = false;
+  std::string wake = "arrival";
   int hold_periods = 10;
   std::string safe_output;
   double max_age_s = 0;
@@ -145,7 +145,7 @@ void print_controller_summary(const ControllerSummary& s, const std::string& fil
   fmt::print("  controller update : {}\n", format_percentiles(s.compute_ns));
   fmt::print("  wake-up error     : {}\n", format_percentiles(s.wake_error_ns));
   fmt::print("  measurement age   : {}\n", format_percentiles(s.age_ns));
-  if (s.phase_lock) fmt::print("  wait for arrival  : {}\n", format_percentiles(s.arrival_wait_ns));
+  if (s.wake == "phase-lock") fmt::print("  wait for arrival  : {}\n", format_percentiles(s.arrival_wait_ns));
 }
 
 void run_controller_command(const ControllerArgs& a) {
@@ -170,7 +170,7 @@ void run_controller_command(const ControllerArgs& a) {
   o.dds = node_config(a.dds);
   o.duration_s = a.duration_s;
   o.lockstep = a.lockstep;
-  o.phase_lock = !a.free_running;
+  o.wake = parse_controller_wake(a.wake);
   o.max_age_s = a.max_age_s;
   o.hold_periods = a.hold_periods;
   if (!a.safe_output.empty()) o.safe_output = parse_vector(a.safe_output, "--safe-output");
@@ -377,8 +377,11 @@ void register_run(CLI::App& app) {
   c->add_option("--rate", ca->rate_hz, "loop rate, Hz (must be 1 / Ts of the file)")->capture_default_str();
   c->add_option("--duration", ca->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)");
   c->add_flag("--lockstep", ca->lockstep, "answer each measurement as it arrives (deterministic tests)");
-  c->add_flag("--free-running", ca->free_running,
-              "real time: wake on the own clock only, not phase-locked to the measurements");
+  c->add_option("--wake", ca->wake,
+                "real time: arrival (step in the DDS receive thread), phase-lock (own thread, locked to the "
+                "arrivals) or clock (free-running)")
+      ->check(CLI::IsMember({"arrival", "phase-lock", "clock"}))
+      ->capture_default_str();
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
       ->capture_default_str();
   c->add_option("--safe-output", ca->safe_output, "commands after the hold, u_theta,u_phi,u_z,u_psi (default hover)");

@@ -1,7 +1,9 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <exception>
 #include <memory>
+#include <mutex>
 
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/messages.h"
@@ -57,8 +59,23 @@ nlohmann::json ControllerSummary::to_json() const {
           {"compute_ns", runtime::to_json(compute_ns)},
           {"wake_error_ns", runtime::to_json(wake_error_ns)},
           {"age_ns", runtime::to_json(age_ns)},
-          {"phase_lock", phase_lock},
+          {"wake", wake},
           {"arrival_wait_ns", runtime::to_json(arrival_wait_ns)}};
+}
+
+std::string to_string(ControllerWake wake) {
+  switch (wake) {
+    case ControllerWake::kArrival: return "arrival";
+    case ControllerWake::kPhaseLock: return "phase-lock";
+    case ControllerWake::kClock: return "clock";
+  }
+  return "?";
+}
+
+ControllerWake parse_controller_wake(const std::string& text) {
+  for (auto w : {ControllerWake::kArrival, ControllerWake::kPhaseLock, ControllerWake::kClock})
+    if (text == to_string(w)) return w;
+  throw InputError(fmt::format("wake '{}': arrival, phase-lock or clock", text));
 }
 
 ControllerSummary run_controller_node(ControllerStep& step, const ControllerNodeOptions& o,
@@ -75,13 +92,15 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
 
   ControllerSummary s;
   s.rate_hz = 1.0 / Ts;
+  s.wake = o.lockstep ? "lockstep" : to_string(o.wake);
+  const bool on_arrival = !o.lockstep && o.wake == ControllerWake::kArrival;
+  const bool phase_lock = !o.lockstep && o.wake == ControllerWake::kPhaseLock;
   const long expected = o.duration_s > 0 ? static_cast<long>(o.duration_s / Ts) + 2 : 1 << 20;
   std::vector<double> compute, wake_error, age, arrival_wait;
   compute.reserve(expected);
   wake_error.reserve(expected);
   age.reserve(expected);
   arrival_wait.reserve(expected);
-  s.phase_lock = o.phase_lock && !o.lockstep;
   // Phase lock: wake this long before the measurement is due (a margin for its arrival jitter),
   // and wait for it almost until the next deadline: a late measurement is used the moment it
   // comes (a held step would leave a dynamic controller's state a sample behind).
@@ -93,20 +112,9 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   if (log && (ny > kMaxOutputs || 7 + ny + nu > static_cast<int>(CsvLog::kMaxColumns)))
     throw InputError("controller too large for the step log");
 
-  Participant participant(o.dds.domain, o.dds.cyclone_config);
-  Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
-  Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
-  Reader reader(participant, mtopic, o.dds.qos);
-  Writer writer(participant, ctopic, o.dds.qos);
-  WaitSet waitset(participant);
-  waitset.attach(reader);
-  const auto wait = std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9));
-  if (o.lockstep && !wait_for_match(writer, reader, wait, stop) && !stop.load())
-    throw Error(fmt::format("lockstep: no plant node matched within {} s (domain, partition and network "
-                            "settings must agree)", o.wait_s));
-
-  s.realtime = apply_realtime(o.realtime);
-
+  // The loop's state. With wake = arrival the step runs in Cyclone's receive thread and the
+  // watchdog on this one, so all of it is guarded by `mutex` (uncontended in the other modes).
+  std::mutex mutex;
   Measurement m{};
   Command cmd{};
   cmd.n_inputs = static_cast<unsigned>(nu);
@@ -116,40 +124,12 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   long stale_periods = o.hold_periods + 1;  // no command computed yet: the safe output
   long consecutive_overruns = 0;
   CsvLog::Row row{};
+  std::int64_t start = 0;
+  const Writer* command_writer = nullptr;
 
-  const std::int64_t start = monotonic_ns();
-  std::int64_t deadline = start + period_ns;
-  const std::int64_t end = o.duration_s > 0 ? start + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
-  for (long index = 0;; ++index) {
-    if (o.lockstep) {
-      // The plant waits for each answer, so arrival drives the step; wait in slices to see `stop`.
-      const std::int64_t give_up = monotonic_ns() + wait.count();
-      while (!stop.load() && !waitset.wait(std::chrono::milliseconds(100))) {
-        if (monotonic_ns() > give_up)
-          throw Error(fmt::format("lockstep: no measurement within {} s after sample {}", o.wait_s, last_seq));
-      }
-    } else {
-      sleep_until(deadline, &stop);
-    }
-    const std::int64_t wake = monotonic_ns();
-    // Phase lock: -1 when the measurement was already there at the wake-up (we woke late).
-    std::int64_t arrival = -1;
-    if (s.phase_lock && !stop.load() && !waitset.wait(std::chrono::nanoseconds(0))) {
-      const std::int64_t window_end = deadline + window_ns;
-      if (waitset.wait(std::chrono::nanoseconds(std::max<std::int64_t>(window_end - wake, 0)))) {
-        arrival = monotonic_ns();
-        arrival_wait.push_back(static_cast<double>(arrival - wake));
-      } else {
-        arrival = window_end;  // nothing came: keep the schedule
-      }
-    }
-    if (stop.load()) {
-      s.stop_reason = "signal";
-      break;
-    }
-
-    // Take the newest measurement and decide whether it may enter the controller.
-    const int taken = reader.take_newest(m);
+  // One step: judge the measurement just taken (taken > 0) and publish the command: computed
+  // from a fresh measurement, else the last one held, else the safe output. Returns "fresh".
+  const auto run_step = [&](int taken, std::int64_t wake, std::int64_t wake_error_ns) {
     const std::int64_t now_rt = realtime_ns();
     bool fresh = false;
     if (taken > 0) {
@@ -196,17 +176,13 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       for (int i = 0; i < nu; ++i) cmd.u[i] = safe[i];
       ++s.safe;
     }
-    cmd.step = static_cast<unsigned long long>(index);
+    cmd.step = static_cast<unsigned long long>(s.steps);
     cmd.status = static_cast<unsigned>(status);
-    writer.write(&cmd);
-    const std::int64_t wake_error_ns = o.lockstep ? 0 : wake - deadline;
-    if (!o.lockstep) wake_error.push_back(static_cast<double>(wake_error_ns));
-    ++s.steps;
-
+    command_writer->write(&cmd);
     if (log) {
       std::size_t c = 0;
       row[c++] = fresh ? m.sample_time_s : static_cast<double>(wake - start) * 1e-9;
-      row[c++] = static_cast<double>(index);
+      row[c++] = static_cast<double>(s.steps);
       row[c++] = static_cast<double>(cmd.measurement_seq);
       for (int i = 0; i < ny; ++i) row[c++] = fresh ? m.y[i] : std::nan("");
       for (int i = 0; i < nu; ++i) row[c++] = cmd.u[i];
@@ -216,38 +192,163 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       row[c++] = fresh ? age.back() : std::nan("");
       log->push(row);
     }
+    ++s.steps;
+    return fresh;
+  };
 
-    if (o.lockstep) {
-      if (taken > 0 && m.last) {
-        s.stop_reason = "plant finished";
+  // wake = arrival: the receive thread's step. It may not throw; a failure ends the loop.
+  std::atomic<const Reader*> measurement_reader{nullptr};
+  bool finished = false;
+  std::exception_ptr failure;
+  std::int64_t last_step_ns = 0;
+  const auto on_measurement = [&] {
+    const Reader* reader = measurement_reader.load();
+    if (!reader) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    const std::int64_t wake = monotonic_ns();
+    const int taken = reader->take_newest(m);
+    if (finished || taken == 0) return;
+    try {
+      run_step(taken, wake, 0);
+    } catch (...) {
+      failure = std::current_exception();
+      finished = true;
+      return;
+    }
+    last_step_ns = wake;
+    if (monotonic_ns() - wake > period_ns) {
+      ++s.overruns;
+      s.max_consecutive_overruns = std::max(s.max_consecutive_overruns, ++consecutive_overruns);
+    } else {
+      consecutive_overruns = 0;
+    }
+  };
+
+  Participant participant(o.dds.domain, o.dds.cyclone_config);
+  Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
+  Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
+  Writer writer(participant, ctopic, o.dds.qos);
+  command_writer = &writer;
+  Reader reader(participant, mtopic, o.dds.qos,
+                on_arrival ? std::function<void()>(on_measurement) : std::function<void()>{});
+  WaitSet waitset(participant);
+  if (!on_arrival) waitset.attach(reader);
+  const auto wait = std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9));
+  if (o.lockstep && !wait_for_match(writer, reader, wait, stop) && !stop.load())
+    throw Error(fmt::format("lockstep: no plant node matched within {} s (domain, partition and network "
+                            "settings must agree)", o.wait_s));
+
+  s.realtime = apply_realtime(o.realtime);
+  start = monotonic_ns();
+  const std::int64_t end = o.duration_s > 0 ? start + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
+
+  if (on_arrival) {
+    // The watchdog: a measurement is missing when none came within 1.5 periods of the last
+    // step; then one held (or safe) step per period until one comes.
+    const std::int64_t grace_ns = period_ns + period_ns / 2;
+    std::int64_t deadline = start + grace_ns;
+    long steps_seen = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      last_step_ns = start;
+    }
+    measurement_reader.store(&reader);
+    for (;;) {
+      sleep_until(deadline, &stop);
+      const std::int64_t wake = monotonic_ns();
+      std::lock_guard<std::mutex> lock(mutex);
+      wake_error.push_back(static_cast<double>(wake - deadline));
+      if (failure) break;
+      if (stop.load()) {
+        s.stop_reason = "signal";
         break;
       }
-      continue;
-    }
-    // Next deadline; a step that ended after it is an overrun, and the periods it covered are skipped.
-    // Phase lock: re-anchor on an arrival we waited for; after one that was already there,
-    // wake a quarter period earlier to find the arrival again.
-    if (s.phase_lock && taken > 0 && fresh)
-      deadline = arrival >= 0 ? arrival + period_ns - lead_ns : deadline + period_ns - period_ns / 4;
-    else
-      deadline += period_ns;
-    const std::int64_t done = monotonic_ns();
-    if (done > deadline) {
-      ++s.overruns;
-      const std::int64_t missed = (done - deadline) / period_ns + 1;
-      s.missed_periods += missed;
-      deadline += missed * period_ns;
-      s.max_consecutive_overruns = std::max(s.max_consecutive_overruns, ++consecutive_overruns);
       if (consecutive_overruns > o.max_consecutive_overruns) {
         s.stop_reason = "overruns";
         break;
       }
-    } else {
-      consecutive_overruns = 0;
+      if (wake >= end) {
+        s.stop_reason = "duration";
+        break;
+      }
+      if (s.steps != steps_seen) {
+        deadline = last_step_ns + grace_ns;
+      } else {
+        run_step(0, wake, wake - deadline);
+        last_step_ns = wake;
+        deadline += period_ns;
+      }
+      steps_seen = s.steps;
     }
-    if (deadline > end) {
-      s.stop_reason = "duration";
-      break;
+    std::lock_guard<std::mutex> lock(mutex);
+    finished = true;
+    if (failure) std::rethrow_exception(failure);
+  } else {
+    std::int64_t deadline = start + period_ns;
+    for (;;) {
+      if (o.lockstep) {
+        // The plant waits for each answer, so arrival drives the step; wait in slices to see `stop`.
+        const std::int64_t give_up = monotonic_ns() + wait.count();
+        while (!stop.load() && !waitset.wait(std::chrono::milliseconds(100))) {
+          if (monotonic_ns() > give_up)
+            throw Error(fmt::format("lockstep: no measurement within {} s after sample {}", o.wait_s, last_seq));
+        }
+      } else {
+        sleep_until(deadline, &stop);
+      }
+      const std::int64_t wake = monotonic_ns();
+      // Phase lock: -1 when the measurement was already there at the wake-up (we woke late).
+      std::int64_t arrival = -1;
+      if (phase_lock && !stop.load() && !waitset.wait(std::chrono::nanoseconds(0))) {
+        const std::int64_t window_end = deadline + window_ns;
+        if (waitset.wait(std::chrono::nanoseconds(std::max<std::int64_t>(window_end - wake, 0)))) {
+          arrival = monotonic_ns();
+          arrival_wait.push_back(static_cast<double>(arrival - wake));
+        } else {
+          arrival = window_end;  // nothing came: keep the schedule
+        }
+      }
+      if (stop.load()) {
+        s.stop_reason = "signal";
+        break;
+      }
+      const int taken = reader.take_newest(m);
+      const std::int64_t wake_error_ns = o.lockstep ? 0 : wake - deadline;
+      if (!o.lockstep) wake_error.push_back(static_cast<double>(wake_error_ns));
+      const bool fresh = run_step(taken, wake, wake_error_ns);
+
+      if (o.lockstep) {
+        if (taken > 0 && m.last) {
+          s.stop_reason = "plant finished";
+          break;
+        }
+        continue;
+      }
+      // Next deadline; a step that ended after it is an overrun, and the periods it covered are
+      // skipped. Phase lock: re-anchor on an arrival we waited for; after one that was already
+      // there, wake a quarter period earlier to find the arrival again.
+      if (phase_lock && taken > 0 && fresh)
+        deadline = arrival >= 0 ? arrival + period_ns - lead_ns : deadline + period_ns - period_ns / 4;
+      else
+        deadline += period_ns;
+      const std::int64_t done = monotonic_ns();
+      if (done > deadline) {
+        ++s.overruns;
+        const std::int64_t missed = (done - deadline) / period_ns + 1;
+        s.missed_periods += missed;
+        deadline += missed * period_ns;
+        s.max_consecutive_overruns = std::max(s.max_consecutive_overruns, ++consecutive_overruns);
+        if (consecutive_overruns > o.max_consecutive_overruns) {
+          s.stop_reason = "overruns";
+          break;
+        }
+      } else {
+        consecutive_overruns = 0;
+      }
+      if (deadline > end) {
+        s.stop_reason = "duration";
+        break;
+      }
     }
   }
   if (log) {

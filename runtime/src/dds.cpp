@@ -77,10 +77,21 @@ int Writer::matched_readers() const {
   return static_cast<int>(st.current_count);
 }
 
-Reader::Reader(const Participant& participant, const Topic& topic, const QosSettings& qos) {
+Reader::Reader(const Participant& participant, const Topic& topic, const QosSettings& qos,
+               std::function<void()> on_data) {
   subscriber_ = Entity(check(dds_create_subscriber(participant.handle(), partition_qos(qos).get(), nullptr),
                              "dds_create_subscriber"));
-  reader_ = Entity(check(dds_create_reader(subscriber_.handle(), topic.handle(), endpoint_qos(qos).get(), nullptr),
+  std::unique_ptr<dds_listener_t, decltype(&dds_delete_listener)> listener(nullptr, &dds_delete_listener);
+  if (on_data) {
+    on_data_ = std::make_unique<std::function<void()>>(std::move(on_data));
+    listener.reset(dds_create_listener(on_data_.get()));
+    if (!listener) throw DdsError("dds_create_listener: out of memory");
+    dds_lset_data_available(listener.get(), [](dds_entity_t, void* arg) noexcept {
+      (*static_cast<std::function<void()>*>(arg))();
+    });
+  }
+  reader_ = Entity(check(dds_create_reader(subscriber_.handle(), topic.handle(), endpoint_qos(qos).get(),
+                                           listener.get()),
                          "dds_create_reader"));
 }
 

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <condition_variable>
 #include <memory>
+#include <mutex>
 #include <random>
 
 #include "sdtk/model/simulate.h"
@@ -65,8 +67,83 @@ nlohmann::json PlantSummary::to_json() const {
   return {{"samples", samples},   {"published", published}, {"dropped", dropped},
           {"delayed", delayed},   {"corrupted", corrupted}, {"commands", commands},
           {"answered", answered}, {"stop_reason", stop_reason}, {"final_state", x},
-          {"latency_ns", runtime::to_json(latency_ns)}};
+          {"latency_ns", runtime::to_json(latency_ns)}, {"wake_error_ns", runtime::to_json(wake_error_ns)}};
 }
+
+namespace {
+
+// Commands as they arrive, stamped in Cyclone's receive thread (a data-available listener, so
+// that no second thread has to wake before the arrival time is taken); the simulation loop
+// drains them in order and applies each from its arrival on. A fixed ring: nothing allocates.
+class CommandMailbox {
+ public:
+  struct Arrival {
+    std::int64_t at_ns;   ///< CLOCK_MONOTONIC
+    double latency_ns;    ///< measurement written to this command received; NaN if it answers none of ours
+    Command command;
+  };
+
+  CommandMailbox(unsigned long long source, std::size_t expected) : source_(source) { latency_.reserve(expected); }
+
+  // Called from the listener with the reader that has data.
+  void receive(const Reader& reader) {
+    Command c;
+    if (reader.take_newest(c) == 0) return;
+    const std::int64_t now = monotonic_ns(), now_rt = realtime_ns();
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++commands_;
+    double latency = std::nan("");
+    if (c.measurement_source == source_ && c.status == static_cast<unsigned>(CommandStatus::kOk) &&
+        c.measurement_seq != answered_seq_) {
+      answered_seq_ = c.measurement_seq;
+      latency = static_cast<double>(now_rt - c.measurement_write_time_ns);
+      if (latency_.size() < latency_.capacity()) latency_.push_back(latency);
+    }
+    if (head_ - tail_ == ring_.size()) ++tail_;  // full: the oldest goes (never at a sane rate)
+    ring_[head_++ % ring_.size()] = {now, latency, c};
+    arrived_.notify_one();
+  }
+
+  // Moves the arrivals so far into `out` (oldest first); returns how many.
+  std::size_t drain(std::array<Arrival, 64>& out) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return drain_locked(out);
+  }
+
+  // Lockstep: waits until `timeout` for arrivals, then drains them (0: none came).
+  std::size_t wait_and_drain(std::array<Arrival, 64>& out, std::chrono::nanoseconds timeout) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    arrived_.wait_for(lock, timeout, [&] { return head_ != tail_; });
+    return drain_locked(out);
+  }
+
+  long commands() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return commands_;
+  }
+  std::vector<double> take_latencies() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return std::move(latency_);
+  }
+
+ private:
+  std::size_t drain_locked(std::array<Arrival, 64>& out) {
+    std::size_t n = 0;
+    while (tail_ != head_ && n < out.size()) out[n++] = ring_[tail_++ % ring_.size()];
+    return n;
+  }
+
+  const unsigned long long source_;
+  std::mutex mutex_;
+  std::condition_variable arrived_;
+  std::array<Arrival, 64> ring_{};
+  std::size_t head_ = 0, tail_ = 0;
+  long commands_ = 0;
+  unsigned long long answered_seq_ = ~0ull;
+  std::vector<double> latency_;
+};
+
+}  // namespace
 
 PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& stop) {
   o.parameters.validate("plant parameters");
@@ -85,18 +162,22 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   Wind wind(Ts, rng);
 
   PlantSummary s;
-  std::vector<double> latency;
-  latency.reserve(samples + 1);
+  std::vector<double> wake_error;
+  wake_error.reserve(samples + 1);
   std::unique_ptr<CsvLog> log;
   if (!o.log_path.empty()) log = std::make_unique<CsvLog>(o.log_path, plant_log_header());
 
+  const unsigned long long source = static_cast<unsigned long long>(realtime_ns());
+  CommandMailbox mailbox(source, static_cast<std::size_t>(samples) + 1);
+  std::atomic<const Reader*> command_reader{nullptr};
   Participant participant(o.dds.domain, o.dds.cyclone_config);
   Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
   Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
   Writer writer(participant, mtopic, o.dds.qos);
-  Reader reader(participant, ctopic, o.dds.qos);
-  WaitSet waitset(participant);
-  waitset.attach(reader);
+  Reader reader(participant, ctopic, o.dds.qos, [&] {
+    if (const Reader* r = command_reader.load()) mailbox.receive(*r);
+  });
+  command_reader.store(&reader);
   if (!wait_for_match(writer, reader, wait, stop) && !stop.load())
     throw Error(fmt::format("no controller node matched within {} s (domain, partition and network settings "
                             "must agree)",
@@ -105,14 +186,26 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   const RealtimeState rt = apply_realtime(o.realtime);
   for (const auto& w : rt.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
 
-  const unsigned long long source = static_cast<unsigned long long>(realtime_ns());
   qball::State x = o.initial;
   qball::Input u = qball::hover(o.parameters).second;
   unsigned status = static_cast<unsigned>(CommandStatus::kSafe);
   double latency_last = std::nan("");
   qball::State disturbance = qball::State::Zero();
-  unsigned long long answered_seq = ~0ull;
-  Command cmd{};
+  std::array<CommandMailbox::Arrival, 64> arrivals;
+
+  // Applies one received command (a malformed or non-finite one is ignored); true when it
+  // answers measurement `seq` of this plant.
+  const auto apply = [&](const CommandMailbox::Arrival& a, unsigned long long seq) {
+    const Command& c = a.command;
+    if (c.n_inputs != qball::kInputs) return false;
+    qball::Input next;
+    for (int i = 0; i < qball::kInputs; ++i) next(i) = c.u[i];
+    if (!next.allFinite()) return false;
+    u = next;
+    status = c.status;
+    if (!std::isnan(a.latency_ns)) latency_last = a.latency_ns;
+    return c.measurement_source == source && c.measurement_seq == seq;
+  };
 
   // Measurements held back by the delay fault: a fixed ring, released in order.
   struct Pending {
@@ -121,27 +214,6 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   };
   std::vector<Pending> delayed(256);
   std::size_t delayed_head = 0, delayed_tail = 0;
-
-  // Takes the newest command; returns true when it changes u.
-  auto receive = [&]() -> bool {
-    if (reader.take_newest(cmd) == 0) return false;
-    const std::int64_t now = realtime_ns();
-    ++s.commands;
-    if (cmd.n_inputs != qball::kInputs) return false;
-    qball::Input next;
-    for (int i = 0; i < qball::kInputs; ++i) next(i) = cmd.u[i];
-    if (!next.allFinite()) return false;
-    if (cmd.measurement_source == source && cmd.status == static_cast<unsigned>(CommandStatus::kOk) &&
-        cmd.measurement_seq != answered_seq) {
-      answered_seq = cmd.measurement_seq;
-      latency_last = static_cast<double>(now - cmd.measurement_write_time_ns);
-      latency.push_back(latency_last);
-      ++s.answered;
-    }
-    u = next;
-    status = cmd.status;
-    return true;
-  };
 
   Measurement m{};
   m.source = source;
@@ -193,12 +265,11 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     if (o.lockstep) {
       // Advance exactly one period with the command that answers this sample.
       const std::int64_t give_up = monotonic_ns() + wait.count();
-      for (;;) {
-        if (stop.load()) break;
-        if (waitset.wait(std::chrono::milliseconds(100)) && receive() && cmd.measurement_source == source &&
-            cmd.measurement_seq == m.seq)
-          break;
-        if (monotonic_ns() > give_up)
+      bool answered = false;
+      while (!answered && !stop.load()) {
+        const std::size_t n = mailbox.wait_and_drain(arrivals, std::chrono::milliseconds(100));
+        for (std::size_t i = 0; i < n; ++i) answered = apply(arrivals[i], m.seq) || answered;
+        if (!answered && monotonic_ns() > give_up)
           throw Error(fmt::format("lockstep: no command answering sample {} within {} s", k, o.wait_s));
       }
       if (stop.load()) continue;
@@ -206,26 +277,28 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
       require_in_envelope(x, t + Ts);
       continue;
     }
-    // Real time: until the next sample instant, apply each command from its arrival on
-    // (integrating up to that instant first) and release delayed measurements when due.
+    // Real time: sleep to the next sample instant, releasing delayed measurements when due;
+    // then apply the commands of this period, each from its arrival on.
     const std::int64_t next_ns = start + (k + 1) * period_ns;
     for (;;) {
       std::int64_t until = next_ns;
       if (delayed_tail != delayed_head) until = std::min(until, delayed[delayed_tail % delayed.size()].release_ns);
-      const std::int64_t now = monotonic_ns();
-      if (now >= next_ns) break;
-      if (until > now && waitset.wait(std::chrono::nanoseconds(until - now))) {
-        const double arrival_s = std::min(static_cast<double>(monotonic_ns() - start) * 1e-9, t + Ts);
-        if (arrival_s > integrated_s + 1e-9) {
-          x = qball::advance(o.parameters, x, u, arrival_s - integrated_s, disturbance);
-          integrated_s = arrival_s;
-        }
-        receive();
-      }
+      sleep_until(until, &stop);
       while (delayed_tail != delayed_head && delayed[delayed_tail % delayed.size()].release_ns <= monotonic_ns()) {
         writer.write(&delayed[delayed_tail++ % delayed.size()].m);
         ++s.published;
       }
+      if (until == next_ns || stop.load()) break;
+    }
+    wake_error.push_back(static_cast<double>(monotonic_ns() - next_ns));
+    const std::size_t n = mailbox.drain(arrivals);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double arrival_s = std::min(static_cast<double>(arrivals[i].at_ns - start) * 1e-9, t + Ts);
+      if (arrival_s > integrated_s + 1e-9) {
+        x = qball::advance(o.parameters, x, u, arrival_s - integrated_s, disturbance);
+        integrated_s = arrival_s;
+      }
+      apply(arrivals[i], m.seq);
     }
     if (t + Ts > integrated_s + 1e-9) x = qball::advance(o.parameters, x, u, t + Ts - integrated_s, disturbance);
     integrated_s = t + Ts;
@@ -233,7 +306,11 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   }
   if (log) log->close();
   s.final_state = x;
+  s.commands = mailbox.commands();
+  std::vector<double> latency = mailbox.take_latencies();
+  s.answered = static_cast<long>(latency.size());
   s.latency_ns = summarize(std::move(latency));
+  s.wake_error_ns = summarize(std::move(wake_error));
   return s;
 }
 

@@ -106,7 +106,7 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
   REQUIRE(ctrl->wait(60s) == 0);
   INFO(f.errors("controller") << f.errors("plant"));
   const auto cs = f.summary("controller");
-  CHECK(cs["phase_lock"] == true);
+  CHECK(cs["wake"] == "arrival");
 
   const qball::Parameters p;
   ControllerStep step(load_controller(controller).controller, qball::hover(p).second,
@@ -126,6 +126,27 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
     const auto& row = log.rows[static_cast<std::size_t>(std::lround((i + 1) * hold / kTs))];
     CHECK(std::hypot(row[x] - wps[i].first, row[y] - wps[i].second) < 0.03);
   }
+}
+
+TEST_CASE("real time: each wake mode flies, logs every step and (but the free clock) answers within a period") {
+  const std::string mode = GENERATE(std::string("arrival"), std::string("phase-lock"), std::string("clock"));
+  test::NodeFixture f(9);
+  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  std::vector<std::string> args = realtime_controller_args(controller, f.path("c.csv"), "2.5");
+  args.insert(args.end(), {"--wake", mode});
+  auto ctrl = f.start("controller", f.node_command("controller", args));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--json"}));
+  REQUIRE(plant->wait(60s) == 0);
+  REQUIRE(ctrl->wait(60s) == 0);
+  INFO(mode << f.errors("controller") << f.errors("plant"));
+  const auto cs = f.summary("controller"), ps = f.summary("plant");
+  CHECK(cs["wake"] == mode);
+  CHECK(cs["stop_reason"] == "duration");
+  CHECK(cs["fresh"].get<long>() > 300);  // of the 401 samples
+  check_every_step_logged(read_csv_table(f.path("c.csv")), cs);
+  // Measurement written to command received: one transport hop each way and the update when the
+  // step follows the arrival; a free clock adds its phase, up to a period, so no bound there.
+  if (mode != "clock") CHECK(ps["latency_ns"]["p50_ns"].get<double>() < 0.5 * kTs * 1e9);
 }
 
 TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, every step logged") {
@@ -253,7 +274,7 @@ TEST_CASE("bad controller files are refused before any DDS entity is created") {
 }
 
 TEST_CASE("an unstable closed loop stops the plant with a clear message instead of hanging the integrator") {
-  test::NodeFixture f(7);
+  test::NodeFixture f(2);
   ControllerFile destabilizing = demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs);
   destabilizing.controller.D *= -1.0;  // positive feedback
   const std::string controller = f.path("positive_feedback.yaml");

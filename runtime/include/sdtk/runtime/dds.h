@@ -7,6 +7,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -91,7 +93,12 @@ class Writer {
 /// A data reader on its own subscriber (which carries the partition).
 class Reader {
  public:
-  Reader(const Participant& participant, const Topic& topic, const QosSettings& qos);
+  /// With `on_data`, a data-available listener calls it in Cyclone's receive thread as each
+  /// sample arrives (no hand-over to another thread: the lowest latency, as ddsperf's
+  /// default); it must take the data and must not throw (an exception ends the process).
+  /// Deleting the reader waits for a running call to return.
+  Reader(const Participant& participant, const Topic& topic, const QosSettings& qos,
+         std::function<void()> on_data = {});
   /// Takes every available sample; the newest one with valid data is copied to `sample`
   /// (of the topic's type T) and its info to `info` if given. Returns how many valid
   /// samples were taken (0: none, and `sample` is untouched).
@@ -116,8 +123,9 @@ class Reader {
   /// dds_take of at most one sample into `sample`; true when one was taken.
   bool take_one(void* sample, dds_sample_info_t* info) const;
 
+  std::unique_ptr<std::function<void()>> on_data_;  // a stable address for the listener
   Entity subscriber_;
-  Entity reader_;
+  Entity reader_;  // declared last: deleted first, before on_data_ goes
 };
 
 /// A wait set triggered when data arrives on any attached reader.

@@ -3,14 +3,17 @@
 // QBall-X4 plant node (sdtk run plant), joined by the Measurement and Command topics.
 //
 // Real time: the plant integrates the nonlinear model (qball::advance) against the wall clock,
-// holding each command from its arrival until the next, and publishes a measurement every
-// period; the controller wakes on absolute CLOCK_MONOTONIC deadlines, takes the newest
-// measurement and publishes a command. Its deadlines are phase-locked to the measurements:
-// it wakes a little before a measurement is due and waits for it on the DDS wait set, so
-// a command follows its measurement by one transport hop and the update, not by up to a
-// period (a free-running clock would add an arbitrary phase, i.e. a delay of [0, Ts)). Lockstep: the plant publishes sample k, waits for
-// the command answering it and advances exactly one period; the controller answers each
-// measurement as it arrives. Lockstep runs are deterministic and equal simulate_hybrid().
+// holding each command from its arrival until the next (commands are taken, and stamped, in
+// Cyclone's receive thread), and publishes a measurement at every sample instant (absolute
+// CLOCK_MONOTONIC deadlines). The controller computes each command as its measurement
+// arrives (ControllerWake): by default in Cyclone's receive thread, with a watchdog on
+// absolute CLOCK_MONOTONIC deadlines that holds the last command (then the safe output) when
+// a measurement is missing; or on its own real-time thread with deadlines phase-locked to
+// the arrivals (one more thread wake-up per step); or free-running on its clock, which adds
+// an arbitrary phase, a delay anywhere in [0, Ts), between a sample and its command.
+// Lockstep: the plant publishes sample k, waits for the command answering it and advances
+// exactly one period; the controller answers each measurement as it arrives. Lockstep runs
+// are deterministic and equal simulate_hybrid().
 #include <Eigen/Dense>
 #include <atomic>
 #include <nlohmann/json.hpp>
@@ -43,13 +46,21 @@ std::vector<std::string> controller_log_header();
 /// Plant samples are logged with these columns.
 std::vector<std::string> plant_log_header();
 
+/// How the real-time controller node is woken for a step (lockstep ignores it).
+enum class ControllerWake {
+  kArrival,    ///< in the DDS receive thread as the measurement arrives; a clock watchdog for missing ones
+  kPhaseLock,  ///< on its thread, a fifth of a period before a measurement is due, then waiting for it
+  kClock,      ///< on its thread, at free-running deadlines; takes whatever measurement is newest
+};
+/// "arrival", "phase-lock", "clock"; parse_controller_wake throws InputError for other text.
+std::string to_string(ControllerWake wake);
+ControllerWake parse_controller_wake(const std::string& text);
+
 struct ControllerNodeOptions {
   NodeConfig dds;
   double duration_s = 0;     ///< stop after this long (0: at a signal, or lockstep: the plant's last sample)
   bool lockstep = false;
-  /// Real time: phase-lock the deadlines to the measurement arrivals (see the file comment);
-  /// false: a free-running clock.
-  bool phase_lock = true;
+  ControllerWake wake = ControllerWake::kArrival;  ///< real time only
   double max_age_s = 0;      ///< a measurement older than this is stale (0: three periods)
   int hold_periods = 10;     ///< periods the last command is held before the safe output
   Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)
@@ -69,20 +80,20 @@ struct ControllerSummary {
   long rejected_dimension = 0;  ///< measurements with the wrong number of outputs
   long recoveries = 0;       ///< returns to fresh data after hold or safe
   long missed_periods = 0;   ///< deadlines skipped after overruns
-  long overruns = 0;         ///< steps that ended after the next deadline
+  long overruns = 0;         ///< steps that ended after the next deadline (arrival: took over a period)
   long max_consecutive_overruns = 0;
   long log_dropped = 0;
   std::string stop_reason;   ///< "duration", "signal", "plant finished", "overruns"
   RealtimeState realtime;
   double rate_hz = 0;
   Distribution compute_ns;   ///< controller update alone
-  Distribution wake_error_ns;  ///< wake-up minus deadline (real time only)
+  Distribution wake_error_ns;  ///< wake-up minus deadline (real time; arrival: the watchdog's wake-ups)
   Distribution age_ns;       ///< measurement age when used (write stamp to use)
-  bool phase_lock = false;
+  std::string wake;          ///< "lockstep" or to_string(ControllerWake)
   /// Phase lock: time from the wake-up to the measurement's arrival, for the steps that waited.
   Distribution arrival_wait_ns;
 
-  /// Keys as the fields (phase_lock as "phase_lock"), distributions as stats.h to_json, realtime as
+  /// Keys as the fields, distributions as stats.h to_json, realtime as
   /// {"fifo", "priority", "cpu", "memory_locked", "warnings"}.
   nlohmann::json to_json() const;
 };
@@ -135,6 +146,7 @@ struct PlantSummary {
   std::string stop_reason;  ///< "duration", "signal"
   qball::State final_state;
   Distribution latency_ns;  ///< measurement written to its command received, plant clock
+  Distribution wake_error_ns;  ///< real time: wake-up at each sample instant minus the instant
 
   nlohmann::json to_json() const;
 };
