@@ -205,10 +205,11 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     const Reader* reader = measurement_reader.load();
     if (!reader) return;
     std::lock_guard<std::mutex> lock(mutex);
+    if (finished) return;
     const std::int64_t wake = monotonic_ns();
-    const int taken = reader->take_newest(m);
-    if (finished || taken == 0) return;
     try {
+      const int taken = reader->take_newest(m);
+      if (taken == 0) return;
       run_step(taken, wake, 0);
     } catch (...) {
       failure = std::current_exception();

@@ -86,9 +86,13 @@ class CommandMailbox {
   CommandMailbox(unsigned long long source, std::size_t expected) : source_(source) { latency_.reserve(expected); }
 
   // Called from the listener with the reader that has data.
-  void receive(const Reader& reader) {
+  void receive(const Reader& reader) noexcept {
     Command c;
-    if (reader.take_newest(c) == 0) return;
+    try {
+      if (reader.take_newest(c) == 0) return;
+    } catch (const DdsError&) {
+      return;  // the reader is being deleted at the end of the run
+    }
     const std::int64_t now = monotonic_ns(), now_rt = realtime_ns();
     std::lock_guard<std::mutex> lock(mutex_);
     ++commands_;

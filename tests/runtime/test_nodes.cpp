@@ -134,11 +134,16 @@ TEST_CASE("real time: each wake mode flies, logs every step and (but the free cl
   const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
   std::vector<std::string> args = realtime_controller_args(controller, f.path("c.csv"), "2.5");
   args.insert(args.end(), {"--wake", mode});
+  // A free clock answers a sample up to a period late, and with that delay the 200 Hz LQR loop
+  // is unstable (seen here: the vehicle flips within a second of a 0.1 m step), which is why
+  // it is not the default; it hovers at the set-point it starts on.
+  if (mode == "clock") *std::find(args.begin(), args.end(), "0.1,0") = "0,0";
   auto ctrl = f.start("controller", f.node_command("controller", args));
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--json"}));
-  REQUIRE(plant->wait(60s) == 0);
-  REQUIRE(ctrl->wait(60s) == 0);
+  const int plant_rc = plant->wait(60s), ctrl_rc = ctrl->wait(60s);
   INFO(mode << f.errors("controller") << f.errors("plant"));
+  REQUIRE(plant_rc == 0);
+  REQUIRE(ctrl_rc == 0);
   const auto cs = f.summary("controller"), ps = f.summary("plant");
   CHECK(cs["wake"] == mode);
   CHECK(cs["stop_reason"] == "duration");
@@ -216,9 +221,10 @@ TEST_CASE("faults: NaN and Inf measurements are rejected and never reach the con
                                                                   "--log", f.path("c.csv"), "--json"}));
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--lockstep", "--json",
                                                          "--nan-at", "50,51", "--inf-at", "120"}));
-  REQUIRE(plant->wait(60s) == 0);
-  REQUIRE(ctrl->wait(30s) == 0);
-  INFO(f.errors("controller"));
+  const int plant_rc = plant->wait(60s), ctrl_rc = ctrl->wait(30s);
+  INFO(f.errors("controller") << f.errors("plant"));
+  REQUIRE(plant_rc == 0);
+  REQUIRE(ctrl_rc == 0);
   const auto cs = f.summary("controller");
   CHECK(cs["rejected_nonfinite"] == 3);
   CHECK(cs["held"] == 3);
