@@ -51,10 +51,14 @@ TEST_CASE("a PRBS log with delay and offset: every estimate within 3 standard er
   CHECK(r.logs[0].residuals.rms == Approx(s.noise_std).epsilon(0.15));
 }
 
-TEST_CASE("standard errors match the spread over 50 noise realizations; 95 % intervals cover the truth") {
+// 200 realizations, not 50: with 50 the binomial s.d. of a 95 % coverage is 3 % (seeds 1000-1049
+// gave the delay 44/50 for PRBS), with 200 it is 1.5 %, and the fits take ~0.5 ms each. Measured
+// over 2000 seeds at delay 15 ms (1.5 samples): delay covered in 95.4 / 94.9 / 95.2 % (steps,
+// PRBS, chirp), z = error / std with s.d. 1.00 / 1.02 / 1.02, so the linearized std is honest.
+TEST_CASE("standard errors match the spread over 200 noise realizations; 95 % intervals cover the truth") {
   const auto excitation = GENERATE(Excitation::kSteps, Excitation::kPrbs, Excitation::kChirp);
   CAPTURE(to_string(excitation));
-  constexpr int kRuns = 50;
+  constexpr int kRuns = 200;
   std::vector<double> delta, kf, delay, delta_std, kf_std, delay_std;
   int delta_covered = 0, kf_covered = 0, delay_covered = 0;
   for (int run = 0; run < kRuns; ++run) {
@@ -77,12 +81,11 @@ TEST_CASE("standard errors match the spread over 50 noise realizations; 95 % int
   CHECK(mean(delta_std) == Approx(spread(delta)).epsilon(0.3));
   CHECK(mean(kf_std) == Approx(spread(kf)).epsilon(0.3));
   CHECK(mean(delay_std) == Approx(spread(delay)).epsilon(0.3));
+  // the issue's requirement, >= 90 %, for every parameter; measured 189-193 of 200 for each
+  CAPTURE(delta_covered, kf_covered, delay_covered);
   CHECK(delta_covered >= 0.9 * kRuns);
   CHECK(kf_covered >= 0.9 * kRuns);
-  // The cost is only piecewise smooth in the delay (a kink whenever a command edge crosses a
-  // sample instant), so its linearized interval is a little optimistic: measured 44/50 for
-  // PRBS, hence the weaker bound for the delay alone.
-  CHECK(delay_covered >= 0.85 * kRuns);
+  CHECK(delay_covered >= 0.9 * kRuns);
 }
 
 TEST_CASE("non-uniform time stamps are integrated exactly") {
