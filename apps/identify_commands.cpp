@@ -26,7 +26,7 @@ struct IdentifyArgs {
   std::vector<double> step_command;
   std::string delay = "auto", loss = "squared", model, out;
   double max_delay = 0.1, max_relative_std = 0.5;
-  bool json = false;
+  bool json = false, verbose = false;
 };
 
 /// File stems for the figures, unique among the logs.
@@ -107,6 +107,7 @@ void run_identify(const IdentifyArgs& a, CLI::App& cmd) {
   options.loss = loss_from_string(a.loss);
   options.max_delay_s = a.max_delay;
   options.max_relative_std = a.max_relative_std;
+  options.verbose = a.verbose;
   if (a.delay != "auto") {
     try {
       std::size_t used = 0;
@@ -204,6 +205,7 @@ void add_identify_commands(CLI::App& app) {
   id->add_option("--model", ia->model, "QBall-X4 parameter file the written model starts from")->check(CLI::ExistingFile);
   id->add_option("--out", ia->out, "write figures, fit.json and identified_model.yaml into this folder");
   id->add_flag("--json", ia->json, "print one JSON object");
+  id->add_flag("--verbose", ia->verbose, "show Ceres' own log (iterations, warnings) on stderr");
   id->callback([ia, id]() { run_identify(*ia, *id); });
 
   auto sa = std::make_shared<SimulateArgs>();

@@ -7,7 +7,9 @@
 #include <cmath>
 #include <deque>
 #include <fmt/format.h>
+#include <glog/logging.h>
 #include <limits>
+#include <mutex>
 
 #include "lag_propagation.h"
 #include "sdtk/identify/error.h"
@@ -247,6 +249,24 @@ ResidualStatistics residual_statistics(const Eigen::VectorXd& y, const Eigen::Ve
   return s;
 }
 
+/// Ceres logs through glog, which prints "WARNING: Logging before InitGoogleLogging() is
+/// written to STDERR" before the first message of a program that never initialised it.
+/// Initialise it once, to stderr only (no log files in /tmp), quiet below ERROR unless
+/// `verbose`; a host program that initialised glog itself keeps its own settings.
+void configure_solver_logging(bool verbose) {
+  static std::once_flag once;
+  static bool owned = false;
+  std::call_once(once, [] {
+    if (google::IsGoogleLoggingInitialized()) return;
+    FLAGS_logtostderr = true;
+    google::InitGoogleLogging("sdtk");
+    owned = true;
+  });
+  if (!owned) return;
+  FLAGS_minloglevel = verbose ? google::GLOG_INFO : google::GLOG_ERROR;
+  FLAGS_v = verbose ? 1 : 0;  // Ceres' per-iteration lines are VLOG(1)
+}
+
 }  // namespace
 
 const char* to_string(Loss loss) {
@@ -267,6 +287,7 @@ Loss loss_from_string(const std::string& s) {
 
 FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options) {
   const auto clock_start = std::chrono::steady_clock::now();
+  configure_solver_logging(options.verbose);
   if (logs.empty()) throw InputError("identify: no log given");
   if (options.delay_s && !(*options.delay_s >= 0.0))
     throw InputError(fmt::format("identify: delay {} s must be >= 0", *options.delay_s));
@@ -429,7 +450,7 @@ FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options
   solver_options.function_tolerance = 1e-10;
   solver_options.parameter_tolerance = 1e-10;
   solver_options.num_threads = 1;
-  solver_options.logging_type = ceres::SILENT;
+  solver_options.logging_type = options.verbose ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
   ceres::Solver::Summary summary;
   set_weights();
   const int stages = (logs.size() > 1 || options.loss != Loss::kSquared) ? 2 : 1;

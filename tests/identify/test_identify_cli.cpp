@@ -155,3 +155,24 @@ TEST_CASE("simulate-log then identify --json --out: the documented keys and a mo
   const double delta_again = nlohmann::json::parse(again.out)["truth"]["delta"];
   CHECK(delta_again == Approx(delta));
 }
+
+TEST_CASE("identify: stderr carries only sdtk's messages; --verbose shows Ceres' log") {
+  // A lag far faster than the sampling makes ceres::Covariance warn "Jacobian matrix is rank
+  // deficient" through glog, which, uninitialised, also printed "WARNING: Logging before
+  // InitGoogleLogging() is written to STDERR" on every such run.
+  const auto dir = scratch("glog");
+  const std::string log = (dir / "fast.csv").string();
+  REQUIRE(run_cli(fmt::format("simulate-log -o {} --delta 3000 --noise 0.1 --duration 3 --period 0.1 --seed 4", log))
+              .exit_code == 0);
+  const std::string fit = fmt::format("identify {} --time t --input u --output y --delay 0", log);
+  const auto quiet = run_cli(fit + " --json", true);  // stderr merged into stdout
+  CHECK(quiet.exit_code == 0);
+  CAPTURE(quiet.out);
+  CHECK(quiet.out.find("InitGoogleLogging") == std::string::npos);
+  CHECK(quiet.out.find("rank deficient") == std::string::npos);
+  CHECK_NOTHROW(nlohmann::json::parse(quiet.out));  // nothing but the one JSON object
+  const auto verbose = run_cli(fit + " --json --verbose", true);
+  CHECK(verbose.exit_code == 0);
+  CHECK(verbose.out.find("InitGoogleLogging") == std::string::npos);
+  CHECK(verbose.out.find("rank deficient") != std::string::npos);  // Ceres' own warning, on request
+}

@@ -39,6 +39,9 @@ struct FitOptions {
   /// parameters in their directions not identifiable (rank-deficient).
   double rank_tolerance = 1e-8;
   int autocorrelation_lags = 20;
+  /// Ceres' own log (glog: per-iteration lines, warnings) on stderr; otherwise only its
+  /// errors. glog is initialised on the first fit unless the program did it already.
+  bool verbose = false;
 };
 
 /// One estimated quantity. `std` is from ceres::Covariance times sigma^2 (white residuals);
