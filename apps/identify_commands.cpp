@@ -25,7 +25,7 @@ struct IdentifyArgs {
   double from = 0, to = 0;
   std::vector<double> step_command;
   std::string delay = "auto", loss = "squared", model, out;
-  double max_delay = 0.1, max_relative_std = 0.5;
+  double max_delay = 0.1, max_relative_std = FitOptions{}.max_relative_std;
   bool json = false, verbose = false;
 };
 
@@ -201,7 +201,8 @@ void add_identify_commands(CLI::App& app) {
   id->add_option("--max-delay", ia->max_delay, "search range of the estimated delay, s")->capture_default_str();
   id->add_option("--loss", ia->loss, "squared, huber or cauchy (robust against spikes)")->capture_default_str();
   id->add_option("--max-relative-std", ia->max_relative_std,
-                 "delta, Kf or a step amplitude with std/value above this is not identifiable")->capture_default_str();
+                 "delta, Kf or a step amplitude with std/value above this is not identifiable (default: the "
+                 "95 % interval's lower end at half the value)")->capture_default_str();
   id->add_option("--model", ia->model, "QBall-X4 parameter file the written model starts from")->check(CLI::ExistingFile);
   id->add_option("--out", ia->out, "write figures, fit.json and identified_model.yaml into this folder");
   id->add_flag("--json", ia->json, "print one JSON object");

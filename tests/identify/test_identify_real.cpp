@@ -33,6 +33,9 @@ MotorLog crazyflie_flight() {
   return read_log(shared_path("data/real/crazyflie_flight_thrust_accz.csv"), spec);
 }
 
+/// The quantity the identifiability criterion compares with FitOptions::max_relative_std.
+double relative_std(const Estimate& e) { return std::max(e.std, e.std_colored) / std::abs(e.value); }
+
 }  // namespace
 
 TEST_CASE("thrust stand pulse tests converge from the default start") {
@@ -43,6 +46,8 @@ TEST_CASE("thrust stand pulse tests converge from the default start") {
   const FitResult r = fit_motor({log});
   CHECK(r.converged);
   CHECK(r.delta.identifiable);
+  // identifiable with margin: measured 0.161 / 0.064 / 0.107 (0500 / 1200 / 1500) against 0.255
+  CHECK(relative_std(r.delta) < 0.75 * FitOptions{}.max_relative_std);
   // the author of the data quotes a time constant of about 50 ms; two to three samples
   CHECK(1.0 / r.delta.value > 0.01);
   CHECK(1.0 / r.delta.value < 0.1);
@@ -59,6 +64,7 @@ TEST_CASE("the three thrust stand logs fitted together share one bandwidth") {
   CHECK(r.converged);
   CHECK(r.parameters == 1 + 3 * 4);
   CHECK(r.delta.identifiable);
+  CHECK(relative_std(r.delta) < 0.5 * FitOptions{}.max_relative_std);  // measured 0.096
   for (const auto& single : {"0500", "1200", "1500"}) {
     // each single-log estimate is compatible with the shared one
     const FitResult s = fit_motor({thrust_stand(single)});
@@ -78,6 +84,13 @@ TEST_CASE("the flight log's bandwidth is flagged, not given a narrow interval") 
     CHECK(r.converged);
     CHECK_FALSE(r.delta.identifiable);
     CHECK_FALSE(r.delta.reason.empty());
+    // flagged with margin: measured 0.569 (squared) and 0.764 (Huber) against 0.255; with
+    // blocks of 200 to 3200 samples in the colored correction instead of the rule's 1028 the
+    // squared-loss value moves from 1.25 to 0.38, still above the threshold
+    CHECK(relative_std(r.delta) > 2.0 * FitOptions{}.max_relative_std);
+    // the gain is no better determined: 95 % interval [5.4e-5, 2.7e-4], relative 0.34
+    CHECK_FALSE(r.Kf.identifiable);
+    CHECK(relative_std(r.Kf) > 1.2 * FitOptions{}.max_relative_std);
     CHECK(r.delta.ci95_high - r.delta.ci95_low > r.delta.value);  // wider than the value itself
     // the residual is far from white (vibration, unmodelled dynamics): that is what widens it
     CHECK(r.logs[0].residuals.outside_band > 10);

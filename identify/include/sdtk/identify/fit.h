@@ -32,9 +32,12 @@ struct FitOptions {
   std::optional<double> delay_s;  ///< fixed input delay (s); unset: grid + continuous estimate
   double max_delay_s = 0.1;       ///< search range of the estimated delay, s
   int max_iterations = 200;
-  /// A positive-scale parameter (delta, Kf, a step amplitude) whose standard error exceeds
-  /// this fraction of its value is reported as not identifiable.
-  double max_relative_std = 0.5;
+  /// A positive-scale parameter (delta, Kf, a step amplitude) is identifiable when the lower
+  /// end of its 95 % interval is at least half its value: the log then fixes it to within a
+  /// factor of two from below, which a design with the fitted model needs. That is a
+  /// relative standard error max(std, std_colored) / value of at most 1 / (2 * 1.96); above
+  /// it (or at its upper bound) it is reported as not identifiable.
+  double max_relative_std = 0.5 / 1.959963984540054;
   /// Scaled-Jacobian singular values below this fraction of the largest make the
   /// parameters in their directions not identifiable (rank-deficient).
   double rank_tolerance = 1e-8;
