@@ -149,8 +149,8 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
     }
     auto value = [&](const Column& c, const char* what) {
       if (static_cast<std::size_t>(c.index) >= cells.size())
-        throw InputError(fmt::format("{}:{}: {} fields, the {} column '{}' is column {}", path, line_no,
-                                     cells.size(), what, c.label, c.index + 1));
+        throw InputError(fmt::format("{}:{}:{}: missing cell: {} fields, the {} column '{}' is column {}", path,
+                                     line_no, c.index + 1, cells.size(), what, c.label, c.index + 1));
       const std::string_view cell = cells[c.index];
       double x;
       if (!parse_number(cell, x))

@@ -52,13 +52,14 @@ void expect_bad_log(const fs::path& dir, const std::string& log, const std::stri
 TEST_CASE("identify: a misnamed column is an input error listing the header") {
   const auto dir = scratch("misnamed");
   const auto log = write(dir / "log.csv", "t,u,thrust\n" + good_rows());
+  // the column does not exist, so the location is the header line
   expect_bad_log(dir, log, log + ":1:", "no output column 'y' (the header has: t, u, thrust)");
 }
 
 TEST_CASE("identify: a row missing the output column names its line") {
   const auto dir = scratch("missing");
   const auto log = write(dir / "log.csv", "t,u,y\n0,0.03,1\n0.01,0.07\n" + good_rows());
-  expect_bad_log(dir, log, log + ":3:", "the output column 'y' is column 3");
+  expect_bad_log(dir, log, log + ":3:3:", "missing cell: 2 fields, the output column 'y' is column 3");
 }
 
 TEST_CASE("identify: a non-numeric cell names line and column") {
