@@ -203,6 +203,29 @@ struct StepLogResidual {
 
 constexpr int kStride = 8;
 
+/// Distance from delay `tau` to the next delay (upward for dir > 0, downward otherwise) at
+/// which a command edge of the log crosses a sample instant: the model output is only
+/// piecewise smooth in the delay, with a kink there. Infinite when there is none (downward:
+/// none above zero, the delay's lower bound).
+double distance_to_kink(const MotorLog& log, double tau, int dir) {
+  const double* t = log.t.data();
+  const Eigen::Index n = log.size();
+  const double tol = 1e-9 * mean_step(log);
+  double best = std::numeric_limits<double>::infinity();
+  for (Eigen::Index m = 0; m + 1 < n; ++m) {
+    if (log.u[m + 1] == log.u[m]) continue;  // no edge: the held command does not change
+    const double p = t[m + 1] + tau;
+    if (dir > 0) {
+      const double* j = std::upper_bound(t, t + n, p + tol);
+      if (j != t + n) best = std::min(best, *j - p);
+    } else {
+      const double* j = std::lower_bound(t, t + n, p - tol);
+      if (j != t && tau - (p - *(j - 1)) > tol) best = std::min(best, p - *(j - 1));
+    }
+  }
+  return best;
+}
+
 Estimate named(std::string name, std::string unit, double value = kNaN) {
   Estimate e;
   e.name = std::move(name);
@@ -621,6 +644,76 @@ FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options
     } else if (p.positive_scale && p.upper && e.value > *p.upper - tol) {
       e.identifiable = false;
       e.reason = "at its upper bound: the log does not resolve it";
+    }
+  }
+  // The delay's interval across kinks. The output is piecewise smooth in the delay: a
+  // command edge that crosses a sample instant switches that sample's sensitivity on or off,
+  // so the Jacobian at the estimate describes the cost only up to the nearest such delay.
+  // When the interval reaches past it, each end is found on the piecewise-linear model of
+  // the residual (the Jacobian recomputed beyond every kink it crosses), with the other
+  // parameters profiled out (projected away) as in the covariance: the end is where the
+  // projected residual change |P (r(tau) - r(tau_hat))| reaches the length that gives the
+  // linearized half-width at the estimate. Without this a true delay just past a whole number
+  // of samples was covered by 90 % of the 95 % intervals (PRBS, 1000 seeds, 10.3 ms at 100 Hz).
+  for (std::size_t i = 0; i < logs.size() && covariance_ok; ++i) {
+    if (!logs[i].spec.has_input()) continue;
+    const Parameter& d = log_params[i][4];
+    Estimate& e = result.logs[i].parameters[2];
+    const auto fq = std::find_if(free_params.begin(), free_params.end(), [&](const Parameter* p) { return p->block == d.block; });
+    if (fq == free_params.end() || !e.identifiable || !(e.std > 0.0)) continue;
+    const Eigen::Index q = fq - free_params.begin();
+    const double tau_hat = d.value(), half = e.ci95_high - tau_hat;
+    const double dist_up = distance_to_kink(logs[i], tau_hat, 1), dist_down = distance_to_kink(logs[i], tau_hat, -1);
+    if (!(dist_up < half) && !(dist_down < half)) continue;
+    // projector onto the complement of the other kept parameters' columns
+    std::vector<Eigen::Index> others;
+    for (Eigen::Index c : kept)
+      if (c != q) others.push_back(c);
+    Eigen::MatrixXd X(J.rows(), static_cast<Eigen::Index>(others.size()));
+    for (Eigen::Index c = 0; c < X.cols(); ++c) X.col(c) = J.col(others[c]);
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qrX(X);
+    const Eigen::MatrixXd Q = qrX.householderQ() * Eigen::MatrixXd::Identity(X.rows(), X.cols());
+    auto project = [&](Eigen::VectorXd v) {
+      if (Q.cols() > 0) v -= Q * (Q.transpose() * v);
+      return v;
+    };
+    // d residual / d delay (s) at a delay, from Ceres' own evaluation
+    auto delay_column = [&](double tau) {
+      const double saved = *d.block;
+      *d.block = tau / d.scale;
+      ceres::CRSMatrix jac;
+      problem.Evaluate(eval, nullptr, nullptr, nullptr, &jac);
+      *d.block = saved;
+      Eigen::VectorXd col = Eigen::VectorXd::Zero(jac.num_rows);
+      for (int r = 0; r < jac.num_rows; ++r)
+        for (int k = jac.rows[r]; k < jac.rows[r + 1]; ++k)
+          if (jac.cols[k] == q) col[r] = jac.values[k] / d.scale;
+      return col;
+    };
+    const Eigen::VectorXd j_hat = project(J.col(q) * (norms[q] / d.scale));
+    const double target = half * j_hat.norm();
+    const double eps = 1e-6 * mean_step(logs[i]);
+    for (const int dir : {1, -1}) {
+      double tau = tau_hat, dist = dir > 0 ? dist_up : dist_down;
+      if (!(dist < half)) continue;
+      Eigen::VectorXd v = Eigen::VectorXd::Zero(J.rows()), j = j_hat;
+      double end = dir > 0 ? std::numeric_limits<double>::infinity() : -std::numeric_limits<double>::infinity();
+      for (int crossing = 0; crossing <= 16; ++crossing) {
+        const double jj = j.squaredNorm(), vj = v.dot(j), vv = v.squaredNorm();
+        if (jj > 0.0) {
+          const double b = (-vj + std::sqrt(std::max(vj * vj - jj * (vv - target * target), 0.0))) / jj;
+          if (b <= dist || crossing == 16) {
+            end = tau + dir * b;
+            break;
+          }
+        }
+        if (!std::isfinite(dist)) break;  // no information beyond: the interval is unbounded
+        v += j * dist;
+        tau += dir * dist;
+        j = project(delay_column(tau + dir * eps));
+        dist = distance_to_kink(logs[i], tau, dir);
+      }
+      (dir > 0 ? e.ci95_high : e.ci95_low) = end;
     }
   }
   result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();

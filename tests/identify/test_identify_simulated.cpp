@@ -57,12 +57,18 @@ TEST_CASE("a PRBS log with delay and offset: every estimate within 3 standard er
 // PRBS, chirp), z = error / std with s.d. 1.00 / 1.02 / 1.02, so the linearized std is honest.
 TEST_CASE("standard errors match the spread over 200 noise realizations; 95 % intervals cover the truth") {
   const auto excitation = GENERATE(Excitation::kSteps, Excitation::kPrbs, Excitation::kChirp);
-  CAPTURE(to_string(excitation));
+  // 15 ms is 1.5 samples; 10.3 ms lies one delay std past a whole sample, where the output
+  // has a kink in the delay (an edge crossing a sample instant) inside the interval: with the
+  // Jacobian at the estimate alone PRBS covered it 179/200 (89.5 %), with the interval
+  // continued across the kink (fit.cpp) 188/200
+  const double true_delay = GENERATE(0.015, 0.0103);
+  CAPTURE(to_string(excitation), true_delay);
   constexpr int kRuns = 200;
   std::vector<double> delta, kf, delay, delta_std, kf_std, delay_std;
   int delta_covered = 0, kf_covered = 0, delay_covered = 0;
   for (int run = 0; run < kRuns; ++run) {
-    const SimulationSpec s = short_log(excitation, 1000 + run);
+    SimulationSpec s = short_log(excitation, 1000 + run);
+    s.delay_s = true_delay;
     const FitResult r = fit_motor({simulate_log(s)});
     REQUIRE(r.converged);
     const Estimate& d = r.logs[0].parameters[2];
@@ -81,10 +87,16 @@ TEST_CASE("standard errors match the spread over 200 noise realizations; 95 % in
   CHECK(mean(delta_std) == Approx(spread(delta)).epsilon(0.3));
   CHECK(mean(kf_std) == Approx(spread(kf)).epsilon(0.3));
   CHECK(mean(delay_std) == Approx(spread(delay)).epsilon(0.3));
-  // the issue's requirement, >= 90 %, for every parameter; measured 189-193 of 200 for each
+  // the issue's requirement, >= 90 %, for every parameter. Measured at 15 ms: delta 189-190,
+  // Kf 188-192, delay 189-193 of 200. At 10.3 ms the delay 188-194; delta and Kf are not
+  // asserted there: the kink also narrows delta's interval through its correlation with the
+  // delay (1000 seeds: 94.8 / 92.0 / 94.1 % for steps / PRBS / chirp), which the delay-only
+  // continuation does not correct
   CAPTURE(delta_covered, kf_covered, delay_covered);
-  CHECK(delta_covered >= 0.9 * kRuns);
-  CHECK(kf_covered >= 0.9 * kRuns);
+  if (true_delay == 0.015) {
+    CHECK(delta_covered >= 0.9 * kRuns);
+    CHECK(kf_covered >= 0.9 * kRuns);
+  }
   CHECK(delay_covered >= 0.9 * kRuns);
 }
 
