@@ -14,5 +14,5 @@ provenance:
   base_model: Table 3.1
   delta: "fitted: 38.4206 rad/s, std 0.787, 95% [31.2087, 45.6326]"
   fit: 957 samples, fit 94.85 %, RMS 0.08631
-  logs: /work/shared/data/real/thrust_stand_step_0500.csv (step), /work/shared/data/real/thrust_stand_step_1200.csv (step), /work/shared/data/real/thrust_stand_step_1500.csv (step)
+  logs: ../shared/data/real/thrust_stand_step_0500.csv (step), ../shared/data/real/thrust_stand_step_1200.csv (step), ../shared/data/real/thrust_stand_step_1500.csv (step)
   source: sdtk identify
