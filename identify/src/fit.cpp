@@ -728,7 +728,6 @@ nlohmann::json estimate_json(const Estimate& e) {
   nlohmann::json j = {{"value", number_or_null(e.value)},
                       {"std", number_or_null(e.std)},
                       {"std_colored", number_or_null(e.std_colored)},
-                      {"std_colored", number_or_null(e.std_colored)},
                       {"ci95", {number_or_null(e.ci95_low), number_or_null(e.ci95_high)}},
                       {"identifiable", e.identifiable},
                       {"estimated", e.estimated},

@@ -57,7 +57,9 @@ struct Estimate {
   double value = 0.0;
   double std = 0.0;
   double std_colored = 0.0;
-  double ci95_low = 0.0, ci95_high = 0.0;  ///< value -+ 1.96 max(std, std_colored)
+  /// value -+ 1.96 max(std, std_colored); for a delay whose interval reaches a kink of the
+  /// output in the delay (an edge crossing a sample instant), continued across it (asymmetric)
+  double ci95_low = 0.0, ci95_high = 0.0;
   bool estimated = true;      ///< false: held fixed (given by the user, or absent)
   bool identifiable = true;
   std::string reason;
