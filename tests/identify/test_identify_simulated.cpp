@@ -51,14 +51,24 @@ TEST_CASE("a PRBS log with delay and offset: every estimate within 3 standard er
   CHECK(r.logs[0].residuals.rms == Approx(s.noise_std).epsilon(0.15));
 }
 
-TEST_CASE("standard errors match the spread over 50 noise realizations; 95 % intervals cover the truth") {
+// 200 realizations, not 50: with 50 the binomial s.d. of a 95 % coverage is 3 % (seeds 1000-1049
+// gave the delay 44/50 for PRBS), with 200 it is 1.5 %, and the fits take ~0.5 ms each. Measured
+// over 2000 seeds at delay 15 ms (1.5 samples): delay covered in 95.4 / 94.9 / 95.2 % (steps,
+// PRBS, chirp), z = error / std with s.d. 1.00 / 1.02 / 1.02, so the linearized std is honest.
+TEST_CASE("standard errors match the spread over 200 noise realizations; 95 % intervals cover the truth") {
   const auto excitation = GENERATE(Excitation::kSteps, Excitation::kPrbs, Excitation::kChirp);
-  CAPTURE(to_string(excitation));
-  constexpr int kRuns = 50;
+  // 15 ms is 1.5 samples; 10.3 ms lies one delay std past a whole sample, where the output
+  // has a kink in the delay (an edge crossing a sample instant) inside the interval: with the
+  // Jacobian at the estimate alone PRBS covered it 179/200 (89.5 %), with the interval
+  // continued across the kink (fit.cpp) 188/200
+  const double true_delay = GENERATE(0.015, 0.0103);
+  CAPTURE(to_string(excitation), true_delay);
+  constexpr int kRuns = 200;
   std::vector<double> delta, kf, delay, delta_std, kf_std, delay_std;
   int delta_covered = 0, kf_covered = 0, delay_covered = 0;
   for (int run = 0; run < kRuns; ++run) {
-    const SimulationSpec s = short_log(excitation, 1000 + run);
+    SimulationSpec s = short_log(excitation, 1000 + run);
+    s.delay_s = true_delay;
     const FitResult r = fit_motor({simulate_log(s)});
     REQUIRE(r.converged);
     const Estimate& d = r.logs[0].parameters[2];
@@ -77,12 +87,17 @@ TEST_CASE("standard errors match the spread over 50 noise realizations; 95 % int
   CHECK(mean(delta_std) == Approx(spread(delta)).epsilon(0.3));
   CHECK(mean(kf_std) == Approx(spread(kf)).epsilon(0.3));
   CHECK(mean(delay_std) == Approx(spread(delay)).epsilon(0.3));
-  CHECK(delta_covered >= 0.9 * kRuns);
-  CHECK(kf_covered >= 0.9 * kRuns);
-  // The cost is only piecewise smooth in the delay (a kink whenever a command edge crosses a
-  // sample instant), so its linearized interval is a little optimistic: measured 44/50 for
-  // PRBS, hence the weaker bound for the delay alone.
-  CHECK(delay_covered >= 0.85 * kRuns);
+  // the issue's requirement, >= 90 %, for every parameter. Measured at 15 ms: delta 189-190,
+  // Kf 188-192, delay 189-193 of 200. At 10.3 ms the delay 188-194; delta and Kf are not
+  // asserted there: the kink also narrows delta's interval through its correlation with the
+  // delay (1000 seeds: 94.8 / 92.0 / 94.1 % for steps / PRBS / chirp), which the delay-only
+  // continuation does not correct
+  CAPTURE(delta_covered, kf_covered, delay_covered);
+  if (true_delay == 0.015) {
+    CHECK(delta_covered >= 0.9 * kRuns);
+    CHECK(kf_covered >= 0.9 * kRuns);
+  }
+  CHECK(delay_covered >= 0.9 * kRuns);
 }
 
 TEST_CASE("non-uniform time stamps are integrated exactly") {
@@ -169,4 +184,25 @@ TEST_CASE("a lag far faster than the sampling is reported as not identifiable") 
   CHECK_FALSE(r.delta.reason.empty());
   CHECK(r.Kf.identifiable);  // the gain is still determined
   CHECK(z_score(r.Kf, s.Kf) < 3.0);
+}
+
+TEST_CASE("a 60 s log at 500 Hz fits in under 1 s") {
+  // the issue's budget; the bench_identify row of 30 000 samples with the same log: measured
+  // 0.18-0.37 s on a shared, loaded 2-core VM, so the check keeps a margin of 2.7 or more
+  SimulationSpec s;
+  s.rate_hz = 500.0;
+  s.duration_s = 60.0;
+  s.excitation = Excitation::kPrbs;
+  s.period_s = 0.05;
+  s.noise_std = 0.2;
+  s.delay_s = 0.005;
+  s.offset = 0.3;
+  s.seed = 42;
+  const MotorLog log = simulate_log(s);
+  REQUIRE(log.size() == 30001);
+  const FitResult r = fit_motor({log});
+  REQUIRE(r.converged);
+  CHECK(r.time_s < 1.0);  // includes the start, the solve and the covariance
+  CHECK(z_score(r.delta, s.delta) < 3.0);
+  CHECK(z_score(r.logs[0].parameters[2], s.delay_s) < 3.0);
 }

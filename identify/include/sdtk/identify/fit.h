@@ -32,13 +32,19 @@ struct FitOptions {
   std::optional<double> delay_s;  ///< fixed input delay (s); unset: grid + continuous estimate
   double max_delay_s = 0.1;       ///< search range of the estimated delay, s
   int max_iterations = 200;
-  /// A positive-scale parameter (delta, Kf, a step amplitude) whose standard error exceeds
-  /// this fraction of its value is reported as not identifiable.
-  double max_relative_std = 0.5;
+  /// A positive-scale parameter (delta, Kf, a step amplitude) is identifiable when the lower
+  /// end of its 95 % interval is at least half its value: the log then fixes it to within a
+  /// factor of two from below, which a design with the fitted model needs. That is a
+  /// relative standard error max(std, std_colored) / value of at most 1 / (2 * 1.96); above
+  /// it (or at its upper bound) it is reported as not identifiable.
+  double max_relative_std = 0.5 / 1.959963984540054;
   /// Scaled-Jacobian singular values below this fraction of the largest make the
   /// parameters in their directions not identifiable (rank-deficient).
   double rank_tolerance = 1e-8;
   int autocorrelation_lags = 20;
+  /// Ceres' own log (glog: per-iteration lines, warnings) on stderr; otherwise only its
+  /// errors. glog is initialised on the first fit unless the program did it already.
+  bool verbose = false;
 };
 
 /// One estimated quantity. `std` is from ceres::Covariance times sigma^2 (white residuals);
@@ -51,7 +57,9 @@ struct Estimate {
   double value = 0.0;
   double std = 0.0;
   double std_colored = 0.0;
-  double ci95_low = 0.0, ci95_high = 0.0;  ///< value -+ 1.96 max(std, std_colored)
+  /// value -+ 1.96 max(std, std_colored); for a delay whose interval reaches a kink of the
+  /// output in the delay (an edge crossing a sample instant), continued across it (asymmetric)
+  double ci95_low = 0.0, ci95_high = 0.0;
   bool estimated = true;      ///< false: held fixed (given by the user, or absent)
   bool identifiable = true;
   std::string reason;
