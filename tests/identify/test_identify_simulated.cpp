@@ -186,9 +186,9 @@ TEST_CASE("a lag far faster than the sampling is reported as not identifiable") 
   CHECK(z_score(r.Kf, s.Kf) < 3.0);
 }
 
-TEST_CASE("a 60 s log at 500 Hz fits in under 1 s") {
-  // the budget; the bench_identify row of 30 000 samples with the same log: measured
-  // 0.18-0.37 s on a shared, loaded 2-core VM, so the check keeps a margin of 2.7 or more
+TEST_CASE("a 60 s log at 500 Hz, the benchmark's budget case, fits the truth") {
+  // Its time against the 1 s budget is bench_identify's (measured 0.10-0.18 s on the shared
+  // 2-core VM); tests assert no wall-clock times.
   SimulationSpec s;
   s.rate_hz = 500.0;
   s.duration_s = 60.0;
@@ -202,7 +202,6 @@ TEST_CASE("a 60 s log at 500 Hz fits in under 1 s") {
   REQUIRE(log.size() == 30001);
   const FitResult r = fit_motor({log});
   REQUIRE(r.converged);
-  CHECK(r.time_s < 1.0);  // includes the start, the solve and the covariance
   CHECK(z_score(r.delta, s.delta) < 3.0);
   CHECK(z_score(r.logs[0].parameters[2], s.delay_s) < 3.0);
 }
