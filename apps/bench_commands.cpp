@@ -18,6 +18,7 @@ using namespace sdtk::runtime;
 struct BenchArgs {
   std::vector<double> rates;
   double duration_s = 5;
+  int rounds = 3;
   int domain = 0;
   int priority = 80;
   int cpu = -1;
@@ -54,6 +55,7 @@ void run_bench_runtime(const BenchArgs& a) {
     BenchOptions o;
     o.rate_hz = rate;
     o.duration_s = a.duration_s;
+    o.rounds = a.rounds;
     o.domain = a.domain;
     o.fifo_priority = a.priority;
     o.cpu = a.cpu;
@@ -62,7 +64,8 @@ void run_bench_runtime(const BenchArgs& a) {
     const auto j = to_json(run_runtime_benchmark(o));
     runs.push_back(j);
     if (a.json) continue;
-    fmt::print("\n{} Hz, {} s, payload {} B, controller {}\n", rate, a.duration_s, j["payload_bytes"].get<long>(),
+    fmt::print("\n{} Hz, {} round(s) of {} s, payload {} B, controller {}\n", rate, a.rounds, a.duration_s,
+               j["payload_bytes"].get<long>(),
                j["controller"]["realtime"]["fifo"].get<bool>()
                    ? fmt::format("SCHED_FIFO {}", j["controller"]["realtime"]["priority"].get<int>())
                    : std::string("default scheduling"));
@@ -89,6 +92,15 @@ void run_bench_runtime(const BenchArgs& a) {
                  j["ratios"]["wake_p99_over_cyclictest"].get<double>());
     else
       fmt::print("  {:<20} cyclictest: {}\n", "  baseline", ct["error"].get<std::string>());
+    fmt::print("{}\n", row("plant sample wake-up", j["plant_wake_error_ns"]));
+    std::string per_round;
+    for (const auto& r : j["rounds"])
+      per_round += fmt::format(" {:.2f}/{:.2f}", r["ratios"]["latency_p50_over_rtt"].get<double>(),
+                               r["ratios"]["wake_p99_over_cyclictest"].get<double>());
+    fmt::print("  ratios per round (latency p50 / round trip, wake p99 / cyclictest):{}; median {:.2f} / {:.2f}\n",
+               per_round, j["ratios"]["latency_p50_over_rtt"].get<double>(),
+               j["ratios"]["wake_p99_over_cyclictest"].get<double>());
+    fmt::print("  (detail above: the round with the median latency ratio)\n");
     fmt::print("  steps {}, overruns {}, missed periods {}\n", j["controller"]["steps"].get<long>(),
                j["controller"]["overruns"].get<long>(), j["controller"]["missed_periods"].get<long>());
     print_histogram("sensor-to-command", j["latency_ns"]);
@@ -105,7 +117,10 @@ void register_bench(CLI::App& app) {
   auto a = std::make_shared<BenchArgs>();
   auto* r = group->add_subcommand("runtime", "Per-step latency of the DDS loop with ddsperf, cyclictest and flop baselines");
   r->add_option("--rate", a->rates, "loop rate(s), Hz (default 100 200 500 1000)");
-  r->add_option("--duration", a->duration_s, "seconds per rate and per baseline")->capture_default_str();
+  r->add_option("--duration", a->duration_s, "seconds of the loop and of each baseline, per round")
+      ->capture_default_str();
+  r->add_option("--rounds", a->rounds, "rounds of loop, ddsperf, cyclictest per rate (ratios: their median)")
+      ->capture_default_str();
   r->add_option("--domain", a->domain, "DDS domain id")->capture_default_str();
   r->add_option("--priority", a->priority, "SCHED_FIFO priority of the controller and cyclictest (0: none)")
       ->capture_default_str();

@@ -30,6 +30,9 @@ std::string file_in(const std::string& dir, const std::string& name) {
   return (std::filesystem::path(dir) / name).string();
 }
 
+// Names the files of one rate's round: "500hz_r0".
+std::string round_tag(const BenchOptions& o, int round) { return fmt::format("{}hz_r{}", o.rate_hz, round); }
+
 // "... size 168 mean 108.582us min 37.515us 50% 61.412us 90% 119.141us 99% 1414.211us max 1414.211us cnt 99"
 DdsperfBaseline parse_ddsperf(const std::string& text) {
   DdsperfBaseline b;
@@ -55,14 +58,15 @@ DdsperfBaseline parse_ddsperf(const std::string& text) {
   return b;
 }
 
-DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload) {
+DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, int round) {
+  const std::string tag = round_tag(o, round);
   const std::string domain = std::to_string(o.domain), secs = fmt::format("{}", std::ceil(o.duration_s) + 2);
   try {
     ChildProcess pong({"ddsperf", "-i", domain, "-D", fmt::format("{}", std::ceil(o.duration_s) + 4), "pong"},
-                      file_in(o.work_dir, "ddsperf_pong.txt"), file_in(o.work_dir, "ddsperf_pong.err"));
+                      file_in(o.work_dir, "ddsperf_pong_" + tag + ".txt"), file_in(o.work_dir, "ddsperf_pong_" + tag + ".err"));
     ChildProcess ping({"ddsperf", "-i", domain, "-D", secs, "ping", fmt::format("{}Hz", o.rate_hz), "size",
                        std::to_string(payload)},
-                      file_in(o.work_dir, "ddsperf_ping.txt"), file_in(o.work_dir, "ddsperf_ping.err"));
+                      file_in(o.work_dir, "ddsperf_ping_" + tag + ".txt"), file_in(o.work_dir, "ddsperf_ping_" + tag + ".err"));
     ping.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000)));
     pong.signal(SIGTERM);
     pong.wait(5s);
@@ -71,10 +75,11 @@ DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload) {
     b.error = e.what();
     return b;
   }
-  return parse_ddsperf(read_text_file(file_in(o.work_dir, "ddsperf_ping.txt")));
+  return parse_ddsperf(read_text_file(file_in(o.work_dir, "ddsperf_ping_" + tag + ".txt")));
 }
 
-CyclictestBaseline run_cyclictest(const BenchOptions& o) {
+CyclictestBaseline run_cyclictest(const BenchOptions& o, int round) {
+  const std::string tag = round_tag(o, round);
   CyclictestBaseline b;
   const long interval_us = std::lround(1e6 / o.rate_hz);
   const long loops = std::max(1L, std::lround(o.duration_s * o.rate_hz));
@@ -83,11 +88,11 @@ CyclictestBaseline run_cyclictest(const BenchOptions& o) {
                                "-h", "100000", "-a", std::to_string(cpu)};
   if (o.fifo_priority > 0) cmd.insert(cmd.end(), {"-p", std::to_string(o.fifo_priority), "--policy=fifo"});
   else cmd.insert(cmd.end(), {"--policy=other"});
-  const std::string out = file_in(o.work_dir, "cyclictest.txt");
+  const std::string out = file_in(o.work_dir, "cyclictest_" + tag + ".txt");
   try {
-    ChildProcess c(cmd, out, file_in(o.work_dir, "cyclictest.err"));
+    ChildProcess c(cmd, out, file_in(o.work_dir, "cyclictest_" + tag + ".err"));
     if (const int rc = c.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000))); rc != 0) {
-      b.error = fmt::format("cyclictest exited with {}: {}", rc, read_text_file(file_in(o.work_dir, "cyclictest.err")));
+      b.error = fmt::format("cyclictest exited with {}: {}", rc, read_text_file(file_in(o.work_dir, "cyclictest_" + tag + ".err")));
       return b;
     }
   } catch (const Error& e) {
@@ -185,53 +190,94 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
   b.h2_update_ns = time_h2_update(h2x);
   b.scalar_flops_per_s = measure_scalar_flop_rate();
 
-  // The loop: both nodes in real time, the controller with the requested scheduling.
+  if (o.rounds < 1) throw InputError("bench: at least one round");
   const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
-  const std::string tag = fmt::format("{}hz", o.rate_hz);
-  {
-    ChildProcess ctrl({o.sdtk, "run", "controller", "--controller", controller, "--rate", rate, "--domain", domain,
-                       "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu), "--json",
-                       "--log", file_in(o.work_dir, "controller_" + tag + ".csv")},
-                      file_in(o.work_dir, "controller_" + tag + ".json"), file_in(o.work_dir, "controller_" + tag + ".err"));
-    ChildProcess plant({o.sdtk, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", o.duration_s),
-                        "--domain", domain, "--json", "--log", file_in(o.work_dir, "plant_" + tag + ".csv")},
-                       file_in(o.work_dir, "plant_" + tag + ".json"), file_in(o.work_dir, "plant_" + tag + ".err"));
-    const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
-    ctrl.signal(SIGINT);
-    const int crc = ctrl.wait(15s);
-    if (prc != 0 || crc != 0)
-      throw Error(fmt::format("bench: plant exited with {}, controller with {}: {}{}", prc, crc,
-                              read_text_file(file_in(o.work_dir, "plant_" + tag + ".err")),
-                              read_text_file(file_in(o.work_dir, "controller_" + tag + ".err"))));
-    b.controller = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "controller_" + tag + ".json")));
-    b.plant = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "plant_" + tag + ".json")));
+  for (int round = 0; round < o.rounds; ++round) {
+    BenchRound r;
+    // The loop: both nodes in real time, the controller with the requested scheduling.
+    const std::string tag = round_tag(o, round);
+    {
+      ChildProcess ctrl({o.sdtk, "run", "controller", "--controller", controller, "--rate", rate, "--domain", domain,
+                         "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu), "--json",
+                         "--log", file_in(o.work_dir, "controller_" + tag + ".csv")},
+                        file_in(o.work_dir, "controller_" + tag + ".json"),
+                        file_in(o.work_dir, "controller_" + tag + ".err"));
+      ChildProcess plant({o.sdtk, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", o.duration_s),
+                          "--domain", domain, "--json", "--log", file_in(o.work_dir, "plant_" + tag + ".csv")},
+                         file_in(o.work_dir, "plant_" + tag + ".json"), file_in(o.work_dir, "plant_" + tag + ".err"));
+      const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
+      ctrl.signal(SIGINT);
+      const int crc = ctrl.wait(15s);
+      if (prc != 0 || crc != 0)
+        throw Error(fmt::format("bench: plant exited with {}, controller with {}: {}{}", prc, crc,
+                                read_text_file(file_in(o.work_dir, "plant_" + tag + ".err")),
+                                read_text_file(file_in(o.work_dir, "controller_" + tag + ".err"))));
+      r.controller = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "controller_" + tag + ".json")));
+      r.plant = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "plant_" + tag + ".json")));
+    }
+    r.ddsperf = run_ddsperf(o, b.payload_bytes, round);
+    r.cyclictest = run_cyclictest(o, round);
+    b.rounds.push_back(std::move(r));
   }
-  b.ddsperf = run_ddsperf(o, b.payload_bytes);
-  b.cyclictest = run_cyclictest(o);
   return b;
 }
 
+double BenchRound::latency_p50_over_rtt() const {
+  const double rtt50 = 2 * ddsperf.half_rtt_p50_ns;
+  return ddsperf.ran && rtt50 > 0 ? plant["latency_ns"]["p50_ns"].get<double>() / rtt50 : 0.0;
+}
+
+double BenchRound::wake_p99_over_cyclictest() const {
+  const double cyc99 = cyclictest.latency_ns.p99_ns;
+  return cyclictest.ran && cyc99 > 0 ? controller["wake_error_ns"]["p99_ns"].get<double>() / cyc99 : 0.0;
+}
+
+namespace {
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+}  // namespace
+
 nlohmann::json to_json(const RuntimeBenchmark& b) {
-  const double rtt50 = 2 * b.ddsperf.half_rtt_p50_ns;
-  const double lat50 = b.plant["latency_ns"]["p50_ns"].get<double>();
-  const double wake99 = b.controller["wake_error_ns"]["p99_ns"].get<double>();
-  const double cyc99 = b.cyclictest.latency_ns.p99_ns;
+  std::vector<double> latency_ratios, wake_ratios;
+  nlohmann::json rounds = nlohmann::json::array();
+  for (const auto& r : b.rounds) {
+    latency_ratios.push_back(r.latency_p50_over_rtt());
+    wake_ratios.push_back(r.wake_p99_over_cyclictest());
+    rounds.push_back({{"ratios",
+                       {{"latency_p50_over_rtt", r.latency_p50_over_rtt()},
+                        {"wake_p99_over_cyclictest", r.wake_p99_over_cyclictest()}}},
+                      {"latency_ns", r.plant["latency_ns"]},
+                      {"rtt_p50_ns", 2 * r.ddsperf.half_rtt_p50_ns},
+                      {"wake_error_ns", r.controller["wake_error_ns"]},
+                      {"cyclictest_p99_ns", r.cyclictest.latency_ns.p99_ns}});
+  }
+  // The round whose latency ratio is the median stands for the rate in the detailed keys.
+  const double median_latency_ratio = median_of(latency_ratios);
+  std::size_t typical = 0;
+  for (std::size_t i = 0; i < b.rounds.size(); ++i)
+    if (latency_ratios[i] == median_latency_ratio) typical = i;
+  const BenchRound& t = b.rounds.at(typical);
   return {{"rate_hz", b.rate_hz},
           {"duration_s", b.duration_s},
           {"payload_bytes", b.payload_bytes},
-          {"compute_ns", b.controller["compute_ns"]},
-          {"latency_ns", b.plant["latency_ns"]},
-          {"wake_error_ns", b.controller["wake_error_ns"]},
+          {"compute_ns", t.controller["compute_ns"]},
+          {"latency_ns", t.plant["latency_ns"]},
+          {"wake_error_ns", t.controller["wake_error_ns"]},
+          {"plant_wake_error_ns", t.plant["wake_error_ns"]},
           {"ddsperf",
-           {{"ran", b.ddsperf.ran},
-            {"error", b.ddsperf.error},
-            {"count", b.ddsperf.count},
-            {"half_rtt_p50_ns", b.ddsperf.half_rtt_p50_ns},
-            {"half_rtt_p90_ns", b.ddsperf.half_rtt_p90_ns},
-            {"half_rtt_p99_ns", b.ddsperf.half_rtt_p99_ns},
-            {"half_rtt_max_ns", b.ddsperf.half_rtt_max_ns},
-            {"rtt_p50_ns", rtt50}}},
-          {"cyclictest", {{"ran", b.cyclictest.ran}, {"error", b.cyclictest.error}, {"latency_ns", to_json(b.cyclictest.latency_ns)}}},
+           {{"ran", t.ddsperf.ran},
+            {"error", t.ddsperf.error},
+            {"count", t.ddsperf.count},
+            {"half_rtt_p50_ns", t.ddsperf.half_rtt_p50_ns},
+            {"half_rtt_p90_ns", t.ddsperf.half_rtt_p90_ns},
+            {"half_rtt_p99_ns", t.ddsperf.half_rtt_p99_ns},
+            {"half_rtt_max_ns", t.ddsperf.half_rtt_max_ns},
+            {"rtt_p50_ns", 2 * t.ddsperf.half_rtt_p50_ns}}},
+          {"cyclictest", {{"ran", t.cyclictest.ran}, {"error", t.cyclictest.error}, {"latency_ns", to_json(t.cyclictest.latency_ns)}}},
           {"flops",
            {{"update", b.update_flops},
             {"h2_update", b.h2_update_flops},
@@ -239,11 +285,10 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
             {"scalar_flops_per_s", b.scalar_flops_per_s},
             {"update_bound_ns", 1e9 * static_cast<double>(b.update_flops) / b.scalar_flops_per_s},
             {"h2_update_bound_ns", 1e9 * static_cast<double>(b.h2_update_flops) / b.scalar_flops_per_s}}},
-          {"ratios",
-           {{"latency_p50_over_rtt", rtt50 > 0 ? lat50 / rtt50 : 0.0},
-            {"wake_p99_over_cyclictest", cyc99 > 0 ? wake99 / cyc99 : 0.0}}},
-          {"controller", b.controller},
-          {"plant", b.plant}};
+          {"ratios", {{"latency_p50_over_rtt", median_latency_ratio}, {"wake_p99_over_cyclictest", median_of(wake_ratios)}}},
+          {"rounds", rounds},
+          {"controller", t.controller},
+          {"plant", t.plant}};
 }
 
 }  // namespace sdtk::runtime

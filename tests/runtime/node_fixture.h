@@ -27,7 +27,7 @@ inline std::string loopback_cyclone_config() {
 
 class NodeFixture {
  public:
-  /// `slot` (1..9) separates the test cases; the process id separates concurrent runs.
+  /// `slot` (1..10) separates the test cases; the process id separates concurrent runs.
   explicit NodeFixture(int slot)
       : domain_(static_cast<int>(getpid() % 20) * 10 + slot),
         partition_("sdtk-test-" + std::to_string(getpid())),

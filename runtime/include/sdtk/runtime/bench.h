@@ -29,14 +29,23 @@ struct CyclictestBaseline {
   Distribution latency_ns;
 };
 
-struct RuntimeBenchmark {
-  double rate_hz = 0;
-  double duration_s = 0;
-  std::size_t payload_bytes = 0;  ///< sizeof(Measurement)
+/// One round: the loop, then ddsperf, then cyclictest, back to back.
+struct BenchRound {
   nlohmann::json controller;  ///< the controller node's summary (ControllerSummary::to_json)
   nlohmann::json plant;       ///< the plant node's summary (PlantSummary::to_json)
   DdsperfBaseline ddsperf;
   CyclictestBaseline cyclictest;
+  double latency_p50_over_rtt() const;       ///< 0 when ddsperf did not run
+  double wake_p99_over_cyclictest() const;   ///< 0 when cyclictest did not run
+};
+
+struct RuntimeBenchmark {
+  double rate_hz = 0;
+  double duration_s = 0;
+  std::size_t payload_bytes = 0;  ///< sizeof(Measurement)
+  /// Rounds alternate the loop with its baselines, so that a machine whose load drifts (a
+  /// shared one) loads both alike; ratios are reported per round and as their median.
+  std::vector<BenchRound> rounds;
   long update_flops = 0;       ///< of the demo controller's update
   long h2_update_flops = 0;    ///< of the 6-state H2 X-position controller alone
   double h2_update_ns = 0;     ///< its measured update time (median of repeated batches)
@@ -45,7 +54,8 @@ struct RuntimeBenchmark {
 
 struct BenchOptions {
   double rate_hz = 500;
-  double duration_s = 5;
+  double duration_s = 5;   ///< of the loop and of each baseline, per round
+  int rounds = 3;
   int domain = 0;
   int fifo_priority = 80;  ///< the controller's and cyclictest's
   int cpu = -1;            ///< the controller's and cyclictest's (-1: last CPU)
@@ -57,11 +67,13 @@ struct BenchOptions {
 /// or cyclictest only leaves that baseline empty with its error.
 RuntimeBenchmark run_runtime_benchmark(const BenchOptions& options);
 
-/// Keys: rate_hz, duration_s, payload_bytes, compute_ns, latency_ns, wake_error_ns (stats.h
-/// to_json), ddsperf {ran, error, count, half_rtt_p50_ns, ..., rtt_p50_ns}, cyclictest
-/// {ran, error, latency_ns}, flops {update, h2_update, h2_update_ns, scalar_flops_per_s,
-/// update_bound_ns, h2_update_bound_ns}, ratios {latency_p50_over_rtt, wake_p99_over_cyclictest},
-/// controller, plant (the node summaries).
+/// Keys: rate_hz, duration_s, payload_bytes, flops {update, h2_update, h2_update_ns,
+/// scalar_flops_per_s, update_bound_ns, h2_update_bound_ns}, ratios {latency_p50_over_rtt,
+/// wake_p99_over_cyclictest} (medians over the rounds), rounds [{ratios {...}, latency_ns
+/// (stats.h to_json), rtt_p50_ns, wake_error_ns, cyclictest_p99_ns}], and, from the round with
+/// the median latency ratio: compute_ns, latency_ns, wake_error_ns, plant_wake_error_ns,
+/// ddsperf {ran, error, count, half_rtt_p50_ns, half_rtt_p90_ns, half_rtt_p99_ns,
+/// half_rtt_max_ns, rtt_p50_ns}, cyclictest {ran, error, latency_ns}, controller, plant.
 nlohmann::json to_json(const RuntimeBenchmark& b);
 
 /// Scalar (not vectorized) double multiply-add throughput of this machine, flop/s.

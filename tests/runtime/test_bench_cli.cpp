@@ -1,0 +1,41 @@
+// sdtk bench runtime end to end, briefly: its JSON keys (a documented interface) and that the
+// loop and both baselines really ran. No time is asserted: that is the benchmark's business.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "node_fixture.h"
+
+using namespace sdtk;
+
+TEST_CASE("bench runtime: one short round per rate, every documented key, baselines that ran") {
+  test::NodeFixture f(10);
+  setenv("CYCLONEDDS_URI", test::loopback_cyclone_config().c_str(), 1);
+  const std::string domain = std::to_string(200 + getpid() % 30);
+  const auto r = test::run_cli("bench runtime --rate 200 --duration 1 --rounds 1 --priority 0 --json --domain " +
+                               domain + " --out-dir " + f.path("bench"));
+  unsetenv("CYCLONEDDS_URI");
+  REQUIRE(r.exit_code == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"machine", "runs", "out_dir"}) CHECK(j.contains(k));
+  REQUIRE(j["runs"].size() == 1);
+  const auto& run = j["runs"][0];
+  for (const char* k : {"rate_hz", "duration_s", "payload_bytes", "compute_ns", "latency_ns", "wake_error_ns",
+                        "plant_wake_error_ns", "ddsperf", "cyclictest", "flops", "ratios", "rounds", "controller",
+                        "plant"})
+    CHECK(run.contains(k));
+  CHECK(run["rate_hz"] == 200.0);
+  REQUIRE(run["rounds"].size() == 1);
+  // About 200 samples in the second; every one answered but a few around start and end.
+  CHECK(run["latency_ns"]["count"].get<long>() > 150);
+  CHECK(run["compute_ns"]["p50_ns"].get<double>() > 0);
+  INFO(run["ddsperf"]["error"].get<std::string>() << run["cyclictest"]["error"].get<std::string>());
+  CHECK(run["ddsperf"]["ran"] == true);
+  CHECK(run["ddsperf"]["count"].get<long>() > 0);
+  CHECK(run["cyclictest"]["ran"] == true);
+  CHECK(run["ratios"]["latency_p50_over_rtt"].get<double>() > 0);
+  CHECK(run["ratios"]["wake_p99_over_cyclictest"].get<double>() > 0);
+  CHECK(run["flops"]["h2_update"].get<long>() > 0);
+}
