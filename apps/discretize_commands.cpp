@@ -127,12 +127,15 @@ void run_c2d(const C2dArgs& a) {
                                          k.controller.states() == 0 ? " (static gain: unchanged)" : ""));
 }
 
+// File options are not checked by CLI11 (CLI::ExistingFile exits with its own code): the
+// loaders open them and a missing file exits 2 with "FILE: cannot open file", like every
+// other bad input (README: exit codes).
 void register_c2d(CLI::App& app) {
   auto args = std::make_shared<C2dArgs>();
   auto* c = app.add_subcommand("c2d", "Discretize a plant (default: the QBall-X4 X subsystem) or a controller");
-  c->add_option("--plant", args->plant, "Plant file (A, B, C, D); default the QBall-X4 X subsystem")->check(CLI::ExistingFile);
-  c->add_option("--model", args->model, "QBall-X4 parameter file for the default plant")->check(CLI::ExistingFile);
-  c->add_option("--controller", args->controller, "Continuous controller file to emulate")->check(CLI::ExistingFile);
+  c->add_option("--plant", args->plant, "Plant file (A, B, C, D); default the QBall-X4 X subsystem");
+  c->add_option("--model", args->model, "QBall-X4 parameter file for the default plant");
+  c->add_option("--controller", args->controller, "Continuous controller file to emulate");
   c->add_option("--Ts", args->Ts, "Sample period, s")->required();
   c->add_option("--method", args->method,
                 "zoh | foh | tustin | prewarp | matched | impulse | euler | backward-euler")->capture_default_str();
@@ -169,8 +172,7 @@ void run_d2c(const D2cArgs& a) {
 void register_d2c(CLI::App& app) {
   auto args = std::make_shared<D2cArgs>();
   auto* c = app.add_subcommand("d2c", "Continuous system of a discrete one (zoh, tustin or prewarp)");
-  c->add_option("--plant", args->plant, "Discrete plant file (Ts > 0); default the 5 ms ZOH QBall-X4 X subsystem")
-      ->check(CLI::ExistingFile);
+  c->add_option("--plant", args->plant, "Discrete plant file (Ts > 0); default the 5 ms ZOH QBall-X4 X subsystem");
   c->add_option("--method", args->method, "zoh | tustin | prewarp")->capture_default_str();
   c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (with --method prewarp)");
   c->add_option("--out", args->out, "Write the continuous plant file");
@@ -225,10 +227,10 @@ void run_lqrd(const LqrdArgs& a) {
 void register_lqrd(CLI::App& app) {
   auto args = std::make_shared<LqrdArgs>();
   auto* c = app.add_subcommand("lqrd", "Discrete LQR of the continuous cost over ZOH inputs (Van Loan + DARE)");
-  c->add_option("--plant", args->plant, "Continuous plant file; default the QBall-X4 X subsystem")->check(CLI::ExistingFile);
-  c->add_option("--model", args->model, "QBall-X4 parameter file for the default plant")->check(CLI::ExistingFile);
+  c->add_option("--plant", args->plant, "Continuous plant file; default the QBall-X4 X subsystem");
+  c->add_option("--model", args->model, "QBall-X4 parameter file for the default plant");
   c->add_option("--Ts", args->Ts, "Sample period, s")->capture_default_str();
-  c->add_option("--Q", args->Q, "Weights file: Q, optional R (default rho I) and N")->check(CLI::ExistingFile);
+  c->add_option("--Q", args->Q, "Weights file: Q, optional R (default rho I) and N");
   c->add_option("--rho", args->rho, "R = rho I, with Q = C'C unless --Q is given")->capture_default_str();
   c->add_option("--out", args->out, "Write the static gain as a discrete controller file (u = -K x)");
   c->add_flag("--json", args->json, "Print one JSON object");
