@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -96,11 +97,17 @@ void write_figures(const Comparison& c, const fs::path& dir) {
       f.titles.push_back(r.method == CompareMethod::kContinuous ? "continuous" : fmt::format("{} at {:g} Hz", to_string(r.method), c.options.lab_rate_hz));
     }
     if (f.titles.empty()) continue;
+    // The QBall-X4 designs simulate the nonlinear vehicle; a --plant design its linear plant.
+    const auto summary = std::find_if(c.summaries.begin(), c.summaries.end(),
+                                      [&](const DesignSummary& s) { return s.design == d; });
+    const bool linear = summary != c.summaries.end() && summary->simulated_plant == "linear plant";
     script += fmt::format(
-        "set output 'response_{0}.png'\nset multiplot layout 2,1 title '{0}: nonlinear QBall-X4 from X = 0.5 m, "
-        "each method at {1:g} Hz against the continuous design'\nset xlabel 't [s]'\nset ylabel 'X [m]'\nplot {2}\n"
-        "set ylabel 'u_theta [PWM]' noenhanced\nplot {3}\nunset multiplot\n",
-        d, c.options.lab_rate_hz, plot_list(f, "1:2", "lines lw 2"), plot_list(f, "1:3", "steps lw 1.5"));
+        "set output 'response_{0}.png'\nset multiplot layout 2,1 title '{0}: {4}, "
+        "each method at {1:g} Hz against the continuous design'\nset xlabel 't [s]'\nset ylabel '{5}' noenhanced\nplot {2}\n"
+        "set ylabel '{6}' noenhanced\nplot {3}\nunset multiplot\n",
+        d, c.options.lab_rate_hz, plot_list(f, "1:2", "lines lw 2"), plot_list(f, "1:3", "steps lw 1.5"),
+        linear ? "linear plant from x0" : "nonlinear QBall-X4 from X = 0.5 m", linear ? "x_1" : "X [m]",
+        linear ? "u_1" : "u_theta [PWM]");
   }
   // Cost ratio, spectral radius and H2 norm against rate.
   DataFile sweep{dir / "sweep.dat", {}};

@@ -70,6 +70,22 @@ HybridSetup simulation_setup(const CompareDesign& d, const CompareOptions& o) {
   return s;
 }
 
+// The linear simulation needs a non-zero first state (its metrics are relative to it).
+bool simulates_linear(const CompareDesign& d, const CompareOptions& o) {
+  return o.simulate && !d.qball_measurement && d.x0.size() > 0 && d.x0(0) != 0.0;
+}
+
+LinearSimulationSetup linear_setup(const CompareDesign& d, const CompareOptions& o, bool record) {
+  LinearSimulationSetup s;
+  s.x0 = d.x0;
+  s.duration_s = o.simulation_s;
+  s.computation_delay = o.computation_delay;
+  s.record = record;
+  return s;
+}
+
+constexpr const char* kNoDisturbedLinear = "simulation_disturbed: only for the nonlinear QBall-X4";
+
 RateResult continuous_result(const CompareDesign& d, const DesignSummary& summary, const CompareOptions& o) {
   RateResult r;
   r.Ts_s = 0.0;
@@ -86,6 +102,13 @@ RateResult continuous_result(const CompareDesign& d, const DesignSummary& summar
     r.simulation = sim.metrics;
     r.response = std::move(sim.trajectory);
     r.note = "disturbed simulation only for sampled loops";
+  } else if (simulates_linear(d, o)) {
+    HybridResult sim = simulate_linear(d.plant, d.controller, linear_setup(d, o, true));
+    r.simulation = sim.metrics;
+    r.response = std::move(sim.trajectory);
+    r.note = kNoDisturbedLinear;
+  } else if (o.simulate) {
+    r.note = "no simulation: x0(0) = 0";
   }
   return r;
 }
@@ -119,6 +142,13 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
     s.record = false;
     s.disturbances = true;
     r.simulation_disturbed = simulate_hybrid(k, s).metrics;
+  } else if (simulates_linear(d, o)) {
+    HybridResult sim = simulate_linear(d.plant, k, linear_setup(d, o, record));
+    r.simulation = sim.metrics;
+    r.response = std::move(sim.trajectory);
+    r.note = kNoDisturbedLinear;
+  } else if (o.simulate) {
+    r.note = "no simulation: x0(0) = 0";
   }
   return r;
 }
@@ -296,6 +326,8 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
     if (d.report_h2) s.continuous_h2 = h2_norm(closed_loop(d.plant, d.controller));
     if (std::find(d.methods.begin(), d.methods.end(), CompareMethod::kPrewarp) != d.methods.end())
       s.prewarp_rad_s = crossover_frequency(d.plant, d.controller);
+    s.simulated_plant = !o.simulate ? "" : d.qball_measurement ? "nonlinear QBall-X4"
+                        : simulates_linear(d, o) ? "linear plant" : "";
     c.summaries.push_back(s);
     for (CompareMethod m : d.methods) {
       MethodResult r;
@@ -391,7 +423,8 @@ std::vector<Recommendation> recommend(const Comparison& c) {
                                fmt::join(others, ", "), s.continuous_h2 ? *s.continuous_h2 : 1.0,
                                at.spectral_radius.value_or(0.0));
       if (at.simulation && at.simulation->settling_time_s)
-        rec.reason += fmt::format(", settles in {:.3g} s on the nonlinear plant", *at.simulation->settling_time_s);
+        rec.reason += fmt::format(", settles in {:.3g} s on the {}", *at.simulation->settling_time_s,
+                                  s.simulated_plant == "linear plant" ? "linear plant" : "nonlinear plant");
       if (best->Ts_max_s)
         rec.reason += fmt::format(", stable up to Ts = {:.4g} s ({:.3g} times the lab period)", *best->Ts_max_s,
                                   *best->Ts_max_s * c.options.lab_rate_hz);

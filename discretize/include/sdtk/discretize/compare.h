@@ -39,6 +39,8 @@ struct CompareDesign {
   bool report_h2 = false;   ///< compute h2 norms (the plant's B1, D21 are its noise model)
   /// When set, the nonlinear QBall-X4 X loop is simulated with this ny x 5 measurement of
   /// [X, X', theta, theta', v_theta]; the plant's first five states must be those.
+  /// Otherwise the linear plant (A, B2, C2, no disturbance) is simulated with
+  /// simulate_linear from x0, the metrics taken on the first state, when x0(0) != 0.
   std::optional<Eigen::MatrixXd> qball_measurement;
 };
 
@@ -92,6 +94,8 @@ struct DesignSummary {
   double continuous_cost = 0;            ///< J of the continuous loop from x0 (x0'P x0 for LQR)
   std::optional<double> continuous_h2;   ///< H2 norm of the continuous loop
   std::optional<double> prewarp_rad_s;   ///< the crossover used for prewarp
+  /// What the simulation metrics are of: "nonlinear QBall-X4", "linear plant" or "" (none).
+  std::string simulated_plant;
 };
 
 /// For one design at the lab rate: the method to fly and the numbers behind the choice.

@@ -13,6 +13,7 @@
 #include <optional>
 #include <vector>
 
+#include "sdtk/discretize/sampled_data.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/state_space.h"
 
@@ -49,6 +50,9 @@ struct TrajectoryPoint {
 struct HybridResult {
   HybridMetrics metrics;
   std::vector<TrajectoryPoint> trajectory;  ///< when setup.record
+  /// int_0^t_end x'Qx + 2x'Nu + u'Ru dt along the run (simulate_linear with a cost only;
+  /// t_end is the duration, or where the run stopped when it diverged).
+  std::optional<double> cost;
 };
 
 /// The loop with a discrete controller (Ts > 0, inputs = measurement rows, one output).
@@ -59,5 +63,28 @@ HybridResult simulate_hybrid(const StateSpace& controller, const HybridSetup& se
 /// (Dormand-Prince, output every 1 ms); disturbances are not simulated here (the setup's
 /// flag must be off, InputError otherwise). intersample_error_m is 0 by definition.
 HybridResult simulate_continuous(const StateSpace& controller, const HybridSetup& setup);
+
+/// Setup of simulate_linear: the linear continuous plant from x0, for duration_s.
+struct LinearSimulationSetup {
+  Eigen::VectorXd x0;              ///< initial plant state; x0(0) != 0 (the metrics' scale)
+  double duration_s = 15.0;
+  bool computation_delay = false;  ///< u[k] applied at t_{k+1} (discrete controllers)
+  std::optional<QuadraticCost> cost;  ///< when set, its integral is returned in HybridResult::cost
+  bool record = false;             ///< keep the trajectory (X_m = x_1, theta_rad = NaN)
+};
+
+/// Simulation of the *linear* continuous plant x' = A x + B2 u, y = C2 x of a generalized
+/// plant (B1 w is not driven: no disturbance) in closed loop with a controller. A discrete
+/// controller (Ts > 0) gives the hybrid loop: the plant is integrated with Boost.Odeint's
+/// adaptive Dormand-Prince 5(4) (tolerances 1e-12 abs, 1e-10 rel) with an exact stop at
+/// every sample instant and u held over each period. A continuous controller (Ts = 0) is
+/// integrated together with the plant, output every 1 ms (intersample_error_m is then 0).
+/// The metrics are those of HybridMetrics with X := x_1, the first plant state, and
+/// u_theta := the largest |u_i|; the run counts as diverged (and stops) when
+/// |x_1| > 100 |x_1(0)|, ||x||_inf > 1e6 ||x0||_inf or anything is not finite.
+/// Throws InputError when the plant is discrete, D22 != 0, x0 has the wrong size or
+/// x0(0) == 0, the duration is not positive, or the controller does not fit C2 / B2.
+HybridResult simulate_linear(const GeneralizedPlant& plant, const StateSpace& controller,
+                             const LinearSimulationSetup& setup);
 
 }  // namespace sdtk
