@@ -15,6 +15,7 @@
 #include <limits>
 #include <optional>
 
+#include "preconditions.h"
 #include "sdtk/synthesis/lyapunov.h"
 
 namespace sdtk {
@@ -45,7 +46,7 @@ MatrixXd symmetric_part(const MatrixXd& M) { return 0.5 * (M + M.transpose()); }
 const char* equation_name(Kind kind) { return kind == Kind::kContinuous ? "care" : "dare"; }
 
 [[noreturn]] void fail(Kind kind, RiccatiFailure failure, const std::string& message) {
-  throw RiccatiError(failure, fmt::format("{}: {}", equation_name(kind), message));
+  riccati_preconditions::fail(equation_name(kind), failure, message);
 }
 
 /// The validated problem, with S and E made explicit and Q, R symmetrized.
@@ -56,41 +57,20 @@ struct Problem {
   bool descriptor;  ///< E != I
 };
 
-void require_shape(Kind kind, const char* name, const Eigen::Ref<const MatrixXd>& M, Index rows,
-                   Index cols) {
-  if (M.rows() != rows || M.cols() != cols)
-    fail(kind, RiccatiFailure::kDimensionMismatch,
-         fmt::format("{} is {}x{}, expected {}x{}", name, M.rows(), M.cols(), rows, cols));
-  if (!M.allFinite()) fail(kind, RiccatiFailure::kNonFinite, fmt::format("{} has a NaN or Inf entry", name));
-}
-
-void require_symmetric(Kind kind, const char* name, const MatrixXd& M) {
-  const double asymmetry = (M - M.transpose()).cwiseAbs().maxCoeff();
-  if (asymmetry > 1e-12 * M.cwiseAbs().maxCoeff())
-    fail(kind, RiccatiFailure::kNotSymmetric,
-         fmt::format("{} is not symmetric (max |{} - {}'| = {:.3g})", name, name, name, asymmetry));
-}
-
 Problem validate(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B,
                  const Eigen::Ref<const MatrixXd>& Q, const Eigen::Ref<const MatrixXd>& R,
                  const Eigen::Ref<const MatrixXd>& S, const Eigen::Ref<const MatrixXd>& E) {
+  const char* solver = equation_name(kind);
+  riccati_preconditions::require_problem_shapes(solver, A, B, Q, R);
   const Index n = A.rows(), m = B.cols();
-  if (n == 0 || A.cols() != n)
-    fail(kind, RiccatiFailure::kDimensionMismatch,
-         fmt::format("A is {}x{}, expected square and non-empty", A.rows(), A.cols()));
-  if (m == 0) fail(kind, RiccatiFailure::kDimensionMismatch, "B has no columns (m = 0)");
-  require_shape(kind, "A", A, n, n);
-  require_shape(kind, "B", B, n, m);
-  require_shape(kind, "Q", Q, n, n);
-  require_shape(kind, "R", R, m, m);
-  if (S.size() > 0) require_shape(kind, "S", S, n, m);
-  if (E.size() > 0) require_shape(kind, "E", E, n, n);
+  if (S.size() > 0) riccati_preconditions::require_shape(solver, "S", S, n, m);
+  if (E.size() > 0) riccati_preconditions::require_shape(solver, "E", E, n, n);
 
   Problem p{kind, n, m, A, B, Q, R,
             S.size() > 0 ? MatrixXd(S) : MatrixXd::Zero(n, m),
             E.size() > 0 ? MatrixXd(E) : MatrixXd::Identity(n, n), false};
-  require_symmetric(kind, "Q", p.Q);
-  require_symmetric(kind, "R", p.R);
+  riccati_preconditions::require_symmetric(solver, "Q", p.Q);
+  riccati_preconditions::require_symmetric(solver, "R", p.R);
   p.Q = symmetric_part(p.Q);
   p.R = symmetric_part(p.R);
   p.descriptor = !p.E.isIdentity(0.0);
@@ -467,7 +447,7 @@ Residual residual_for(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eige
                       const Eigen::Ref<const MatrixXd>& S, const Eigen::Ref<const MatrixXd>& E,
                       const Eigen::Ref<const MatrixXd>& X) {
   const Problem p = validate(kind, A, B, Q, R, S, E);
-  require_shape(kind, "X", X, p.n, p.n);
+  riccati_preconditions::require_shape(equation_name(kind), "X", X, p.n, p.n);
   auto e = evaluate(p, X);
   if (!e) fail(kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the given X");
   return std::move(e->residual);

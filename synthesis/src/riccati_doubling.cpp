@@ -6,6 +6,8 @@
 #include <limits>
 #include <string>
 
+#include "preconditions.h"
+
 namespace sdtk {
 namespace {
 
@@ -21,25 +23,10 @@ const double kStabilityMargin = std::sqrt(kEps);
 
 enum class Equation { kContinuous, kDiscrete };
 
+const char* solver_name(Equation eq) { return eq == Equation::kContinuous ? "care_doubling" : "dare_doubling"; }
+
 [[noreturn]] void fail(Equation eq, RiccatiFailure failure, const std::string& message) {
-  throw RiccatiError(failure,
-                     fmt::format("{}_doubling: {}", eq == Equation::kContinuous ? "care" : "dare", message));
-}
-
-template <class Derived>
-void require_shape(Equation eq, const char* name, const Eigen::MatrixBase<Derived>& M, Index rows, Index cols) {
-  if (M.rows() != rows || M.cols() != cols)
-    fail(eq, RiccatiFailure::kDimensionMismatch,
-         fmt::format("{} is {}x{}, expected {}x{}", name, M.rows(), M.cols(), rows, cols));
-  if (!M.allFinite()) fail(eq, RiccatiFailure::kNonFinite, fmt::format("{} has a NaN or Inf entry", name));
-}
-
-template <class Derived>
-void require_symmetric(Equation eq, const char* name, const Eigen::MatrixBase<Derived>& M) {
-  const double asymmetry = (M - M.transpose()).cwiseAbs().maxCoeff();
-  if (asymmetry > 1e-12 * M.cwiseAbs().maxCoeff())
-    fail(eq, RiccatiFailure::kNotSymmetric, fmt::format("{} is not symmetric (max |{} - {}'| = {:.3g})", name,
-                                                        name, name, asymmetry));
+  riccati_preconditions::fail(solver_name(eq), failure, message);
 }
 
 template <int N, int M>
@@ -47,18 +34,12 @@ RiccatiSolution solve(Equation eq, const Eigen::Matrix<double, N, N>& A, const E
                       const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
                       const Eigen::Matrix<double, N, M>& S) {
   using MatN = Eigen::Matrix<double, N, N>;
+  const char* solver = solver_name(eq);
+  riccati_preconditions::require_problem_shapes(solver, A, B, Q, R);
   const Index n = A.rows(), m = B.cols();
-  if (n == 0 || A.cols() != n)
-    fail(eq, RiccatiFailure::kDimensionMismatch,
-         fmt::format("A is {}x{}, expected square and non-empty", A.rows(), A.cols()));
-  if (m == 0) fail(eq, RiccatiFailure::kDimensionMismatch, "B has no columns (m = 0)");
-  require_shape(eq, "A", A, n, n);
-  require_shape(eq, "B", B, n, m);
-  require_shape(eq, "Q", Q, n, n);
-  require_shape(eq, "R", R, m, m);
-  require_shape(eq, "S", S, n, m);
-  require_symmetric(eq, "Q", Q);
-  require_symmetric(eq, "R", R);
+  riccati_preconditions::require_shape(solver, "S", S, n, m);
+  riccati_preconditions::require_symmetric(solver, "Q", Q);
+  riccati_preconditions::require_symmetric(solver, "R", R);
 
   const Eigen::LLT<Eigen::Matrix<double, M, M>> r_llt(R);
   if (r_llt.info() != Eigen::Success || r_llt.rcond() <= m * kEps)
