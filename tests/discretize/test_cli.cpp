@@ -14,55 +14,17 @@
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/synthesis/lqr.h"
-#include "support.h"
+#include "cli_support.h"
 
 using namespace sdtk;
+using namespace sdtk::test;  // run_cli, run_json, check_error, require_keys, matrix_from_json
 using nlohmann::json;
 using cd = std::complex<double>;
-using test::matrix_from_json;
-using test::run_cli;
 
 namespace {
 
-// A scratch directory per test process, removed at exit.
-struct Scratch {
-  std::filesystem::path dir = std::filesystem::temp_directory_path() / ("sdtk_discretize_cli_" + std::to_string(getpid()));
-  Scratch() { std::filesystem::create_directories(dir); }
-  ~Scratch() { std::filesystem::remove_all(dir); }
-  std::string file(const std::string& name, const std::string& text) const {
-    const auto path = (dir / name).string();
-    std::ofstream(path) << text;
-    return path;
-  }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
-};
-
-const Scratch& scratch() {
-  static const Scratch s;
-  return s;
-}
-
-json run_json(const std::string& args) {
-  const auto r = run_cli(args);
-  INFO("sdtk " << args << "\n" << r.out);
-  REQUIRE(r.exit_code == 0);
-  return json::parse(r.out);  // throws unless stdout is exactly one JSON document
-}
-
-void require_keys(const json& j, std::initializer_list<const char*> keys) {
-  for (const char* k : keys) {
-    INFO("key " << k);
-    CHECK(j.contains(k));
-  }
-}
-
-// Runs a command that must fail with `code` and a message naming each of `words`.
-void check_error(const std::string& args, int code, std::initializer_list<std::string> words) {
-  const auto r = run_cli(args, true);
-  INFO("sdtk " << args << "\n" << r.out);
-  CHECK(r.exit_code == code);
-  for (const auto& w : words) CHECK_THAT(r.out, Catch::Contains(w));
-}
+// Input and output files of this process (created on first use), removed at exit.
+const Scratch& scratch() { static const Scratch s("sdtk_discretize_cli_"); return s; }
 
 Eigen::VectorXcd poles_from_json(const json& j) {
   Eigen::VectorXcd p(j.size());

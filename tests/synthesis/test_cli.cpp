@@ -6,54 +6,22 @@
 #include <unistd.h>
 
 #include "sdtk/model/io.h"
-#include "support.h"
+#include "cli_support.h"
 
 using namespace sdtk;
 using nlohmann::json;
 using test::matrix_from_json;
 using test::relative_difference;
+using test::check_error;
+using test::require_keys;
 using test::run_cli;
+using test::run_json;
 
 namespace {
 
-// A scratch directory per test process, removed at exit.
-struct Scratch {
-  std::filesystem::path dir = std::filesystem::temp_directory_path() / ("sdtk_designs_" + std::to_string(getpid()));
-  Scratch() { std::filesystem::create_directories(dir); }
-  ~Scratch() { std::filesystem::remove_all(dir); }
-  std::string file(const std::string& name, const std::string& text) const {
-    const auto path = (dir / name).string();
-    std::ofstream(path) << text;
-    return path;
-  }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
-};
-
-const Scratch& scratch() {
-  static const Scratch s;
+const test::Scratch& scratch() {
+  static const test::Scratch s("sdtk_designs_");
   return s;
-}
-
-json run_json(const std::string& args) {
-  const auto r = run_cli(args);
-  INFO("sdtk " << args << "\n" << r.out);
-  REQUIRE(r.exit_code == 0);
-  return json::parse(r.out);  // throws unless stdout is exactly one JSON document
-}
-
-void require_keys(const json& j, std::initializer_list<const char*> keys) {
-  for (const char* k : keys) {
-    INFO("key " << k);
-    CHECK(j.contains(k));
-  }
-}
-
-// Runs a command that must fail with `code` and a message naming each of `words`.
-void check_error(const std::string& args, int code, std::initializer_list<std::string> words) {
-  const auto r = run_cli(args, true);
-  INFO("sdtk " << args << "\n" << r.out);
-  CHECK(r.exit_code == code);
-  for (const auto& w : words) CHECK_THAT(r.out, Catch::Contains(w));
 }
 
 const char* kGoodProblem = R"(A: [[0, 1], [0, 0]]
@@ -174,7 +142,7 @@ D21: [[0.1]]
 }
 
 TEST_CASE("bad problem files exit 2 and name the file and the key") {
-  const Scratch& s = scratch();
+  const test::Scratch& s = scratch();
   SECTION("a good file works") { CHECK(run_json("care --json --problem " + s.file("good.yaml", kGoodProblem))["X"].size() == 2); }
   SECTION("missing key") {
     const auto f = s.file("missing.yaml", "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\nQ: [[1, 0], [0, 1]]\n");
