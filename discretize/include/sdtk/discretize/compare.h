@@ -4,7 +4,8 @@
 // Tustin, prewarped Tustin; direct design by dlqr, lqrd, discrete H2) the numbers that
 // decide which one to fly: poles and spectral radius of the sampled loop, the largest
 // stable period, the exact sampled-data cost, the hybrid H2 norm (sampled_data.h) and the
-// hybrid simulation of the nonlinear QBall-X4 (hybrid.h).
+// hybrid simulation (hybrid.h) of the nonlinear QBall-X4, or of the linear plant for designs
+// without the QBall-X4 model.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <functional>

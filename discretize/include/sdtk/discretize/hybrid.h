@@ -8,6 +8,9 @@
 // white noise, is sampled exactly (Van Loan) and enters the X rows through W1 C_w1 x_w,
 // held over each period; the measurement gets W2 times unit white noise averaged over the
 // period (covariance W2^2 / Ts per sample), the noise model of sampled_data_h2_norm.
+//
+// simulate_linear does the same for a linear continuous plant (any GeneralizedPlant, no
+// disturbance), the simulation of `sdtk compare --plant`.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <optional>
