@@ -15,7 +15,9 @@ function(sdtk_add_test name)
     SDTK_SHARED_DIR="${SDTK_SHARED_DIR}" SDTK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     SDTK_CLI="$<TARGET_FILE:sdtk>")
   add_dependencies(test_${name} sdtk)
-  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " PROPERTIES LABELS ${name})
+  # --warn NoTests: a ctest entry whose name does not select its test case (a ';' in a
+  # TEST_CASE name splits it into two entries) fails instead of passing with no test run.
+  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS ${name})
 endfunction()
 
 # Each tests/<part>/ folder declares its dependencies in deps.cmake (one line:

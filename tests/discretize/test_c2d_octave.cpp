@@ -348,7 +348,7 @@ TEST_CASE("poles equal Octave's where the continuous poles are distinct (1e-9)",
   CHECK(checked == 3 * 4 * 6 - 4 - 4);  // singular, stiff, resonant; no impulse for resonant; stiff impulse above
 }
 
-TEST_CASE("DC gain equals Octave's without a pole at z = 1; with one, sdtk reports none", "[octave]") {
+TEST_CASE("DC gain equals Octave's without a pole at z = 1 (with one, sdtk reports none)", "[octave]") {
   int compared = 0;
   for (const auto& c : octave()["cases"]) {
     const auto& plant = plant_named(c["plant"]);

@@ -203,7 +203,7 @@ TEST_CASE("sdtk lqrd --json: documented keys, the library design, a stabilizing 
   CHECK(test::relative_difference(k.controller.D, -K) < 1e-12);
 }
 
-TEST_CASE("c2d, d2c, lqrd: bad input exits 2 naming the file, the key or the option; nothing written") {
+TEST_CASE("c2d, d2c, lqrd: bad input exits 2 naming the file, the key or the option, and writes nothing") {
   const std::string good = scratch().file("plant.yaml", kPlant);
   const std::string out = scratch().path("never.yaml");
   // Missing file: the same exit code and message as every other command reading a file.

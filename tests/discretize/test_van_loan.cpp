@@ -69,7 +69,7 @@ TEST_CASE("Van Loan Qd, Rd, Nd equal the integral of the continuous cost over on
   }
 }
 
-TEST_CASE("Van Loan process noise covariance equals its integral; kalmd uses Rn / Ts") {
+TEST_CASE("Van Loan process noise covariance equals its integral, and kalmd uses Rn / Ts") {
   const auto stiff = test::discretize_plants()[3].sys;
   const auto plant = qball_x();
   for (const auto& A : {plant.A, stiff.A}) {

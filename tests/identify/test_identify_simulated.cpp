@@ -51,7 +51,7 @@ TEST_CASE("a PRBS log with delay and offset: every estimate within 3 standard er
   CHECK(r.logs[0].residuals.rms == Approx(s.noise_std).epsilon(0.15));
 }
 
-TEST_CASE("standard errors match the spread over 50 noise realizations; 95 % intervals cover the truth") {
+TEST_CASE("standard errors match the spread over 50 noise realizations, and 95 % intervals cover the truth") {
   const auto excitation = GENERATE(Excitation::kSteps, Excitation::kPrbs, Excitation::kChirp);
   CAPTURE(to_string(excitation));
   constexpr int kRuns = 50;
