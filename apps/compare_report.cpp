@@ -197,9 +197,12 @@ void write_markdown(const Comparison& c, const fs::path& dir) {
     out << fmt::format("\n## {} design\n\nContinuous cost {:.6g}", s.design, s.continuous_cost);
     if (s.continuous_h2) out << fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2);
     if (s.prewarp_rad_s) out << fmt::format(", prewarp at the loop gain crossover {:.6g} rad/s", *s.prewarp_rad_s);
-    out << fmt::format(".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference):\n\n", c.options.lab_rate_hz);
-    out << "| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
-           "overshoot [%] | peak abs(u) | inter-sample error [m] |\n";
+    out << fmt::format(".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference){}:\n\n", c.options.lab_rate_hz,
+                       s.simulated_plant.empty() ? "" : fmt::format("; simulation of the {}", s.simulated_plant));
+    // The linear plant's first state has the file's units, not metres.
+    out << fmt::format("| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
+                       "overshoot [%] | peak abs(u) | inter-sample error {} |\n",
+                       s.simulated_plant == "linear plant" ? "(x_1)" : "[m]");
     out << "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : c.results) {
       if (r.design != s.design) continue;

@@ -150,7 +150,7 @@ using cld = std::complex<long double>;
 
 }  // namespace
 
-TEST_CASE("the Octave file: plants equal the test plants, every plant x Ts x method present", "[octave]") {
+TEST_CASE("the Octave file: plants equal the test plants, every plant x Ts x method present (Octave has no Euler)", "[octave]") {
   const json& o = octave();
   CHECK_THAT(o["about"].get<std::string>(), Catch::Contains("control 3.4"));
   const std::set<std::string> octave_methods{"zoh", "foh", "tustin", "prewarp", "matched", "impulse"};
