@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -96,11 +97,17 @@ void write_figures(const Comparison& c, const fs::path& dir) {
       f.titles.push_back(r.method == CompareMethod::kContinuous ? "continuous" : fmt::format("{} at {:g} Hz", to_string(r.method), c.options.lab_rate_hz));
     }
     if (f.titles.empty()) continue;
+    // The QBall-X4 designs simulate the nonlinear vehicle; a --plant design its linear plant.
+    const auto summary = std::find_if(c.summaries.begin(), c.summaries.end(),
+                                      [&](const DesignSummary& s) { return s.design == d; });
+    const bool linear = summary != c.summaries.end() && summary->simulated_plant == "linear plant";
     script += fmt::format(
-        "set output 'response_{0}.png'\nset multiplot layout 2,1 title '{0}: nonlinear QBall-X4 from X = 0.5 m, "
-        "each method at {1:g} Hz against the continuous design'\nset xlabel 't [s]'\nset ylabel 'X [m]'\nplot {2}\n"
-        "set ylabel 'u_theta [PWM]' noenhanced\nplot {3}\nunset multiplot\n",
-        d, c.options.lab_rate_hz, plot_list(f, "1:2", "lines lw 2"), plot_list(f, "1:3", "steps lw 1.5"));
+        "set output 'response_{0}.png'\nset multiplot layout 2,1 title '{0}: {4}, "
+        "each method at {1:g} Hz against the continuous design'\nset xlabel 't [s]'\nset ylabel '{5}' noenhanced\nplot {2}\n"
+        "set ylabel '{6}' noenhanced\nplot {3}\nunset multiplot\n",
+        d, c.options.lab_rate_hz, plot_list(f, "1:2", "lines lw 2"), plot_list(f, "1:3", "steps lw 1.5"),
+        linear ? "linear plant from x0" : "nonlinear QBall-X4 from X = 0.5 m", linear ? "x_1" : "X [m]",
+        linear ? "u_1" : "u_theta [PWM]");
   }
   // Cost ratio, spectral radius and H2 norm against rate.
   DataFile sweep{dir / "sweep.dat", {}};
@@ -190,9 +197,12 @@ void write_markdown(const Comparison& c, const fs::path& dir) {
     out << fmt::format("\n## {} design\n\nContinuous cost {:.6g}", s.design, s.continuous_cost);
     if (s.continuous_h2) out << fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2);
     if (s.prewarp_rad_s) out << fmt::format(", prewarp at the loop gain crossover {:.6g} rad/s", *s.prewarp_rad_s);
-    out << fmt::format(".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference):\n\n", c.options.lab_rate_hz);
-    out << "| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
-           "overshoot [%] | peak abs(u) | inter-sample error [m] |\n";
+    out << fmt::format(".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference){}:\n\n", c.options.lab_rate_hz,
+                       s.simulated_plant.empty() ? "" : fmt::format("; simulation of the {}", s.simulated_plant));
+    // The linear plant's first state has the file's units, not metres.
+    out << fmt::format("| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
+                       "overshoot [%] | peak abs(u) | inter-sample error {} |\n",
+                       s.simulated_plant == "linear plant" ? "(x_1)" : "[m]");
     out << "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : c.results) {
       if (r.design != s.design) continue;
