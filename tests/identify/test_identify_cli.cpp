@@ -157,7 +157,7 @@ TEST_CASE("simulate-log then identify --json --out: the documented keys and a mo
   CHECK(delta_again == Approx(delta));
 }
 
-TEST_CASE("identify: stderr carries only sdtk's messages; --verbose shows Ceres' log") {
+TEST_CASE("identify: stderr carries only sdtk's messages, --verbose shows Ceres' log") {
   // A lag far faster than the sampling makes ceres::Covariance warn "Jacobian matrix is rank
   // deficient" through glog, which, uninitialised, also printed "WARNING: Logging before
   // InitGoogleLogging() is written to STDERR" on every such run.

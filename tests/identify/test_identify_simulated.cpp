@@ -55,7 +55,7 @@ TEST_CASE("a PRBS log with delay and offset: every estimate within 3 standard er
 // gave the delay 44/50 for PRBS), with 200 it is 1.5 %, and the fits take ~0.5 ms each. Measured
 // over 2000 seeds at delay 15 ms (1.5 samples): delay covered in 95.4 / 94.9 / 95.2 % (steps,
 // PRBS, chirp), z = error / std with s.d. 1.00 / 1.02 / 1.02, so the linearized std is honest.
-TEST_CASE("standard errors match the spread over 200 noise realizations; 95 % intervals cover the truth") {
+TEST_CASE("standard errors match the spread over 200 noise realizations and 95 % intervals cover the truth") {
   const auto excitation = GENERATE(Excitation::kSteps, Excitation::kPrbs, Excitation::kChirp);
   // 15 ms is 1.5 samples; 10.3 ms lies one delay std past a whole sample, where the output
   // has a kink in the delay (an edge crossing a sample instant) inside the interval: with the
