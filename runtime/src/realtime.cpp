@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <pthread.h>
 #include <sched.h>
+#include <sys/prctl.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -14,6 +15,9 @@ namespace sdtk::runtime {
 
 RealtimeState apply_realtime(const RealtimeOptions& o) {
   RealtimeState s;
+  // Without SCHED_FIFO the kernel may end a sleep up to the timer slack (50 us by default)
+  // late to batch wake-ups; a periodic loop wants its deadline. Always permitted.
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   if (o.fifo_priority > 0) {
     sched_param sp{};
     sp.sched_priority = o.fifo_priority;

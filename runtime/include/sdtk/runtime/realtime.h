@@ -24,7 +24,8 @@ struct RealtimeState {
   std::vector<std::string> warnings;
 };
 
-/// Applies the options to the calling thread (and, for mlockall, the process).
+/// Applies the options to the calling thread (and, for mlockall, the process); the thread's
+/// timer slack is always set to 1 ns, so that its sleeps end at their deadlines.
 RealtimeState apply_realtime(const RealtimeOptions& options);
 
 /// CLOCK_MONOTONIC in ns.
