@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <csignal>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -78,7 +79,11 @@ DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, int roun
   return parse_ddsperf(read_text_file(file_in(o.work_dir, "ddsperf_ping_" + tag + ".txt")));
 }
 
-CyclictestBaseline run_cyclictest(const BenchOptions& o, int round) {
+// Runs cyclictest while `alongside` runs (the loop): on a shared machine the stalls that decide a
+// p99 come in bursts, and only a baseline taken at the same time sees the same ones. Both have
+// the same interval, priority and CPU, at an arbitrary phase to each other, so they rarely
+// wake together.
+CyclictestBaseline run_cyclictest(const BenchOptions& o, int round, const std::function<void()>& alongside) {
   const std::string tag = round_tag(o, round);
   CyclictestBaseline b;
   const long interval_us = std::lround(1e6 / o.rate_hz);
@@ -89,14 +94,18 @@ CyclictestBaseline run_cyclictest(const BenchOptions& o, int round) {
   if (o.fifo_priority > 0) cmd.insert(cmd.end(), {"-p", std::to_string(o.fifo_priority), "--policy=fifo"});
   else cmd.insert(cmd.end(), {"--policy=other"});
   const std::string out = file_in(o.work_dir, "cyclictest_" + tag + ".txt");
+  const std::string err = file_in(o.work_dir, "cyclictest_" + tag + ".err");
+  std::unique_ptr<ChildProcess> c;
   try {
-    ChildProcess c(cmd, out, file_in(o.work_dir, "cyclictest_" + tag + ".err"));
-    if (const int rc = c.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000))); rc != 0) {
-      b.error = fmt::format("cyclictest exited with {}: {}", rc, read_text_file(file_in(o.work_dir, "cyclictest_" + tag + ".err")));
-      return b;
-    }
-  } catch (const Error& e) {
+    c = std::make_unique<ChildProcess>(cmd, out, err);
+  } catch (const Error& e) {  // not installed: the loop still runs, without this baseline
     b.error = e.what();
+    alongside();
+    return b;
+  }
+  alongside();
+  if (const int rc = c->wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000))); rc != 0) {
+    b.error = fmt::format("cyclictest exited with {}: {}", rc, read_text_file(err));
     return b;
   }
   // Histogram lines "latency_us count"; expand them into a sample at 1 us resolution.
@@ -196,7 +205,7 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
     BenchRound r;
     // The loop: both nodes in real time, the controller with the requested scheduling.
     const std::string tag = round_tag(o, round);
-    {
+    r.cyclictest = run_cyclictest(o, round, [&] {
       ChildProcess ctrl({o.sdtk, "run", "controller", "--controller", controller, "--rate", rate, "--domain", domain,
                          "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu), "--json",
                          "--log", file_in(o.work_dir, "controller_" + tag + ".csv")},
@@ -214,9 +223,8 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
                                 read_text_file(file_in(o.work_dir, "controller_" + tag + ".err"))));
       r.controller = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "controller_" + tag + ".json")));
       r.plant = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "plant_" + tag + ".json")));
-    }
+    });
     r.ddsperf = run_ddsperf(o, b.payload_bytes, round);
-    r.cyclictest = run_cyclictest(o, round);
     b.rounds.push_back(std::move(r));
   }
   return b;

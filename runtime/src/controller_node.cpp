@@ -258,12 +258,12 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       sleep_until(deadline, &stop);
       const std::int64_t wake = monotonic_ns();
       std::lock_guard<std::mutex> lock(mutex);
-      wake_error.push_back(static_cast<double>(wake - deadline));
       if (failure) break;
-      if (stop.load()) {
+      if (stop.load()) {  // a signal may end the sleep early: no wake-up error to record
         s.stop_reason = "signal";
         break;
       }
+      wake_error.push_back(static_cast<double>(wake - deadline));
       if (consecutive_overruns > o.max_consecutive_overruns) {
         s.stop_reason = "overruns";
         break;

@@ -294,6 +294,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
       }
       if (until == next_ns || stop.load()) break;
     }
+    if (stop.load()) continue;  // the signal ended the sleep early; the loop's top stops
     wake_error.push_back(static_cast<double>(monotonic_ns() - next_ns));
     const std::size_t n = mailbox.drain(arrivals);
     for (std::size_t i = 0; i < n; ++i) {

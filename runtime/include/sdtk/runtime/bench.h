@@ -29,7 +29,7 @@ struct CyclictestBaseline {
   Distribution latency_ns;
 };
 
-/// One round: the loop, then ddsperf, then cyclictest, back to back.
+/// One round: the loop with cyclictest running alongside it, then ddsperf.
 struct BenchRound {
   nlohmann::json controller;  ///< the controller node's summary (ControllerSummary::to_json)
   nlohmann::json plant;       ///< the plant node's summary (PlantSummary::to_json)
