@@ -400,6 +400,7 @@ std::vector<Recommendation> recommend(const Comparison& c) {
       return value_or_null(s.continuous_h2 ? r.h2_norm : r.cost_ratio);
     };
     const MethodResult* best = nullptr;
+    const MethodResult* smallest = nullptr;
     std::vector<std::string> others;
     for (const auto& r : c.results) {
       if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
@@ -411,17 +412,21 @@ std::vector<Recommendation> recommend(const Comparison& c) {
       others.push_back(fmt::format("{} {:.6g}", to_string(r.method), *criterion(at)));
       // Methods come in order of simplicity; a later one must be better by more than 0.1 %.
       if (!best || *criterion(at) < *criterion(best->rates[li]) * (1.0 - 1e-3)) best = &r;
+      if (!smallest || *criterion(at) < *criterion(smallest->rates[li])) smallest = &r;
     }
     if (!best) {
       rec.reason = fmt::format("no sampled {} controller is stable at {:g} Hz", s.design, c.options.lab_rate_hz);
     } else {
       const RateResult& at = best->rates[li];
       rec.method = best->method;
-      rec.reason = fmt::format("at {:g} Hz {} has the smallest {} ({:.6g}; {}; continuous {:.6g}), spectral radius "
-                               "{:.6g}",
-                               c.options.lab_rate_hz, to_string(best->method), rec.criterion, *criterion(at),
-                               fmt::join(others, ", "), s.continuous_h2 ? *s.continuous_h2 : 1.0,
-                               at.spectral_radius.value_or(0.0));
+      const std::string standing =
+          smallest == best
+              ? fmt::format("has the smallest {}, {:.6g}", rec.criterion, *criterion(at))
+              : fmt::format("has {} {:.6g}, within 0.1 % of the smallest ({} {:.6g}) and simpler", rec.criterion,
+                            *criterion(at), to_string(smallest->method), *criterion(smallest->rates[li]));
+      rec.reason = fmt::format("at {:g} Hz {} {} (all: {}; continuous {:.6g}), spectral radius {:.6g}",
+                               c.options.lab_rate_hz, to_string(best->method), standing, fmt::join(others, ", "),
+                               s.continuous_h2 ? *s.continuous_h2 : 1.0, at.spectral_radius.value_or(0.0));
       if (at.simulation && at.simulation->settling_time_s)
         rec.reason += fmt::format(", settles in {:.3g} s on the {}", *at.simulation->settling_time_s,
                                   s.simulated_plant == "linear plant" ? "linear plant" : "nonlinear plant");
