@@ -124,6 +124,7 @@ struct ControllerArgs {
   double duration_s = 0;
   bool lockstep = false;
   std::string wake = "arrival";
+  int receive_priority = 0;
   int hold_periods = 10;
   std::string safe_output;
   double max_age_s = 0;
@@ -171,6 +172,7 @@ void run_controller_command(const ControllerArgs& a) {
   o.duration_s = a.duration_s;
   o.lockstep = a.lockstep;
   o.wake = parse_controller_wake(a.wake);
+  o.receive_fifo_priority = a.receive_priority;
   o.max_age_s = a.max_age_s;
   o.hold_periods = a.hold_periods;
   if (!a.safe_output.empty()) o.safe_output = parse_vector(a.safe_output, "--safe-output");
@@ -381,6 +383,10 @@ void register_run(CLI::App& app) {
                 "real time: arrival (step in the DDS receive thread), phase-lock (own thread, locked to the "
                 "arrivals) or clock (free-running)")
       ->check(CLI::IsMember({"arrival", "phase-lock", "clock"}))
+      ->capture_default_str();
+  c->add_option("--receive-priority", ca->receive_priority,
+                "--wake arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step (0: default policy)")
+      ->check(CLI::Range(0, 99))
       ->capture_default_str();
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
       ->capture_default_str();

@@ -225,7 +225,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     }
   };
 
-  Participant participant(o.dds.domain, o.dds.cyclone_config);
+  Participant participant(o.dds.domain, o.dds.cyclone_config, on_arrival ? o.receive_fifo_priority : 0);
   Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
   Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
   Writer writer(participant, ctopic, o.dds.qos);
@@ -240,6 +240,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
                             "settings must agree)", o.wait_s));
 
   s.realtime = apply_realtime(o.realtime);
+  if (!participant.warning().empty()) s.realtime.warnings.push_back(participant.warning());
   start = monotonic_ns();
   const std::int64_t end = o.duration_s > 0 ? start + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
 

@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <cstdlib>
 #include <memory>
 #include <thread>
+
+#include "sdtk/runtime/realtime.h"
 
 namespace sdtk::runtime {
 
@@ -51,9 +54,29 @@ Entity::~Entity() {
   if (handle_ > 0) dds_delete(handle_);
 }
 
-Participant::Participant(dds_domainid_t domain, const std::string& cyclone_config) {
-  if (!cyclone_config.empty())
+Participant::Participant(dds_domainid_t domain, const std::string& cyclone_config, int receive_fifo_priority) {
+  if (receive_fifo_priority > 0 && !fifo_thread_permitted(receive_fifo_priority)) {
+    // Cyclone aborts when it cannot create a configured thread, so ask first.
+    warning_ = fmt::format("Cyclone's receive thread may not have SCHED_FIFO priority {}; it runs with the default "
+                           "policy",
+                           receive_fifo_priority);
+    receive_fifo_priority = 0;
+  }
+  if (receive_fifo_priority > 0) {
+    // Cyclone merges a comma-separated list of configurations; by default it has a second
+    // receive thread ("recvUC") that the Threads element cannot name, hence one thread.
+    const char* env = std::getenv("CYCLONEDDS_URI");
+    const std::string base = !cyclone_config.empty() ? cyclone_config : env ? env : "";
+    const std::string fragment = fmt::format(
+        "<CycloneDDS><Domain id=\"any\"><Internal><MultipleReceiveThreads>false</MultipleReceiveThreads></Internal>"
+        "<Threads><Thread name=\"recv\"><Scheduling><Class>realtime</Class><Priority>{}</Priority></Scheduling>"
+        "</Thread></Threads></Domain></CycloneDDS>",
+        receive_fifo_priority);
+    const std::string merged = base.empty() ? fragment : base + "," + fragment;
+    domain_ = Entity(check(dds_create_domain(domain, merged.c_str()), "dds_create_domain"));
+  } else if (!cyclone_config.empty()) {
     domain_ = Entity(check(dds_create_domain(domain, cyclone_config.c_str()), "dds_create_domain"));
+  }
   participant_ = Entity(check(dds_create_participant(domain, nullptr, nullptr), "dds_create_participant"));
 }
 

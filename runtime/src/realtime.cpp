@@ -48,6 +48,20 @@ RealtimeState apply_realtime(const RealtimeOptions& o) {
   return s;
 }
 
+bool fifo_thread_permitted(int priority) {
+  pthread_attr_t attr;
+  if (pthread_attr_init(&attr) != 0) return false;
+  sched_param sp{};
+  sp.sched_priority = priority;
+  bool ok = pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED) == 0 &&
+            pthread_attr_setschedpolicy(&attr, SCHED_FIFO) == 0 && pthread_attr_setschedparam(&attr, &sp) == 0;
+  pthread_t probe;
+  ok = ok && pthread_create(&probe, &attr, [](void*) -> void* { return nullptr; }, nullptr) == 0;
+  if (ok) pthread_join(probe, nullptr);
+  pthread_attr_destroy(&attr);
+  return ok;
+}
+
 std::int64_t monotonic_ns() noexcept {
   timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);

@@ -129,11 +129,16 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
 }
 
 TEST_CASE("real time: each wake mode flies, logs every step and (but the free clock) answers within a period") {
-  const std::string mode = GENERATE(std::string("arrival"), std::string("phase-lock"), std::string("clock"));
+  // "arrival" twice: the second with Cyclone's receive thread, which runs the step, at SCHED_FIFO
+  // 50 (or, where that is not permitted, a warning and the default policy).
+  const std::string variant =
+      GENERATE(std::string("arrival"), std::string("arrival fifo"), std::string("phase-lock"), std::string("clock"));
+  const std::string mode = variant.substr(0, variant.find(' '));
   test::NodeFixture f(9);
   const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
   std::vector<std::string> args = realtime_controller_args(controller, f.path("c.csv"), "2.5");
   args.insert(args.end(), {"--wake", mode});
+  if (variant == "arrival fifo") args.insert(args.end(), {"--receive-priority", "50"});
   // A free clock answers a sample up to a period late, and with that delay the 200 Hz LQR loop
   // is unstable (seen here: the vehicle flips within a second of a 0.1 m step), which is why
   // it is not the default; it hovers at the set-point it starts on.
@@ -141,7 +146,7 @@ TEST_CASE("real time: each wake mode flies, logs every step and (but the free cl
   auto ctrl = f.start("controller", f.node_command("controller", args));
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--json"}));
   const int plant_rc = plant->wait(60s), ctrl_rc = ctrl->wait(60s);
-  INFO(mode << f.errors("controller") << f.errors("plant"));
+  INFO(variant << f.errors("controller") << f.errors("plant"));
   REQUIRE(plant_rc == 0);
   REQUIRE(ctrl_rc == 0);
   const auto cs = f.summary("controller"), ps = f.summary("plant");

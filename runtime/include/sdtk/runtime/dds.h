@@ -54,12 +54,19 @@ struct QosSettings {
 /// A domain participant. With a non-empty cyclone_config (a Cyclone XML configuration
 /// string), the domain is first created from it (dds_create_domain), overriding
 /// CYCLONEDDS_URI for this process; otherwise CYCLONEDDS_URI applies as usual.
+/// With receive_fifo_priority > 0, Cyclone receives on one thread ("recv") at that SCHED_FIFO
+/// priority (merged into the configuration), for listeners that run a control step; when the
+/// process may not use SCHED_FIFO (asked first: Cyclone aborts on a refused thread), the
+/// domain is made without it and warning() says so.
 class Participant {
  public:
-  explicit Participant(dds_domainid_t domain, const std::string& cyclone_config = "");
+  explicit Participant(dds_domainid_t domain, const std::string& cyclone_config = "",
+                       int receive_fifo_priority = 0);
   dds_entity_t handle() const { return participant_.handle(); }
+  const std::string& warning() const { return warning_; }
 
  private:
+  std::string warning_;
   Entity domain_;  // declared first so that it is deleted last
   Entity participant_;
 };

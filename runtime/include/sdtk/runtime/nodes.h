@@ -61,6 +61,9 @@ struct ControllerNodeOptions {
   double duration_s = 0;     ///< stop after this long (0: at a signal, or lockstep: the plant's last sample)
   bool lockstep = false;
   ControllerWake wake = ControllerWake::kArrival;  ///< real time only
+  /// wake = arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step
+  /// (0: Cyclone's default policy, the faster on an otherwise idle machine; see docs/runtime.md).
+  int receive_fifo_priority = 0;
   double max_age_s = 0;      ///< a measurement older than this is stale (0: three periods)
   int hold_periods = 10;     ///< periods the last command is held before the safe output
   Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)

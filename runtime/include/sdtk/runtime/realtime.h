@@ -28,6 +28,10 @@ struct RealtimeState {
 /// timer slack is always set to 1 ns, so that its sleeps end at their deadlines.
 RealtimeState apply_realtime(const RealtimeOptions& options);
 
+/// Whether this process may start a thread with SCHED_FIFO `priority` (tried with a thread
+/// that exits at once: the same call other libraries make, which may abort when refused).
+bool fifo_thread_permitted(int priority);
+
 /// CLOCK_MONOTONIC in ns.
 std::int64_t monotonic_ns() noexcept;
 /// CLOCK_REALTIME in ns (the time stamp carried in messages; comparable across synchronized hosts).
