@@ -49,8 +49,8 @@ std::vector<CompareDesign> designs_from(const CompareArgs& a) {
     d.controller = h2_synthesis(d.plant).controller;
     d.cost = {d.plant.C1.transpose() * d.plant.C1, d.plant.D12.transpose() * d.plant.D12,
               d.plant.C1.transpose() * d.plant.D12};
-    d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kTustin, CompareMethod::kPrewarp,
-                 CompareMethod::kDh2};
+    d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh,  CompareMethod::kTustin,
+                 CompareMethod::kPrewarp,    CompareMethod::kDh2, CompareMethod::kDh2Current};
     d.report_h2 = true;
     designs = {d};
   } else {

@@ -40,7 +40,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints the message (or the help); its own codes (105, 106, ...) all mean usage here.
+    return app.exit(e) == 0 ? 0 : 1;
   } catch (const sdtk::InputError& e) {
     fmt::print(stderr, "sdtk: error: {}\n", e.what());
     return 2;

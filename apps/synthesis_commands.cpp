@@ -338,7 +338,7 @@ void run_lqe(const LqeCli& o, bool discrete) {
 // ---- h2 / h2norm ---------------------------------------------------------------------------
 
 struct H2Cli {
-  std::string plant, model, out, method = "riccati";
+  std::string plant, model, out, method = "riccati", form = "predictor";
   double ts = 0.0;
   bool json = false;
 };
@@ -376,7 +376,12 @@ json controller_json(const StateSpace& k) {
 void run_h2(const CLI::App& sub, const H2Cli& o) {
   const NamedPlant np = generalized_plant_or_default(o.plant, o.model, o.ts);
   const GeneralizedPlant& p = np.plant;
-  const std::string form = p.is_discrete() ? "discrete, predictor form" : "continuous";
+  const DiscreteH2Form discrete_form = o.form == "current" ? DiscreteH2Form::kCurrent : DiscreteH2Form::kPredictor;
+  if (o.form == "current" && !p.is_discrete())
+    throw InputError("h2: --form current is for discrete plants (give --Ts or a plant file with Ts > 0)");
+  const std::string form = !p.is_discrete()                         ? "continuous"
+                           : discrete_form == DiscreteH2Form::kCurrent ? "discrete, current-estimator form"
+                                                                       : "discrete, predictor form";
   json j{{"command", "h2"}, {"method", o.method}, {"plant", np.name}, {"form", form}};
   StateSpace controller;
   std::map<std::string, std::string> provenance{
@@ -384,6 +389,7 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
   std::string summary;
 
   if (o.method == "lmi") {
+    if (o.form == "current") throw InputError("h2: --form current is a Riccati design (--method riccati)");
     const H2LmiDesign d = h2_lmi(p);
     controller = d.controller;
     j.update(controller_json(d.controller));
@@ -409,7 +415,7 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
     summary += "closed-loop eigenvalues (5.62):\n" + eigenvalue_text(d.closed_loop_eigenvalues);
     provenance["gamma"] = fmt::format("{:.12g}", d.gamma);
   } else if (o.method == "riccati") {
-    const H2Design d = h2_synthesis(p);
+    const H2Design d = h2_synthesis(p, discrete_form);
     controller = d.controller;
     const double rel = std::abs(d.gamma - d.gamma_riccati) / d.gamma;
     j.update(controller_json(d.controller));
@@ -418,6 +424,7 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
               {"Y", matrix_to_json(d.y.X)}, {"eig", eigenvalues_to_json(d.closed_loop_eigenvalues)},
               {"residual_X", d.x.relative_residual}, {"residual_Y", d.y.relative_residual},
               {"rcond_X", d.x.rcond}, {"rcond_Y", d.y.rcond}, {"loop_shifted", d.loop_shifted}});
+    if (d.L0.size() > 0) j["L0"] = matrix_to_json(d.L0);
     summary += fmt::format("H2-optimal controller by the Riccati equations (5.59)-(5.60), DGKF (5.58), {}\n", form);
     summary += fmt::format("plant: {}: {} states, {} disturbances, {} controls, {} performance outputs, {} "
                            "measurements{}\n",
@@ -429,6 +436,7 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
     summary += fmt::format("Y equation: relative residual {:.3g}, rcond {:.3g}\n", d.y.relative_residual, d.y.rcond);
     summary += "F (u = F x_hat) =\n" + matrix_text(d.F);
     summary += "L (estimator gain, x_hat' = A x_hat + B2 u + L (C2 x_hat - y)) =\n" + matrix_text(d.L);
+    if (d.L0.size() > 0) summary += "L0 (feedthrough of the current estimate, Dk) =\n" + matrix_text(d.L0);
     summary += "closed-loop eigenvalues (5.62):\n" + eigenvalue_text(d.closed_loop_eigenvalues);
     provenance["gamma"] = fmt::format("{:.12g}", d.gamma);
   } else {
@@ -534,6 +542,9 @@ void add_synthesis_commands(CLI::App& app) {
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in seed plant");
     sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s");
     sub->add_option("--method", o->method, "riccati (default) or lmi")->check(CLI::IsMember({"riccati", "lmi"}));
+    sub->add_option("--form", o->form,
+                    "discrete: predictor (strictly proper, default) or current (u[k] uses y[k]: smaller gamma)")
+        ->check(CLI::IsMember({"predictor", "current"}));
     sub->add_option("--out", o->out, "write the controller file (Ak, Bk, Ck, Dk, Ts, provenance)");
     sub->add_flag("--json", o->json, "print one JSON object");
     sub->callback([sub, o] { run_h2(*sub, *o); });

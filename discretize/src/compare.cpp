@@ -54,6 +54,8 @@ StateSpace discrete_controller(const CompareDesign& d, CompareMethod m, double T
       require_state_feedback(d, m);
       return static_gain(-lqrd(d.plant.A, d.plant.B2, weights_of(d.cost), Ts).riccati.K, Ts);
     case CompareMethod::kDh2: return h2_synthesis(sampled_h2_plant(d.plant, Ts)).controller;
+    case CompareMethod::kDh2Current:
+      return h2_synthesis(sampled_h2_plant(d.plant, Ts), DiscreteH2Form::kCurrent).controller;
     case CompareMethod::kContinuous: break;
   }
   throw InputError("compare: the continuous design has no discrete controller");
@@ -223,6 +225,7 @@ const char* to_string(CompareMethod m) {
     case CompareMethod::kDlqr: return "dlqr";
     case CompareMethod::kLqrd: return "lqrd";
     case CompareMethod::kDh2: return "dh2";
+    case CompareMethod::kDh2Current: return "dh2c";
   }
   return "?";
 }
@@ -266,8 +269,8 @@ CompareDesign qball_h2_design(const qball::Parameters& p) {
             d.plant.C1.transpose() * d.plant.D12};
   d.x0 = Eigen::VectorXd::Zero(d.plant.states());
   d.x0(0) = 0.5;
-  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kTustin, CompareMethod::kPrewarp,
-               CompareMethod::kDh2};
+  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh,  CompareMethod::kTustin,
+               CompareMethod::kPrewarp,    CompareMethod::kDh2, CompareMethod::kDh2Current};
   d.report_h2 = true;
   d.qball_measurement = d.plant.C2.leftCols(5);
   return d;

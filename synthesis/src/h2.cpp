@@ -167,7 +167,7 @@ void check_h2_assumptions(const GeneralizedPlant& p) {
     fail(H2Failure::kSensorZeroOnBoundary, fmt::format(" (invariant zero {})", m));
 }
 
-H2Design h2_synthesis(const GeneralizedPlant& p) {
+H2Design h2_synthesis(const GeneralizedPlant& p, DiscreteH2Form form) {
   check_h2_assumptions(p);
   const bool discrete = p.is_discrete();
   H2Design d;
@@ -178,11 +178,30 @@ H2Design h2_synthesis(const GeneralizedPlant& p) {
   d.F = -d.x.K;
   d.L = -d.y.K.transpose();
 
+  const Eigen::MatrixXd& X = d.x.X;
+  const Eigen::MatrixXd& Y = d.y.X;
+  const bool current = discrete && form == DiscreteH2Form::kCurrent;
+  const Eigen::MatrixXd Rx = p.D12.transpose() * p.D12 + (discrete ? Eigen::MatrixXd(p.B2.transpose() * X * p.B2)
+                                                                    : Eigen::MatrixXd::Zero(p.controls(), p.controls()));
+  Eigen::MatrixXd F0;
+  if (current) {
+    // R_x and C2 Y C2' + D21 D21' are positive definite when the DAREs were solvable.
+    F0 = -Rx.ldlt().solve(p.B2.transpose() * X * p.B1 + p.D12.transpose() * p.D11);
+    const Eigen::MatrixXd innovation = p.C2 * Y * p.C2.transpose() + p.D21 * p.D21.transpose();
+    d.L0 = innovation.ldlt().solve((d.F * Y * p.C2.transpose() + F0 * p.D21.transpose()).transpose()).transpose();
+  }
+
   StateSpace& k = d.controller;
   k.A = p.A + p.B2 * d.F + d.L * p.C2;
   k.B = -d.L;
   k.C = d.F;
   k.D = Eigen::MatrixXd::Zero(p.controls(), p.measurements());
+  if (current) {
+    k.A -= p.B2 * d.L0 * p.C2;
+    k.B += p.B2 * d.L0;
+    k.C -= d.L0 * p.C2;
+    k.D = d.L0;
+  }
   k.Ts = p.Ts;
 
   // The controller above is designed for the measurement y - D22 u; its closed loop with the
@@ -197,15 +216,15 @@ H2Design h2_synthesis(const GeneralizedPlant& p) {
     throw NumericalError("H2 synthesis: the closed loop (5.61) of the DGKF controller has no finite H2 norm: " +
                          reason);
 
-  const Eigen::MatrixXd& X = d.x.X;
-  const Eigen::MatrixXd& Y = d.y.X;
-  Eigen::MatrixXd control_weight = p.D12.transpose() * p.D12;
   double gamma2 = (p.B1.transpose() * X * p.B1).trace();
-  if (discrete) {
-    control_weight += p.B2.transpose() * X * p.B2;
-    gamma2 += (p.D11.transpose() * p.D11).trace();
+  if (discrete) gamma2 += (p.D11.transpose() * p.D11).trace();
+  if (current) {
+    const Eigen::MatrixXd state_part = d.L0 * p.C2 - d.F, noise_part = d.L0 * p.D21 - F0;
+    gamma2 += (Rx * (state_part * Y * state_part.transpose() + noise_part * noise_part.transpose())).trace() -
+              (F0.transpose() * Rx * F0).trace();
+  } else {
+    gamma2 += (Rx * d.F * Y * d.F.transpose()).trace();
   }
-  gamma2 += (control_weight * d.F * Y * d.F.transpose()).trace();
   d.gamma_riccati = std::sqrt(std::max(gamma2, 0.0));
   // The two routes to gamma share only X and Y; a disagreement means one of them is inaccurate.
   if (std::abs(d.gamma - d.gamma_riccati) > kGammaAgreement * d.gamma)
@@ -215,7 +234,14 @@ H2Design h2_synthesis(const GeneralizedPlant& p) {
                                      d.gamma, d.gamma_riccati, d.x.relative_residual, d.y.relative_residual));
 
   if (p.D22.size() > 0 && p.D22.cwiseAbs().maxCoeff() != 0.0) {
-    k.A -= k.B * p.D22 * k.C;
+    // u = Ck xk + Dk (y - D22 u)  =>  u = S (Ck xk + Dk y) with S = (I + Dk D22)^-1.
+    const Eigen::MatrixXd S =
+        (Eigen::MatrixXd::Identity(p.controls(), p.controls()) + k.D * p.D22).partialPivLu().inverse();
+    const Eigen::MatrixXd Cs = S * k.C, Ds = S * k.D;
+    k.A -= k.B * p.D22 * Cs;
+    k.B -= k.B * p.D22 * Ds;
+    k.C = Cs;
+    k.D = Ds;
     d.loop_shifted = true;
   }
   return d;

@@ -50,7 +50,7 @@ TEST_CASE("compare --json: one object with the documented keys", "[compare]") {
   const auto r = test::run_cli("compare --rates 500,100 --duration 4 --json");
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);
-  REQUIRE(j["designs"].size() == 9);  // lqr: continuous zoh dlqr lqrd; h2: continuous zoh tustin prewarp dh2
+  REQUIRE(j["designs"].size() == 10);  // lqr: continuous zoh dlqr lqrd; h2: continuous zoh tustin prewarp dh2 dh2c
   for (const auto& d : j["designs"]) {
     INFO(d["design"] << " " << d["method"]);
     for (const char* key : {"design", "method", "Ts_max", "rates"}) CHECK(d.contains(key));
@@ -114,7 +114,7 @@ TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist",
   // Each table row of report.md is (method, Ts_max, stable, radius, cost, ratio, h2, settling,
   // overshoot, peak u, inter-sample error) at the lab rate, in the JSON's design order.
   const std::string md = read(dir / "report.md");
-  const std::regex row(R"(\| (continuous|zoh|tustin|prewarp|dlqr|lqrd|dh2) \|(.*)\|)");
+  const std::regex row(R"(\| (continuous|zoh|tustin|prewarp|dlqr|lqrd|dh2|dh2c) \|(.*)\|)");
   std::size_t index = 0;
   for (auto it = std::sregex_iterator(md.begin(), md.end(), row); it != std::sregex_iterator(); ++it, ++index) {
     REQUIRE(index < j["designs"].size());

@@ -206,6 +206,13 @@ TEST_CASE("hybrid H2 norm: discrete H2 design on the sampled plant, consistency 
     // (Tustin's Dk != 0 uses y[k] at once and can do better).
     const StateSpace k = discretize_controller(d.controller, Ts, C2dMethod::kZoh);
     if (spectral_radius(sample_loop(d.plant, k)) < 1.0) CHECK(hybrid <= sampled_data_h2_norm(d.plant, k));
+    // The current-estimator form uses y[k] in u[k] as Tustin does; it is the best of those.
+    const H2Design dh2c = h2_synthesis(sampled_h2_plant(d.plant, Ts), DiscreteH2Form::kCurrent);
+    const double hybrid_c = sampled_data_h2_norm(d.plant, dh2c.controller);
+    CHECK(hybrid_c * hybrid_c == Approx(dh2c.gamma * dh2c.gamma + intersample_noise_power(d.plant, Ts)).epsilon(1e-8));
+    CHECK(hybrid_c < hybrid);
+    const StateSpace t = discretize_controller(d.controller, Ts, C2dMethod::kTustin);
+    if (spectral_radius(sample_loop(d.plant, t)) < 1.0) CHECK(hybrid_c <= sampled_data_h2_norm(d.plant, t));
   }
   // Towards the continuous optimum (Octave h2syn, 1e-9): 1 % at 10 kHz, 5 % at 1 kHz.
   CHECK(sampled_data_h2_norm(d.plant, discretize_controller(d.controller, 1e-4, C2dMethod::kTustin)) ==

@@ -128,6 +128,20 @@ TEST_CASE("sdtk h2 --Ts designs the discrete predictor-form controller") {
   CHECK(load_controller(out).controller.Ts == 0.005);
 }
 
+TEST_CASE("sdtk h2 --Ts --form current designs the current-estimator controller") {
+  const json predictor = run_json("h2 --Ts 0.005 --json");
+  const std::string out = scratch().path("h2c.yaml");
+  const json j = run_json("h2 --Ts 0.005 --form current --json --out " + out);
+  CHECK(j["form"].get<std::string>() == "discrete, current-estimator form");
+  CHECK(std::abs(j["gamma"].get<double>() - j["gamma_riccati"].get<double>()) / j["gamma"].get<double>() < 1e-9);
+  CHECK(j["gamma"].get<double>() < predictor["gamma"].get<double>());
+  CHECK(j["L0"] == j["Dk"]);
+  const StateSpace k = load_controller(out).controller;
+  CHECK(k.D.norm() > 0.0);
+  check_error("h2 --form current --json", 2, {"--form current", "discrete"});
+  check_error("h2 --Ts 0.005 --form sideways", 1, {"--form"});
+}
+
 TEST_CASE("sdtk h2 names the failed assumption and writes nothing") {
   const std::string plant = scratch().file("nod12.yaml", R"(A: [[0, 1], [0, -1]]
 B1: [[0], [1]]

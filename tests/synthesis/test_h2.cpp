@@ -43,6 +43,64 @@ void check_assumption(const GeneralizedPlant& p, H2Failure expected, int number)
   }
 }
 
+// The discrete test plant: lightly damped, two measurements, cross terms B1 D21' and D12'C1,
+// and D11 != 0.
+GeneralizedPlant discrete_test_plant() {
+  GeneralizedPlant p;
+  p.A.resize(3, 3);
+  p.A << 1.0, 0.1, 0.0, -0.05, 0.98, 0.1, 0.0, 0.0, 1.02;
+  p.B1.resize(3, 3);
+  p.B1 << 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.05, 0.0, 0.0;
+  p.B2.resize(3, 1);
+  p.B2 << 0.0, 0.0, 0.1;
+  p.C1.resize(2, 3);
+  p.C1 << 1.0, 0.0, 0.0, 0.0, 0.0, 0.1;
+  p.D11 = Eigen::MatrixXd::Zero(2, 3);
+  p.D11(0, 0) = 0.2;
+  p.D12.resize(2, 1);
+  p.D12 << 0.0, 0.5;
+  p.C2.resize(2, 3);
+  p.C2 << 1.0, 0.0, 0.0, 0.0, 0.0, 1.0;
+  p.D21.resize(2, 3);
+  p.D21 << 0.0, 0.1, 0.0, 0.01, 0.0, 0.1;
+  p.D22 = Eigen::MatrixXd::Zero(2, 1);
+  p.Ts = 0.01;
+  return p;
+}
+
+// The current-estimator controller for given gains (the realization of h2.h).
+StateSpace current_controller(const GeneralizedPlant& p, const Eigen::MatrixXd& F, const Eigen::MatrixXd& L,
+                              const Eigen::MatrixXd& L0) {
+  return {p.A + p.B2 * F + L * p.C2 - p.B2 * L0 * p.C2, p.B2 * L0 - L, F - L0 * p.C2, L0, p.Ts};
+}
+
+// The closed loop with D22 != 0, by substitution: u = (I - Dk D22)^-1 (Ck xk + Dk (C2 x + D21 w)).
+StateSpace closed_loop_with_d22(const GeneralizedPlant& p, const StateSpace& k) {
+  const int n = p.states(), nk = k.states();
+  const Eigen::MatrixXd Phi =
+      (Eigen::MatrixXd::Identity(p.controls(), p.controls()) - k.D * p.D22).partialPivLu().inverse();
+  Eigen::MatrixXd Ux(p.controls(), n + nk);  // u = Ux [x; xk] + Uw w
+  Ux << Phi * k.D * p.C2, Phi * k.C;
+  const Eigen::MatrixXd Uw = Phi * k.D * p.D21;
+  Eigen::MatrixXd Yx(p.measurements(), n + nk);  // y = Yx [x; xk] + Yw w
+  Yx << p.C2, Eigen::MatrixXd::Zero(p.measurements(), nk);
+  Yx += p.D22 * Ux;
+  const Eigen::MatrixXd Yw = p.D21 + p.D22 * Uw;
+  StateSpace cl;
+  cl.A.resize(n + nk, n + nk);
+  cl.A << p.A, Eigen::MatrixXd::Zero(n, nk), Eigen::MatrixXd::Zero(nk, n), k.A;
+  cl.A.topRows(n) += p.B2 * Ux;
+  cl.A.bottomRows(nk) += k.B * Yx;
+  cl.B.resize(n + nk, p.disturbances());
+  cl.B << p.B1 + p.B2 * Uw, k.B * Yw;
+  cl.C.resize(p.performance_outputs(), n + nk);
+  cl.C << p.C1, Eigen::MatrixXd::Zero(p.performance_outputs(), nk);
+  cl.C += p.D12 * Ux;
+  cl.D = p.D11 + p.D12 * Uw;
+  cl.Ts = p.Ts;
+  return cl;
+}
+
 }  // namespace
 
 TEST_CASE("H2 on the seed plant reproduces gamma = 0.0244931067698 (1e-9 relative)") {
@@ -114,31 +172,53 @@ TEST_CASE("D22 != 0 is handled by the loop shift") {
 }
 
 TEST_CASE("discrete H2 (predictor form): Gramian gamma, Riccati formula with D11, optimality") {
-  // A lightly damped discrete plant with two measurements, cross terms and D11 != 0.
-  GeneralizedPlant p;
-  p.A.resize(3, 3);
-  p.A << 1.0, 0.1, 0.0, -0.05, 0.98, 0.1, 0.0, 0.0, 1.02;
-  p.B1.resize(3, 3);
-  p.B1 << 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.05, 0.0, 0.0;
-  p.B2.resize(3, 1);
-  p.B2 << 0.0, 0.0, 0.1;
-  p.C1.resize(2, 3);
-  p.C1 << 1.0, 0.0, 0.0, 0.0, 0.0, 0.1;
-  p.D11 = Eigen::MatrixXd::Zero(2, 3);
-  p.D11(0, 0) = 0.2;
-  p.D12.resize(2, 1);
-  p.D12 << 0.0, 0.5;
-  p.C2.resize(2, 3);
-  p.C2 << 1.0, 0.0, 0.0, 0.0, 0.0, 1.0;
-  p.D21.resize(2, 3);
-  p.D21 << 0.0, 0.1, 0.0, 0.01, 0.0, 0.1;
-  p.D22 = Eigen::MatrixXd::Zero(2, 1);
-  p.Ts = 0.01;
+  const GeneralizedPlant p = discrete_test_plant();
   const H2Design d = h2_synthesis(p);
   CHECK(d.controller.Ts == 0.01);
   CHECK(d.closed_loop_eigenvalues.cwiseAbs().maxCoeff() < 1.0);
   CHECK(std::abs(d.gamma - d.gamma_riccati) / d.gamma < 1e-9);
   check_locally_optimal(p, d);
+}
+
+TEST_CASE("discrete H2 (current-estimator form): smaller gamma, Gramian = formula, optimal feedthrough") {
+  const GeneralizedPlant p = discrete_test_plant();
+  const H2Design predictor = h2_synthesis(p);
+  const H2Design d = h2_synthesis(p, DiscreteH2Form::kCurrent);
+  REQUIRE(d.L0.rows() == p.controls());
+  CHECK((d.controller.D - d.L0).norm() == 0.0);
+  CHECK(d.L0.norm() > 0.0);
+  CHECK(d.closed_loop_eigenvalues.cwiseAbs().maxCoeff() < 1.0);
+  // The formula about the full-information law and the closed-loop Gramian, two routes.
+  CHECK(std::abs(d.gamma - d.gamma_riccati) / d.gamma < 1e-9);
+  // Using y[k] in u[k] can only help; here it does by a margin.
+  CHECK(d.gamma < predictor.gamma * (1.0 - 1e-3));
+  // The same X, Y, F and L as the predictor form: only the feedthrough is new.
+  CHECK((d.F - predictor.F).norm() == 0.0);
+  CHECK((d.L - predictor.L).norm() == 0.0);
+  // A minimum in F, L and L0.
+  std::srand(11);
+  for (int trial = 0; trial < 4; ++trial) {
+    const Eigen::MatrixXd dF = 1e-2 * d.F.norm() * Eigen::MatrixXd::Random(d.F.rows(), d.F.cols());
+    const Eigen::MatrixXd dL = 1e-2 * d.L.norm() * Eigen::MatrixXd::Random(d.L.rows(), d.L.cols());
+    const Eigen::MatrixXd dL0 = 1e-2 * d.L0.norm() * Eigen::MatrixXd::Random(d.L0.rows(), d.L0.cols());
+    CHECK(gamma_of(p, current_controller(p, d.F + dF, d.L, d.L0)) > d.gamma);
+    CHECK(gamma_of(p, current_controller(p, d.F, d.L + dL, d.L0)) > d.gamma);
+    CHECK(gamma_of(p, current_controller(p, d.F, d.L, d.L0 + dL0)) > d.gamma);
+  }
+  // Continuous time ignores the form.
+  const H2Design c = h2_synthesis(seed(), DiscreteH2Form::kCurrent);
+  CHECK(c.L0.size() == 0);
+  CHECK(c.controller.D.norm() == 0.0);
+}
+
+TEST_CASE("discrete H2 (current form) with D22 != 0: the loop shift keeps gamma") {
+  GeneralizedPlant p = discrete_test_plant();
+  const H2Design plain = h2_synthesis(p, DiscreteH2Form::kCurrent);
+  p.D22 << 0.05, -0.02;
+  const H2Design d = h2_synthesis(p, DiscreteH2Form::kCurrent);
+  CHECK(d.loop_shifted);
+  CHECK(std::abs(d.gamma - plain.gamma) / plain.gamma < 1e-12);
+  CHECK(std::abs(h2_norm(closed_loop_with_d22(p, d.controller)) - d.gamma) / d.gamma < 1e-9);
 }
 
 TEST_CASE("each failed H2 assumption is named") {

@@ -20,8 +20,8 @@
 
 namespace sdtk {
 
-enum class CompareMethod { kContinuous, kZoh, kTustin, kPrewarp, kDlqr, kLqrd, kDh2 };
-/// "continuous", "zoh", "tustin", "prewarp", "dlqr", "lqrd", "dh2".
+enum class CompareMethod { kContinuous, kZoh, kTustin, kPrewarp, kDlqr, kLqrd, kDh2, kDh2Current };
+/// "continuous", "zoh", "tustin", "prewarp", "dlqr", "lqrd", "dh2", "dh2c" (current-estimator form).
 const char* to_string(CompareMethod method);
 /// True for zoh, tustin and prewarp (a continuous controller discretized at each Ts).
 bool is_emulation(CompareMethod method);

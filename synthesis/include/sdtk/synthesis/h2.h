@@ -10,6 +10,14 @@
 // (5.57)-(5.58) (Bk = L, Ck = -F) is the same controller with the state sign flipped, -x_hat.
 // In discrete time the same formulas with the DARE solutions give the predictor form
 // (x_hat[k+1] uses y[k], u[k] = F x_hat[k|k-1]): the optimal strictly proper controller.
+// The current-estimator form (DiscreteH2Form::kCurrent) also uses y[k] in u[k], the optimal
+// controller with feedthrough (Zhou, Doyle & Glover, ch. 21): with R_x = D12'D12 + B2'X B2,
+//   F0 = -R_x^-1 (B2'X B1 + D12'D11),  L0 = (F Y C2' + F0 D21') (C2 Y C2' + D21 D21')^-1,
+//   Ak = A + B2 F + L C2 - B2 L0 C2,  Bk = B2 L0 - L,  Ck = F - L0 C2,  Dk = L0,
+// and gamma^2 = tr(B1'X B1 + D11'D11 - F0'R_x F0)
+//             + tr(R_x [(L0 C2 - F) Y (L0 C2 - F)' + (L0 D21 - F0)(L0 D21 - F0)'])
+// (completion of squares about the full-information law u = F x + F0 w; L0 = 0 gives the
+// predictor's formula below).
 //
 // gamma = ||T_zw||_2 is computed from the Lyapunov Gramian of the closed loop (5.61)-(5.62)
 // (h2_norm(closed_loop(...))); gamma_riccati from the Riccati formula
@@ -17,7 +25,7 @@
 //   discrete    gamma^2 = tr(B1'X B1) + tr(D11'D11) + tr((D12'D12 + B2'X B2) F Y F')
 // (completion of squares with u = F x + v, v = -F e, e = x - x_hat of covariance Y).
 // D22 != 0 is handled by the loop shift: the controller is designed for y - D22 u and then
-// Ak becomes Ak - Bk D22 Ck (exact since Dk = 0); gamma is that of the shifted loop.
+// rewritten for y (Dk = 0: Ak - Bk D22 Ck; else with (I + Dk D22)^-1); gamma is unchanged.
 #include <Eigen/Dense>
 #include <string>
 
@@ -60,10 +68,17 @@ class H2AssumptionError : public NumericalError {
 /// first assumption that fails.
 void check_h2_assumptions(const GeneralizedPlant& plant);
 
+/// Discrete time only: the estimate the control uses (see the file comment).
+enum class DiscreteH2Form {
+  kPredictor,  ///< u[k] = F x_hat[k|k-1]: strictly proper (Dk = 0), allows a computation delay
+  kCurrent,    ///< u[k] uses y[k] too (Dk = L0): the smaller gamma, needs y[k] before u[k]
+};
+
 struct H2Design {
-  StateSpace controller;  ///< Ak, Bk, Ck, Dk (= 0), Ts = plant.Ts; realization above
+  StateSpace controller;  ///< Ak, Bk, Ck, Dk, Ts = plant.Ts; realization above
   Eigen::MatrixXd F;      ///< state feedback, u = F x_hat
   Eigen::MatrixXd L;      ///< estimator gain (thesis sign)
+  Eigen::MatrixXd L0;     ///< current form: the feedthrough Dk (empty otherwise)
   RiccatiSolution x;      ///< the X equation (x.X, x.K = -F, residual, rcond)
   RiccatiSolution y;      ///< the Y equation (y.X is Y, y.K = -L')
   double gamma = 0;          ///< ||T_zw||_2 from the closed-loop Gramian
@@ -75,7 +90,8 @@ struct H2Design {
 /// The H2-optimal controller of `plant` (continuous or discrete by plant.Ts). Checks the
 /// assumptions first (H2AssumptionError), then solves the two Riccati equations
 /// (RiccatiError if one fails anyway) and verifies that the closed loop is stable and that
-/// gamma and gamma_riccati agree to 1e-6 relative (NumericalError otherwise).
-H2Design h2_synthesis(const GeneralizedPlant& plant);
+/// gamma and gamma_riccati agree to 1e-6 relative (NumericalError otherwise). `form` selects
+/// the discrete controller; it is ignored in continuous time.
+H2Design h2_synthesis(const GeneralizedPlant& plant, DiscreteH2Form form = DiscreteH2Form::kPredictor);
 
 }  // namespace sdtk
