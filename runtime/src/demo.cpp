@@ -1,5 +1,7 @@
 #include "sdtk/runtime/demo.h"
 
+#include "sdtk/discretize/sampled_data.h"
+
 #include <fmt/format.h>
 
 #include <sstream>
@@ -76,8 +78,10 @@ ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, do
   std::vector<StateSpace> blocks;
   for (const StateSpace& sub : {qball::x_position(p), qball::y_position(p)}) {
     if (design == DemoDesign::kH2) {
-      const H2Design d = h2_synthesis(qball::h2_position_plant(sub));
-      blocks.push_back(discretize_controller(d.controller, Ts, C2dMethod::kTustin));
+      // The design compare recommends for the H2 loop: discrete H2 on the sampled plant, in the
+      // current-estimator form (the command follows its measurement within tens of microseconds).
+      blocks.push_back(
+          h2_synthesis(sampled_h2_plant(qball::h2_position_plant(sub), Ts), DiscreteH2Form::kCurrent).controller);
     } else {
       blocks.push_back(lqr_loop(sub, Ts));
     }
@@ -85,7 +89,7 @@ ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, do
   blocks.push_back(lqr_loop(qball::altitude(p), Ts));
   blocks.push_back(lqr_loop(qball::yaw(p), Ts));
   f.controller = block_diagonal(blocks);
-  const char* xy = design == DemoDesign::kH2 ? "h2 (5.81)-(5.83), tustin" : "lqr Q = I5, R = 1";
+  const char* xy = design == DemoDesign::kH2 ? "h2 (5.81)-(5.83), discrete H2 on the sampled plant, current-estimator form" : "lqr Q = I5, R = 1";
   f.provenance = {{"design", design == DemoDesign::kH2 ? "h2" : "lqr"},
                   {"X", xy},
                   {"Y", xy},
