@@ -132,13 +132,28 @@ void write_figures(const Comparison& c, const fs::path& dir) {
       "set output 'spectral_radius.png'\nunset logscale y\nset ylabel 'max |z|'\nset title 'Spectral radius of the "
       "sampled loop (>= 1: unstable)'\nset yrange [*:*]\nplot {}, 1 with lines dt 2 lc 'black' title 'stability limit'\n",
       plot_list(sweep, "1:3", "linespoints lw 2"));
-  std::vector<std::string> h2_titles;
-  DataFile h2{sweep.path, {}};
-  for (const auto& t : sweep.titles) h2.titles.push_back(t);
-  script += fmt::format(
-      "set output 'h2_norm.png'\nset logscale y\nset ylabel 'H2 norm'\nset title 'Hybrid H2 norm of the sampled "
-      "loop (designs with a noise model)'\nplot {}\nunset logscale\n",
-      plot_list(h2, "1:4", "linespoints lw 2"));
+  // H2 norms of the designs with a noise model, over their continuous optimum: the methods
+  // differ by fractions of a percent, which an absolute axis would hide.
+  DataFile h2{dir / "h2_norm.dat", {}};
+  {
+    auto out = open(h2.path);
+    for (const auto& r : c.results) {
+      const auto summary = std::find_if(c.summaries.begin(), c.summaries.end(),
+                                        [&](const DesignSummary& s) { return s.design == r.design; });
+      if (r.method == CompareMethod::kContinuous || summary == c.summaries.end() || !summary->continuous_h2) continue;
+      for (const auto& x : r.rates)
+        out << fmt::format("{:.8g} {}\n", 1.0 / x.Ts_s,
+                           x.stable && x.h2_norm ? fmt::format("{:.10g}", *x.h2_norm / *summary->continuous_h2) : "nan");
+      out << "\n\n";
+      h2.titles.push_back(series_name(r));
+    }
+  }
+  if (!h2.titles.empty())
+    script += fmt::format(
+        "set output 'h2_norm.png'\nunset logscale y\nset ylabel 'H2 sampled / H2 continuous'\nset title 'Hybrid H2 "
+        "norm of the sampled loop over the continuous optimum (unstable: not drawn)'\nset yrange [*:*]\nplot {}\n",
+        plot_list(h2, "1:2", "linespoints lw 2"));
+  script += "unset logscale\n";
   // Ts_max per emulated method.
   {
     auto out = open(dir / "ts_max.dat");
@@ -216,8 +231,11 @@ void write_markdown(const Comparison& c, const fs::path& dir) {
     }
     out << fmt::format("\n![responses](response_{0}.png)\n\n![poles](poles_{0}.png)\n", s.design);
   }
+  const bool any_h2 = std::any_of(c.summaries.begin(), c.summaries.end(),
+                                  [](const DesignSummary& s) { return s.continuous_h2.has_value(); });
   out << "\n## Over the rates\n\n![cost ratio](cost_ratio.png)\n\n![spectral radius](spectral_radius.png)\n\n"
-         "![H2 norm](h2_norm.png)\n\n![Ts_max](ts_max.png)\n\nData: rates.csv, ts_max.csv, poles.csv, responses.csv.\n";
+      << (any_h2 ? "![H2 norm over the continuous optimum](h2_norm.png)\n\n" : "")
+      << "![Ts_max](ts_max.png)\n\nData: rates.csv, ts_max.csv, poles.csv, responses.csv.\n";
 }
 
 }  // namespace
