@@ -124,7 +124,7 @@ void write_figures(const Comparison& c, const fs::path& dir) {
     }
   }
   script += fmt::format(
-      "set output 'cost_ratio.png'\nset logscale x\nset logscale y\nset xlabel 'sample rate [Hz]'\n"
+      "set output 'cost_ratio.png'\nset logscale x\nunset logscale y\nset xlabel 'sample rate [Hz]'\n"
       "set ylabel 'J sampled / J continuous'\nset title 'Exact sampled-data cost from x0 over the continuous "
       "design''s cost (unstable: not drawn)'\nplot {}\n",
       plot_list(sweep, "1:2", "linespoints lw 2"));
