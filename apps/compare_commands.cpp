@@ -141,16 +141,20 @@ void print_table(const Comparison& c) {
     fmt::print("fly ({}): {} - {}\n", rec.design, rec.method ? to_string(*rec.method) : "none", rec.reason);
 }
 
-// A one-line bar on stderr, redrawn in place.
+// A one-line bar on stderr, redrawn in place; only on a terminal, so logs and pipes stay clean.
 class ProgressBar {
  public:
   void operator()(int done, int total, const std::string& what) {
+    if (!on_terminal_) return;
     const int width = 30, filled = total > 0 ? width * done / total : width;
     fmt::print(stderr, "\r[{}{}] {:3d}/{:d} {:<40.40}", std::string(filled, '#'), std::string(width - filled, '.'),
                done, total, what);
     if (done == total) fmt::print(stderr, "\n");
     std::fflush(stderr);
   }
+
+ private:
+  bool on_terminal_ = isatty(fileno(stderr)) != 0;
 };
 
 void add_compare(CLI::App& app) {
