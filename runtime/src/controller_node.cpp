@@ -100,7 +100,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   compute.reserve(expected);
   wake_error.reserve(expected);
   age.reserve(expected);
-  arrival_wait.reserve(expected);
+  if (phase_lock) arrival_wait.reserve(expected);
   // Phase lock: wake this long before the measurement is due (a margin for its arrival jitter),
   // and wait for it almost until the next deadline: a late measurement is used the moment it
   // comes (a held step would leave a dynamic controller's state a sample behind).

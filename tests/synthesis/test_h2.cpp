@@ -14,21 +14,28 @@ namespace {
 
 GeneralizedPlant seed() { return qball::h2_seed_plant(qball::Parameters{}); }
 
-// The observer-based controller for given gains (the realization of h2.h).
-StateSpace observer_controller(const GeneralizedPlant& p, const Eigen::MatrixXd& F, const Eigen::MatrixXd& L) {
-  return {p.A + p.B2 * F + L * p.C2, -L, F, Eigen::MatrixXd::Zero(p.controls(), p.measurements()), p.Ts};
+// The controller of h2.h for given gains: observer-based (predictor) for an empty L0, the
+// current-estimator form otherwise.
+StateSpace gain_controller(const GeneralizedPlant& p, const Eigen::MatrixXd& F, const Eigen::MatrixXd& L,
+                           const Eigen::MatrixXd& L0 = {}) {
+  const Eigen::MatrixXd D = L0.size() ? L0 : Eigen::MatrixXd::Zero(p.controls(), p.measurements());
+  return {p.A + p.B2 * F + L * p.C2 - p.B2 * D * p.C2, p.B2 * D - L, F - D * p.C2, D, p.Ts};
 }
 
 double gamma_of(const GeneralizedPlant& p, const StateSpace& k) { return h2_norm(closed_loop(p, k)); }
 
-// gamma must not decrease under perturbations of F and L: the design is a minimum.
+// gamma must not decrease under perturbations of F, L (and L0 in the current form): the design
+// is a minimum.
 void check_locally_optimal(const GeneralizedPlant& p, const H2Design& d) {
   std::srand(7);
   for (int trial = 0; trial < 4; ++trial) {
     const Eigen::MatrixXd dF = 1e-2 * d.F.norm() * Eigen::MatrixXd::Random(d.F.rows(), d.F.cols());
     const Eigen::MatrixXd dL = 1e-2 * d.L.norm() * Eigen::MatrixXd::Random(d.L.rows(), d.L.cols());
-    CHECK(gamma_of(p, observer_controller(p, d.F + dF, d.L)) > d.gamma);
-    CHECK(gamma_of(p, observer_controller(p, d.F, d.L + dL)) > d.gamma);
+    CHECK(gamma_of(p, gain_controller(p, d.F + dF, d.L, d.L0)) > d.gamma);
+    CHECK(gamma_of(p, gain_controller(p, d.F, d.L + dL, d.L0)) > d.gamma);
+    if (d.L0.size() == 0) continue;
+    const Eigen::MatrixXd dL0 = 1e-2 * d.L0.norm() * Eigen::MatrixXd::Random(d.L0.rows(), d.L0.cols());
+    CHECK(gamma_of(p, gain_controller(p, d.F, d.L, d.L0 + dL0)) > d.gamma);
   }
 }
 
@@ -66,12 +73,6 @@ GeneralizedPlant discrete_test_plant() {
   p.D22 = Eigen::MatrixXd::Zero(2, 1);
   p.Ts = 0.01;
   return p;
-}
-
-// The current-estimator controller for given gains (the realization of h2.h).
-StateSpace current_controller(const GeneralizedPlant& p, const Eigen::MatrixXd& F, const Eigen::MatrixXd& L,
-                              const Eigen::MatrixXd& L0) {
-  return {p.A + p.B2 * F + L * p.C2 - p.B2 * L0 * p.C2, p.B2 * L0 - L, F - L0 * p.C2, L0, p.Ts};
 }
 
 // The closed loop with D22 != 0, by substitution: u = (I - Dk D22)^-1 (Ck xk + Dk (C2 x + D21 w)).
@@ -195,16 +196,7 @@ TEST_CASE("discrete H2 (current-estimator form): smaller gamma, Gramian = formul
   // The same X, Y, F and L as the predictor form: only the feedthrough is new.
   CHECK((d.F - predictor.F).norm() == 0.0);
   CHECK((d.L - predictor.L).norm() == 0.0);
-  // A minimum in F, L and L0.
-  std::srand(11);
-  for (int trial = 0; trial < 4; ++trial) {
-    const Eigen::MatrixXd dF = 1e-2 * d.F.norm() * Eigen::MatrixXd::Random(d.F.rows(), d.F.cols());
-    const Eigen::MatrixXd dL = 1e-2 * d.L.norm() * Eigen::MatrixXd::Random(d.L.rows(), d.L.cols());
-    const Eigen::MatrixXd dL0 = 1e-2 * d.L0.norm() * Eigen::MatrixXd::Random(d.L0.rows(), d.L0.cols());
-    CHECK(gamma_of(p, current_controller(p, d.F + dF, d.L, d.L0)) > d.gamma);
-    CHECK(gamma_of(p, current_controller(p, d.F, d.L + dL, d.L0)) > d.gamma);
-    CHECK(gamma_of(p, current_controller(p, d.F, d.L, d.L0 + dL0)) > d.gamma);
-  }
+  check_locally_optimal(p, d);
   // Continuous time ignores the form.
   const H2Design c = h2_synthesis(seed(), DiscreteH2Form::kCurrent);
   CHECK(c.L0.size() == 0);
