@@ -39,6 +39,7 @@ find_library(BLAS_LIBRARY blas REQUIRED)
 find_library(SDP_LIBRARY sdp REQUIRED)
 add_library(sdtk_slicot INTERFACE)
 target_link_libraries(sdtk_slicot INTERFACE ${SLICOT_LIBRARY} ${LAPACK_LIBRARY} ${BLAS_LIBRARY} gfortran)
+target_include_directories(sdtk_slicot INTERFACE ${CMAKE_SOURCE_DIR}/tests/support)
 add_library(sdtk::slicot ALIAS sdtk_slicot)
 
 add_compile_options(-Wall -Wextra)

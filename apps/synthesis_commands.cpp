@@ -1,4 +1,5 @@
-// Synthesis commands: care, dare, lqr, dlqr, lqe, dlqe, h2, h2norm (docs/synthesis.md).
+// Synthesis commands: care, dare, lqr, dlqr, lqe, dlqe, kalmd, h2, h2norm, hinfnorm, lyap, dlyap
+// (docs/synthesis.md).
 // Each prints a summary, or with --json one JSON object; --out writes a controller file
 // only after the design succeeded.
 #include <CLI/CLI.hpp>
@@ -9,14 +10,17 @@
 
 #include "command_registry.h"
 #include "sdtk/discretize/c2d.h"
+#include "sdtk/discretize/lqrd.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/synthesis/h2.h"
 #include "sdtk/synthesis/h2_lmi.h"
+#include "sdtk/synthesis/hinf_norm.h"
 #include "sdtk/synthesis/kalman.h"
 #include "sdtk/synthesis/lqr.h"
 #include "sdtk/synthesis/lyapunov.h"
+#include "sdtk/synthesis/matrix_equations.h"
 #include "sdtk/synthesis/riccati.h"
 
 namespace sdtk::cli {
@@ -449,35 +453,46 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
   if (!o.out.empty()) fmt::print("written to {}\n", o.out);
 }
 
-struct H2NormCli {
+struct NormCli {
   std::string plant, controller, model;
   bool json = false;
 };
 
-void run_h2norm(const H2NormCli& o) {
-  StateSpace sys;
-  std::string what;
+/// The system whose norm `command` takes: a state-space file, or the closed loop (5.61) of a
+/// generalized plant file with --controller (any D22, by the loop shift), or by default the
+/// QBall-X4 H2 plant with its H2 controller. `what` describes it.
+StateSpace system_for_norm(const NormCli& o, const std::string& command, std::string* what) {
   const bool generalized = o.plant.empty() || is_generalized_plant_file(o.plant);
-  if (generalized) {
-    const NamedPlant np = generalized_plant_or_default(o.plant, o.model, 0.0);
-    StateSpace k;
-    if (!o.controller.empty()) {
-      k = load_controller(o.controller).controller;
-      what = fmt::format("closed loop (5.61) of {} with {}", np.name, o.controller);
-    } else if (o.plant.empty()) {
-      k = h2_synthesis(np.plant).controller;
-      what = fmt::format("closed loop (5.61) of the {} with its H2 controller", np.name);
-    } else {
-      throw InputError(fmt::format("h2norm: {} is a generalized plant; give --controller FILE to close the loop",
-                                   o.plant));
-    }
-    sys = closed_loop(np.plant, k);
-  } else {
+  if (!generalized) {
     if (!o.controller.empty())
-      throw InputError(fmt::format("h2norm: --controller needs a generalized plant file, {} has no B1/B2", o.plant));
-    sys = load_state_space(o.plant);
-    what = o.plant;
+      throw InputError(fmt::format("{}: --controller needs a generalized plant file, {} has no B1/B2", command,
+                                   o.plant));
+    *what = o.plant;
+    return load_state_space(o.plant);
   }
+  const NamedPlant np = generalized_plant_or_default(o.plant, o.model, 0.0);
+  StateSpace k;
+  if (!o.controller.empty()) {
+    k = load_controller(o.controller).controller;
+    *what = fmt::format("closed loop (5.61) of {} with {}", np.name, o.controller);
+  } else if (o.plant.empty()) {
+    k = h2_synthesis(np.plant).controller;
+    *what = fmt::format("closed loop (5.61) of the {} with its H2 controller", np.name);
+  } else {
+    throw InputError(fmt::format("{}: {} is a generalized plant; give --controller FILE to close the loop", command,
+                                 o.plant));
+  }
+  if (np.plant.D22.size() > 0 && np.plant.D22.cwiseAbs().maxCoeff() != 0.0) *what += " (D22 != 0: loop shifted)";
+  return closed_loop_with_d22(np.plant, k);
+}
+
+std::string time_domain(const StateSpace& sys) {
+  return sys.is_discrete() ? fmt::format("discrete, Ts = {} s", sys.Ts) : "continuous";
+}
+
+void run_h2norm(const NormCli& o) {
+  std::string what;
+  const StateSpace sys = system_for_norm(o, "h2norm", &what);
   std::string reason;
   const double gamma = h2_norm(sys, &reason);
   const bool finite = std::isfinite(gamma);
@@ -491,12 +506,116 @@ void run_h2norm(const H2NormCli& o) {
                 {"states", sys.states()}});
     return;
   }
-  fmt::print("H2 norm of {} ({} states, {}):\n", what, sys.states(),
-             sys.is_discrete() ? fmt::format("discrete, Ts = {} s", sys.Ts) : "continuous");
+  fmt::print("H2 norm of {} ({} states, {}):\n", what, sys.states(), time_domain(sys));
   if (finite)
     fmt::print("  ||G||_2 = {:.12g}\n", gamma);
   else
     fmt::print("  infinite: {}\n", reason);
+}
+
+void run_hinfnorm(const NormCli& o) {
+  std::string what;
+  const StateSpace sys = system_for_norm(o, "hinfnorm", &what);
+  const HinfNorm h = hinf_norm(sys);
+  const bool finite = h.outcome == HinfOutcome::kFinite;
+  const bool peak_finite = finite && std::isfinite(h.peak_frequency_rad_s);
+  if (o.json) {
+    print_json({{"command", "hinfnorm"},
+                {"system", what},
+                {"hinf_norm", finite ? json(h.norm) : json(nullptr)},
+                {"peak_frequency_rad_s", peak_finite ? json(h.peak_frequency_rad_s) : json(nullptr)},
+                {"peak_at_infinity", finite && !peak_finite},
+                {"finite", finite},
+                {"reason", h.reason},
+                {"iterations", h.iterations},
+                {"Ts", sys.Ts},
+                {"states", sys.states()}});
+    return;
+  }
+  fmt::print("H-infinity norm of {} ({} states, {}):\n", what, sys.states(), time_domain(sys));
+  if (!finite) return fmt::print("  infinite: {}\n", h.reason);
+  fmt::print("  ||G||_inf = {:.12g} (to 1e-10 relative, {} Hamiltonian iterations)\n", h.norm, h.iterations);
+  if (peak_finite)
+    fmt::print("  peak at {:.12g} rad/s\n", h.peak_frequency_rad_s);
+  else
+    fmt::print("  peak as the frequency goes to infinity (sigma_max(D))\n");
+}
+
+// ---- lyap / dlyap ----------------------------------------------------------------------------
+
+struct LyapCli {
+  std::string problem;
+  bool json = false;
+};
+
+void run_lyap(const LyapCli& o, bool discrete) {
+  const char* name = discrete ? "dlyap" : "lyap";
+  const YAML::Node root = load_yaml_file(o.problem);
+  if (!root.IsMap()) throw InputError(fmt::format("{}: expected a map with keys A, Q and optional B or E", o.problem));
+  for (const auto& entry : root) {
+    const std::string key = entry.first.as<std::string>();
+    if (key != "A" && key != "Q" && key != "B" && key != "E")
+      throw InputError(fmt::format("{}: unknown key '{}' (known: A, Q, B, E)", o.problem, key));
+  }
+  const MatrixXd A = matrix_from_yaml(root, "A", o.problem), Q = matrix_from_yaml(root, "Q", o.problem);
+  const MatrixXd B = optional_matrix_from_yaml(root, "B", o.problem).value_or(MatrixXd());
+  const MatrixXd E = optional_matrix_from_yaml(root, "E", o.problem).value_or(MatrixXd());
+  if (B.size() > 0 && E.size() > 0)
+    throw InputError(fmt::format("{}: keys 'B' (Sylvester) and 'E' (descriptor) exclude each other", o.problem));
+  const std::string equation = discrete ? (B.size() > 0   ? "A X B - X + Q = 0"
+                                           : E.size() > 0 ? "A X A' - E X E' + Q = 0"
+                                                          : "A X A' - X + Q = 0")
+                                        : (B.size() > 0   ? "A X + X B + Q = 0"
+                                           : E.size() > 0 ? "A X E' + E X A' + Q = 0"
+                                                          : "A X + X A' + Q = 0");
+  MatrixEquationSolution s;
+  try {
+    s = discrete ? dlyap(A, Q, B, E) : lyap(A, Q, B, E);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", o.problem, e.what()));
+  }
+  if (o.json) {
+    print_json({{"command", name}, {"problem", o.problem}, {"equation", equation}, {"X", matrix_to_json(s.X)},
+                {"residual", s.relative_residual}, {"rcond", s.rcond}});
+    return;
+  }
+  fmt::print("{} ({}): {}\n", name, o.problem, equation);
+  print_block("X =", s.X);
+  fmt::print("relative residual {:.3g}, rcond {:.3g}\n", s.relative_residual, s.rcond);
+}
+
+// ---- kalmd -------------------------------------------------------------------------------------
+
+struct KalmdCli {
+  std::string plant, model;
+  double ts = 0.0;
+  NoiseOptions noise;
+  bool json = false;
+};
+
+void run_kalmd(const KalmdCli& o) {
+  NamedSystem p = continuous_plant(plant_or_default(o.plant, o.model), "kalmd", "dlqe");
+  if (!(std::isfinite(o.ts) && o.ts > 0.0))
+    throw InputError(fmt::format("kalmd: --Ts {} must be a positive, finite sample period in s", o.ts));
+  std::string noise_text;
+  const NoiseModel noise = noise_for(o.noise, p.sys, &noise_text);
+  const KalmdDesign d = kalmd(p.sys.A, p.sys.C, noise, o.ts);
+  const DiscreteKalmanGain& k = d.gain;
+  json j{{"command", "kalmd"}, {"plant", p.name}, {"noise", noise_text}, {"Ts", o.ts},
+         {"Ad", matrix_to_json(d.Ad)}, {"Qd", matrix_to_json(d.Qd)}, {"Rd", matrix_to_json(d.Rd)},
+         {"L", matrix_to_json(k.L)}, {"M", matrix_to_json(k.M)}, {"P", matrix_to_json(k.P)},
+         {"Z", matrix_to_json(k.Z)}, {"eig", eigenvalues_to_json(k.estimator_eigenvalues)},
+         {"residual", k.relative_residual}, {"rcond", k.rcond}};
+  if (o.json) return print_json(j);
+  fmt::print("Discrete Kalman filter of the sampled continuous plant {} (kalmd), Ts = {} s\nnoise: {}\n", p.name,
+             o.ts, noise_text);
+  print_block("Qd (process noise covariance, Van Loan) =", d.Qd);
+  print_block("Rd = Rn / Ts =", d.Rd);
+  print_block("L (predictor gain) =", k.L);
+  print_block("M (innovation gain of the current estimator) =", k.M);
+  print_block("P (a priori error covariance) =", k.P);
+  fmt::print("estimator eigenvalues of Ad - L C:\n{}", eigenvalue_text(k.estimator_eigenvalues));
+  fmt::print("relative residual {:.3g}, rcond {:.3g}\n", k.relative_residual, k.rcond);
 }
 
 void add_synthesis_commands(CLI::App& app) {
@@ -549,14 +668,35 @@ void add_synthesis_commands(CLI::App& app) {
     sub->add_flag("--json", o->json, "print one JSON object");
     sub->callback([sub, o] { run_h2(*sub, *o); });
   }
-  {
-    auto o = std::make_shared<H2NormCli>();
-    auto* sub = app.add_subcommand("h2norm", "H2 norm of a system, or of a closed loop");
+  for (bool hinf : {false, true}) {
+    auto o = std::make_shared<NormCli>();
+    auto* sub = app.add_subcommand(hinf ? "hinfnorm" : "h2norm", hinf ? "H-infinity norm of a system, or of a closed loop"
+                                                                     : "H2 norm of a system, or of a closed loop");
     sub->add_option("--plant", o->plant, "state-space file, or generalized plant file with --controller");
     sub->add_option("--controller", o->controller, "controller file to close the loop with a generalized plant");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in seed plant");
     sub->add_flag("--json", o->json, "print one JSON object");
-    sub->callback([o] { run_h2norm(*o); });
+    sub->callback([o, hinf] { hinf ? run_hinfnorm(*o) : run_h2norm(*o); });
+  }
+  for (bool discrete : {false, true}) {
+    auto o = std::make_shared<LyapCli>();
+    auto* sub = app.add_subcommand(
+        discrete ? "dlyap" : "lyap",
+        discrete ? "Discrete Lyapunov A X A' - X + Q = 0 (B: A X B - X + Q = 0, E: A X A' - E X E' + Q = 0)"
+                 : "Lyapunov A X + X A' + Q = 0 (B: Sylvester A X + X B + Q = 0, E: A X E' + E X A' + Q = 0)");
+    sub->add_option("--problem", o->problem, "YAML/JSON file with A, Q and optional B or E")->required();
+    sub->add_flag("--json", o->json, "print one JSON object");
+    sub->callback([o, discrete] { run_lyap(*o, discrete); });
+  }
+  {
+    auto o = std::make_shared<KalmdCli>();
+    auto* sub = app.add_subcommand("kalmd", "Discrete Kalman filter of a continuous plant sampled at Ts (MATLAB kalmd)");
+    sub->add_option("--plant", o->plant, "continuous state-space file (A, B, C, D)");
+    sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
+    sub->add_option("--Ts", o->ts, "sample period, s")->required();
+    add_noise_options(sub, o->noise);
+    sub->add_flag("--json", o->json, "print one JSON object");
+    sub->callback([o] { run_kalmd(*o); });
   }
 }
 

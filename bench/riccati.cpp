@@ -1,23 +1,25 @@
-// CARE and DARE: sdtk's care/dare against SLICOT's SB02OD on random stabilizable problems
-// (fixed seed), n = 2 ... 100. Prints one table row per (equation, n): median wall time of each
-// solver over repeated calls, the ratio SB02OD / sdtk (> 1: sdtk is faster) and both
-// relative residuals (same definition for both, care_relative_residual / dare_relative_residual).
-// The structured doubling fast path (riccati_doubling.h) is timed in the same run: its
-// dynamic-size median, the ratio SB02OD / doubling, its residual, and the fixed-size
-// instantiation's median where one exists (n = 2, 5; "-" elsewhere).
+// CARE and DARE: sdtk's default path (care / dare: verified structured doubling, QZ where it
+// does not deliver) and its QZ path alone against SLICOT's SB02OD on random stabilizable
+// problems (fixed seed), n = 2 ... 100. The solvers are called alternately, so a load change on
+// the machine hits all of them alike; each column is the median over the repetitions. Residuals
+// use one definition for all (care_relative_residual / dare_relative_residual).
 //
-//   bench_riccati [--quick]     (--quick: fewer repetitions)
+//   bench_riccati [--quick] [--json]
+//     markdown table (default), or with --json one object
+//     {"cases": [{eq, n, m, sdtk_median_s, sb02od_median_s, sdtk_residual, sb02od_residual,
+//                 sdtk_method, qz_median_s, qz_residual}]}   (times in s)
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <functional>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <vector>
 
-#include "../tests/synthesis/slicot_routines.h"
 #include "sdtk/synthesis/riccati.h"
-#include "sdtk/synthesis/riccati_doubling.h"
+#include "slicot_routines.h"
 
 namespace {
 
@@ -52,89 +54,88 @@ Problem random_problem(int n, bool discrete, std::mt19937& rng) {
   return p;
 }
 
-template <class F>
-double median_seconds(F f, int repetitions) {
-  std::vector<double> t(repetitions);
-  for (auto& ti : t) {
-    const auto start = Clock::now();
-    f();
-    ti = std::chrono::duration<double>(Clock::now() - start).count();
-  }
-  std::nth_element(t.begin(), t.begin() + repetitions / 2, t.end());
-  return t[repetitions / 2];
+double seconds(const std::function<void()>& f) {
+  const auto start = Clock::now();
+  f();
+  return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-/// Median time of the fixed-size doubling solver instantiated for (N, M) on p.
-template <int N, int M>
-double fixed_doubling_seconds(const Problem& p, bool discrete, int repetitions) {
-  const Eigen::Matrix<double, N, N> A(p.A), Q(p.Q);
-  const Eigen::Matrix<double, N, M> B(p.B), S(p.S);
-  const Eigen::Matrix<double, M, M> R(p.R);
-  return median_seconds(
-      [&] { discrete ? sdtk::dare_doubling_fixed<N, M>(A, B, Q, R, S) : sdtk::care_doubling_fixed<N, M>(A, B, Q, R, S); },
-      repetitions);
+double median(std::vector<double> t) {
+  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  return t[t.size() / 2];
 }
 
-/// The fixed-size median as a table cell, "-" for sizes without an instantiation.
-std::string fixed_doubling_cell(const Problem& p, bool discrete, int repetitions) {
-  double t = 0;
-  switch (p.A.rows()) {
-    case 2: t = fixed_doubling_seconds<2, 1>(p, discrete, repetitions); break;
-    case 5: t = fixed_doubling_seconds<5, 1>(p, discrete, repetitions); break;
-    default: return "-";
+struct Row {
+  bool discrete;
+  int n, m;
+  double sdtk_s, sb02od_s, qz_s, sdtk_residual, sb02od_residual, qz_residual;
+  sdtk::RiccatiMethod method;
+};
+
+Row measure(const Problem& p, bool discrete, int repetitions, sdtk::slicot::Sb02od& sb02od) {
+  const int n = static_cast<int>(p.A.rows());
+  const MatrixXd I = MatrixXd::Identity(n, n), none;
+  const sdtk::RiccatiOptions qz_only{.method = sdtk::RiccatiMethod::kSchur};
+  sdtk::RiccatiSolution ours, qz;
+  sdtk::slicot::Sb02odResult theirs;
+  std::vector<double> t_ours, t_qz, t_slicot;
+  for (int k = 0; k < repetitions; ++k) {
+    t_ours.push_back(seconds([&] { ours = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R) : sdtk::care(p.A, p.B, p.Q, p.R); }));
+    t_slicot.push_back(seconds([&] { theirs = sb02od(discrete ? 'D' : 'C', p.A, p.B, p.Q, p.R, p.S); }));
+    t_qz.push_back(seconds([&] {
+      qz = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R, none, none, qz_only) : sdtk::care(p.A, p.B, p.Q, p.R, none, none, qz_only);
+    }));
   }
-  return fmt::format("{:.1f} us", t * 1e6);
+  const double res_slicot =
+      theirs.info != 0 ? std::numeric_limits<double>::quiet_NaN()
+      : discrete       ? sdtk::dare_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X)
+                       : sdtk::care_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X);
+  return {discrete, n, static_cast<int>(p.B.cols()), median(t_ours), median(t_slicot), median(t_qz),
+          ours.relative_residual, res_slicot, qz.relative_residual, ours.method};
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  bool quick = false, json = false;
+  for (int k = 1; k < argc; ++k) {
+    if (std::strcmp(argv[k], "--quick") == 0) {
+      quick = true;
+    } else if (std::strcmp(argv[k], "--json") == 0) {
+      json = true;
+    } else {
+      fmt::print(stderr, "bench_riccati: unknown option '{}' (known: --quick, --json)\n", argv[k]);
+      return 1;
+    }
+  }
   std::mt19937 rng(20261213);
   sdtk::slicot::Sb02od sb02od;
-  const MatrixXd none;
-  fmt::print(
-      "| eq.  |   n |  m | sdtk median | SB02OD median | SB02OD / sdtk | sdtk residual | SB02OD residual "
-      "| SDA median | SB02OD / SDA | SDA residual | SDA fixed-size median |\n");
-  fmt::print(
-      "|------|-----|----|-------------|---------------|---------------|---------------|-----------------"
-      "|------------|--------------|--------------|-----------------------|\n");
+  std::vector<Row> rows;
   for (const bool discrete : {false, true}) {
     for (const int n : {2, 5, 10, 20, 50, 100}) {
       const Problem p = random_problem(n, discrete, rng);
-      const int reps = std::max(5, (quick ? 20 : 200) / std::max(1, n / 5));
-      const MatrixXd I = MatrixXd::Identity(n, n);
-      sdtk::RiccatiSolution ours;
-      const double t_ours = median_seconds(
-          [&] { ours = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R) : sdtk::care(p.A, p.B, p.Q, p.R); }, reps);
-      sdtk::slicot::Sb02odResult theirs;
-      const double t_slicot =
-          median_seconds([&] { theirs = sb02od(discrete ? 'D' : 'C', p.A, p.B, p.Q, p.R, p.S); }, reps);
-      const double res_slicot =
-          theirs.info != 0 ? std::numeric_limits<double>::quiet_NaN()
-          : discrete       ? sdtk::dare_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X)
-                           : sdtk::care_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X);
-      // The doubling path refuses (RiccatiError) where it cannot reach its residual bound;
-      // a caller then falls back to the QZ solver, so the table says "refused".
-      const auto solve_sda = [&] {
-        return discrete ? sdtk::dare_doubling(p.A, p.B, p.Q, p.R, p.S) : sdtk::care_doubling(p.A, p.B, p.Q, p.R, p.S);
-      };
-      std::string sda_time = "refused", sda_ratio = "-", sda_residual = "-", fixed = "-";
-      try {
-        sdtk::RiccatiSolution sda = solve_sda();
-        const double t_sda = median_seconds([&] { sda = solve_sda(); }, reps);
-        sda_time = fmt::format("{:.1f} us", t_sda * 1e6);
-        sda_ratio = fmt::format("{:.2f}", t_slicot / t_sda);
-        sda_residual = fmt::format("{:.2e}", sda.relative_residual);
-        fixed = fixed_doubling_cell(p, discrete, reps);
-      } catch (const sdtk::RiccatiError&) {
-      }
-      fmt::print(
-          "| {} | {:3d} | {:2d} | {:9.1f} us | {:11.1f} us | {:13.2f} | {:13.2e} | {:15.2e} "
-          "| {:>11} | {:>12} | {:>12} | {:>21} |\n",
-          discrete ? "DARE" : "CARE", n, static_cast<int>(p.B.cols()), t_ours * 1e6, t_slicot * 1e6,
-          t_slicot / t_ours, ours.relative_residual, res_slicot, sda_time, sda_ratio, sda_residual, fixed);
+      const int reps = std::max(7, (quick ? 40 : 400) / std::max(1, n / 5));
+      rows.push_back(measure(p, discrete, reps, sb02od));
     }
   }
+  if (json) {
+    nlohmann::json cases = nlohmann::json::array();
+    for (const Row& r : rows)
+      cases.push_back({{"eq", r.discrete ? "DARE" : "CARE"}, {"n", r.n}, {"m", r.m}, {"sdtk_median_s", r.sdtk_s},
+                       {"sb02od_median_s", r.sb02od_s}, {"sdtk_residual", r.sdtk_residual},
+                       {"sb02od_residual", r.sb02od_residual},
+                       {"sdtk_method", r.method == sdtk::RiccatiMethod::kDoubling ? "doubling" : "qz"},
+                       {"qz_median_s", r.qz_s}, {"qz_residual", r.qz_residual}});
+    fmt::print("{}\n", nlohmann::json{{"cases", cases}}.dump(2));
+    return 0;
+  }
+  fmt::print("| eq. | n | m | sdtk (default) | path | SB02OD | SB02OD / sdtk | sdtk residual | SB02OD residual "
+             "| sdtk QZ only | SB02OD / QZ | QZ residual |\n");
+  fmt::print("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const Row& r : rows)
+    fmt::print("| {} | {} | {} | {:.1f} us | {} | {:.1f} us | {:.2f} | {:.1e} | {:.1e} | {:.1f} us | {:.2f} | {:.1e} |\n",
+               r.discrete ? "DARE" : "CARE", r.n, r.m, r.sdtk_s * 1e6,
+               r.method == sdtk::RiccatiMethod::kDoubling ? "SDA" : "QZ", r.sb02od_s * 1e6, r.sb02od_s / r.sdtk_s,
+               r.sdtk_residual, r.sb02od_residual, r.qz_s * 1e6, r.sb02od_s / r.qz_s, r.qz_residual);
   return 0;
 }

@@ -247,4 +247,28 @@ H2Design h2_synthesis(const GeneralizedPlant& p, DiscreteH2Form form) {
   return d;
 }
 
+StateSpace closed_loop_with_d22(const GeneralizedPlant& plant, const StateSpace& controller) {
+  plant.validate();
+  controller.validate("controller");
+  if (plant.D22.size() == 0 || plant.D22.cwiseAbs().maxCoeff() == 0.0 || controller.D.size() == 0)
+    return closed_loop(plant, controller);
+  if (controller.inputs() != plant.measurements() || controller.outputs() != plant.controls())
+    return closed_loop(plant, controller);  // throws the dimension error
+  const Eigen::Index m = plant.controls();
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(Eigen::MatrixXd::Identity(m, m) - controller.D * plant.D22);
+  if (!(lu.rcond() > 1e-12))
+    throw NumericalError(fmt::format("closed loop: I - Dk D22 is singular (rcond {:.3g}); the loop of the "
+                                     "controller and the plant is not well posed",
+                                     lu.rcond()));
+  StateSpace k = controller;
+  const Eigen::MatrixXd Cs = lu.solve(controller.C), Ds = lu.solve(controller.D);
+  k.A = controller.A + controller.B * plant.D22 * Cs;
+  k.B = controller.B + controller.B * plant.D22 * Ds;
+  k.C = Cs;
+  k.D = Ds;
+  GeneralizedPlant shifted = plant;
+  shifted.D22.setZero();
+  return closed_loop(shifted, k);
+}
+
 }  // namespace sdtk

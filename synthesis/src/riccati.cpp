@@ -15,6 +15,7 @@
 #include <limits>
 #include <optional>
 
+#include "doubling_kernel.h"
 #include "preconditions.h"
 #include "sdtk/synthesis/lyapunov.h"
 
@@ -384,6 +385,7 @@ RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps)
   s.K = std::move(e->K);
   s.relative_residual = e->residual.relative();
   s.rcond = rcond;
+  s.method = RiccatiMethod::kSchur;
   return s;
 }
 
@@ -409,6 +411,59 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   return *balanced;
 }
 
+// The doubling result is returned without trying QZ when its relative residual is at most this
+// (SB02OD's level on well-conditioned problems); above it QZ runs and the better one is kept.
+constexpr double kDoublingAccept = 1e-14;
+// A verified doubling solution (strictly stable closed loop) is still returned below this
+// residual when the QZ path refuses the problem.
+constexpr double kDoublingFallback = 1e-10;
+
+bool doubling_applies(const Problem& p) {
+  if (p.descriptor) return false;
+  const Eigen::LLT<MatrixXd> llt(p.R);
+  return llt.info() == Eigen::Success && llt.rcond() > p.m * kEps;
+}
+
+/// The default path: doubling where it applies, verified; QZ otherwise or when its residual is
+/// not at SB02OD's level (the better of the two is kept).
+RiccatiSolution solve_paths(const Problem& p, const RiccatiOptions& options) {
+  if (options.method == RiccatiMethod::kSchur) return solve(p, options);
+  const bool applies = doubling_applies(p);
+  if (options.method == RiccatiMethod::kDoubling && !applies)
+    fail(p.kind, RiccatiFailure::kNoStabilizingSolution, "the doubling method needs E = I and R > 0");
+  if (!applies) return solve(p, options);
+  const auto eq = p.kind == Kind::kContinuous ? doubling::Equation::kContinuous : doubling::Equation::kDiscrete;
+  doubling::Attempt a = doubling::solve_any_size(eq, p.A, p.B, p.Q, p.R, p.S);
+  if (a.ok && a.solution.relative_residual <= kDoublingAccept) return std::move(a.solution);
+  if (options.method == RiccatiMethod::kDoubling) {
+    if (a.ok && a.solution.relative_residual <= kDoublingFallback) return std::move(a.solution);
+    fail(p.kind, a.ok ? RiccatiFailure::kNoStabilizingSolution : a.failure,
+         a.ok ? fmt::format("doubling: relative residual {:.3g}", a.solution.relative_residual)
+              : "doubling: " + a.why);
+  }
+  try {
+    RiccatiSolution q = solve(p, options);
+    if (a.ok && a.solution.relative_residual < q.relative_residual) return std::move(a.solution);
+    return q;
+  } catch (const RiccatiError&) {
+    if (a.ok && a.solution.relative_residual <= kDoublingFallback) return std::move(a.solution);
+    throw;
+  }
+}
+
+// No X with a relative residual above this is returned.
+constexpr double kMaxResidual = 1e-10;
+
+RiccatiSolution solve_auto(const Problem& p, const RiccatiOptions& options) {
+  RiccatiSolution s = solve_paths(p, options);
+  if (!(s.relative_residual <= kMaxResidual))
+    fail(p.kind, RiccatiFailure::kIllConditioned,
+         fmt::format("ill-conditioned: the stabilizing solution found has a relative residual of {:.3g} (above "
+                     "{:.0e}) after refinement, rcond {:.3g}",
+                     s.relative_residual, kMaxResidual, s.rcond));
+  return s;
+}
+
 }  // namespace
 
 const char* to_string(RiccatiFailure f) {
@@ -423,6 +478,7 @@ const char* to_string(RiccatiFailure f) {
     case RiccatiFailure::kBoundaryEigenvalues: return "eigenvalues on the stability boundary";
     case RiccatiFailure::kNoStabilizingSolution: return "no stabilizing solution";
     case RiccatiFailure::kSingularClosedLoopR: return "R + B'XB singular";
+    case RiccatiFailure::kIllConditioned: return "ill-conditioned";
   }
   return "unknown";
 }
@@ -431,14 +487,14 @@ RiccatiSolution care(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
                      const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                      const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                      const RiccatiOptions& options) {
-  return solve(validate(Kind::kContinuous, A, B, Q, R, S, E), options);
+  return solve_auto(validate(Kind::kContinuous, A, B, Q, R, S, E), options);
 }
 
 RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                      const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                      const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                      const RiccatiOptions& options) {
-  return solve(validate(Kind::kDiscrete, A, B, Q, R, S, E), options);
+  return solve_auto(validate(Kind::kDiscrete, A, B, Q, R, S, E), options);
 }
 
 namespace {

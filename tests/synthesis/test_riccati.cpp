@@ -141,8 +141,8 @@ TEST_CASE("Newton refinement never makes the residual worse", "[riccati]") {
     const int n = 10;
     const MatrixXd A = random_matrix(rng, n, n), B = random_matrix(rng, n, 2);
     const MatrixXd Q = MatrixXd::Identity(n, n), R = MatrixXd::Identity(2, 2);
-    const auto plain = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(), {.balance = true, .refinement_steps = 0});
-    const auto refined = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(), {.balance = true, .refinement_steps = 1});
+    const auto plain = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(), {.balance = true, .refinement_steps = 0, .method = sdtk::RiccatiMethod::kSchur});
+    const auto refined = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(), {.balance = true, .refinement_steps = 1, .method = sdtk::RiccatiMethod::kSchur});
     CHECK(refined.relative_residual <= plain.relative_residual);
     CHECK(sdtk::test::relative_difference(refined.X, plain.X) < 1e-10);
   }

@@ -94,4 +94,12 @@ struct H2Design {
 /// the discrete controller; it is ignored in continuous time.
 H2Design h2_synthesis(const GeneralizedPlant& plant, DiscreteH2Form form = DiscreteH2Form::kPredictor);
 
+/// Closed loop (5.61)-(5.62) of `plant` with `controller` (xk' = Ak xk + Bk y, u = Ck xk + Dk y)
+/// for any D22, by the loop shift: the controller is rewritten for y - D22 u,
+///   S = (I - Dk D22)^-1:  Ak + Bk D22 S Ck,  Bk + Bk D22 S Dk,  S Ck,  S Dk,
+/// and closed with the plant without D22 (closed_loop). With D22 = 0 this is closed_loop.
+/// Throws InputError as closed_loop does (dimensions, sample periods) and NumericalError when
+/// I - Dk D22 is singular (rcond <= 1e-12): the interconnection is not well posed.
+StateSpace closed_loop_with_d22(const GeneralizedPlant& plant, const StateSpace& controller);
+
 }  // namespace sdtk

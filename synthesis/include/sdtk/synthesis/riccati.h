@@ -1,8 +1,11 @@
 #pragma once
 // Continuous (CARE) and discrete (DARE) algebraic Riccati equations with cross term S and
-// descriptor matrix E, solved for the stabilizing solution by an ordered generalized Schur
-// (QZ) decomposition of the extended Hamiltonian / symplectic pencil (LAPACK dgges +
-// dtgsen), with scaling and one Newton refinement step.
+// descriptor matrix E, solved for the stabilizing solution. Default path (RiccatiMethod::kAuto):
+// for E = I and R > 0, structured doubling (riccati_doubling.h; fixed-size Eigen for n <= 8,
+// m <= 2) polished by Newton steps and accepted only with a relative residual <= 1e-14 and a
+// strictly stable closed loop; otherwise, and for every other problem, the ordered generalized
+// Schur (QZ) decomposition of the extended Hamiltonian / symplectic pencil (LAPACK dgges),
+// with scaling, balancing variants and Newton refinement (the better of the two is returned).
 //
 //   CARE: A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0,   K = R^-1 (B'XE + S')
 //   DARE: A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0,
@@ -14,7 +17,9 @@
 // all finite, E nonsingular; for CARE R positive definite; for DARE R may be singular
 // (the extended pencil needs no R^-1) but R + B'XB must be nonsingular. (A, B) must be
 // stabilizable and the pencil must have no eigenvalues on the stability boundary
-// (imaginary axis / unit circle), which with Q - S R^-1 S' >= 0 is detectability.
+// (imaginary axis / unit circle), which with Q - S R^-1 S' >= 0 is detectability. An X whose
+// relative residual stays above 1e-10 after refinement is not returned (kIllConditioned, with
+// the residual and rcond in the message).
 #include <Eigen/Dense>
 #include <string>
 
@@ -33,6 +38,7 @@ enum class RiccatiFailure {
   kBoundaryEigenvalues,    ///< the pencil has eigenvalues on the imaginary axis / unit circle
   kNoStabilizingSolution,  ///< the stable deflating subspace is not a graph (U11 singular)
   kSingularClosedLoopR,    ///< DARE: R + B'XB is singular
+  kIllConditioned,         ///< a stabilizing X was found but no path reaches a relative residual of 1e-10
 };
 
 /// Short name of a failure ("not stabilizable", ...), for messages and JSON.
@@ -48,6 +54,13 @@ class RiccatiError : public NumericalError {
   RiccatiFailure failure_;
 };
 
+/// How the solution was (or is to be) computed.
+enum class RiccatiMethod {
+  kAuto,      ///< options only: doubling first where it applies, verified, else QZ
+  kDoubling,  ///< structured doubling + Newton polish (E = I, R > 0)
+  kSchur,     ///< ordered QZ of the extended pencil + Newton refinement
+};
+
 struct RiccatiSolution {
   Eigen::MatrixXd X;  ///< the stabilizing solution (symmetric)
   Eigen::MatrixXd K;  ///< the gain, u = -K x
@@ -55,7 +68,12 @@ struct RiccatiSolution {
   /// ||F(X)||_F divided by the sum of the Frobenius norms of the terms of F (see
   /// care_relative_residual / dare_relative_residual).
   double relative_residual = 0;
-  double rcond = 0;  ///< reciprocal condition estimate of U11 (basis of the stable subspace)
+  /// Reciprocal condition of U11, the x-block of an orthonormal basis of the stable deflating
+  /// subspace of the scaled problem (X / sigma, sigma = ||Q||_1 + ||R||_1 + ||S||_1): QZ path, the
+  /// LAPACK 1-norm estimate; doubling path, exactly sqrt(1 + min|l|^2) / sqrt(1 + max|l|^2) over the
+  /// eigenvalues l of X / sigma. Small (say < 1e-8): X is large or ill-determined.
+  double rcond = 0;
+  RiccatiMethod method = RiccatiMethod::kSchur;  ///< the path that produced X
 };
 
 struct RiccatiOptions {
@@ -68,6 +86,9 @@ struct RiccatiOptions {
   /// a step is kept only if it lowers the relative residual, and refinement stops at the
   /// first step that does not or once the residual is below machine epsilon.
   int refinement_steps = 3;
+  /// kAuto: doubling where it applies (E = I, R > 0), verified, QZ otherwise; kSchur: QZ only;
+  /// kDoubling: doubling only (RiccatiError(kNoStabilizingSolution) where it does not deliver).
+  RiccatiMethod method = RiccatiMethod::kAuto;
 };
 
 /// Stabilizing solution of the CARE. Empty S means 0, empty E means I. Throws RiccatiError.

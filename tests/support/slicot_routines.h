@@ -1,8 +1,12 @@
 #pragma once
-// Debian's libslicot (Fortran 77, gfortran ABI) for the benchmark tests and bench/riccati:
-// the CAREX / DAREX generators BB01AD / BB02AD and the Riccati solver SB02OD.
+// Debian's libslicot (Fortran 77, gfortran ABI) as a comparator for the tests and benchmarks
+// (target sdtk::slicot puts this folder on the include path): the CAREX / DAREX generators
+// BB01AD / BB02AD, the Riccati solver SB02OD, the Lyapunov / Sylvester solvers SB03MD, SB04MD,
+// SB04QD, SG03AD and the L-infinity norm AB13DD.
 // LOGICAL is a 4-byte integer; each CHARACTER argument adds a hidden length at the end.
 #include <Eigen/Dense>
+#include <array>
+#include <complex>
 #include <cstddef>
 #include <filesystem>
 #include <stdexcept>
@@ -26,6 +30,28 @@ void sb02od_(const char* dico, const char* jobb, const char* fact, const char* u
              double* alfai, double* beta, double* s, const int* lds, double* t, const int* ldt, double* u,
              const int* ldu, const double* tol, int* iwork, double* dwork, const int* ldwork, int* bwork,
              int* info, std::size_t, std::size_t, std::size_t, std::size_t, std::size_t, std::size_t);
+// op(A)' X + X op(A) = scale C (DICO 'C') or op(A)' X op(A) - X = scale C ('D'); C is overwritten by X.
+void sb03md_(const char* dico, const char* job, const char* fact, const char* trana, const int* n, double* a,
+             const int* lda, double* u, const int* ldu, double* c, const int* ldc, double* scale, double* sep,
+             double* ferr, double* wr, double* wi, int* iwork, double* dwork, const int* ldwork, int* info,
+             std::size_t, std::size_t, std::size_t, std::size_t);
+// A X + X B = C (SB04MD) and X + A X B = C (SB04QD); C is overwritten by X.
+void sb04md_(const int* n, const int* m, double* a, const int* lda, double* b, const int* ldb, double* c,
+             const int* ldc, double* z, const int* ldz, int* iwork, double* dwork, const int* ldwork, int* info);
+void sb04qd_(const int* n, const int* m, double* a, const int* lda, double* b, const int* ldb, double* c,
+             const int* ldc, double* z, const int* ldz, int* iwork, double* dwork, const int* ldwork, int* info);
+// TRANS 'T': A X E' + E X A' = scale Y ('C') or A X A' - E X E' = scale Y ('D'); X overwrites Y.
+void sg03ad_(const char* dico, const char* job, const char* fact, const char* trans, const char* uplo,
+             const int* n, double* a, const int* lda, double* e, const int* lde, double* q, const int* ldq,
+             double* z, const int* ldz, double* x, const int* ldx, double* scale, double* sep, double* ferr,
+             double* alphar, double* alphai, double* beta, int* iwork, double* dwork, const int* ldwork, int* info,
+             std::size_t, std::size_t, std::size_t, std::size_t, std::size_t);
+// L-infinity norm of C (lambda E - A)^-1 B + D and its peak frequency (Bruinsma-Steinbuch).
+void ab13dd_(const char* dico, const char* jobe, const char* equil, const char* jobd, const int* n, const int* m,
+             const int* p, double* fpeak, double* a, const int* lda, double* e, const int* lde, double* b,
+             const int* ldb, double* c, const int* ldc, double* d, const int* ldd, double* gpeak, const double* tol,
+             int* iwork, double* dwork, const int* ldwork, std::complex<double>* cwork, const int* lcwork,
+             int* bwork, int* info, std::size_t, std::size_t, std::size_t, std::size_t);
 }
 
 namespace sdtk::slicot {
@@ -55,22 +81,31 @@ inline std::string trimmed(const char* text, std::size_t length) {
   return s;
 }
 
-/// CAREX example group.number with default parameters; `size` (if > 0) and `file` select the
-/// scalable size and data file of examples that take them (4.4). Throws on BB01AD errors.
-inline Example carex(int group, int number, int size = 0, const std::string& file = "") {
+/// Parameters of a generated example (BB01AD / BB02AD DPAR, IPAR(1), CHPAR). With
+/// `defaults` the generator's own defaults are used (DEF = 'D') and the rest is ignored.
+struct Parameters {
+  bool defaults = true;
+  std::array<double, 7> dpar{};  ///< CAREX: DPAR(1..7); DAREX: DPAR(1..4)
+  int ipar1 = 0;                 ///< the size parameter (or 2.9's choice of CARE)
+  std::string file;              ///< CAREX 4.4 data file
+};
+
+/// CAREX example group.number. Throws std::runtime_error on a BB01AD error (INFO != 0,
+/// e.g. INFO 2 for a parameter value the example does not allow).
+inline Example carex(int group, int number, const Parameters& par) {
   constexpr int kMax = 128;
-  int nr[2] = {group, number}, ipar[4] = {size, 0, 0, static_cast<int>(file.size())};
-  double dpar[7] = {0};
+  int nr[2] = {group, number}, ipar[4] = {par.ipar1, 0, 0, static_cast<int>(par.file.size())};
+  std::array<double, 7> dpar = par.dpar;
   int bpar[6] = {0, 1, 1, 1, 1, 1};  // B and R (full storage), Q (full storage)
   int vec[9] = {0};
   char chpar[255];
   std::fill(chpar, chpar + 255, ' ');
-  std::copy(file.begin(), file.end(), chpar);
+  std::copy(par.file.begin(), par.file.end(), chpar);
   int n = 0, m = 0, p = 0, info = 0;
   const int ld = kMax, ldwork = kMax * kMax;
   std::vector<double> a(ld * ld), b(ld * ld), c(ld * ld), g(ld * ld), q(ld * ld), x(ld * ld), dwork(ldwork);
-  const char def = size > 0 ? 'N' : 'D';
-  bb01ad_(&def, nr, dpar, ipar, bpar, chpar, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
+  const char def = par.defaults ? 'D' : 'N';
+  bb01ad_(&def, nr, dpar.data(), ipar, bpar, chpar, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
           g.data(), &ld, q.data(), &ld, x.data(), &ld, dwork.data(), &ldwork, &info, 1, 255);
   if (info != 0) throw std::runtime_error("BB01AD info " + std::to_string(info));
   using Map = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
@@ -85,11 +120,23 @@ inline Example carex(int group, int number, int size = 0, const std::string& fil
   return e;
 }
 
-/// DAREX example group.number with default parameters. Throws on BB02AD errors.
-inline Example darex(int group, int number) {
+/// CAREX example group.number with default parameters; `size` (if > 0) and `file` select the
+/// scalable size and data file of examples that take them (4.4). Throws on BB01AD errors.
+inline Example carex(int group, int number, int size = 0, const std::string& file = "") {
+  Parameters par;
+  if (size > 0) {
+    par.defaults = false;
+    par.ipar1 = size;
+    par.file = file;
+  }
+  return carex(group, number, par);
+}
+
+/// DAREX example group.number. Throws std::runtime_error on BB02AD errors.
+inline Example darex(int group, int number, const Parameters& par = {}) {
   constexpr int kMax = 128;
-  int nr[2] = {group, number}, ipar[3] = {0, 0, 0};
-  double dpar[4] = {0};
+  int nr[2] = {group, number}, ipar[3] = {par.ipar1, 0, 0};
+  std::array<double, 7> dpar = par.dpar;
   int bpar[7] = {1, 1, 1, 0, 1, 1, 1};  // Q full, B and R (full), S returned
   int vec[10] = {0};
   char chpar[255];
@@ -98,8 +145,8 @@ inline Example darex(int group, int number) {
   const int ld = kMax, ldwork = kMax * kMax;
   std::vector<double> a(ld * ld), b(ld * ld), c(ld * ld), q(ld * ld), r(ld * ld), s(ld * ld), x(ld * ld),
       dwork(ldwork);
-  const char def = 'D';
-  bb02ad_(&def, nr, dpar, ipar, bpar, chpar, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
+  const char def = par.defaults ? 'D' : 'N';
+  bb02ad_(&def, nr, dpar.data(), ipar, bpar, chpar, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
           q.data(), &ld, r.data(), &ld, s.data(), &ld, x.data(), &ld, dwork.data(), &ldwork, &info, 1, 255);
   if (info != 0) throw std::runtime_error("BB02AD info " + std::to_string(info));
   using Map = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;

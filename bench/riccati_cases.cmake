@@ -1,0 +1,1 @@
+set(BENCH_DEPS sdtk::synthesis sdtk::slicot)
