@@ -1,7 +1,9 @@
 // CARE / DARE by the extended-pencil method of Van Dooren (as in SLICOT SB02OD):
 // the (2n+m) pencil is compressed to 2n by a QR factorization of its B-column block, balanced,
 // ordered by QZ (dgges with a stable-half select function) and the stabilizing solution is read
-// from the stable deflating subspace. Newton steps on the residual then refine it.
+// from the stable deflating subspace. Newton steps on the residual (with Benner and Byers' exact
+// line search for the CARE) then refine it. care / dare try the verified doubling of
+// doubling_kernel.h first where it applies (solve_paths).
 #include "sdtk/synthesis/riccati.h"
 
 #include <complex>
@@ -145,9 +147,9 @@ std::optional<Evaluation> evaluate(const Problem& p, const MatrixXd& X) {
   return Evaluation{K, {F, p.Q.norm() + AtXA.norm() + EtXE.norm() + NK.norm()}};
 }
 
-/// One Newton (Kleinman / Hewer) step from X: solves the Lyapunov equation of the closed loop
-/// for the correction. nullopt when that equation cannot be solved.
-std::optional<MatrixXd> newton_step(const Problem& p, const MatrixXd& X, const Evaluation& e) {
+/// The Newton (Kleinman / Hewer) direction at X: the correction D of the closed-loop Lyapunov
+/// equation with the residual on the right. nullopt when that equation cannot be solved.
+std::optional<MatrixXd> newton_direction(const Problem& p, const Evaluation& e) {
   const MatrixXd Ac = p.A - p.B * e.K;
   // Ac' D E + E' D Ac = -F (continuous) or Ac' D Ac - E' D E = -F (discrete); with E != I both
   // reduce to the standard form in Ahat = Ac E^-1 and E^-T F E^-1.
@@ -158,12 +160,28 @@ std::optional<MatrixXd> newton_step(const Problem& p, const MatrixXd& X, const E
     Fhat = symmetric_part(luEt.solve(luEt.solve(e.residual.F).transpose()));
   }
   try {
-    const MatrixXd D = p.kind == Kind::kContinuous ? lyapunov(Ahat.transpose(), Fhat)
-                                                   : discrete_lyapunov(Ahat.transpose(), Fhat);
-    return MatrixXd(X + D);
+    return p.kind == Kind::kContinuous ? lyapunov(Ahat.transpose(), Fhat) : discrete_lyapunov(Ahat.transpose(), Fhat);
   } catch (const Error&) {  // no unique correction (closed loop near the boundary)
     return std::nullopt;
   }
+}
+
+/// The step length along the Newton direction D. CARE: the exact line search of Benner & Byers
+/// (1998): F(X + tD) = (1 - t) F(X) - t^2 V with V = E'D B R^-1 B' D E, so ||F(X + tD)||^2 is a
+/// quartic in t, minimized on [0, 2] by sampling (t = 1 is the plain Newton step). DARE: 1.
+double step_length(const Problem& p, const Evaluation& e, const MatrixXd& D) {
+  if (p.kind != Kind::kContinuous) return 1.0;
+  const MatrixXd DBE = p.E.transpose() * D * p.B;
+  const MatrixXd V = DBE * p.R.llt().solve(DBE.transpose());
+  const MatrixXd& F = e.residual.F;
+  const double a = F.squaredNorm(), b = (F.array() * V.array()).sum(), c = V.squaredNorm();
+  double best = c, t_best = 1.0;  // the value at t = 1
+  for (int k = 0; k <= 400; ++k) {
+    const double t = k / 200.0;
+    const double f = (1 - t) * (1 - t) * a - 2 * (1 - t) * t * t * b + t * t * t * t * c;
+    if (f < best) best = f, t_best = t;
+  }
+  return t_best;
 }
 
 VectorXcd closed_loop_eigenvalues(const Problem& p, const MatrixXd& K) {
@@ -362,9 +380,9 @@ RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps)
   auto e = evaluate(p, X);
   if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
   for (int step = 0; step < refinement_steps && e->residual.relative() > kRefineAbove; ++step) {
-    auto refined = newton_step(p, X, *e);
-    if (!refined) break;
-    MatrixXd X1 = symmetric_part(*refined);
+    const auto D = newton_direction(p, *e);
+    if (!D) break;
+    MatrixXd X1 = symmetric_part(X + step_length(p, *e, *D) * *D);
     auto e1 = evaluate(p, X1);
     if (!e1 || !(e1->residual.relative() < e->residual.relative())) break;
     X = std::move(X1);

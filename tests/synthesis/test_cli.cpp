@@ -184,3 +184,85 @@ TEST_CASE("bad problem files exit 2 and name the file and the key") {
     check_error("h2 --plant " + g, 2, {g, "'C2'"});
   }
 }
+
+TEST_CASE("sdtk lyap and dlyap solve the Octave forms and print X and the residual") {
+  const auto& s = scratch();
+  const json l = run_json("lyap --json --problem " + s.file("l.yaml", "A: [[1, 2], [-3, -4]]\nQ: [[3, 1], [1, 1]]\n"));
+  require_keys(l, {"X", "residual", "rcond", "equation"});
+  const Eigen::MatrixXd A = (Eigen::MatrixXd(2, 2) << 1, 2, -3, -4).finished();
+  const Eigen::MatrixXd Q = (Eigen::MatrixXd(2, 2) << 3, 1, 1, 1).finished();
+  const Eigen::MatrixXd X = matrix_from_json(l["X"]);
+  CHECK((A * X + X * A.transpose() + Q).norm() < 1e-13);
+  CHECK(l["residual"].get<double>() < 1e-14);
+  // Sylvester with a rectangular X, descriptor with E.
+  const json syl = run_json("lyap --json --problem " +
+                            s.file("s.yaml", "A: [[-1, 0], [1, -2]]\nB: [[-3]]\nQ: [[1], [2]]\n"));
+  CHECK(syl["X"].size() == 2);
+  CHECK(syl["X"][0].size() == 1);
+  CHECK(syl["equation"] == "A X + X B + Q = 0");
+  const json e = run_json("lyap --json --problem " +
+                          s.file("e.yaml", "A: [[-1, 0], [0, -2]]\nE: [[2, 0], [0, 1]]\nQ: [[4, 0], [0, 4]]\n"));
+  CHECK(matrix_from_json(e["X"])(0, 0) == Approx(1.0));  // -1 x 2 + 2 x (-1) + 4 = 0
+  CHECK(matrix_from_json(e["X"])(1, 1) == Approx(1.0));
+  // SB03MD's example: A'XA - X = C with A not stable, i.e. dlyap(A', -C).
+  const json d = run_json("dlyap --json --problem " +
+                          s.file("d.yaml", "A: [[3, 1, 0], [1, 3, 0], [1, 0, 3]]\n"
+                                           "Q: [[-25, -24, -15], [-24, -32, -8], [-15, -8, -40]]\n"));
+  const Eigen::MatrixXd Xd = (Eigen::MatrixXd(3, 3) << 2, 1, 1, 1, 3, 0, 1, 0, 4).finished();
+  CHECK(relative_difference(matrix_from_json(d["X"]), Xd) < 1e-13);
+  // Refusals: unknown key and B with E (exit 2 naming file and key), no unique solution (exit 3).
+  const auto bad = s.file("bad.yaml", "A: [[1]]\nQ: [[1]]\nC: [[1]]\n");
+  check_error("lyap --problem " + bad, 2, {bad, "'C'"});
+  const auto both = s.file("both.yaml", "A: [[1]]\nQ: [[1]]\nB: [[1]]\nE: [[1]]\n");
+  check_error("dlyap --problem " + both, 2, {both, "'B'", "'E'"});
+  check_error("lyap --problem " + s.file("sing.yaml", "A: [[1, 0], [0, -1]]\nQ: [[1, 0], [0, 1]]\n"), 3,
+              {"no unique solution"});
+  check_error("lyap", 1, {"--problem"});
+}
+
+TEST_CASE("sdtk hinfnorm of a plant file and of a closed loop") {
+  const auto& s = scratch();
+  const json h = run_json("hinfnorm --json --plant " + s.file("p1.yaml", "A: [[-2]]\nB: [[3]]\nC: [[1]]\n"));
+  require_keys(h, {"hinf_norm", "peak_frequency_rad_s", "finite", "reason", "Ts", "states", "iterations"});
+  CHECK(h["hinf_norm"].get<double>() == Approx(1.5).epsilon(1e-12));
+  CHECK(h["peak_frequency_rad_s"].get<double>() == 0.0);
+  const json u = run_json("hinfnorm --json --plant " + s.file("p2.yaml", "A: [[1]]\nB: [[1]]\nC: [[1]]\n"));
+  CHECK(u["hinf_norm"].is_null());
+  CHECK(u["finite"] == false);
+  const json z = run_json("hinfnorm --json --plant " + s.file("p3.yaml", "A: [[0.5]]\nB: [[1]]\nC: [[1]]\nTs: 0.01\n"));
+  CHECK(z["hinf_norm"].get<double>() == Approx(2.0).epsilon(1e-11));  // 1 / (1 - 0.5) at z = 1
+  // The default: the QBall-X4 H2 closed loop.
+  CHECK(run_json("hinfnorm --json")["hinf_norm"].get<double>() > 0.0);
+}
+
+TEST_CASE("sdtk h2norm closes the loop of a plant with D22 != 0 as sdtk h2 designs it") {
+  const auto& s = scratch();
+  const auto plant = s.file("d22.yaml", R"(A: [[0, 1], [0, 0]]
+B1: [[0, 0], [1, 0]]
+B2: [[0], [1]]
+C1: [[1, 0], [0, 0]]
+C2: [[1, 0]]
+D12: [[0], [1]]
+D21: [[0, 1]]
+D22: [[0.5]]
+)");
+  const auto k = s.path("k_d22.yaml");
+  const json d = run_json("h2 --json --plant " + plant + " --out " + k);
+  CHECK(d["loop_shifted"] == true);
+  const json n = run_json("h2norm --json --plant " + plant + " --controller " + k);
+  CHECK(n["gamma"].get<double>() == Approx(d["gamma"].get<double>()).epsilon(1e-9));
+  CHECK_THAT(n["system"].get<std::string>(), Catch::Contains("loop shifted"));
+  const json h = run_json("hinfnorm --json --plant " + plant + " --controller " + k);
+  CHECK(h["finite"] == true);
+}
+
+TEST_CASE("sdtk kalmd samples the noise by Van Loan and prints the discrete Kalman gains") {
+  const json j = run_json("kalmd --Ts 0.005 --json");
+  require_keys(j, {"Ad", "Qd", "Rd", "L", "M", "P", "Z", "eig", "residual", "rcond", "Ts"});
+  CHECK(j["Rd"][0][0].get<double>() == Approx(1.0 / 0.005));  // Rn = 1 averaged over a sample
+  for (const auto& e : j["eig"]) CHECK(std::hypot(e[0].get<double>(), e[1].get<double>()) < 1.0);
+  check_error("kalmd --json", 1, {"--Ts"});
+  check_error("kalmd --Ts -1", 2, {"--Ts"});
+  check_error("kalmd --Ts 0.01 --plant " + scratch().file("dk.yaml", "A: [[1]]\nB: [[1]]\nTs: 0.1\n"), 2,
+              {"discrete"});
+}
