@@ -228,6 +228,10 @@ struct Kernel {
   }
 };
 
+// Instantiated once, in riccati_fixed.cpp.
+extern template struct Kernel<2, 1>;
+extern template struct Kernel<5, 1>;
+
 /// The kernel on validated data (shapes, finiteness, Q and R symmetric, R > 0 checked by the
 /// caller), fixed-size when N, M are.
 template <int N, int M>
@@ -237,7 +241,7 @@ Attempt solve(Equation eq, const Eigen::Matrix<double, N, N>& A, const Eigen::Ma
   return Kernel<N, M>(eq, A, B, Q, R, S).run();
 }
 
-/// Dispatch of validated dynamic-size data: the fixed-size kernel for n <= 8, m <= min(n, 2),
+/// Dispatch of validated dynamic-size data: the fixed-size kernel for n <= 8, m = 1,
 /// else the dynamic one (riccati_fixed.cpp).
 Attempt solve_any_size(Equation eq, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
                        const Eigen::MatrixXd& R, const Eigen::MatrixXd& S);

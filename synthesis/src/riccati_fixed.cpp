@@ -1,9 +1,13 @@
-// Size dispatch of the doubling kernel: fixed-size instantiations for n <= 8, m <= min(n, 2)
-// (the sizes of the lab's subsystems and of most textbook problems; each size costs compile
-// time), dynamic size otherwise.
+// Size dispatch of the doubling kernel: fixed-size instantiations for n <= 8 with one input
+// (the lab's subsystems: X, Y with 5 states, Z and yaw with 2; each size costs compile time),
+// dynamic size otherwise.
 #include "doubling_kernel.h"
 
 namespace sdtk::doubling {
+
+template struct Kernel<2, 1>;  // declared extern in doubling_kernel.h (riccati_doubling.cpp uses them)
+template struct Kernel<5, 1>;
+
 namespace {
 
 using Eigen::MatrixXd;
@@ -23,8 +27,8 @@ constexpr Fn entry() {
   return nullptr;
 }
 
-#define SDTK_FIXED_ROW(N) {nullptr, entry<N, 1>(), entry<N, 2>()}
-constexpr int kMaxN = 8, kMaxM = 2;
+#define SDTK_FIXED_ROW(N) {nullptr, entry<N, 1>()}
+constexpr int kMaxN = 8, kMaxM = 1;
 constexpr Fn kTable[kMaxN + 1][kMaxM + 1] = {{},
                                               SDTK_FIXED_ROW(1),
                                               SDTK_FIXED_ROW(2),

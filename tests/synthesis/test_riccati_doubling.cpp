@@ -56,7 +56,8 @@ TEST_CASE("dare_doubling reproduces the QBall-X4 dlqr_zoh_Ts_0.005 (1e-9) and th
   const MatrixXd Ad = matrix_from_json(ref["zoh_Ts_0.005"]["Ad"]);
   const MatrixXd Bd = matrix_from_json(ref["zoh_Ts_0.005"]["Bd"]);
   const MatrixXd Q = MatrixXd::Identity(5, 5), R = MatrixXd::Identity(1, 1);
-  const auto qz = sdtk::dare(Ad, Bd, Q, R);
+  const sdtk::RiccatiOptions qz_only{.method = sdtk::RiccatiMethod::kSchur};
+  const auto qz = sdtk::dare(Ad, Bd, Q, R, MatrixXd(), MatrixXd(), qz_only);
   const auto dyn = sdtk::dare_doubling(Ad, Bd, Q, R);
   const auto fixed = sdtk::dare_doubling_fixed<5, 1>(Eigen::Matrix<double, 5, 5>(Ad), Eigen::Matrix<double, 5, 1>(Bd),
                                                Eigen::Matrix<double, 5, 5>(Q), Eigen::Matrix<double, 1, 1>(R));
@@ -82,7 +83,9 @@ TEST_CASE("dare_doubling and care_doubling match the QZ solver on random stabili
     for (const bool discrete : {true, false}) {
       const Problem p = random_problem(rng, n, m, discrete);
       INFO("trial " << trial << " n " << n << " m " << m << (discrete ? " DARE" : " CARE"));
-      const auto qz = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R, p.S) : sdtk::care(p.A, p.B, p.Q, p.R, p.S);
+      const sdtk::RiccatiOptions qz_only{.method = sdtk::RiccatiMethod::kSchur};
+      const auto qz = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R, p.S, MatrixXd(), qz_only)
+                               : sdtk::care(p.A, p.B, p.Q, p.R, p.S, MatrixXd(), qz_only);
       std::optional<sdtk::RiccatiSolution> s;
       if (discrete) {
         s = sdtk::dare_doubling(p.A, p.B, p.Q, p.R, p.S);
