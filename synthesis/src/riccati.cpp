@@ -1,7 +1,9 @@
 // CARE / DARE by the extended-pencil method of Van Dooren (as in SLICOT SB02OD):
 // the (2n+m) pencil is compressed to 2n by a QR factorization of its B-column block, balanced,
 // ordered by QZ (dgges with a stable-half select function) and the stabilizing solution is read
-// from the stable deflating subspace. Newton steps on the residual then refine it.
+// from the stable deflating subspace. Newton steps on the residual (with Benner and Byers' exact
+// line search for the CARE) then refine it. care / dare try the verified doubling of
+// doubling_kernel.h first where it applies (solve_paths).
 #include "sdtk/synthesis/riccati.h"
 
 #include <complex>
@@ -15,6 +17,7 @@
 #include <limits>
 #include <optional>
 
+#include "doubling_kernel.h"
 #include "preconditions.h"
 #include "sdtk/synthesis/lyapunov.h"
 
@@ -144,9 +147,9 @@ std::optional<Evaluation> evaluate(const Problem& p, const MatrixXd& X) {
   return Evaluation{K, {F, p.Q.norm() + AtXA.norm() + EtXE.norm() + NK.norm()}};
 }
 
-/// One Newton (Kleinman / Hewer) step from X: solves the Lyapunov equation of the closed loop
-/// for the correction. nullopt when that equation cannot be solved.
-std::optional<MatrixXd> newton_step(const Problem& p, const MatrixXd& X, const Evaluation& e) {
+/// The Newton (Kleinman / Hewer) direction at X: the correction D of the closed-loop Lyapunov
+/// equation with the residual on the right. nullopt when that equation cannot be solved.
+std::optional<MatrixXd> newton_direction(const Problem& p, const Evaluation& e) {
   const MatrixXd Ac = p.A - p.B * e.K;
   // Ac' D E + E' D Ac = -F (continuous) or Ac' D Ac - E' D E = -F (discrete); with E != I both
   // reduce to the standard form in Ahat = Ac E^-1 and E^-T F E^-1.
@@ -157,12 +160,28 @@ std::optional<MatrixXd> newton_step(const Problem& p, const MatrixXd& X, const E
     Fhat = symmetric_part(luEt.solve(luEt.solve(e.residual.F).transpose()));
   }
   try {
-    const MatrixXd D = p.kind == Kind::kContinuous ? lyapunov(Ahat.transpose(), Fhat)
-                                                   : discrete_lyapunov(Ahat.transpose(), Fhat);
-    return MatrixXd(X + D);
+    return p.kind == Kind::kContinuous ? lyapunov(Ahat.transpose(), Fhat) : discrete_lyapunov(Ahat.transpose(), Fhat);
   } catch (const Error&) {  // no unique correction (closed loop near the boundary)
     return std::nullopt;
   }
+}
+
+/// The step length along the Newton direction D. CARE: the exact line search of Benner & Byers
+/// (1998): F(X + tD) = (1 - t) F(X) - t^2 V with V = E'D B R^-1 B' D E, so ||F(X + tD)||^2 is a
+/// quartic in t, minimized on [0, 2] by sampling (t = 1 is the plain Newton step). DARE: 1.
+double step_length(const Problem& p, const Evaluation& e, const MatrixXd& D) {
+  if (p.kind != Kind::kContinuous) return 1.0;
+  const MatrixXd DBE = p.E.transpose() * D * p.B;
+  const MatrixXd V = DBE * p.R.llt().solve(DBE.transpose());
+  const MatrixXd& F = e.residual.F;
+  const double a = F.squaredNorm(), b = (F.array() * V.array()).sum(), c = V.squaredNorm();
+  double best = c, t_best = 1.0;  // the value at t = 1
+  for (int k = 0; k <= 400; ++k) {
+    const double t = k / 200.0;
+    const double f = (1 - t) * (1 - t) * a - 2 * (1 - t) * t * t * b + t * t * t * t * c;
+    if (f < best) best = f, t_best = t;
+  }
+  return t_best;
 }
 
 VectorXcd closed_loop_eigenvalues(const Problem& p, const MatrixXd& K) {
@@ -361,9 +380,9 @@ RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps)
   auto e = evaluate(p, X);
   if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
   for (int step = 0; step < refinement_steps && e->residual.relative() > kRefineAbove; ++step) {
-    auto refined = newton_step(p, X, *e);
-    if (!refined) break;
-    MatrixXd X1 = symmetric_part(*refined);
+    const auto D = newton_direction(p, *e);
+    if (!D) break;
+    MatrixXd X1 = symmetric_part(X + step_length(p, *e, *D) * *D);
     auto e1 = evaluate(p, X1);
     if (!e1 || !(e1->residual.relative() < e->residual.relative())) break;
     X = std::move(X1);
@@ -384,6 +403,7 @@ RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps)
   s.K = std::move(e->K);
   s.relative_residual = e->residual.relative();
   s.rcond = rcond;
+  s.method = RiccatiMethod::kSchur;
   return s;
 }
 
@@ -409,6 +429,59 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   return *balanced;
 }
 
+// The doubling result is returned without trying QZ when its relative residual is at most this
+// (SB02OD's level on well-conditioned problems); above it QZ runs and the better one is kept.
+constexpr double kDoublingAccept = 1e-14;
+// A verified doubling solution (strictly stable closed loop) is still returned below this
+// residual when the QZ path refuses the problem.
+constexpr double kDoublingFallback = 1e-10;
+
+bool doubling_applies(const Problem& p) {
+  if (p.descriptor) return false;
+  const Eigen::LLT<MatrixXd> llt(p.R);
+  return llt.info() == Eigen::Success && llt.rcond() > p.m * kEps;
+}
+
+/// The default path: doubling where it applies, verified; QZ otherwise or when its residual is
+/// not at SB02OD's level (the better of the two is kept).
+RiccatiSolution solve_paths(const Problem& p, const RiccatiOptions& options) {
+  if (options.method == RiccatiMethod::kSchur) return solve(p, options);
+  const bool applies = doubling_applies(p);
+  if (options.method == RiccatiMethod::kDoubling && !applies)
+    fail(p.kind, RiccatiFailure::kNoStabilizingSolution, "the doubling method needs E = I and R > 0");
+  if (!applies) return solve(p, options);
+  const auto eq = p.kind == Kind::kContinuous ? doubling::Equation::kContinuous : doubling::Equation::kDiscrete;
+  doubling::Attempt a = doubling::solve_any_size(eq, p.A, p.B, p.Q, p.R, p.S);
+  if (a.ok && a.solution.relative_residual <= kDoublingAccept) return std::move(a.solution);
+  if (options.method == RiccatiMethod::kDoubling) {
+    if (a.ok && a.solution.relative_residual <= kDoublingFallback) return std::move(a.solution);
+    fail(p.kind, a.ok ? RiccatiFailure::kNoStabilizingSolution : a.failure,
+         a.ok ? fmt::format("doubling: relative residual {:.3g}", a.solution.relative_residual)
+              : "doubling: " + a.why);
+  }
+  try {
+    RiccatiSolution q = solve(p, options);
+    if (a.ok && a.solution.relative_residual < q.relative_residual) return std::move(a.solution);
+    return q;
+  } catch (const RiccatiError&) {
+    if (a.ok && a.solution.relative_residual <= kDoublingFallback) return std::move(a.solution);
+    throw;
+  }
+}
+
+// No X with a relative residual above this is returned.
+constexpr double kMaxResidual = 1e-10;
+
+RiccatiSolution solve_auto(const Problem& p, const RiccatiOptions& options) {
+  RiccatiSolution s = solve_paths(p, options);
+  if (!(s.relative_residual <= kMaxResidual))
+    fail(p.kind, RiccatiFailure::kIllConditioned,
+         fmt::format("ill-conditioned: the stabilizing solution found has a relative residual of {:.3g} (above "
+                     "{:.0e}) after refinement, rcond {:.3g}",
+                     s.relative_residual, kMaxResidual, s.rcond));
+  return s;
+}
+
 }  // namespace
 
 const char* to_string(RiccatiFailure f) {
@@ -423,6 +496,7 @@ const char* to_string(RiccatiFailure f) {
     case RiccatiFailure::kBoundaryEigenvalues: return "eigenvalues on the stability boundary";
     case RiccatiFailure::kNoStabilizingSolution: return "no stabilizing solution";
     case RiccatiFailure::kSingularClosedLoopR: return "R + B'XB singular";
+    case RiccatiFailure::kIllConditioned: return "ill-conditioned";
   }
   return "unknown";
 }
@@ -431,14 +505,14 @@ RiccatiSolution care(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
                      const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                      const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                      const RiccatiOptions& options) {
-  return solve(validate(Kind::kContinuous, A, B, Q, R, S, E), options);
+  return solve_auto(validate(Kind::kContinuous, A, B, Q, R, S, E), options);
 }
 
 RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                      const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                      const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                      const RiccatiOptions& options) {
-  return solve(validate(Kind::kDiscrete, A, B, Q, R, S, E), options);
+  return solve_auto(validate(Kind::kDiscrete, A, B, Q, R, S, E), options);
 }
 
 namespace {
