@@ -18,6 +18,11 @@ function(sdtk_add_test name)
   # --warn NoTests: a ctest entry whose name does not select its test case (a ';' in a
   # TEST_CASE name splits it into two entries) fails instead of passing with no test run.
   catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS ${name})
+  # tests/<name>/labels.cmake, if present, runs in ctest after the discovered tests are defined
+  # (their names are in test_<name>_TESTS): extra labels and RUN_SERIAL for real-time flights.
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/labels.cmake)
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/${name}/labels.cmake)
+  endif()
 endfunction()
 
 # Each tests/<part>/ folder declares its dependencies in deps.cmake (one line:

@@ -1,0 +1,131 @@
+// Injection without DDS Security (issue 11): a second controller, or a second plant, on the
+// same domain and partition. Before the pinned peers, the rival controller's safe output
+// (0.3 PWM on every channel) flipped the vehicle within 0.2 s and the rival plant's state
+// (X = Y = 3 m) was taken as fresh data and flipped it within 0.6 s. Now both nodes take their
+// input from one DDS writer, ignore and count a rival while it is alive, and take a new one only
+// after the current one has been silent (a restart). The flight is judged by the plant's
+// trajectory against the in-process hybrid simulation of the genuine controller.
+#include <catch2/catch.hpp>
+#include <csignal>
+#include <thread>
+
+#include "node_fixture.h"
+#include "sdtk/model/io.h"
+#include "sdtk/runtime/demo.h"
+#include "sdtk/runtime/nodes.h"
+
+using namespace sdtk;
+using namespace sdtk::runtime;
+using namespace std::chrono_literals;
+
+namespace {
+
+constexpr double kTs = 0.005;
+const std::string kRate = "200";
+
+std::vector<std::string> controller_args(const std::string& controller, const std::string& waypoint,
+                                         const std::string& log) {
+  return {"--controller", controller, "--rate", kRate, "--priority", "0", "--cpu", "-2", "--waypoints", waypoint,
+          "--waypoint-hold", "100", "--waypoint-ramp", "0", "--log", log, "--json"};
+}
+
+// The largest distance (X, Y) between the plant's logged trajectory and the hybrid simulation
+// of `controller` flying `waypoint` from hover, over the plant's samples up to `until_s`.
+double worst_deviation(const std::string& controller, const std::string& waypoint, const CsvTable& plant,
+                       double until_s) {
+  const qball::Parameters p;
+  ControllerStep step(load_controller(controller).controller, qball::hover(p).second,
+                      waypoint_schedule(p, parse_waypoints(waypoint), 100, 0));
+  const int t = plant.column("t"), x = plant.column("X"), y = plant.column("Y");
+  int samples = 0;
+  while (samples + 1 < static_cast<int>(plant.rows.size()) && plant.rows[samples + 1][t] <= until_s) ++samples;
+  const auto hybrid = simulate_hybrid(p, step, qball::hover(p).first, samples);
+  double worst = 0;
+  for (int k = 0; k <= samples; ++k)
+    worst = std::max({worst, std::abs(plant.rows[k][x] - hybrid[k].y(0)), std::abs(plant.rows[k][y] - hybrid[k].y(5))});
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("injection: a rival controller is ignored while the pinned one is alive and a restarted one is accepted") {
+  test::NodeFixture f(7);
+  const std::string controller = f.path("controller.yaml");
+  save_controller(controller, demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs));
+  auto first = f.start("controller1", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c1.csv"))));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "60", "--log", f.path("plant.csv"),
+                                                         "--json"}));
+  std::this_thread::sleep_for(1500ms);
+  // The injection of the issue: every measurement stale, no hold, 0.3 PWM on every channel.
+  auto rival = f.start("rival", f.node_command("controller", {"--controller", controller, "--rate", kRate, "--priority",
+                                                              "0", "--cpu", "-2", "--safe-output", "0.3,0.3,0.3,0.3",
+                                                              "--max-age", "1e-9", "--hold-periods", "0", "--duration",
+                                                              "2", "--json"}));
+  const int rival_rc = rival->wait(60s);
+  // A real restart: the pinned controller dies, a new one (flying to X = 0.3 m) takes over
+  // once the old one has been silent for the peer timeout (0.5 s).
+  first->signal(SIGKILL);
+  first->wait(10s);
+  std::this_thread::sleep_for(700ms);
+  auto second = f.start("controller2", f.node_command("controller", controller_args(controller, "0.3,0", f.path("c2.csv"))));
+  std::this_thread::sleep_for(4500ms);
+  plant->signal(SIGINT);
+  const int plant_rc = plant->wait(30s);
+  second->signal(SIGINT);
+  const int second_rc = second->wait(30s);
+  INFO(f.errors("plant") << f.errors("rival") << f.errors("controller2"));
+  REQUIRE(plant_rc == 0);
+  REQUIRE(rival_rc == 0);
+  REQUIRE(second_rc == 0);
+  const auto ps = f.summary("plant"), rs = f.summary("rival");
+  // The rival really commanded: one safe output per period, for its 2 s.
+  CHECK(rs["safe"].get<long>() > 300);
+  // Every one of them reached the plant and was refused (a few may be replaced in the reader's
+  // one-sample history before they are taken).
+  CHECK(ps["rejected_foreign"].get<long>() > 250);
+  CHECK(ps["peer_switches"] == 1);
+  // Up to the kill the flight is the genuine controller's alone (within 1 cm of the hybrid
+  // simulation; measured a fraction of a millimetre).
+  const CsvTable c1 = read_csv_table(f.path("c1.csv"));
+  const CsvTable log = read_csv_table(f.path("plant.csv"));
+  const double killed_at = c1.rows.back()[c1.column("t")];
+  CHECK(killed_at > 3.0);  // after the rival's 2 s
+  CHECK(worst_deviation(controller, "0.1,0", log, killed_at - 0.05) < 0.01);
+  // The restarted controller's commands are obeyed: the vehicle goes to its set-point.
+  const double x_end = log.rows.back()[log.column("X")];
+  CHECK(x_end > 0.2);
+  CHECK(x_end < 0.4);
+}
+
+TEST_CASE("injection: a rival plant is ignored by the controller while the pinned plant is alive") {
+  test::NodeFixture f(7);
+  const std::string controller = f.path("controller.yaml");
+  save_controller(controller, demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs));
+  auto ctrl = f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"),
+                                                         "--json"}));
+  std::this_thread::sleep_for(1500ms);
+  // The injection of the issue: a second plant, 3 m away, publishing fresh measurements.
+  auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
+                                                         "--json"}));
+  const int rival_rc = rival->wait(60s);
+  const int plant_rc = plant->wait(60s);
+  ctrl->signal(SIGINT);
+  const int ctrl_rc = ctrl->wait(30s);
+  INFO(f.errors("plant") << f.errors("rival") << f.errors("controller"));
+  REQUIRE(plant_rc == 0);
+  REQUIRE(rival_rc == 0);
+  REQUIRE(ctrl_rc == 0);
+  const auto cs = f.summary("controller"), rs = f.summary("rival");
+  CHECK(rs["published"].get<long>() > 300);
+  CHECK(cs["rejected_foreign"].get<long>() > 250);
+  CHECK(cs["peer_switches"] == 0);
+  // Not a single step was computed from the rival's state: the logged measurements are the
+  // genuine plant's, near the origin (the rival's are at 3 m).
+  const CsvTable c = read_csv_table(f.path("c.csv"));
+  const int cx = c.column("X");
+  for (const auto& r : c.rows)
+    if (!std::isnan(r[cx])) REQUIRE(std::abs(r[cx]) < 0.5);
+  const CsvTable log = read_csv_table(f.path("plant.csv"));
+  CHECK(worst_deviation(controller, "0.1,0", log, 5.0) < 0.01);
+}
