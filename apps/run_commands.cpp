@@ -37,6 +37,21 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
+// A CLI11 check for a positive, finite number (CLI::PositiveNumber lets NaN through).
+CLI::Validator positive_finite() {
+  return CLI::Validator(
+      [](std::string& text) {
+        try {
+          std::size_t used = 0;
+          const double v = std::stod(text, &used);
+          if (used == text.size() && std::isfinite(v) && v > 0) return std::string();
+        } catch (const std::exception&) {
+        }
+        return fmt::format("'{}' is not a positive, finite number", text);
+      },
+      "POSITIVE");
+}
+
 // Options both nodes take.
 struct DdsArgs {
   int domain = -1;
@@ -49,9 +64,20 @@ struct DdsArgs {
   std::string log;
   bool json = false;
   std::string model;
+  std::string secure;      ///< DDS Security directory (sdtk security init)
+  double peer_timeout_s = 0;  ///< 0: the configuration's (default 0.5 s)
+  std::string role;        ///< the node's identity in the security directory: its command name
 };
 
 void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
+  a.role = sub->get_name();
+  sub->add_option("--secure", a.secure,
+                  fmt::format("DDS Security directory made by 'sdtk security init'; this node uses its '{}' identity",
+                              a.role));
+  sub->add_option("--peer-timeout", a.peer_timeout_s,
+                  "take a new measurement source / command writer only after the current one has been silent this "
+                  "long, s (default 0.5)")
+      ->check(positive_finite());
   sub->add_option("--domain", a.domain, "DDS domain id (default 0, or the --dds-config value)");
   sub->add_option("--partition", a.partition, "DDS partition (default sdtk)");
   sub->add_option("--dds-config", a.config, "runtime YAML: domain, partition, reliability, history_depth, "
@@ -73,6 +99,9 @@ NodeConfig node_config(const DdsArgs& a) {
   NodeConfig c = a.config.empty() ? NodeConfig{} : load_node_config(a.config);
   if (a.domain >= 0) c.domain = a.domain;
   if (!a.partition.empty()) c.qos.partition = a.partition;
+  if (a.peer_timeout_s > 0) c.peer_timeout_s = a.peer_timeout_s;
+  if (!a.secure.empty()) c.security = {a.secure, ""};
+  c.cyclone_config = secure_cyclone_config(c.cyclone_config, c.security, a.role, c.domain);
   return c;
 }
 
@@ -137,8 +166,10 @@ struct ControllerArgs {
 void print_controller_summary(const ControllerSummary& s, const std::string& file) {
   fmt::print("controller {} at {} Hz: {} steps ({}), stopped by {}\n", file, s.rate_hz, s.steps,
              fmt::format("{} fresh, {} held, {} safe", s.fresh, s.held, s.safe), s.stop_reason);
-  fmt::print("  rejected measurements: {} non-finite, {} stale, {} wrong size; {} recoveries\n", s.rejected_nonfinite,
-             s.rejected_stale, s.rejected_dimension, s.recoveries);
+  fmt::print("  rejected measurements: {} non-finite, {} stale, {} wrong size, {} from another plant; {} recoveries, "
+             "{} plant restarts taken\n",
+             s.rejected_nonfinite, s.rejected_stale, s.rejected_dimension, s.rejected_foreign, s.recoveries,
+             s.peer_switches);
   fmt::print("  overruns {} (at most {} in a row), missed periods {}, log rows dropped {}\n", s.overruns,
              s.max_consecutive_overruns, s.missed_periods, s.log_dropped);
   fmt::print("  scheduling: {}, memory {}, cpu {}\n", s.realtime.fifo ? fmt::format("SCHED_FIFO {}", s.realtime.priority) : "default",
@@ -253,7 +284,9 @@ void run_plant_command(const PlantArgs& a) {
   fmt::print("plant at {} Hz{}: {} samples, {} published, {} dropped, {} delayed, {} corrupted; stopped by {}\n",
              a.rate_hz, a.lockstep ? " (lockstep)" : "", s.samples, s.published, s.dropped, s.delayed, s.corrupted,
              s.stop_reason);
-  fmt::print("  commands received {}, samples answered {}\n", s.commands, s.answered);
+  fmt::print("  commands received {}, samples answered {}, rejected from another writer {}, controller restarts "
+             "taken {}\n",
+             s.commands, s.answered, s.rejected_foreign, s.peer_switches);
   fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5), s.final_state(10));
   fmt::print("  sensor-to-command : {}\n", format_percentiles(s.latency_ns));
 }
@@ -270,11 +303,14 @@ struct DemoArgs {
   std::string save_controller;
   bool json = false;
   std::string model;
+  std::string secure;
 };
 
 void run_demo_command(const DemoArgs& a) {
   const qball::Parameters p = model_or_default(a.model);
   if (!(a.rate_hz > 0) || !(a.duration_s > 0)) throw InputError("--rate and --duration must be positive");
+  for (const char* node : {"plant", "controller"})  // before anything is written
+    if (!a.secure.empty()) security_files(a.secure, node);
   namespace fs = std::filesystem;
   std::string dir = a.out_dir;
   if (dir.empty()) {
@@ -308,6 +344,9 @@ void run_demo_command(const DemoArgs& a) {
                                      "--domain", domain, "--log", plant_log, "--json"};
   if (!a.model.empty()) {
     for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--model", a.model});
+  }
+  if (!a.secure.empty()) {
+    for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--secure", a.secure});
   }
   if (a.lockstep) {
     ctrl_cmd.push_back("--lockstep");
@@ -431,6 +470,7 @@ void register_run(CLI::App& app) {
   d->add_option("--save-controller", da->save_controller, "write the composed controller file here");
   d->add_option("--model", da->model, "QBall-X4 parameter YAML (default Table 3.1)")->check(CLI::ExistingFile);
   d->add_flag("--json", da->json, "print one JSON object");
+  d->add_option("--secure", da->secure, "DDS Security directory (sdtk security init): each node uses its identity");
   d->callback([da] { run_demo_command(*da); });
 }
 

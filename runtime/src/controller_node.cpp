@@ -8,6 +8,7 @@
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/nodes.h"
+#include "sdtk/runtime/peer_pin.h"
 
 namespace sdtk::runtime {
 
@@ -43,6 +44,8 @@ nlohmann::json ControllerSummary::to_json() const {
           {"rejected_nonfinite", rejected_nonfinite},
           {"rejected_stale", rejected_stale},
           {"rejected_dimension", rejected_dimension},
+          {"rejected_foreign", rejected_foreign},
+          {"peer_switches", peer_switches},
           {"recoveries", recoveries},
           {"missed_periods", missed_periods},
           {"overruns", overruns},
@@ -126,6 +129,11 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   CsvLog::Row row{};
   std::int64_t start = 0;
   const Writer* command_writer = nullptr;
+  // Measurements from one plant writer at a time (a rival's are counted and dropped).
+  PeerPin pin(static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9));
+  const auto from_pinned_plant = [&](const Measurement&, const dds_sample_info_t& si) {
+    return PeerPin::accepted(pin.admit(si.publication_handle, monotonic_ns()));
+  };
 
   // One step: judge the measurement just taken (taken > 0) and publish the command: computed
   // from a fresh measurement, else the last one held, else the safe output. Returns "fresh".
@@ -208,7 +216,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     if (finished) return;
     const std::int64_t wake = monotonic_ns();
     try {
-      const int taken = reader->take_newest(m);
+      const int taken = reader->take_newest_if(m, from_pinned_plant);
       if (taken == 0) return;
       run_step(taken, wake, 0);
     } catch (...) {
@@ -314,7 +322,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
         s.stop_reason = "signal";
         break;
       }
-      const int taken = reader.take_newest(m);
+      const int taken = reader.take_newest_if(m, from_pinned_plant);
       const std::int64_t wake_error_ns = o.lockstep ? 0 : wake - deadline;
       if (!o.lockstep) wake_error.push_back(static_cast<double>(wake_error_ns));
       const bool fresh = run_step(taken, wake, wake_error_ns);
@@ -356,6 +364,11 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   if (log) {
     log->close();
     s.log_dropped = static_cast<long>(log->dropped());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex);  // the receive thread may still be judging a sample
+    s.rejected_foreign = pin.rejected_foreign();
+    s.peer_switches = pin.switches();
   }
   s.compute_ns = summarize(std::move(compute));
   s.wake_error_ns = summarize(std::move(wake_error));

@@ -12,6 +12,7 @@
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/nodes.h"
+#include "sdtk/runtime/peer_pin.h"
 
 namespace sdtk::runtime {
 
@@ -66,7 +67,8 @@ nlohmann::json PlantSummary::to_json() const {
   std::vector<double> x(final_state.data(), final_state.data() + final_state.size());
   return {{"samples", samples},   {"published", published}, {"dropped", dropped},
           {"delayed", delayed},   {"corrupted", corrupted}, {"commands", commands},
-          {"answered", answered}, {"stop_reason", stop_reason}, {"final_state", x},
+          {"answered", answered}, {"rejected_foreign", rejected_foreign}, {"peer_switches", peer_switches},
+          {"stop_reason", stop_reason}, {"final_state", x},
           {"latency_ns", runtime::to_json(latency_ns)}, {"wake_error_ns", runtime::to_json(wake_error_ns)}};
 }
 
@@ -83,18 +85,25 @@ class CommandMailbox {
     Command command;
   };
 
-  CommandMailbox(unsigned long long source, std::size_t expected) : source_(source) { latency_.reserve(expected); }
+  CommandMailbox(unsigned long long source, std::size_t expected, std::int64_t peer_timeout_ns)
+      : source_(source), pin_(peer_timeout_ns) {
+    latency_.reserve(expected);
+  }
 
-  // Called from the listener with the reader that has data.
+  // Called from the listener with the reader that has data. Commands come from one writer at
+  // a time (PeerPin on its publication handle); a rival's are counted and dropped.
   void receive(const Reader& reader) noexcept {
     Command c;
+    std::lock_guard<std::mutex> lock(mutex_);
     try {
-      if (reader.take_newest(c) == 0) return;
+      const auto from_pinned = [&](const Command&, const dds_sample_info_t& si) {
+        return PeerPin::accepted(pin_.admit(si.publication_handle, monotonic_ns()));
+      };
+      if (reader.take_newest_if(c, from_pinned) == 0) return;
     } catch (const DdsError&) {
       return;  // the reader is being deleted at the end of the run
     }
     const std::int64_t now = monotonic_ns(), now_rt = realtime_ns();
-    std::lock_guard<std::mutex> lock(mutex_);
     ++commands_;
     double latency = std::nan("");
     if (c.measurement_source == source_ && c.status == static_cast<unsigned>(CommandStatus::kOk) &&
@@ -125,6 +134,10 @@ class CommandMailbox {
     std::lock_guard<std::mutex> lock(mutex_);
     return commands_;
   }
+  PeerPin pin() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return pin_;
+  }
   std::vector<double> take_latencies() {
     std::lock_guard<std::mutex> lock(mutex_);
     return std::move(latency_);
@@ -138,6 +151,7 @@ class CommandMailbox {
   }
 
   const unsigned long long source_;
+  PeerPin pin_;
   std::mutex mutex_;
   std::condition_variable arrived_;
   std::array<Arrival, 64> ring_{};
@@ -172,7 +186,8 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   if (!o.log_path.empty()) log = std::make_unique<CsvLog>(o.log_path, plant_log_header());
 
   const unsigned long long source = static_cast<unsigned long long>(realtime_ns());
-  CommandMailbox mailbox(source, static_cast<std::size_t>(samples) + 1);
+  CommandMailbox mailbox(source, static_cast<std::size_t>(samples) + 1,
+                         static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9));
   std::atomic<const Reader*> command_reader{nullptr};
   Participant participant(o.dds.domain, o.dds.cyclone_config);
   Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
@@ -312,6 +327,9 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   if (log) log->close();
   s.final_state = x;
   s.commands = mailbox.commands();
+  const PeerPin pin = mailbox.pin();
+  s.rejected_foreign = pin.rejected_foreign();
+  s.peer_switches = pin.switches();
   std::vector<double> latency = mailbox.take_latencies();
   s.answered = static_cast<long>(latency.size());
   s.latency_ns = summarize(std::move(latency));

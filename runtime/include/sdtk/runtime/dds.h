@@ -111,11 +111,17 @@ class Reader {
   /// samples were taken (0: none, and `sample` is untouched).
   template <class T>
   int take_newest(T& sample, dds_sample_info_t* info = nullptr) const {
+    return take_newest_if(sample, [](const T&, const dds_sample_info_t&) { return true; }, info);
+  }
+  /// As take_newest, but only the valid samples for which accept(sample, info) is true count
+  /// (it sees each one, in arrival order): the newest accepted one is copied.
+  template <class T, class Accept>
+  int take_newest_if(T& sample, Accept&& accept, dds_sample_info_t* info = nullptr) const {
     T scratch;
     dds_sample_info_t si;
     int taken = 0;
     while (take_one(&scratch, &si)) {
-      if (!si.valid_data) continue;  // e.g. the writer went away
+      if (!si.valid_data || !accept(scratch, si)) continue;  // invalid: e.g. the writer went away
       sample = scratch;
       if (info) *info = si;
       ++taken;

@@ -24,6 +24,7 @@
 #include "sdtk/runtime/controller_step.h"
 #include "sdtk/runtime/dds.h"
 #include "sdtk/runtime/realtime.h"
+#include "sdtk/runtime/security.h"
 #include "sdtk/runtime/stats.h"
 
 namespace sdtk::runtime {
@@ -33,10 +34,18 @@ struct NodeConfig {
   int domain = 0;
   QosSettings qos;
   std::string cyclone_config;  ///< Cyclone XML; empty: CYCLONEDDS_URI (or Cyclone's defaults)
+  /// DDS Security: the CLI merges the identity's configuration into cyclone_config
+  /// (secure_cyclone_config), so every participant made from it is secured.
+  SecurityConfig security;
+  /// A new measurement source (the plant's writer) or command writer is taken only after the
+  /// current one has been silent this long (PeerPin), s.
+  double peer_timeout_s = 0.5;
 };
 
 /// A runtime configuration file (YAML): keys domain, partition, reliability ("reliable" or
-/// "best-effort"), history_depth, max_blocking_s and cyclonedds (a Cyclone XML string).
+/// "best-effort"), history_depth, max_blocking_s, cyclonedds (a Cyclone XML string),
+/// peer_timeout_s and security (a map: dir, relative to the file's folder, and optionally
+/// identity, the folder in it; default the node's role).
 /// Absent keys keep their defaults; an unknown key or a bad value throws InputError naming
 /// the file and the key.
 NodeConfig load_node_config(const std::string& path);
@@ -81,6 +90,8 @@ struct ControllerSummary {
   long rejected_nonfinite = 0;  ///< measurements with NaN or Inf, rejected
   long rejected_stale = 0;   ///< measurements taken but too old or not newer than the last
   long rejected_dimension = 0;  ///< measurements with the wrong number of outputs
+  long rejected_foreign = 0;  ///< measurements of another plant while the pinned one is alive (PeerPin)
+  long peer_switches = 0;    ///< new plants taken after the pinned one was silent (restarts)
   long recoveries = 0;       ///< returns to fresh data after hold or safe
   long missed_periods = 0;   ///< deadlines skipped after overruns
   long overruns = 0;         ///< steps that ended after the next deadline (arrival: took over a period)
@@ -146,6 +157,8 @@ struct PlantSummary {
   long corrupted = 0;    ///< NaN / Inf injected
   long commands = 0;     ///< commands received
   long answered = 0;     ///< samples answered by an "ok" command (latency measured)
+  long rejected_foreign = 0;  ///< commands of another writer while the pinned one is alive (PeerPin)
+  long peer_switches = 0;    ///< new command writers taken after the pinned one was silent
   std::string stop_reason;  ///< "duration", "signal"
   qball::State final_state;
   Distribution latency_ns;  ///< measurement written to its command received, plant clock
