@@ -9,6 +9,7 @@
 #include "sdtk/model/error.h"
 #include "sdtk/runtime/bench.h"
 #include "sdtk/runtime/process.h"
+#include "sdtk/runtime/security.h"
 
 namespace sdtk::cli {
 namespace {
@@ -24,6 +25,7 @@ struct BenchArgs {
   int cpu = -1;
   std::string out_dir;
   bool json = false;
+  std::string secure;
 };
 
 std::string row(const char* name, const nlohmann::json& d) {
@@ -39,6 +41,8 @@ void print_histogram(const char* name, const nlohmann::json& d) {
 }
 
 void run_bench_runtime(const BenchArgs& a) {
+  for (const char* node : {"plant", "controller"})  // before anything is written
+    if (!a.secure.empty()) security_files(a.secure, node);
   std::string dir = a.out_dir;
   if (dir.empty()) {
     std::string tmpl = (std::filesystem::temp_directory_path() / "sdtk-bench-XXXXXX").string();
@@ -61,6 +65,7 @@ void run_bench_runtime(const BenchArgs& a) {
     o.cpu = a.cpu;
     o.work_dir = dir;
     o.sdtk = self_executable();
+    o.secure_dir = a.secure;
     const auto j = to_json(run_runtime_benchmark(o));
     runs.push_back(j);
     if (a.json) continue;
@@ -85,6 +90,9 @@ void run_bench_runtime(const BenchArgs& a) {
                  j["ratios"]["latency_p50_over_rtt"].get<double>());
     else
       fmt::print("  {:<20} ddsperf: {}\n", "  baseline", dp["error"].get<std::string>());
+    if (j.contains("secure"))
+      fmt::print("{}; over plain p50 {:.2f} (median of the rounds)\n", row("  with DDS Security", j["secure"]["latency_ns"]),
+                 j["ratios"]["secure_latency_p50_over_plain"].get<double>());
     fmt::print("{}\n", row("wake-up error", j["wake_error_ns"]));
     const auto& ct = j["cyclictest"];
     if (ct["ran"].get<bool>())
@@ -127,6 +135,9 @@ void register_bench(CLI::App& app) {
   r->add_option("--cpu", a->cpu, "CPU of the controller and cyclictest (-1: the last)")->capture_default_str();
   r->add_option("--out-dir", a->out_dir, "logs and raw baseline output (default: a new temporary directory)");
   r->add_flag("--json", a->json, "print one JSON object");
+  r->add_option("--secure", a->secure,
+                "DDS Security directory (sdtk security init, with plant and controller): each round also flies the "
+                "secure loop, reported beside the plain one");
   r->callback([a] { run_bench_runtime(*a); });
 }
 

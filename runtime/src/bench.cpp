@@ -12,6 +12,8 @@
 #include <regex>
 #include <sstream>
 #include <thread>
+#include <tuple>
+#include <utility>
 
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/controller_step.h"
@@ -142,6 +144,34 @@ double time_h2_update(const StateSpace& k) {
   return per_update[per_update.size() / 2];
 }
 
+// The loop: both nodes in real time, the controller with the requested scheduling (with
+// --secure DIR when `secure` is given); returns their summaries, files named after `tag`.
+std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const std::string& controller,
+                                                   const std::string& tag, const std::string& secure) {
+  const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
+  std::vector<std::string> ctrl_cmd{o.sdtk, "run", "controller", "--controller", controller, "--rate", rate,
+                                    "--domain", domain, "--priority", std::to_string(o.fifo_priority), "--cpu",
+                                    std::to_string(o.cpu), "--json", "--log",
+                                    file_in(o.work_dir, "controller_" + tag + ".csv")};
+  std::vector<std::string> plant_cmd{o.sdtk, "run", "plant", "--rate", rate, "--duration",
+                                     fmt::format("{}", o.duration_s), "--domain", domain, "--json", "--log",
+                                     file_in(o.work_dir, "plant_" + tag + ".csv")};
+  if (!secure.empty())
+    for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--secure", secure});
+  ChildProcess ctrl(ctrl_cmd, file_in(o.work_dir, "controller_" + tag + ".json"),
+                    file_in(o.work_dir, "controller_" + tag + ".err"));
+  ChildProcess plant(plant_cmd, file_in(o.work_dir, "plant_" + tag + ".json"), file_in(o.work_dir, "plant_" + tag + ".err"));
+  const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
+  ctrl.signal(SIGINT);
+  const int crc = ctrl.wait(15s);
+  if (prc != 0 || crc != 0)
+    throw Error(fmt::format("bench: plant exited with {}, controller with {}: {}{}", prc, crc,
+                            read_text_file(file_in(o.work_dir, "plant_" + tag + ".err")),
+                            read_text_file(file_in(o.work_dir, "controller_" + tag + ".err"))));
+  return {nlohmann::json::parse(read_text_file(file_in(o.work_dir, "controller_" + tag + ".json"))),
+          nlohmann::json::parse(read_text_file(file_in(o.work_dir, "plant_" + tag + ".json")))};
+}
+
 }  // namespace
 
 __attribute__((optimize("no-tree-vectorize"))) double measure_scalar_flop_rate() {
@@ -200,31 +230,13 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
   b.scalar_flops_per_s = measure_scalar_flop_rate();
 
   if (o.rounds < 1) throw InputError("bench: at least one round");
-  const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
   for (int round = 0; round < o.rounds; ++round) {
     BenchRound r;
-    // The loop: both nodes in real time, the controller with the requested scheduling.
     const std::string tag = round_tag(o, round);
-    r.cyclictest = run_cyclictest(o, round, [&] {
-      ChildProcess ctrl({o.sdtk, "run", "controller", "--controller", controller, "--rate", rate, "--domain", domain,
-                         "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu), "--json",
-                         "--log", file_in(o.work_dir, "controller_" + tag + ".csv")},
-                        file_in(o.work_dir, "controller_" + tag + ".json"),
-                        file_in(o.work_dir, "controller_" + tag + ".err"));
-      ChildProcess plant({o.sdtk, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", o.duration_s),
-                          "--domain", domain, "--json", "--log", file_in(o.work_dir, "plant_" + tag + ".csv")},
-                         file_in(o.work_dir, "plant_" + tag + ".json"), file_in(o.work_dir, "plant_" + tag + ".err"));
-      const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
-      ctrl.signal(SIGINT);
-      const int crc = ctrl.wait(15s);
-      if (prc != 0 || crc != 0)
-        throw Error(fmt::format("bench: plant exited with {}, controller with {}: {}{}", prc, crc,
-                                read_text_file(file_in(o.work_dir, "plant_" + tag + ".err")),
-                                read_text_file(file_in(o.work_dir, "controller_" + tag + ".err"))));
-      r.controller = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "controller_" + tag + ".json")));
-      r.plant = nlohmann::json::parse(read_text_file(file_in(o.work_dir, "plant_" + tag + ".json")));
-    });
+    r.cyclictest = run_cyclictest(o, round, [&] { std::tie(r.controller, r.plant) = run_loop(o, controller, tag, ""); });
     r.ddsperf = run_ddsperf(o, b.payload_bytes, round);
+    if (!o.secure_dir.empty())
+      std::tie(r.secure_controller, r.secure_plant) = run_loop(o, controller, "secure_" + tag, o.secure_dir);
     b.rounds.push_back(std::move(r));
   }
   return b;
@@ -233,6 +245,12 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
 double BenchRound::latency_p50_over_rtt() const {
   const double rtt50 = 2 * ddsperf.half_rtt_p50_ns;
   return ddsperf.ran && rtt50 > 0 ? plant["latency_ns"]["p50_ns"].get<double>() / rtt50 : 0.0;
+}
+
+double BenchRound::secure_latency_p50_over_plain() const {
+  if (secure_plant.is_null()) return 0.0;
+  const double plain = plant["latency_ns"]["p50_ns"].get<double>();
+  return plain > 0 ? secure_plant["latency_ns"]["p50_ns"].get<double>() / plain : 0.0;
 }
 
 double BenchRound::wake_p99_over_cyclictest() const {
@@ -245,6 +263,32 @@ namespace {
 double median_of(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+}  // namespace
+
+namespace {
+
+// The secure loop's keys (see bench.h) beside the plain loop's in `j`.
+void add_secure_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
+  std::vector<double> ratios;
+  for (std::size_t i = 0; i < b.rounds.size(); ++i) {
+    const BenchRound& r = b.rounds[i];
+    ratios.push_back(r.secure_latency_p50_over_plain());
+    j["rounds"][i]["ratios"]["secure_latency_p50_over_plain"] = ratios.back();
+    j["rounds"][i]["secure_latency_ns"] = r.secure_plant["latency_ns"];
+  }
+  const double median = median_of(ratios);
+  std::size_t typical = 0;
+  for (std::size_t i = 0; i < ratios.size(); ++i)
+    if (ratios[i] == median) typical = i;
+  const BenchRound& t = b.rounds[typical];
+  j["ratios"]["secure_latency_p50_over_plain"] = median;
+  j["secure"] = {{"latency_ns", t.secure_plant["latency_ns"]},
+                 {"compute_ns", t.secure_controller["compute_ns"]},
+                 {"wake_error_ns", t.secure_controller["wake_error_ns"]},
+                 {"controller", t.secure_controller},
+                 {"plant", t.secure_plant}};
 }
 
 }  // namespace
@@ -269,7 +313,7 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
   for (std::size_t i = 0; i < b.rounds.size(); ++i)
     if (latency_ratios[i] == median_latency_ratio) typical = i;
   const BenchRound& t = b.rounds.at(typical);
-  return {{"rate_hz", b.rate_hz},
+  nlohmann::json j = {{"rate_hz", b.rate_hz},
           {"duration_s", b.duration_s},
           {"payload_bytes", b.payload_bytes},
           {"compute_ns", t.controller["compute_ns"]},
@@ -297,6 +341,8 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
           {"rounds", rounds},
           {"controller", t.controller},
           {"plant", t.plant}};
+  if (!b.rounds.front().secure_plant.is_null()) add_secure_loop(j, b);
+  return j;
 }
 
 }  // namespace sdtk::runtime

@@ -39,6 +39,8 @@ class NodeFixture {
   ~NodeFixture() { std::filesystem::remove_all(dir_); }
 
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  int domain() const { return domain_; }
+  const std::string& partition() const { return partition_; }
 
   /// `sdtk run <node> ...` with this fixture's domain and partition.
   std::vector<std::string> node_command(const std::string& node, std::vector<std::string> args) const {

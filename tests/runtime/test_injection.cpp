@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "node_fixture.h"
+#include "trajectory.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/demo.h"
 #include "sdtk/runtime/nodes.h"
@@ -29,21 +30,12 @@ std::vector<std::string> controller_args(const std::string& controller, const st
           "--waypoint-hold", "100", "--waypoint-ramp", "0", "--log", log, "--json"};
 }
 
-// The largest distance (X, Y) between the plant's logged trajectory and the hybrid simulation
-// of `controller` flying `waypoint` from hover, over the plant's samples up to `until_s`.
+// The genuine controller's flight: hover, then a step to `waypoint`, compared with the hybrid
+// simulation up to plant time until_s.
 double worst_deviation(const std::string& controller, const std::string& waypoint, const CsvTable& plant,
                        double until_s) {
-  const qball::Parameters p;
-  ControllerStep step(load_controller(controller).controller, qball::hover(p).second,
-                      waypoint_schedule(p, parse_waypoints(waypoint), 100, 0));
-  const int t = plant.column("t"), x = plant.column("X"), y = plant.column("Y");
-  int samples = 0;
-  while (samples + 1 < static_cast<int>(plant.rows.size()) && plant.rows[samples + 1][t] <= until_s) ++samples;
-  const auto hybrid = simulate_hybrid(p, step, qball::hover(p).first, samples);
-  double worst = 0;
-  for (int k = 0; k <= samples; ++k)
-    worst = std::max({worst, std::abs(plant.rows[k][x] - hybrid[k].y(0)), std::abs(plant.rows[k][y] - hybrid[k].y(5))});
-  return worst;
+  return test::worst_deviation(controller, waypoint_schedule(qball::Parameters{}, parse_waypoints(waypoint), 100, 0),
+                               plant, until_s);
 }
 
 }  // namespace

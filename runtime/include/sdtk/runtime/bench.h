@@ -35,8 +35,13 @@ struct BenchRound {
   nlohmann::json plant;       ///< the plant node's summary (PlantSummary::to_json)
   DdsperfBaseline ddsperf;
   CyclictestBaseline cyclictest;
+  /// With BenchOptions::secure_dir: the same loop with DDS Security, right after (empty otherwise).
+  nlohmann::json secure_controller;
+  nlohmann::json secure_plant;
   double latency_p50_over_rtt() const;       ///< 0 when ddsperf did not run
   double wake_p99_over_cyclictest() const;   ///< 0 when cyclictest did not run
+  /// Sensor-to-command p50 of the secure loop over the plain loop's (0 without the secure loop).
+  double secure_latency_p50_over_plain() const;
 };
 
 struct RuntimeBenchmark {
@@ -61,6 +66,9 @@ struct BenchOptions {
   int cpu = -1;            ///< the controller's and cyclictest's (-1: last CPU)
   std::string work_dir;    ///< logs and summaries
   std::string sdtk;        ///< the sdtk executable that runs the nodes
+  /// A DDS Security directory (sdtk security init) with plant and controller identities: each
+  /// round then also flies the loop with --secure, after the plain loop and ddsperf.
+  std::string secure_dir;
 };
 
 /// Runs the loop and its baselines once. Throws Error when a node fails; a missing ddsperf
@@ -74,6 +82,10 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& options);
 /// the median latency ratio: compute_ns, latency_ns, wake_error_ns, plant_wake_error_ns,
 /// ddsperf {ran, error, count, half_rtt_p50_ns, half_rtt_p90_ns, half_rtt_p99_ns,
 /// half_rtt_max_ns, rtt_p50_ns}, cyclictest {ran, error, latency_ns}, controller, plant.
+/// With the secure loop also: ratios.secure_latency_p50_over_plain (median over the rounds),
+/// rounds[].ratios.secure_latency_p50_over_plain, rounds[].secure_latency_ns, and secure
+/// {latency_ns, compute_ns, wake_error_ns, controller, plant} of the round with the median
+/// secure ratio.
 nlohmann::json to_json(const RuntimeBenchmark& b);
 
 /// Scalar (not vectorized) double multiply-add throughput of this machine, flop/s.
