@@ -38,10 +38,28 @@ std::string init_dir(const test::NodeFixture& f, const std::string& name, const 
 // What one in-process participant achieved in its window.
 struct Probe {
   std::vector<std::string> refused;  // entities its own (local) security refused to create
-  int matched = 0;                   // the most remote endpoints matched to any of its endpoints
+  int matched = 0;                   // the most endpoints of others matched to any of its endpoints
   long written = 0;
-  long read = 0;                     // valid samples taken, both topics
+  long read = 0;                     // valid samples of others taken, both topics
 };
+
+// The endpoint's instance handle (the publication handle its samples carry); 0 for none.
+template <class Endpoint>
+dds_instance_handle_t instance_handle(const Endpoint* e) {
+  dds_instance_handle_t h = 0;
+  if (e) check(dds_get_instance_handle(e->handle(), &h), "dds_get_instance_handle");
+  return h;
+}
+
+// Endpoints matched to `entity` (a writer or reader) that are not this participant's own
+// (its writer matches its reader of the same topic).
+int foreign_matches(dds_entity_t entity, bool writer, dds_instance_handle_t own) {
+  dds_instance_handle_t h[16];
+  const dds_return_t n = writer ? dds_get_matched_subscriptions(entity, h, 16) : dds_get_matched_publications(entity, h, 16);
+  int foreign = 0;
+  for (dds_return_t i = 0; i < std::min<dds_return_t>(n, 16); ++i) foreign += h[i] != own;
+  return foreign;
+}
 
 template <class T, class Make>
 std::unique_ptr<T> attempt(Probe& probe, const std::string& what, Make make) {
@@ -82,6 +100,11 @@ Probe intrude(int domain, const std::string& config, std::chrono::milliseconds w
   Command c{};
   c.n_inputs = qball::kInputs;
   for (int i = 0; i < qball::kInputs; ++i) c.u[i] = 0.3;
+  const dds_instance_handle_t own_mr = instance_handle(mr.get()), own_cr = instance_handle(cr.get());
+  const dds_instance_handle_t own_mw = instance_handle(mw.get()), own_cw = instance_handle(cw.get());
+  const auto others = [](dds_instance_handle_t own) {
+    return [own](const auto&, const dds_sample_info_t& si) { return si.publication_handle != own; };
+  };
   const auto end = std::chrono::steady_clock::now() + window;
   for (unsigned long long k = 0; std::chrono::steady_clock::now() < end; ++k) {
     m.seq = k;
@@ -92,12 +115,12 @@ Probe intrude(int domain, const std::string& config, std::chrono::milliseconds w
     if (cw) cw->write(&c), ++probe.written;
     Measurement rm;
     Command rc;
-    if (mr) probe.read += mr->take_newest(rm);
-    if (cr) probe.read += cr->take_newest(rc);
-    for (const Writer* w : {mw.get(), cw.get()})
-      if (w) probe.matched = std::max(probe.matched, w->matched_readers());
-    for (const Reader* r : {mr.get(), cr.get()})
-      if (r) probe.matched = std::max(probe.matched, r->matched_writers());
+    if (mr) probe.read += mr->take_newest_if(rm, others(own_mw));
+    if (cr) probe.read += cr->take_newest_if(rc, others(own_cw));
+    if (mw) probe.matched = std::max(probe.matched, foreign_matches(mw->handle(), true, own_mr));
+    if (cw) probe.matched = std::max(probe.matched, foreign_matches(cw->handle(), true, own_cr));
+    if (mr) probe.matched = std::max(probe.matched, foreign_matches(mr->handle(), false, own_mw));
+    if (cr) probe.matched = std::max(probe.matched, foreign_matches(cr->handle(), false, own_cw));
     std::this_thread::sleep_for(5ms);
   }
   return probe;
@@ -107,19 +130,18 @@ std::string with_security(const SecurityFiles& files) {
   return test::loopback_cyclone_config() + "," + cyclone_security_xml(files);
 }
 
-// An identity of the genuine CA (position: it may write only set-points) with a permissions
-// document granting everything, signed, as the governance, by another CA that this participant
-// trusts: locally it may write anything; the pair must check its permissions against the
-// genuine CA.
-SecurityFiles forged_permissions(const test::NodeFixture& f, const std::string& genuine, const std::string& rogue) {
-  const std::string xml = f.path("forged_permissions.xml"), p7s = f.path("forged_permissions.p7s");
-  std::ofstream(xml) << permissions_xml("position", {"position", {"*"}, {"*"}}, "2020-01-01T00:00:00",
-                                        "2040-01-01T00:00:00");
+// The identity `name` of `identity_dir`'s CA with a permissions document granting everything,
+// signed, as the governance, by the CA of `rogue` (which this participant trusts): locally it
+// may write anything; the pair checks identity and permissions against the genuine CA.
+SecurityFiles permit_all(const test::NodeFixture& f, const std::string& identity_dir, const std::string& name,
+                         const std::string& rogue) {
+  const std::string xml = f.path("all_" + name + ".xml"), p7s = f.path("all_" + name + ".p7s");
+  std::ofstream(xml) << permissions_xml(name, {name, {"*"}, {"*"}}, "2020-01-01T00:00:00", "2040-01-01T00:00:00");
   ChildProcess sign({"openssl", "smime", "-sign", "-text", "-in", xml, "-out", p7s, "-signer", rogue + "/ca_cert.pem",
                      "-inkey", rogue + "/ca_key.pem"},
                     "", f.path("sign.err"));
   REQUIRE(sign.wait(60s) == 0);
-  SecurityFiles files = security_files(genuine, "position");
+  SecurityFiles files = security_files(identity_dir, name);
   files.permissions_ca = rogue + "/ca_cert.pem";
   files.governance = rogue + "/governance.p7s";
   files.permissions = p7s;
@@ -137,7 +159,7 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
   test::NodeFixture f(7);
   const std::string dir = init_dir(f, "sec", "plant,controller,position");
   const std::string rogue = init_dir(f, "rogue", "plant,controller,position");
-  const double duration = 15;  // the square, 3 s per waypoint
+  const double duration = 20;  // the square, 4 s per waypoint
   // The demo's nodes are in partition "sdtk"; the intruders join it.
   auto demo = f.start("demo", demo_args(f, dir, duration));
   struct Case {
@@ -146,9 +168,12 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
   };
   const std::vector<Case> intruders{
       {"unauthenticated", test::loopback_cyclone_config()},
-      {"identity of another CA", secure_cyclone_config(test::loopback_cyclone_config(), {rogue, ""}, "controller", f.domain())},
+      // Its own CA signed its identity and its permission to write everything.
+      {"identity of another CA", with_security(permit_all(f, rogue, "controller", rogue))},
+      // The genuine position identity and permissions: it may write set-points only.
       {"no write permission", secure_cyclone_config(test::loopback_cyclone_config(), {dir, ""}, "position", f.domain())},
-      {"forged permissions", with_security(forged_permissions(f, dir, rogue))},
+      // The genuine position identity with permissions to write everything, signed by another CA.
+      {"forged permissions", with_security(permit_all(f, dir, "position", rogue))},
   };
   const std::string genuine = secure_cyclone_config(test::loopback_cyclone_config(), {dir, ""}, "controller", f.domain());
   // A genuine reader (the controller's identity) sees the flight: wait until it has begun.
@@ -194,7 +219,7 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
   CHECK(cs["peer_switches"] == 0);
   CHECK(ps["rejected_foreign"] == 0);
   CHECK(ps["peer_switches"] == 0);
-  CHECK(ps["samples"].get<long>() == 3001);
+  CHECK(ps["samples"].get<long>() == 4001);
   // The flight is the genuine controller's: within 1 cm of the hybrid simulation all along,
   // and it flew the square (the demo's errors at the end of each waypoint's hold).
   const qball::Parameters p;
@@ -203,7 +228,9 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
   CHECK(test::worst_deviation(f.path("demo/controller.yaml"), waypoint_schedule(p, waypoint_square(), hold, std::min(2.0, hold / 2)),
                               log, duration) < 0.01);
   REQUIRE(j["waypoints"].size() == 5);
-  for (const auto& w : j["waypoints"]) CHECK(w["error_m"].get<double>() < 0.05);
+  // The LQR 4 s after each corner's set-point moved: 5.1 cm off in the hybrid simulation and
+  // in flight alike (the deviation above); a vehicle pushed by an intruder would be metres off.
+  for (const auto& w : j["waypoints"]) CHECK(w["error_m"].get<double>() < 0.07);
 }
 
 TEST_CASE("security: init writes signed documents, private keys 0600, refuses what it must and leaves nothing on failure") {
