@@ -2,7 +2,7 @@
 # real-time flights of the security and injection tests run alone (RUN_SERIAL, so that the
 # timing of other suites does not disturb them, nor theirs others) under the label `security`.
 foreach(t IN LISTS test_runtime_TESTS)
-  if(t MATCHES "^runtime: (security|injection):")
+  if(t MATCHES "^runtime: ?(security|injection):")
     set_tests_properties("${t}" PROPERTIES LABELS "runtime;security" RUN_SERIAL TRUE)
   endif()
 endforeach()

@@ -23,6 +23,9 @@ namespace {
 
 constexpr double kTs = 0.005;
 const std::string kRate = "200";
+// How far (m) the real-time flight may stray from the hybrid simulation of the genuine loop
+// (stalls of a loaded machine delay commands); an obeyed rival moves the vehicle by metres.
+constexpr double kFlightTolerance = 0.03;
 
 std::vector<std::string> controller_args(const std::string& controller, const std::string& waypoint,
                                          const std::string& log) {
@@ -76,13 +79,15 @@ TEST_CASE("injection: a rival controller is ignored while the pinned one is aliv
   // one-sample history before they are taken).
   CHECK(ps["rejected_foreign"].get<long>() > 250);
   CHECK(ps["peer_switches"] == 1);
-  // Up to the kill the flight is the genuine controller's alone (within 1 cm of the hybrid
-  // simulation; measured a fraction of a millimetre).
+  // Up to the kill the flight is the genuine controller's alone: within 3 cm of the hybrid
+  // simulation (measured 0.07 mm, and 1.3 cm once when the loaded machine stalled the genuine
+  // controller during the 0.1 m step); the rival's commands flip the vehicle within 0.2 s.
   const CsvTable c1 = read_csv_table(f.path("c1.csv"));
   const CsvTable log = read_csv_table(f.path("plant.csv"));
   const double killed_at = c1.rows.back()[c1.column("t")];
-  CHECK(killed_at > 3.0);  // after the rival's 2 s
-  CHECK(worst_deviation(controller, "0.1,0", log, killed_at - 0.05) < 0.01);
+  // The rival exited before the kill, so its 2 s lie inside the compared flight.
+  CHECK(killed_at > 2.0);
+  CHECK(worst_deviation(controller, "0.1,0", log, killed_at - 0.05) < kFlightTolerance);
   // The restarted controller's commands are obeyed: the vehicle goes to its set-point.
   const double x_end = log.rows.back()[log.column("X")];
   CHECK(x_end > 0.2);
@@ -119,5 +124,5 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
   for (const auto& r : c.rows)
     if (!std::isnan(r[cx])) REQUIRE(std::abs(r[cx]) < 0.5);
   const CsvTable log = read_csv_table(f.path("plant.csv"));
-  CHECK(worst_deviation(controller, "0.1,0", log, 5.0) < 0.01);
+  CHECK(worst_deviation(controller, "0.1,0", log, 5.0) < kFlightTolerance);
 }

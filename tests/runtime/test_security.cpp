@@ -220,13 +220,14 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
   CHECK(ps["rejected_foreign"] == 0);
   CHECK(ps["peer_switches"] == 0);
   CHECK(ps["samples"].get<long>() == 4001);
-  // The flight is the genuine controller's: within 1 cm of the hybrid simulation all along,
-  // and it flew the square (the demo's errors at the end of each waypoint's hold).
+  // The flight is the genuine controller's: within 3 cm of the hybrid simulation all along (a
+  // stall of the loaded machine delays a command; an obeyed intruder moves it by metres), and
+  // it flew the square (the demo's errors at the end of each waypoint's hold).
   const qball::Parameters p;
   const double hold = duration / 5;
   const CsvTable log = read_csv_table(f.path("demo/plant.csv"));
   CHECK(test::worst_deviation(f.path("demo/controller.yaml"), waypoint_schedule(p, waypoint_square(), hold, std::min(2.0, hold / 2)),
-                              log, duration) < 0.01);
+                              log, duration) < 0.03);
   REQUIRE(j["waypoints"].size() == 5);
   // The LQR 4 s after each corner's set-point moved: 5.1 cm off in the hybrid simulation and
   // in flight alike (the deviation above); a vehicle pushed by an intruder would be metres off.
