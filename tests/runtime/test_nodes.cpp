@@ -192,6 +192,9 @@ TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, 
   CHECK(*(safe - 11) == 0);
   CHECK(std::find(safe, s.end(), 0) != s.end());
   CHECK(cs["recoveries"].get<long>() >= 1);
+  // The restarted plant (a new writer) was taken after the pinned one fell silent.
+  CHECK(cs["peer_switches"] == 1);
+  CHECK(cs["rejected_foreign"] == 0);
   // Safe output is the hover trim.
   const int uz = log.column("u_z"), uth = log.column("u_theta");
   CHECK(log.rows[std::distance(s.begin(), safe)][uz] == Approx(qball::Parameters{}.hover_command()));
