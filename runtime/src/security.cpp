@@ -78,6 +78,8 @@ const RoleGrant& security_role(const std::string& role) {
 
 SecurityFiles security_files(const std::string& dir, const std::string& identity) {
   const fs::path d = fs::absolute(dir);
+  if (!fs::is_directory(d))
+    throw InputError(fmt::format("security: {} is not a directory (create it with sdtk security init {})", dir, dir));
   const fs::path node = d / identity;
   SecurityFiles f{(d / "ca_cert.pem").string(),      (node / "cert.pem").string(),
                   (node / "key.pem").string(),       (d / "ca_cert.pem").string(),
