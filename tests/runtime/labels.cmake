@@ -1,8 +1,13 @@
 # Included by ctest after the discovery of test_runtime's cases (tests/CMakeLists.txt): the
 # real-time flights of the security and injection tests run alone (RUN_SERIAL, so that the
 # timing of other suites does not disturb them, nor theirs others) under the label `security`.
+# The runtime benchmark's test runs alone too: its flop-rate measurement and cyclictest load a
+# CPU, and a real-time flight beside it (seen: the delayed/dropped-measurement fault test) was
+# starved until the vehicle flipped.
 foreach(t IN LISTS test_runtime_TESTS)
   if(t MATCHES "^runtime: ?(security|injection):")
     set_tests_properties("${t}" PROPERTIES LABELS "runtime;security" RUN_SERIAL TRUE)
+  elseif(t MATCHES "^runtime: ?bench runtime:")
+    set_tests_properties("${t}" PROPERTIES RUN_SERIAL TRUE)
   endif()
 endforeach()
