@@ -241,7 +241,7 @@ Attempt solve(Equation eq, const Eigen::Matrix<double, N, N>& A, const Eigen::Ma
   return Kernel<N, M>(eq, A, B, Q, R, S).run();
 }
 
-/// Dispatch of validated dynamic-size data: the fixed-size kernel for n <= 8, m = 1,
+/// Dispatch of validated dynamic-size data: the fixed-size kernel for (n, m) = (2, 1), (5, 1),
 /// else the dynamic one (riccati_fixed.cpp).
 Attempt solve_any_size(Equation eq, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
                        const Eigen::MatrixXd& R, const Eigen::MatrixXd& S);

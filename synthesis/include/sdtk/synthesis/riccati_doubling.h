@@ -15,8 +15,8 @@
 // Cayley transform with gamma = max(1, max_i |A_ii|, ||A||_F / sqrt(n)), then the same
 // iteration. Then up to two Newton steps (Hewer / Kleinman) on the true residual, each
 // correction from a Smith iteration (CARE: after a Cayley transform of the closed loop), kept
-// only if it lowers the residual. The work is done in fixed-size Eigen matrices for n <= 8,
-// m = 1 (no heap allocation until the result is copied out), in dynamic ones above.
+// only if it lowers the residual. The work is done in fixed-size Eigen matrices for (n, m) =
+// (2, 1) and (5, 1) (no heap allocation until the result is copied out), in dynamic ones else.
 //
 // Preconditions (each checked, RiccatiError with the matching RiccatiFailure): A n x n, B n x m,
 // Q n x n, R m x m, S n x m (empty S means 0); all finite (kNonFinite); Q and R symmetric
@@ -48,7 +48,7 @@ RiccatiSolution care_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
 /// Fixed-size entry points (no conversion from dynamic matrices), same results and errors.
 /// Instantiated for (N, M) = (2, 1) and (5, 1) (the QBall-X4 5-state model); the dynamic-size
-/// functions above dispatch to the fixed-size kernel themselves for n <= 8, m = 1.
+/// functions above dispatch to the fixed-size kernel themselves for these sizes.
 template <int N, int M>
 RiccatiSolution dare_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
                               const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
