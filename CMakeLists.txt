@@ -1,61 +1,70 @@
 cmake_minimum_required(VERSION 3.25)
-project(sdtk VERSION 0.1.0 LANGUAGES C CXX Fortran)
+project(sdtk VERSION 0.1.0 DESCRIPTION "Sampled-data control toolkit" LANGUAGES C CXX)
 
+# What to build. The libraries model, synthesis and discretize are always built; each option
+# below turns a part on or off together with the dependencies only it needs (docs/package.md).
+option(SDTK_BUILD_IDENTIFY "identify (Ceres) and the identify/simulate-log commands" ON)
+option(SDTK_BUILD_RUNTIME "runtime (Cyclone DDS) and the run/bench commands" ON)
+option(SDTK_BUILD_APPS "the sdtk command-line program" ${PROJECT_IS_TOP_LEVEL})
+option(SDTK_BUILD_TESTS "Catch2 tests, SLICOT/Octave comparisons, package and doc tests" ${PROJECT_IS_TOP_LEVEL})
+option(SDTK_BUILD_BENCH "Google Benchmark programs in bench/" ${PROJECT_IS_TOP_LEVEL})
+option(SDTK_BUILD_PYTHON "the Python module (pybind11)" ${PROJECT_IS_TOP_LEVEL})
+option(SDTK_INSTALL "install rules and the CMake package" ON)
+
+if(PROJECT_IS_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  find_program(CCACHE_PROGRAM ccache)
+  if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+    set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  endif()
+endif()
+# Directory-scoped, so a parent project that uses add_subdirectory(sdtk) keeps its own settings.
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
-endif()
+# Imported targets found by one part (Eigen3::Eigen in model/) are used by the others.
+set(CMAKE_FIND_PACKAGE_TARGETS_GLOBAL ON)
+list(PREPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
 
-find_program(CCACHE_PROGRAM ccache)
-if(CCACHE_PROGRAM)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
-  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+# Debian's interpreter, the one python3-numpy, -scipy and -pytest are installed for (a python3
+# earlier on PATH, such as pyenv's or a venv's, may lack them); -DPython3_EXECUTABLE=... overrides.
+if((SDTK_BUILD_PYTHON OR SDTK_BUILD_TESTS) AND NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the module and its tests")
 endif()
 
 # Where the tests find ../shared (reference data, SLICOT benchmark files, real logs).
-set(SDTK_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the project")
+set(SDTK_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the project")
 
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(yaml-cpp REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
-find_package(fmt REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(Boost 1.74 REQUIRED)
-find_package(Ceres 2.1 REQUIRED)
-find_package(CycloneDDS 0.10 REQUIRED)
-find_package(Catch2 2 REQUIRED)
-find_package(benchmark REQUIRED)
-find_package(Threads REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
-
-# Fortran reference libraries: SLICOT for the benchmark tests, LAPACK/BLAS beneath it.
-find_library(SLICOT_LIBRARY slicot REQUIRED)
-find_library(LAPACK_LIBRARY lapack REQUIRED)
-find_library(BLAS_LIBRARY blas REQUIRED)
-find_library(SDP_LIBRARY sdp REQUIRED)
-add_library(sdtk_slicot INTERFACE)
-target_link_libraries(sdtk_slicot INTERFACE ${SLICOT_LIBRARY} ${LAPACK_LIBRARY} ${BLAS_LIBRARY} gfortran)
-add_library(sdtk::slicot ALIAS sdtk_slicot)
-
-add_compile_options(-Wall -Wextra)
 include(cmake/SdtkPart.cmake)
 
-# The parts, bottom up: model <- synthesis <- discretize; identify and runtime use model
-# and synthesis; apps (the sdtk CLI) uses all.
+# The parts, bottom up (a part depends only on parts before it). Adding a part is one entry
+# here plus its folder; SDTK_BUILD_<PART> (if that option exists) switches it off.
 set(SDTK_PARTS model synthesis discretize identify runtime)
 foreach(part IN LISTS SDTK_PARTS)
-  if(EXISTS ${CMAKE_SOURCE_DIR}/${part}/CMakeLists.txt)
-    add_subdirectory(${part})
+  string(TOUPPER "SDTK_BUILD_${part}" part_option)
+  if(DEFINED ${part_option} AND NOT ${${part_option}})
+    continue()
   endif()
+  add_subdirectory(${part})
 endforeach()
-add_subdirectory(apps)
 
-include(CTest)
-if(BUILD_TESTING)
+if(SDTK_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(SDTK_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
+if(SDTK_BUILD_TESTS)
+  enable_testing()
   add_subdirectory(tests)
 endif()
-add_subdirectory(bench)
+if(SDTK_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(SDTK_INSTALL)
+  sdtk_install_package()
+endif()

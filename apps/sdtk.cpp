@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <iostream>
+#include <string_view>
 
 #include "command_registry.h"
 #include "sdtk/model/error.h"
@@ -41,7 +42,11 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     // CLI11 prints the message (or the help); its own codes (105, 106, ...) all mean usage here.
-    return app.exit(e) == 0 ? 0 : 1;
+    if (app.exit(e) == 0) return 0;
+    if (std::string_view(SDTK_MISSING_PARTS) != "" && app.get_subcommands().empty())
+      fmt::print(stderr, "sdtk: this build leaves out the part(s) {} and their commands; configure with "
+                         "-DSDTK_BUILD_<PART>=ON (scripts/test builds everything)\n", SDTK_MISSING_PARTS);
+    return 1;
   } catch (const sdtk::InputError& e) {
     fmt::print(stderr, "sdtk: error: {}\n", e.what());
     return 2;

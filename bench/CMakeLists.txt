@@ -1,5 +1,8 @@
 # Benchmark programs: bench/<name>.cpp -> bench_<name>, each declaring its links in
-# bench/<name>.cmake (set(BENCH_DEPS ...)) when it needs more than the sdtk parts.
+# bench/<name>.cmake (set(BENCH_DEPS ...)) when it needs more than the sdtk parts; a
+# benchmark whose parts are not built is left out.
+find_package(benchmark REQUIRED)
+sdtk_find_slicot()
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src IN LISTS bench_sources)
   get_filename_component(name ${src} NAME_WE)
@@ -7,7 +10,16 @@ foreach(src IN LISTS bench_sources)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${name}.cmake)
   endif()
+  set(usable TRUE)
+  foreach(dep IN LISTS BENCH_DEPS)
+    if(NOT TARGET ${dep})
+      set(usable FALSE)
+    endif()
+  endforeach()
+  if(NOT usable)
+    continue()
+  endif()
   add_executable(bench_${name} ${src})
-  target_link_libraries(bench_${name} PRIVATE benchmark::benchmark fmt::fmt ${BENCH_DEPS})
+  target_link_libraries(bench_${name} PRIVATE benchmark::benchmark fmt::fmt sdtk_warnings ${BENCH_DEPS})
   target_compile_definitions(bench_${name} PRIVATE SDTK_SHARED_DIR="${SDTK_SHARED_DIR}")
 endforeach()

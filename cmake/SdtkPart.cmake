@@ -1,12 +1,87 @@
-# sdtk_add_part(<name> DEPS <targets...>): the library of one part, built from
-# <name>/src/*.cpp (and *.c) with public headers in <name>/include/sdtk/<name>/,
-# exported as sdtk::<name>.
+# How a part is declared, and how the parts become the installed CMake package.
+#
+#   sdtk_part_packages(<part> "<find_package arguments>"...)
+#       finds what the part needs from outside (REQUIRED) and records it, so that
+#       find_package(sdtk COMPONENTS <part>) finds the same packages (find_dependency).
+#   sdtk_add_part(<part> DEPS <targets...> [PRIVATE_DEPS <targets...>])
+#       the static library of one part, built from <part>/src/*.cpp (and *.c) with public
+#       headers in <part>/include/sdtk/<part>/, as the target sdtk::<part> (installed and
+#       exported under that name). Parts it needs are named sdtk::<other part> in DEPS.
+
+# -Wall -Wextra for sdtk's own targets only (never for a project that includes sdtk).
+add_library(sdtk_warnings INTERFACE)
+target_compile_options(sdtk_warnings INTERFACE -Wall -Wextra)
+
+function(sdtk_part_packages part)
+  foreach(spec IN LISTS ARGN)
+    separate_arguments(args UNIX_COMMAND "${spec}")
+    find_package(${args} REQUIRED)
+  endforeach()
+  set_property(GLOBAL APPEND PROPERTY SDTK_PACKAGES_${part} ${ARGN})
+endfunction()
+
 function(sdtk_add_part name)
   cmake_parse_arguments(PART "" "" "DEPS;PRIVATE_DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS
        ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c)
   add_library(sdtk_${name} STATIC ${sources})
   add_library(sdtk::${name} ALIAS sdtk_${name})
-  target_include_directories(sdtk_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(sdtk_${name} PUBLIC ${PART_DEPS} PRIVATE ${PART_PRIVATE_DEPS})
+  set_target_properties(sdtk_${name} PROPERTIES EXPORT_NAME ${name} POSITION_INDEPENDENT_CODE ON)
+  target_compile_features(sdtk_${name} PUBLIC cxx_std_20)
+  target_include_directories(sdtk_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(sdtk_${name} PUBLIC ${PART_DEPS} PRIVATE ${PART_PRIVATE_DEPS} $<BUILD_INTERFACE:sdtk_warnings>)
+  set(part_deps "")
+  foreach(dep IN LISTS PART_DEPS)
+    if(dep MATCHES "^sdtk::(.+)$")
+      if(NOT TARGET ${dep})
+        string(TOUPPER "${CMAKE_MATCH_1}" upper)
+        message(FATAL_ERROR "sdtk part '${name}' needs ${dep}: configure with -DSDTK_BUILD_${upper}=ON")
+      endif()
+      list(APPEND part_deps ${CMAKE_MATCH_1})
+    endif()
+  endforeach()
+  set_property(GLOBAL APPEND PROPERTY SDTK_BUILT_PARTS ${name})
+  set_property(GLOBAL PROPERTY SDTK_PART_DEPS_${name} ${part_deps})
+  if(SDTK_INSTALL)
+    install(TARGETS sdtk_${name} EXPORT sdtk_${name}Targets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+    install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  endif()
+endfunction()
+
+# SLICOT (Fortran, with LAPACK, BLAS and the gfortran runtime) as sdtk::slicot: a reference
+# for the tests and benchmarks only, never a dependency of the libraries.
+function(sdtk_find_slicot)
+  if(NOT TARGET sdtk::slicot)
+    find_package(SLICOT REQUIRED)
+    add_library(sdtk::slicot ALIAS SLICOT::SLICOT)
+  endif()
+endfunction()
+
+# The package: lib/cmake/sdtk/sdtkConfig.cmake with one component per built part, each
+# bringing the packages recorded by sdtk_part_packages and the parts below it.
+function(sdtk_install_package)
+  include(CMakePackageConfigHelpers)
+  set(destination ${CMAKE_INSTALL_LIBDIR}/cmake/sdtk)
+  get_property(SDTK_BUILT_PARTS GLOBAL PROPERTY SDTK_BUILT_PARTS)
+  set(SDTK_PART_LINES "")
+  foreach(part IN LISTS SDTK_BUILT_PARTS)
+    install(EXPORT sdtk_${part}Targets NAMESPACE sdtk:: DESTINATION ${destination})
+    get_property(deps GLOBAL PROPERTY SDTK_PART_DEPS_${part})
+    get_property(packages GLOBAL PROPERTY SDTK_PACKAGES_${part})
+    string(APPEND SDTK_PART_LINES "set(_sdtk_part_deps_${part} ${deps})\n")
+    set(quoted "")
+    foreach(p IN LISTS packages)
+      string(APPEND quoted " \"${p}\"")
+    endforeach()
+    string(APPEND SDTK_PART_LINES "set(_sdtk_packages_${part}${quoted})\n")
+  endforeach()
+  configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/sdtkConfig.cmake.in
+                                ${PROJECT_BINARY_DIR}/sdtkConfig.cmake INSTALL_DESTINATION ${destination})
+  # 0.x: a minor version may break the interface.
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/sdtkConfigVersion.cmake
+                                   COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/sdtkConfig.cmake ${PROJECT_BINARY_DIR}/sdtkConfigVersion.cmake
+                ${PROJECT_SOURCE_DIR}/cmake/FindLAPACKE.cmake ${PROJECT_SOURCE_DIR}/cmake/FindCSDP.cmake
+          DESTINATION ${destination})
 endfunction()

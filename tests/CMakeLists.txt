@@ -1,4 +1,10 @@
-# One Catch2 executable per part: tests/<part>/*.cpp -> test_<part>, registered with ctest.
+# One Catch2 executable per part: tests/<part>/*.cpp -> test_<part>, registered with ctest;
+# then the package, Python and documentation tests.
+if(NOT TARGET sdtk)
+  message(FATAL_ERROR "SDTK_BUILD_TESTS needs SDTK_BUILD_APPS (the tests run the sdtk program)")
+endif()
+find_package(Catch2 2 REQUIRED)
+sdtk_find_slicot()
 include(Catch)
 add_library(sdtk_catch_main OBJECT catch_main.cpp)
 target_link_libraries(sdtk_catch_main PUBLIC Catch2::Catch2)
@@ -9,10 +15,10 @@ function(sdtk_add_test name)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp
        ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.c)
   add_executable(test_${name} ${sources} $<TARGET_OBJECTS:sdtk_catch_main>)
-  target_link_libraries(test_${name} PRIVATE Catch2::Catch2 ${T_DEPS})
+  target_link_libraries(test_${name} PRIVATE Catch2::Catch2 sdtk_warnings ${T_DEPS})
   target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_${name} PRIVATE
-    SDTK_SHARED_DIR="${SDTK_SHARED_DIR}" SDTK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    SDTK_SHARED_DIR="${SDTK_SHARED_DIR}" SDTK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SDTK_CLI="$<TARGET_FILE:sdtk>")
   add_dependencies(test_${name} sdtk)
   # --warn NoTests: a ctest entry whose name does not select its test case (a ';' in a
@@ -20,11 +26,15 @@ function(sdtk_add_test name)
   catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS ${name})
 endfunction()
 
-# Each tests/<part>/ folder declares its dependencies in deps.cmake (one line:
-# set(TEST_DEPS sdtk::<part> ...)); the glob picks up every .cpp in it.
-foreach(dir IN ITEMS model synthesis discretize identify runtime apps)
+# Each tests/<part>/ folder of a built part declares its dependencies in deps.cmake (one
+# line: set(TEST_DEPS sdtk::<part> ...)); the glob picks up every .cpp in it.
+get_property(built_parts GLOBAL PROPERTY SDTK_BUILT_PARTS)
+foreach(dir IN LISTS built_parts ITEMS apps)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/deps.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${dir}/deps.cmake)
     sdtk_add_test(${dir} DEPS ${TEST_DEPS})
   endif()
 endforeach()
+
+add_subdirectory(package)
+add_subdirectory(docs)

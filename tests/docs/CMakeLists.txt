@@ -1,0 +1,19 @@
+# Every marked command block of README.md and docs/*.md runs (run_doc_commands.py), one ctest
+# entry per file, so the documentation cannot drift from the program.
+find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter)
+file(GLOB doc_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/*.md)
+foreach(doc IN LISTS doc_files)
+  file(RELATIVE_PATH name ${PROJECT_SOURCE_DIR} ${doc})
+  file(STRINGS ${doc} marked REGEX "^<!-- doc-test")
+  if(NOT marked)
+    continue()
+  endif()
+  add_test(NAME "docs: ${name}"
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --source ${PROJECT_SOURCE_DIR}
+                   --shared ${SDTK_SHARED_DIR} --bin $<TARGET_FILE_DIR:sdtk>
+                   --python-path ${PROJECT_BINARY_DIR}/python --python ${Python3_EXECUTABLE}
+                   --scratch ${CMAKE_CURRENT_BINARY_DIR}/scratch ${doc})
+  set_tests_properties("docs: ${name}" PROPERTIES LABELS docs TIMEOUT 900)
+endforeach()
+add_test(NAME "docs: marker parser" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --self-test)
+set_tests_properties("docs: marker parser" PROPERTIES LABELS docs)
