@@ -55,23 +55,23 @@ py::object array_to_python(const nlohmann::json& a, const std::string& key) {
   if (all_numbers(a)) {
     py::array_t<double> out(static_cast<py::ssize_t>(a.size()));
     for (std::size_t i = 0; i < a.size(); ++i) out.mutable_at(i) = a[i].get<double>();
-    return std::move(out);
+    return out;
   }
   const long cols = matrix_columns(a);
   if (cols == 2 && (key == "poles" || key == "eig")) {
     py::array_t<std::complex<double>> out(static_cast<py::ssize_t>(a.size()));
     for (std::size_t i = 0; i < a.size(); ++i) out.mutable_at(i) = {a[i][0].get<double>(), a[i][1].get<double>()};
-    return std::move(out);
+    return out;
   }
   if (cols > 0) {
     py::array_t<double> out({static_cast<py::ssize_t>(a.size()), static_cast<py::ssize_t>(cols)});
     for (std::size_t i = 0; i < a.size(); ++i)
       for (long j = 0; j < cols; ++j) out.mutable_at(i, j) = a[i][j].get<double>();
-    return std::move(out);
+    return out;
   }
   py::list out;
   for (const auto& x : a) out.append(json_to_python(x, key));
-  return std::move(out);
+  return out;
 }
 
 }  // namespace
@@ -88,7 +88,7 @@ py::object json_to_python(const nlohmann::json& j, const std::string& key) {
     case nlohmann::json::value_t::object: {
       py::dict d;
       for (const auto& [k, v] : j.items()) d[py::str(k)] = json_to_python(v, k);
-      return std::move(d);
+      return d;
     }
     default: return py::none();
   }

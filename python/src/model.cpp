@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "bindings.h"
+#include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/state_space.h"

@@ -36,6 +36,6 @@ if(PYTHON)
   get_filename_component(package_dir ${init} DIRECTORY)
   get_filename_component(site_dir ${package_dir} DIRECTORY)
   run("installed Python module" ${CMAKE_COMMAND} -E env PYTHONPATH=${site_dir} ${PYTHON} -c
-      "import sdtk, numpy as np; s = sdtk.dlqr(np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1)); print(sdtk.__file__, s.K)")
+      "import sdtk, numpy as np; s = sdtk.dlqr([[1, 1], [0, 1]], [[0], [1]], np.eye(2), 1.0); print(sdtk.__file__, s.K)")
 endif()
 file(REMOVE_RECURSE ${WORK_DIR})
