@@ -164,8 +164,11 @@ def test_file_readers_on_the_examples(source_dir, tmp_path):
     assert sdtk.h2(g).gamma == pytest.approx(GAMMA_THESIS, rel=1e-9)
     problem = sdtk.load_riccati_problem(os.path.join(ex, "riccati_problem.yaml"))
     assert sdtk.care(**problem).relative_residual < 1e-12
-    k = sdtk.load_controller(os.path.join(ex, "controller.yaml"))
-    assert k.controller.Ts > 0 and "design" in k.provenance
+    k = sdtk.load_controller(os.path.join(ex, "controller.yaml"))  # the continuous H2 controller
+    assert k.controller.Ts == 0 and k.provenance["design"] == "h2"
+    assert sdtk.h2norm(g, k.controller) == pytest.approx(GAMMA_THESIS, rel=1e-9)
+    log = sdtk.read_log(os.path.join(ex, "motor_log.csv"), time="t", input="u", output="y")
+    assert len(log) == 301
     out = tmp_path / "k.yaml"
     sdtk.save_controller(str(out), k.controller, {"note": "round trip"})
     again = sdtk.load_controller(str(out))

@@ -108,7 +108,12 @@ def test_care_with_cross_term_and_descriptor(seed):
     S = 0.1 * rng.standard_normal((n, m))
     E = np.eye(n) + 0.1 * rng.standard_normal((n, n))
     s = sdtk.care(A, B, Q, R, S=S, E=E)
-    check_riccati(s, sla.solve_continuous_are(A, B, Q, R, e=E, s=S))
+    # scipy 1.10's default balancing with a descriptor E fails on 5 of these 20 realizations
+    # ("eigenvalues too close to the imaginary axis") and returns a non-solution (residual
+    # 0.6-0.8) on 2; without balancing it agrees with sdtk to 1e-14 on all 20.
+    check_riccati(s, sla.solve_continuous_are(A, B, Q, R, e=E, s=S, balanced=False))
+    K = np.linalg.solve(R, B.T @ s.X @ E + S.T)
+    assert np.all(sla.eigvals(A - B @ K, E).real < 0)
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -10,7 +10,7 @@ foreach(doc IN LISTS doc_files)
   endif()
   add_test(NAME "docs: ${name}"
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --source ${PROJECT_SOURCE_DIR}
-                   --shared ${SDTK_SHARED_DIR} --bin $<TARGET_FILE_DIR:sdtk>
+                   --shared ${SDTK_SHARED_DIR} --bin $<TARGET_FILE_DIR:sdtk> --build ${PROJECT_BINARY_DIR}
                    --python-path ${PROJECT_BINARY_DIR}/python --python ${Python3_EXECUTABLE}
                    --scratch ${CMAKE_CURRENT_BINARY_DIR}/scratch ${doc})
   set_tests_properties("docs: ${name}" PROPERTIES LABELS docs TIMEOUT 900)

@@ -12,7 +12,8 @@ Every command of a ```sh block (a line; a trailing backslash continues it; a lea
 prompt is dropped; blank and comment lines are skipped) runs with bash in a scratch copy of
 the checkout's layout (examples/ and ../shared are there, read-only links; files a command
 writes stay in the scratch folder), in order, so a later command can use an earlier one's
-output. Each must exit 0, or the code given by the marker, `<!-- doc-test exit=2 -->`.
+output (build/ is the build tree, `sdtk` and `python3` are the built program and the
+interpreter of the Python module). Each must exit 0, or the code given by the marker, `<!-- doc-test exit=2 -->`.
 A ```python block runs as one script with the build tree's module on PYTHONPATH and must
 exit 0. A marker not followed by a fence is an error, not a skipped block.
 """
@@ -86,23 +87,28 @@ def split_commands(body, first_line):
     return commands
 
 
-def prepare_scratch(scratch, source, shared):
-    """scratch/checkout (the working folder) with examples/ linked, scratch/shared -> shared."""
+def prepare_scratch(scratch, args):
+    """scratch/checkout (the working folder) with examples/ and build/ linked, scratch/shared ->
+    the shared folder, and scratch/bin/python3 -> the interpreter the module was built for."""
     shutil.rmtree(scratch, ignore_errors=True)
     checkout = os.path.join(scratch, "checkout")
     os.makedirs(checkout)
-    os.symlink(os.path.join(source, "examples"), os.path.join(checkout, "examples"))
-    if shared and os.path.isdir(shared):
-        os.symlink(os.path.abspath(shared), os.path.join(scratch, "shared"))
+    os.makedirs(os.path.join(scratch, "bin"))
+    os.symlink(os.path.join(args.source, "examples"), os.path.join(checkout, "examples"))
+    if args.build:
+        os.symlink(os.path.abspath(args.build), os.path.join(checkout, "build"))
+    if args.shared and os.path.isdir(args.shared):
+        os.symlink(os.path.abspath(args.shared), os.path.join(scratch, "shared"))
+    os.symlink(args.python, os.path.join(scratch, "bin", "python3"))
     return checkout
 
 
 def run_blocks(doc, blocks, args):
     name = os.path.relpath(doc, args.source)
     scratch = os.path.join(args.scratch, re.sub(r"[^A-Za-z0-9]+", "_", name))
-    cwd = prepare_scratch(scratch, args.source, args.shared)
+    cwd = prepare_scratch(scratch, args)
     env = dict(os.environ)
-    env["PATH"] = args.bin + os.pathsep + env.get("PATH", "")
+    env["PATH"] = os.pathsep.join([args.bin, os.path.join(scratch, "bin"), env.get("PATH", "")])
     env["PYTHONPATH"] = args.python_path + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env["MPLBACKEND"] = "Agg"
     failures = 0
@@ -179,6 +185,7 @@ def main():
     p.add_argument("--source")
     p.add_argument("--shared")
     p.add_argument("--bin", help="folder of the sdtk program")
+    p.add_argument("--build", help="the build tree, linked as build/ in the scratch folder")
     p.add_argument("--python-path", default="", help="folder holding the sdtk Python package")
     p.add_argument("--python", default=sys.executable)
     p.add_argument("--scratch")
