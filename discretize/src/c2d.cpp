@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <unsupported/Eigen/MatrixFunctions>
+#include "sdtk/discretize/matrix_exponential.h"
 
 namespace sdtk {
 
@@ -72,7 +72,7 @@ StateSpace triangle_hold(const StateSpace& sys, double Ts) {
   M.topLeftCorner(n, n) = sys.A * Ts;
   M.block(0, n, n, m) = sys.B * Ts;
   M.block(n, n + m, m, m).setIdentity();
-  const MatrixXd E = M.exp();
+  const MatrixXd E = matrix_exponential(M);
   const MatrixXd Phi = E.topLeftCorner(n, n);
   const MatrixXd G1 = E.block(0, n, n, m);
   const MatrixXd G2 = E.block(0, n + m, n, m);
@@ -82,7 +82,7 @@ StateSpace triangle_hold(const StateSpace& sys, double Ts) {
 StateSpace impulse_invariant(const StateSpace& sys, double Ts) {
   if (sys.D.cwiseAbs().maxCoeff() > 0.0)
     throw InputError("impulse invariant discretization needs D = 0 (the impulse response of D is a Dirac)");
-  const MatrixXd Phi = (sys.A * Ts).exp();
+  const MatrixXd Phi = matrix_exponential(sys.A * Ts);
   return {Phi, Ts * Phi * sys.B, sys.C, Ts * sys.C * sys.B, Ts};
 }
 
@@ -304,7 +304,7 @@ ZohMatrices zoh_matrices(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<c
   MatrixXd M = MatrixXd::Zero(n + m, n + m);
   M.topLeftCorner(n, n) = A * Ts;
   M.topRightCorner(n, m) = B * Ts;
-  const MatrixXd E = M.exp();
+  const MatrixXd E = matrix_exponential(M);
   return {E.topLeftCorner(n, n), E.topRightCorner(n, m)};
 }
 

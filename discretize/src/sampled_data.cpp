@@ -4,9 +4,9 @@
 
 #include <cmath>
 #include <limits>
-#include <unsupported/Eigen/MatrixFunctions>
 
 #include "sdtk/discretize/c2d.h"
+#include "sdtk/discretize/matrix_exponential.h"
 #include "sdtk/discretize/van_loan.h"
 #include "sdtk/synthesis/lyapunov.h"
 
@@ -158,7 +158,7 @@ double intersample_noise_power(const GeneralizedPlant& plant, double Ts) {
   E.block(0, n2, n2, n2).setIdentity();
   E.block(n2, n2, n2, n2) = L;
   E.block(n2, 2 * n2, n2, 1) = Eigen::Map<const Eigen::VectorXd>(BB.data(), n2);
-  const MatrixXd expE = (E * Ts).exp();
+  const MatrixXd expE = matrix_exponential(E * Ts);
   const Eigen::VectorXd integral = expE.col(2 * n2).head(n2);
   const MatrixXd Wint = Eigen::Map<const MatrixXd>(integral.data(), n, n);
   return (plant.C1 * Wint * plant.C1.transpose()).trace() / Ts;

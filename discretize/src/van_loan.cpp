@@ -4,8 +4,8 @@
 
 #include <cmath>
 #include <string>
-#include <unsupported/Eigen/MatrixFunctions>
 
+#include "sdtk/discretize/matrix_exponential.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/state_space.h"
 
@@ -58,7 +58,7 @@ SampledCost van_loan_cost(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eige
   M.topLeftCorner(k, k) = -F.transpose() * h;
   M.topRightCorner(k, k) = W * h;
   M.bottomRightCorner(k, k) = F * h;
-  const Eigen::MatrixXd E = M.exp();
+  const Eigen::MatrixXd E = matrix_exponential(M);
   Eigen::MatrixXd Phi = E.bottomRightCorner(k, k);  // e^{F h}
   Eigen::MatrixXd cost = symmetric_part(Phi.transpose() * E.topRightCorner(k, k));
   // int_0^{2h} = int_0^h + e^{F'h} (int_0^h) e^{Fh}.
@@ -83,7 +83,7 @@ SampledNoise van_loan_noise(const Eigen::Ref<const Eigen::MatrixXd>& A, const Ei
   M.topLeftCorner(n, n) = -A * h;
   M.topRightCorner(n, n) = G * symmetric_part(Qn) * G.transpose() * h;
   M.bottomRightCorner(n, n) = A.transpose() * h;
-  const Eigen::MatrixXd E = M.exp();
+  const Eigen::MatrixXd E = matrix_exponential(M);
   Eigen::MatrixXd Ad = E.bottomRightCorner(n, n).transpose();  // e^{A h}
   Eigen::MatrixXd Qd = symmetric_part(Ad * E.topRightCorner(n, n));
   // int_0^{2h} = int_0^h + e^{Ah} (int_0^h) e^{A'h}.

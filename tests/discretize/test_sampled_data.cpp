@@ -5,11 +5,11 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
-#include <unsupported/Eigen/MatrixFunctions>
 
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/discretize/compare.h"
 #include "sdtk/discretize/lqrd.h"
+#include "sdtk/discretize/matrix_exponential.h"
 #include "sdtk/discretize/sampled_data.h"
 #include "sdtk/synthesis/h2.h"
 #include "support.h"
@@ -29,7 +29,7 @@ double simulated_cost(const CompareDesign& d, const StateSpace& k, bool delay, l
   MatrixXd F = MatrixXd::Zero(n + m, n + m);
   F.topLeftCorner(n, n) = d.plant.A;
   F.topRightCorner(n, m) = d.plant.B2;
-  const MatrixXd step = (F * h).exp();
+  const MatrixXd step = matrix_exponential(F * h);
   MatrixXd W = MatrixXd::Zero(n + m, n + m);
   W.topLeftCorner(n, n) = d.cost.Q;
   W.topRightCorner(n, m) = d.cost.N;

@@ -4,11 +4,10 @@
 // H2 on the sampled generalized plant, and controller emulation.
 #include <catch2/catch.hpp>
 
-#include <unsupported/Eigen/MatrixFunctions>
-
 #include "discretize_plants.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/discretize/lqrd.h"
+#include "sdtk/discretize/matrix_exponential.h"
 #include "sdtk/discretize/van_loan.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/synthesis/lyapunov.h"
@@ -56,7 +55,7 @@ TEST_CASE("Van Loan Qd, Rd, Nd equal the integral of the continuous cost over on
     F.topRightCorner(n, 1) = plant.B;
     W << Q, N, N.transpose(), R;
     const MatrixXd I = simpson([&](double t) {
-      const MatrixXd E = (F * t).exp();
+      const MatrixXd E = matrix_exponential(F * t);
       return MatrixXd(E.transpose() * W * E);
     }, T);
     CHECK(test::relative_difference(s.Qd, I.topLeftCorner(n, n)) < 1e-10);
@@ -78,11 +77,11 @@ TEST_CASE("Van Loan process noise covariance equals its integral, and kalmd uses
     for (double T : {0.001, 0.02}) {
       const auto s = van_loan_noise(A, G, Qn, T);
       const MatrixXd I = simpson([&](double t) {
-        const MatrixXd E = (A * t).exp();
+        const MatrixXd E = matrix_exponential(A * t);
         return MatrixXd(E * G * Qn * G.transpose() * E.transpose());
       }, T, n == 2 ? 20000 : 2000);  // the stiff mode decays in 1e-4 s: a finer grid
       CHECK(test::relative_difference(s.Qd, I) < 1e-10);
-      CHECK(test::relative_difference(s.Ad, (A * T).exp()) < 1e-12);
+      CHECK(test::relative_difference(s.Ad, matrix_exponential(A * T)) < 1e-12);
     }
   }
   // kalmd on the X subsystem measuring X and theta, with the thesis' wind noise weights.
