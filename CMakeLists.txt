@@ -68,3 +68,18 @@ endif()
 if(SDTK_INSTALL)
   sdtk_install_package()
 endif()
+
+# `cpack -G DEB` in the build tree: a Debian package of what `cmake --install` installs
+# (libraries, headers, the CMake package, the program, the Python module when built).
+if(PROJECT_IS_TOP_LEVEL AND SDTK_INSTALL)
+  set(CPACK_PACKAGE_NAME sdtk)
+  set(CPACK_PACKAGE_CONTACT "sdtk developers")
+  set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}: LQR/H2 design, discretization, identification, DDS runtime")
+  set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+  set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+  set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+  # The headers include these; the static libraries need them at link time.
+  set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev, libyaml-cpp-dev, nlohmann-json3-dev, libfmt-dev, libboost-dev, liblapacke-dev, libsdp-dev")
+  set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "libceres-dev, cyclonedds-dev, gnuplot-nox, python3-numpy")
+  include(CPack)
+endif()
