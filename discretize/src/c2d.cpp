@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include "sdtk/discretize/matrix_exponential.h"
+#include "sdtk/discretize/matrix_functions.h"
 
 namespace sdtk {
 
@@ -344,7 +344,7 @@ StateSpace d2c(const StateSpace& sys, C2dMethod method, const C2dOptions& option
       MatrixXd E = MatrixXd::Identity(n + m, n + m);
       E.topLeftCorner(n, n) = sys.A;
       E.topRightCorner(n, m) = sys.B;
-      const MatrixXd L = E.log() / Ts;
+      const MatrixXd L = matrix_logarithm(E) / Ts;
       return {L.topLeftCorner(n, n), L.topRightCorner(n, m), sys.C, sys.D, 0.0};
     }
     case C2dMethod::kTustin:

@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "sdtk/discretize/c2d.h"
-#include "sdtk/discretize/matrix_exponential.h"
+#include "sdtk/discretize/matrix_functions.h"
 #include "sdtk/discretize/van_loan.h"
 #include "sdtk/synthesis/lyapunov.h"
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-#include "sdtk/discretize/matrix_exponential.h"
+#include "sdtk/discretize/matrix_functions.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/state_space.h"
 

@@ -51,14 +51,15 @@ LogSpec log_spec(const std::string& kind, const py::kwargs& kw) {
 
 std::vector<MotorLog> logs_from(const py::object& logs, const std::string& kind, const py::kwargs& kw) {
   std::vector<MotorLog> out;
-  const py::list items = py::isinstance<py::str>(logs) || py::isinstance<MotorLog>(logs) ? py::list(py::make_tuple(logs))
-                                                                                          : py::list(logs);
+  // One log (a path, an os.PathLike or a MotorLog) or a sequence of them.
+  const bool single = py::isinstance<py::str>(logs) || py::hasattr(logs, "__fspath__") || py::isinstance<MotorLog>(logs);
+  const py::list items = single ? py::list(py::make_tuple(logs)) : py::list(logs);
   for (const auto& item : items) {
     if (py::isinstance<MotorLog>(item)) {
       if (!kw.empty()) throw InputError("column options apply to log files, not to MotorLog objects");
       out.push_back(item.cast<MotorLog>());
     } else {
-      out.push_back(read_log(py::str(item), log_spec(kind, kw)));
+      out.push_back(read_log(py::str(py::module_::import("os").attr("fspath")(item)), log_spec(kind, kw)));
     }
   }
   return out;

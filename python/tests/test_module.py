@@ -82,7 +82,7 @@ def test_identify_is_the_cli_json(cli, cli_json, tmp_path):
     code, _, err = cli("simulate-log", "-o", str(log), "--excitation", "prbs", "--noise", "0.1", "--seed", "7")
     assert code == 0, err
     theirs = cli_json("identify", str(log), "--time", "t", "--input", "u", "--output", "y")
-    ours = sdtk.identify(str(log), time="t", input="u", output="y")
+    ours = sdtk.identify(log, time="t", input="u", output="y")  # a pathlib.Path or a str
     assert_same_structure(ours, theirs)
     assert ours["parameters"]["delta"]["value"] == pytest.approx(15.0, rel=0.1)
     # The same log read into Python, and simulated in Python.

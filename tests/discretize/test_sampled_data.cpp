@@ -9,7 +9,7 @@
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/discretize/compare.h"
 #include "sdtk/discretize/lqrd.h"
-#include "sdtk/discretize/matrix_exponential.h"
+#include "sdtk/discretize/matrix_functions.h"
 #include "sdtk/discretize/sampled_data.h"
 #include "sdtk/synthesis/h2.h"
 #include "support.h"

@@ -7,7 +7,7 @@
 #include "discretize_plants.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/discretize/lqrd.h"
-#include "sdtk/discretize/matrix_exponential.h"
+#include "sdtk/discretize/matrix_functions.h"
 #include "sdtk/discretize/van_loan.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/synthesis/lyapunov.h"
