@@ -94,7 +94,7 @@ def prepare_scratch(scratch, args):
     checkout = os.path.join(scratch, "checkout")
     os.makedirs(checkout)
     os.makedirs(os.path.join(scratch, "bin"))
-    os.symlink(os.path.join(args.source, "examples"), os.path.join(checkout, "examples"))
+    os.symlink(os.path.abspath(os.path.join(args.source, "examples")), os.path.join(checkout, "examples"))
     if args.build:
         os.symlink(os.path.abspath(args.build), os.path.join(checkout, "build"))
     if args.shared and os.path.isdir(args.shared):
