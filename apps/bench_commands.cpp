@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "cli_checks.h"
 #include "command_registry.h"
 #include "sdtk/model/error.h"
 #include "sdtk/runtime/bench.h"
@@ -39,12 +40,8 @@ void print_histogram(const char* name, const nlohmann::json& d) {
 }
 
 void run_bench_runtime(const BenchArgs& a) {
-  std::string dir = a.out_dir;
-  if (dir.empty()) {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "sdtk-bench-XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw Error("cannot create a temporary directory");
-    dir = tmpl;
-  }
+  OutputFolder folder(a.out_dir, "sdtk-bench-");
+  const std::string dir = folder.path();
   const std::vector<double> rates = a.rates.empty() ? std::vector<double>{100, 200, 500, 1000} : a.rates;
   const auto machine = machine_description();
   nlohmann::json runs = nlohmann::json::array();
@@ -106,6 +103,7 @@ void run_bench_runtime(const BenchArgs& a) {
     print_histogram("sensor-to-command", j["latency_ns"]);
     print_histogram("wake-up error", j["wake_error_ns"]);
   }
+  folder.keep();
   if (a.json) print_json({{"machine", machine}, {"runs", runs}, {"out_dir", dir}});
   else fmt::print("\nlogs and raw baseline output: {}\n", dir);
 }
@@ -116,16 +114,22 @@ void register_bench(CLI::App& app) {
   group->require_subcommand(1);
   auto a = std::make_shared<BenchArgs>();
   auto* r = group->add_subcommand("runtime", "Per-step latency of the DDS loop with ddsperf, cyclictest and flop baselines");
-  r->add_option("--rate", a->rates, "loop rate(s), Hz (default 100 200 500 1000)");
+  auto* rates = r->add_option("--rates", a->rates, "loop rates, Hz (default 100,200,500,1000)")
+                    ->delimiter(',')
+                    ->check(positive_number());
+  deprecated_alias(r, "--rate", rates, a->rates)->delimiter(',')->check(positive_number());
   r->add_option("--duration", a->duration_s, "seconds of the loop and of each baseline, per round")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(positive_number());
   r->add_option("--rounds", a->rounds, "rounds of loop, ddsperf, cyclictest per rate (ratios: their median)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   r->add_option("--domain", a->domain, "DDS domain id")->capture_default_str();
   r->add_option("--priority", a->priority, "SCHED_FIFO priority of the controller and cyclictest (0: none)")
       ->capture_default_str();
   r->add_option("--cpu", a->cpu, "CPU of the controller and cyclictest (-1: the last)")->capture_default_str();
-  r->add_option("--out-dir", a->out_dir, "logs and raw baseline output (default: a new temporary directory)");
+  auto* out = r->add_option("--out", a->out_dir, "folder of the logs and raw baseline output (default: a new temporary one)");
+  deprecated_alias(r, "--out-dir", out, a->out_dir);
   r->add_flag("--json", a->json, "print one JSON object");
   r->callback([a] { run_bench_runtime(*a); });
 }

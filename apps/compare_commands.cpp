@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "cli_checks.h"
 #include "command_registry.h"
 #include "compare_report.h"
 #include "sdtk/discretize/compare.h"
@@ -165,19 +166,26 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--model", args->model, "QBall-X4 parameter file (default: Table 3.1)");
   cmd->add_option("--plant", args->plant, "plant file (LQR design) or generalized plant file (H2 design)");
   cmd->add_option("--controller", args->controller, "continuous controller file replacing the design's controller");
-  cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")->capture_default_str();
+  cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")
+      ->capture_default_str()
+      ->check(positive_number());
   cmd->add_option("--rates", args->rates, "sample rates in Hz, replacing the default sweep (e.g. 1000,500,100)")
-      ->delimiter(',');
-  cmd->add_option("--rho", args->rho, "LQR input weight R = rho I")->capture_default_str();
+      ->delimiter(',')
+      ->check(positive_number());
+  cmd->add_option("--rho", args->rho, "LQR input weight R = rho I")->capture_default_str()->check(positive_number());
   cmd->add_option("--x0", args->x0, "initial plant state of the cost (default 0.5 on the first state)")
-      ->delimiter(',');
-  cmd->add_option("--duration", args->duration, "simulated time, s")->capture_default_str();
+      ->delimiter(',')
+      ->check(finite_number());
+  cmd->add_option("--duration", args->duration, "simulated time, s")->capture_default_str()->check(positive_number());
   cmd->add_option("--seed", args->seed, "seed of the disturbance and noise")->capture_default_str();
   cmd->add_flag("--delay", args->delay, "one sample of computation delay in every sampled loop");
   cmd->add_flag("--no-simulation", args->no_simulation, "skip the nonlinear simulations");
   cmd->add_flag("--json", args->json, "print one JSON object instead of the table");
   cmd->add_option("--out", args->out, "write CSV, PNG figures and report.md into this directory");
-  cmd->callback([args] {
+  auto rules = std::make_shared<OptionRules>(cmd);
+  for (const char* simulation_option : {"--duration", "--seed"})
+    rules->excludes(simulation_option, "--no-simulation", "it sets the nonlinear simulation");
+  cmd->callback(checked(rules, [args] {
     const CompareArgs& a = *args;
     CompareOptions o;
     o.lab_rate_hz = a.rate;
@@ -199,7 +207,7 @@ void add_compare(CLI::App& app) {
       print_table(c);
       if (!a.out.empty()) fmt::print("report written to {}/report.md\n", a.out);
     }
-  });
+  }));
 }
 
 SDTK_REGISTER_COMMANDS(add_compare);

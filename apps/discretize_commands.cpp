@@ -4,8 +4,10 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <fstream>
+#include <numbers>
 #include <yaml-cpp/yaml.h>
 
+#include "cli_checks.h"
 #include "command_registry.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/discretize/delay.h"
@@ -55,10 +57,7 @@ void save_plant(const std::string& path, const StateSpace& s, const std::map<std
   out << YAML::Key << "provenance" << YAML::Value << YAML::BeginMap;
   for (const auto& [k, v] : provenance) out << YAML::Key << k << YAML::Value << v;
   out << YAML::EndMap << YAML::EndMap;
-  std::ofstream f(path);
-  if (!f) throw InputError(fmt::format("{}: cannot write file", path));
-  f << out.c_str() << "\n";
-  if (!f) throw InputError(fmt::format("{}: write failed", path));
+  write_output_file(path, std::string(out.c_str()) + "\n");
 }
 
 json system_json(const StateSpace& s, const std::string& method) {
@@ -115,7 +114,6 @@ void run_c2d(const C2dArgs& a) {
                                 a.delay > 0.0 ? fmt::format(", input delay {} s", a.delay) : ""));
     return;
   }
-  if (a.delay != 0.0) throw InputError("--delay applies to plants, not to --controller");
   const ControllerFile k = load_controller(a.controller);
   const ControllerFile d = discretize_controller_file(k, a.Ts, method, options, a.controller);
   if (!a.out.empty()) save_controller(a.out, d);
@@ -136,14 +134,26 @@ void register_c2d(CLI::App& app) {
   c->add_option("--plant", args->plant, "Plant file (A, B, C, D); default the QBall-X4 X subsystem");
   c->add_option("--model", args->model, "QBall-X4 parameter file for the default plant");
   c->add_option("--controller", args->controller, "Continuous controller file to emulate");
-  c->add_option("--Ts", args->Ts, "Sample period, s")->required();
+  c->add_option("--Ts", args->Ts, "Sample period, s")->required()->check(positive_number());
   c->add_option("--method", args->method,
                 "zoh | foh | tustin | prewarp | matched | impulse | euler | backward-euler")->capture_default_str();
-  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (with --method prewarp)");
-  c->add_option("--delay", args->delay, "Input delay, s (fractional samples with zoh)");
+  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (with --method prewarp)")
+      ->check(positive_number());
+  c->add_option("--delay", args->delay, "Input delay, s (fractional samples with zoh)")
+      ->capture_default_str()
+      ->check(non_negative_number());
   c->add_option("--out", args->out, "Write the discrete plant (or controller) file");
   c->add_flag("--json", args->json, "Print one JSON object");
-  c->callback([args] { run_c2d(*args); });
+  auto rules = std::make_shared<OptionRules>(c);
+  rules->only_if("--prewarp", [args] { return args->method == "prewarp"; },
+                 "it is the frequency of --method prewarp")
+      .only_if("--prewarp", [args] { return args->prewarp * args->Ts / 2.0 < std::numbers::pi / 2.0; },
+               "it must be below the Nyquist frequency pi/Ts")
+      .excludes("--controller", "--plant", "c2d discretizes either a plant or a controller")
+      .excludes("--model", "--plant", "--model sets the default QBall-X4 plant, which --plant replaces")
+      .excludes("--model", "--controller", "--model sets the default QBall-X4 plant, which is not used")
+      .excludes("--delay", "--controller", "the input delay is a plant's");
+  c->callback(checked(rules, [args] { run_c2d(*args); }));
 }
 
 struct D2cArgs {
@@ -173,11 +183,16 @@ void register_d2c(CLI::App& app) {
   auto args = std::make_shared<D2cArgs>();
   auto* c = app.add_subcommand("d2c", "Continuous system of a discrete one (zoh, tustin or prewarp)");
   c->add_option("--plant", args->plant, "Discrete plant file (Ts > 0); default the 5 ms ZOH QBall-X4 X subsystem");
-  c->add_option("--method", args->method, "zoh | tustin | prewarp")->capture_default_str();
-  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (with --method prewarp)");
+  c->add_option("--method", args->method, "zoh | tustin | prewarp")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"zoh", "tustin", "prewarp"}));
+  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (with --method prewarp)")
+      ->check(positive_number());
   c->add_option("--out", args->out, "Write the continuous plant file");
   c->add_flag("--json", args->json, "Print one JSON object");
-  c->callback([args] { run_d2c(*args); });
+  auto rules = std::make_shared<OptionRules>(c);
+  rules->only_if("--prewarp", [args] { return args->method == "prewarp"; }, "it is the frequency of --method prewarp");
+  c->callback(checked(rules, [args] { run_d2c(*args); }));
 }
 
 struct LqrdArgs {
@@ -192,6 +207,7 @@ void run_lqrd(const LqrdArgs& a) {
   LqrWeights w = output_weights(plant.C, plant.inputs(), a.rho);
   if (!a.Q.empty()) {
     const YAML::Node root = load_yaml_file(a.Q);
+    check_keys(root, {"Q", "R", "N"}, a.Q);
     w.Q = matrix_from_yaml(root, "Q", a.Q);
     if (auto R = optional_matrix_from_yaml(root, "R", a.Q)) w.R = *R;
     if (auto N = optional_matrix_from_yaml(root, "N", a.Q)) w.N = *N;
@@ -229,12 +245,19 @@ void register_lqrd(CLI::App& app) {
   auto* c = app.add_subcommand("lqrd", "Discrete LQR of the continuous cost over ZOH inputs (Van Loan + DARE)");
   c->add_option("--plant", args->plant, "Continuous plant file; default the QBall-X4 X subsystem");
   c->add_option("--model", args->model, "QBall-X4 parameter file for the default plant");
-  c->add_option("--Ts", args->Ts, "Sample period, s")->capture_default_str();
-  c->add_option("--Q", args->Q, "Weights file: Q, optional R (default rho I) and N");
-  c->add_option("--rho", args->rho, "R = rho I, with Q = C'C unless --Q is given")->capture_default_str();
+  c->add_option("--Ts", args->Ts, "Sample period, s")->capture_default_str()->check(positive_number());
+  auto* weights = c->add_option("--weights", args->Q, "Weights file: Q, optional R (default rho I) and N");
+  deprecated_alias(c, "--Q", weights, args->Q);
+  c->add_option("--rho", args->rho, "R = rho I, with Q = C'C unless --weights is given")
+      ->capture_default_str()
+      ->check(positive_number());
   c->add_option("--out", args->out, "Write the static gain as a discrete controller file (u = -K x)");
   c->add_flag("--json", args->json, "Print one JSON object");
-  c->callback([args] { run_lqrd(*args); });
+  auto rules = std::make_shared<OptionRules>(c);
+  rules->excludes("--model", "--plant", "--model sets the default QBall-X4 plant, which --plant replaces")
+      .only_if("--rho", [args] { return args->Q.empty() || !load_yaml_file(args->Q)["R"]; },
+               "the weights file sets R");
+  c->callback(checked(rules, [args] { run_lqrd(*args); }));
 }
 
 void register_discretize_commands(CLI::App& app) {

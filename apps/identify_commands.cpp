@@ -4,6 +4,7 @@
 #include <iostream>
 #include <map>
 
+#include "cli_checks.h"
 #include "command_registry.h"
 #include "sdtk/identify/figures.h"
 #include "sdtk/identify/fit.h"
@@ -81,6 +82,7 @@ void run_identify(const IdentifyArgs& a, CLI::App& cmd) {
   }
   if (!a.config.empty()) base = load_log_spec(a.config, base);
   auto given = [&](const char* name) { return cmd.get_option(name)->count() > 0; };
+  if (given("--kind")) base.kind = log_kind_from_string(a.kind, "--kind");  // the command line wins over --config
   if (given("--time")) base.time = a.time;
   if (given("--input")) base.input = a.input;
   if (given("--output")) base.output = a.output;
@@ -122,12 +124,13 @@ void run_identify(const IdentifyArgs& a, CLI::App& cmd) {
   nlohmann::json j = to_json(r);
 
   if (!a.out.empty()) {
-    fs::create_directories(a.out);
+    OutputFolder folder(a.out, "");
     const std::vector<std::string> pngs = write_fit_figures(a.out, unique_stems(a.logs), logs, r);
     const std::string model_path = a.out + "/identified_model.yaml";
     write_model(model_path, a, logs, r);
     j["outputs"] = {{"model", model_path}, {"figures", pngs}, {"json", a.out + "/fit.json"}};
-    std::ofstream(a.out + "/fit.json") << j.dump(2) << "\n";
+    write_output_file(a.out + "/fit.json", j.dump(2) + "\n");
+    folder.keep();
   }
   if (a.json) {
     print_json(j);
@@ -179,57 +182,94 @@ void run_simulate(SimulateArgs a, CLI::App& cmd) {
 void add_identify_commands(CLI::App& app) {
   auto ia = std::make_shared<IdentifyArgs>();
   CLI::App* id = app.add_subcommand("identify", "Fit the rotor model Kf delta/(s + delta) to logs (Ceres)");
-  id->add_option("logs", ia->logs, "CSV logs (fitted together: delta and Kf shared)")->required()->check(CLI::ExistingFile);
-  id->add_option("--config", ia->config, "YAML file with the column mapping (keys as the flags, with _)")->check(CLI::ExistingFile);
+  id->add_option("logs", ia->logs, "CSV logs (fitted together: delta and Kf shared)")->required();
+  id->add_option("--config", ia->config, "YAML file with the column mapping (keys as the flags, with _)");
   id->add_option("--kind", ia->kind, "stand (command, thrust), step (no command column), flight (command, specific force)")
       ->capture_default_str();
   id->add_option("--time", ia->time, "time column: header name or 1-based number (default 1)");
   id->add_option("--input", ia->input, "command column (default 2; not for --kind step)");
   id->add_option("--output", ia->output, "output column (default 3, or 2 for --kind step)");
-  id->add_option("--time-scale", ia->time_scale, "s per time unit (0.001 for ms)");
-  id->add_option("--input-scale", ia->input_scale, "command = input_scale * column + input_offset");
-  id->add_option("--input-offset", ia->input_offset, "see --input-scale");
-  id->add_option("--output-scale", ia->output_scale, "output = output_scale * column + output_offset");
-  id->add_option("--output-offset", ia->output_offset, "see --output-scale (e.g. -9.81 for a scale in kg)");
-  id->add_option("--from", ia->from, "fit samples from this time on (s, after scaling)");
-  id->add_option("--to", ia->to, "fit samples up to this time (s)");
+  id->add_option("--time-scale", ia->time_scale, "s per time unit (0.001 for ms)")
+      ->capture_default_str()
+      ->check(positive_number());
+  id->add_option("--input-scale", ia->input_scale, "command = input_scale * column + input_offset")
+      ->capture_default_str()
+      ->check(finite_number());
+  id->add_option("--input-offset", ia->input_offset, "see --input-scale")->capture_default_str()->check(finite_number());
+  id->add_option("--output-scale", ia->output_scale, "output = output_scale * column + output_offset")
+      ->capture_default_str()
+      ->check(finite_number());
+  id->add_option("--output-offset", ia->output_offset, "see --output-scale (e.g. -9.81 for a scale in kg)")
+      ->capture_default_str()
+      ->check(finite_number());
+  id->add_option("--from", ia->from, "fit samples from this time on (s, after scaling; default: the first)")
+      ->check(finite_number());
+  id->add_option("--to", ia->to, "fit samples up to this time (s; default: the last)")->check(finite_number());
   id->add_option("--input-unit", ia->input_unit, "name of the command unit (reports, model provenance)");
   id->add_option("--output-unit", ia->output_unit, "name of the output unit (default N)");
   id->add_option("--step-command", ia->step_command,
-                 "step logs: the command change of the first step (one value, or one per log); then Kf is fitted");
+                 "step logs: the command change of the first step (one value, or one per log); then Kf is fitted")
+      ->check(finite_number());
   id->add_option("--delay", ia->delay, "input delay in s, or auto (grid over samples, then continuous)")->capture_default_str();
-  id->add_option("--max-delay", ia->max_delay, "search range of the estimated delay, s")->capture_default_str();
+  id->add_option("--max-delay", ia->max_delay, "search range of the estimated delay, s")
+      ->capture_default_str()
+      ->check(positive_number());
   id->add_option("--loss", ia->loss, "squared, huber or cauchy (robust against spikes)")->capture_default_str();
   id->add_option("--max-relative-std", ia->max_relative_std,
                  "delta, Kf or a step amplitude with std/value above this is not identifiable (default: the "
-                 "95 % interval's lower end at half the value)")->capture_default_str();
-  id->add_option("--model", ia->model, "QBall-X4 parameter file the written model starts from")->check(CLI::ExistingFile);
+                 "95 % interval's lower end at half the value)")->capture_default_str()->check(positive_number());
+  id->add_option("--model", ia->model, "QBall-X4 parameter file the written model starts from (default Table 3.1)");
   id->add_option("--out", ia->out, "write figures, fit.json and identified_model.yaml into this folder");
   id->add_flag("--json", ia->json, "print one JSON object");
   id->add_flag("--verbose", ia->verbose, "show Ceres' own log (iterations, warnings) on stderr");
-  id->callback([ia, id]() { run_identify(*ia, *id); });
+  auto id_rules = std::make_shared<OptionRules>(id);
+  const auto kind = [ia, id] {
+    if (id->get_option("--kind")->count() > 0 || ia->config.empty()) return log_kind_from_string(ia->kind, "--kind");
+    return load_log_spec(ia->config).kind;
+  };
+  for (const char* input_option : {"--input", "--input-scale", "--input-offset"})
+    id_rules->only_if(input_option, [kind] { return kind() != LogKind::kStep; }, "a step log has no command column");
+  id_rules->only_if("--step-command", [kind] { return kind() == LogKind::kStep; },
+                   "it is the command change of a step log (--kind step)")
+      .only_if("--max-delay", [ia] { return ia->delay == "auto"; }, "it bounds the search of --delay auto")
+      .only_if("--to", [ia, id] { return id->get_option("--from")->count() == 0 || ia->to > ia->from; },
+               "--to must be after --from");
+  id->callback(checked(id_rules, [ia, id]() { run_identify(*ia, *id); }));
 
   auto sa = std::make_shared<SimulateArgs>();
   CLI::App* sim = app.add_subcommand("simulate-log", "Make a motor log (t,u,y CSV) from the QBall-X4 rotor model");
   sim->add_option("--out,-o", sa->out, "CSV file to write")->required();
-  sim->add_option("--excitation", sa->excitation, "steps, prbs or chirp")->capture_default_str();
-  sim->add_option("--delta", sa->spec.delta, "motor bandwidth, rad/s (default: the model's)");
-  sim->add_option("--kf", sa->spec.Kf, "thrust gain, N per PWM unit (default: the model's)");
-  sim->add_option("--delay", sa->spec.delay_s, "input delay, s")->capture_default_str();
-  sim->add_option("--offset", sa->spec.offset, "output offset, N")->capture_default_str();
-  sim->add_option("--noise", sa->spec.noise_std, "output noise standard deviation, N")->capture_default_str();
-  sim->add_option("--rate", sa->spec.rate_hz, "sample rate, Hz")->capture_default_str();
-  sim->add_option("--duration", sa->spec.duration_s, "length, s")->capture_default_str();
-  sim->add_option("--jitter", sa->spec.jitter, "time stamp jitter, fraction of the period")->capture_default_str();
-  sim->add_option("--level", sa->spec.level, "mean command, PWM")->capture_default_str();
-  sim->add_option("--amplitude", sa->spec.amplitude, "command swing, PWM")->capture_default_str();
-  sim->add_option("--period", sa->spec.period_s, "steps: dwell; prbs: clock period, s")->capture_default_str();
-  sim->add_option("--f0", sa->spec.chirp_f0_hz, "chirp start frequency, Hz")->capture_default_str();
-  sim->add_option("--f1", sa->spec.chirp_f1_hz, "chirp end frequency, Hz")->capture_default_str();
+  sim->add_option("--excitation", sa->excitation, "steps, prbs or chirp")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"steps", "prbs", "chirp"}));
+  sim->add_option("--delta", sa->spec.delta, "motor bandwidth, rad/s (default: the model's)")->check(positive_number());
+  sim->add_option("--kf", sa->spec.Kf, "thrust gain, N per PWM unit (default: the model's)")->check(positive_number());
+  sim->add_option("--delay", sa->spec.delay_s, "input delay, s")->capture_default_str()->check(non_negative_number());
+  sim->add_option("--offset", sa->spec.offset, "output offset, N")->capture_default_str()->check(finite_number());
+  sim->add_option("--noise", sa->spec.noise_std, "output noise standard deviation, N")
+      ->capture_default_str()
+      ->check(non_negative_number());
+  sim->add_option("--rate", sa->spec.rate_hz, "sample rate, Hz")->capture_default_str()->check(positive_number());
+  sim->add_option("--duration", sa->spec.duration_s, "length, s")->capture_default_str()->check(positive_number());
+  sim->add_option("--jitter", sa->spec.jitter, "time stamp jitter, fraction of the period (below 0.5)")
+      ->capture_default_str()
+      ->check(number_between(0.0, 0.4999));
+  sim->add_option("--level", sa->spec.level, "mean command, PWM")->capture_default_str()->check(finite_number());
+  sim->add_option("--amplitude", sa->spec.amplitude, "command swing, PWM")->capture_default_str()->check(finite_number());
+  sim->add_option("--period", sa->spec.period_s, "steps: dwell; prbs: clock period, s")
+      ->capture_default_str()
+      ->check(positive_number());
+  sim->add_option("--f0", sa->spec.chirp_f0_hz, "chirp start frequency, Hz")->capture_default_str()->check(positive_number());
+  sim->add_option("--f1", sa->spec.chirp_f1_hz, "chirp end frequency, Hz")->capture_default_str()->check(positive_number());
   sim->add_option("--seed", sa->spec.seed, "noise and PRBS seed")->capture_default_str();
-  sim->add_option("--model", sa->model, "QBall-X4 parameter file (delta, Kf)")->check(CLI::ExistingFile);
+  sim->add_option("--model", sa->model, "QBall-X4 parameter file (delta, Kf; default Table 3.1)");
   sim->add_flag("--json", sa->json, "print one JSON object");
-  sim->callback([sa, sim]() { run_simulate(*sa, *sim); });
+  auto sim_rules = std::make_shared<OptionRules>(sim);
+  for (const char* chirp_option : {"--f0", "--f1"})
+    sim_rules->only_if(chirp_option, [sa] { return sa->excitation == "chirp"; }, "it is a frequency of --excitation chirp");
+  sim_rules->only_if("--period", [sa] { return sa->excitation != "chirp"; },
+                     "a chirp has no period (its frequencies are --f0 and --f1)");
+  sim->callback(checked(sim_rules, [sa, sim]() { run_simulate(*sa, *sim); }));
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <memory>
 #include <sstream>
 
+#include "cli_checks.h"
 #include "command_registry.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/csv_log.h"
@@ -55,18 +56,18 @@ void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
   sub->add_option("--domain", a.domain, "DDS domain id (default 0, or the --dds-config value)");
   sub->add_option("--partition", a.partition, "DDS partition (default sdtk)");
   sub->add_option("--dds-config", a.config, "runtime YAML: domain, partition, reliability, history_depth, "
-                                            "max_blocking_s, cyclonedds (XML)")
-      ->check(CLI::ExistingFile);
+                                            "max_blocking_s, cyclonedds (XML)");
   sub->add_option("--priority", a.priority,
                   fmt::format("SCHED_FIFO priority, 0 = none (default {})", controller ? 80 : 0));
   sub->add_option("--cpu", a.cpu, fmt::format("pin to this CPU; -1 = the last one, -2 = none (default {})",
                                               controller ? -1 : -2));
   sub->add_flag("--no-mlock", a.no_mlock, "do not lock memory");
   sub->add_option("--wait", a.wait_s, "seconds to wait for the other node (lockstep: for each message)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(positive_number());
   sub->add_option("--log", a.log, "CSV log of every step (time, sequence, y, u, status, latencies)");
   sub->add_flag("--json", a.json, "print one JSON object (the summary)");
-  sub->add_option("--model", a.model, "QBall-X4 parameter YAML (default Table 3.1)")->check(CLI::ExistingFile);
+  sub->add_option("--model", a.model, "QBall-X4 parameter YAML (default Table 3.1)");
 }
 
 NodeConfig node_config(const DdsArgs& a) {
@@ -275,23 +276,15 @@ struct DemoArgs {
 void run_demo_command(const DemoArgs& a) {
   const qball::Parameters p = model_or_default(a.model);
   if (!(a.rate_hz > 0) || !(a.duration_s > 0)) throw InputError("--rate and --duration must be positive");
+  if (!a.controller.empty()) require_qball_controller(load_controller(a.controller).controller, a.controller);
   namespace fs = std::filesystem;
-  std::string dir = a.out_dir;
-  if (dir.empty()) {
-    std::string tmpl = (fs::temp_directory_path() / "sdtk-demo-XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw Error("cannot create a temporary directory");
-    dir = tmpl;
-  } else {
-    fs::create_directories(dir);
-  }
+  OutputFolder folder(a.out_dir, "sdtk-demo-");
+  const std::string dir = folder.path();
   std::string controller_path = a.controller;
   if (controller_path.empty()) {
-    if (a.design != "h2" && a.design != "lqr") throw InputError("--design must be h2 or lqr");
     const ControllerFile f = demo_controller(p, a.design == "h2" ? DemoDesign::kH2 : DemoDesign::kLqr, 1.0 / a.rate_hz);
     controller_path = a.save_controller.empty() ? (fs::path(dir) / "controller.yaml").string() : a.save_controller;
     save_controller(controller_path, f);
-  } else {
-    require_qball_controller(load_controller(controller_path).controller, controller_path);
   }
   const auto waypoints = waypoint_square();
   const double hold_s = a.duration_s / static_cast<double>(waypoints.size());
@@ -326,6 +319,7 @@ void run_demo_command(const DemoArgs& a) {
                             plant_err, ctrl_err, read_text_file(plant_err), read_text_file(ctrl_err)));
   const auto cj = nlohmann::json::parse(read_text_file(ctrl_json));
   const auto pj = nlohmann::json::parse(read_text_file(plant_json));
+  folder.keep();
 
   // Tracking error per waypoint: the plant's position at the end of each hold.
   const CsvTable plant_rows = read_csv_table(plant_log);
@@ -373,11 +367,13 @@ void register_run(CLI::App& app) {
 
   auto ca = std::make_shared<ControllerArgs>();
   auto* c = run->add_subcommand("controller", "The controller node: a discrete controller file at the lab rate");
-  c->add_option("--controller", ca->controller, "discrete controller file (Ak, Bk, Ck, Dk, Ts)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  c->add_option("--rate", ca->rate_hz, "loop rate, Hz (must be 1 / Ts of the file)")->capture_default_str();
-  c->add_option("--duration", ca->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)");
+  c->add_option("--controller", ca->controller, "discrete controller file (Ak, Bk, Ck, Dk, Ts)")->required();
+  c->add_option("--rate", ca->rate_hz, "loop rate, Hz (must be 1 / Ts of the file)")
+      ->capture_default_str()
+      ->check(positive_number());
+  c->add_option("--duration", ca->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)")
+      ->capture_default_str()
+      ->check(non_negative_number());
   c->add_flag("--lockstep", ca->lockstep, "answer each measurement as it arrives (deterministic tests)");
   c->add_option("--wake", ca->wake,
                 "real time: arrival (step in the DDS receive thread), phase-lock (own thread, locked to the "
@@ -389,28 +385,46 @@ void register_run(CLI::App& app) {
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000000));
   c->add_option("--safe-output", ca->safe_output, "commands after the hold, u_theta,u_phi,u_z,u_psi (default hover)");
-  c->add_option("--max-age", ca->max_age_s, "older measurements are stale, s (default 3 periods)");
-  c->add_option("--max-overruns", ca->max_overruns, "consecutive overruns that stop the loop")->capture_default_str();
+  c->add_option("--max-age", ca->max_age_s, "older measurements are stale, s (default 3 periods)")
+      ->check(positive_number());
+  c->add_option("--max-overruns", ca->max_overruns, "consecutive overruns that stop the loop")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
   c->add_option("--waypoints", ca->waypoints, "set-points 'x,y;x,y;...' in m, or 'square' (section 5.6)");
-  c->add_option("--waypoint-hold", ca->waypoint_hold_s, "seconds per waypoint")->capture_default_str();
+  c->add_option("--waypoint-hold", ca->waypoint_hold_s, "seconds per waypoint")
+      ->capture_default_str()
+      ->check(positive_number());
   c->add_option("--waypoint-ramp", ca->waypoint_ramp_s,
                 "seconds to move the set-point to the next waypoint (at most half the hold)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(non_negative_number());
   add_dds_options(c, ca->dds, true);
-  c->callback([ca] { run_controller_command(*ca); });
+  auto c_rules = std::make_shared<OptionRules>(c);
+  c_rules->excludes("--wake", "--lockstep", "lockstep answers each measurement as it arrives")
+      .excludes("--max-age", "--lockstep", "lockstep waits for each measurement, which is never stale")
+      .only_if("--receive-priority", [ca] { return ca->wake == "arrival" && !ca->lockstep; },
+               "it is the priority of the receive thread that runs the step with --wake arrival")
+      .needs("--waypoint-hold", "--waypoints", "it is the time per waypoint")
+      .needs("--waypoint-ramp", "--waypoints", "it is the move between waypoints");
+  c->callback(checked(c_rules, [ca] { run_controller_command(*ca); }));
 
   auto pa = std::make_shared<PlantArgs>();
   auto* pl = run->add_subcommand("plant", "The QBall-X4 simulator node (nonlinear model, actuator dynamics)");
-  pl->add_option("--rate", pa->rate_hz, "measurement rate, Hz")->capture_default_str();
-  pl->add_option("--duration", pa->duration_s, "simulated seconds")->capture_default_str();
+  pl->add_option("--rate", pa->rate_hz, "measurement rate, Hz")->capture_default_str()->check(positive_number());
+  pl->add_option("--duration", pa->duration_s, "simulated seconds")->capture_default_str()->check(positive_number());
   pl->add_flag("--lockstep", pa->lockstep, "advance one sample per command");
-  pl->add_option("--noise", pa->noise, "measurement noise standard deviation (each output's unit)");
+  pl->add_option("--noise", pa->noise, "measurement noise standard deviation (each output's unit)")
+      ->capture_default_str()
+      ->check(non_negative_number());
   pl->add_flag("--wind", pa->wind, "wind disturbance (5.80) on X and Y");
   pl->add_option("--seed", pa->seed, "seed of noise, wind and drops")->capture_default_str();
   pl->add_option("--initial", pa->initial, "initial hover position X,Y,Z in m (default 0,0,0)");
-  pl->add_option("--drop-probability", pa->drop_probability, "fault: drop each measurement with this probability");
+  pl->add_option("--drop-probability", pa->drop_probability, "fault: drop each measurement with this probability")
+      ->capture_default_str()
+      ->check(number_between(0.0, 1.0));
   pl->add_option("--outage", pa->outage, "fault: publish nothing during FROM:FOR (s)");
   pl->add_option("--delay", pa->delay, "fault: measurements sampled in FROM:FOR (s) are published DELAY s late (FROM:FOR:DELAY)");
   pl->add_option("--nan-at", pa->nan_at, "fault: these sequence numbers (comma-separated) carry NaN");
@@ -420,18 +434,26 @@ void register_run(CLI::App& app) {
 
   auto da = std::make_shared<DemoArgs>();
   auto* d = run->add_subcommand("demo", "Both nodes as processes flying the waypoint square of section 5.6");
-  d->add_option("--controller", da->controller, "a full QBall-X4 controller file (default: composed, see --design)")
-      ->check(CLI::ExistingFile);
-  d->add_option("--design", da->design, "h2 or lqr for X and Y (altitude and yaw: LQR)")->capture_default_str();
-  d->add_option("--rate", da->rate_hz, "lab rate, Hz")->capture_default_str();
-  d->add_option("--duration", da->duration_s, "flight time, s (each waypoint held a fifth of it)")->capture_default_str();
+  d->add_option("--controller", da->controller, "a full QBall-X4 controller file (default: composed, see --design)");
+  d->add_option("--design", da->design, "h2 or lqr for X and Y (altitude and yaw: LQR)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"h2", "lqr"}));
+  d->add_option("--rate", da->rate_hz, "lab rate, Hz")->capture_default_str()->check(positive_number());
+  d->add_option("--duration", da->duration_s, "flight time, s (each waypoint held a fifth of it)")
+      ->capture_default_str()
+      ->check(positive_number());
   d->add_flag("--lockstep", da->lockstep, "lockstep instead of real time");
   d->add_option("--domain", da->domain, "DDS domain id")->capture_default_str();
-  d->add_option("--out-dir", da->out_dir, "directory of the logs and the controller file (default: a new temporary one)");
+  auto* out = d->add_option("--out", da->out_dir,
+                             "folder of the logs and the controller file (default: a new temporary one)");
+  deprecated_alias(d, "--out-dir", out, da->out_dir);
   d->add_option("--save-controller", da->save_controller, "write the composed controller file here");
-  d->add_option("--model", da->model, "QBall-X4 parameter YAML (default Table 3.1)")->check(CLI::ExistingFile);
+  d->add_option("--model", da->model, "QBall-X4 parameter YAML (default Table 3.1)");
   d->add_flag("--json", da->json, "print one JSON object");
-  d->callback([da] { run_demo_command(*da); });
+  auto d_rules = std::make_shared<OptionRules>(d);
+  d_rules->excludes("--design", "--controller", "the controller file replaces the composed design")
+      .excludes("--save-controller", "--controller", "only a composed controller is saved");
+  d->callback(checked(d_rules, [da] { run_demo_command(*da); }));
 }
 
 SDTK_REGISTER_COMMANDS(register_run);

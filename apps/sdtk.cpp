@@ -2,7 +2,9 @@
 // 2 bad input (file, key, dimension), 3 numerical failure (a solver precondition), 4 other.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <algorithm>
 #include <iostream>
+#include <set>
 
 #include "command_registry.h"
 #include "sdtk/model/error.h"
@@ -15,6 +17,22 @@ std::vector<CommandGroup>& groups() {
   static std::vector<CommandGroup> all;
   return all;
 }
+
+// A partial model file is allowed, but the user is told which values are not from it (once
+// per file and run).
+void note_model_provenance(const std::string& path, const std::vector<std::string>& from_file) {
+  static std::set<std::string> noted;
+  if (!noted.insert(path).second) return;
+  static const char* const kTable31[] = {"Kf", "Ky", "delta", "m", "l", "Ixx", "Iyy", "Izz", "g"};
+  std::string defaults;
+  for (const char* k : kTable31)
+    if (std::find(from_file.begin(), from_file.end(), k) == from_file.end()) defaults += (defaults.empty() ? "" : ", ") + std::string(k);
+  if (defaults.empty()) return;
+  std::string given;
+  for (const auto& k : from_file) given += (given.empty() ? "" : ", ") + k;
+  fmt::print(stderr, "sdtk: note: {} sets {}; {} from Table 3.1\n", path, given.empty() ? "no parameter" : given,
+             defaults);
+}
 }  // namespace
 
 int register_commands(CommandGroup group) {
@@ -25,7 +43,11 @@ int register_commands(CommandGroup group) {
 const std::vector<CommandGroup>& command_groups() { return groups(); }
 
 qball::Parameters model_or_default(const std::string& model_path) {
-  return model_path.empty() ? qball::Parameters{} : load_qball_parameters(model_path);
+  if (model_path.empty()) return qball::Parameters{};
+  std::vector<std::string> from_file;
+  const qball::Parameters p = load_qball_parameters(model_path, &from_file);
+  note_model_provenance(model_path, from_file);
+  return p;
 }
 
 void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <iostream>
 
+#include "cli_checks.h"
 #include "command_registry.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/model/error.h"
@@ -134,6 +135,7 @@ LqrWeights weights_for(const WeightOptions& o, const StateSpace& sys, std::strin
   const int n = sys.states(), m = sys.inputs();
   if (!o.file.empty()) {
     const YAML::Node root = load_yaml_file(o.file);
+    check_keys(root, {"Q", "R", "N"}, o.file);
     LqrWeights w;
     w.Q = symmetric_from_yaml(root, "Q", o.file, n);
     w.R = symmetric_from_yaml(root, "R", o.file, m);
@@ -157,7 +159,7 @@ LqrWeights weights_for(const WeightOptions& o, const StateSpace& sys, std::strin
 
 void add_weight_options(CLI::App* sub, WeightOptions& o) {
   auto* file = sub->add_option("--weights", o.file, "YAML/JSON file with Q, R and optional N");
-  auto* rho = sub->add_option("--rho", o.rho, "R = rho I with Q = C'C (default 1)");
+  auto* rho = sub->add_option("--rho", o.rho, "R = rho I with Q = C'C (default 1)")->check(positive_number());
   auto* x = sub->add_option("--x-max", o.x_max, "Bryson's rule: largest acceptable state values (inf: unweighted)")
                 ->delimiter(',');
   auto* u = sub->add_option("--u-max", o.u_max, "Bryson's rule: largest acceptable inputs")->delimiter(',');
@@ -174,6 +176,7 @@ NoiseModel noise_for(const NoiseOptions& o, const StateSpace& sys, std::string* 
   const int n = sys.states(), p = sys.outputs();
   if (!o.file.empty()) {
     const YAML::Node root = load_yaml_file(o.file);
+    check_keys(root, {"G", "Qn", "Rn", "Nn"}, o.file);
     NoiseModel noise;
     noise.G = optional_matrix_from_yaml(root, "G", o.file).value_or(MatrixXd::Identity(n, n));
     if (noise.G.rows() != n)
@@ -195,8 +198,8 @@ NoiseModel noise_for(const NoiseOptions& o, const StateSpace& sys, std::string* 
 
 void add_noise_options(CLI::App* sub, NoiseOptions& o) {
   auto* file = sub->add_option("--noise", o.file, "YAML/JSON file with Qn, Rn and optional G (default I), Nn");
-  auto* q = sub->add_option("--qn", o.qn, "Qn = qn I with G = I (default 1)");
-  auto* r = sub->add_option("--rn", o.rn, "Rn = rn I (default 1)");
+  auto* q = sub->add_option("--qn", o.qn, "Qn = qn I with G = I (default 1)")->check(positive_number());
+  auto* r = sub->add_option("--rn", o.rn, "Rn = rn I (default 1)")->check(positive_number());
   file->excludes(q)->excludes(r);
 }
 
@@ -507,9 +510,15 @@ void add_synthesis_commands(CLI::App& app) {
                                             : "Continuous algebraic Riccati equation (stabilizing solution)");
     sub->add_option("--problem", o->problem, "Riccati problem file (A, B, Q, R, optional S, E)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
-    if (discrete) sub->add_option("--Ts", o->ts, "sample period of the built-in default, s (default 0.005)");
+    if (discrete)
+      sub->add_option("--Ts", o->ts, "sample period of the built-in default, s (default 0.005)")
+          ->check(positive_number());
     sub->add_flag("--json", o->json, "print one JSON object");
-    sub->callback([o, discrete] { run_riccati(*o, discrete); });
+    auto rules = std::make_shared<OptionRules>(sub);
+    rules->excludes("--model", "--problem", "--model sets the built-in default, which --problem replaces");
+    if (discrete)
+      rules->excludes("--Ts", "--problem", "--Ts discretizes the built-in default; a problem file is already discrete");
+    sub->callback(checked(rules, [o, discrete] { run_riccati(*o, discrete); }));
   }
   for (bool discrete : {false, true}) {
     auto o = std::make_shared<LqrCli>();
@@ -517,11 +526,16 @@ void add_synthesis_commands(CLI::App& app) {
                                    discrete ? "Discrete LQR state feedback u = -K x" : "LQR state feedback u = -K x");
     sub->add_option("--plant", o->plant, "state-space file (A, B, C, D, Ts)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
-    if (discrete) sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s");
+    if (discrete)
+      sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s (default 0.005 "
+                                     "for the built-in plant)")
+          ->check(positive_number());
     add_weight_options(sub, o->weights);
     sub->add_option("--out", o->out, "write the gain as a controller file (Dk = -K)");
     sub->add_flag("--json", o->json, "print one JSON object");
-    sub->callback([sub, o, discrete] { run_lqr(*sub, *o, discrete); });
+    auto rules = std::make_shared<OptionRules>(sub);
+    rules->excludes("--model", "--plant", "--model sets the built-in default plant, which --plant replaces");
+    sub->callback(checked(rules, [sub, o, discrete] { run_lqr(*sub, *o, discrete); }));
   }
   for (bool discrete : {false, true}) {
     auto o = std::make_shared<LqeCli>();
@@ -530,24 +544,38 @@ void add_synthesis_commands(CLI::App& app) {
                                             : "Continuous Kalman filter gain");
     sub->add_option("--plant", o->plant, "state-space file (A, B, C, D, Ts)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
-    if (discrete) sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s");
+    if (discrete)
+      sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s (default 0.005 "
+                                     "for the built-in plant)")
+          ->check(positive_number());
     add_noise_options(sub, o->noise);
     sub->add_flag("--json", o->json, "print one JSON object");
-    sub->callback([o, discrete] { run_lqe(*o, discrete); });
+    auto rules = std::make_shared<OptionRules>(sub);
+    rules->excludes("--model", "--plant", "--model sets the built-in default plant, which --plant replaces");
+    sub->callback(checked(rules, [o, discrete] { run_lqe(*o, discrete); }));
   }
   {
     auto o = std::make_shared<H2Cli>();
     auto* sub = app.add_subcommand("h2", "H2-optimal output feedback (DGKF controller or LMIs)");
     sub->add_option("--plant", o->plant, "generalized plant file (A, B1, B2, C1, C2, D11, D12, D21, D22, Ts)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in seed plant");
-    sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s");
+    sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s")
+        ->check(positive_number());
     sub->add_option("--method", o->method, "riccati (default) or lmi")->check(CLI::IsMember({"riccati", "lmi"}));
     sub->add_option("--form", o->form,
                     "discrete: predictor (strictly proper, default) or current (u[k] uses y[k]: smaller gamma)")
         ->check(CLI::IsMember({"predictor", "current"}));
     sub->add_option("--out", o->out, "write the controller file (Ak, Bk, Ck, Dk, Ts, provenance)");
     sub->add_flag("--json", o->json, "print one JSON object");
-    sub->callback([sub, o] { run_h2(*sub, *o); });
+    auto rules = std::make_shared<OptionRules>(sub);
+    rules->excludes("--model", "--plant", "--model sets the built-in seed plant, which --plant replaces")
+        .only_if("--form",
+                 [o, sub] {
+                   return sub->get_option("--Ts")->count() > 0 ||
+                          (!o->plant.empty() && load_generalized_plant(o->plant).is_discrete());
+                 },
+                 "the plant is continuous; --form chooses between discrete designs (give --Ts or a discrete plant)");
+    sub->callback(checked(rules, [sub, o] { run_h2(*sub, *o); }));
   }
   {
     auto o = std::make_shared<H2NormCli>();
@@ -556,7 +584,9 @@ void add_synthesis_commands(CLI::App& app) {
     sub->add_option("--controller", o->controller, "controller file to close the loop with a generalized plant");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in seed plant");
     sub->add_flag("--json", o->json, "print one JSON object");
-    sub->callback([o] { run_h2norm(*o); });
+    auto rules = std::make_shared<OptionRules>(sub);
+    rules->excludes("--model", "--plant", "--model sets the built-in seed plant, which --plant replaces");
+    sub->callback(checked(rules, [o] { run_h2norm(*o); }));
   }
 }
 

@@ -305,10 +305,40 @@ ZohMatrices zoh_matrices(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<c
   M.topLeftCorner(n, n) = A * Ts;
   M.topRightCorner(n, m) = B * Ts;
   const MatrixXd E = M.exp();
+  if (!E.allFinite())
+    throw DiscretizeError(fmt::format("zoh: the matrix exponential exp([A B; 0 0] Ts) at Ts = {} s overflowed "
+                                      "(largest |A| entry {:.3g}): no finite discrete system",
+                                      Ts, A.size() ? A.cwiseAbs().maxCoeff() : 0.0));
   return {E.topLeftCorner(n, n), E.topRightCorner(n, m)};
 }
 
+namespace {
+
+/// Every map's result is checked here, so that no command writes a NaN or Inf system.
+StateSpace finite_result(StateSpace s, const char* command, C2dMethod method) {
+  for (const auto& [name, m] : {std::pair{"A", &s.A}, std::pair{"B", &s.B}, std::pair{"C", &s.C}, std::pair{"D", &s.D}})
+    if (!m->allFinite())
+      throw DiscretizeError(fmt::format("{} {}: the {} matrix of the result is not finite (the map overflowed)",
+                                        command, to_string(method), name));
+  return s;
+}
+
+StateSpace c2d_any(const StateSpace& sys, double Ts, C2dMethod method, const C2dOptions& options);
+StateSpace d2c_any(const StateSpace& sys, C2dMethod method, const C2dOptions& options);
+
+}  // namespace
+
 StateSpace c2d(const StateSpace& sys, double Ts, C2dMethod method, const C2dOptions& options) {
+  return finite_result(c2d_any(sys, Ts, method, options), "c2d", method);
+}
+
+StateSpace d2c(const StateSpace& sys, C2dMethod method, const C2dOptions& options) {
+  return finite_result(d2c_any(sys, method, options), "d2c", method);
+}
+
+namespace {
+
+StateSpace c2d_any(const StateSpace& sys, double Ts, C2dMethod method, const C2dOptions& options) {
   require_continuous(sys, Ts, "c2d");
   const auto n = sys.states();
   switch (method) {
@@ -327,7 +357,7 @@ StateSpace c2d(const StateSpace& sys, double Ts, C2dMethod method, const C2dOpti
   throw InputError("c2d: unknown method");
 }
 
-StateSpace d2c(const StateSpace& sys, C2dMethod method, const C2dOptions& options) {
+StateSpace d2c_any(const StateSpace& sys, C2dMethod method, const C2dOptions& options) {
   sys.validate("d2c");
   if (!sys.is_discrete()) throw InputError("d2c: the system is continuous (Ts = 0); d2c needs Ts > 0");
   const double Ts = sys.Ts;
@@ -345,6 +375,9 @@ StateSpace d2c(const StateSpace& sys, C2dMethod method, const C2dOptions& option
       E.topLeftCorner(n, n) = sys.A;
       E.topRightCorner(n, m) = sys.B;
       const MatrixXd L = E.log() / Ts;
+      if (!L.allFinite())
+        throw DiscretizeError(fmt::format("d2c zoh: the matrix logarithm log([Ad Bd; 0 I]) / Ts at Ts = {} s is "
+                                          "not finite (it overflowed)", Ts));
       return {L.topLeftCorner(n, n), L.topRightCorner(n, m), sys.C, sys.D, 0.0};
     }
     case C2dMethod::kTustin:
@@ -353,6 +386,8 @@ StateSpace d2c(const StateSpace& sys, C2dMethod method, const C2dOptions& option
       throw InputError(fmt::format("d2c: method '{}' is not invertible; use zoh, tustin or prewarp", to_string(method)));
   }
 }
+
+}  // namespace
 
 Eigen::MatrixXcd transfer_at(const StateSpace& sys, std::complex<double> p) {
   const auto n = sys.states();

@@ -6,6 +6,7 @@
 
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/model/error.h"
+#include "sdtk/model/io.h"
 
 namespace sdtk {
 
@@ -40,6 +41,17 @@ StateSpace pipeline(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& B_old, con
   return s;
 }
 
+// The delayed system stores (samples + 1) inputs as states: it must stay within the matrix
+// dimension limit (and `samples` within int) like any system read from a file.
+void require_delay_fits(double samples, Eigen::Index states, Eigen::Index inputs) {
+  const double order = static_cast<double>(states) + (std::ceil(samples) + 1.0) * static_cast<double>(inputs);
+  const long limit = input_limits().max_matrix_dim;
+  if (order > static_cast<double>(limit))
+    throw InputError(fmt::format("input delay: {:.6g} samples make a system of {:.6g} states, more than the matrix "
+                                 "dimension limit {} (SDTK_MAX_MATRIX_DIM)",
+                                 samples, order, limit));
+}
+
 }  // namespace
 
 StateSpace zoh_with_input_delay(const StateSpace& sys, double Ts, double delay_s) {
@@ -49,6 +61,7 @@ StateSpace zoh_with_input_delay(const StateSpace& sys, double Ts, double delay_s
   if (!std::isfinite(delay_s) || delay_s < 0.0)
     throw InputError(fmt::format("input delay: delay = {} s must be finite and >= 0", delay_s));
   double samples = delay_s / Ts;
+  require_delay_fits(samples, sys.states(), sys.inputs());
   if (std::abs(samples - std::round(samples)) <= 1e-9 * std::max(1.0, samples)) samples = std::round(samples);
   const int k = static_cast<int>(std::floor(samples));
   const double tau = (samples - k) * Ts;
@@ -71,6 +84,7 @@ StateSpace delay_input_samples(const StateSpace& sys, int samples) {
   sys.validate("delayed system");
   if (!sys.is_discrete()) throw InputError("input delay in samples: the system must be discrete (Ts > 0)");
   if (samples < 0) throw InputError(fmt::format("input delay: {} samples must be >= 0", samples));
+  require_delay_fits(samples, sys.states(), sys.inputs());
   if (samples == 0) return sys;
   const Eigen::MatrixXd zero_x = Eigen::MatrixXd::Zero(sys.states(), sys.inputs());
   const Eigen::MatrixXd zero_y = Eigen::MatrixXd::Zero(sys.outputs(), sys.inputs());

@@ -1,6 +1,7 @@
 #include "sdtk/identify/log.h"
 
 #include <charconv>
+#include <cstring>
 #include <cmath>
 #include <fmt/format.h>
 #include <fstream>
@@ -16,20 +17,144 @@ namespace {
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = s.substr(1, s.size() - 2);
   return s;
 }
 
-void split(std::string_view line, std::vector<std::string_view>& cells) {
-  cells.clear();
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    cells.push_back(trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
+/// Physical lines of a file read in blocks (the file is never held whole), each at most
+/// InputLimits::max_line_bytes long, without the line end ("\n" or "\r\n").
+class LineReader {
+ public:
+  LineReader(std::ifstream in, const std::string& path)
+      : in_(std::move(in)), path_(path), buffer_(1 << 16), limit_(input_limits().max_line_bytes) {}
+
+  bool next(std::string& line) {
+    line.clear();
+    while (true) {
+      if (begin_ == end_ && !fill()) {
+        if (line.empty() && at_end_) return false;
+        break;
+      }
+      const char* start = buffer_.data() + begin_;
+      const void* nl = std::memchr(start, '\n', end_ - begin_);
+      const std::size_t take = nl ? static_cast<const char*>(nl) - start : end_ - begin_;
+      if (static_cast<long>(line.size() + take) > limit_)
+        throw InputError(fmt::format("{}:{}: line longer than {} bytes (limit SDTK_MAX_LINE_BYTES)", path_,
+                                     number_ + 1, limit_));
+      line.append(start, take);
+      begin_ += take;
+      if (nl) {
+        ++begin_;
+        break;
+      }
+    }
+    ++number_;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (number_ == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 byte-order mark
+    return true;
   }
-}
+  /// 1-based number of the line last returned.
+  int number() const { return number_; }
+
+ private:
+  bool fill() {
+    if (at_end_) return false;
+    in_.read(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+    begin_ = 0;
+    end_ = static_cast<std::size_t>(in_.gcount());
+    if (in_.bad()) throw InputError(fmt::format("{}: read error after line {}", path_, number_));
+    if (end_ < buffer_.size()) at_end_ = true;
+    return end_ > 0;
+  }
+
+  std::ifstream in_;
+  const std::string& path_;
+  std::vector<char> buffer_;
+  std::size_t begin_ = 0, end_ = 0;
+  bool at_end_ = false;
+  int number_ = 0;
+  long limit_;
+};
+
+/// Records of an RFC 4180 file: cells separated by commas, a cell in double quotes may hold
+/// commas, doubled quotes ("") and line breaks. Spaces around a cell are dropped.
+class CsvRecords {
+ public:
+  CsvRecords(std::ifstream in, const std::string& path) : lines_(std::move(in), path), path_(path) {}
+
+  /// The next record that is not empty or a '#' comment; false at the end of the file.
+  bool next(std::vector<std::string_view>& cells) {
+    while (lines_.next(line_)) {
+      first_line_ = lines_.number();
+      const std::string_view t = trim(line_);
+      if (t.empty() || t.front() == '#') continue;
+      if (line_.find('"') == std::string::npos) split_plain(t, cells);
+      else split_quoted(cells);
+      return true;
+    }
+    return false;
+  }
+  /// Line on which the last record starts.
+  int line() const { return first_line_; }
+
+ private:
+  static void split_plain(std::string_view line, std::vector<std::string_view>& cells) {
+    cells.clear();
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t comma = line.find(',', start);
+      cells.push_back(trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+  }
+
+  void split_quoted(std::vector<std::string_view>& cells) {
+    text_.clear();
+    std::vector<std::pair<std::size_t, std::size_t>> spans;
+    std::size_t cell_start = 0;
+    bool quoted = false, was_quoted = false;
+    std::size_t i = 0;
+    while (true) {
+      if (i == line_.size()) {
+        if (!quoted) break;
+        text_.push_back('\n');  // a line break inside quotes belongs to the cell
+        if (!lines_.next(line_))
+          throw InputError(fmt::format("{}:{}: a quoted cell is not closed before the end of the file", path_,
+                                       first_line_));
+        i = 0;
+        continue;
+      }
+      const char c = line_[i++];
+      if (quoted) {
+        if (c != '"') text_.push_back(c);
+        else if (i < line_.size() && line_[i] == '"') text_.push_back('"'), ++i;
+        else quoted = false;
+      } else if (c == '"') {
+        quoted = was_quoted = true;
+        if (!trim(std::string_view(text_).substr(cell_start)).empty())
+          throw InputError(fmt::format("{}:{}: a quote inside an unquoted cell (RFC 4180: quote the whole cell)",
+                                       path_, lines_.number()));
+        text_.resize(cell_start);
+      } else if (c == ',') {
+        spans.emplace_back(cell_start, text_.size() - cell_start);
+        cell_start = text_.size();
+        was_quoted = false;
+      } else if (!was_quoted || (c != ' ' && c != '\t')) {
+        if (was_quoted)
+          throw InputError(fmt::format("{}:{}: text after a closing quote", path_, lines_.number()));
+        text_.push_back(c);
+      }
+    }
+    spans.emplace_back(cell_start, text_.size() - cell_start);
+    cells.clear();
+    for (const auto& [from, size] : spans) cells.push_back(trim(std::string_view(text_).substr(from, size)));
+  }
+
+  LineReader lines_;
+  const std::string& path_;
+  std::string line_, text_;
+  int first_line_ = 0;
+};
 
 /// Parses a whole cell as a double (NaN and Inf parse, and are rejected by the caller).
 bool parse_number(std::string_view cell, double& x) {
@@ -106,34 +231,24 @@ void MotorLog::validate(int min_samples) const {
 }
 
 MotorLog read_log(const std::string& path, const LogSpec& spec) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open file", path));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string text = buffer.str();
+  CsvRecords records(open_input_file(path), path);
+  const long max_rows = input_limits().max_log_rows;
 
   std::vector<std::string_view> cells;
   std::vector<std::string> header;
   Column time_col{}, input_col{}, output_col{};
   bool columns_known = false;
   std::vector<double> t, u, y;
-  std::vector<int> lines;
-  int line_no = 0;
+  int first_kept = 0, last_kept = 0;
+  long rows = 0;
   int previous_line = 0;
   double previous_t = 0;
   const std::string input_name = spec.has_input() ? spec.input : "";
   if (spec.has_input() && spec.input.empty())
     throw InputError(fmt::format("{}: a {} log needs an input (command) column", path, to_string(spec.kind)));
 
-  std::size_t pos = 0;
-  while (pos < text.size()) {
-    std::size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    const std::string_view line = trim(std::string_view(text).substr(pos, end - pos));
-    pos = end + 1;
-    ++line_no;
-    if (line.empty() || line.front() == '#') continue;
-    split(line, cells);
+  while (records.next(cells)) {
+    const int line_no = records.line();
     if (!columns_known) {
       double x;
       bool all_numbers = true;
@@ -147,6 +262,10 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
       columns_known = true;
       if (!all_numbers) continue;
     }
+    if (++rows > max_rows)
+      throw InputError(fmt::format("{}:{}: more than {} data rows (limit SDTK_MAX_LOG_ROWS; at 500 Hz that is "
+                                   "{:.1f} h of log)",
+                                   path, line_no, max_rows, static_cast<double>(max_rows) / 500.0 / 3600.0));
     auto value = [&](const Column& c, const char* what) {
       if (static_cast<std::size_t>(c.index) >= cells.size())
         throw InputError(fmt::format("{}:{}:{}: missing cell: {} fields, the {} column '{}' is column {}", path,
@@ -179,7 +298,8 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
     t.push_back(tk);
     y.push_back(yk);
     if (spec.has_input()) u.push_back(uk);
-    lines.push_back(line_no);
+    if (first_kept == 0) first_kept = line_no;
+    last_kept = line_no;
   }
   if (!columns_known) throw InputError(fmt::format("{}:1: the file is empty (no header, no samples)", path));
   if (t.empty())
@@ -191,8 +311,8 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
   log.t = Eigen::Map<Eigen::VectorXd>(t.data(), t.size());
   log.y = Eigen::Map<Eigen::VectorXd>(y.data(), y.size());
   if (spec.has_input()) log.u = Eigen::Map<Eigen::VectorXd>(u.data(), u.size());
-  log.first_line = lines.front();
-  log.last_line = lines.back();
+  log.first_line = first_kept;
+  log.last_line = last_kept;
   if (spec.has_input() && log.u.maxCoeff() == log.u.minCoeff())
     throw InputError(fmt::format("{}:{}-{}:{}: the input column '{}' is constant ({}) over the fitted window: "
                                  "it cannot excite the motor", path, log.first_line, log.last_line,
@@ -203,21 +323,16 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
 
 LogSpec load_log_spec(const std::string& path, LogSpec base) {
   const YAML::Node root = load_yaml_file(path);
-  static const std::set<std::string> known = {"kind", "time", "input", "output", "time_scale", "input_scale",
-                                              "input_offset", "output_scale", "output_offset", "from", "to",
-                                              "input_unit", "output_unit", "step_command"};
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    if (!known.count(key))
-      throw InputError(fmt::format("{}:{}: unknown key '{}'", path, kv.first.Mark().line + 1, key));
-  }
+  check_keys(root, {"kind", "time", "input", "output", "time_scale", "input_scale", "input_offset", "output_scale",
+                    "output_offset", "from", "to", "input_unit", "output_unit", "step_command"},
+             path);
   auto text = [&](const char* key, std::string& field) {
-    if (root[key]) field = root[key].as<std::string>();
+    if (root[key]) field = text_from_yaml(root, key, path);
   };
   auto number = [&](const char* key, double& field) {
     if (root[key]) field = scalar_from_yaml(root, key, path);
   };
-  if (root["kind"]) base.kind = log_kind_from_string(root["kind"].as<std::string>(), path + ": key 'kind'");
+  if (root["kind"]) base.kind = log_kind_from_string(text_from_yaml(root, "kind", path), path + ": key 'kind'");
   text("time", base.time);
   text("input", base.input);
   text("output", base.output);
@@ -235,16 +350,18 @@ LogSpec load_log_spec(const std::string& path, LogSpec base) {
 }
 
 void write_log_csv(const std::string& path, const MotorLog& log) {
-  std::ofstream f(path);
-  if (!f) throw InputError(fmt::format("{}: cannot write file", path));
   const bool with_input = log.u.size() == log.t.size();
-  f << (with_input ? "t,u,y\n" : "t,y\n");
+  require_finite(log.t, path + ": time");
+  require_finite(log.y, path + ": output");
+  if (with_input) require_finite(log.u, path + ": command");
+  std::string text = with_input ? "t,u,y\n" : "t,y\n";
   for (Eigen::Index k = 0; k < log.size(); ++k) {
     if (with_input)
-      f << fmt::format("{:.17g},{:.17g},{:.17g}\n", log.t[k], log.u[k], log.y[k]);
+      fmt::format_to(std::back_inserter(text), "{:.17g},{:.17g},{:.17g}\n", log.t[k], log.u[k], log.y[k]);
     else
-      f << fmt::format("{:.17g},{:.17g}\n", log.t[k], log.y[k]);
+      fmt::format_to(std::back_inserter(text), "{:.17g},{:.17g}\n", log.t[k], log.y[k]);
   }
+  write_output_file(path, text);
 }
 
 }  // namespace sdtk::identify

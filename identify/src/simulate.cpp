@@ -7,6 +7,7 @@
 
 #include "sdtk/identify/motor_model.h"
 #include "sdtk/model/error.h"
+#include "sdtk/model/io.h"
 
 namespace sdtk::identify {
 
@@ -35,6 +36,9 @@ MotorLog simulate_log(const SimulationSpec& s) {
   require(s.noise_std >= 0 && s.delay_s >= 0, "noise and delay must be >= 0");
   require(s.jitter >= 0 && s.jitter < 0.5, fmt::format("jitter {} must be in [0, 0.5)", s.jitter));
   require(s.period_s > 0, "period must be positive");
+  require(s.duration_s * s.rate_hz < static_cast<double>(input_limits().max_log_rows),
+          fmt::format("{} s at {} Hz is more than {} samples (limit SDTK_MAX_LOG_ROWS)", s.duration_s, s.rate_hz,
+                      input_limits().max_log_rows));
   const int n = static_cast<int>(std::floor(s.duration_s * s.rate_hz)) + 1;
   require(n >= 10, fmt::format("{} samples: at least 10 needed", n));
 

@@ -1,8 +1,16 @@
 #include "sdtk/model/io.h"
 
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <fmt/format.h>
 #include <fstream>
+#include <set>
+#include <sstream>
+#include <strings.h>
+#include <unistd.h>
 
 #include "sdtk/model/error.h"
 
@@ -50,16 +58,188 @@ double optional_ts(const YAML::Node& root, const std::string& file) {
 
 }  // namespace
 
+namespace {
+
+// SDTK_MAX_...: a positive integer, or the default when unset.
+template <typename T>
+void limit_from_environment(const char* variable, T& value) {
+  const char* text = std::getenv(variable);
+  if (text == nullptr || *text == '\0') return;
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(text, &end, 10);
+  if (errno != 0 || *end != '\0' || v <= 0)
+    throw InputError(fmt::format("environment variable {}='{}' must be a positive integer", variable, text));
+  value = static_cast<T>(v);
+}
+
+InputLimits& limits_in_effect() {
+  static InputLimits limits = [] {
+    InputLimits l;
+    limit_from_environment("SDTK_MAX_FILE_BYTES", l.max_file_bytes);
+    limit_from_environment("SDTK_MAX_MATRIX_DIM", l.max_matrix_dim);
+    limit_from_environment("SDTK_MAX_YAML_NODES", l.max_yaml_nodes);
+    limit_from_environment("SDTK_MAX_LOG_ROWS", l.max_log_rows);
+    limit_from_environment("SDTK_MAX_LINE_BYTES", l.max_line_bytes);
+    return l;
+  }();
+  return limits;
+}
+
+std::string line_of(const std::string& file, const YAML::Mark& mark) {
+  return mark.is_null() ? file : fmt::format("{}:{}", file, mark.line + 1);
+}
+
+// One pass over the document as the readers will see it (aliases expanded): duplicate keys
+// (yaml-cpp keeps both pairs and lookups see the first), keys that are not scalars, and the
+// node budget that stops an alias bomb before any reader walks it.
+class DocumentCheck {
+ public:
+  DocumentCheck(const std::string& file, long budget) : file_(file), budget_(budget) {}
+
+  void visit(const YAML::Node& node) {
+    if (++nodes_ > budget_)
+      throw InputError(fmt::format("{}: more than {} YAML nodes once aliases are expanded (limit "
+                                   "SDTK_MAX_YAML_NODES; raise it for a larger model)",
+                                   file_, budget_));
+    if (node.IsSequence()) {
+      for (const auto& item : node) visit(item);
+    } else if (node.IsMap()) {
+      std::map<std::string, int> lines;
+      for (const auto& kv : node) {
+        if (!kv.first.IsScalar())
+          throw InputError(fmt::format("{}: a key must be a name, not a list or a map", line_of(file_, kv.first.Mark())));
+        const std::string& key = kv.first.Scalar();
+        const int line = kv.first.Mark().line + 1;
+        if (const auto [it, inserted] = lines.emplace(key, line); !inserted)
+          throw InputError(fmt::format("{}: duplicate key '{}' (first at line {})", line_of(file_, kv.first.Mark()),
+                                       key, it->second));
+        visit(kv.second);
+      }
+    }
+  }
+
+ private:
+  const std::string& file_;
+  long budget_;
+  long nodes_ = 0;
+};
+
+std::string known_list(std::initializer_list<const char*> known) {
+  std::string out;
+  for (const char* k : known) out += (out.empty() ? "" : ", ") + std::string(k);
+  return out;
+}
+
+}  // namespace
+
+void InputLimits::validate() const {
+  if (max_file_bytes == 0 || max_matrix_dim <= 0 || max_yaml_nodes <= 0 || max_log_rows <= 0 || max_line_bytes <= 0)
+    throw InputError("input limits must be positive");
+}
+
+const InputLimits& input_limits() { return limits_in_effect(); }
+
+void set_input_limits(const InputLimits& limits) {
+  limits.validate();
+  limits_in_effect() = limits;
+}
+
+std::ifstream open_input_file(const std::string& path, std::uintmax_t max_bytes) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (path.empty()) throw InputError("an empty file name was given");
+  if (!fs::exists(st)) throw InputError(fmt::format("{}: no such file", path));
+  if (fs::is_directory(st)) throw InputError(fmt::format("{}: is a directory, not a file", path));
+  if (!fs::is_regular_file(st)) throw InputError(fmt::format("{}: not a regular file", path));
+  if (max_bytes > 0) {
+    const auto size = fs::file_size(path, ec);
+    if (!ec && size > max_bytes)
+      throw InputError(fmt::format("{}: {} bytes, more than the file size limit of {} bytes (SDTK_MAX_FILE_BYTES)",
+                                   path, size, max_bytes));
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open file: {}", path, std::strerror(errno)));
+  return in;
+}
+
+void write_output_file(const std::string& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  if (path.empty()) throw InputError("an empty output file name was given");
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw InputError(fmt::format("{}: is a directory; give a file name", path));
+  const fs::path parent = fs::path(path).parent_path();
+  if (!parent.empty() && !fs::is_directory(parent, ec))
+    throw InputError(fmt::format("{}: cannot write file: the folder {} does not exist", path, parent.string()));
+  const std::string tmp = fmt::format("{}.tmp-{}", path, getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw InputError(fmt::format("{}: cannot write file: {}", path, std::strerror(errno)));
+    f << text;
+    f.flush();
+    if (!f) {
+      fs::remove(tmp, ec);
+      throw InputError(fmt::format("{}: write failed: {}", path, std::strerror(errno)));
+    }
+  }
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw InputError(fmt::format("{}: cannot write file: {}", path, ec.message()));
+  }
+}
+
+void require_finite(const Eigen::Ref<const Eigen::MatrixXd>& m, const std::string& what) {
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    for (Eigen::Index j = 0; j < m.cols(); ++j)
+      if (!std::isfinite(m(i, j)))
+        throw NumericalError(fmt::format("{}: entry ({}, {}) is {} (the result overflowed; nothing was written)",
+                                         what, i + 1, j + 1, m(i, j)));
+}
+
+void require_finite(const StateSpace& s, const std::string& what) {
+  for (const auto& [name, m] : {std::pair{"A", &s.A}, std::pair{"B", &s.B}, std::pair{"C", &s.C}, std::pair{"D", &s.D}})
+    require_finite(*m, fmt::format("{}, {}", what, name));
+  if (!std::isfinite(s.Ts)) throw NumericalError(fmt::format("{}: Ts = {} is not finite", what, s.Ts));
+}
+
 YAML::Node load_yaml_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(fmt::format("{}: cannot open file", path));
+  std::ifstream in = open_input_file(path, input_limits().max_file_bytes);
+  std::stringstream text;
+  text << in.rdbuf();
+  YAML::Node root;
   try {
-    YAML::Node root = YAML::Load(in);
-    if (!root.IsMap()) throw InputError(fmt::format("{}: expected a map of keys at the top level", path));
-    return root;
+    root = YAML::Load(text.str());
   } catch (const YAML::ParserException& e) {
     throw InputError(fmt::format("{}:{}:{}: syntax error: {}", path, e.mark.line + 1, e.mark.column + 1, e.msg));
   }
+  if (!root.IsMap()) throw InputError(fmt::format("{}: expected a map of keys at the top level", path));
+  DocumentCheck(path, input_limits().max_yaml_nodes).visit(root);
+  return root;
+}
+
+void check_keys(const YAML::Node& node, std::initializer_list<const char*> known, const std::string& file,
+                const std::string& section) {
+  for (const auto& kv : node) {
+    const std::string& key = kv.first.Scalar();
+    bool found = false;
+    for (const char* k : known) found = found || key == k;
+    if (found) continue;
+    const std::string name = section.empty() ? key : section + "." + key;
+    std::string hint;
+    for (const char* k : known)
+      if (strcasecmp(k, key.c_str()) == 0) hint = fmt::format(" (did you mean '{}'? keys are case-sensitive)", k);
+    throw InputError(fmt::format("{}: unknown key '{}'{}; known keys{}: {}", line_of(file, kv.first.Mark()), name, hint,
+                                 section.empty() ? "" : " of " + section, known_list(known)));
+  }
+}
+
+std::string text_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file) {
+  const YAML::Node v = node[key];
+  if (!v) throw InputError(fmt::format("{}: missing key '{}'", file, key));
+  if (!v.IsScalar()) throw InputError(fmt::format("{}: expected a single value (text), not a list or a map", where(file, key, v)));
+  return v.Scalar();
 }
 
 std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node, const std::string& key,
@@ -70,6 +250,12 @@ std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node,
   if (v.IsScalar()) return Eigen::MatrixXd::Constant(1, 1, number(v, ctx));
   if (!v.IsSequence()) throw InputError(fmt::format("{}: expected a matrix (list of rows)", ctx));
   if (v.size() == 0) return Eigen::MatrixXd(0, 0);
+  const long limit = input_limits().max_matrix_dim;
+  const std::size_t width = v[0].IsSequence() ? v[0].size() : v.size();
+  if ((v[0].IsSequence() && static_cast<long>(v.size()) > limit) || static_cast<long>(width) > limit)
+    throw InputError(fmt::format("{}: {} rows of {} entries, more than the matrix dimension limit {} "
+                                 "(SDTK_MAX_MATRIX_DIM)",
+                                 ctx, v[0].IsSequence() ? v.size() : 1, width, limit));
   if (v[0].IsScalar()) {  // a flat list is a row vector
     Eigen::MatrixXd m(1, v.size());
     for (std::size_t j = 0; j < v.size(); ++j) m(0, j) = number(v[j], fmt::format("{} entry {}", ctx, j + 1));
@@ -100,6 +286,7 @@ double scalar_from_yaml(const YAML::Node& node, const std::string& key, const st
 }
 
 void emit_matrix(YAML::Emitter& out, const Eigen::Ref<const Eigen::MatrixXd>& m) {
+  require_finite(m, "an output matrix");
   out << YAML::Flow << YAML::BeginSeq;
   for (Eigen::Index i = 0; i < m.rows(); ++i) {
     out << YAML::Flow << YAML::BeginSeq;
@@ -110,6 +297,7 @@ void emit_matrix(YAML::Emitter& out, const Eigen::Ref<const Eigen::MatrixXd>& m)
 }
 
 nlohmann::json matrix_to_json(const Eigen::Ref<const Eigen::MatrixXd>& m) {
+  require_finite(m, "an output matrix");
   nlohmann::json rows = nlohmann::json::array();
   for (Eigen::Index i = 0; i < m.rows(); ++i) {
     nlohmann::json row = nlohmann::json::array();
@@ -125,8 +313,9 @@ nlohmann::json eigenvalues_to_json(const Eigen::Ref<const Eigen::VectorXcd>& eig
   return out;
 }
 
-qball::Parameters load_qball_parameters(const std::string& path) {
+qball::Parameters load_qball_parameters(const std::string& path, std::vector<std::string>* from_file) {
   const YAML::Node root = load_yaml_file(path);
+  check_keys(root, {"model", "parameters", "provenance"}, path);
   const YAML::Node params = root["parameters"];
   if (!params || !params.IsMap()) throw InputError(fmt::format("{}: missing map 'parameters'", path));
   qball::Parameters p;
@@ -140,6 +329,7 @@ qball::Parameters load_qball_parameters(const std::string& path) {
       throw InputError(fmt::format("{}: unknown key 'parameters.{}' (known: Kf, Ky, delta, m, l, Ixx, Iyy, Izz, g)",
                                    path, key));
     *it->second = number(kv.second, where(path, "parameters." + key, kv.second));
+    if (from_file) from_file->push_back(key);
   }
   p.validate(path);
   return p;
@@ -147,6 +337,7 @@ qball::Parameters load_qball_parameters(const std::string& path) {
 
 void save_qball_parameters(const std::string& path, const qball::Parameters& p,
                            const std::map<std::string, std::string>& provenance) {
+  p.validate(path);
   YAML::Emitter out;
   out.SetDoublePrecision(17);
   out << YAML::BeginMap << YAML::Key << "model" << YAML::Value << "qball_x4";
@@ -167,13 +358,12 @@ void save_qball_parameters(const std::string& path, const qball::Parameters& p,
     out << YAML::EndMap;
   }
   out << YAML::EndMap;
-  std::ofstream f(path);
-  if (!f) throw InputError(fmt::format("{}: cannot write file", path));
-  f << out.c_str() << "\n";
+  write_output_file(path, std::string(out.c_str()) + "\n");
 }
 
 StateSpace load_state_space(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
+  check_keys(root, {"A", "B", "C", "D", "Ts", "provenance"}, path);
   StateSpace s;
   s.A = matrix_from_yaml(root, "A", path);
   require_shape(s.A, s.A.rows(), s.A.rows(), path, "A", "A must be square");
@@ -195,6 +385,7 @@ bool is_generalized_plant_file(const std::string& path) {
 
 GeneralizedPlant load_generalized_plant(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
+  check_keys(root, {"A", "B1", "B2", "C1", "C2", "D11", "D12", "D21", "D22", "Ts", "provenance"}, path);
   GeneralizedPlant g;
   g.A = matrix_from_yaml(root, "A", path);
   require_shape(g.A, g.A.rows(), g.A.rows(), path, "A", "A must be square");
@@ -223,6 +414,7 @@ GeneralizedPlant load_generalized_plant(const std::string& path) {
 
 RiccatiProblem load_riccati_problem(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
+  check_keys(root, {"A", "B", "Q", "R", "S", "E", "provenance"}, path);
   RiccatiProblem p;
   p.A = matrix_from_yaml(root, "A", path);
   require_shape(p.A, p.A.rows(), p.A.rows(), path, "A", "A must be square");
@@ -245,6 +437,7 @@ RiccatiProblem load_riccati_problem(const std::string& path) {
 
 void save_controller(const std::string& path, const ControllerFile& c) {
   c.controller.validate("controller");
+  require_finite(c.controller, fmt::format("{}: the controller", path));
   YAML::Emitter out;
   out.SetDoublePrecision(17);
   out << YAML::BeginMap;
@@ -259,14 +452,15 @@ void save_controller(const std::string& path, const ControllerFile& c) {
   out << YAML::Key << "provenance" << YAML::Value << YAML::BeginMap;
   for (const auto& [k, v] : c.provenance) out << YAML::Key << k << YAML::Value << v;
   out << YAML::EndMap << YAML::EndMap;
-  std::ofstream f(path);
-  if (!f) throw InputError(fmt::format("{}: cannot write file", path));
-  f << out.c_str() << "\n";
-  if (!f) throw InputError(fmt::format("{}: write failed", path));
+  write_output_file(path, std::string(out.c_str()) + "\n");
 }
 
 ControllerFile load_controller(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
+  check_keys(root, {"kind", "Ts", "Ak", "Bk", "Ck", "Dk", "provenance"}, path);
+  if (root["kind"] && text_from_yaml(root, "kind", path) != "controller")
+    throw InputError(fmt::format("{}: key 'kind' is '{}', expected 'controller'", line_of(path, root["kind"].Mark()),
+                                 root["kind"].Scalar()));
   ControllerFile c;
   auto& k = c.controller;
   k.Ts = optional_ts(root, path);
@@ -282,7 +476,7 @@ ControllerFile load_controller(const std::string& path) {
   if (k.C.size() == 0) k.C.resize(nu, n);
   require_shape(k.C, nu, n, path, "Ck", "rows of Dk by columns of Ak");
   if (const auto prov = root["provenance"]; prov && prov.IsMap()) {
-    for (const auto& kv : prov) c.provenance[kv.first.as<std::string>()] = kv.second.as<std::string>();
+    for (const auto& kv : prov) c.provenance[kv.first.Scalar()] = text_from_yaml(prov, kv.first.Scalar(), path);
   }
   return c;
 }
