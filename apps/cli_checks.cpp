@@ -75,6 +75,22 @@ std::function<void()> checked(std::shared_ptr<const OptionRules> rules, std::fun
   };
 }
 
+void not_both(CLI::Option* old, CLI::Option* current) {
+  const std::string old_name = old->get_name(), now = current->get_name();
+  old->check(CLI::Validator(
+      [old_name, now, current](std::string&) -> std::string {
+        if (current->count() > 0) return fmt::format("give {} only (it replaces {})", now, old_name);
+        fmt::print(stderr, "sdtk: warning: {} is deprecated and will be removed; use {}\n", old_name, now);
+        return {};
+      },
+      ""));
+  current->check(CLI::Validator(
+      [old_name, now, old](std::string&) -> std::string {
+        return old->count() > 0 ? fmt::format("give {} only (it replaces {})", now, old_name) : std::string{};
+      },
+      ""));
+}
+
 OutputFolder::OutputFolder(const std::string& dir, const std::string& prefix) {
   std::error_code ec;
   if (dir.empty()) {

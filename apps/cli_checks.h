@@ -7,7 +7,6 @@
 // Usage errors (an option that does not apply, a value out of range) exit 1 through
 // CLI::ValidationError; file problems are InputError (exit 2) from the readers.
 #include <CLI/CLI.hpp>
-#include <cstdio>
 #include <functional>
 #include <memory>
 #include <string>
@@ -55,17 +54,18 @@ class OptionRules {
 /// The command's callback, run only after `rules` accepted what was given.
 std::function<void()> checked(std::shared_ptr<const OptionRules> rules, std::function<void()> run);
 
+/// Prints the deprecation note when `old` is used, and makes giving both `old` and `current` a
+/// usage error (without CLI11's excludes, which would list the hidden name in --help).
+void not_both(CLI::Option* old, CLI::Option* current);
+
 /// Adds `old_name` as a hidden, deprecated spelling of `current` storing into the same
 /// variable; using it prints "sdtk: warning: OLD is deprecated, use CURRENT" on stderr.
 /// Giving both is a usage error.
 template <typename T>
 CLI::Option* deprecated_alias(CLI::App* command, const std::string& old_name, CLI::Option* current, T& variable) {
-  const std::string now = current->get_name();
-  auto* old = command->add_option(old_name, variable, "deprecated spelling of " + now);
-  old->group("")->excludes(current)->each([old_name, now](const std::string&) {
-    std::fprintf(stderr, "sdtk: warning: %s is deprecated and will be removed; use %s\n", old_name.c_str(),
-                 now.c_str());
-  });
+  auto* old = command->add_option(old_name, variable, "deprecated spelling of " + current->get_name());
+  old->group("");
+  not_both(old, current);
   return old;
 }
 

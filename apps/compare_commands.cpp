@@ -169,7 +169,7 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")
       ->capture_default_str()
       ->check(positive_number());
-  cmd->add_option("--rates", args->rates, "sample rates in Hz, replacing the default sweep (e.g. 1000,500,100)")
+  cmd->add_option("--rates", args->rates, "sample rates in Hz, replacing the default sweep around --rate (e.g. 1000,500,100)")
       ->delimiter(',')
       ->check(positive_number());
   cmd->add_option("--rho", args->rho, "LQR input weight R = rho I")->capture_default_str()->check(positive_number());

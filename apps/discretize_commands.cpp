@@ -137,7 +137,7 @@ void register_c2d(CLI::App& app) {
   c->add_option("--Ts", args->Ts, "Sample period, s")->required()->check(positive_number());
   c->add_option("--method", args->method,
                 "zoh | foh | tustin | prewarp | matched | impulse | euler | backward-euler")->capture_default_str();
-  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (with --method prewarp)")
+  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (required by --method prewarp, below pi/Ts)")
       ->check(positive_number());
   c->add_option("--delay", args->delay, "Input delay, s (fractional samples with zoh)")
       ->capture_default_str()
@@ -186,7 +186,7 @@ void register_d2c(CLI::App& app) {
   c->add_option("--method", args->method, "zoh | tustin | prewarp")
       ->capture_default_str()
       ->check(CLI::IsMember({"zoh", "tustin", "prewarp"}));
-  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (with --method prewarp)")
+  c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (required by --method prewarp)")
       ->check(positive_number());
   c->add_option("--out", args->out, "Write the continuous plant file");
   c->add_flag("--json", args->json, "Print one JSON object");

@@ -233,7 +233,7 @@ void add_identify_commands(CLI::App& app) {
                    "it is the command change of a step log (--kind step)")
       .only_if("--max-delay", [ia] { return ia->delay == "auto"; }, "it bounds the search of --delay auto")
       .only_if("--to", [ia, id] { return id->get_option("--from")->count() == 0 || ia->to > ia->from; },
-               "--to must be after --from");
+               "it must be after --from (the window would be empty)");
   id->callback(checked(id_rules, [ia, id]() { run_identify(*ia, *id); }));
 
   auto sa = std::make_shared<SimulateArgs>();

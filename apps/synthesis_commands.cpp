@@ -559,7 +559,8 @@ void add_synthesis_commands(CLI::App& app) {
     auto* sub = app.add_subcommand("h2", "H2-optimal output feedback (DGKF controller or LMIs)");
     sub->add_option("--plant", o->plant, "generalized plant file (A, B1, B2, C1, C2, D11, D12, D21, D22, Ts)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in seed plant");
-    sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s")
+    sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s (default: none, "
+                                   "the plant as given)")
         ->check(positive_number());
     sub->add_option("--method", o->method, "riccati (default) or lmi")->check(CLI::IsMember({"riccati", "lmi"}));
     sub->add_option("--form", o->form,
