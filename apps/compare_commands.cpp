@@ -111,14 +111,16 @@ void print_table(const Comparison& c) {
     fmt::print("\n{}: continuous cost {:.6g}{}{}\n", s.design, s.continuous_cost,
                s.continuous_h2 ? fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2) : "",
                s.prewarp_rad_s ? fmt::format(", prewarp at the gain crossover {:.4g} rad/s", *s.prewarp_rad_s) : "");
-    fmt::print("  at {:g} Hz:\n  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>9}\n",
+    // One name for the metric everywhere (JSON intersample_error_m, the report's inter-sample
+    // error), in the units of the plant at hand: a linear plant's first state has the file's.
+    fmt::print("  at {:g} Hz:\n  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>15}\n",
                c.options.lab_rate_hz, "method", "Ts_max[s]", "stable", "radius", "cost_ratio", "h2_norm", "settle[s]",
-               "overshoot%", "peak|u|", "ripple[m]");
+               "overshoot%", "peak|u|", s.simulated_plant == "linear plant" ? "intersample(x1)" : "intersample[m]");
     for (const auto& r : c.results) {
       if (r.design != s.design) continue;
       const RateResult& x = r.method == CompareMethod::kContinuous ? r.rates[0] : r.rates[lab];
       const auto sim = x.simulation;
-      fmt::print("  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>9}\n", to_string(r.method),
+      fmt::print("  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>15}\n", to_string(r.method),
                  r.Ts_max_unbounded ? "inf" : number(r.Ts_max_s), x.stable ? "yes" : "NO",
                  number(x.spectral_radius, "{:.6f}"), number(x.cost_ratio, "{:.6f}"), number(x.h2_norm, "{:.5g}"),
                  sim ? number(sim->settling_time_s, "{:.3f}") : "-",

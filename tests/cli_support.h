@@ -8,6 +8,7 @@
 #include <initializer_list>
 #include <string>
 #include <unistd.h>
+#include <vector>
 
 #include "support.h"
 
@@ -59,6 +60,32 @@ inline void check_error(const std::string& args, int code, std::initializer_list
   INFO("sdtk " << args << "\n" << r.out);
   CHECK(r.exit_code == code);
   for (const auto& w : words) CHECK_THAT(r.out, Catch::Contains(w));
+}
+
+/// One refused command line of a table-driven CLI test: its name (the section), the
+/// arguments, the exit code and words the message must contain.
+struct Refusal {
+  std::string name;
+  std::string args;
+  int code;
+  std::vector<std::string> words;
+};
+
+/// Runs every row in its own section. With `out_option` ("--out", "-o") the row also gets
+/// that option with a fresh path in `scratch`, which must not exist afterwards: nothing is
+/// written on failure.
+inline void check_refusals(const Scratch& scratch, const std::vector<Refusal>& rows,
+                           const std::string& out_option = "") {
+  for (const auto& row : rows) {
+    DYNAMIC_SECTION(row.name) {
+      const std::string out = scratch.path("out_" + std::to_string(std::hash<std::string>{}(row.name)) + ".yaml");
+      const auto r = run_cli(row.args + (out_option.empty() ? "" : " " + out_option + " " + out), true);
+      INFO("sdtk " << row.args << "\n" << r.out);
+      CHECK(r.exit_code == row.code);
+      for (const auto& w : row.words) CHECK_THAT(r.out, Catch::Contains(w));
+      CHECK_FALSE(std::filesystem::exists(out));
+    }
+  }
 }
 
 }  // namespace sdtk::test

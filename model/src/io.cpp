@@ -97,13 +97,17 @@ class DocumentCheck {
  public:
   DocumentCheck(const std::string& file, long budget) : file_(file), budget_(budget) {}
 
-  void visit(const YAML::Node& node) {
+  void visit(const YAML::Node& node, int depth = 0) {
+    // yaml-cpp builds a cycle for a recursive alias (A: &a [*a]); nothing sdtk reads nests deeper.
+    if (depth > kMaxDepth)
+      throw InputError(fmt::format("{}: nested deeper than {} levels (a recursive alias?)",
+                                   line_of(file_, node.Mark()), kMaxDepth));
     if (++nodes_ > budget_)
       throw InputError(fmt::format("{}: more than {} YAML nodes once aliases are expanded (limit "
                                    "SDTK_MAX_YAML_NODES; raise it for a larger model)",
                                    file_, budget_));
     if (node.IsSequence()) {
-      for (const auto& item : node) visit(item);
+      for (const auto& item : node) visit(item, depth + 1);
     } else if (node.IsMap()) {
       std::map<std::string, int> lines;
       for (const auto& kv : node) {
@@ -114,12 +118,13 @@ class DocumentCheck {
         if (const auto [it, inserted] = lines.emplace(key, line); !inserted)
           throw InputError(fmt::format("{}: duplicate key '{}' (first at line {})", line_of(file_, kv.first.Mark()),
                                        key, it->second));
-        visit(kv.second);
+        visit(kv.second, depth + 1);
       }
     }
   }
 
  private:
+  static constexpr int kMaxDepth = 64;
   const std::string& file_;
   long budget_;
   long nodes_ = 0;
@@ -322,12 +327,10 @@ qball::Parameters load_qball_parameters(const std::string& path, std::vector<std
   std::map<std::string, double*> fields = {{"Kf", &p.Kf},   {"Ky", &p.Ky},   {"delta", &p.delta},
                                            {"m", &p.m},     {"l", &p.l},     {"Ixx", &p.Ixx},
                                            {"Iyy", &p.Iyy}, {"Izz", &p.Izz}, {"g", &p.g}};
+  check_keys(params, {"Kf", "Ky", "delta", "m", "l", "Ixx", "Iyy", "Izz", "g"}, path, "parameters");
   for (const auto& kv : params) {
     const auto key = kv.first.as<std::string>();
     auto it = fields.find(key);
-    if (it == fields.end())
-      throw InputError(fmt::format("{}: unknown key 'parameters.{}' (known: Kf, Ky, delta, m, l, Ixx, Iyy, Izz, g)",
-                                   path, key));
     *it->second = number(kv.second, where(path, "parameters." + key, kv.second));
     if (from_file) from_file->push_back(key);
   }
@@ -436,8 +439,8 @@ RiccatiProblem load_riccati_problem(const std::string& path) {
 }
 
 void save_controller(const std::string& path, const ControllerFile& c) {
-  c.controller.validate("controller");
   require_finite(c.controller, fmt::format("{}: the controller", path));
+  c.controller.validate("controller");
   YAML::Emitter out;
   out.SetDoublePrecision(17);
   out << YAML::BeginMap;

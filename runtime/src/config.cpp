@@ -32,15 +32,15 @@ NodeConfig load_node_config(const std::string& path) {
     c.qos.max_blocking_s = scalar_from_yaml(root, "max_blocking_s", path);
     if (c.qos.max_blocking_s < 0) throw InputError(fmt::format("{}: max_blocking_s must not be negative", path));
   }
-  if (root["partition"]) c.qos.partition = root["partition"].as<std::string>();
+  if (root["partition"]) c.qos.partition = text_from_yaml(root, "partition", path);
   if (root["reliability"]) {
-    const auto r = root["reliability"].as<std::string>();
+    const auto r = text_from_yaml(root, "reliability", path);
     if (r != "reliable" && r != "best-effort")
       throw InputError(fmt::format("{}: line {}: reliability '{}' must be reliable or best-effort", path,
                                    root["reliability"].Mark().line + 1, r));
     c.qos.reliable = r == "reliable";
   }
-  if (root["cyclonedds"]) c.cyclone_config = root["cyclonedds"].as<std::string>();
+  if (root["cyclonedds"]) c.cyclone_config = text_from_yaml(root, "cyclonedds", path);
   return c;
 }
 

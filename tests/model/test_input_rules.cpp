@@ -69,7 +69,7 @@ TEST_CASE("Every reader refuses an unknown key") {
   };
   for (const auto& [name, read] : readers) {
     DYNAMIC_SECTION(name) {
-      const auto p = scratch().file("unknown_" + std::to_string(name.size()) + ".yaml", "A: [[0]]\nbogus_key: 1\n");
+      const auto p = scratch().file("unknown_" + std::to_string(name.size()) + ".yaml", "bogus_key: 1\n");
       CHECK_THAT(input_error([&] { read(p); }), Contains("unknown key 'bogus_key'"));
     }
   }
@@ -159,6 +159,11 @@ TEST_CASE("A small file with YAML aliases does not expand into a 1000x1000 plant
   // Aliases themselves are fine when small.
   const auto ok = scratch().file("alias_ok.yaml", "A: [&r [0, 1], *r]\nB: [[0], [1]]\n");
   CHECK(load_state_space(ok).A(1, 1) == 1.0);
+}
+
+TEST_CASE("A recursive YAML alias is refused, not followed for ever") {
+  const auto p = scratch().file("recursive.yaml", "A: &a [*a]\nB: [[1]]\n");
+  CHECK_THAT(input_error([&] { load_state_space(p); }), Contains("nested deeper than 64 levels"));
 }
 
 TEST_CASE("The limits come from the environment and a bad value is named") {

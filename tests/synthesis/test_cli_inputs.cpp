@@ -7,6 +7,7 @@
 #include "cli_support.h"
 
 using Catch::Contains;
+using sdtk::test::check_refusals;
 using sdtk::test::run_cli;
 
 namespace {
@@ -14,26 +15,6 @@ namespace {
 const sdtk::test::Scratch& scratch() {
   static const sdtk::test::Scratch s("sdtk_synthesis_inputs_");
   return s;
-}
-
-struct Refusal {
-  const char* name;
-  std::string args;
-  int code;
-  std::vector<std::string> words;
-};
-
-void check_refusals(const std::vector<Refusal>& rows, bool with_out) {
-  for (const auto& row : rows) {
-    DYNAMIC_SECTION(row.name) {
-      const std::string out = scratch().path("out_" + std::to_string(std::hash<std::string>{}(row.name)) + ".yaml");
-      const auto r = run_cli(row.args + (with_out ? " --out " + out : ""), true);
-      INFO("sdtk " << row.args << "\n" << r.out);
-      CHECK(r.exit_code == row.code);
-      for (const auto& w : row.words) CHECK_THAT(r.out, Contains(w));
-      CHECK_FALSE(std::filesystem::exists(out));
-    }
-  }
 }
 
 const char* kProblem = "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\nQ: [[1, 0], [0, 1]]\nR: [[1]]\n";
@@ -44,7 +25,7 @@ TEST_CASE("h2, lqr and dlqr refuse values out of range and options that do not a
   const auto plant = scratch().file("p.yaml", "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\n");
   const auto model = scratch().file("m.yaml", "parameters:\n  Kf: 100\n");
   check_refusals(
-      {
+      scratch(), {
           {"h2 --Ts nan", "h2 --Ts nan", 1, {"--Ts", "not finite"}},
           {"h2 --Ts negative", "h2 --Ts -0.002", 1, {"--Ts", "out of range"}},
           {"h2 --form on a continuous plant", "h2 --form predictor", 1, {"--form", "continuous"}},
@@ -56,7 +37,7 @@ TEST_CASE("h2, lqr and dlqr refuse values out of range and options that do not a
           {"lqr --rho nan", "lqr --rho nan", 1, {"--rho"}},
           {"lqr --rho negative", "lqr --rho -1", 1, {"--rho"}},
       },
-      true);
+      "--out");
 }
 
 TEST_CASE("care, dare, lqe, dlqe and h2norm refuse options that do not apply") {
@@ -64,7 +45,7 @@ TEST_CASE("care, dare, lqe, dlqe and h2norm refuse options that do not apply") {
   const auto plant = scratch().file("p.yaml", "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\n");
   const auto model = scratch().file("m.yaml", "parameters:\n  Kf: 100\n");
   check_refusals(
-      {
+      scratch(), {
           {"dare --Ts with --problem", "dare --problem " + problem + " --Ts 0.01", 1, {"--Ts", "--problem"}},
           {"dare --Ts negative", "dare --Ts -5", 1, {"--Ts"}},
           {"care --model with --problem", "care --model " + model + " --problem " + problem, 1, {"--model"}},
@@ -73,8 +54,7 @@ TEST_CASE("care, dare, lqe, dlqe and h2norm refuse options that do not apply") {
           {"lqe --rn nan", "lqe --rn nan", 1, {"--rn"}},
           {"lqe --model with --plant", "lqe --model " + model + " --plant " + plant, 1, {"--model"}},
           {"h2norm --model with --plant", "h2norm --model " + model + " --plant " + plant, 1, {"--model"}},
-      },
-      false);
+      });
 }
 
 TEST_CASE("Synthesis input files: unknown and duplicate keys, directories, missing files") {
@@ -88,7 +68,7 @@ TEST_CASE("Synthesis input files: unknown and duplicate keys, directories, missi
   const auto gplant = scratch().file("g.yaml", "A: [[-1]]\nB1: [[1]]\nB2: [[1]]\nC1: [[1]]\nC2: [[1]]\nD12: [[1]]\n"
                                                "D21: [[1]]\nd22: [[0]]\n");
   check_refusals(
-      {
+      scratch(), {
           {"care problem with e", "care --problem " + problem_e, 2, {problem_e + ":5: unknown key 'e'", "(did you mean 'E'?"}},
           {"care problem duplicate Q", "care --problem " + problem_dup, 2, {problem_dup + ":5: duplicate key 'Q' (first at line 3)"}},
           {"care problem a directory", "care --problem " + dir, 2, {dir, "is a directory"}},
@@ -97,6 +77,5 @@ TEST_CASE("Synthesis input files: unknown and duplicate keys, directories, missi
           {"h2 generalized plant unknown key", "h2 --plant " + gplant, 2, {gplant + ":8: unknown key 'd22'"}},
           {"h2 --plant missing", "h2 --plant " + scratch().path("none.yaml"), 2, {"none.yaml: no such file"}},
           {"lqr --model a directory", "lqr --model " + dir, 2, {dir, "is a directory"}},
-      },
-      false);
+      });
 }
