@@ -45,8 +45,8 @@ add_compile_options(-Wall -Wextra)
 include(cmake/SdtkPart.cmake)
 
 # The parts, bottom up: model <- synthesis <- discretize; identify and runtime use model
-# and synthesis; apps (the sdtk CLI) uses all.
-set(SDTK_PARTS model synthesis discretize identify runtime)
+# and synthesis; lab (the cascade designs) uses discretize; apps (the sdtk CLI) uses all.
+set(SDTK_PARTS model synthesis discretize identify runtime lab)
 foreach(part IN LISTS SDTK_PARTS)
   if(EXISTS ${CMAKE_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})

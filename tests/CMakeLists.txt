@@ -22,7 +22,7 @@ endfunction()
 
 # Each tests/<part>/ folder declares its dependencies in deps.cmake (one line:
 # set(TEST_DEPS sdtk::<part> ...)); the glob picks up every .cpp in it.
-foreach(dir IN ITEMS model synthesis discretize identify runtime apps)
+foreach(dir IN ITEMS model synthesis discretize identify runtime lab apps)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/deps.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${dir}/deps.cmake)
     sdtk_add_test(${dir} DEPS ${TEST_DEPS})
