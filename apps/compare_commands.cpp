@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "cascade_commands.h"
 #include "command_registry.h"
 #include "compare_report.h"
 #include "sdtk/discretize/compare.h"
@@ -177,8 +178,10 @@ void add_compare(CLI::App& app) {
   cmd->add_flag("--no-simulation", args->no_simulation, "skip the nonlinear simulations");
   cmd->add_flag("--json", args->json, "print one JSON object instead of the table");
   cmd->add_option("--out", args->out, "write CSV, PNG figures and report.md into this directory");
-  cmd->callback([args] {
+  auto cascade = add_cascade_options(cmd);
+  cmd->callback([args, cascade, cmd] {
     const CompareArgs& a = *args;
+    if (run_cascade_if_selected(*cmd, *cascade, {a.model, a.out, a.duration, !a.no_simulation, a.json})) return;
     CompareOptions o;
     o.lab_rate_hz = a.rate;
     o.rates_hz = a.rates.empty() ? default_rates_hz(a.rate) : a.rates;

@@ -22,7 +22,7 @@ void check(const QballCascadeSetup& s) {
   if (!(s.Ti_s > 0.0) || !std::isfinite(s.Ti_s) || s.ratio < 1)
     throw InputError(fmt::format("simulate_qball_cascade: Ti = {} s must be positive and the ratio {} >= 1", s.Ti_s,
                                  s.ratio));
-  if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s) || !std::isfinite(s.initial_X_m))
+  if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s) || !s.initial_offset.allFinite())
     throw InputError(fmt::format("simulate_qball_cascade: duration {} s must be positive", s.duration_s));
   for (std::size_t i = 0; i < s.loops.size(); ++i) {
     const QballCascadeLoop& l = s.loops[i];
@@ -77,13 +77,16 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
   const double Ti = s.Ti_s;
   const auto steps = static_cast<long>(std::ceil(s.duration_s / Ti - 1e-9));
   auto [x, u_hover] = qball::hover(s.parameters);
-  x(0) = s.initial_X_m;
+  x += s.initial_offset;
   std::vector<LoopState> state(s.loops.size());
   for (std::size_t i = 0; i < s.loops.size(); ++i) state[i].x = VectorXd::Zero(s.loops[i].controller.states());
   qball::State set_point = qball::State::Zero();
   QballCascadeResult r;
   const CascadeWaypoint* previous = nullptr;
   double last_outside = 0.0, change = 0.0;
+  const auto distance_to = [&](double X, double Y, double Z) {
+    return std::sqrt((x(0) - X) * (x(0) - X) + (x(5) - Y) * (x(5) - Y) + (x(10) - Z) * (x(10) - Z));
+  };
   const auto step_loops = [&](bool inner) {
     for (std::size_t i = 0; i < s.loops.size(); ++i) {
       const QballCascadeLoop& l = s.loops[i];
@@ -99,7 +102,7 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
     const double t = k * Ti;
     const CascadeWaypoint* w = active_waypoint(s.waypoints, t);
     if (w != previous) {
-      if (previous && k > 0) r.waypoint_error_m.push_back(std::hypot(x(0) - previous->X_m, x(5) - previous->Y_m));
+      if (previous && k > 0) r.waypoint_error_m.push_back(distance_to(previous->X_m, previous->Y_m, previous->Z_m));
       previous = w;
       change = t;
       last_outside = t;
@@ -111,15 +114,13 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
     }
     const double tilt = std::max(std::abs(x(2)), std::abs(x(7)));
     r.max_tilt_rad = std::max(r.max_tilt_rad, tilt);
-    const double distance = std::hypot(x(0) - set_point(0), x(5) - set_point(5));
+    const double distance = distance_to(set_point(0), set_point(5), set_point(10));
     if (!x.allFinite() || !(tilt < kFlipped_rad) || std::abs(x(0)) > kLost_m || std::abs(x(5)) > kLost_m ||
         std::abs(x(10)) > kLost_m) {
       r.diverged = true;
       break;
     }
     if (distance > kSettlingBand_m) last_outside = t;
-    if (s.initial_X_m != 0.0 && s.waypoints.empty())
-      r.overshoot_percent = std::max(r.overshoot_percent, -x(0) / s.initial_X_m * 100.0);
     if (k == steps) break;
     if (k % s.ratio == 0) step_loops(false);
     step_loops(true);
@@ -130,7 +131,7 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
     if (s.record) r.trajectory.push_back({t, x(0), x(5), x(10), x(2), x(7), u(0), u(1)});
     x = qball::advance(s.parameters, x, u, Ti, qball::State::Zero(), kTolerance);
   }
-  if (previous && !r.diverged) r.waypoint_error_m.push_back(std::hypot(x(0) - previous->X_m, x(5) - previous->Y_m));
+  if (previous && !r.diverged) r.waypoint_error_m.push_back(distance_to(previous->X_m, previous->Y_m, previous->Z_m));
   if (!r.diverged && last_outside < steps * Ti) r.settling_time_s = last_outside - change;
   return r;
 }

@@ -1,0 +1,389 @@
+// sdtk compare --structure cascade: the analysis (cascade_analysis.h).
+#include "cascade_analysis.h"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "sdtk/model/error.h"
+
+namespace sdtk::cli {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using lab::CascadeLoop;
+
+constexpr double kOffset = 0.5;        // m (rad for yaw) on the axis' first state, as compare's x0
+constexpr double kBetterBy = 1e-3;     // a less simple pair must be better by more than 0.1 %
+
+// One axis: its plant (qball_x4.h subsystem), its loops and where they measure (axis states).
+struct AxisSpec {
+  CascadeAxis axis;
+  StateSpace plant;
+  std::optional<CascadeLoop> inner, outer;
+  std::vector<int> inner_rows, outer_rows;
+};
+
+AxisSpec axis_spec(const qball::Parameters& p, CascadeAxis a) {
+  switch (a) {
+    case CascadeAxis::kX: return {a, qball::x_position(p), CascadeLoop::kPitch, CascadeLoop::kX, {2, 3, 4}, {0}};
+    case CascadeAxis::kY: return {a, qball::y_position(p), CascadeLoop::kRoll, CascadeLoop::kY, {2, 3, 4}, {0}};
+    case CascadeAxis::kAltitude: return {a, qball::altitude(p), std::nullopt, CascadeLoop::kAltitude, {}, {0}};
+    case CascadeAxis::kYaw: return {a, qball::yaw(p), CascadeLoop::kYaw, std::nullopt, {0, 1}, {}};
+  }
+  throw InputError("cascade: unknown axis");
+}
+
+MatrixXd rows_of_identity(int n, const std::vector<int>& rows) {
+  MatrixXd C = MatrixXd::Zero(static_cast<Eigen::Index>(rows.size()), n);
+  for (std::size_t i = 0; i < rows.size(); ++i) C(static_cast<Eigen::Index>(i), rows[i]) = 1.0;
+  return C;
+}
+
+// The inner controller of lab/cascade.h reads e = y - [r, 0, ...]; multirate.h's reads
+// [y; r]: B [y; r] = B y - B e_1 r.
+StateSpace with_reference_input(const StateSpace& k) {
+  StateSpace r = k;
+  r.B.conservativeResize(Eigen::NoChange, k.inputs() + 1);
+  r.B.rightCols(1) = -k.B.col(0);
+  r.D.conservativeResize(Eigen::NoChange, k.inputs() + 1);
+  r.D.rightCols(1) = -k.D.col(0);
+  return r;
+}
+
+// The axis cascade with the given inner / outer controllers (discrete, or both continuous).
+// Without an inner loop the on-board node passes the outer command through at Ti; without an
+// outer loop the outer controller is empty.
+MultirateLoop axis_loop(const AxisSpec& s, const StateSpace* inner, const StateSpace* outer, double Ti, double To) {
+  const int n = s.plant.states();
+  MultirateLoop l;
+  l.A = s.plant.A;
+  l.B = s.plant.B;
+  l.C_inner = rows_of_identity(n, s.inner_rows);
+  l.C_outer = rows_of_identity(n, s.outer_rows);
+  l.reference = outer ? MatrixXd(MatrixXd::Identity(1, 1)) : MatrixXd(0, 0);
+  if (inner)
+    l.inner = outer ? with_reference_input(*inner) : *inner;
+  else
+    l.inner = {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 1), MatrixXd::Zero(1, 0), MatrixXd::Identity(1, 1), Ti};
+  l.outer = outer ? *outer : StateSpace{MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 0),
+                                        MatrixXd::Zero(0, 0), To};
+  return l;
+}
+
+QuadraticCost axis_cost(const AxisSpec& s) {
+  const int n = s.plant.states(), m = s.plant.inputs();
+  return {MatrixXd::Identity(n, n), MatrixXd::Identity(m, m), MatrixXd::Zero(n, m)};
+}
+
+VectorXd axis_x0(const AxisSpec& s) {
+  VectorXd x0 = VectorXd::Zero(s.plant.states());
+  x0(0) = kOffset;
+  return x0;
+}
+
+// compare's view of one loop of the design, to build its other discrete controllers.
+CompareDesign compare_design(const lab::LoopDesign& l) {
+  CompareDesign d;
+  d.name = lab::to_string(l.loop);
+  d.plant = l.plant;
+  d.controller = l.controller;
+  d.cost = {l.plant.C1.transpose() * l.plant.C1, l.plant.D12.transpose() * l.plant.D12,
+            l.plant.C1.transpose() * l.plant.D12};
+  d.x0 = VectorXd::Zero(l.plant.states());
+  d.methods = l.controller.states() > 0
+                  ? std::vector<CompareMethod>{CompareMethod::kZoh, CompareMethod::kTustin, CompareMethod::kPrewarp,
+                                               CompareMethod::kDh2, CompareMethod::kDh2Current}
+                  : std::vector<CompareMethod>{CompareMethod::kZoh, CompareMethod::kDlqr, CompareMethod::kLqrd};
+  return d;
+}
+
+// Each candidate discrete controller of one loop (in order of simplicity), or why it is missing.
+struct Candidate {
+  CompareMethod method;
+  std::optional<StateSpace> controller;
+  std::string note;
+};
+
+std::vector<Candidate> candidates(const lab::LoopDesign& l) {
+  const CompareDesign d = compare_design(l);
+  const std::optional<double> prewarp = crossover_frequency(d.plant, d.controller);
+  std::vector<Candidate> out;
+  for (CompareMethod m : d.methods) {
+    Candidate c{m, std::nullopt, ""};
+    try {
+      c.controller = m == l.method ? l.discrete : lab::discrete_controller_for(d, m, l.Ts_s, prewarp);
+    } catch (const Error& e) {
+      c.note = e.what();
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+CascadePair evaluate(const AxisSpec& s, const Candidate* inner, const Candidate* outer, double Ti, double To,
+                     double continuous_cost) {
+  CascadePair p;
+  if (inner) p.inner = inner->method;
+  if (outer) p.outer = outer->method;
+  for (const Candidate* c : {inner, outer})
+    if (c && !c->controller) {
+      p.note = c->note;
+      return p;
+    }
+  const MultirateLoop loop = axis_loop(s, inner ? &*inner->controller : nullptr, outer ? &*outer->controller : nullptr,
+                                       Ti, To);
+  const MultirateLifting lifting = lift_multirate(loop, {}, axis_cost(s));
+  p.spectral_radius = spectral_radius(lifting);
+  p.stable = p.spectral_radius < 1.0;
+  if (p.stable) {
+    p.cost = multirate_cost(lifting, axis_x0(s));
+    p.cost_ratio = *p.cost / continuous_cost;
+  }
+  return p;
+}
+
+std::string pair_name(const CascadePair& p) {
+  return fmt::format("{}+{}", p.inner ? to_string(*p.inner) : "-", p.outer ? to_string(*p.outer) : "-");
+}
+
+// The vehicle's loops with a controller per loop (cascade_hybrid.h conventions).
+std::vector<QballCascadeLoop> vehicle_loops(const std::map<CascadeLoop, StateSpace>& k) {
+  const auto loop = [&](CascadeLoop l, std::vector<int> measured, bool inner, int input, int set_point) {
+    return QballCascadeLoop{k.at(l), std::move(measured), inner, input, set_point};
+  };
+  return {loop(CascadeLoop::kPitch, {2, 3, 4}, true, 0, -1), loop(CascadeLoop::kRoll, {7, 8, 9}, true, 1, -1),
+          loop(CascadeLoop::kYaw, {13, 14}, true, 3, -1),    loop(CascadeLoop::kX, {0}, false, -1, 2),
+          loop(CascadeLoop::kY, {5}, false, -1, 7),          loop(CascadeLoop::kAltitude, {10}, false, 2, -1)};
+}
+
+std::map<CascadeLoop, StateSpace> flown_controllers(const lab::CascadeDesign& d) {
+  std::map<CascadeLoop, StateSpace> k;
+  for (const auto& l : d.loops) k[l.loop] = l.discrete;
+  return k;
+}
+
+QballCascadeSetup vehicle_setup(const CascadeAnalysisOptions& o, const std::map<CascadeLoop, StateSpace>& k) {
+  QballCascadeSetup s;
+  s.parameters = o.parameters;
+  s.loops = vehicle_loops(k);
+  s.Ti_s = 1.0 / o.design.inner_rate_hz;
+  s.ratio = static_cast<int>(std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz));
+  s.duration_s = o.simulation_s;
+  return s;
+}
+
+// The QBall-X4 state an axis' offset displaces.
+int offset_state(CascadeAxis a) {
+  switch (a) {
+    case CascadeAxis::kX: return 0;
+    case CascadeAxis::kY: return 5;
+    case CascadeAxis::kAltitude: return 10;
+    case CascadeAxis::kYaw: return 13;
+  }
+  return 0;
+}
+
+// The recommendation rule over the pairs (simplest first), skipping the excluded ones.
+const CascadePair* best_pair(const std::vector<CascadePair>& pairs, const std::vector<std::size_t>& order,
+                             const std::vector<bool>& excluded) {
+  const CascadePair* best = nullptr;
+  for (std::size_t i : order) {
+    const CascadePair& p = pairs[i];
+    if (excluded[i] || !p.stable || !p.cost_ratio) continue;
+    if (!best || *p.cost_ratio < *best->cost_ratio * (1.0 - kBetterBy)) best = &p;
+  }
+  return best;
+}
+
+struct AxisWork {
+  AxisSpec spec;
+  std::vector<Candidate> inner, outer;
+  std::vector<const Candidate*> pair_inner, pair_outer;  // per pair
+};
+
+CascadeAxisResult analyze_axis(const lab::CascadeDesign& d, const CascadeAnalysisOptions& o, CascadeAxis a,
+                               std::map<CascadeLoop, StateSpace>& recommended) {
+  const double Ti = 1.0 / o.design.inner_rate_hz, To = Ti * std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz);
+  AxisWork w{axis_spec(o.parameters, a), {}, {}, {}, {}};
+  CascadeAxisResult r;
+  r.axis = a;
+  r.inner_loop = w.spec.inner;
+  r.outer_loop = w.spec.outer;
+  const lab::LoopDesign* inner = w.spec.inner ? &d.loop(*w.spec.inner) : nullptr;
+  const lab::LoopDesign* outer = w.spec.outer ? &d.loop(*w.spec.outer) : nullptr;
+  r.continuous_cost = continuous_cascade_cost(
+      axis_loop(w.spec, inner ? &inner->controller : nullptr, outer ? &outer->controller : nullptr, 0.0, 0.0),
+      axis_cost(w.spec), axis_x0(w.spec));
+  if (!std::isfinite(r.continuous_cost))
+    throw NumericalError(fmt::format("cascade, {} axis: the continuous cascade is not stable", to_string(a)));
+  if (inner) w.inner = candidates(*inner);
+  if (outer) w.outer = candidates(*outer);
+  const std::size_t ni = std::max<std::size_t>(1, w.inner.size()), no = std::max<std::size_t>(1, w.outer.size());
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < ni; ++i)
+    for (std::size_t j = 0; j < no; ++j) {
+      const Candidate* ci = inner ? &w.inner[i] : nullptr;
+      const Candidate* co = outer ? &w.outer[j] : nullptr;
+      r.pairs.push_back(evaluate(w.spec, ci, co, Ti, To, r.continuous_cost));
+      w.pair_inner.push_back(ci);
+      w.pair_outer.push_back(co);
+      if ((!inner || ci->method == inner->method) && (!outer || co->method == outer->method)) r.flown = r.pairs.back();
+      order.push_back(order.size());
+    }
+  // Simplest first: by the sum of the two method positions, then the inner one.
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    return x / no + x % no < y / no + y % no;
+  });
+  const Candidate* flown_inner = nullptr;
+  const Candidate* flown_outer = nullptr;
+  for (std::size_t i = 0; i < r.pairs.size(); ++i)
+    if (pair_name(r.pairs[i]) == pair_name(r.flown)) {
+      flown_inner = w.pair_inner[i];
+      flown_outer = w.pair_outer[i];
+    }
+  const MultirateLoop flown_loop = axis_loop(w.spec, flown_inner ? &*flown_inner->controller : nullptr,
+                                             flown_outer ? &*flown_outer->controller : nullptr, Ti, To);
+  r.poles = multirate_poles(lift_multirate(flown_loop));
+  r.margins = multirate_delay_margins(flown_loop, o.margin_search);
+  // Best on the linear two-rate loop, then judged on the vehicle: a pair whose vehicle run
+  // from the axis offset diverges is excluded and the rule runs again.
+  std::vector<bool> excluded(r.pairs.size(), false);
+  std::vector<std::string> rejected;
+  while (const CascadePair* best = best_pair(r.pairs, order, excluded)) {
+    const std::size_t i = static_cast<std::size_t>(best - r.pairs.data());
+    std::map<CascadeLoop, StateSpace> k = recommended;
+    if (w.pair_inner[i]) k[*w.spec.inner] = *w.pair_inner[i]->controller;
+    if (w.pair_outer[i]) k[*w.spec.outer] = *w.pair_outer[i]->controller;
+    bool flies = true;
+    if (o.simulate) {
+      QballCascadeSetup s = vehicle_setup(o, k);
+      s.initial_offset(offset_state(a)) = kOffset;
+      flies = !simulate_qball_cascade(s).diverged;
+    }
+    if (flies) {
+      r.recommended = *best;
+      recommended = k;
+      break;
+    }
+    rejected.push_back(pair_name(*best));
+    excluded[i] = true;
+  }
+  const auto ratio = [](const CascadePair& p) { return p.cost_ratio ? fmt::format("{:.6g}", *p.cost_ratio) : "unstable"; };
+  if (!r.recommended.stable) {
+    r.reason = fmt::format("no pair of methods gives a stable {} cascade that flies at {:g}/{:g} Hz", to_string(a),
+                           o.design.inner_rate_hz, o.design.outer_rate_hz);
+  } else {
+    r.reason = fmt::format(
+        "at {:g}/{:g} Hz {} has cost ratio {} on the two-rate loop (spectral radius {:.6g}); the flown pair {} "
+        "(compare's per-loop picks) {}",
+        o.design.inner_rate_hz, o.design.outer_rate_hz, pair_name(r.recommended), ratio(r.recommended),
+        r.recommended.spectral_radius, pair_name(r.flown), ratio(r.flown));
+    if (!rejected.empty())
+      r.reason += fmt::format("; diverged on the nonlinear vehicle and skipped: {}", fmt::join(rejected, ", "));
+  }
+  return r;
+}
+
+CascadeScenario run_scenario(const CascadeAnalysisOptions& o, const std::map<CascadeLoop, StateSpace>& k,
+                             const std::string& name, const std::string& methods) {
+  QballCascadeSetup s = vehicle_setup(o, k);
+  s.record = true;
+  if (name == "waypoints") {
+    s.waypoints = thesis_waypoints(o.waypoint_hold_s);
+    s.duration_s = 5 * o.waypoint_hold_s;
+  } else {
+    s.initial_offset(0) = kOffset;
+  }
+  return {name, methods, simulate_qball_cascade(s)};
+}
+
+void add_sweep(const CascadeAnalysisOptions& o, CascadeAnalysis& a) {
+  for (double fi : o.sweep_inner_hz)
+    for (double fo : o.sweep_outer_hz) {
+      const double N = fi / fo;
+      if (N < 1.0 - 1e-9 || std::abs(N - std::round(N)) > 1e-9 * N) continue;  // To must be a multiple of Ti
+      lab::CascadeOptions co = o.design;
+      co.inner_rate_hz = fi;
+      co.outer_rate_hz = fo;
+      std::optional<lab::CascadeDesign> d;
+      std::string note;
+      try {
+        d = lab::design_cascade(o.parameters, co);
+      } catch (const NumericalError& e) {
+        note = e.what();
+      }
+      for (CascadeAxis axis : {CascadeAxis::kX, CascadeAxis::kY, CascadeAxis::kAltitude, CascadeAxis::kYaw}) {
+        CascadeSweepPoint p;
+        p.inner_hz = fi;
+        p.outer_hz = fo;
+        p.axis = axis;
+        p.note = note;
+        if (d) {
+          const AxisSpec s = axis_spec(o.parameters, axis);
+          const auto only = [&](std::optional<CascadeLoop> l) -> std::optional<Candidate> {
+            if (!l) return std::nullopt;
+            return Candidate{d->loop(*l).method, d->loop(*l).discrete, ""};
+          };
+          const auto ci = only(s.inner), co_ = only(s.outer);
+          const lab::LoopDesign* li = s.inner ? &d->loop(*s.inner) : nullptr;
+          const lab::LoopDesign* lo = s.outer ? &d->loop(*s.outer) : nullptr;
+          const double Jc = continuous_cascade_cost(
+              axis_loop(s, li ? &li->controller : nullptr, lo ? &lo->controller : nullptr, 0.0, 0.0), axis_cost(s),
+              axis_x0(s));
+          p.flown = evaluate(s, ci ? &*ci : nullptr, co_ ? &*co_ : nullptr, 1.0 / fi, std::round(N) / fi, Jc);
+        }
+        a.sweep.push_back(p);
+      }
+    }
+}
+
+void validate(const CascadeAnalysisOptions& o) {
+  o.design.validate();
+  o.parameters.validate();
+  const double N = o.design.inner_rate_hz / o.design.outer_rate_hz;
+  if (std::abs(N - std::round(N)) > 1e-9 * N)
+    throw RateRatioError(fmt::format("cascade: the inner rate {:g} Hz is not an integer multiple of the outer rate "
+                                     "{:g} Hz (ratio {:.6g}); the two-rate loop needs To = N Ti",
+                                     o.design.inner_rate_hz, o.design.outer_rate_hz, N));
+  if (!(o.simulation_s > 0.0) || !std::isfinite(o.simulation_s))
+    throw InputError(fmt::format("cascade: duration {} s must be positive", o.simulation_s));
+  if (!(o.waypoint_hold_s > 0.0) || !std::isfinite(o.waypoint_hold_s))
+    throw InputError(fmt::format("cascade: waypoint hold {} s must be positive", o.waypoint_hold_s));
+  o.margin_search.validate();
+}
+
+}  // namespace
+
+const char* to_string(CascadeAxis a) {
+  switch (a) {
+    case CascadeAxis::kX: return "x_pitch";
+    case CascadeAxis::kY: return "y_roll";
+    case CascadeAxis::kAltitude: return "altitude";
+    case CascadeAxis::kYaw: return "yaw";
+  }
+  return "?";
+}
+
+CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& o) {
+  validate(o);
+  CascadeAnalysis a;
+  a.options = o;
+  const lab::CascadeDesign d = lab::design_cascade(o.parameters, o.design);
+  std::map<CascadeLoop, StateSpace> recommended = flown_controllers(d);
+  for (CascadeAxis axis : {CascadeAxis::kX, CascadeAxis::kY, CascadeAxis::kAltitude, CascadeAxis::kYaw})
+    a.axes.push_back(analyze_axis(d, o, axis, recommended));
+  if (o.simulate)
+    for (const char* scenario : {"initial_offset", "waypoints"}) {
+      a.scenarios.push_back(run_scenario(o, flown_controllers(d), scenario, "flown"));
+      a.scenarios.push_back(run_scenario(o, recommended, scenario, "recommended"));
+    }
+  if (o.sweep) add_sweep(o, a);
+  return a;
+}
+
+}  // namespace sdtk::cli

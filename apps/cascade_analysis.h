@@ -1,0 +1,89 @@
+#pragma once
+// `sdtk compare --structure cascade`: the QBall-X4 cascade of lab/cascade.h analysed as the
+// two-rate loop it is (discretize/multirate.h): per axis the exact stability, sampled-data
+// cost and delay margins of the inner loop at Ti and the outer loop at To = N Ti around the
+// full axis plant, every pair of discretization methods (the recommendation per loop), the
+// nonlinear two-rate simulation of the whole vehicle (cascade_hybrid.h), and a sweep over
+// (inner, outer) rate pairs.
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sdtk/discretize/cascade_hybrid.h"
+#include "sdtk/discretize/compare.h"
+#include "sdtk/discretize/multirate.h"
+#include "sdtk/lab/cascade.h"
+
+namespace sdtk::cli {
+
+/// The four axes of the cascade: X/pitch (x_position), Y/roll (y_position), altitude (the
+/// outer altitude loop, its u_z passed through the on-board node at Ti) and yaw (inner only).
+enum class CascadeAxis { kX, kY, kAltitude, kYaw };
+const char* to_string(CascadeAxis axis);
+
+struct CascadeAnalysisOptions {
+  lab::CascadeOptions design;  ///< rates and weights of the design (lab/cascade.h)
+  qball::Parameters parameters;
+  bool simulate = true;
+  double simulation_s = 15.0;     ///< initial-offset run
+  double waypoint_hold_s = 5.0;   ///< thesis waypoint task, per waypoint
+  bool sweep = true;
+  std::vector<double> sweep_inner_hz{1000, 500, 250, 200, 100};
+  std::vector<double> sweep_outer_hz{200, 100, 50, 25};
+  DelayMarginSearch margin_search;
+};
+
+/// The cascade of one axis with a pair of methods at the analysed rates.
+struct CascadePair {
+  std::optional<CompareMethod> inner, outer;  ///< nullopt: the axis has no such loop
+  double spectral_radius = 0;
+  bool stable = false;
+  std::optional<double> cost, cost_ratio;  ///< null when unstable
+  std::string note;                        ///< why a pair could not be built
+};
+
+struct CascadeAxisResult {
+  CascadeAxis axis = CascadeAxis::kX;
+  std::optional<lab::CascadeLoop> inner_loop, outer_loop;
+  double continuous_cost = 0;  ///< J of the continuous cascade from x0
+  CascadePair flown;           ///< the design's methods (compare's per-loop recommendation)
+  Eigen::VectorXcd poles;      ///< of the flown lifting (z over one outer period)
+  MultirateDelayMargins margins;  ///< of the flown pair
+  std::vector<CascadePair> pairs;  ///< every stable-or-not pair of candidate methods
+  CascadePair recommended;     ///< best on the two-rate loop (see recommend rule in the docs)
+  std::string reason;
+};
+
+struct CascadeScenario {
+  std::string name;     ///< "initial_offset" or "waypoints"
+  std::string methods;  ///< "flown" or "recommended"
+  QballCascadeResult result;
+};
+
+struct CascadeSweepPoint {
+  double inner_hz = 0, outer_hz = 0;
+  CascadeAxis axis = CascadeAxis::kX;
+  CascadePair flown;  ///< with the design redone at these rates (its own per-loop picks)
+  std::string note;   ///< why the design failed at these rates
+};
+
+struct CascadeAnalysis {
+  CascadeAnalysisOptions options;
+  std::vector<CascadeAxisResult> axes;
+  std::vector<CascadeScenario> scenarios;
+  std::vector<CascadeSweepPoint> sweep;
+};
+
+/// Runs the analysis. Throws InputError for bad options, RateRatioError when the outer period
+/// is not an integer multiple of the inner one, NumericalError when the design fails.
+CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& options);
+
+/// The JSON object of `sdtk compare --structure cascade --json` (keys in docs/compare.md).
+nlohmann::json to_json(const CascadeAnalysis& a);
+/// The terminal summary.
+void print_cascade(const CascadeAnalysis& a);
+/// report.md, CSV and the sweep figure into dir (apps/cascade_report.cpp).
+void write_cascade_report(const CascadeAnalysis& a, const std::string& dir);
+
+}  // namespace sdtk::cli
