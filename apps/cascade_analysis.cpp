@@ -125,6 +125,10 @@ std::vector<Candidate> candidates(const lab::LoopDesign& l) {
   return out;
 }
 
+MultirateLoop pair_loop(const AxisSpec& s, const Candidate* inner, const Candidate* outer, double Ti, double To) {
+  return axis_loop(s, inner ? &*inner->controller : nullptr, outer ? &*outer->controller : nullptr, Ti, To);
+}
+
 CascadePair evaluate(const AxisSpec& s, const Candidate* inner, const Candidate* outer, double Ti, double To,
                      double continuous_cost) {
   CascadePair p;
@@ -135,8 +139,7 @@ CascadePair evaluate(const AxisSpec& s, const Candidate* inner, const Candidate*
       p.note = c->note;
       return p;
     }
-  const MultirateLoop loop = axis_loop(s, inner ? &*inner->controller : nullptr, outer ? &*outer->controller : nullptr,
-                                       Ti, To);
+  const MultirateLoop loop = pair_loop(s, inner, outer, Ti, To);
   const MultirateLifting lifting = lift_multirate(loop, {}, axis_cost(s));
   p.spectral_radius = spectral_radius(lifting);
   p.stable = p.spectral_radius < 1.0;
@@ -246,8 +249,7 @@ CascadeAxisResult analyze_axis(const lab::CascadeDesign& d, const CascadeAnalysi
       flown_inner = w.pair_inner[i];
       flown_outer = w.pair_outer[i];
     }
-  const MultirateLoop flown_loop = axis_loop(w.spec, flown_inner ? &*flown_inner->controller : nullptr,
-                                             flown_outer ? &*flown_outer->controller : nullptr, Ti, To);
+  const MultirateLoop flown_loop = pair_loop(w.spec, flown_inner, flown_outer, Ti, To);
   r.poles = multirate_poles(lift_multirate(flown_loop));
   r.margins = multirate_delay_margins(flown_loop, o.margin_search);
   // Best on the linear two-rate loop, then judged on the vehicle: a pair whose vehicle run
@@ -335,7 +337,11 @@ void add_sweep(const CascadeAnalysisOptions& o, CascadeAnalysis& a) {
           const double Jc = continuous_cascade_cost(
               axis_loop(s, li ? &li->controller : nullptr, lo ? &lo->controller : nullptr, 0.0, 0.0), axis_cost(s),
               axis_x0(s));
-          p.flown = evaluate(s, ci ? &*ci : nullptr, co_ ? &*co_ : nullptr, 1.0 / fi, std::round(N) / fi, Jc);
+          const double Ti = 1.0 / fi, To = std::round(N) / fi;
+          p.flown = evaluate(s, ci ? &*ci : nullptr, co_ ? &*co_ : nullptr, Ti, To, Jc);
+          if (p.flown.stable)
+            p.margins = multirate_delay_margins(pair_loop(s, ci ? &*ci : nullptr, co_ ? &*co_ : nullptr, Ti, To),
+                                                o.margin_search);
         }
         a.sweep.push_back(p);
       }

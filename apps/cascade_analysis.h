@@ -65,6 +65,7 @@ struct CascadeSweepPoint {
   double inner_hz = 0, outer_hz = 0;
   CascadeAxis axis = CascadeAxis::kX;
   CascadePair flown;  ///< with the design redone at these rates (its own per-loop picks)
+  MultirateDelayMargins margins;  ///< of that cascade (when stable)
   std::string note;   ///< why the design failed at these rates
 };
 

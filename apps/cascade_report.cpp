@@ -24,6 +24,7 @@ json method(const std::optional<CompareMethod>& m) { return m ? json(to_string(*
 std::string text(const std::optional<double>& v, const char* spec = "{:.6g}") {
   return v && std::isfinite(*v) ? fmt::format(fmt::runtime(spec), *v) : "-";
 }
+std::string csv(const std::optional<double>& v) { return v && std::isfinite(*v) ? fmt::format("{:.10g}", *v) : ""; }
 std::string pair_text(const CascadePair& p) {
   return fmt::format("{}+{}", p.inner ? to_string(*p.inner) : "-", p.outer ? to_string(*p.outer) : "-");
 }
@@ -56,15 +57,17 @@ void write_csv(const CascadeAnalysis& a, const fs::path& dir) {
   for (const auto& x : a.axes)
     for (const auto& p : x.pairs)
       pairs << fmt::format("{},{},{},{},{:.10g},{},{},{},{}\n", to_string(x.axis), p.inner ? to_string(*p.inner) : "",
-                           p.outer ? to_string(*p.outer) : "", p.stable, p.spectral_radius, text(p.cost, "{:.10g}"),
-                           text(p.cost_ratio, "{:.10g}"), pair_text(p) == pair_text(x.flown),
+                           p.outer ? to_string(*p.outer) : "", p.stable, p.spectral_radius, csv(p.cost),
+                           csv(p.cost_ratio), pair_text(p) == pair_text(x.flown),
                            pair_text(p) == pair_text(x.recommended));
   auto sweep = open(dir / "cascade_sweep.csv");
-  sweep << "inner_hz,outer_hz,axis,inner_method,outer_method,stable,spectral_radius,cost_ratio,note\n";
+  sweep << "inner_hz,outer_hz,axis,inner_method,outer_method,stable,spectral_radius,cost_ratio,inner_margin_s,"
+           "outer_margin_s,note\n";
   for (const auto& p : a.sweep)
-    sweep << fmt::format("{:g},{:g},{},{},{},{},{:.10g},{},\"{}\"\n", p.inner_hz, p.outer_hz, to_string(p.axis),
+    sweep << fmt::format("{:g},{:g},{},{},{},{},{:.10g},{},{},{},\"{}\"\n", p.inner_hz, p.outer_hz, to_string(p.axis),
                          p.flown.inner ? to_string(*p.flown.inner) : "", p.flown.outer ? to_string(*p.flown.outer) : "",
-                         p.flown.stable, p.flown.spectral_radius, text(p.flown.cost_ratio, "{:.10g}"), p.note);
+                         p.flown.stable, p.flown.spectral_radius, csv(p.flown.cost_ratio),
+                         csv(p.margins.inner.delay_s), csv(p.margins.outer.delay_s), p.note);
   auto traj = open(dir / "cascade_trajectories.csv");
   traj << "scenario,methods,t_s,X_m,Y_m,Z_m,theta_rad,phi_rad,u_theta,u_phi\n";
   for (const auto& s : a.scenarios)
@@ -73,38 +76,42 @@ void write_csv(const CascadeAnalysis& a, const fs::path& dir) {
                           q.X_m, q.Y_m, q.Z_m, q.theta_rad, q.phi_rad, q.u_theta, q.u_phi);
 }
 
-// The sweep figure: cost ratio and spectral radius of the flown cascade against the outer
-// rate, one colour per inner rate (the same colour in every panel), X/pitch and altitude.
+// The sweep figure: the flown cascade (redesigned at each pair) against the outer rate, one
+// colour per inner rate (the same colour in every panel): cost ratio and the two delay margins.
+std::string margin_ms(const DelayMargin& m) { return m.delay_s ? fmt::format("{:.6g}", 1e3 * *m.delay_s) : "nan"; }
+
 void write_figures(const CascadeAnalysis& a, const fs::path& dir) {
   const std::vector<std::string> colours{"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
   std::string script =
-      "set terminal pngcairo size 1300,900 font 'Sans,11'\nset output 'cascade_sweep.png'\nset grid\n"
-      "set logscale x\nset xlabel 'outer (motion-capture) rate [Hz]'\nset key top right\n"
-      "set multiplot layout 2,2 title 'Two-rate cascade of the flown design, redesigned at each (inner, outer) "
-      "pair: exact lifting over the outer period'\n";
-  const std::vector<std::pair<CascadeAxis, const char*>> panels{{CascadeAxis::kX, "X / pitch"},
-                                                                {CascadeAxis::kAltitude, "altitude"}};
-  for (const auto& [column, ylabel, title] :
-       std::vector<std::tuple<int, const char*, const char*>>{{2, "J / J continuous cascade", "cost ratio"},
-                                                               {3, "max |z| over one outer period", "spectral radius"}}) {
-    for (const auto& [axis, axis_name] : panels) {
-      const fs::path data = dir / fmt::format("cascade_sweep_{}.dat", to_string(axis));
-      auto out = open(data);
-      std::vector<std::string> plots;
-      for (std::size_t i = 0; i < a.options.sweep_inner_hz.size(); ++i) {
-        const double fi = a.options.sweep_inner_hz[i];
-        for (const auto& p : a.sweep)
-          if (p.axis == axis && p.inner_hz == fi)
-            out << fmt::format("{:g} {} {:.10g}\n", p.outer_hz, p.flown.cost_ratio ? fmt::format("{:.10g}", *p.flown.cost_ratio) : "nan",
-                               p.flown.spectral_radius > 0 ? p.flown.spectral_radius : NAN);
-        out << "\n\n";
-        plots.push_back(fmt::format("'{}' index {} using 1:{} with linespoints lw 2 pt 7 lc rgb '{}' title 'inner {:g} Hz'",
-                                    data.filename().string(), i, column, colours[i % colours.size()], fi));
-      }
-      script += fmt::format("set title '{}: {}'\nset ylabel '{}'\nplot {}{}\n", axis_name, title, ylabel,
-                            fmt::join(plots, ", \\\n  "),
-                            column == 3 ? ", 1 with lines dt 2 lc 'black' title 'stability limit'" : "");
+      "set terminal pngcairo size 1800,900 font 'Sans,10'\nset output 'cascade_sweep.png'\nset grid\n"
+      "set logscale x\nset xrange [20:250]\nset xtics (25, 50, 100, 200)\nset xlabel 'outer (motion-capture) rate [Hz]'\n"
+      "set key outside right top\nset multiplot layout 2,3 title 'Two-rate cascade of the flown design, redesigned at each "
+      "(inner, outer) rate pair (exact lifting over the outer period; margin missing: beyond the search or unstable)'\n";
+  for (CascadeAxis axis : {CascadeAxis::kX, CascadeAxis::kAltitude, CascadeAxis::kYaw}) {
+    auto out = open(dir / fmt::format("cascade_sweep_{}.dat", to_string(axis)));
+    out << "# outer_hz cost_ratio spectral_radius inner_margin_ms outer_margin_ms, one block per inner rate\n";
+    for (double fi : a.options.sweep_inner_hz) {
+      for (const auto& p : a.sweep)
+        if (p.axis == axis && p.inner_hz == fi)
+          out << fmt::format("{:g} {} {:.10g} {} {}\n", p.outer_hz, p.flown.cost_ratio ? fmt::format("{:.10g}", *p.flown.cost_ratio) : "nan",
+                             p.flown.spectral_radius, margin_ms(p.margins.inner), margin_ms(p.margins.outer));
+      out << "\n\n";
     }
+  }
+  const std::vector<std::tuple<CascadeAxis, int, std::string, std::string>> panels{
+      {CascadeAxis::kX, 2, "X / pitch: cost ratio", "J / J continuous cascade"},
+      {CascadeAxis::kX, 4, "X / pitch: attitude-loop delay margin", "extra delay at the rotors [ms]"},
+      {CascadeAxis::kX, 5, "X / pitch: position-loop delay margin", "motion-capture latency [ms]"},
+      {CascadeAxis::kAltitude, 2, "altitude: cost ratio", "J / J continuous cascade"},
+      {CascadeAxis::kYaw, 4, "yaw: delay margin", "extra delay at the rotors [ms]"},
+      {CascadeAxis::kAltitude, 5, "altitude: delay margin", "motion-capture latency [ms]"}};
+  for (const auto& [axis, column, title, ylabel] : panels) {
+    std::vector<std::string> plots;
+    for (std::size_t i = 0; i < a.options.sweep_inner_hz.size(); ++i)
+      plots.push_back(fmt::format("'cascade_sweep_{}.dat' index {} using 1:{} with linespoints lw 2 pt 7 lc rgb '{}' "
+                                  "title 'inner {:g} Hz'",
+                                  to_string(axis), i, column, colours[i % colours.size()], a.options.sweep_inner_hz[i]));
+    script += fmt::format("set title '{}'\nset ylabel '{}'\nplot {}\n", title, ylabel, fmt::join(plots, ", \\\n  "));
   }
   script += "unset multiplot\n";
   {
@@ -187,6 +194,7 @@ nlohmann::json to_json(const CascadeAnalysis& a) {
     r["inner_hz"] = p.inner_hz;
     r["outer_hz"] = p.outer_hz;
     r["axis"] = to_string(p.axis);
+    r["delay_margin"] = {{"inner", to_json(p.margins.inner)}, {"outer", to_json(p.margins.outer)}};
     if (!p.note.empty()) r["note"] = p.note;
     j["sweep"].push_back(r);
   }
