@@ -19,6 +19,9 @@ using lab::CascadeLoop;
 
 constexpr double kOffset = 0.5;        // m (rad for yaw) on the axis' first state, as compare's x0
 constexpr double kBetterBy = 1e-3;     // a less simple pair must be better by more than 0.1 %
+// The largest motion-capture delay of the runtime's fault matrix (10, 20, 50, 100 ms late):
+// a recommended outer loop must stay stable with it.
+constexpr double kRequiredLatency_s = 0.1;
 
 // One axis: its plant (qball_x4.h subsystem), its loops and where they measure (axis states).
 struct AxisSpec {
@@ -209,6 +212,66 @@ struct AxisWork {
   std::vector<const Candidate*> pair_inner, pair_outer;  // per pair
 };
 
+// Why a pair that wins the rule is not flown: its delay margins are below what the lab's
+// network and computer impose, or it diverges on the nonlinear vehicle from the axis offset
+// (the other axes as recommended so far); empty when it is acceptable.
+std::string rejection(const CascadeAnalysisOptions& o, const AxisWork& w, std::size_t i, double Ti, double To,
+                      const std::map<CascadeLoop, StateSpace>& k, MultirateDelayMargins& margins) {
+  margins = multirate_delay_margins(pair_loop(w.spec, w.pair_inner[i], w.pair_outer[i], Ti, To), o.margin_search);
+  const auto below = [](const DelayMargin& m, double required) {
+    return !m.unbounded && (!m.delay_s || *m.delay_s < required);
+  };
+  if (w.spec.inner && below(margins.inner, Ti)) return "inner delay margin below one inner period";
+  if (w.spec.outer && below(margins.outer, kRequiredLatency_s))
+    return fmt::format("motion-capture delay margin below {:g} ms", 1e3 * kRequiredLatency_s);
+  if (o.simulate) {
+    QballCascadeSetup s = vehicle_setup(o, k);
+    s.initial_offset(offset_state(w.spec.axis)) = kOffset;
+    if (simulate_qball_cascade(s).diverged) return "diverged on the nonlinear vehicle";
+  }
+  return "";
+}
+
+std::string margin_text(bool has_loop, const DelayMargin& m) {
+  if (!has_loop) return "none (no such loop)";
+  return m.unbounded ? "beyond the search" : m.delay_s ? fmt::format("{:.2f} ms", 1e3 * *m.delay_s) : "none";
+}
+
+// The recommendation: the rule over the pairs; a winner that rejection() refuses is skipped and
+// the rule runs again.
+void recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w, const std::vector<std::size_t>& order,
+                    double Ti, double To, std::map<CascadeLoop, StateSpace>& recommended, CascadeAxisResult& r) {
+  std::vector<bool> excluded(r.pairs.size(), false);
+  std::vector<std::string> rejected;
+  while (const CascadePair* best = best_pair(r.pairs, order, excluded)) {
+    const std::size_t i = static_cast<std::size_t>(best - r.pairs.data());
+    std::map<CascadeLoop, StateSpace> k = recommended;
+    if (w.pair_inner[i]) k[*w.spec.inner] = *w.pair_inner[i]->controller;
+    if (w.pair_outer[i]) k[*w.spec.outer] = *w.pair_outer[i]->controller;
+    const std::string why = rejection(o, w, i, Ti, To, k, r.recommended_margins);
+    if (why.empty()) {
+      r.recommended = *best;
+      recommended = k;
+      break;
+    }
+    rejected.push_back(fmt::format("{} ({})", pair_name(*best), why));
+    excluded[i] = true;
+  }
+  const auto ratio = [](const CascadePair& p) { return p.cost_ratio ? fmt::format("{:.6g}", *p.cost_ratio) : "unstable"; };
+  const std::string rates = fmt::format("{:g}/{:g} Hz", o.design.inner_rate_hz, o.design.outer_rate_hz);
+  if (!r.recommended.stable)
+    r.reason = fmt::format("no pair of methods gives a stable {} cascade at {} that passes the checks", to_string(w.spec.axis), rates);
+  else
+    r.reason = fmt::format("at {} {} has cost ratio {} on the two-rate loop (spectral radius {:.6g}); the flown pair {} "
+                           "(compare's per-loop picks) {}",
+                           rates, pair_name(r.recommended), ratio(r.recommended), r.recommended.spectral_radius,
+                           pair_name(r.flown), ratio(r.flown)) +
+               fmt::format("; its delay margins: {} at the rotors, {} of motion-capture latency",
+                           margin_text(w.spec.inner.has_value(), r.recommended_margins.inner),
+                           margin_text(w.spec.outer.has_value(), r.recommended_margins.outer));
+  if (!rejected.empty()) r.reason += fmt::format("; skipped: {}", fmt::join(rejected, ", "));
+}
+
 CascadeAxisResult analyze_axis(const lab::CascadeDesign& d, const CascadeAnalysisOptions& o, CascadeAxis a,
                                std::map<CascadeLoop, StateSpace>& recommended) {
   const double Ti = 1.0 / o.design.inner_rate_hz, To = Ti * std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz);
@@ -252,42 +315,7 @@ CascadeAxisResult analyze_axis(const lab::CascadeDesign& d, const CascadeAnalysi
   const MultirateLoop flown_loop = pair_loop(w.spec, flown_inner, flown_outer, Ti, To);
   r.poles = multirate_poles(lift_multirate(flown_loop));
   r.margins = multirate_delay_margins(flown_loop, o.margin_search);
-  // Best on the linear two-rate loop, then judged on the vehicle: a pair whose vehicle run
-  // from the axis offset diverges is excluded and the rule runs again.
-  std::vector<bool> excluded(r.pairs.size(), false);
-  std::vector<std::string> rejected;
-  while (const CascadePair* best = best_pair(r.pairs, order, excluded)) {
-    const std::size_t i = static_cast<std::size_t>(best - r.pairs.data());
-    std::map<CascadeLoop, StateSpace> k = recommended;
-    if (w.pair_inner[i]) k[*w.spec.inner] = *w.pair_inner[i]->controller;
-    if (w.pair_outer[i]) k[*w.spec.outer] = *w.pair_outer[i]->controller;
-    bool flies = true;
-    if (o.simulate) {
-      QballCascadeSetup s = vehicle_setup(o, k);
-      s.initial_offset(offset_state(a)) = kOffset;
-      flies = !simulate_qball_cascade(s).diverged;
-    }
-    if (flies) {
-      r.recommended = *best;
-      recommended = k;
-      break;
-    }
-    rejected.push_back(pair_name(*best));
-    excluded[i] = true;
-  }
-  const auto ratio = [](const CascadePair& p) { return p.cost_ratio ? fmt::format("{:.6g}", *p.cost_ratio) : "unstable"; };
-  if (!r.recommended.stable) {
-    r.reason = fmt::format("no pair of methods gives a stable {} cascade that flies at {:g}/{:g} Hz", to_string(a),
-                           o.design.inner_rate_hz, o.design.outer_rate_hz);
-  } else {
-    r.reason = fmt::format(
-        "at {:g}/{:g} Hz {} has cost ratio {} on the two-rate loop (spectral radius {:.6g}); the flown pair {} "
-        "(compare's per-loop picks) {}",
-        o.design.inner_rate_hz, o.design.outer_rate_hz, pair_name(r.recommended), ratio(r.recommended),
-        r.recommended.spectral_radius, pair_name(r.flown), ratio(r.flown));
-    if (!rejected.empty())
-      r.reason += fmt::format("; diverged on the nonlinear vehicle and skipped: {}", fmt::join(rejected, ", "));
-  }
+  recommend_pair(o, w, order, Ti, To, recommended, r);
   return r;
 }
 

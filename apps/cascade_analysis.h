@@ -52,6 +52,7 @@ struct CascadeAxisResult {
   MultirateDelayMargins margins;  ///< of the flown pair
   std::vector<CascadePair> pairs;  ///< every stable-or-not pair of candidate methods
   CascadePair recommended;     ///< best on the two-rate loop (see recommend rule in the docs)
+  MultirateDelayMargins recommended_margins;  ///< of the recommended pair
   std::string reason;
 };
 

@@ -179,6 +179,11 @@ nlohmann::json to_json(const CascadeAnalysis& a) {
                                            {"outer", x.outer_loop ? to_json(x.margins.outer) : json(nullptr)}}},
                          {"pairs", pairs},
                          {"recommended", x.recommended.stable ? to_json(x.recommended) : json(nullptr)},
+                         {"recommended_delay_margin",
+                          x.recommended.stable
+                              ? json{{"inner", x.inner_loop ? to_json(x.recommended_margins.inner) : json(nullptr)},
+                                     {"outer", x.outer_loop ? to_json(x.recommended_margins.outer) : json(nullptr)}}
+                              : json(nullptr)},
                          {"reason", x.reason}});
   }
   j["scenarios"] = json::array();

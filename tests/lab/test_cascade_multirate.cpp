@@ -86,10 +86,12 @@ TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal 
   for (const auto& a : j["axes"]) {
     INFO(a.dump(1).substr(0, 600));
     test::require_keys(a, {"axis", "inner_loop", "outer_loop", "continuous_cost", "flown", "poles", "delay_margin",
-                           "pairs", "recommended", "reason"});
+                           "pairs", "recommended", "recommended_delay_margin", "reason"});
     CHECK(a["flown"]["stable"] == true);
     CHECK(a["flown"]["spectral_radius"].get<double>() < 1.0);
     CHECK(a["recommended"].is_object());
+    if (!a["outer_loop"].is_null())  // the recommendation tolerates the fault matrix' 100 ms
+      CHECK(a["recommended_delay_margin"]["outer"]["delay_s"].get<double>() >= 0.1);
     // Each inner loop tolerates at least one lab sample of extra delay, each outer loop tens of
     // milliseconds of motion-capture latency (measured: pitch/roll 23.4 ms, yaw 3.1 ms, X/Y
     // 361 ms, altitude 130 ms).
