@@ -304,6 +304,33 @@ CascadeDesign design_cascade(const qball::Parameters& p, const CascadeOptions& o
   return c;
 }
 
+CompensationModel attitude_compensation_model(const CascadeDesign& d) {
+  const double Ts = 1.0 / d.options.inner_rate_hz;
+  const StateSpace pitch = attitude_chain(d.parameters, CascadeLoop::kPitch);
+  const StateSpace roll = attitude_chain(d.parameters, CascadeLoop::kRoll);
+  return {c2d(block_diagonal({pitch, roll, qball::yaw(d.parameters)}), Ts, C2dMethod::kZoh), MatrixXd()};
+}
+
+CompensationModel position_compensation_model(const CascadeDesign& d) {
+  const double Ts = 1.0 / d.options.outer_rate_hz;
+  std::vector<StateSpace> loops;
+  MatrixXd G = MatrixXd::Zero(0, 0), Rn = MatrixXd::Zero(3, 3);
+  for (CascadeLoop l : {CascadeLoop::kX, CascadeLoop::kY, CascadeLoop::kAltitude}) {
+    const GeneralizedPlant& g = d.loop(l).plant;
+    loops.push_back({g.A, g.B2, g.C2, MatrixXd::Zero(1, 1), 0.0});
+  }
+  const StateSpace continuous = block_diagonal(loops);
+  G = MatrixXd::Zero(continuous.states(), 3);
+  int row = 0;
+  for (int i = 0; i < 3; ++i) {
+    G(row + 1, i) = d.options.acceleration_noise;  // the velocity row of each loop plant
+    Rn(i, i) = d.options.position_noise * d.options.position_noise;
+    row += loops[i].states();
+  }
+  const KalmdDesign k = kalmd(continuous.A, continuous.C, {G, MatrixXd::Identity(3, 3), Rn, MatrixXd()}, Ts);
+  return {c2d(continuous, Ts, C2dMethod::kZoh), k.gain.M};
+}
+
 StateSpace CascadeDesign::attitude_controller() const {
   return block_diagonal({loop(CascadeLoop::kPitch).discrete, loop(CascadeLoop::kRoll).discrete,
                          loop(CascadeLoop::kYaw).discrete});

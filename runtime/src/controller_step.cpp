@@ -52,6 +52,21 @@ void ControllerStep::update(double t_s, const double* y, double* u) noexcept {
   Eigen::Map<Eigen::VectorXd>(u, nu_) = trim_ + next_.tail(nu_);
 }
 
+void ControllerStep::update_with(const double* y, const double* r, double* u) noexcept {
+  z_.tail(ny_) = Eigen::Map<const Eigen::VectorXd>(y, ny_) - Eigen::Map<const Eigen::VectorXd>(r, ny_);
+  next_.noalias() = M_ * z_;
+  z_.head(n_) = next_.head(n_);
+  Eigen::Map<Eigen::VectorXd>(u, nu_) = trim_ + next_.tail(nu_);
+}
+
+void ControllerStep::align_output(const double* e, const double* u) {
+  if (n_ == 0) return;
+  const Eigen::MatrixXd Ck = M_.block(n_, 0, nu_, n_), Dk = M_.block(n_, n_, nu_, ny_);
+  const Eigen::VectorXd target = Eigen::Map<const Eigen::VectorXd>(u, nu_) - trim_ -
+                                 Dk * Eigen::Map<const Eigen::VectorXd>(e, ny_);
+  z_.head(n_) = Ck.completeOrthogonalDecomposition().solve(target);
+}
+
 void ControllerStep::reset() noexcept { z_.head(n_).setZero(); }
 
 }  // namespace sdtk::runtime

@@ -7,6 +7,12 @@ const char* to_string(CommandStatus s) {
     case CommandStatus::kOk: return "ok";
     case CommandStatus::kHold: return "hold";
     case CommandStatus::kSafe: return "safe";
+    case CommandStatus::kCompensated: return "compensated";
+    case CommandStatus::kHoldSetpoint: return "hold-setpoint";
+    case CommandStatus::kLevel: return "level";
+    case CommandStatus::kDescend: return "descend";
+    case CommandStatus::kNoSetpoint: return "no-setpoint";
+    case CommandStatus::kImuLost: return "imu-lost";
   }
   return "unknown";
 }

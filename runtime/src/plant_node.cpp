@@ -7,10 +7,13 @@
 #include <memory>
 #include <mutex>
 #include <random>
+#include <functional>
+#include <thread>
 
 #include "sdtk/model/simulate.h"
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/messages.h"
+#include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/nodes.h"
 
 namespace sdtk::runtime {
@@ -67,6 +70,8 @@ nlohmann::json PlantSummary::to_json() const {
   return {{"samples", samples},   {"published", published}, {"dropped", dropped},
           {"delayed", delayed},   {"corrupted", corrupted}, {"commands", commands},
           {"answered", answered}, {"stop_reason", stop_reason}, {"final_state", x},
+          {"watchdog_at_s", watchdog_at_s}, {"max_tilt_rad", max_tilt_rad},
+          {"imu_published", imu_published}, {"mocap_published", mocap_published},
           {"latency_ns", runtime::to_json(latency_ns)}, {"wake_error_ns", runtime::to_json(wake_error_ns)}};
 }
 
@@ -149,21 +154,147 @@ class CommandMailbox {
 
 }  // namespace
 
-PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& stop) {
+namespace {
+
+bool wait_until(const std::function<bool()>& ok, std::chrono::nanoseconds timeout, const std::atomic<bool>& stop) {
+  const std::int64_t end = monotonic_ns() + timeout.count();
+  while (!ok()) {
+    if (stop.load() || monotonic_ns() > end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+// What the plant publishes at each sample, with the injected faults: the full state on one topic
+// (single), or the on-board channels at every sample and the motion-capture positions every
+// `ratio` samples (cascade; the faults then act on the motion-capture stream). Late samples wait
+// in a fixed ring and are released in order (delay fault, motion-capture latency).
+class SamplePublisher {
+ public:
+  SamplePublisher(const PlantNodeOptions& o, const Participant& participant, unsigned long long source)
+      : o_(o),
+        cascade_(o.structure == PlantStructure::kCascade),
+        ratio_(cascade_ ? std::lround(o.rate_hz / o.outer_rate_hz) : 1),
+        rng_(o.seed),
+        noise_(0.0, o.noise_std > 0 ? o.noise_std : 1.0),
+        full_topic_(participant, &sdtk_msgs_Measurement_desc, cascade_ ? kMocapTopic : kMeasurementTopic),
+        faulted_(participant, full_topic_, o.dds.qos),
+        delayed_(256) {
+    m_.source = source;
+    if (cascade_) {
+      imu_topic_ = std::make_unique<Topic>(participant, &sdtk_msgs_Measurement_desc, kImuTopic);
+      imu_ = std::make_unique<Writer>(participant, *imu_topic_, o.dds.qos);
+    }
+  }
+
+  std::mt19937_64& rng() { return rng_; }
+  bool matched() const { return faulted_.matched_readers() > 0 && (!imu_ || imu_->matched_readers() > 0); }
+  const Writer& any_writer() const { return faulted_; }
+
+  // Publishes sample k (plant time t) of state x.
+  void publish(long k, double t, const qball::State& x, bool last, PlantSummary& s) {
+    ++s.samples;
+    if (cascade_) {
+      fill(static_cast<unsigned long long>(k), t, x, kImuStates.data(), kImuChannels, last);
+      if (!in_window(t, o_.imu_outage_from_s, o_.imu_outage_for_s)) {
+        imu_->write(&m_);
+        ++s.imu_published;
+      }
+      if (k % ratio_ != 0 && !last) return;
+      fill(static_cast<unsigned long long>(k / ratio_), t, x, kMocapStates.data(), kMocapChannels, last);
+    } else {
+      fill(static_cast<unsigned long long>(k), t, x, nullptr, qball::kStates, last);
+    }
+    publish_faulted(t, s);
+  }
+
+  // Releases the held samples that are due; returns the next release time (INT64_MAX: none).
+  std::int64_t release(PlantSummary& s) {
+    while (tail_ != head_ && delayed_[tail_ % delayed_.size()].release_ns <= monotonic_ns()) {
+      faulted_.write(&delayed_[tail_++ % delayed_.size()].m);
+      ++s.published;
+      if (cascade_) ++s.mocap_published;
+    }
+    return tail_ != head_ ? delayed_[tail_ % delayed_.size()].release_ns : INT64_MAX;
+  }
+
+ private:
+  struct Pending {
+    std::int64_t release_ns;
+    Measurement m;
+  };
+
+  void fill(unsigned long long seq, double t, const qball::State& x, const int* states, int n, bool last) {
+    m_.seq = seq;
+    m_.sample_time_s = t;
+    m_.last = o_.lockstep && last;
+    m_.n_outputs = static_cast<unsigned>(n);
+    for (int i = 0; i < n; ++i) m_.y[i] = x(states ? states[i] : i) + (o_.noise_std > 0 ? noise_(rng_) : 0.0);
+    m_.write_time_ns = realtime_ns();
+  }
+
+  void publish_faulted(double t, PlantSummary& s) {
+    const PlantFaults& f = o_.faults;
+    if (listed(f.nan_at, m_.seq) || listed(f.inf_at, m_.seq)) {
+      const double bad = listed(f.nan_at, m_.seq) ? std::nan("") : INFINITY;
+      for (unsigned i = 0; i < m_.n_outputs; ++i) m_.y[i] = bad;
+      ++s.corrupted;
+    }
+    double delay = o_.lockstep ? 0.0 : o_.mocap_latency_s * cascade_;
+    if (in_window(t, f.outage_from_s, f.outage_for_s) || (f.drop_probability > 0 && uniform_(rng_) < f.drop_probability)) {
+      ++s.dropped;
+      return;
+    }
+    if (!o_.lockstep && in_window(t, f.delay_from_s, f.delay_for_s) && f.delay_s > 0) {
+      delay += f.delay_s;
+      ++s.delayed;
+    }
+    if (delay > 0 && head_ - tail_ < delayed_.size()) {
+      delayed_[head_++ % delayed_.size()] = {monotonic_ns() + static_cast<std::int64_t>(delay * 1e9), m_};
+      return;
+    }
+    faulted_.write(&m_);
+    ++s.published;
+    if (cascade_) ++s.mocap_published;
+  }
+
+  const PlantNodeOptions& o_;
+  const bool cascade_;
+  const long ratio_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> noise_;
+  std::uniform_real_distribution<double> uniform_{0.0, 1.0};
+  Topic full_topic_;
+  Writer faulted_;
+  std::unique_ptr<Topic> imu_topic_;
+  std::unique_ptr<Writer> imu_;
+  std::vector<Pending> delayed_;
+  std::size_t head_ = 0, tail_ = 0;
+  Measurement m_{};
+};
+
+void validate_plant_options(const PlantNodeOptions& o) {
   o.parameters.validate("plant parameters");
-  if (!(o.rate_hz > 0) || !(o.duration_s > 0))
-    throw InputError("plant: rate and duration must be positive");
+  if (!(o.rate_hz > 0) || !(o.duration_s > 0)) throw InputError("plant: rate and duration must be positive");
   if (o.noise_std < 0 || o.faults.drop_probability < 0 || o.faults.drop_probability > 1 || o.faults.delay_s < 0)
     throw InputError("plant: noise must be >= 0, the drop probability in [0, 1], the delay >= 0");
+  if (!(o.watchdog_s >= 0) || !(o.mocap_latency_s >= 0)) throw InputError("plant: watchdog and latency must be >= 0");
+  if (o.structure == PlantStructure::kCascade) {
+    const double ratio = o.rate_hz / o.outer_rate_hz;
+    if (!(o.outer_rate_hz > 0) || ratio < 1 || std::abs(ratio - std::round(ratio)) > 1e-9)
+      throw InputError(fmt::format("plant: the rate {} Hz must be a whole multiple of the motion-capture rate {} Hz",
+                                   o.rate_hz, o.outer_rate_hz));
+  }
+}
+
+}  // namespace
+
+PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& stop) {
+  validate_plant_options(o);
   const double Ts = 1.0 / o.rate_hz;
   const auto period_ns = static_cast<std::int64_t>(std::llround(Ts * 1e9));
   const long samples = std::lround(o.duration_s * o.rate_hz);
   const auto wait = std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9));
-
-  std::mt19937_64 rng(o.seed);
-  std::normal_distribution<double> noise(0.0, o.noise_std > 0 ? o.noise_std : 1.0);
-  std::uniform_real_distribution<double> uniform(0.0, 1.0);
-  Wind wind(Ts, rng);
 
   PlantSummary s;
   std::vector<double> wake_error;
@@ -175,14 +306,15 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   CommandMailbox mailbox(source, static_cast<std::size_t>(samples) + 1);
   std::atomic<const Reader*> command_reader{nullptr};
   Participant participant(o.dds.domain, o.dds.cyclone_config);
-  Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
+  SamplePublisher publisher(o, participant, source);
+  Wind wind(Ts, publisher.rng());
   Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
-  Writer writer(participant, mtopic, o.dds.qos);
   Reader reader(participant, ctopic, o.dds.qos, [&] {
     if (const Reader* r = command_reader.load()) mailbox.receive(*r);
   });
   command_reader.store(&reader);
-  if (!wait_for_match(writer, reader, wait, stop) && !stop.load())
+  const bool matched = wait_for_match(publisher.any_writer(), reader, wait, stop) && wait_until([&] { return publisher.matched(); }, wait, stop);
+  if (!matched && !stop.load())
     throw Error(fmt::format("no controller node matched within {} s (domain, partition and network settings "
                             "must agree)",
                             o.wait_s));
@@ -196,11 +328,13 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   double latency_last = std::nan("");
   qball::State disturbance = qball::State::Zero();
   std::array<CommandMailbox::Arrival, 64> arrivals;
+  std::int64_t last_command_ns = -1;
 
   // Applies one received command (a malformed or non-finite one is ignored); true when it
   // answers measurement `seq` of this plant.
   const auto apply = [&](const CommandMailbox::Arrival& a, unsigned long long seq) {
     const Command& c = a.command;
+    last_command_ns = a.at_ns;
     if (c.n_inputs != qball::kInputs) return false;
     qball::Input next;
     for (int i = 0; i < qball::kInputs; ++i) next(i) = c.u[i];
@@ -211,17 +345,6 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     return c.measurement_source == source && c.measurement_seq == seq;
   };
 
-  // Measurements held back by the delay fault: a fixed ring, released in order.
-  struct Pending {
-    std::int64_t release_ns;
-    Measurement m;
-  };
-  std::vector<Pending> delayed(256);
-  std::size_t delayed_head = 0, delayed_tail = 0;
-
-  Measurement m{};
-  m.source = source;
-  m.n_outputs = qball::kStates;
   CsvLog::Row row{};
   const std::int64_t start = monotonic_ns();
   double integrated_s = 0;  // real time: x is the state at this plant time
@@ -231,28 +354,8 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
       break;
     }
     const double t = static_cast<double>(k) * Ts;
-    m.seq = static_cast<unsigned long long>(k);
-    m.sample_time_s = t;
-    m.last = o.lockstep && k == samples;
-    for (int i = 0; i < qball::kStates; ++i) m.y[i] = x(i) + (o.noise_std > 0 ? noise(rng) : 0.0);
-    if (listed(o.faults.nan_at, m.seq) || listed(o.faults.inf_at, m.seq)) {
-      const double bad = listed(o.faults.nan_at, m.seq) ? std::nan("") : INFINITY;
-      for (int i = 0; i < qball::kStates; ++i) m.y[i] = bad;
-      ++s.corrupted;
-    }
-    m.write_time_ns = realtime_ns();
-    ++s.samples;
-    if (in_window(t, o.faults.outage_from_s, o.faults.outage_for_s) ||
-        (o.faults.drop_probability > 0 && uniform(rng) < o.faults.drop_probability)) {
-      ++s.dropped;
-    } else if (in_window(t, o.faults.delay_from_s, o.faults.delay_for_s) && o.faults.delay_s > 0 &&
-               delayed_head - delayed_tail < delayed.size()) {
-      delayed[delayed_head++ % delayed.size()] = {monotonic_ns() + static_cast<std::int64_t>(o.faults.delay_s * 1e9), m};
-      ++s.delayed;
-    } else {
-      writer.write(&m);
-      ++s.published;
-    }
+    s.max_tilt_rad = std::max({s.max_tilt_rad, std::abs(x(2)), std::abs(x(7))});
+    publisher.publish(k, t, x, k == samples, s);
     if (log) {
       std::size_t c = 0;
       row[c++] = t;
@@ -272,7 +375,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
       bool answered = false;
       while (!answered && !stop.load()) {
         const std::size_t n = mailbox.wait_and_drain(arrivals, std::chrono::milliseconds(100));
-        for (std::size_t i = 0; i < n; ++i) answered = apply(arrivals[i], m.seq) || answered;
+        for (std::size_t i = 0; i < n; ++i) answered = apply(arrivals[i], static_cast<unsigned long long>(k)) || answered;
         if (!answered && monotonic_ns() > give_up)
           throw Error(fmt::format("lockstep: no command answering sample {} within {} s", k, o.wait_s));
       }
@@ -285,13 +388,9 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     // then apply the commands of this period, each from its arrival on.
     const std::int64_t next_ns = start + (k + 1) * period_ns;
     for (;;) {
-      std::int64_t until = next_ns;
-      if (delayed_tail != delayed_head) until = std::min(until, delayed[delayed_tail % delayed.size()].release_ns);
+      const std::int64_t until = std::min(next_ns, publisher.release(s));
       sleep_until(until, &stop);
-      while (delayed_tail != delayed_head && delayed[delayed_tail % delayed.size()].release_ns <= monotonic_ns()) {
-        writer.write(&delayed[delayed_tail++ % delayed.size()].m);
-        ++s.published;
-      }
+      publisher.release(s);
       if (until == next_ns || stop.load()) break;
     }
     if (stop.load()) continue;  // the signal ended the sleep early; the loop's top stops
@@ -303,11 +402,17 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
         x = qball::advance(o.parameters, x, u, arrival_s - integrated_s, disturbance);
         integrated_s = arrival_s;
       }
-      apply(arrivals[i], m.seq);
+      apply(arrivals[i], static_cast<unsigned long long>(k));
     }
     if (t + Ts > integrated_s + 1e-9) x = qball::advance(o.parameters, x, u, t + Ts - integrated_s, disturbance);
     integrated_s = t + Ts;
     require_in_envelope(x, integrated_s);
+    // The vehicle's failsafe: a command that stopped coming is not applied for ever.
+    if (o.watchdog_s > 0 && last_command_ns >= 0 && monotonic_ns() - last_command_ns > o.watchdog_s * 1e9) {
+      s.stop_reason = "watchdog";
+      s.watchdog_at_s = integrated_s;
+      break;
+    }
   }
   if (log) log->close();
   s.final_state = x;

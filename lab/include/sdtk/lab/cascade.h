@@ -111,6 +111,21 @@ struct CascadeDesign {
   StateSpace position_controller() const;
 };
 
+/// A node's model for delay compensation (runtime/degradation.h): discrete at the node's rate,
+/// inputs the node's commands (deviations), outputs its measurements, and the observer gain L
+/// (empty: every state measured, C = I).
+struct CompensationModel {
+  StateSpace model;
+  Eigen::MatrixXd L;
+};
+/// Attitude node: the pitch and roll chains and yaw (ZOH at the inner rate), states and outputs
+/// the 8 on-board measurements, inputs [u_theta, u_phi, u_psi]; C = I, L empty.
+CompensationModel attitude_compensation_model(const CascadeDesign& design);
+/// Position node: the X and Y loop plants (inner loop closed) and altitude (ZOH at the outer
+/// rate), inputs [theta_ref, phi_ref, u_z - hover], outputs [X, Y, Z]; L the current-estimator
+/// gain of kalmd with the loops' acceleration and position noise.
+CompensationModel position_compensation_model(const CascadeDesign& design);
+
 /// The continuous attitude chain of the pitch (x_position rows 2-4) or roll (y_position) loop:
 /// states [angle, rate, v], input u, C = I3.
 StateSpace attitude_chain(const qball::Parameters& p, CascadeLoop pitch_or_roll);

@@ -42,6 +42,13 @@ class ControllerStep {
   /// One period at plant sample time t_s: reads y[0..outputs()), writes u[0..inputs()).
   /// The caller guarantees y is finite. Never allocates.
   void update(double t_s, const double* y, double* u) noexcept;
+  /// One period with the set-point r (outputs() entries) given instead of the schedule:
+  /// e = y - r. Never allocates.
+  void update_with(const double* y, const double* r, double* u) noexcept;
+  /// Bumpless transfer: sets the state so that the next command for the error e (outputs()
+  /// entries) is as close as it can be to u (inputs() entries), the least-squares xk of
+  /// Ck xk = u - trim - Dk e. A static gain has no state to set. Allocates (a rare event).
+  void align_output(const double* e, const double* u);
   /// The set-point in force at t_s.
   const OutputVector& setpoint_at(double t_s) noexcept;
   /// Controller state back to zero.

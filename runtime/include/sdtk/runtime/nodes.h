@@ -122,8 +122,20 @@ struct PlantFaults {
   std::vector<long> inf_at;      ///< sequence numbers whose outputs are +Inf
 };
 
+/// What the plant publishes: the full state for one controller (sdtk_measurement), or the
+/// cascade's on-board measurements at the rate and motion-capture positions at outer_rate_hz.
+enum class PlantStructure { kSingle, kCascade };
+
 struct PlantNodeOptions {
   NodeConfig dds;
+  PlantStructure structure = PlantStructure::kSingle;
+  double outer_rate_hz = 100;    ///< cascade: motion-capture rate (rate_hz a whole multiple of it)
+  double mocap_latency_s = 0;    ///< cascade: every motion-capture sample published this much later
+  double imu_outage_from_s = -1; ///< cascade: no on-board measurement in [from, from + for) s
+  double imu_outage_for_s = 0;
+  /// Real time: once commands have come, none for this long stops the flight (the vehicle's
+  /// failsafe: the last command is not applied for ever); stop_reason "watchdog". 0: off.
+  double watchdog_s = 0;
   qball::Parameters parameters;
   double rate_hz = 500;          ///< measurement rate; lockstep: 1 / the sample period
   double duration_s = 10;        ///< simulated time
@@ -133,7 +145,7 @@ struct PlantNodeOptions {
   bool wind = false;             ///< the wind disturbance (5.80) on X and Y
   unsigned seed = 1;             ///< noise, wind and drops
   qball::State initial = qball::hover(qball::Parameters{}).first;
-  PlantFaults faults;
+  PlantFaults faults;  ///< cascade: on the motion-capture stream (nan_at, inf_at: its sequence numbers)
   RealtimeOptions realtime{0, -2, false};
   std::string log_path;          ///< CSV of every sample (plant_log_header()); empty: none
 };
@@ -146,7 +158,10 @@ struct PlantSummary {
   long corrupted = 0;    ///< NaN / Inf injected
   long commands = 0;     ///< commands received
   long answered = 0;     ///< samples answered by an "ok" command (latency measured)
-  std::string stop_reason;  ///< "duration", "signal"
+  std::string stop_reason;  ///< "duration", "signal", "watchdog"
+  double watchdog_at_s = -1;  ///< plant time the watchdog stopped the flight (-1: it did not)
+  double max_tilt_rad = 0;    ///< largest |pitch| or |roll| over the flight
+  long imu_published = 0, mocap_published = 0;  ///< cascade
   qball::State final_state;
   Distribution latency_ns;  ///< measurement written to its command received, plant clock
   Distribution wake_error_ns;  ///< real time: wake-up at each sample instant minus the instant

@@ -1,0 +1,137 @@
+#pragma once
+// The cascade of section 5.6 as the runtime flies it (flight.h composes it from files):
+//
+//   plant --IMU [theta, theta', v_theta, phi, phi', v_phi, psi, psi'] at the inner rate--> attitude node
+//   plant --motion capture [X, Y, Z] at the outer rate (latency, drops, faults)---------> position node
+//   position node --set-point [theta_ref, phi_ref, u_z] (Command on sdtk_setpoint)-----> attitude node
+//   attitude node --command [u_theta, u_phi, u_z, u_psi]------------------------------> plant
+//
+// AttitudeLoop and PositionLoop are one period of each node without DDS (the nodes and
+// simulate_cascade run the same code), with the degradation of degradation.h:
+// - a late sample is propagated by its age up to fallback.max_age_s (kCompensated), then stale;
+// - position data lost: the last set-point held (kHoldSetpoint), then level with the altitude
+//   loop on the dead-reckoned estimate (kLevel), then the altitude set-point descending
+//   (kDescend); on return the controller state is aligned to the set-point in force (bumpless);
+// - no set-point at the attitude node for fallback.hold_s: level at the hover command
+//   (kNoSetpoint); no IMU sample: the attitude model's prediction (kImuLost).
+// The attitude node's status is the worse of its own and the set-point's.
+#include <Eigen/Dense>
+#include <atomic>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sdtk/model/qball_x4.h"
+#include "sdtk/runtime/controller_step.h"
+#include "sdtk/runtime/degradation.h"
+#include "sdtk/runtime/flight.h"
+#include "sdtk/runtime/nodes.h"
+
+namespace sdtk::runtime {
+
+inline constexpr int kImuChannels = 8;   ///< theta, theta', v_theta, phi, phi', v_phi, psi, psi'
+inline constexpr int kMocapChannels = 3;  ///< X, Y, Z
+/// qball_x4.h state indices of the IMU channels and of the motion-capture channels.
+inline constexpr std::array<int, kImuChannels> kImuStates{2, 3, 4, 7, 8, 9, 13, 14};
+inline constexpr std::array<int, kMocapChannels> kMocapStates{0, 5, 10};
+
+class AttitudeLoop {
+ public:
+  AttitudeLoop(const FlightFile& flight, const qball::Parameters& p);
+  /// A set-point [theta_ref, phi_ref, u_z] from the position node, with its status, at node time now_s.
+  void set_setpoint(const double* setpoint, CommandStatus status, double now_s);
+  /// One period at node time now_s: `imu` (kImuChannels, finite) sampled age_steps periods ago,
+  /// or nullptr when none came; writes the 4 plant commands to u. Returns the status.
+  CommandStatus step(const double* imu, int age_steps, double now_s, double* u);
+  /// The set-point in force at the last step [theta_ref, phi_ref, u_z].
+  const Eigen::Vector3d& setpoint() const { return applied_setpoint_; }
+
+ private:
+  ControllerStep step_;
+  std::optional<DelayCompensator> compensator_;
+  FallbackSettings fallback_;
+  double hover_;
+  Eigen::Vector3d setpoint_, applied_setpoint_;
+  CommandStatus setpoint_status_ = CommandStatus::kNoSetpoint;
+  double setpoint_time_s_ = -1e300;
+};
+
+class PositionLoop {
+ public:
+  /// `schedule`: set-points [X, Y, Z] (m) by plant time.
+  PositionLoop(const FlightFile& flight, const qball::Parameters& p, std::vector<Setpoint> schedule);
+  /// One period at node time now_s with the plant time t_s of the sample (or, without one,
+  /// the estimated plant time): `xyz` (finite) sampled age_steps periods ago, or nullptr.
+  /// Writes the set-point [theta_ref, phi_ref, u_z] (tilt limited). Returns the stage.
+  CommandStatus step(double t_s, const double* xyz, int age_steps, double now_s, double* setpoint);
+  /// The reference [X, Y, Z] used at the last step.
+  const Eigen::Vector3d& reference() const { return reference_; }
+
+ private:
+  void recover(const Eigen::Vector3d& y, const Eigen::Vector3d& r);
+
+  ControllerStep step_;
+  std::optional<DelayCompensator> compensator_;
+  FallbackSettings fallback_;
+  double hover_, tilt_limit_;
+  Eigen::Vector3d output_ = Eigen::Vector3d::Zero();  // [theta_ref, phi_ref, u_z - hover] applied
+  Eigen::Vector3d reference_ = Eigen::Vector3d::Zero();
+  double last_fresh_s_ = -1e300;
+  double loss_z_ref_ = 0;
+  bool degraded_ = true;  // nothing computed yet: the attitude node is level
+};
+
+/// Node options of `sdtk run attitude` and `sdtk run position`.
+struct CascadeNodeOptions {
+  NodeConfig dds;
+  qball::Parameters parameters;
+  double duration_s = 0;    ///< stop after this long (0: at a signal; lockstep: the plant's last sample)
+  bool lockstep = false;
+  double wait_s = 10;
+  RealtimeOptions realtime;
+  std::string log_path;
+  std::vector<Setpoint> schedule;  ///< position node: [X, Y, Z] by plant time
+};
+
+struct CascadeNodeSummary {
+  std::string node;          ///< "attitude" or "position"
+  long steps = 0;
+  long fresh = 0;            ///< steps on a sample of its own period
+  long compensated = 0;      ///< steps on a late sample propagated by its age
+  long without_sample = 0;   ///< steps without a usable sample (watchdog)
+  long rejected_nonfinite = 0, rejected_stale = 0, rejected_dimension = 0;
+  long skipped_backlog = 0;  ///< arrivals left for a newer one (a backlog after a stall)
+  long recoveries = 0;
+  std::array<long, kCommandStatuses> status_steps{};  ///< steps per status
+  std::string stop_reason;   ///< "duration", "signal", "plant finished"
+  double rate_hz = 0;
+  RealtimeState realtime;
+  Distribution compute_ns, age_ns, wake_error_ns;
+
+  /// Keys as the fields; status_steps as {"ok": n, ...}; distributions as stats.h.
+  nlohmann::json to_json() const;
+};
+
+CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNodeOptions& options,
+                                     const std::atomic<bool>& stop);
+CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNodeOptions& options,
+                                     const std::atomic<bool>& stop);
+
+/// The lockstep cascade in one process, without DDS: at inner sample k, y = x_k; when k is a
+/// multiple of inner/outer rate the position loop steps on [X, Y, Z] first, then the attitude
+/// loop on the IMU channels with the set-point in force; x_{k+1} = qball::advance(p, x_k, u_k, Ts).
+std::vector<HybridSample> simulate_cascade(const qball::Parameters& p, const FlightFile& flight,
+                                           const std::vector<Setpoint>& schedule, const qball::State& x0, int samples);
+
+/// Set-points [X, Y, Z] of the waypoints (waypoint_schedule, demo.h) for the position node.
+std::vector<Setpoint> position_schedule(const qball::Parameters& p,
+                                        const std::vector<std::pair<double, double>>& xy, double hold_s,
+                                        double ramp_s);
+
+/// Column names of the node logs.
+std::vector<std::string> attitude_log_header();
+std::vector<std::string> position_log_header();
+
+}  // namespace sdtk::runtime

@@ -1,0 +1,78 @@
+#pragma once
+// What the nodes do when the network misbehaves, without DDS (unit-tested without processes):
+//
+// - DelayCompensator: a late measurement is not thrown away. The node keeps a discrete model of
+//   the plant its loop sees (x_m[k+1] = Ad x_m[k] + Bd u[k], y = C x_m, driven by the commands
+//   the node issued) and its recent history. A measurement y sampled `age` steps ago is
+//   propagated to now as y + C (x_m[now] - x_m[now - age]) (a Smith predictor), after the model
+//   history has been corrected by the measurement (x_m[now - age] += L (y - C x_m[now - age]),
+//   the correction carried forward through Ad), so the model's drift does not enter the
+//   difference. With C = I and L = I (the inner loops, the single controller: every state
+//   measured) this is exact on the linear model; with position only (the outer loops) L is the
+//   model's Kalman gain. Without new data, predict() dead-reckons from the last measurement.
+// - flight_stage(): the stages of lost position data (hold the set-point, level and hover,
+//   descend) by the time since the last usable sample.
+#include <Eigen/Dense>
+#include <vector>
+
+#include "sdtk/model/state_space.h"
+#include "sdtk/runtime/messages.h"
+
+namespace sdtk::runtime {
+
+/// The fallback settings of a flight (flight file `fallback:`), SI units.
+struct FallbackSettings {
+  double hold_s = 0.1;            ///< position data lost: hold the last attitude set-point this long
+  double level_s = 2.0;           ///< then level and hover this long (attitude node: without set-points, for ever)
+  double descent_rate_m_s = 0.2;  ///< then descend at this rate on the altitude estimate
+  double max_age_s = 0.15;        ///< a late measurement is compensated up to this age, then stale
+  double watchdog_s = 0.1;        ///< plant: no command for this long stops applying the last one
+  /// Throws InputError naming the field unless all are finite and hold_s, level_s, max_age_s,
+  /// watchdog_s > 0 and descent_rate_m_s >= 0.
+  void validate() const;
+};
+
+/// The stage of the position node after `lost_s` seconds without usable position data:
+/// kOk (lost_s <= 0), kHoldSetpoint (< hold_s), kLevel (< hold_s + level_s), else kDescend.
+CommandStatus flight_stage(double lost_s, const FallbackSettings& f);
+
+/// Altitude set-point offset (m, negative: down) of the descent stage after `lost_s` seconds.
+double descent_offset_m(double lost_s, const FallbackSettings& f);
+
+class DelayCompensator {
+ public:
+  /// `model`: discrete (Ts > 0), inputs = the node's commands (deviations from trim), outputs =
+  /// its measurements; `L`: states x outputs (empty: identity, which needs C = I);
+  /// `max_age_steps` >= 0: the history kept. Throws InputError for sizes that do not fit.
+  DelayCompensator(const StateSpace& model, Eigen::MatrixXd L, int max_age_steps);
+
+  int outputs() const { return static_cast<int>(C_.rows()); }
+  int inputs() const { return static_cast<int>(Bd_.cols()); }
+  int max_age_steps() const { return max_age_; }
+  bool has_anchor() const { return anchored_; }
+
+  /// The command applied from now for one period; advances the model one step.
+  void advance(const double* u);
+  /// A measurement sampled age_steps (0..max_age_steps()) steps ago (before the last advance
+  /// calls): corrects the model history and returns the measurement propagated to now in `out`.
+  /// Returns false (out untouched) when age_steps is outside that range.
+  bool compensate(const double* y, int age_steps, double* out);
+  /// Dead reckoning: the last compensated measurement carried to now by the model since.
+  /// Returns false when there has been none.
+  bool predict(double* out) const;
+  /// Forgets the history and the anchor (a restarted plant).
+  void reset();
+
+ private:
+  Eigen::VectorXd& at(int age) { return history_[(head_ + history_.size() - age) % history_.size()]; }
+
+  Eigen::MatrixXd Ad_, Bd_, C_, L_;
+  int max_age_;
+  std::vector<Eigen::VectorXd> history_;  // x_m, newest at head_
+  std::size_t head_ = 0;
+  int filled_ = 0;                        // valid entries behind head_
+  Eigen::VectorXd anchor_y_, anchor_x_, scratch_;
+  bool anchored_ = false;
+};
+
+}  // namespace sdtk::runtime

@@ -1,0 +1,172 @@
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "sdtk/model/simulate.h"
+#include "sdtk/runtime/cascade.h"
+#include "sdtk/runtime/demo.h"
+
+namespace sdtk::runtime {
+namespace {
+
+std::optional<DelayCompensator> make_compensator(const std::optional<CompensationSpec>& spec, double max_age_s,
+                                                 double rate_hz) {
+  if (!spec) return std::nullopt;
+  return DelayCompensator(spec->model, spec->L, static_cast<int>(std::floor(max_age_s * rate_hz + 1e-9)));
+}
+
+// The worse of two statuses: the attitude node's own failures first, then the set-point's.
+CommandStatus worse(CommandStatus own, CommandStatus setpoint) {
+  if (own == CommandStatus::kImuLost) return own;
+  if (setpoint != CommandStatus::kOk) return setpoint;
+  return own;
+}
+
+}  // namespace
+
+AttitudeLoop::AttitudeLoop(const FlightFile& f, const qball::Parameters& p)
+    : step_(f.attitude_controller(), Eigen::VectorXd::Zero(3)),
+      compensator_(make_compensator(f.attitude_compensation, f.fallback.max_age_s, f.inner_rate_hz)),
+      fallback_(f.fallback),
+      hover_(p.hover_command()) {
+  setpoint_ << 0.0, 0.0, hover_;
+  applied_setpoint_ = setpoint_;
+}
+
+void AttitudeLoop::set_setpoint(const double* sp, CommandStatus status, double now_s) {
+  setpoint_ = Eigen::Map<const Eigen::Vector3d>(sp);
+  setpoint_status_ = status;
+  setpoint_time_s_ = now_s;
+}
+
+CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, double* u) {
+  // Without set-points for the hold time the position node is gone: level hover.
+  CommandStatus sp_status = setpoint_status_;
+  applied_setpoint_ = setpoint_;
+  if (now_s - setpoint_time_s_ > fallback_.hold_s) {
+    applied_setpoint_ << 0.0, 0.0, hover_;
+    sp_status = CommandStatus::kNoSetpoint;
+  }
+  double y[kImuChannels];
+  CommandStatus own = CommandStatus::kOk;
+  if (imu && compensator_) {
+    if (!compensator_->compensate(imu, age, y)) return step(nullptr, 0, now_s, u);
+    if (age > 0) own = CommandStatus::kCompensated;
+  } else if (imu) {
+    std::copy(imu, imu + kImuChannels, y);
+  } else if (!compensator_ || !compensator_->predict(y)) {
+    std::fill(y, y + kImuChannels, 0.0);  // nothing ever measured: the controller sees level
+    own = CommandStatus::kImuLost;
+  } else {
+    own = CommandStatus::kImuLost;
+  }
+  const double r[kImuChannels] = {applied_setpoint_(0), 0, 0, applied_setpoint_(1), 0, 0, 0, 0};
+  double c[3];
+  step_.update_with(y, r, c);
+  if (compensator_) compensator_->advance(c);
+  u[0] = c[0];
+  u[1] = c[1];
+  u[2] = applied_setpoint_(2);
+  u[3] = c[2];
+  return worse(own, sp_status);
+}
+
+PositionLoop::PositionLoop(const FlightFile& f, const qball::Parameters& p, std::vector<Setpoint> schedule)
+    : step_(f.position_controller(), Eigen::VectorXd::Zero(3), std::move(schedule)),
+      compensator_(make_compensator(f.position_compensation, f.fallback.max_age_s, f.outer_rate_hz)),
+      fallback_(f.fallback),
+      hover_(p.hover_command()),
+      tilt_limit_(f.tilt_limit_rad) {}
+
+void PositionLoop::recover(const Eigen::Vector3d& y, const Eigen::Vector3d& r) {
+  const Eigen::Vector3d e = y - r;
+  step_.align_output(e.data(), output_.data());
+}
+
+CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double now_s, double* sp) {
+  reference_ = step_.setpoint_at(t_s);
+  Eigen::Vector3d y;
+  CommandStatus status = CommandStatus::kOk;
+  bool fresh = xyz != nullptr;
+  if (fresh && compensator_) fresh = compensator_->compensate(xyz, age, y.data());
+  else if (fresh) y = Eigen::Map<const Eigen::Vector3d>(xyz);
+  if (fresh) {
+    if (age > 0 && compensator_) status = CommandStatus::kCompensated;
+    if (degraded_) recover(y, reference_);
+    degraded_ = false;
+    last_fresh_s_ = now_s;
+    step_.update_with(y.data(), reference_.data(), output_.data());
+  } else {
+    const double lost = now_s - last_fresh_s_;
+    status = flight_stage(std::max(lost, 1e-12), fallback_);
+    if (!degraded_) loss_z_ref_ = reference_(2);
+    degraded_ = true;
+    if (status != CommandStatus::kHoldSetpoint) {
+      // Level; the altitude loop on the dead-reckoned estimate (the set-point where there is none).
+      Eigen::Vector3d r = reference_;
+      r(2) = loss_z_ref_ + descent_offset_m(lost, fallback_);
+      if (!compensator_ || !compensator_->predict(y.data())) y = r;
+      step_.update_with(y.data(), r.data(), output_.data());
+      output_(0) = output_(1) = 0.0;
+    }
+  }
+  output_(0) = std::clamp(output_(0), -tilt_limit_, tilt_limit_);
+  output_(1) = std::clamp(output_(1), -tilt_limit_, tilt_limit_);
+  if (compensator_) compensator_->advance(output_.data());
+  sp[0] = output_(0);
+  sp[1] = output_(1);
+  sp[2] = hover_ + output_(2);
+  return status;
+}
+
+std::vector<Setpoint> position_schedule(const qball::Parameters& p, const std::vector<std::pair<double, double>>& xy,
+                                        double hold_s, double ramp_s) {
+  std::vector<Setpoint> out;
+  for (const Setpoint& s : waypoint_schedule(p, xy, hold_s, ramp_s)) {
+    Eigen::VectorXd r(kMocapChannels);
+    for (int i = 0; i < kMocapChannels; ++i) r(i) = s.setpoint(kMocapStates[i]);
+    out.push_back({s.from_s, r});
+  }
+  return out;
+}
+
+std::vector<HybridSample> simulate_cascade(const qball::Parameters& p, const FlightFile& flight,
+                                           const std::vector<Setpoint>& schedule, const qball::State& x0, int samples) {
+  AttitudeLoop attitude(flight, p);
+  PositionLoop position(flight, p, schedule);
+  const double Ts = 1.0 / flight.inner_rate_hz;
+  const int ratio = static_cast<int>(std::lround(flight.inner_rate_hz / flight.outer_rate_hz));
+  std::vector<HybridSample> out;
+  out.reserve(samples + 1);
+  qball::State x = x0;
+  for (int k = 0; k <= samples; ++k) {
+    const double t = k * Ts;
+    HybridSample h{t, x, qball::Input::Zero()};
+    if (k % ratio == 0) {
+      double xyz[kMocapChannels], sp[3];
+      for (int i = 0; i < kMocapChannels; ++i) xyz[i] = x(kMocapStates[i]);
+      const CommandStatus s = position.step(t, xyz, 0, t, sp);
+      attitude.set_setpoint(sp, s, t);
+    }
+    double imu[kImuChannels];
+    for (int i = 0; i < kImuChannels; ++i) imu[i] = x(kImuStates[i]);
+    attitude.step(imu, 0, t, h.u.data());
+    out.push_back(h);
+    if (k < samples) x = qball::advance(p, x, h.u, Ts);
+  }
+  return out;
+}
+
+std::vector<std::string> attitude_log_header() {
+  return {"t",        "step",    "seq",     "theta",  "dtheta", "v_theta", "phi",    "dphi",
+          "v_phi",    "psi",     "dpsi",    "theta_ref", "phi_ref", "u_theta", "u_phi", "u_z",
+          "u_psi",    "status",  "compute_ns", "age_ns"};
+}
+
+std::vector<std::string> position_log_header() {
+  return {"t",        "step",     "seq",  "X",       "Y",      "Z",    "X_ref",      "Y_ref",
+          "Z_ref",    "theta_ref", "phi_ref", "u_z", "status", "compute_ns", "age_ns"};
+}
+
+}  // namespace sdtk::runtime
