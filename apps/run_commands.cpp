@@ -10,10 +10,16 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
+#include <thread>
+#include <unistd.h>
 
 #include "command_registry.h"
+#include "sdtk/discretize/c2d.h"
+#include "sdtk/lab/cascade.h"
 #include "sdtk/model/io.h"
+#include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/demo.h"
 #include "sdtk/runtime/nodes.h"
@@ -176,6 +182,8 @@ void run_controller_command(const ControllerArgs& a) {
   o.max_age_s = a.max_age_s;
   o.hold_periods = a.hold_periods;
   if (!a.safe_output.empty()) o.safe_output = parse_vector(a.safe_output, "--safe-output");
+  // Without --safe-output the fallback is the controller on the sampled model's prediction.
+  if (a.safe_output.empty()) o.compensation_model = c2d(qball::decoupled(p), 1.0 / a.rate_hz, C2dMethod::kZoh);
   o.max_consecutive_overruns = a.max_overruns;
   o.wait_s = a.dds.wait_s;
   o.realtime = realtime_options(a.dds, RealtimeOptions{});
@@ -208,10 +216,31 @@ struct PlantArgs {
   std::string initial;
   double drop_probability = 0;
   std::string outage, delay, nan_at, inf_at;
+  std::string structure = "single";
+  double outer_rate_hz = 100;
+  double mocap_latency_s = 0;
+  std::string imu_outage;
+  double watchdog_s = 0;
 };
+
+void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
+  o.structure = a.structure == "cascade" ? PlantStructure::kCascade : PlantStructure::kSingle;
+  const bool cascade = o.structure == PlantStructure::kCascade;
+  if (!cascade && (!a.imu_outage.empty() || a.mocap_latency_s != 0 || a.outer_rate_hz != 100))
+    throw CLI::ValidationError("--imu-outage, --mocap-latency, --outer-rate", "apply to --structure cascade only");
+  o.outer_rate_hz = a.outer_rate_hz;
+  o.mocap_latency_s = a.mocap_latency_s;
+  o.watchdog_s = a.watchdog_s;
+  if (!a.imu_outage.empty()) {
+    const auto w = parse_window(a.imu_outage, 2, "--imu-outage");
+    o.imu_outage_from_s = w[0];
+    o.imu_outage_for_s = w[1];
+  }
+}
 
 void run_plant_command(const PlantArgs& a) {
   PlantNodeOptions o;
+  cascade_plant_options(a, o);
   o.dds = node_config(a.dds);
   o.parameters = model_or_default(a.dds.model);
   o.rate_hz = a.rate_hz;
@@ -246,8 +275,16 @@ void run_plant_command(const PlantArgs& a) {
 
   install_stop_handlers();
   const PlantSummary s = run_plant_node(o, g_stop);
+  // The watchdog ends the flight with the summary printed and exit status 4.
+  const auto watchdog = [&] {
+    if (s.stop_reason == "watchdog")
+      throw Error(fmt::format("plant: command watchdog: no command for {} s, the last one no longer applied; "
+                              "flight stopped at t = {:.3f} s",
+                              a.watchdog_s, s.watchdog_at_s));
+  };
   if (a.dds.json) {
     print_json(s.to_json());
+    watchdog();
     return;
   }
   fmt::print("plant at {} Hz{}: {} samples, {} published, {} dropped, {} delayed, {} corrupted; stopped by {}\n",
@@ -256,25 +293,353 @@ void run_plant_command(const PlantArgs& a) {
   fmt::print("  commands received {}, samples answered {}\n", s.commands, s.answered);
   fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5), s.final_state(10));
   fmt::print("  sensor-to-command : {}\n", format_percentiles(s.latency_ns));
+  fmt::print("  largest tilt {:.4f} rad\n", s.max_tilt_rad);
+  watchdog();
+}
+
+// ---------------------------------------------------------------- run attitude | position
+struct CascadeArgs {
+  DdsArgs dds;
+  std::string flight;
+  double duration_s = 0;
+  bool lockstep = false;
+  std::string waypoints;
+  double waypoint_hold_s = 5;
+  double waypoint_ramp_s = 2;
+};
+
+void print_cascade_summary(const CascadeNodeSummary& s, const std::string& flight) {
+  fmt::print("{} node ({}) at {} Hz: {} steps ({} fresh, {} compensated, {} without a sample), stopped by {}\n", s.node,
+             flight, s.rate_hz, s.steps, s.fresh, s.compensated, s.without_sample, s.stop_reason);
+  fmt::print("  rejected samples: {} non-finite, {} stale, {} wrong size; backlog skipped {}; {} recoveries\n",
+             s.rejected_nonfinite, s.rejected_stale, s.rejected_dimension, s.skipped_backlog, s.recoveries);
+  std::string statuses;
+  for (int i = 0; i < kCommandStatuses; ++i)
+    if (s.status_steps[i] > 0) statuses += fmt::format(" {} {}", to_string(static_cast<CommandStatus>(i)), s.status_steps[i]);
+  fmt::print("  steps by status:{}\n", statuses);
+  fmt::print("  update            : {}\n", format_percentiles(s.compute_ns));
+  fmt::print("  sample age        : {}\n", format_percentiles(s.age_ns));
+}
+
+void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
+  const FlightFile flight = load_flight(a.flight);
+  const qball::Parameters p = model_or_default(a.dds.model);
+  CascadeNodeOptions o;
+  o.dds = node_config(a.dds);
+  o.parameters = p;
+  o.duration_s = a.duration_s;
+  o.lockstep = a.lockstep;
+  o.wait_s = a.dds.wait_s;
+  o.realtime = realtime_options(a.dds, attitude ? RealtimeOptions{} : RealtimeOptions{70, -2, true});
+  o.log_path = a.dds.log;
+  if (!attitude) {
+    if (!(a.waypoint_hold_s > 0)) throw InputError("--waypoint-hold must be positive");
+    o.schedule = a.waypoints.empty() ? position_schedule(p, {{0.0, 0.0}}, a.waypoint_hold_s, 0)
+                                     : position_schedule(p, parse_waypoints(a.waypoints), a.waypoint_hold_s,
+                                                         std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
+  }
+  install_stop_handlers();
+  const CascadeNodeSummary s = attitude ? run_attitude_node(flight, o, g_stop) : run_position_node(flight, o, g_stop);
+  for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
+  if (a.dds.json) {
+    auto j = s.to_json();
+    j["flight"] = a.flight;
+    print_json(j);
+  } else {
+    print_cascade_summary(s, a.flight);
+  }
+}
+
+// The flight file of the demo: lab's cascade design for the parameters, its loops saved beside it.
+FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz, double outer_rate_hz,
+                       const std::string& inner_design) {
+  lab::CascadeOptions co;
+  co.inner_rate_hz = inner_rate_hz;
+  co.outer_rate_hz = outer_rate_hz;
+  co.inner_design = lab::parse_inner_design(inner_design);
+  const lab::CascadeDesign d = lab::design_cascade(p, co);
+  FlightFile f;
+  f.inner_rate_hz = inner_rate_hz;
+  f.outer_rate_hz = outer_rate_hz;
+  for (std::size_t i = 0; i < kFlightLoops.size(); ++i) {
+    const lab::LoopDesign& l = d.loops[i];
+    f.loop_files[i] = fmt::format("{}.yaml", kFlightLoops[i]);
+    f.loops[i].controller = l.discrete;
+    f.loops[i].provenance = {{"loop", kFlightLoops[i]},
+                             {"method", to_string(l.method)},
+                             {"Ts", fmt::format("{}", l.Ts_s)},
+                             {"command", l.command},
+                             {"reason", l.reason},
+                             {"design", lab::is_inner(l.loop) ? fmt::format("{} (sdtk::lab)", inner_design)
+                                                              : "lqr output feedback, inner loop closed (sdtk::lab)"}};
+  }
+  const lab::CompensationModel am = lab::attitude_compensation_model(d), pm = lab::position_compensation_model(d);
+  f.attitude_compensation = CompensationSpec{am.model, am.L};
+  f.position_compensation = CompensationSpec{pm.model, pm.L};
+  return f;
 }
 
 // ---------------------------------------------------------------- run demo
 struct DemoArgs {
-  std::string controller;
+  std::string structure = "cascade";
+  std::string controller, flight, save_flight, save_controller;
   std::string design = "h2";
+  std::string inner_design = "h2";
   double rate_hz = 500;
+  double outer_rate_hz = 100;
   double duration_s = 25;
   bool lockstep = false;
   int domain = 0;
+  std::string partition;
   std::string out_dir;
-  std::string save_controller;
   bool json = false;
   std::string model;
+  // faults (the motion-capture stream in cascade mode)
+  double drop_probability = 0;
+  double mocap_latency_s = 0;
+  std::string outage, delay, nan_at, inf_at, imu_outage;
+  std::string kill_outer, kill_inner, stall_outer, stall_inner;
 };
 
-void run_demo_command(const DemoArgs& a) {
+// A node the demo may kill (SIGKILL) and restart, or stop (SIGSTOP) and continue, at plant times.
+struct DemoNode {
+  std::string name;
+  std::vector<std::string> command;  // without --log
+  std::string dir;
+  std::unique_ptr<ChildProcess> process;
+  int incarnation = 0;
+  std::vector<double> kill, stall;  // {T, FOR} or empty
+  int phase = 0;                    // 0 before T, 1 during FOR, 2 after
+  std::vector<std::string> logs;
+
+  std::string file(const std::string& ext) const {
+    return (std::filesystem::path(dir) / (incarnation ? fmt::format("{}.{}.{}", name, incarnation, ext) : name + "." + ext)).string();
+  }
+  void start() {
+    std::vector<std::string> cmd = command;
+    cmd.insert(cmd.end(), {"--log", file("csv")});
+    logs.push_back(file("csv"));
+    process = std::make_unique<ChildProcess>(cmd, file("json"), file("err"));
+  }
+  // Applies the kill or stall schedule at plant time t.
+  void at(double t) {
+    const std::vector<double>& w = kill.empty() ? stall : kill;
+    if (w.empty() || phase == 2) return;
+    if (phase == 0 && t >= w[0]) {
+      process->signal(kill.empty() ? SIGSTOP : SIGKILL);
+      phase = 1;
+    } else if (phase == 1 && t >= w[0] + w[1]) {
+      if (kill.empty()) {
+        process->signal(SIGCONT);
+      } else {
+        process->wait(std::chrono::seconds(2));
+        ++incarnation;
+        start();
+      }
+      phase = 2;
+    }
+  }
+};
+
+// The newest complete row of a CSV log being written (empty while there is none).
+std::vector<double> last_row(const std::string& path) {
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
+  if (!f) return {};
+  const std::streamoff size = f.tellg();
+  const std::streamoff from = std::max<std::streamoff>(0, size - 2048);
+  std::string text(static_cast<std::size_t>(size - from), '\0');
+  f.seekg(from);
+  f.read(text.data(), static_cast<std::streamsize>(text.size()));
+  const auto end = text.rfind('\n');
+  if (end == std::string::npos || end == 0) return {};
+  const auto begin = text.rfind('\n', end - 1);
+  if (begin == std::string::npos) return {};
+  std::vector<double> row;
+  std::stringstream ss(text.substr(begin + 1, end - begin - 1));
+  std::string item;
+  while (std::getline(ss, item, ',')) row.push_back(std::strtod(item.c_str(), nullptr));
+  return row;
+}
+
+// The options of one structure only, refused with the other (and those that need real time).
+void check_demo_options(const DemoArgs& a, const std::set<std::string>& given) {
+  if (a.structure != "cascade" && a.structure != "single")
+    throw CLI::ValidationError("--structure", "cascade or single");
+  const bool cascade = a.structure == "cascade";
+  const std::vector<std::string> cascade_only{"--flight", "--save-flight", "--inner-design", "--outer-rate",
+                                              "--imu-outage", "--kill-outer-at", "--stall-outer-at", "--mocap-latency"};
+  const std::vector<std::string> single_only{"--controller", "--design", "--save-controller"};
+  const std::vector<std::string> realtime_only{"--delay", "--kill-outer-at", "--kill-inner-at", "--stall-outer-at",
+                                               "--stall-inner-at", "--mocap-latency"};
+  for (const auto& o : cascade ? single_only : cascade_only)
+    if (given.count(o)) throw CLI::ValidationError(o, fmt::format("does not apply to --structure {}", a.structure));
+  if (a.lockstep)
+    for (const auto& o : realtime_only)
+      if (given.count(o)) throw CLI::ValidationError(o, "needs real time (not --lockstep)");
+  if (!(a.rate_hz > 0) || !(a.duration_s > 0) || !(a.outer_rate_hz > 0))
+    throw InputError("--rate, --outer-rate and --duration must be positive");
+}
+
+std::vector<std::string> demo_fault_args(const DemoArgs& a) {
+  std::vector<std::string> f;
+  if (a.drop_probability > 0) f.insert(f.end(), {"--drop-probability", fmt::format("{}", a.drop_probability)});
+  for (const auto& [flag, v] : {std::pair{"--outage", &a.outage}, std::pair{"--delay", &a.delay},
+                                std::pair{"--nan-at", &a.nan_at}, std::pair{"--inf-at", &a.inf_at},
+                                std::pair{"--imu-outage", &a.imu_outage}})
+    if (!v->empty()) f.insert(f.end(), {flag, *v});
+  if (a.mocap_latency_s > 0) f.insert(f.end(), {"--mocap-latency", fmt::format("{}", a.mocap_latency_s)});
+  return f;
+}
+
+// The demo's nodes: plant first, then the controller, or the attitude and position nodes.
+std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, const std::string& file, double watchdog_s) {
+  const std::string exe = self_executable(), domain = std::to_string(a.domain), rate = fmt::format("{}", a.rate_hz);
+  const double hold_s = a.duration_s / static_cast<double>(waypoint_square().size());
+  std::vector<std::string> common{"--domain", domain, "--json"};
+  if (!a.partition.empty()) common.insert(common.end(), {"--partition", a.partition});
+  if (!a.model.empty()) common.insert(common.end(), {"--model", a.model});
+  if (a.lockstep) common.push_back("--lockstep");
+  const bool cascade = a.structure == "cascade";
+  std::vector<DemoNode> nodes(cascade ? 3 : 2);
+  nodes[0].name = "plant";
+  nodes[0].command = {exe, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", a.duration_s)};
+  const auto faults = demo_fault_args(a);
+  nodes[0].command.insert(nodes[0].command.end(), faults.begin(), faults.end());
+  const std::vector<std::string> waypoints{"--waypoints", "square", "--waypoint-hold", fmt::format("{}", hold_s)};
+  if (cascade) {
+    nodes[0].command.insert(nodes[0].command.end(), {"--structure", "cascade", "--outer-rate", fmt::format("{}", a.outer_rate_hz)});
+    if (!a.lockstep) nodes[0].command.insert(nodes[0].command.end(), {"--watchdog", fmt::format("{}", watchdog_s)});
+    nodes[1].name = "attitude";
+    nodes[1].command = {exe, "run", "attitude", "--flight", file};
+    nodes[2].name = "position";
+    nodes[2].command = {exe, "run", "position", "--flight", file};
+    nodes[2].command.insert(nodes[2].command.end(), waypoints.begin(), waypoints.end());
+  } else {
+    nodes[1].name = "controller";
+    nodes[1].command = {exe, "run", "controller", "--controller", file, "--rate", rate};
+    nodes[1].command.insert(nodes[1].command.end(), waypoints.begin(), waypoints.end());
+  }
+  for (auto& n : nodes) {
+    n.dir = dir;
+    n.command.insert(n.command.end(), common.begin(), common.end());
+  }
+  const auto window = [](const std::string& text, const char* option) {
+    return text.empty() ? std::vector<double>{} : parse_window(text, 2, option);
+  };
+  nodes[1].kill = window(a.kill_inner, "--kill-inner-at");
+  nodes[1].stall = window(a.stall_inner, "--stall-inner-at");
+  if (cascade) {
+    nodes[2].kill = window(a.kill_outer, "--kill-outer-at");
+    nodes[2].stall = window(a.stall_outer, "--stall-outer-at");
+  }
+  for (const auto& n : nodes)
+    if (!n.kill.empty() && !n.stall.empty())
+      throw CLI::ValidationError("--kill-*-at, --stall-*-at", "one of them per node");
+  return nodes;
+}
+
+// Runs the flight; applies the kill and stall schedules by plant time and shows a live status
+// line on a terminal. Returns the plant's exit code.
+int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
+  for (std::size_t i = 1; i < nodes.size(); ++i) nodes[i].start();
+  nodes[0].start();
+  const bool live = isatty(STDERR_FILENO) != 0;
+  const auto waypoints = waypoint_square();
+  const auto budget = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long>((a.duration_s * 3 + 30) * 1000));
+  while (nodes[0].process->running() && std::chrono::steady_clock::now() < budget) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    const std::vector<double> row = last_row(nodes[0].logs.back());
+    if (row.size() < 2 + qball::kStates + qball::kInputs + 1) continue;
+    const double t = row[0];
+    for (std::size_t i = 1; i < nodes.size(); ++i) nodes[i].at(t);
+    if (live) {
+      const std::size_t w = std::min(waypoints.size() - 1, static_cast<std::size_t>(t / hold_s));
+      const double error = std::hypot(row[2] - waypoints[w].first, row[2 + 5] - waypoints[w].second);
+      const auto status = static_cast<CommandStatus>(static_cast<unsigned>(row[2 + qball::kStates + qball::kInputs]));
+      fmt::print(stderr, "\r  t {:6.2f} s  waypoint {} ({:+.1f}, {:+.1f})  error {:.3f} m  {:<14}", t, w + 1,
+                 waypoints[w].first, waypoints[w].second, error, to_string(status));
+    }
+  }
+  if (live) fmt::print(stderr, "\n");
+  return nodes[0].process->wait(std::chrono::seconds(5));
+}
+
+// Waypoint errors at the end of each hold and the time spent in each degraded status, from the plant log.
+std::pair<nlohmann::json, nlohmann::json> flight_record(const std::string& plant_log, double hold_s, double Ts) {
+  const CsvTable rows = read_csv_table(plant_log);
+  const int ct = rows.column("t"), cx = rows.column("X"), cy = rows.column("Y"), cs = rows.column("status");
+  const auto waypoints = waypoint_square();
+  nlohmann::json errors = nlohmann::json::array();
+  for (std::size_t i = 0; i < waypoints.size(); ++i) {
+    const double end = static_cast<double>(i + 1) * hold_s;
+    const std::vector<double>* last = nullptr;
+    for (const auto& r : rows.rows)
+      if (r[ct] <= end + 1e-9) last = &r;
+    if (!last || (*last)[ct] < end - hold_s / 2) continue;  // the flight ended before this waypoint's hold
+    errors.push_back({{"waypoint", {waypoints[i].first, waypoints[i].second}},
+                      {"t_s", (*last)[ct]},
+                      {"error_m", std::hypot((*last)[cx] - waypoints[i].first, (*last)[cy] - waypoints[i].second)}});
+  }
+  std::array<long, kCommandStatuses> counts{};
+  for (const auto& r : rows.rows) {
+    const auto st = static_cast<unsigned>(r[cs]);
+    if (st < counts.size()) ++counts[st];
+  }
+  nlohmann::json degraded = nlohmann::json::object();
+  for (int i = 1; i < kCommandStatuses; ++i)
+    if (counts[i] > 0) degraded[to_string(static_cast<CommandStatus>(i))] = static_cast<double>(counts[i]) * Ts;
+  return {errors, degraded};
+}
+
+void print_demo(const DemoArgs& a, const std::string& file, const nlohmann::json& j, double hold_s) {
+  fmt::print("demo ({}): {} at {} Hz{}, {} s, waypoint square of section 5.6 (hold {:.2f} s each)\n", a.structure, file,
+             a.rate_hz, a.lockstep ? " (lockstep)" : "", a.duration_s, hold_s);
+  for (const auto& e : j["waypoints"])
+    fmt::print("  waypoint ({:+.1f}, {:+.1f}) m at t = {:6.2f} s: error {:.4f} m\n", e["waypoint"][0].get<double>(),
+               e["waypoint"][1].get<double>(), e["t_s"].get<double>(), e["error_m"].get<double>());
+  const auto& pj = j["plant"];
+  fmt::print("  plant stopped by {}, largest tilt {:.3f} rad\n", pj["stop_reason"].get<std::string>(),
+             pj["max_tilt_rad"].get<double>());
+  std::string degraded;
+  for (const auto& [k, v] : j["degraded_s"].items()) degraded += fmt::format(" {} {:.3f} s", k, v.get<double>());
+  fmt::print("  degraded:{}\n", degraded.empty() ? " none" : degraded);
+  for (const auto& [name, c] : j["controller"].items()) {
+    if (!c.is_object() || !c.contains("steps")) continue;
+    fmt::print("  {}: {} steps, update {}\n", name, c["steps"].get<long>(), format_duration_ns(c["compute_ns"]["p50_ns"]));
+  }
+  fmt::print("  sensor-to-command : p50 {}  p99 {}\n", format_duration_ns(pj["latency_ns"]["p50_ns"]),
+             format_duration_ns(pj["latency_ns"]["p99_ns"]));
+  fmt::print("  logs in {}\n", j["out_dir"].get<std::string>());
+}
+
+// The flight or controller file of the demo (composed and saved unless given). Returns its path.
+std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::string& dir, double& watchdog_s) {
+  namespace fs = std::filesystem;
+  if (a.structure == "cascade") {
+    if (!a.flight.empty()) {
+      watchdog_s = load_flight(a.flight).fallback.watchdog_s;
+      return a.flight;
+    }
+    const FlightFile f = demo_flight(p, a.rate_hz, a.outer_rate_hz, a.inner_design);
+    watchdog_s = f.fallback.watchdog_s;
+    const std::string path = a.save_flight.empty() ? (fs::path(dir) / "flight.yaml").string() : a.save_flight;
+    save_flight(path, f);
+    return path;
+  }
+  if (!a.controller.empty()) {
+    require_qball_controller(load_controller(a.controller).controller, a.controller);
+    return a.controller;
+  }
+  if (a.design != "h2" && a.design != "lqr") throw InputError("--design must be h2 or lqr");
+  const ControllerFile f = demo_controller(p, a.design == "h2" ? DemoDesign::kH2 : DemoDesign::kLqr, 1.0 / a.rate_hz);
+  const std::string path = a.save_controller.empty() ? (fs::path(dir) / "controller.yaml").string() : a.save_controller;
+  save_controller(path, f);
+  return path;
+}
+
+void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
+  check_demo_options(a, given);
   const qball::Parameters p = model_or_default(a.model);
-  if (!(a.rate_hz > 0) || !(a.duration_s > 0)) throw InputError("--rate and --duration must be positive");
   namespace fs = std::filesystem;
   std::string dir = a.out_dir;
   if (dir.empty()) {
@@ -284,87 +649,46 @@ void run_demo_command(const DemoArgs& a) {
   } else {
     fs::create_directories(dir);
   }
-  std::string controller_path = a.controller;
-  if (controller_path.empty()) {
-    if (a.design != "h2" && a.design != "lqr") throw InputError("--design must be h2 or lqr");
-    const ControllerFile f = demo_controller(p, a.design == "h2" ? DemoDesign::kH2 : DemoDesign::kLqr, 1.0 / a.rate_hz);
-    controller_path = a.save_controller.empty() ? (fs::path(dir) / "controller.yaml").string() : a.save_controller;
-    save_controller(controller_path, f);
-  } else {
-    require_qball_controller(load_controller(controller_path).controller, controller_path);
+  double watchdog_s = 0;
+  const std::string file = demo_file(a, p, dir, watchdog_s);
+  const double hold_s = a.duration_s / static_cast<double>(waypoint_square().size());
+  std::vector<DemoNode> nodes = demo_nodes(a, dir, file, watchdog_s);
+  const int plant_rc = fly(nodes, a, hold_s);
+  if (!a.lockstep)
+    for (std::size_t i = 1; i < nodes.size(); ++i) nodes[i].process->signal(SIGINT);  // real time: run until told
+  std::vector<int> rcs{plant_rc};
+  for (std::size_t i = 1; i < nodes.size(); ++i) rcs.push_back(nodes[i].process->wait(std::chrono::seconds(15)));
+  const std::string plant_json = read_text_file(nodes[0].file("json"));
+  const bool watchdog = plant_rc != 0 && plant_json.find("\"watchdog\"") != std::string::npos;
+  bool failed = plant_rc != 0 && !watchdog;
+  std::string errors;
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    if (rcs[i] != 0) errors += fmt::format("{} exited with {} ({}):\n{}", nodes[i].name, rcs[i], nodes[i].file("err"),
+                                           read_text_file(nodes[i].file("err")));
+    failed = failed || (i > 0 && rcs[i] != 0 && !watchdog);
   }
-  const auto waypoints = waypoint_square();
-  const double hold_s = a.duration_s / static_cast<double>(waypoints.size());
-  const std::string exe = self_executable();
-  const std::string ctrl_log = (fs::path(dir) / "controller.csv").string();
-  const std::string plant_log = (fs::path(dir) / "plant.csv").string();
-  const std::string ctrl_json = (fs::path(dir) / "controller.json").string();
-  const std::string plant_json = (fs::path(dir) / "plant.json").string();
-  const std::string domain = std::to_string(a.domain), rate = fmt::format("{}", a.rate_hz);
-  std::vector<std::string> ctrl_cmd{exe, "run", "controller", "--controller", controller_path, "--rate", rate,
-                                    "--waypoints", "square", "--waypoint-hold", fmt::format("{}", hold_s),
-                                    "--domain", domain, "--log", ctrl_log, "--json"};
-  std::vector<std::string> plant_cmd{exe, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", a.duration_s),
-                                     "--domain", domain, "--log", plant_log, "--json"};
-  if (!a.model.empty()) {
-    for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--model", a.model});
-  }
-  if (a.lockstep) {
-    ctrl_cmd.push_back("--lockstep");
-    plant_cmd.push_back("--lockstep");
-  }
-  const std::string ctrl_err = (fs::path(dir) / "controller.err").string();
-  const std::string plant_err = (fs::path(dir) / "plant.err").string();
-  ChildProcess controller(ctrl_cmd, ctrl_json, ctrl_err);
-  ChildProcess plant(plant_cmd, plant_json, plant_err);
-  const auto budget = std::chrono::milliseconds(static_cast<long>((a.duration_s * 3 + 30) * 1000));
-  const int plant_rc = plant.wait(budget);
-  if (!a.lockstep) controller.signal(SIGINT);  // real time: the controller runs until told
-  const int ctrl_rc = controller.wait(std::chrono::seconds(15));
-  if (plant_rc != 0 || ctrl_rc != 0)
-    throw Error(fmt::format("demo: plant exited with {}, controller with {}; see {} and {}:\n{}{}", plant_rc, ctrl_rc,
-                            plant_err, ctrl_err, read_text_file(plant_err), read_text_file(ctrl_err)));
-  const auto cj = nlohmann::json::parse(read_text_file(ctrl_json));
-  const auto pj = nlohmann::json::parse(read_text_file(plant_json));
+  if (failed) throw Error(fmt::format("demo: a node failed; logs in {}\n{}", dir, errors));
 
-  // Tracking error per waypoint: the plant's position at the end of each hold.
-  const CsvTable plant_rows = read_csv_table(plant_log);
-  const int ct = plant_rows.column("t"), cx = plant_rows.column("X"), cy = plant_rows.column("Y");
-  nlohmann::json errors = nlohmann::json::array();
-  for (std::size_t i = 0; i < waypoints.size(); ++i) {
-    const double end = static_cast<double>(i + 1) * hold_s;
-    const std::vector<double>* last = nullptr;
-    for (const auto& r : plant_rows.rows)
-      if (r[ct] <= end + 1e-9) last = &r;
-    if (!last) continue;
-    const double ex = (*last)[cx] - waypoints[i].first, ey = (*last)[cy] - waypoints[i].second;
-    errors.push_back({{"waypoint", {waypoints[i].first, waypoints[i].second}},
-                      {"t_s", (*last)[ct]},
-                      {"error_m", std::hypot(ex, ey)}});
+  nlohmann::json j{{"structure", a.structure}, {"rate_hz", a.rate_hz}, {"duration_s", a.duration_s},
+                   {"lockstep", a.lockstep}, {"out_dir", dir}};
+  j[a.structure == "cascade" ? "flight_file" : "controller_file"] = file;
+  if (a.structure == "cascade") j["outer_rate_hz"] = a.outer_rate_hz;
+  j["plant"] = nlohmann::json::parse(plant_json);
+  nlohmann::json controllers, logs{{"plant", nodes[0].logs.back()}};
+  for (std::size_t i = 1; i < nodes.size(); ++i) {
+    const std::string text = read_text_file(nodes[i].file("json"));
+    controllers[nodes[i].name] = text.empty() ? nlohmann::json() : nlohmann::json::parse(text);
+    logs[nodes[i].name] = nodes[i].logs;
   }
-  if (a.json) {
-    print_json({{"controller_file", controller_path}, {"rate_hz", a.rate_hz}, {"duration_s", a.duration_s},
-                {"lockstep", a.lockstep}, {"waypoints", errors}, {"controller", cj}, {"plant", pj},
-                {"logs", {{"controller", ctrl_log}, {"plant", plant_log}}}});
-    return;
-  }
-  fmt::print("demo: {} at {} Hz{}, {} s, waypoint square of section 5.6 (hold {:.2f} s each)\n", controller_path,
-             a.rate_hz, a.lockstep ? " (lockstep)" : "", a.duration_s, hold_s);
-  for (const auto& e : errors)
-    fmt::print("  waypoint ({:+.1f}, {:+.1f}) m at t = {:6.2f} s: error {:.4f} m\n", e["waypoint"][0].get<double>(),
-               e["waypoint"][1].get<double>(), e["t_s"].get<double>(), e["error_m"].get<double>());
-  fmt::print("  steps {} ({} fresh, {} held, {} safe), overruns {}, missed periods {}\n", cj["steps"].get<long>(),
-             cj["fresh"].get<long>(), cj["held"].get<long>(), cj["safe"].get<long>(), cj["overruns"].get<long>(),
-             cj["missed_periods"].get<long>());
-  const auto line = [](const nlohmann::json& d) {
-    return fmt::format("p50 {}  p90 {}  p99 {}  p99.9 {}  max {}", format_duration_ns(d["p50_ns"]),
-                       format_duration_ns(d["p90_ns"]), format_duration_ns(d["p99_ns"]),
-                       format_duration_ns(d["p99_9_ns"]), format_duration_ns(d["max_ns"]));
-  };
-  fmt::print("  sensor-to-command : {}\n", line(pj["latency_ns"]));
-  fmt::print("  controller update : {}\n", line(cj["compute_ns"]));
-  if (!a.lockstep) fmt::print("  wake-up error     : {}\n", line(cj["wake_error_ns"]));
-  fmt::print("  logs: {}, {}\n", ctrl_log, plant_log);
+  j["controller"] = a.structure == "cascade" ? controllers : controllers["controller"];
+  j["logs"] = logs;
+  std::tie(j["waypoints"], j["degraded_s"]) = flight_record(nodes[0].logs.back(), hold_s, 1.0 / a.rate_hz);
+  if (a.json) print_json(j);
+  else print_demo(a, file, j, hold_s);
+  if (watchdog)
+    throw Error(fmt::format("demo: the plant's command watchdog stopped the flight at t = {:.3f} s ({} s without a "
+                            "command); logs in {}",
+                            j["plant"]["watchdog_at_s"].get<double>(), watchdog_s, dir));
 }
 
 void register_run(CLI::App& app) {
@@ -390,8 +714,12 @@ void register_run(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
       ->capture_default_str();
-  c->add_option("--safe-output", ca->safe_output, "commands after the hold, u_theta,u_phi,u_z,u_psi (default hover)");
-  c->add_option("--max-age", ca->max_age_s, "older measurements are stale, s (default 3 periods)");
+  c->add_option("--safe-output", ca->safe_output,
+                "a constant command after the hold, u_theta,u_phi,u_z,u_psi (default: no constant command, the controller "
+                "on the model's prediction with the set-point at the predicted position)");
+  c->add_option("--max-age", ca->max_age_s,
+                "late measurements are propagated by their age up to this, older ones are stale, s (default 0.15; "
+                "with --safe-output 3 periods)");
   c->add_option("--max-overruns", ca->max_overruns, "consecutive overruns that stop the loop")->capture_default_str();
   c->add_option("--waypoints", ca->waypoints, "set-points 'x,y;x,y;...' in m, or 'square' (section 5.6)");
   c->add_option("--waypoint-hold", ca->waypoint_hold_s, "seconds per waypoint")->capture_default_str();
@@ -415,23 +743,80 @@ void register_run(CLI::App& app) {
   pl->add_option("--delay", pa->delay, "fault: measurements sampled in FROM:FOR (s) are published DELAY s late (FROM:FOR:DELAY)");
   pl->add_option("--nan-at", pa->nan_at, "fault: these sequence numbers (comma-separated) carry NaN");
   pl->add_option("--inf-at", pa->inf_at, "fault: these sequence numbers carry +Inf");
+  pl->add_option("--structure", pa->structure,
+                 "single (the 15 states on one topic) or cascade (on-board measurements at the rate, motion-capture "
+                 "positions at --outer-rate; the faults above act on the motion-capture stream)")
+      ->check(CLI::IsMember({"single", "cascade"}))
+      ->capture_default_str();
+  pl->add_option("--outer-rate", pa->outer_rate_hz, "cascade: motion-capture rate, Hz")->capture_default_str();
+  pl->add_option("--mocap-latency", pa->mocap_latency_s, "cascade: every motion-capture sample this much later, s")
+      ->check(CLI::Range(0.0, 1.0));
+  pl->add_option("--imu-outage", pa->imu_outage, "cascade fault: no on-board measurements during FROM:FOR (s)");
+  pl->add_option("--watchdog", pa->watchdog_s,
+                 "real time: once commands came, none for S s stops the flight (stop_reason watchdog, exit 4); 0 = off")
+      ->check(CLI::Range(0.0, 60.0));
   add_dds_options(pl, pa->dds, false);
   pl->callback([pa] { run_plant_command(*pa); });
 
+  for (const bool attitude : {true, false}) {
+    auto na = std::make_shared<CascadeArgs>();
+    auto* n = run->add_subcommand(attitude ? "attitude" : "position",
+                                  attitude ? "The cascade's attitude node (on the vehicle): inner loops on the on-board measurements"
+                                           : "The cascade's position node (ground station): outer loops on motion capture");
+    n->add_option("--flight", na->flight, "flight file (YAML: loops, rates, limits, fallback)")->required()->check(CLI::ExistingFile);
+    n->add_option("--duration", na->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)");
+    n->add_flag("--lockstep", na->lockstep, "answer each sample as it arrives (deterministic tests)");
+    if (!attitude) {
+      n->add_option("--waypoints", na->waypoints, "set-points 'x,y;x,y;...' in m, or 'square' (default: hover at 0,0)");
+      n->add_option("--waypoint-hold", na->waypoint_hold_s, "seconds per waypoint")->capture_default_str();
+      n->add_option("--waypoint-ramp", na->waypoint_ramp_s, "seconds to move to the next waypoint (at most half the hold)")
+          ->capture_default_str();
+    }
+    add_dds_options(n, na->dds, attitude);
+    n->callback([na, attitude] { run_cascade_node_command(*na, attitude); });
+  }
+
   auto da = std::make_shared<DemoArgs>();
-  auto* d = run->add_subcommand("demo", "Both nodes as processes flying the waypoint square of section 5.6");
-  d->add_option("--controller", da->controller, "a full QBall-X4 controller file (default: composed, see --design)")
+  auto* d = run->add_subcommand("demo", "The nodes as processes flying the waypoint square of section 5.6");
+  d->add_option("--structure", da->structure, "cascade (attitude + position nodes, Fig. 5.6) or single (one controller)")
+      ->check(CLI::IsMember({"cascade", "single"}))
+      ->capture_default_str();
+  d->add_option("--flight", da->flight, "cascade: a flight file (default: composed by sdtk::lab)")->check(CLI::ExistingFile);
+  d->add_option("--save-flight", da->save_flight, "cascade: write the composed flight file (and its loop files) here");
+  d->add_option("--inner-design", da->inner_design, "cascade: h2 or lqr for pitch and roll")
+      ->check(CLI::IsMember({"h2", "lqr"}))
+      ->capture_default_str();
+  d->add_option("--outer-rate", da->outer_rate_hz, "cascade: motion-capture (outer loop) rate, Hz")->capture_default_str();
+  d->add_option("--controller", da->controller, "single: a full QBall-X4 controller file (default: composed, see --design)")
       ->check(CLI::ExistingFile);
-  d->add_option("--design", da->design, "h2 or lqr for X and Y (altitude and yaw: LQR)")->capture_default_str();
-  d->add_option("--rate", da->rate_hz, "lab rate, Hz")->capture_default_str();
+  d->add_option("--design", da->design, "single: h2 or lqr for X and Y (altitude and yaw: LQR)")->capture_default_str();
+  d->add_option("--save-controller", da->save_controller, "single: write the composed controller file here");
+  d->add_option("--rate", da->rate_hz, "lab (inner loop) rate, Hz")->capture_default_str();
   d->add_option("--duration", da->duration_s, "flight time, s (each waypoint held a fifth of it)")->capture_default_str();
   d->add_flag("--lockstep", da->lockstep, "lockstep instead of real time");
   d->add_option("--domain", da->domain, "DDS domain id")->capture_default_str();
-  d->add_option("--out-dir", da->out_dir, "directory of the logs and the controller file (default: a new temporary one)");
-  d->add_option("--save-controller", da->save_controller, "write the composed controller file here");
+  d->add_option("--partition", da->partition, "DDS partition (default sdtk)");
+  d->add_option("--out-dir", da->out_dir, "directory of the logs and the flight or controller file (default: a new temporary one)");
   d->add_option("--model", da->model, "QBall-X4 parameter YAML (default Table 3.1)")->check(CLI::ExistingFile);
   d->add_flag("--json", da->json, "print one JSON object");
-  d->callback([da] { run_demo_command(*da); });
+  d->add_option("--drop-probability", da->drop_probability, "fault: drop each (motion-capture) sample with this probability")
+      ->check(CLI::Range(0.0, 1.0));
+  d->add_option("--outage", da->outage, "fault: no (motion-capture) samples during FROM:FOR (s)");
+  d->add_option("--delay", da->delay, "fault: (motion-capture) samples of FROM:FOR (s) DELAY s late (FROM:FOR:DELAY)");
+  d->add_option("--nan-at", da->nan_at, "fault: these (motion-capture) sequence numbers carry NaN");
+  d->add_option("--inf-at", da->inf_at, "fault: these (motion-capture) sequence numbers carry +Inf");
+  d->add_option("--mocap-latency", da->mocap_latency_s, "cascade: motion-capture latency, s (default 0)")->check(CLI::Range(0.0, 1.0));
+  d->add_option("--imu-outage", da->imu_outage, "cascade fault: no on-board measurements during FROM:FOR (s)");
+  d->add_option("--kill-outer-at", da->kill_outer, "cascade fault: SIGKILL the position node at T, restart it after FOR (T:FOR, s)");
+  d->add_option("--kill-inner-at", da->kill_inner, "fault: SIGKILL the attitude node (single: the controller) at T:FOR");
+  d->add_option("--stall-outer-at", da->stall_outer, "cascade fault: SIGSTOP the position node at T, SIGCONT after FOR");
+  d->add_option("--stall-inner-at", da->stall_inner, "fault: SIGSTOP the attitude node (single: the controller) at T:FOR");
+  d->callback([da, d] {
+    std::set<std::string> given;
+    for (const CLI::Option* o : d->get_options())
+      if (o->count() > 0) given.insert(o->get_name());
+    run_demo_command(*da, given);
+  });
 }
 
 SDTK_REGISTER_COMMANDS(register_run);

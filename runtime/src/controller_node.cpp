@@ -6,6 +6,7 @@
 #include <mutex>
 
 #include "sdtk/runtime/csv_log.h"
+#include "sdtk/runtime/degradation.h"
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/nodes.h"
 
@@ -42,6 +43,8 @@ nlohmann::json ControllerSummary::to_json() const {
           {"safe", safe},
           {"rejected_nonfinite", rejected_nonfinite},
           {"rejected_stale", rejected_stale},
+          {"compensated", compensated},
+          {"skipped_backlog", skipped_backlog},
           {"rejected_dimension", rejected_dimension},
           {"recoveries", recoveries},
           {"missed_periods", missed_periods},
@@ -88,7 +91,16 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     throw InputError(fmt::format("safe output: {} finite values needed, one per command", nu));
   if (o.hold_periods < 0 || o.max_consecutive_overruns < 1)
     throw InputError("hold periods must be >= 0 and the overrun limit >= 1");
-  const auto max_age_ns = static_cast<std::int64_t>((o.max_age_s > 0 ? o.max_age_s : 3 * Ts) * 1e9);
+  const double default_age_s = o.compensation_model ? FallbackSettings{}.max_age_s : 3 * Ts;
+  const auto max_age_ns = static_cast<std::int64_t>((o.max_age_s > 0 ? o.max_age_s : default_age_s) * 1e9);
+  std::optional<DelayCompensator> compensator;
+  if (o.compensation_model)
+    compensator.emplace(*o.compensation_model, Eigen::MatrixXd(), static_cast<int>(max_age_ns / period_ns));
+  if (compensator && (compensator->outputs() != ny || compensator->inputs() != nu))
+    throw InputError("compensation model: its inputs and outputs must be the controller's commands and measurements");
+  OutputVector y_used(ny), safe_setpoint(ny);
+  InputVector deviation(nu);
+  double last_sample_t = 0;
 
   ControllerSummary s;
   s.rate_hz = 1.0 / Ts;
@@ -145,8 +157,12 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       } else if (!newer || (!o.lockstep && a > max_age_ns)) {
         ++s.rejected_stale;
       } else {
-        fresh = true;
-        age.push_back(static_cast<double>(a));
+        const int age_steps = o.lockstep ? 0 : static_cast<int>(std::llround(static_cast<double>(a) / period_ns));
+        fresh = !compensator || compensator->compensate(m.y, age_steps, y_used.data());
+        if (!compensator) y_used = Eigen::Map<const Eigen::VectorXd>(m.y, ny);
+        if (compensator && age_steps > 0) ++s.compensated;
+        if (fresh) age.push_back(static_cast<double>(a));
+        if (fresh) last_sample_t = m.sample_time_s + age_steps * Ts;
       }
       // A rejected sample is answered (lockstep waits for it) and consumed too.
       cmd.measurement_source = m.source;
@@ -163,11 +179,28 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       if (stale_periods > 0 && s.steps > 0) ++s.recoveries;
       stale_periods = 0;
       const std::int64_t t0 = monotonic_ns();
-      step.update(m.sample_time_s, m.y, cmd.u);
+      step.update(last_sample_t, y_used.data(), cmd.u);
       compute_ns = monotonic_ns() - t0;
       compute.push_back(static_cast<double>(compute_ns));
-      status = CommandStatus::kOk;
+      status = last_sample_t > m.sample_time_s ? CommandStatus::kCompensated : CommandStatus::kOk;
       ++s.fresh;
+    } else if (compensator && compensator->predict(y_used.data())) {
+      // The stabilizing fallback: the controller on the model's prediction; after the hold
+      // periods the set-point moves to the predicted position (level hover there).
+      last_sample_t += Ts;
+      if (++stale_periods <= o.hold_periods) {
+        step.update(last_sample_t, y_used.data(), cmd.u);
+        status = CommandStatus::kHold;
+        ++s.held;
+      } else {
+        if (stale_periods == o.hold_periods + 1) {
+          safe_setpoint = step.setpoint_at(last_sample_t);
+          for (int i : {0, 5, 10}) if (i < ny) safe_setpoint(i) = y_used(i);
+        }
+        step.update_with(y_used.data(), safe_setpoint.data(), cmd.u);
+        status = CommandStatus::kSafe;
+        ++s.safe;
+      }
     } else if (++stale_periods <= o.hold_periods) {
       status = CommandStatus::kHold;  // cmd.u keeps the last command
       ++s.held;
@@ -179,12 +212,16 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     cmd.step = static_cast<unsigned long long>(s.steps);
     cmd.status = static_cast<unsigned>(status);
     command_writer->write(&cmd);
+    if (compensator) {
+      for (int i = 0; i < nu; ++i) deviation(i) = cmd.u[i] - step.trim()(i);
+      compensator->advance(deviation.data());
+    }
     if (log) {
       std::size_t c = 0;
       row[c++] = fresh ? m.sample_time_s : static_cast<double>(wake - start) * 1e-9;
       row[c++] = static_cast<double>(s.steps);
       row[c++] = static_cast<double>(cmd.measurement_seq);
-      for (int i = 0; i < ny; ++i) row[c++] = fresh ? m.y[i] : std::nan("");
+      for (int i = 0; i < ny; ++i) row[c++] = fresh ? y_used(i) : std::nan("");
       for (int i = 0; i < nu; ++i) row[c++] = cmd.u[i];
       row[c++] = static_cast<double>(cmd.status);
       row[c++] = static_cast<double>(compute_ns);
@@ -207,6 +244,10 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     std::lock_guard<std::mutex> lock(mutex);
     if (finished) return;
     const std::int64_t wake = monotonic_ns();
+    if (wake - last_step_ns < period_ns / 4) {  // a backlog after a stall: leave it for the newest
+      ++s.skipped_backlog;
+      return;
+    }
     try {
       const int taken = reader->take_newest(m);
       if (taken == 0) return;
@@ -276,7 +317,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       if (s.steps != steps_seen) {
         deadline = last_step_ns + grace_ns;
       } else {
-        run_step(0, wake, wake - deadline);
+        run_step(reader.take_newest(m), wake, wake - deadline);  // a sample left by the backlog rule, if any
         last_step_ns = wake;
         deadline += period_ns;
       }

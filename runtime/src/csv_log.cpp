@@ -43,6 +43,7 @@ void CsvLog::drain() {
   fmt::memory_buffer line;
   auto tail = tail_.load(std::memory_order_relaxed);
   const auto head = head_.load(std::memory_order_acquire);
+  if (tail == head) return;
   for (; tail != head; ++tail) {
     const Row& row = ring_[tail % ring_.size()];
     line.clear();
@@ -54,6 +55,7 @@ void CsvLog::drain() {
     if (std::fwrite(line.data(), 1, line.size(), file_) != line.size()) write_failed_ = true;
     tail_.store(tail + 1, std::memory_order_release);
   }
+  std::fflush(file_);  // complete rows on disk within ~5 ms: a running flight can be followed
 }
 
 void CsvLog::write_loop() {

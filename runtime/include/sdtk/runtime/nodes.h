@@ -16,6 +16,7 @@
 // are deterministic and equal simulate_hybrid().
 #include <Eigen/Dense>
 #include <atomic>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -64,7 +65,15 @@ struct ControllerNodeOptions {
   /// wake = arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step
   /// (0: Cyclone's default policy, the faster on an otherwise idle machine; see docs/runtime.md).
   int receive_fifo_priority = 0;
-  double max_age_s = 0;      ///< a measurement older than this is stale (0: three periods)
+  /// A measurement older than this is stale (0: three periods without a compensation model,
+  /// else FallbackSettings::max_age_s); younger late ones are compensated when there is a model.
+  double max_age_s = 0;
+  /// The plant the controller sees, discrete at its period, inputs the commands minus the trim,
+  /// C = I (every state measured): late measurements are propagated through it by their age,
+  /// and without measurements the controller runs on its prediction (kHold), after
+  /// hold_periods with the set-point at the predicted position (kSafe, level hover) instead of
+  /// a constant command. Empty: the last command held, then safe_output.
+  std::optional<StateSpace> compensation_model;
   int hold_periods = 10;     ///< periods the last command is held before the safe output
   Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)
   int max_consecutive_overruns = 50;  ///< more stop the loop
@@ -80,6 +89,8 @@ struct ControllerSummary {
   long safe = 0;             ///< steps that commanded the safe output
   long rejected_nonfinite = 0;  ///< measurements with NaN or Inf, rejected
   long rejected_stale = 0;   ///< measurements taken but too old or not newer than the last
+  long compensated = 0;      ///< late measurements propagated by their age
+  long skipped_backlog = 0;  ///< arrivals left for a newer one (a backlog after a stall)
   long rejected_dimension = 0;  ///< measurements with the wrong number of outputs
   long recoveries = 0;       ///< returns to fresh data after hold or safe
   long missed_periods = 0;   ///< deadlines skipped after overruns
