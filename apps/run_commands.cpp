@@ -580,10 +580,13 @@ std::pair<nlohmann::json, nlohmann::json> flight_record(const std::string& plant
                       {"t_s", (*last)[ct]},
                       {"error_m", std::hypot((*last)[cx] - waypoints[i].first, (*last)[cy] - waypoints[i].second)}});
   }
+  // From the first command computed on a measurement on: the start-up is not a degradation.
   std::array<long, kCommandStatuses> counts{};
+  bool flying = false;
   for (const auto& r : rows.rows) {
     const auto st = static_cast<unsigned>(r[cs]);
-    if (st < counts.size()) ++counts[st];
+    flying = flying || st == static_cast<unsigned>(CommandStatus::kOk);
+    if (flying && st < counts.size()) ++counts[st];
   }
   nlohmann::json degraded = nlohmann::json::object();
   for (int i = 1; i < kCommandStatuses; ++i)

@@ -46,7 +46,9 @@ GeneralizedPlant state_feedback_plant(const StateSpace& sys, const VectorXd& sta
 
 // The attitude H2 problem in the structure of (5.80)-(5.83): state [angle, rate, v, x_w], the torque
 // disturbance W1 C_w1 x_w on the rate row through the filter A_w1, B_w1; every state measured with
-// noise W2; z = [q angle; U2 u].
+// noise W2; z = [q angle; U2 u]. White process noise on the chain's states keeps the estimator as fast
+// as the measurements allow: the controller sees e = y - [angle_ref, 0, 0], and a set-point step is a
+// jump of the measured angle that a slow estimator would follow at its own pace.
 GeneralizedPlant attitude_h2_plant(const StateSpace& chain, const CascadeOptions& o) {
   const qball::H2Weights w;
   const double torque_weight = o.attitude_disturbance_weight;
@@ -55,18 +57,20 @@ GeneralizedPlant attitude_h2_plant(const StateSpace& chain, const CascadeOptions
   g.A.topLeftCorner(3, 3) = chain.A;
   g.A(1, 3) = torque_weight * w.wind_C;
   g.A(3, 3) = w.wind_A;
-  g.B1 = MatrixXd::Zero(4, 4);
+  // w = [w1 (filter); process noise on angle, rate, v; measurement noise (3)].
+  g.B1 = MatrixXd::Zero(4, 7);
   g.B1(3, 0) = w.wind_B;
+  g.B1.block(0, 1, 3, 3) = o.attitude_state_noise * MatrixXd::Identity(3, 3);
   g.B2 = MatrixXd::Zero(4, 1);
   g.B2.topRows(3) = chain.B;
   g.C1 = MatrixXd::Zero(2, 4);
   g.C1(0, 0) = o.attitude_weight;
-  g.D11 = MatrixXd::Zero(2, 4);
+  g.D11 = MatrixXd::Zero(2, 7);
   g.D12 = MatrixXd::Zero(2, 1);
   g.D12(1, 0) = o.attitude_control_weight;
   g.C2 = MatrixXd::Zero(3, 4);
   g.C2.leftCols(3) = MatrixXd::Identity(3, 3);
-  g.D21 = MatrixXd::Zero(3, 4);
+  g.D21 = MatrixXd::Zero(3, 7);
   g.D21.rightCols(3) = w.W2 * MatrixXd::Identity(3, 3);
   g.D22 = MatrixXd::Zero(3, 1);
   return g;
@@ -239,6 +243,7 @@ void CascadeOptions::validate() const {
       {"inner_rate_hz", inner_rate_hz},         {"outer_rate_hz", outer_rate_hz},
       {"attitude_weight", attitude_weight},     {"attitude_control_weight", attitude_control_weight},
       {"attitude_disturbance_weight", attitude_disturbance_weight},
+      {"attitude_state_noise", attitude_state_noise},
       {"rate_weight", rate_weight},             {"position_weight", position_weight},
       {"velocity_weight", velocity_weight},     {"tilt_command_weight", tilt_command_weight},
       {"thrust_command_weight", thrust_command_weight}, {"acceleration_noise", acceleration_noise},

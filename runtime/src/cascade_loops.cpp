@@ -97,6 +97,9 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
     degraded_ = false;
     last_fresh_s_ = now_s;
     step_.update_with(y.data(), reference_.data(), output_.data());
+  } else if (last_fresh_s_ == kNever) {
+    output_.setZero();  // nothing measured yet: level at the hover command
+    status = CommandStatus::kLevel;
   } else {
     const double lost = now_s - last_fresh_s_;
     status = flight_stage(std::max(lost, 1e-12), fallback_);
@@ -113,6 +116,7 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   }
   output_(0) = std::clamp(output_(0), -tilt_limit_, tilt_limit_);
   output_(1) = std::clamp(output_(1), -tilt_limit_, tilt_limit_);
+  output_(2) = std::clamp(output_(2), -hover_, hover_);  // total thrust between 0 and twice the hover thrust
   if (compensator_) compensator_->advance(output_.data());
   sp[0] = output_(0);
   sp[1] = output_(1);

@@ -67,13 +67,15 @@ struct CascadeOptions {
   double attitude_weight = 1.0;
   double attitude_control_weight = 1.0;
   double attitude_disturbance_weight = 2.0;
+  /// Inner H2: white process noise on each state of the attitude chain (the estimator's speed).
+  double attitude_state_noise = 1.0;
   /// Inner LQR: Q = diag(attitude_weight^2, rate_weight^2, 0), R = attitude_control_weight^2.
   double rate_weight = 0.1;
   /// Outer loops: z = [position_weight * p; velocity_weight * p'; set-point weight * command]
   /// (X, Y: the command is the attitude set-point in rad; altitude: u_z in PWM).
   double position_weight = 1.0;
   double velocity_weight = 0.5;
-  double tilt_command_weight = 1.5;
+  double tilt_command_weight = 1.0;
   double thrust_command_weight = 1.0;
   /// Estimator: acceleration disturbance (m/s^2 per unit white noise) and position noise (m).
   double acceleration_noise = 1.0;

@@ -64,7 +64,8 @@ class PositionLoop {
   PositionLoop(const FlightFile& flight, const qball::Parameters& p, std::vector<Setpoint> schedule);
   /// One period at node time now_s with the plant time t_s of the sample (or, without one,
   /// the estimated plant time): `xyz` (finite) sampled age_steps periods ago, or nullptr.
-  /// Writes the set-point [theta_ref, phi_ref, u_z] (tilt limited). Returns the stage.
+  /// Writes the set-point [theta_ref, phi_ref, u_z] (tilt limited, u_z within [0, 2 hover]).
+  /// Returns the stage (kLevel at the hover command before the first sample).
   CommandStatus step(double t_s, const double* xyz, int age_steps, double now_s, double* setpoint);
   /// The reference [X, Y, Z] used at the last step.
   const Eigen::Vector3d& reference() const { return reference_; }
@@ -78,7 +79,8 @@ class PositionLoop {
   double hover_, tilt_limit_;
   Eigen::Vector3d output_ = Eigen::Vector3d::Zero();  // [theta_ref, phi_ref, u_z - hover] applied
   Eigen::Vector3d reference_ = Eigen::Vector3d::Zero();
-  double last_fresh_s_ = -1e300;
+  static constexpr double kNever = -1e300;
+  double last_fresh_s_ = kNever;
   double loss_z_ref_ = 0;
   bool degraded_ = true;  // nothing computed yet: the attitude node is level
 };
