@@ -67,13 +67,15 @@ struct CascadeOptions {
   double attitude_weight = 1.0;
   double attitude_control_weight = 1.0;
   double attitude_disturbance_weight = 2.0;
+  /// Inner H2: white process noise on each state of the attitude chain (the estimator's speed).
+  double attitude_state_noise = 1.0;
   /// Inner LQR: Q = diag(attitude_weight^2, rate_weight^2, 0), R = attitude_control_weight^2.
   double rate_weight = 0.1;
   /// Outer loops: z = [position_weight * p; velocity_weight * p'; set-point weight * command]
   /// (X, Y: the command is the attitude set-point in rad; altitude: u_z in PWM).
   double position_weight = 1.0;
   double velocity_weight = 0.5;
-  double tilt_command_weight = 1.5;
+  double tilt_command_weight = 1.0;
   double thrust_command_weight = 1.0;
   /// Estimator: acceleration disturbance (m/s^2 per unit white noise) and position noise (m).
   double acceleration_noise = 1.0;
@@ -110,6 +112,21 @@ struct CascadeDesign {
   StateSpace attitude_controller() const;
   StateSpace position_controller() const;
 };
+
+/// A node's model for delay compensation (runtime/degradation.h): discrete at the node's rate,
+/// inputs the node's commands (deviations), outputs its measurements, and the observer gain L
+/// (empty: every state measured, C = I).
+struct CompensationModel {
+  StateSpace model;
+  Eigen::MatrixXd L;
+};
+/// Attitude node: the pitch and roll chains and yaw (ZOH at the inner rate), states and outputs
+/// the 8 on-board measurements, inputs [u_theta, u_phi, u_psi]; C = I, L empty.
+CompensationModel attitude_compensation_model(const CascadeDesign& design);
+/// Position node: the X and Y loop plants (inner loop closed) and altitude (ZOH at the outer
+/// rate), inputs [theta_ref, phi_ref, u_z - hover], outputs [X, Y, Z]; L the current-estimator
+/// gain of kalmd with the loops' acceleration and position noise.
+CompensationModel position_compensation_model(const CascadeDesign& design);
 
 /// The continuous attitude chain of the pitch (x_position rows 2-4) or roll (y_position) loop:
 /// states [angle, rate, v], input u, C = I3.
