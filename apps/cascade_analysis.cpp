@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "sdtk/model/error.h"
+#include "sdtk/runtime/flight.h"
 
 namespace sdtk::cli {
 namespace {
@@ -157,14 +159,18 @@ std::string pair_name(const CascadePair& p) {
   return fmt::format("{}+{}", p.inner ? to_string(*p.inner) : "-", p.outer ? to_string(*p.outer) : "-");
 }
 
-// The vehicle's loops with a controller per loop (cascade_hybrid.h conventions).
-std::vector<QballCascadeLoop> vehicle_loops(const std::map<CascadeLoop, StateSpace>& k) {
-  const auto loop = [&](CascadeLoop l, std::vector<int> measured, bool inner, int input, int set_point) {
-    return QballCascadeLoop{k.at(l), std::move(measured), inner, input, set_point};
+// The vehicle's loops with a controller per loop (cascade_hybrid.h conventions) and the
+// runtime's set-point limits (runtime/flight.h defaults: |theta_ref|, |phi_ref| <= the tilt
+// limit, the thrust offset within one hover command), so the vehicle is the one the nodes fly.
+std::vector<QballCascadeLoop> vehicle_loops(const qball::Parameters& p, const std::map<CascadeLoop, StateSpace>& k) {
+  const double inf = std::numeric_limits<double>::infinity(), tilt = runtime::FlightFile{}.tilt_limit_rad;
+  const auto loop = [&](CascadeLoop l, std::vector<int> measured, bool inner, int input, int set_point, double limit) {
+    return QballCascadeLoop{k.at(l), std::move(measured), inner, input, set_point, limit};
   };
-  return {loop(CascadeLoop::kPitch, {2, 3, 4}, true, 0, -1), loop(CascadeLoop::kRoll, {7, 8, 9}, true, 1, -1),
-          loop(CascadeLoop::kYaw, {13, 14}, true, 3, -1),    loop(CascadeLoop::kX, {0}, false, -1, 2),
-          loop(CascadeLoop::kY, {5}, false, -1, 7),          loop(CascadeLoop::kAltitude, {10}, false, 2, -1)};
+  return {loop(CascadeLoop::kPitch, {2, 3, 4}, true, 0, -1, inf), loop(CascadeLoop::kRoll, {7, 8, 9}, true, 1, -1, inf),
+          loop(CascadeLoop::kYaw, {13, 14}, true, 3, -1, inf),    loop(CascadeLoop::kX, {0}, false, -1, 2, tilt),
+          loop(CascadeLoop::kY, {5}, false, -1, 7, tilt),
+          loop(CascadeLoop::kAltitude, {10}, false, 2, -1, p.hover_command())};
 }
 
 std::map<CascadeLoop, StateSpace> flown_controllers(const lab::CascadeDesign& d) {
@@ -176,7 +182,7 @@ std::map<CascadeLoop, StateSpace> flown_controllers(const lab::CascadeDesign& d)
 QballCascadeSetup vehicle_setup(const CascadeAnalysisOptions& o, const std::map<CascadeLoop, StateSpace>& k) {
   QballCascadeSetup s;
   s.parameters = o.parameters;
-  s.loops = vehicle_loops(k);
+  s.loops = vehicle_loops(o.parameters, k);
   s.Ti_s = 1.0 / o.design.inner_rate_hz;
   s.ratio = static_cast<int>(std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz));
   s.duration_s = o.simulation_s;

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sdtk/model/error.h"
@@ -35,6 +36,7 @@ void check(const QballCascadeSetup& s) {
       throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; it measures {} states and has one "
                                    "output",
                                    what, l.controller.inputs(), l.controller.outputs(), l.measured.size()));
+    if (!(l.output_limit > 0.0)) throw InputError(fmt::format("{}: output limit {} must be positive", what, l.output_limit));
     for (int m : l.measured)
       if (m < 0 || m >= qball::kStates) throw InputError(fmt::format("{}: state index {} out of range", what, m));
     const bool to_input = l.input >= 0 && l.input < qball::kInputs;
@@ -93,7 +95,7 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
       if (l.inner != inner) continue;
       VectorXd e(l.measured.size());
       for (std::size_t j = 0; j < l.measured.size(); ++j) e(j) = x(l.measured[j]) - set_point(l.measured[j]);
-      state[i].output = (l.controller.C * state[i].x + l.controller.D * e)(0);
+      state[i].output = std::clamp((l.controller.C * state[i].x + l.controller.D * e)(0), -l.output_limit, l.output_limit);
       state[i].x = l.controller.A * state[i].x + l.controller.B * e;
       if (l.set_point_of >= 0) set_point(l.set_point_of) = state[i].output;
     }

@@ -6,6 +6,7 @@
 // (adaptive Dormand-Prince, exact stop at every inner instant, commands held); at an outer
 // instant the outer loops step first, so the inner loops use the fresh set-points.
 #include <Eigen/Dense>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -24,6 +25,9 @@ struct QballCascadeLoop {
   /// inner loop measures).
   int input = -1;
   int set_point_of = -1;
+  /// The output is clamped to [-output_limit, output_limit] before use (the flight file's
+  /// set-point limits: tilt set-points, the thrust offset); the controller state is not.
+  double output_limit = std::numeric_limits<double>::infinity();
 };
 
 /// A position set-point from t_s on (the first applies from t = 0).
