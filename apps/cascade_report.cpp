@@ -199,7 +199,9 @@ nlohmann::json to_json(const CascadeAnalysis& a) {
     r["inner_hz"] = p.inner_hz;
     r["outer_hz"] = p.outer_hz;
     r["axis"] = to_string(p.axis);
-    r["delay_margin"] = {{"inner", to_json(p.margins.inner)}, {"outer", to_json(p.margins.outer)}};
+    // The altitude axis has no inner loop, yaw no outer one (as in axes[]).
+    r["delay_margin"] = {{"inner", p.axis != CascadeAxis::kAltitude ? to_json(p.margins.inner) : json(nullptr)},
+                         {"outer", p.axis != CascadeAxis::kYaw ? to_json(p.margins.outer) : json(nullptr)}};
     if (!p.note.empty()) r["note"] = p.note;
     j["sweep"].push_back(r);
   }

@@ -93,8 +93,8 @@ TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal 
     if (!a["outer_loop"].is_null())  // the recommendation tolerates the fault matrix' 100 ms
       CHECK(a["recommended_delay_margin"]["outer"]["delay_s"].get<double>() >= 0.1);
     // Each inner loop tolerates at least one lab sample of extra delay, each outer loop tens of
-    // milliseconds of motion-capture latency (measured: pitch/roll 23.4 ms, yaw 3.1 ms, X/Y
-    // 361 ms, altitude 130 ms).
+    // milliseconds of motion-capture latency (measured: pitch/roll 20.7 ms, yaw 3.1 ms, X/Y
+    // 214 ms, altitude 130 ms).
     if (!a["inner_loop"].is_null()) CHECK(a["delay_margin"]["inner"]["delay_s"].get<double>() > 0.002);
     if (!a["outer_loop"].is_null()) CHECK(a["delay_margin"]["outer"]["delay_s"].get<double>() > 0.05);
   }
