@@ -43,7 +43,7 @@ include(cmake/SdtkPart.cmake)
 
 # The parts, bottom up (a part depends only on parts before it). Adding a part is one entry
 # here plus its folder; SDTK_BUILD_<PART> (if that option exists) switches it off.
-set(SDTK_PARTS model synthesis discretize identify runtime)
+set(SDTK_PARTS model synthesis discretize identify runtime lab)
 foreach(part IN LISTS SDTK_PARTS)
   string(TOUPPER "SDTK_BUILD_${part}" part_option)
   if(DEFINED ${part_option} AND NOT ${${part_option}})

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "cli_checks.h"
+#include "cascade_commands.h"
 #include "command_registry.h"
 #include "compare_report.h"
 #include "sdtk/discretize/compare.h"
@@ -187,8 +188,10 @@ void add_compare(CLI::App& app) {
   auto rules = std::make_shared<OptionRules>(cmd);
   for (const char* simulation_option : {"--duration", "--seed"})
     rules->excludes(simulation_option, "--no-simulation", "it sets the nonlinear simulation");
-  cmd->callback(checked(rules, [args] {
+  auto cascade = add_cascade_options(cmd);
+  cmd->callback(checked(rules, [args, cascade, cmd] {
     const CompareArgs& a = *args;
+    if (run_cascade_if_selected(*cmd, *cascade, {a.model, a.out, a.duration, !a.no_simulation, a.json})) return;
     CompareOptions o;
     o.lab_rate_hz = a.rate;
     o.rates_hz = a.rates.empty() ? default_rates_hz(a.rate) : a.rates;

@@ -16,6 +16,7 @@
 // are deterministic and equal simulate_hybrid().
 #include <Eigen/Dense>
 #include <atomic>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -73,7 +74,15 @@ struct ControllerNodeOptions {
   /// wake = arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step
   /// (0: Cyclone's default policy, the faster on an otherwise idle machine; see docs/runtime.md).
   int receive_fifo_priority = 0;
-  double max_age_s = 0;      ///< a measurement older than this is stale (0: three periods)
+  /// A measurement older than this is stale (0: three periods without a compensation model,
+  /// else FallbackSettings::max_age_s); younger late ones are compensated when there is a model.
+  double max_age_s = 0;
+  /// The plant the controller sees, discrete at its period, inputs the commands minus the trim,
+  /// C = I (every state measured): late measurements are propagated through it by their age,
+  /// and without measurements the controller runs on its prediction (kHold), after
+  /// hold_periods with the set-point at the predicted position (kSafe, level hover) instead of
+  /// a constant command. Empty: the last command held, then safe_output.
+  std::optional<StateSpace> compensation_model;
   int hold_periods = 10;     ///< periods the last command is held before the safe output
   Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)
   int max_consecutive_overruns = 50;  ///< more stop the loop
@@ -89,6 +98,8 @@ struct ControllerSummary {
   long safe = 0;             ///< steps that commanded the safe output
   long rejected_nonfinite = 0;  ///< measurements with NaN or Inf, rejected
   long rejected_stale = 0;   ///< measurements taken but too old or not newer than the last
+  long compensated = 0;      ///< late measurements propagated by their age
+  long skipped_backlog = 0;  ///< arrivals left for a newer one (a backlog after a stall)
   long rejected_dimension = 0;  ///< measurements with the wrong number of outputs
   long rejected_foreign = 0;  ///< measurements of another plant while the pinned one is alive (PeerPin)
   long peer_switches = 0;    ///< new plants taken after the pinned one was silent (restarts)
@@ -133,8 +144,20 @@ struct PlantFaults {
   std::vector<long> inf_at;      ///< sequence numbers whose outputs are +Inf
 };
 
+/// What the plant publishes: the full state for one controller (sdtk_measurement), or the
+/// cascade's on-board measurements at the rate and motion-capture positions at outer_rate_hz.
+enum class PlantStructure { kSingle, kCascade };
+
 struct PlantNodeOptions {
   NodeConfig dds;
+  PlantStructure structure = PlantStructure::kSingle;
+  double outer_rate_hz = 100;    ///< cascade: motion-capture rate (rate_hz a whole multiple of it)
+  double mocap_latency_s = 0;    ///< cascade: every motion-capture sample published this much later
+  double imu_outage_from_s = -1; ///< cascade: no on-board measurement in [from, from + for) s
+  double imu_outage_for_s = 0;
+  /// Real time: once commands have come, none for this long stops the flight (the vehicle's
+  /// failsafe: the last command is not applied for ever); stop_reason "watchdog". 0: off.
+  double watchdog_s = 0;
   qball::Parameters parameters;
   double rate_hz = 500;          ///< measurement rate; lockstep: 1 / the sample period
   double duration_s = 10;        ///< simulated time
@@ -144,7 +167,7 @@ struct PlantNodeOptions {
   bool wind = false;             ///< the wind disturbance (5.80) on X and Y
   unsigned seed = 1;             ///< noise, wind and drops
   qball::State initial = qball::hover(qball::Parameters{}).first;
-  PlantFaults faults;
+  PlantFaults faults;  ///< cascade: on the motion-capture stream (nan_at, inf_at: its sequence numbers)
   RealtimeOptions realtime{0, -2, false};
   std::string log_path;          ///< CSV of every sample (plant_log_header()); empty: none
 };
@@ -159,7 +182,10 @@ struct PlantSummary {
   long answered = 0;     ///< samples answered by an "ok" command (latency measured)
   long rejected_foreign = 0;  ///< commands of another writer while the pinned one is alive (PeerPin)
   long peer_switches = 0;    ///< new command writers taken after the pinned one was silent
-  std::string stop_reason;  ///< "duration", "signal"
+  std::string stop_reason;  ///< "duration", "signal", "watchdog"
+  double watchdog_at_s = -1;  ///< plant time the watchdog stopped the flight (-1: it did not)
+  double max_tilt_rad = 0;    ///< largest |pitch| or |roll| over the flight
+  long imu_published = 0, mocap_published = 0;  ///< cascade
   qball::State final_state;
   Distribution latency_ns;  ///< measurement written to its command received, plant clock
   Distribution wake_error_ns;  ///< real time: wake-up at each sample instant minus the instant
