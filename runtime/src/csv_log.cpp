@@ -2,7 +2,12 @@
 
 #include <fmt/format.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -15,9 +20,10 @@ CsvLog::CsvLog(const std::string& path, std::vector<std::string> header, std::si
     : path_(path), columns_(header.size()), ring_(capacity_rows) {
   if (columns_ == 0 || columns_ > kMaxColumns)
     throw InputError(fmt::format("{}: a log has 1 to {} columns, not {}", path, kMaxColumns, columns_));
-  file_ = std::fopen(path.c_str(), "w");
-  if (!file_) throw InputError(fmt::format("{}: cannot open the log for writing", path));
-  fmt::print(file_, "{}\n", fmt::join(header, ","));
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw InputError(fmt::format("{}: cannot open the log for writing: {}", path, std::strerror(errno)));
+  const std::string first = fmt::format("{}\n", fmt::join(header, ","));
+  write_all(first.data(), first.size());
   writer_ = std::thread([this] { write_loop(); });
 }
 
@@ -40,38 +46,52 @@ void CsvLog::push(const Row& row) noexcept {
 }
 
 void CsvLog::drain() {
-  fmt::memory_buffer line;
+  // All queued rows go to the file in one write(2) of whole lines, without stdio buffering:
+  // a process killed at any instant leaves only complete rows, and loses at most the rows
+  // of the last write period (kWritePeriod) still queued.
+  fmt::memory_buffer batch;
   auto tail = tail_.load(std::memory_order_relaxed);
   const auto head = head_.load(std::memory_order_acquire);
   if (tail == head) return;
   for (; tail != head; ++tail) {
     const Row& row = ring_[tail % ring_.size()];
-    line.clear();
     for (std::size_t c = 0; c < columns_; ++c) {
-      if (c) line.push_back(',');
-      fmt::format_to(std::back_inserter(line), "{}", row[c]);
+      if (c) batch.push_back(',');
+      fmt::format_to(std::back_inserter(batch), "{}", row[c]);
     }
-    line.push_back('\n');
-    if (std::fwrite(line.data(), 1, line.size(), file_) != line.size()) write_failed_ = true;
-    tail_.store(tail + 1, std::memory_order_release);
+    batch.push_back('\n');
   }
-  std::fflush(file_);  // complete rows on disk within ~5 ms: a running flight can be followed
+  tail_.store(tail, std::memory_order_release);
+  write_all(batch.data(), batch.size());
+}
+
+void CsvLog::write_all(const char* data, std::size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(fd_, data, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      write_failed_ = true;
+      return;
+    }
+    data += n;
+    size -= static_cast<std::size_t>(n);
+  }
 }
 
 void CsvLog::write_loop() {
   while (!stop_.load(std::memory_order_acquire)) {
     drain();
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(kWritePeriod);
   }
   drain();
 }
 
 void CsvLog::close() {
-  if (!file_) return;
+  if (fd_ < 0) return;
   stop_.store(true, std::memory_order_release);
   if (writer_.joinable()) writer_.join();
-  const bool failed = write_failed_ || std::fclose(file_) != 0;
-  file_ = nullptr;
+  const bool failed = write_failed_ || ::close(fd_) != 0;
+  fd_ = -1;
   if (failed) throw InputError(fmt::format("{}: writing the log failed", path_));
 }
 

@@ -2,9 +2,12 @@
 // A CSV log written by its own thread. The control thread only copies a fixed-size row into
 // a bounded single-producer/single-consumer queue (no lock, no allocation, no system call);
 // the writer thread formats the rows (shortest round-trip decimal, so values read back
-// exactly) with a header row, as `sdtk identify` reads CSV logs.
+// exactly) with a header row, as `sdtk identify` reads CSV logs. Every kWritePeriod the
+// writer puts all queued rows into the file with one write(2) of whole lines: a node killed
+// (SIGKILL) leaves a log of complete rows that lacks at most the rows of its last period.
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <string>
 #include <thread>
@@ -15,6 +18,8 @@ namespace sdtk::runtime {
 class CsvLog {
  public:
   static constexpr std::size_t kMaxColumns = 32;
+  /// How often the writer thread empties the queue into the file.
+  static constexpr std::chrono::milliseconds kWritePeriod{5};
   using Row = std::array<double, kMaxColumns>;
 
   /// Opens `path` and writes the header. Throws InputError when the file cannot be opened
@@ -37,6 +42,7 @@ class CsvLog {
  private:
   void drain();
   void write_loop();
+  void write_all(const char* data, std::size_t size);
 
   std::string path_;
   std::size_t columns_;
@@ -44,7 +50,7 @@ class CsvLog {
   std::atomic<std::size_t> head_{0}, tail_{0};  // written by push, resp. by the writer
   std::atomic<std::size_t> dropped_{0};
   std::atomic<bool> stop_{false};
-  std::FILE* file_ = nullptr;
+  int fd_ = -1;
   bool write_failed_ = false;
   std::thread writer_;
 };

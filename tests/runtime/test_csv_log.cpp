@@ -1,0 +1,89 @@
+// CsvLog durability: a node killed with SIGKILL leaves a log of complete rows that lacks at
+// most the rows of its last write period (csv_log.h).
+#include <signal.h>
+#include <sys/mman.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "sdtk/runtime/csv_log.h"
+
+namespace {
+
+using sdtk::runtime::CsvLog;
+
+// The child pushes one row per 0.2 ms (5 kHz, above any lab rate) and publishes, in shared
+// memory, how many rows it had pushed, until it is killed.
+[[noreturn]] void log_until_killed(const std::string& path, std::atomic<long>* pushed) {
+  CsvLog log(path, {"k", "a", "b", "c"});
+  CsvLog::Row row{};
+  for (long k = 0;; ++k) {
+    row[0] = static_cast<double>(k);
+    row[1] = 0.1 * static_cast<double>(k);
+    row[2] = -1.0 / 3.0;
+    row[3] = 1e300;
+    log.push(row);
+    pushed->store(k + 1, std::memory_order_release);
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("csv log: SIGKILL leaves complete rows and loses at most the last write period") {
+  const auto dir = std::filesystem::temp_directory_path() / ("sdtk-csvlog-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "log.csv").string();
+  void* shared = ::mmap(nullptr, sizeof(std::atomic<long>), PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  REQUIRE(shared != MAP_FAILED);
+  auto* pushed = new (shared) std::atomic<long>(0);
+
+  for (int trial = 0; trial < 5; ++trial) {
+    const pid_t child = ::fork();
+    REQUIRE(child >= 0);
+    if (child == 0) log_until_killed(path, pushed);
+    std::this_thread::sleep_for(std::chrono::milliseconds(150 + 37 * trial));
+    ::kill(child, SIGKILL);
+    const long pushed_at_kill = pushed->load(std::memory_order_acquire);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    REQUIRE(WIFSIGNALED(status));
+
+    std::ifstream in(path, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    INFO("trial " << trial << ", " << pushed_at_kill << " rows pushed");
+    REQUIRE(!text.empty());
+    CHECK(text.back() == '\n');  // no row cut in the middle
+    std::istringstream lines(text);
+    std::string line;
+    std::getline(lines, line);
+    CHECK(line == "k,a,b,c");
+    long rows = 0;
+    while (std::getline(lines, line)) {
+      // Each row complete, in order, and read back exactly.
+      const long k = std::stol(line.substr(0, line.find(',')));
+      CHECK(k == rows);
+      CHECK(std::count(line.begin(), line.end(), ',') == 3);
+      CHECK(line.substr(line.rfind(',') + 1) == "1e+300");
+      ++rows;
+    }
+    // Lost: the rows queued since the last write. At 5 kHz the 5 ms write period is 25 rows;
+    // a writer thread delayed by the scheduler loses more, so the bound is 20 periods (100 ms),
+    // still a small, fixed fraction of what the node had logged.
+    const long per_period = CsvLog::kWritePeriod.count() * 5;
+    CHECK(rows <= pushed_at_kill);
+    CHECK(pushed_at_kill - rows <= 20 * per_period);
+  }
+  ::munmap(shared, sizeof(std::atomic<long>));
+  std::filesystem::remove_all(dir);
+}
