@@ -17,7 +17,8 @@ namespace sdtk::cli {
 namespace {
 
 struct CompareArgs {
-  std::string model, plant, controller, out;
+  std::string model, plant, controller, out, uncertainty, vary;
+  int samples = 500;
   std::vector<double> rates, x0;
   double rate = 500.0, rho = 1.0, duration = 15.0;
   bool delay = false, json = false, no_simulation = false;
@@ -99,6 +100,36 @@ std::string number(const std::optional<double>& v, const char* spec = "{:.4g}") 
   return v && std::isfinite(*v) ? fmt::format(fmt::runtime(spec), *v) : "-";
 }
 
+// The margins of each sampled method at the lab rate (margins.h), and the parameter draws.
+void print_margins(const Comparison& c, const DesignSummary& s, std::size_t lab) {
+  const bool robust = !c.options.uncertainty.empty(), h2 = s.continuous_h2.has_value();
+  fmt::print("  margins at {:g} Hz{}:\n  {:<11} {:>14} {:>9} {:>21}", c.options.lab_rate_hz,
+             robust ? fmt::format(", {} draws of {}", c.options.robust_samples, c.options.uncertainty.source) : "",
+             "method", "delay_margin", "[periods]", "gain_margin");
+  if (robust) fmt::print(" {:>8} {:>11} {:>11}", "stable%", h2 ? "h2_p50" : "cost_p50", h2 ? "h2_p95" : "cost_p95");
+  fmt::print("\n");
+  for (const auto& r : c.results) {
+    if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
+    const RateResult& x = r.rates[lab];
+    const auto& dm = x.delay_margin;
+    const bool has_delay = dm && dm->outcome != MarginOutcome::kUnstable;
+    const double tau = !has_delay ? 0.0 : dm->outcome == MarginOutcome::kCapped ? dm->cap_s : *dm->delay_s;
+    const std::string capped = has_delay && dm->outcome == MarginOutcome::kCapped ? ">=" : "";
+    const auto& g = x.gain_margin;
+    fmt::print("  {:<11} {:>14} {:>9} {:>21}", to_string(r.method),
+               has_delay ? fmt::format("{}{:.4g} ms", capped, 1e3 * tau) : "-",
+               has_delay ? fmt::format("{}{:.3g}", capped, tau / x.Ts_s) : "-",
+               g && g->outcome != MarginOutcome::kUnstable
+                   ? fmt::format("[{:.4g}, {}]", g->lower, g->upper ? fmt::format("{:.4g}", *g->upper) : "inf")
+                   : "-");
+    if (robust && x.robust)
+      fmt::print(" {:>8} {:>11} {:>11}", fmt::format("{:.1f}", 100.0 * x.robust->stable_fraction),
+                 number(h2 ? x.robust->h2_norm_p50 : x.robust->cost_p50, "{:.6g}"),
+                 number(h2 ? x.robust->h2_norm_p95 : x.robust->cost_p95, "{:.6g}"));
+    fmt::print("\n");
+  }
+}
+
 void print_table(const Comparison& c) {
   const auto& rates = c.options.rates_hz;
   const std::size_t lab =
@@ -125,6 +156,7 @@ void print_table(const Comparison& c) {
                  sim ? fmt::format("{:.4g}", sim->peak_u) : "-",
                  sim ? fmt::format("{:.2e}", sim->intersample_error_m) : "-");
     }
+    print_margins(c, s, lab);
     const bool h2 = s.continuous_h2.has_value();
     fmt::print("  {} against rate:\n  {:<11}", h2 ? "h2_norm" : "cost_ratio", "method");
     for (double f : rates) fmt::print(" {:>9}", fmt::format("{:g}Hz", f));
@@ -173,12 +205,29 @@ void add_compare(CLI::App& app) {
       ->delimiter(',');
   cmd->add_option("--duration", args->duration, "simulated time, s")->capture_default_str();
   cmd->add_option("--seed", args->seed, "seed of the disturbance and noise")->capture_default_str();
+  auto* uncertainty = cmd->add_option("--uncertainty", args->uncertainty,
+                                      "fit.json of `sdtk identify --out`: draw delta and Kf from its covariance and "
+                                      "evaluate every controller on the drawn plants")
+                          ->check(CLI::ExistingFile);
+  auto* vary = cmd->add_option("--vary", args->vary,
+                               "independent 1-sigma relative uncertainty, e.g. delta=10%,Kf=5% (instead of "
+                               "--uncertainty)");
+  auto* samples = cmd->add_option("--samples", args->samples, "parameter draws of --uncertainty / --vary")
+                      ->capture_default_str()
+                      ->check(CLI::Range(1, 100000));
+  uncertainty->excludes(vary);
   cmd->add_flag("--delay", args->delay, "one sample of computation delay in every sampled loop");
   cmd->add_flag("--no-simulation", args->no_simulation, "skip the nonlinear simulations");
   cmd->add_flag("--json", args->json, "print one JSON object instead of the table");
   cmd->add_option("--out", args->out, "write CSV, PNG figures and report.md into this directory");
-  cmd->callback([args] {
+  cmd->callback([args, uncertainty, vary, samples] {
     const CompareArgs& a = *args;
+    // The draws rebuild the QBall-X4 from perturbed parameters; a --plant file has none.
+    for (const auto* opt : {uncertainty, vary})
+      if (opt->count() > 0 && !a.plant.empty())
+        throw CLI::ValidationError(opt->get_name(), "applies to the QBall-X4 designs only, not to --plant");
+    if (samples->count() > 0 && uncertainty->count() == 0 && vary->count() == 0)
+      throw CLI::ValidationError("--samples", "applies only with --uncertainty or --vary");
     CompareOptions o;
     o.lab_rate_hz = a.rate;
     o.rates_hz = a.rates.empty() ? default_rates_hz(a.rate) : a.rates;
@@ -189,6 +238,15 @@ void add_compare(CLI::App& app) {
     o.parameters = model_or_default(a.model);
     o.simulation_s = a.duration;
     o.simulate = !a.no_simulation;
+    if (!a.uncertainty.empty()) o.uncertainty = uncertainty_from_fit(a.uncertainty);
+    if (vary->count() > 0) {
+      try {
+        o.uncertainty = uncertainty_from_vary(a.vary);
+      } catch (const InputError& e) {
+        throw CLI::ValidationError("--vary", e.what());
+      }
+    }
+    o.robust_samples = a.samples;
     const std::vector<CompareDesign> designs = designs_from(a);
     ProgressBar bar;
     const Comparison c = compare(designs, o, bar);

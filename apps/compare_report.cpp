@@ -39,10 +39,34 @@ const RateResult& at_lab(const Comparison& c, const MethodResult& r) {
 
 std::string series_name(const MethodResult& r) { return fmt::format("{}-{}", r.design, to_string(r.method)); }
 
+// The margins' columns of rates.csv (empty cells where a value does not exist).
+const char* margin_csv_header() {
+  return "delay_margin_s,delay_margin_capped,gain_margin_lower,gain_margin_upper,robust_samples,stable_fraction,"
+         "cost_p50,cost_p95,h2_norm_p50,h2_norm_p95";
+}
+
+std::optional<double> delay_margin_value(const RateResult& x) {
+  const auto& dm = x.delay_margin;
+  if (!dm || dm->outcome == MarginOutcome::kUnstable) return std::nullopt;
+  return dm->outcome == MarginOutcome::kCapped ? dm->cap_s : *dm->delay_s;
+}
+
+std::string margin_csv(const RateResult& x) {
+  const auto& g = x.gain_margin;
+  const bool has_gain = g && g->outcome != MarginOutcome::kUnstable;
+  const auto& r = x.robust;
+  return fmt::format("{},{},{},{},{},{},{},{},{},{}", csv(delay_margin_value(x)),
+                     x.delay_margin && x.delay_margin->outcome == MarginOutcome::kCapped,
+                     has_gain ? csv(g->lower) : "", has_gain ? csv(g->upper) : "", r ? std::to_string(r->samples) : "",
+                     r ? csv(r->stable_fraction) : "", r ? csv(r->cost_p50) : "", r ? csv(r->cost_p95) : "",
+                     r ? csv(r->h2_norm_p50) : "", r ? csv(r->h2_norm_p95) : "");
+}
+
 void write_csv(const Comparison& c, const fs::path& dir) {
   auto rates = open(dir / "rates.csv");
   rates << "design,method,rate_hz,Ts_s,stable,spectral_radius,cost,cost_ratio,h2_norm,settling_time_s,"
-           "overshoot_percent,peak_u,intersample_error_m,disturbed_settling_time_s,disturbed_peak_u\n";
+           "overshoot_percent,peak_u,intersample_error_m,disturbed_settling_time_s,disturbed_peak_u,"
+        << margin_csv_header() << "\n";
   auto poles = open(dir / "poles.csv");
   poles << "design,method,rate_hz,re,im\n";
   auto ts_max = open(dir / "ts_max.csv");
@@ -55,11 +79,12 @@ void write_csv(const Comparison& c, const fs::path& dir) {
       const std::string rate = x.Ts_s > 0 ? fmt::format("{:.10g}", 1.0 / x.Ts_s) : "";
       const auto& s = x.simulation;
       const auto& d = x.simulation_disturbed;
-      rates << fmt::format("{},{},{},{:.10g},{},{},{},{},{},{},{},{},{},{},{}\n", r.design, to_string(r.method), rate,
+      rates << fmt::format("{},{},{},{:.10g},{},{},{},{},{},{},{},{},{},{},{}", r.design, to_string(r.method), rate,
                            x.Ts_s, x.stable, csv(x.spectral_radius), csv(x.cost), csv(x.cost_ratio), csv(x.h2_norm),
                            s ? csv(s->settling_time_s) : "", s ? csv(s->overshoot_percent) : "",
                            s ? csv(s->peak_u) : "", s ? csv(s->intersample_error_m) : "",
-                           d ? csv(d->settling_time_s) : "", d ? csv(d->peak_u) : "");
+                           d ? csv(d->settling_time_s) : "", d ? csv(d->peak_u) : "")
+           << "," << margin_csv(x) << "\n";
       for (const auto& p : x.poles) poles << fmt::format("{},{},{},{:.10g},{:.10g}\n", r.design, to_string(r.method), rate, p.real(), p.imag());
       for (const auto& p : x.response)
         responses << fmt::format("{},{},{:.6g},{:.8g},{:.8g},{:.8g}\n", r.design, to_string(r.method), p.t_s, p.X_m,
@@ -80,6 +105,63 @@ std::string plot_list(const DataFile& f, const std::string& using_clause, const 
     parts.push_back(fmt::format("'{}' index {} using {} with {} title '{}'", f.path.filename().string(), i,
                                 using_clause, style, f.titles[i]));
   return fmt::format("{}", fmt::join(parts, ", \\\n  "));
+}
+
+// robustness.png against rate, one series per sampled method in the order (and so the colours)
+// of the other sweep figures: the delay margin in periods and, with uncertainty, the stable
+// fraction of the draws and the draws' median and 95th percentile of the criterion (H2 norm
+// or cost) over the continuous design's.
+std::string robustness_figure(const Comparison& c, const fs::path& dir, const std::vector<std::string>& titles) {
+  DataFile f{dir / "robustness.dat", titles};
+  auto out = open(f.path);
+  for (const auto& r : c.results) {
+    if (r.method == CompareMethod::kContinuous) continue;
+    const auto summary = std::find_if(c.summaries.begin(), c.summaries.end(),
+                                      [&](const DesignSummary& s) { return s.design == r.design; });
+    const bool h2 = summary->continuous_h2.has_value();
+    const double reference = h2 ? *summary->continuous_h2 : summary->continuous_cost;
+    for (const auto& x : r.rates) {
+      const auto tau = delay_margin_value(x);
+      const auto& rb = x.robust;
+      const auto ratio = [&](const std::optional<double>& v) {
+        return v && std::isfinite(*v) ? fmt::format("{:.10g}", *v / reference) : std::string("nan");
+      };
+      out << fmt::format("{:.8g} {} {} {} {}\n", 1.0 / x.Ts_s, tau ? fmt::format("{:.8g}", *tau / x.Ts_s) : "nan",
+                         rb ? fmt::format("{:.6g}", rb->stable_fraction) : "nan",
+                         rb ? ratio(h2 ? rb->h2_norm_p50 : rb->cost_p50) : "nan",
+                         rb ? ratio(h2 ? rb->h2_norm_p95 : rb->cost_p95) : "nan");
+    }
+    out << "\n\n";
+  }
+  const bool robust = !c.options.uncertainty.empty();
+  std::string script = fmt::format(
+      "set output 'robustness.png'\nset logscale x\nunset logscale y\nset xlabel 'sample rate [Hz]'\n"
+      "set multiplot layout {0},1 title 'Robustness of each sampled loop against rate{1}'\n"
+      "set ylabel 'delay margin [periods]'\nset title 'Extra input delay the loop survives (null: unstable; the "
+      "recommendation needs >= 1 period, dashed)'\nset yrange [0:*]\nplot {2}, 1 with lines dt 2 lc 'black' "
+      "title '1 period'\n",
+      robust ? 3 : 1,
+      robust ? fmt::format(": {} draws of {}", c.options.robust_samples, c.options.uncertainty.source) : "",
+      plot_list(f, "1:2", "linespoints lw 2"));
+  if (robust) {
+    script += fmt::format(
+        "set ylabel 'stable fraction'\nset title 'Fraction of the parameter draws with a stable loop (>= 0.99 "
+        "needed)'\nset yrange [0:1.05]\nplot {}, 0.99 with lines dt 2 lc 'black' title '0.99'\n",
+        plot_list(f, "1:3", "linespoints lw 2"));
+    // p50 solid, p95 dashed, the same colour per method (linetype i + 1 of the series).
+    std::vector<std::string> parts;
+    for (std::size_t i = 0; i < titles.size(); ++i) {
+      parts.push_back(fmt::format("'robustness.dat' index {0} using 1:4 with linespoints lw 2 lt {1} title '{2} p50'",
+                                  i, i + 1, titles[i]));
+      parts.push_back(fmt::format("'robustness.dat' index {0} using 1:5 with lines lw 1.5 dt 2 lt {1} title '{2} p95'",
+                                  i, i + 1, titles[i]));
+    }
+    script += fmt::format(
+        "set ylabel 'over the continuous design'\nset title 'Median (solid) and 95th percentile (dashed) of the H2 "
+        "norm (h2) or cost (lqr) over the draws (unstable draws above)'\nset yrange [*:*]\nplot {}\n",
+        fmt::join(parts, ", \\\n  "));
+  }
+  return script + "unset multiplot\nset yrange [*:*]\n";
 }
 
 void write_figures(const Comparison& c, const fs::path& dir) {
@@ -153,6 +235,7 @@ void write_figures(const Comparison& c, const fs::path& dir) {
         "set output 'h2_norm.png'\nunset logscale y\nset ylabel 'H2 sampled / H2 continuous'\nset title 'Hybrid H2 "
         "norm of the sampled loop over the continuous optimum (unstable: not drawn)'\nset yrange [*:*]\nplot {}\n",
         plot_list(h2, "1:2", "linespoints lw 2"));
+  script += robustness_figure(c, dir, sweep.titles);
   script += "unset logscale\n";
   // Ts_max per emulated method.
   {
@@ -197,6 +280,40 @@ void write_figures(const Comparison& c, const fs::path& dir) {
     throw std::runtime_error(fmt::format("gnuplot failed; see {}", (dir / "gnuplot.log").string()));
 }
 
+// Margins of each sampled method at the lab rate: delay margin, gain margin and, with
+// uncertainty, the parameter draws' stable fraction and percentiles.
+void write_margins_table(const Comparison& c, const DesignSummary& s, std::ofstream& out) {
+  const bool robust = !c.options.uncertainty.empty(), h2 = s.continuous_h2.has_value();
+  const char* what = h2 ? "H2 norm" : "cost";
+  out << fmt::format("\nMargins at {:g} Hz (delay margin: extra input delay between hold and plant the loop "
+                     "survives, capped at {:g} periods; gain margin: factors on the plant input){}:\n\n",
+                     c.options.lab_rate_hz, c.options.delay_margin.max_delay_samples,
+                     robust ? fmt::format("; {} parameter draws of {}", c.options.robust_samples, c.options.uncertainty.source)
+                            : "");
+  out << "| method | delay margin [ms] | delay margin [periods] | gain margin |";
+  if (robust) out << fmt::format(" stable fraction | {0} p50 | {0} p95 |", what);
+  out << (robust ? "\n|---|---|---|---|---|---|---|\n" : "\n|---|---|---|---|\n");
+  for (const auto& r : c.results) {
+    if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
+    const RateResult& x = at_lab(c, r);
+    const auto tau = delay_margin_value(x);
+    const std::string capped = x.delay_margin && x.delay_margin->outcome == MarginOutcome::kCapped ? ">= " : "";
+    const auto& g = x.gain_margin;
+    out << fmt::format("| {} | {} | {} | {} |", to_string(r.method), tau ? capped + md(1e3 * *tau) : "-",
+                       tau ? capped + md(*tau / x.Ts_s) : "-",
+                       g && g->outcome != MarginOutcome::kUnstable
+                           ? fmt::format("[{}, {}]", md(g->lower), g->upper ? md(g->upper) : "inf")
+                           : "-");
+    if (robust) {
+      const auto& rb = x.robust;
+      out << fmt::format(" {} | {} | {} |", rb ? md(rb->stable_fraction) : "-",
+                         rb ? md(h2 ? rb->h2_norm_p50 : rb->cost_p50) : "-",
+                         rb ? md(h2 ? rb->h2_norm_p95 : rb->cost_p95) : "-");
+    }
+    out << "\n";
+  }
+}
+
 void write_markdown(const Comparison& c, const fs::path& dir) {
   auto out = open(dir / "report.md");
   out << fmt::format("# Which discrete controller to fly at {:g} Hz\n\n", c.options.lab_rate_hz);
@@ -229,13 +346,15 @@ void write_markdown(const Comparison& c, const fs::path& dir) {
                          sim ? md(sim->overshoot_percent) : "-", sim ? md(sim->peak_u) : "-",
                          sim ? md(sim->intersample_error_m) : "-");
     }
+    write_margins_table(c, s, out);
     out << fmt::format("\n![responses](response_{0}.png)\n\n![poles](poles_{0}.png)\n", s.design);
   }
   const bool any_h2 = std::any_of(c.summaries.begin(), c.summaries.end(),
                                   [](const DesignSummary& s) { return s.continuous_h2.has_value(); });
   out << "\n## Over the rates\n\n![cost ratio](cost_ratio.png)\n\n![spectral radius](spectral_radius.png)\n\n"
       << (any_h2 ? "![H2 norm over the continuous optimum](h2_norm.png)\n\n" : "")
-      << "![Ts_max](ts_max.png)\n\nData: rates.csv, ts_max.csv, poles.csv, responses.csv.\n";
+      << "![Ts_max](ts_max.png)\n\n![robustness](robustness.png)\n\nData: rates.csv, ts_max.csv, poles.csv, "
+         "responses.csv.\n";
 }
 
 }  // namespace

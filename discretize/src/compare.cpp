@@ -116,7 +116,7 @@ RateResult continuous_result(const CompareDesign& d, const DesignSummary& summar
 }
 
 RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, const DesignSummary& summary,
-                          const CompareOptions& o, bool record) {
+                          const CompareOptions& o, bool record, const std::vector<SampledPlant>* draws) {
   RateResult r;
   r.Ts_s = Ts;
   StateSpace k;
@@ -135,6 +135,9 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
     r.cost_ratio = *r.cost / summary.continuous_cost;
     if (d.report_h2) r.h2_norm = sampled_data_h2_norm(d.plant, k, o.computation_delay);
   }
+  r.delay_margin = delay_margin(d.plant, k, o.computation_delay, o.delay_margin);
+  r.gain_margin = gain_margin(d.plant, k, o.computation_delay, o.gain_margin);
+  if (draws) r.robust = robust_statistics(*draws, k, o.computation_delay, d.x0);
   if (o.simulate && d.qball_measurement) {
     HybridSetup s = simulation_setup(d, o);
     s.record = record;
@@ -171,7 +174,33 @@ void validate(const std::vector<CompareDesign>& designs, const CompareOptions& o
                                    d.plant.states()));
     if (d.qball_measurement && (d.plant.states() < 5 || d.qball_measurement->cols() != 5))
       throw InputError(fmt::format("compare: design '{}' cannot drive the QBall-X4 simulation", d.name));
+    if (!o.uncertainty.empty() && !d.plant_of)
+      throw InputError(fmt::format("compare: parameter uncertainty ({}) needs a parameter model; design '{}' has none",
+                                   o.uncertainty.source, d.name));
   }
+  o.delay_margin.validate();
+  o.gain_margin.validate();
+  if (!o.uncertainty.empty() && o.robust_samples < 1)
+    throw InputError(fmt::format("compare: {} robustness samples; at least 1", o.robust_samples));
+}
+
+// The plants of the parameter draws, prepared at each rate: draws[design][rate][draw].
+using DrawnPlants = std::vector<std::vector<std::vector<SampledPlant>>>;
+
+void add_draw_tasks(const std::vector<CompareDesign>& designs, const CompareOptions& o, DrawnPlants& draws,
+                    std::vector<std::function<void()>>& tasks) {
+  draws.assign(designs.size(), std::vector<std::vector<SampledPlant>>(o.rates_hz.size()));
+  if (o.uncertainty.empty()) return;
+  const std::vector<qball::Parameters> parameters =
+      draw_parameters(o.parameters, o.uncertainty, o.robust_samples, o.seed);
+  for (std::size_t di = 0; di < designs.size(); ++di)
+    for (std::size_t i = 0; i < o.rates_hz.size(); ++i)
+      tasks.push_back([&designs, &draws, parameters, di, i, Ts = 1.0 / o.rates_hz[i]] {
+        const CompareDesign& d = designs[di];
+        auto& plants = draws[di][i];
+        plants.reserve(parameters.size());
+        for (const auto& p : parameters) plants.push_back(sample_plant(d.plant_of(p), Ts, &d.cost, d.report_h2));
+      });
 }
 
 // Runs tasks on the machine's cores; each task writes only its own result slot.
@@ -214,6 +243,23 @@ nlohmann::json to_json(const std::optional<HybridMetrics>& m) {
           {"diverged", m->diverged}};
 }
 
+nlohmann::json delay_margin_json(const std::optional<DelayMargin>& m) {
+  if (!m || m->outcome == MarginOutcome::kUnstable) return nullptr;
+  return m->outcome == MarginOutcome::kCapped ? m->cap_s : *m->delay_s;
+}
+
+nlohmann::json gain_margin_json(const std::optional<GainMargin>& g) {
+  if (!g || g->outcome == MarginOutcome::kUnstable) return nullptr;
+  return nlohmann::json::array({g->lower, to_json(g->upper)});
+}
+
+nlohmann::json to_json(const std::optional<RobustStatistics>& r) {
+  if (!r) return nullptr;
+  return {{"samples", r->samples},           {"stable_fraction", r->stable_fraction},
+          {"cost_p50", to_json(r->cost_p50)}, {"cost_p95", to_json(r->cost_p95)},
+          {"h2_norm_p50", to_json(r->h2_norm_p50)}, {"h2_norm_p95", to_json(r->h2_norm_p95)}};
+}
+
 }  // namespace
 
 const char* to_string(CompareMethod m) {
@@ -234,23 +280,36 @@ bool is_emulation(CompareMethod m) {
   return m == CompareMethod::kZoh || m == CompareMethod::kTustin || m == CompareMethod::kPrewarp;
 }
 
+namespace {
+
+// The LQR design's plant: z = [C x; sqrt(rho) u], the full state measured, no noise input.
+GeneralizedPlant lqr_plant(const StateSpace& x, double rho) {
+  const int n = x.states(), m = x.inputs();
+  GeneralizedPlant g;
+  g.A = x.A;
+  g.B1 = MatrixXd::Zero(n, 0);
+  g.B2 = x.B;
+  g.C1 = MatrixXd::Zero(n + m, n);
+  g.C1.topRows(n) = x.C;
+  g.D12 = MatrixXd::Zero(n + m, m);
+  g.D12.bottomRows(m) = std::sqrt(rho) * MatrixXd::Identity(m, m);
+  g.D11 = MatrixXd::Zero(n + m, 0);
+  g.C2 = MatrixXd::Identity(n, n);
+  g.D21 = MatrixXd::Zero(n, 0);
+  g.D22 = MatrixXd::Zero(n, m);
+  return g;
+}
+
+}  // namespace
+
 CompareDesign qball_lqr_design(const qball::Parameters& p, double rho) {
   const StateSpace x = qball::x_position(p);
   const LqrWeights w = output_weights(x.C, x.inputs(), rho);
   const int n = x.states(), m = x.inputs();
   CompareDesign d;
   d.name = "lqr";
-  d.plant.A = x.A;
-  d.plant.B1 = MatrixXd::Zero(n, 0);
-  d.plant.B2 = x.B;
-  d.plant.C1 = MatrixXd::Zero(n + m, n);
-  d.plant.C1.topRows(n) = x.C;
-  d.plant.D12 = MatrixXd::Zero(n + m, m);
-  d.plant.D12.bottomRows(m) = std::sqrt(rho) * MatrixXd::Identity(m, m);
-  d.plant.D11 = MatrixXd::Zero(n + m, 0);
-  d.plant.C2 = MatrixXd::Identity(n, n);
-  d.plant.D21 = MatrixXd::Zero(n, 0);
-  d.plant.D22 = MatrixXd::Zero(n, m);
+  d.plant = lqr_plant(x, rho);
+  d.plant_of = [rho](const qball::Parameters& q) { return lqr_plant(qball::x_position(q), rho); };
   d.controller = static_gain(-lqr(x.A, x.B, w).K, 0.0);
   d.cost = {w.Q, w.R, MatrixXd::Zero(n, m)};
   d.x0 = Eigen::VectorXd::Zero(n);
@@ -264,6 +323,7 @@ CompareDesign qball_h2_design(const qball::Parameters& p) {
   CompareDesign d;
   d.name = "h2";
   d.plant = qball::h2_seed_plant(p);
+  d.plant_of = [](const qball::Parameters& q) { return qball::h2_seed_plant(q); };
   d.controller = h2_synthesis(d.plant).controller;
   d.cost = {d.plant.C1.transpose() * d.plant.C1, d.plant.D12.transpose() * d.plant.D12,
             d.plant.C1.transpose() * d.plant.D12};
@@ -340,6 +400,11 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
       c.results.push_back(std::move(r));
     }
   }
+  // The parameter draws' plants first: every method at a rate evaluates on the same ones.
+  DrawnPlants draws;
+  std::vector<std::function<void()>> draw_tasks;
+  add_draw_tasks(designs, o, draws, draw_tasks);
+  run_parallel(draw_tasks);
   std::size_t slot = 0;
   std::mutex progress_mutex;
   std::atomic<int> done{0};
@@ -366,8 +431,9 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
       }
       for (std::size_t i = 0; i < o.rates_hz.size(); ++i) {
         const double f = o.rates_hz[i];
-        tasks.push_back([&, m, f, i, label] {
-          r.rates[i] = sampled_result(d, m, 1.0 / f, s, o, f == o.lab_rate_hz);
+        tasks.push_back([&, m, f, i, di, label] {
+          r.rates[i] = sampled_result(d, m, 1.0 / f, s, o, f == o.lab_rate_hz,
+                                      o.uncertainty.empty() ? nullptr : &draws[di][i]);
           report(fmt::format("{} at {:g} Hz", label, f));
         });
       }
@@ -391,6 +457,41 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
   return c;
 }
 
+namespace {
+
+// Why a method stable at the lab rate may still not be flown: a delay margin under one
+// period (the loop would not survive one more sample of latency) or, with uncertainty,
+// instability in more than 1 % of the parameter draws. nullopt when it qualifies.
+std::optional<std::string> margin_shortfall(const RateResult& at, const CompareOptions& o) {
+  const auto& dm = at.delay_margin;
+  if (!dm || dm->outcome == MarginOutcome::kUnstable) return "without a delay margin";
+  if (dm->outcome == MarginOutcome::kFound && *dm->delay_s < at.Ts_s)
+    return fmt::format("delay margin {:.3g} ms < one period", 1e3 * *dm->delay_s);
+  if (!o.uncertainty.empty() && (!at.robust || at.robust->stable_fraction < kMinStableFraction))
+    return fmt::format("stable in only {:.1f} % of the draws", at.robust ? 100.0 * at.robust->stable_fraction : 0.0);
+  return std::nullopt;
+}
+
+// ", delay margin 6.8 ms (3.4 periods), gain margin [0.41, 3.2], stable in 100 % of 500 draws (...)".
+std::string margins_phrase(const RateResult& at) {
+  std::string out;
+  if (const auto& dm = at.delay_margin; dm && dm->outcome != MarginOutcome::kUnstable) {
+    const double tau = dm->outcome == MarginOutcome::kCapped ? dm->cap_s : *dm->delay_s;
+    out += fmt::format(", delay margin {}{:.4g} ms ({:.3g} periods)", dm->outcome == MarginOutcome::kCapped ? ">= " : "",
+                       1e3 * tau, tau / at.Ts_s);
+  }
+  if (const auto& g = at.gain_margin; g && g->outcome != MarginOutcome::kUnstable)
+    out += fmt::format(", gain margin [{:.4g}, {}]", g->lower, g->upper ? fmt::format("{:.4g}", *g->upper) : "inf");
+  if (const auto& r = at.robust) {
+    out += fmt::format(", stable in {:.1f} % of {} parameter draws", 100.0 * r->stable_fraction, r->samples);
+    if (r->h2_norm_p95) out += fmt::format(" (H2 norm p95 {:.6g})", *r->h2_norm_p95);
+    else if (r->cost_p95) out += fmt::format(" (cost p95 {:.6g})", *r->cost_p95);
+  }
+  return out;
+}
+
+}  // namespace
+
 std::vector<Recommendation> recommend(const Comparison& c) {
   const auto lab = std::find(c.options.rates_hz.begin(), c.options.rates_hz.end(), c.options.lab_rate_hz);
   const std::size_t li = static_cast<std::size_t>(lab - c.options.rates_hz.begin());
@@ -412,13 +513,21 @@ std::vector<Recommendation> recommend(const Comparison& c) {
         others.push_back(fmt::format("{} unstable", to_string(r.method)));
         continue;
       }
+      if (const auto why = margin_shortfall(at, c.options)) {
+        others.push_back(fmt::format("{} {}", to_string(r.method), *why));
+        continue;
+      }
       others.push_back(fmt::format("{} {:.6g}", to_string(r.method), *criterion(at)));
       // Methods come in order of simplicity; a later one must be better by more than 0.1 %.
       if (!best || *criterion(at) < *criterion(best->rates[li]) * (1.0 - 1e-3)) best = &r;
       if (!smallest || *criterion(at) < *criterion(smallest->rates[li])) smallest = &r;
     }
     if (!best) {
-      rec.reason = fmt::format("no sampled {} controller is stable at {:g} Hz", s.design, c.options.lab_rate_hz);
+      rec.reason = fmt::format("no sampled {} controller is stable at {:g} Hz with a delay margin of one period{} "
+                               "(all: {})",
+                               s.design, c.options.lab_rate_hz,
+                               c.options.uncertainty.empty() ? "" : " and stable in 99 % of the parameter draws",
+                               fmt::join(others, ", "));
     } else {
       const RateResult& at = best->rates[li];
       rec.method = best->method;
@@ -436,6 +545,7 @@ std::vector<Recommendation> recommend(const Comparison& c) {
       if (best->Ts_max_s)
         rec.reason += fmt::format(", stable up to Ts = {:.4g} s ({:.3g} times the lab period)", *best->Ts_max_s,
                                   *best->Ts_max_s * c.options.lab_rate_hz);
+      rec.reason += margins_phrase(at);
     }
     out.push_back(rec);
   }
@@ -449,6 +559,14 @@ nlohmann::json to_json(const Comparison& c) {
   j["computation_delay"] = c.options.computation_delay;
   j["seed"] = c.options.seed;
   j["simulation_s"] = c.options.simulate ? nlohmann::json(c.options.simulation_s) : nlohmann::json(nullptr);
+  const Eigen::Matrix2d& rc = c.options.uncertainty.relative_covariance;
+  j["uncertainty"] = c.options.uncertainty.empty()
+                         ? nlohmann::json(nullptr)
+                         : nlohmann::json{{"source", c.options.uncertainty.source},
+                                          {"samples", c.options.robust_samples},
+                                          {"relative_covariance", {{rc(0, 0), rc(0, 1)}, {rc(1, 0), rc(1, 1)}}}};
+  j["delay_margin_cap_samples"] = c.options.delay_margin.max_delay_samples;
+  j["gain_margin_search"] = {c.options.gain_margin.min_gain, c.options.gain_margin.max_gain};
   j["summaries"] = nlohmann::json::array();
   for (const auto& s : c.summaries)
     j["summaries"].push_back({{"design", s.design},
@@ -469,6 +587,10 @@ nlohmann::json to_json(const Comparison& c) {
                        {"h2_norm", to_json(x.h2_norm)},
                        {"simulation", to_json(x.simulation)},
                        {"simulation_disturbed", to_json(x.simulation_disturbed)},
+                       {"delay_margin_s", delay_margin_json(x.delay_margin)},
+                       {"delay_margin_capped", x.delay_margin && x.delay_margin->outcome == MarginOutcome::kCapped},
+                       {"gain_margin", gain_margin_json(x.gain_margin)},
+                       {"robust", to_json(x.robust)},
                        {"note", x.note}});
     }
     j["designs"].push_back({{"design", r.design},

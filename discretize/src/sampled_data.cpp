@@ -61,14 +61,27 @@ void require_controller(const GeneralizedPlant& plant, const StateSpace& k, cons
 
 bool is_zero(const MatrixXd& M) { return M.size() == 0 || M.cwiseAbs().maxCoeff() == 0.0; }
 
-}  // namespace
+void require_independent_noise(const GeneralizedPlant& plant, const char* what) {
+  if (!is_zero(plant.B1 * plant.D21.transpose()))
+    throw InputError(fmt::format("{}: B1 D21' != 0; process and measurement noise must be independent", what));
+}
 
-SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& k, bool computation_delay) {
-  require_continuous_plant(plant, "sample_loop");
-  require_controller(plant, k, "sample_loop");
-  if (!k.is_discrete()) throw InputError("sample_loop: the controller must be discrete (Ts > 0)");
+void require_same_plant(const SampledPlant& p, const SampledLoop& loop, const char* what) {
+  if (loop.Ts != p.Ts || loop.A.rows() != p.plant.states() || loop.B.cols() != p.plant.controls())
+    throw InputError(fmt::format("{}: the loop (Ts = {} s) is not of the sampled plant (Ts = {} s)", what, loop.Ts, p.Ts));
+}
+
+// [C1 D12]'[C1 D12]: the weight of [x; u] in z'z.
+MatrixXd z_weight(const GeneralizedPlant& plant) {
+  MatrixXd Cz(plant.performance_outputs(), plant.states() + plant.controls());
+  Cz << plant.C1, plant.D12;
+  return Cz.transpose() * Cz;
+}
+
+// The loop matrices of sample_loop from the ZOH plant (Ad, Bd); inputs checked by the caller.
+SampledLoop loop_of(const GeneralizedPlant& plant, const MatrixXd& Ad, const MatrixXd& Bd, const StateSpace& k,
+                    bool computation_delay) {
   const int n = plant.states(), nk = k.states(), m = plant.controls();
-  const auto [Ad, Bd] = zoh_matrices(plant.A, plant.B2, k.Ts);
   const MatrixXd DkC2 = k.D * plant.C2, BkC2 = k.B * plant.C2;
   SampledLoop loop;
   loop.A = plant.A;
@@ -97,6 +110,56 @@ SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& k, bool
   return loop;
 }
 
+// Sum over k of xi[k]' (hold' per_period hold) xi[k], xi[k] = Phi^k [x0; 0]: one discrete
+// Lyapunov equation. The loop must be stable.
+double lyapunov_sum(const SampledLoop& loop, const MatrixXd& per_period, const Eigen::Ref<const Eigen::VectorXd>& x0) {
+  const MatrixXd P = discrete_lyapunov(loop.Phi.transpose(), symmetric(loop.hold.transpose() * per_period * loop.hold));
+  Eigen::VectorXd xi = Eigen::VectorXd::Zero(loop.loop_states());
+  xi.head(x0.size()) = x0;
+  return xi.dot(P * xi);
+}
+
+// The hybrid H2 norm of a stable loop from its plant-only terms (see sampled_data_h2_norm).
+double h2_kernel(const GeneralizedPlant& plant, const SampledLoop& loop, const StateSpace& k, const MatrixXd& Bd,
+                 const MatrixXd& Wd, const MatrixXd& z_per_period, double intersample_power) {
+  const int n = plant.states(), nk = k.states(), m = plant.controls(), ny = plant.measurements();
+  const bool delayed = loop.computation_delay;
+  const MatrixXd V = plant.D21 * plant.D21.transpose() / k.Ts;  // averaged measurement noise
+  // Where the measurement noise of y[k] enters the loop state and the held input.
+  MatrixXd noise_to_loop = MatrixXd::Zero(loop.loop_states(), ny), noise_to_hold = MatrixXd::Zero(n + m, ny);
+  noise_to_loop.block(n, 0, nk, ny) = k.B;
+  if (delayed) {
+    noise_to_loop.block(n + nk, 0, m, ny) = k.D;
+  } else {
+    noise_to_loop.topRows(n) = Bd * k.D;
+    noise_to_hold.bottomRows(m) = k.D;
+  }
+  MatrixXd excitation = noise_to_loop * V * noise_to_loop.transpose();
+  excitation.topLeftCorner(n, n) += Wd;
+  const MatrixXd Sigma = discrete_lyapunov(loop.Phi, symmetric(excitation));
+  const MatrixXd hold_covariance =
+      loop.hold * Sigma * loop.hold.transpose() + noise_to_hold * V * noise_to_hold.transpose();
+  const double power = (z_per_period * hold_covariance).trace() / k.Ts + intersample_power;
+  return std::sqrt(std::max(power, 0.0));
+}
+
+}  // namespace
+
+SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& k, bool computation_delay) {
+  require_continuous_plant(plant, "sample_loop");
+  require_controller(plant, k, "sample_loop");
+  if (!k.is_discrete()) throw InputError("sample_loop: the controller must be discrete (Ts > 0)");
+  const auto [Ad, Bd] = zoh_matrices(plant.A, plant.B2, k.Ts);
+  return loop_of(plant, Ad, Bd, k, computation_delay);
+}
+
+SampledLoop sample_loop(const SampledPlant& p, const StateSpace& k, bool computation_delay) {
+  require_controller(p.plant, k, "sample_loop");
+  if (k.Ts != p.Ts)
+    throw InputError(fmt::format("sample_loop: the controller's Ts = {} s is not the sampled plant's {} s", k.Ts, p.Ts));
+  return loop_of(p.plant, p.Ad, p.Bd, k, computation_delay);
+}
+
 Eigen::VectorXcd loop_poles(const SampledLoop& loop) { return loop.Phi.eigenvalues(); }
 
 double spectral_radius(const SampledLoop& loop) {
@@ -110,12 +173,16 @@ double sampled_data_cost(const SampledLoop& loop, const QuadraticCost& cost,
     throw InputError(fmt::format("sampled_data_cost: x0 has {} entries, the plant {} states", x0.size(), n));
   const MatrixXd W = cost_weight(cost, n, loop.B.cols());
   if (spectral_radius(loop) >= 1.0) return kInf;
-  const MatrixXd per_period = loop.hold.transpose() * period_cost(loop, W) * loop.hold;
-  // Sum over k of xi[k]' per_period xi[k] with xi[k] = Phi^k xi[0].
-  const MatrixXd P = discrete_lyapunov(loop.Phi.transpose(), symmetric(per_period));
-  Eigen::VectorXd xi = Eigen::VectorXd::Zero(loop.loop_states());
-  xi.head(n) = x0;
-  return xi.dot(P * xi);
+  return lyapunov_sum(loop, period_cost(loop, W), x0);
+}
+
+double sampled_data_cost(const SampledPlant& p, const SampledLoop& loop, const Eigen::Ref<const Eigen::VectorXd>& x0) {
+  require_same_plant(p, loop, "sampled_data_cost");
+  if (p.cost_per_period.size() == 0) throw InputError("sampled_data_cost: the sampled plant was prepared without a cost");
+  if (x0.size() != p.plant.states())
+    throw InputError(fmt::format("sampled_data_cost: x0 has {} entries, the plant {} states", x0.size(), p.plant.states()));
+  if (spectral_radius(loop) >= 1.0) return kInf;
+  return lyapunov_sum(loop, p.cost_per_period, x0);
 }
 
 double continuous_loop_cost(const GeneralizedPlant& plant, const StateSpace& k, const QuadraticCost& cost,
@@ -146,54 +213,82 @@ double intersample_noise_power(const GeneralizedPlant& plant, double Ts) {
   require_continuous_plant(plant, "intersample_noise_power");
   if (!(Ts > 0.0) || !std::isfinite(Ts))
     throw InputError(fmt::format("intersample_noise_power: Ts = {} s must be positive and finite", Ts));
-  // vec(W)' = (I (x) A + A (x) I) vec(W) + vec(B1 B1'); integrate W once more with a second
-  // block row: exp([[0 I 0],[0 L b],[0 0 0]] Ts) carries [0; 0; 1] to [int W; W(Ts); 1].
-  const int n = plant.states(), n2 = n * n;
-  const MatrixXd I = MatrixXd::Identity(n, n);
-  MatrixXd L = MatrixXd::Zero(n2, n2);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) L.block(i * n, j * n, n, n) = I(i, j) * plant.A + plant.A(i, j) * I;
-  const MatrixXd BB = plant.B1 * plant.B1.transpose();
-  MatrixXd E = MatrixXd::Zero(2 * n2 + 1, 2 * n2 + 1);
-  E.block(0, n2, n2, n2).setIdentity();
-  E.block(n2, n2, n2, n2) = L;
-  E.block(n2, 2 * n2, n2, 1) = Eigen::Map<const Eigen::VectorXd>(BB.data(), n2);
-  const MatrixXd expE = (E * Ts).exp();
-  const Eigen::VectorXd integral = expE.col(2 * n2).head(n2);
-  const MatrixXd Wint = Eigen::Map<const MatrixXd>(integral.data(), n, n);
-  return (plant.C1 * Wint * plant.C1.transpose()).trace() / Ts;
+  // int_0^Ts W(t) dt = int_0^Ts (Ts - s) e^{A s} B1 B1' e^{A' s} ds from one 3n exponential
+  // (Van Loan 1978, Theorem 1): exp([[-A, I, 0],[0, -A, B1 B1'],[0, 0, A']] h) has
+  // e^{-A h} int_0^h W in block (1,3) and e^{-A h} W(h) in block (2,3). As in van_loan_cost,
+  // h = Ts / 2^k with ||A||_1 h <= 1 keeps e^{-A h} tame; k doublings then reach Ts:
+  // W(2h) = W + Phi W Phi', int_0^2h W = int_0^h W + h W + Phi (int_0^h W) Phi'.
+  const int n = plant.states();
+  const double norm = n == 0 ? 0.0 : plant.A.cwiseAbs().colwise().sum().maxCoeff();
+  int doublings = 0;
+  double h = Ts;
+  while (norm * h > 1.0 && doublings < 60) {
+    h *= 0.5;
+    ++doublings;
+  }
+  MatrixXd M = MatrixXd::Zero(3 * n, 3 * n);
+  M.block(0, 0, n, n) = -plant.A;
+  M.block(0, n, n, n).setIdentity();
+  M.block(n, n, n, n) = -plant.A;
+  M.block(n, 2 * n, n, n) = plant.B1 * plant.B1.transpose();
+  M.block(2 * n, 2 * n, n, n) = plant.A.transpose();
+  const MatrixXd E = (M * h).exp();
+  MatrixXd Phi = E.block(2 * n, 2 * n, n, n).transpose();
+  MatrixXd W = symmetric(Phi * E.block(n, 2 * n, n, n));
+  MatrixXd V = symmetric(Phi * E.block(0, 2 * n, n, n));
+  for (int i = 0; i < doublings; ++i, h *= 2.0) {
+    V = symmetric(V + h * W + Phi * V * Phi.transpose());
+    W = symmetric(W + Phi * W * Phi.transpose());
+    Phi = Phi * Phi;
+  }
+  return (plant.C1 * V * plant.C1.transpose()).trace() / Ts;
 }
 
 double sampled_data_h2_norm(const GeneralizedPlant& plant, const StateSpace& k, bool computation_delay) {
   require_continuous_plant(plant, "sampled_data_h2_norm");
-  if (!is_zero(plant.B1 * plant.D21.transpose()))
-    throw InputError("sampled_data_h2_norm: B1 D21' != 0; process and measurement noise must be independent");
+  require_independent_noise(plant, "sampled_data_h2_norm");
   if (!is_zero(plant.D11)) return kInf;
   const SampledLoop loop = sample_loop(plant, k, computation_delay);
   if (spectral_radius(loop) >= 1.0) return kInf;
-  const int n = plant.states(), nk = k.states(), m = plant.controls(), ny = plant.measurements();
-  const double Ts = k.Ts;
-  const MatrixXd V = plant.D21 * plant.D21.transpose() / Ts;  // averaged measurement noise
-  const MatrixXd Wd = van_loan_noise(plant.A, plant.B1, MatrixXd::Identity(plant.disturbances(), plant.disturbances()), Ts).Qd;
-  // Where the measurement noise of y[k] enters the loop state and the held input.
-  MatrixXd noise_to_loop = MatrixXd::Zero(loop.loop_states(), ny), noise_to_hold = MatrixXd::Zero(n + m, ny);
-  noise_to_loop.block(n, 0, nk, ny) = k.B;
-  if (computation_delay) {
-    noise_to_loop.block(n + nk, 0, m, ny) = k.D;
-  } else {
-    noise_to_loop.topRows(n) = zoh_matrices(plant.A, plant.B2, Ts).Bd * k.D;
-    noise_to_hold.bottomRows(m) = k.D;
+  const int nw = plant.disturbances();
+  const MatrixXd Wd = van_loan_noise(plant.A, plant.B1, MatrixXd::Identity(nw, nw), k.Ts).Qd;
+  return h2_kernel(plant, loop, k, zoh_matrices(plant.A, plant.B2, k.Ts).Bd, Wd, period_cost(loop, z_weight(plant)),
+                   intersample_noise_power(plant, k.Ts));
+}
+
+double sampled_data_h2_norm(const SampledPlant& p, const SampledLoop& loop, const StateSpace& k) {
+  require_same_plant(p, loop, "sampled_data_h2_norm");
+  require_controller(p.plant, k, "sampled_data_h2_norm");
+  if (p.z_per_period.size() == 0)
+    throw InputError("sampled_data_h2_norm: the sampled plant was prepared without the H2 terms");
+  if (!is_zero(p.plant.D11)) return kInf;
+  if (spectral_radius(loop) >= 1.0) return kInf;
+  return h2_kernel(p.plant, loop, k, p.Bd, p.process_noise, p.z_per_period, p.intersample_power);
+}
+
+SampledPlant sample_plant(const GeneralizedPlant& plant, double Ts, const QuadraticCost* cost, bool h2_terms) {
+  require_continuous_plant(plant, "sample_plant");
+  if (!(Ts > 0.0) || !std::isfinite(Ts))
+    throw InputError(fmt::format("sample_plant: Ts = {} s must be positive and finite", Ts));
+  SampledPlant p;
+  p.plant = plant;
+  p.Ts = Ts;
+  ZohMatrices zoh = zoh_matrices(plant.A, plant.B2, Ts);
+  p.Ad = std::move(zoh.Ad);
+  p.Bd = std::move(zoh.Bd);
+  SampledLoop shape;  // period_cost reads only A, B and Ts
+  shape.A = plant.A;
+  shape.B = plant.B2;
+  shape.Ts = Ts;
+  if (cost) p.cost_per_period = period_cost(shape, cost_weight(*cost, plant.states(), plant.controls()));
+  if (h2_terms) {
+    require_independent_noise(plant, "sample_plant");
+    const int nw = plant.disturbances();
+    p.process_noise = van_loan_noise(plant.A, plant.B1, MatrixXd::Identity(nw, nw), Ts).Qd;
+    p.z_per_period = period_cost(shape, z_weight(plant));
+    p.intersample_power = intersample_noise_power(plant, Ts);
   }
-  MatrixXd excitation = noise_to_loop * V * noise_to_loop.transpose();
-  excitation.topLeftCorner(n, n) += Wd;
-  const MatrixXd Sigma = discrete_lyapunov(loop.Phi, symmetric(excitation));
-  const MatrixXd hold_covariance =
-      loop.hold * Sigma * loop.hold.transpose() + noise_to_hold * V * noise_to_hold.transpose();
-  MatrixXd Cz(plant.performance_outputs(), n + m);
-  Cz << plant.C1, plant.D12;
-  const double power = (period_cost(loop, Cz.transpose() * Cz) * hold_covariance).trace() / Ts +
-                       intersample_noise_power(plant, Ts);
-  return std::sqrt(std::max(power, 0.0));
+  return p;
 }
 
 GeneralizedPlant sampled_h2_plant(const GeneralizedPlant& plant, double Ts) {

@@ -646,6 +646,14 @@ FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options
       e.reason = "at its upper bound: the log does not resolve it";
     }
   }
+  // The delta-Kf correlation of the white-residual covariance (scale-free: the blocks' scales cancel).
+  const auto kept_column = [&](const Estimate* e) -> std::optional<Eigen::Index> {
+    for (std::size_t c = 0; c < kept.size(); ++c)
+      if (free_params[kept[c]]->estimate == e) return static_cast<Eigen::Index>(c);
+    return std::nullopt;
+  };
+  if (const auto jd = kept_column(&result.delta), jk = kept_column(&result.Kf); covariance_ok && jd && jk)
+    result.delta_Kf_correlation = C(*jd, *jk) / std::sqrt(C(*jd, *jd) * C(*jk, *jk));
   // The delay's interval across kinks. The output is piecewise smooth in the delay: a
   // command edge that crosses a sample instant switches that sample's sensitivity on or off,
   // so the Jacobian at the estimate describes the cost only up to the nearest such delay.
@@ -757,6 +765,26 @@ std::string estimate_line(const Estimate& e) {
   return line + "\n";
 }
 
+// The joint covariance of the estimated of delta and Kf: the std each interval uses, with the
+// white-residual correlation; null where a standard error does not exist.
+nlohmann::json covariance_json(const FitResult& r) {
+  std::vector<const Estimate*> listed;
+  for (const Estimate* e : {&r.delta, &r.Kf})
+    if (e->estimated) listed.push_back(e);
+  nlohmann::json names = nlohmann::json::array(), values = nlohmann::json::array(), matrix = nlohmann::json::array();
+  for (const Estimate* a : listed) {
+    names.push_back(a->name);
+    values.push_back(number_or_null(a->value));
+    nlohmann::json row = nlohmann::json::array();
+    for (const Estimate* b : listed) {
+      const double correlation = a == b ? 1.0 : r.delta_Kf_correlation;
+      row.push_back(number_or_null(correlation * std::max(a->std, a->std_colored) * std::max(b->std, b->std_colored)));
+    }
+    matrix.push_back(row);
+  }
+  return {{"parameters", names}, {"values", values}, {"matrix", matrix}};
+}
+
 }  // namespace
 
 nlohmann::json to_json(const FitResult& r) {
@@ -771,6 +799,7 @@ nlohmann::json to_json(const FitResult& r) {
                     {"noise_scale", lf.weight_scale}});
   }
   return {{"parameters", {{"delta", estimate_json(r.delta)}, {"Kf", estimate_json(r.Kf)}}},
+          {"covariance", covariance_json(r)},
           {"logs", logs},
           {"fit",
            {{"samples", r.samples},

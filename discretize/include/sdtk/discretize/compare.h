@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "sdtk/discretize/hybrid.h"
+#include "sdtk/discretize/margins.h"
 #include "sdtk/discretize/sampled_data.h"
 #include "sdtk/model/qball_x4.h"
 
@@ -43,6 +44,9 @@ struct CompareDesign {
   /// Otherwise the linear plant (A, B2, C2, no disturbance) is simulated with
   /// simulate_linear from x0, the metrics taken on the first state, when x0(0) != 0.
   std::optional<Eigen::MatrixXd> qball_measurement;
+  /// The design's plant rebuilt from QBall-X4 parameters (the robustness draws perturb
+  /// delta and Kf); empty for plants without a parameter model (no draws).
+  std::function<GeneralizedPlant(const qball::Parameters&)> plant_of;
 };
 
 /// Chapter 4 LQR of the X subsystem (3.32): Q = C'C = I5, R = rho, x0 = [0.5 0 0 0 0].
@@ -69,6 +73,12 @@ struct CompareOptions {
   double simulation_s = 15.0;        ///< simulated time, s
   bool simulate = true;
   StabilityLimitSearch stability_search;
+  DelayMarginOptions delay_margin;
+  GainMarginOptions gain_margin;
+  /// When set, every sampled controller is also evaluated on robust_samples plants rebuilt
+  /// from parameters drawn around `parameters` (margins.h); designs need plant_of.
+  ParameterUncertainty uncertainty;
+  int robust_samples = 500;
 };
 
 struct RateResult {
@@ -78,6 +88,9 @@ struct RateResult {
   Eigen::VectorXcd poles;              ///< z-plane (s-plane for continuous)
   std::optional<double> cost, cost_ratio, h2_norm;
   std::optional<HybridMetrics> simulation, simulation_disturbed;
+  std::optional<DelayMargin> delay_margin;  ///< sampled loops with a controller (margins.h)
+  std::optional<GainMargin> gain_margin;
+  std::optional<RobustStatistics> robust;   ///< with CompareOptions::uncertainty
   std::vector<TrajectoryPoint> response;  ///< undisturbed, at the lab rate (and continuous)
   std::string note;                    ///< why a value is missing (discretization failed, ...)
 };
@@ -124,11 +137,13 @@ using CompareProgress = std::function<void(int, int, const std::string&)>;
 Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptions& options,
                    const CompareProgress& progress = {});
 
-/// The recommendation rule: among the sampled methods stable at the lab rate, the one with
-/// the smallest H2 norm (designs that report it) or cost ratio. Methods are taken in the
+/// The recommendation rule: among the sampled methods stable at the lab rate with a delay
+/// margin of at least one sample period and, with uncertainty, a stable fraction of at least
+/// 0.99 (kMinStableFraction), the one with the smallest H2 norm (designs that report it) or cost ratio. Methods are taken in the
 /// design's order (simplest first: emulations, then direct designs); a later one replaces
 /// the best so far only when it is better by more than 0.1 %.
 std::vector<Recommendation> recommend(const Comparison& c);
+inline constexpr double kMinStableFraction = 0.99;
 
 /// The JSON object of `sdtk compare --json` (keys documented in docs/compare.md).
 nlohmann::json to_json(const Comparison& c);

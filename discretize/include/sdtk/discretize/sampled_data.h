@@ -40,6 +40,29 @@ struct SampledLoop {
 SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& controller,
                         bool computation_delay = false);
 
+/// The controller-independent parts of the loop algebra at one period Ts (s): the ZOH
+/// plant and the Van Loan integrals over one period of [x; held u] for the cost weights and,
+/// with the H2 terms, for z'z, with the sampled process noise and the intra-sample noise
+/// power. Prepared once, they serve every controller evaluated on that plant (the methods
+/// at one rate, the parameter draws of margins.h) without repeating the exponentials.
+struct SampledPlant {
+  GeneralizedPlant plant;            ///< the continuous plant
+  double Ts = 0.0;                   ///< s
+  Eigen::MatrixXd Ad, Bd;            ///< ZOH
+  Eigen::MatrixXd cost_per_period;   ///< (n+m) square, empty when prepared without a cost
+  Eigen::MatrixXd z_per_period;      ///< (n+m) square, of [C1 D12]'[C1 D12]; empty without the H2 terms
+  Eigen::MatrixXd process_noise;     ///< n x n, Van Loan covariance of B1 w over a period
+  double intersample_power = 0.0;    ///< intersample_noise_power(plant, Ts)
+};
+
+/// Prepares SampledPlant; `cost` may be null (no cost terms). Throws InputError as
+/// sample_loop for the plant, for Ts <= 0 or not finite, for cost weights that do not fit,
+/// and (with h2_terms) when B1 D21' != 0.
+SampledPlant sample_plant(const GeneralizedPlant& plant, double Ts, const QuadraticCost* cost, bool h2_terms);
+
+/// sample_loop on a prepared plant; the controller's Ts must be the plant's (InputError).
+SampledLoop sample_loop(const SampledPlant& plant, const StateSpace& controller, bool computation_delay = false);
+
 /// Eigenvalues of Phi (the closed-loop poles in the z-plane).
 Eigen::VectorXcd loop_poles(const SampledLoop& loop);
 /// max |eig(Phi)|; the loop is asymptotically stable iff it is < 1.
@@ -51,6 +74,11 @@ double spectral_radius(const SampledLoop& loop);
 /// Lyapunov equation. +infinity when the loop is not stable. Throws InputError on
 /// dimension mismatch.
 double sampled_data_cost(const SampledLoop& loop, const QuadraticCost& cost,
+                         const Eigen::Ref<const Eigen::VectorXd>& x0);
+
+/// sampled_data_cost with the prepared cost terms of `plant` (prepared with a cost; the loop
+/// must be sample_loop(plant, ...)): InputError otherwise.
+double sampled_data_cost(const SampledPlant& plant, const SampledLoop& loop,
                          const Eigen::Ref<const Eigen::VectorXd>& x0);
 
 /// The same cost for a continuous plant x' = A x + B2 u, y = C2 x, and a continuous
@@ -70,6 +98,10 @@ double continuous_loop_cost(const GeneralizedPlant& plant, const StateSpace& con
 /// (process and measurement noise must be independent) or on dimension mismatch.
 double sampled_data_h2_norm(const GeneralizedPlant& plant, const StateSpace& controller,
                             bool computation_delay = false);
+
+/// sampled_data_h2_norm with the prepared H2 terms of `plant` (prepared with h2_terms) for
+/// the loop sample_loop(plant, controller, delay); InputError otherwise.
+double sampled_data_h2_norm(const SampledPlant& plant, const SampledLoop& loop, const StateSpace& controller);
 
 /// The discrete generalized plant whose discrete H2 norm with a controller (no computation
 /// delay) equals sampled_data_h2_norm for that controller up to the intra-sample noise

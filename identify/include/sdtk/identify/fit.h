@@ -11,6 +11,7 @@
 // each log are divided by its own robust noise scale, so logs in different units weigh
 // alike.
 #include <Eigen/Dense>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -86,6 +87,10 @@ struct LogFit {
 struct FitResult {
   Estimate delta;  ///< rad/s
   Estimate Kf;     ///< output units per command unit (not estimated if no log determines it)
+  /// Correlation of the delta and Kf estimates from the white-residual covariance (NaN
+  /// unless both are estimated with a standard error): with their larger std it makes the
+  /// joint covariance `covariance` of fit.json, which `compare --uncertainty` draws from.
+  double delta_Kf_correlation = std::numeric_limits<double>::quiet_NaN();
   std::vector<LogFit> logs;
   double start_delta = 0.0, start_Kf = 0.0;  ///< the equation-error start
   int parameters = 0;          ///< number estimated
@@ -106,7 +111,9 @@ FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options
 
 /// The result as JSON: {"parameters": {"delta": E, "Kf": E}, "logs": [...], "fit": {...},
 /// "start": {...}}, each E = {value, std, ci95: [low, high], identifiable, unit, ...}
-/// (the keys are documented in docs/identify.md). NaN is written as null.
+/// and "covariance": {"parameters": the estimated of delta and Kf, "values", "matrix"} with
+/// matrix = S R S, S = diag(max(std, std_colored)) and R the correlation above (the keys
+/// are documented in docs/identify.md). NaN is written as null.
 nlohmann::json to_json(const FitResult& result);
 
 /// A readable multi-line summary of the result.
