@@ -135,14 +135,15 @@ std::string robustness_figure(const Comparison& c, const fs::path& dir, const st
   }
   const bool robust = !c.options.uncertainty.empty();
   std::string script = fmt::format(
-      "set output 'robustness.png'\nset logscale x\nunset logscale y\nset xlabel 'sample rate [Hz]'\n"
+      "set terminal pngcairo size 1100,{3} font 'Sans,11'\nset output 'robustness.png'\nset logscale x\n"
+      "unset logscale y\nset xlabel 'sample rate [Hz]'\n"
       "set multiplot layout {0},1 title 'Robustness of each sampled loop against rate{1}'\n"
-      "set ylabel 'delay margin [periods]'\nset title 'Extra input delay the loop survives (null: unstable; the "
-      "recommendation needs >= 1 period, dashed)'\nset yrange [0:*]\nplot {2}, 1 with lines dt 2 lc 'black' "
+      "set ylabel 'delay margin [periods]'\nset title 'Extra input delay the loop survives (unstable: not drawn; "
+      "the recommendation needs >= 1 period)'\nset yrange [0:*]\nplot {2}, 1 with lines dt 2 lc 'black' "
       "title '1 period'\n",
       robust ? 3 : 1,
       robust ? fmt::format(": {} draws of {}", c.options.robust_samples, c.options.uncertainty.source) : "",
-      plot_list(f, "1:2", "linespoints lw 2"));
+      plot_list(f, "1:2", "linespoints lw 2"), robust ? 1050 : 450);
   if (robust) {
     script += fmt::format(
         "set ylabel 'stable fraction'\nset title 'Fraction of the parameter draws with a stable loop (>= 0.99 "
@@ -151,17 +152,16 @@ std::string robustness_figure(const Comparison& c, const fs::path& dir, const st
     // p50 solid, p95 dashed, the same colour per method (linetype i + 1 of the series).
     std::vector<std::string> parts;
     for (std::size_t i = 0; i < titles.size(); ++i) {
-      parts.push_back(fmt::format("'robustness.dat' index {0} using 1:4 with linespoints lw 2 lt {1} title '{2} p50'",
+      parts.push_back(fmt::format("'robustness.dat' index {0} using 1:4 with linespoints lw 2 lt {1} title '{2}'",
                                   i, i + 1, titles[i]));
-      parts.push_back(fmt::format("'robustness.dat' index {0} using 1:5 with lines lw 1.5 dt 2 lt {1} title '{2} p95'",
-                                  i, i + 1, titles[i]));
+      parts.push_back(fmt::format("'robustness.dat' index {0} using 1:5 with lines lw 1.5 dt 2 lt {1} notitle", i, i + 1));
     }
     script += fmt::format(
-        "set ylabel 'over the continuous design'\nset title 'Median (solid) and 95th percentile (dashed) of the H2 "
-        "norm (h2) or cost (lqr) over the draws (unstable draws above)'\nset yrange [*:*]\nplot {}\n",
+        "set ylabel 'over the continuous design'\nset title 'Draws: median (solid) and 95th percentile (dashed) of "
+        "the H2 norm (h2) or cost (lqr)'\nset yrange [*:*]\nplot {}\n",
         fmt::join(parts, ", \\\n  "));
   }
-  return script + "unset multiplot\nset yrange [*:*]\n";
+  return script + "unset multiplot\nset yrange [*:*]\nset terminal pngcairo size 1100,700 font 'Sans,11'\n";
 }
 
 void write_figures(const Comparison& c, const fs::path& dir) {

@@ -1,6 +1,7 @@
 // The whole default `sdtk compare` (QBall-X4 LQR and H2, default rates 10 Hz .. 1 kHz plus
 // 500 and 100 Hz, every method, Ts_max, cost, H2 norm, clean and disturbed nonlinear runs),
-// timed without the CLI's printing and figures; and its parts, to see where the time goes.
+// timed without the CLI's printing and figures; the same with 500 parameter draws
+// (--uncertainty); and its parts, to see where the time goes.
 #include <benchmark/benchmark.h>
 
 #include "sdtk/discretize/compare.h"
@@ -35,6 +36,33 @@ void BM_DefaultCompareWithoutSimulation(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_DefaultCompareWithoutSimulation)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+
+// The default compare with parameter uncertainty: every sampled controller at every rate also
+// on 500 plants drawn around Table 3.1 (delta 10 %, Kf 5 %, correlation -0.5, as a fit.json
+// covariance would give), stable fraction, cost and H2 norm percentiles.
+void BM_CompareWithUncertainty(benchmark::State& state) {
+  const qball::Parameters p;
+  CompareOptions o = default_options();
+  o.uncertainty.source = "bench: delta 10 %, Kf 5 %, correlation -0.5";
+  o.uncertainty.relative_covariance << 0.01, -0.0025, -0.0025, 0.0025;
+  o.robust_samples = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    const std::vector<CompareDesign> designs = {qball_lqr_design(p), qball_h2_design(p)};
+    benchmark::DoNotOptimize(compare(designs, o));
+  }
+}
+BENCHMARK(BM_CompareWithUncertainty)->Arg(500)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
+
+// The margins alone: delay and gain margin of the lab-rate H2 controllers (6 states).
+void BM_MarginsH2LabRate(benchmark::State& state) {
+  const CompareDesign d = qball_h2_design({});
+  const StateSpace k = h2_synthesis(sampled_h2_plant(d.plant, 0.002), DiscreteH2Form::kCurrent).controller;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(delay_margin(d.plant, k, false));
+    benchmark::DoNotOptimize(gain_margin(d.plant, k, false));
+  }
+}
+BENCHMARK(BM_MarginsH2LabRate)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_LabRateNonlinearRun(benchmark::State& state) {
   const CompareDesign d = qball_h2_design({});
