@@ -319,9 +319,11 @@ RobustStatistics robust_statistics(const std::vector<SampledPlant>& plants, cons
   int stable = 0;
   for (const SampledPlant& p : plants) {
     const SampledLoop loop = sample_loop(p, k, computation_delay);
-    const bool is_stable = spectral_radius(loop) < 1.0;
+    // The cost is +inf exactly when the loop is unstable: its own stability test serves.
+    const double J = cost ? sampled_data_cost(p, loop, x0) : spectral_radius(loop) < 1.0 ? 0.0 : kInf;
+    const bool is_stable = std::isfinite(J);
     stable += is_stable;
-    if (cost) costs.push_back(is_stable ? sampled_data_cost(p, loop, x0) : kInf);
+    if (cost) costs.push_back(J);
     if (h2) norms.push_back(is_stable ? sampled_data_h2_norm(p, loop, k) : kInf);
   }
   s.stable_fraction = static_cast<double>(stable) / s.samples;

@@ -113,7 +113,8 @@ TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist",
 
   // Each table row of report.md is (method, Ts_max, stable, radius, cost, ratio, h2, settling,
   // overshoot, peak u, inter-sample error) at the lab rate, in the JSON's design order.
-  const std::string md = read(dir / "report.md");
+  // (The margins tables that follow each design's table are checked in test_margins.cpp.)
+  const std::string md = std::regex_replace(read(dir / "report.md"), std::regex(R"(\nMargins at[^!]*)"), "\n");
   const std::regex row(R"(\| (continuous|zoh|tustin|prewarp|dlqr|lqrd|dh2|dh2c) \|(.*)\|)");
   std::size_t index = 0;
   for (auto it = std::sregex_iterator(md.begin(), md.end(), row); it != std::sregex_iterator(); ++it, ++index) {

@@ -5,7 +5,10 @@
 // refused options.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <filesystem>
 #include <fmt/format.h>
+#include <fstream>
+#include <iterator>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "cli_support.h"
@@ -341,7 +344,10 @@ TEST_CASE("intersample noise power equals a quadrature of the state covariance o
 }
 
 TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins, refused options", "[margins]") {
-  const auto j = test::run_json("compare --rates 500,100 --no-simulation --vary delta=10%,Kf=5% --samples 50 --json");
+  test::Scratch dir("sdtk_test_margins_cli_");
+  const auto out = dir.path("report");
+  const auto j = test::run_json("compare --rates 500,100 --no-simulation --vary delta=10%,Kf=5% --samples 50 --json --out " +
+                                out);
   REQUIRE(j["uncertainty"].is_object());
   CHECK(j["uncertainty"]["samples"] == 50);
   for (const auto& d : j["designs"]) {
@@ -374,7 +380,20 @@ TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins,
     CHECK_THAT(rec["reason"].get<std::string>(), Catch::Contains("delay margin") && Catch::Contains("gain margin") &&
                                                      Catch::Contains("parameter draws"));
   }
-  test::Scratch dir("sdtk_test_margins_cli_");
+  // report.md: one margins row per sampled method at the lab rate, the JSON's numbers.
+  std::ifstream md_file(out + "/report.md");
+  const std::string md((std::istreambuf_iterator<char>(md_file)), std::istreambuf_iterator<char>());
+  for (const auto& d : j["designs"]) {
+    if (d["method"] == "continuous") continue;
+    const auto& at = d["rates"][0];
+    const double tau = at["delay_margin_s"];
+    const std::string row = fmt::format("| {} | {:.6g} | {:.6g} | [{:.6g}, {:.6g}] | {:.6g} |", d["method"].get<std::string>(),
+                                        1e3 * tau, tau / at["Ts"].get<double>(), at["gain_margin"][0].get<double>(),
+                                        at["gain_margin"][1].get<double>(), at["robust"]["stable_fraction"].get<double>());
+    INFO(row);
+    CHECK(md.find(row) != std::string::npos);
+  }
+  CHECK(std::filesystem::file_size(out + "/robustness.png") > 10000);
   const auto plant = dir.file("plant.yaml", "A: [[-1]]\nB: [[1]]\n");
   test::check_error("compare --plant " + plant + " --vary delta=10% --no-simulation", 1, {"--vary", "--plant"});
   test::check_error("compare --plant " + plant + " --uncertainty " + plant + " --no-simulation", 1,
