@@ -75,8 +75,8 @@ std::function<void()> checked(std::shared_ptr<const OptionRules> rules, std::fun
   };
 }
 
-void not_both(CLI::Option* old, CLI::Option* current) {
-  const std::string old_name = old->get_name(), now = current->get_name();
+void not_both(CLI::Option* old, const std::string& old_name, CLI::Option* current) {
+  const std::string now = current->get_name();
   old->check(CLI::Validator(
       [old_name, now, current](std::string&) -> std::string {
         if (current->count() > 0) return fmt::format("give {} only (it replaces {})", now, old_name);

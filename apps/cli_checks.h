@@ -54,9 +54,10 @@ class OptionRules {
 /// The command's callback, run only after `rules` accepted what was given.
 std::function<void()> checked(std::shared_ptr<const OptionRules> rules, std::function<void()> run);
 
-/// Prints the deprecation note when `old` is used, and makes giving both `old` and `current` a
-/// usage error (without CLI11's excludes, which would list the hidden name in --help).
-void not_both(CLI::Option* old, CLI::Option* current);
+/// Prints the deprecation note when `old` (named `old_name`: a hidden option has no name in
+/// CLI11) is used, and makes giving both `old` and `current` a usage error (without CLI11's
+/// excludes, which would list the hidden name in --help).
+void not_both(CLI::Option* old, const std::string& old_name, CLI::Option* current);
 
 /// Adds `old_name` as a hidden, deprecated spelling of `current` storing into the same
 /// variable; using it prints "sdtk: warning: OLD is deprecated, use CURRENT" on stderr.
@@ -65,7 +66,7 @@ template <typename T>
 CLI::Option* deprecated_alias(CLI::App* command, const std::string& old_name, CLI::Option* current, T& variable) {
   auto* old = command->add_option(old_name, variable, "deprecated spelling of " + current->get_name());
   old->group("");
-  not_both(old, current);
+  not_both(old, old_name, current);
   return old;
 }
 
