@@ -96,6 +96,10 @@ void run_c2d(const C2dArgs& a) {
       d = zoh_with_input_delay(plant, a.Ts, a.delay);
     } else {
       const double samples = a.delay / a.Ts;
+      if (samples > static_cast<double>(input_limits().max_matrix_dim))  // before the int below
+        throw InputError(fmt::format("--delay {} s is {:.6g} samples of {} s, more than the matrix dimension limit {} "
+                                     "(SDTK_MAX_MATRIX_DIM)",
+                                     a.delay, samples, a.Ts, input_limits().max_matrix_dim));
       if (std::abs(samples - std::round(samples)) > 1e-9 * std::max(1.0, samples))
         throw InputError(fmt::format("--delay {} s is not a whole number of samples of {} s; a fractional delay "
                                      "is exact only with --method zoh",
