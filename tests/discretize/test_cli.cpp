@@ -207,7 +207,7 @@ TEST_CASE("c2d, d2c, lqrd: bad input exits 2 naming the file, the key or the opt
   const std::string good = scratch().file("plant.yaml", kPlant);
   const std::string out = scratch().path("never.yaml");
   // Missing file: the same exit code and message as every other command reading a file.
-  check_error("c2d --plant /nonexistent/plant.yaml --Ts 0.01", 2, {"/nonexistent/plant.yaml", "cannot open"});
+  check_error("c2d --plant /nonexistent/plant.yaml --Ts 0.01", 2, {"/nonexistent/plant.yaml", "no such file"});
   check_error("d2c --plant /nonexistent/sampled.yaml", 2, {"/nonexistent/sampled.yaml"});
   check_error("lqrd --plant /nonexistent/plant.yaml", 2, {"/nonexistent/plant.yaml"});
   check_error("lqrd --plant " + good + " --Q /nonexistent/q.yaml", 2, {"/nonexistent/q.yaml"});
@@ -223,14 +223,14 @@ TEST_CASE("c2d, d2c, lqrd: bad input exits 2 naming the file, the key or the opt
   check_error("lqrd --plant " + nan, 2, {nan, "'A'", "not finite"});
   // Unknown method.
   check_error("c2d --plant " + good + " --Ts 0.01 --method bilinear", 2, {"bilinear", "tustin"});
-  check_error("d2c --method foh", 2, {"foh"});
-  // Ts <= 0.
-  check_error("c2d --plant " + good + " --Ts 0 --out " + out, 2, {"Ts", "positive"});
-  check_error("c2d --plant " + good + " --Ts -0.01", 2, {"Ts", "positive"});
-  check_error("lqrd --plant " + good + " --Ts 0", 2, {"Ts"});
-  // Prewarp beyond Nyquist (pi/Ts = 314 rad/s at 10 ms), and prewarp without a frequency.
-  check_error("c2d --plant " + good + " --Ts 0.01 --method prewarp --prewarp 400 --out " + out, 2,
-              {"prewarp", "Nyquist"});
+  // Option values out of range are usage errors (exit 1), named: d2c's methods, Ts <= 0,
+  // prewarp beyond Nyquist (pi/Ts = 314 rad/s at 10 ms); prewarp without a frequency is bad input.
+  check_error("d2c --method foh", 1, {"foh"});
+  check_error("c2d --plant " + good + " --Ts 0 --out " + out, 1, {"--Ts", "> 0"});
+  check_error("c2d --plant " + good + " --Ts -0.01", 1, {"--Ts", "> 0"});
+  check_error("lqrd --plant " + good + " --Ts 0", 1, {"--Ts"});
+  check_error("c2d --plant " + good + " --Ts 0.01 --method prewarp --prewarp 400 --out " + out, 1,
+              {"--prewarp", "Nyquist"});
   check_error("c2d --plant " + good + " --Ts 0.01 --method prewarp", 2, {"prewarp"});
   // d2c of a continuous plant, lqrd of a discrete one.
   check_error("d2c --plant " + good, 2, {good, "Ts"});

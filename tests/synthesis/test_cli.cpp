@@ -138,7 +138,7 @@ TEST_CASE("sdtk h2 --Ts --form current designs the current-estimator controller"
   CHECK(j["L0"] == j["Dk"]);
   const StateSpace k = load_controller(out).controller;
   CHECK(k.D.norm() > 0.0);
-  check_error("h2 --form current --json", 2, {"--form current", "discrete"});
+  check_error("h2 --form current --json", 1, {"--form", "continuous"});
   check_error("h2 --Ts 0.005 --form sideways", 1, {"--form"});
 }
 
