@@ -20,7 +20,9 @@ struct CompareArgs {
   std::string model, plant, controller, out;
   std::vector<double> rates, x0;
   double rate = 500.0, rho = 1.0, duration = 15.0;
-  bool delay = false, json = false, no_simulation = false;
+  double max_saturated_fraction = CompareOptions{}.max_saturated_fraction;
+  double max_tilt_rad = CompareOptions{}.max_tilt_rad;
+  bool delay = false, json = false, no_simulation = false, accept_unidentifiable = false;
   std::uint64_t seed = 1;
 };
 
@@ -36,10 +38,26 @@ StateSpace load_continuous_controller(const std::string& path, const Generalized
   return k;
 }
 
-std::vector<CompareDesign> designs_from(const CompareArgs& a) {
+// --model FILE, refused when `sdtk identify` marked one of its parameters not identifiable
+// (unless --accept-unidentifiable): the advice would rest on a number the logs do not determine.
+QballModel vehicle_model(const CompareArgs& a) {
+  if (a.model.empty()) return default_qball_model();
+  QballModel m = load_qball_model(a.model);
+  for (const auto& e : m.identified) {
+    if (e.identifiable || a.accept_unidentifiable) continue;
+    throw InputError(fmt::format("{}: parameter '{}' = {:.6g} {} is marked NOT IDENTIFIABLE by sdtk identify from "
+                                 "the log(s) {} ({}); compare refuses advice built on it. Identify it from a log "
+                                 "that excites it, remove it from the file to use Table 3.1's value, or pass "
+                                 "--accept-unidentifiable",
+                                 a.model, e.name, e.value, e.unit, e.logs.empty() ? "(not named)" : e.logs,
+                                 e.reason.empty() ? "no reason recorded" : e.reason));
+  }
+  return m;
+}
+
+std::vector<CompareDesign> designs_from(const CompareArgs& a, const qball::Parameters& p) {
   std::vector<CompareDesign> designs;
   if (a.plant.empty()) {
-    const qball::Parameters p = model_or_default(a.model);
     designs = {qball_lqr_design(p, a.rho), qball_h2_design(p)};
   } else if (is_generalized_plant_file(a.plant)) {
     CompareDesign d;
@@ -95,36 +113,71 @@ std::vector<CompareDesign> designs_from(const CompareArgs& a) {
   return designs;
 }
 
+// One line naming the vehicle model: the file (or Table 3.1) and each parameter with its source.
+std::string model_summary(const QballModel& m) {
+  const qball::Parameters& p = m.parameters;
+  std::vector<std::string> parts;
+  const std::pair<const char*, double> values[] = {{"Kf", p.Kf}, {"Ky", p.Ky}, {"delta", p.delta}, {"m", p.m},
+                                                   {"l", p.l},   {"Ixx", p.Ixx}, {"Iyy", p.Iyy}, {"Izz", p.Izz},
+                                                   {"g", p.g}};
+  for (const auto& [name, v] : values) {
+    const auto src = m.source.find(name);
+    parts.push_back(fmt::format("{} {:.6g}{}", name, v, src != m.source.end() && src->second == "file" ? " (file)" : ""));
+  }
+  std::string identified;
+  for (const auto& e : m.identified)
+    identified += fmt::format("; {} identified from {}{}", e.name, e.logs, e.identifiable ? "" : " (NOT IDENTIFIABLE, accepted)");
+  return fmt::format("model: {} - {}; motor PWM [{:.4g}, {:.4g}] ({}), hover {:.4g}{}",
+                     m.file.empty() ? "Table 3.1 (no --model)" : m.file, fmt::join(parts, ", "), p.pwm_min(),
+                     p.pwm_max(), m.source.at("motor_pwm_max") == "file" ? "file" : "assumed", p.hover_command(),
+                     identified);
+}
+
 std::string number(const std::optional<double>& v, const char* spec = "{:.4g}") {
   return v && std::isfinite(*v) ? fmt::format(fmt::runtime(spec), *v) : "-";
 }
 
-void print_table(const Comparison& c) {
+
+// "diverged 0.41s", "sat 0.12s", or "flies" for a run; "-" without one.
+std::string flight_cell(const std::optional<HybridMetrics>& m) {
+  if (!m) return "-";
+  if (m->diverged) return fmt::format("DIVERGED@{:.2f}s", m->diverged_at_s.value_or(m->simulated_s));
+  return m->saturated_s && *m->saturated_s > 0 ? fmt::format("sat {:.2f}s", *m->saturated_s) : "flies";
+}
+
+void print_table(const Comparison& c, const std::string& model_line) {
   const auto& rates = c.options.rates_hz;
   const std::size_t lab =
       static_cast<std::size_t>(std::find(rates.begin(), rates.end(), c.options.lab_rate_hz) - rates.begin());
   fmt::print("sdtk compare: {} designs, rates {} Hz, lab rate {:g} Hz{}\n", c.summaries.size(),
              fmt::join(rates, ", "), c.options.lab_rate_hz,
              c.options.computation_delay ? ", one-sample computation delay" : "");
+  fmt::print("{}\n", model_line);
   for (const auto& s : c.summaries) {
     fmt::print("\n{}: continuous cost {:.6g}{}{}\n", s.design, s.continuous_cost,
                s.continuous_h2 ? fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2) : "",
                s.prewarp_rad_s ? fmt::format(", prewarp at the gain crossover {:.4g} rad/s", *s.prewarp_rad_s) : "");
-    fmt::print("  at {:g} Hz:\n  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>9}\n",
+    fmt::print("  at {:g} Hz (offset: from X = x0; task: the waypoint square):\n  {:<11} {:>10} {:>6} {:>10} {:>10} "
+               "{:>9} {:>9} {:>10} {:>8} {:>9} {:>15} {:>15} {:>9}\n",
                c.options.lab_rate_hz, "method", "Ts_max[s]", "stable", "radius", "cost_ratio", "h2_norm", "settle[s]",
-               "overshoot%", "peak|u|", "ripple[m]");
+               "overshoot%", "peak|u|", "ripple[m]", "offset", "task", "tilt[rad]");
     for (const auto& r : c.results) {
       if (r.design != s.design) continue;
       const RateResult& x = r.method == CompareMethod::kContinuous ? r.rates[0] : r.rates[lab];
       const auto sim = x.simulation;
-      fmt::print("  {:<11} {:>10} {:>8} {:>10} {:>10} {:>9} {:>8} {:>9} {:>10} {:>9}\n", to_string(r.method),
-                 r.Ts_max_unbounded ? "inf" : number(r.Ts_max_s), x.stable ? "yes" : "NO",
-                 number(x.spectral_radius, "{:.6f}"), number(x.cost_ratio, "{:.6f}"), number(x.h2_norm, "{:.5g}"),
+      const auto task = x.simulation_task;
+      fmt::print("  {:<11} {:>10} {:>6} {:>10} {:>10} {:>9} {:>9} {:>10} {:>8} {:>9} {:>15} {:>15} {:>9}\n",
+                 to_string(r.method), r.skipped ? "skipped" : r.Ts_max_unbounded ? "inf" : number(r.Ts_max_s),
+                 r.skipped ? "-" : x.stable ? "yes" : "NO", number(x.spectral_radius, "{:.6f}"),
+                 number(x.cost_ratio, "{:.6f}"), number(x.h2_norm, "{:.5g}"),
                  sim ? number(sim->settling_time_s, "{:.3f}") : "-",
                  sim ? fmt::format("{:.2f}", sim->overshoot_percent) : "-",
                  sim ? fmt::format("{:.4g}", sim->peak_u) : "-",
-                 sim ? fmt::format("{:.2e}", sim->intersample_error_m) : "-");
+                 sim ? fmt::format("{:.2e}", sim->intersample_error_m) : "-", flight_cell(sim), flight_cell(task),
+                 task && task->max_tilt_rad ? fmt::format("{:.3f}", *task->max_tilt_rad) : "-");
     }
+    for (const auto& r : c.results)
+      if (r.design == s.design && !r.note.empty()) fmt::print("  note ({}): {}\n", to_string(r.method), r.note);
     const bool h2 = s.continuous_h2.has_value();
     fmt::print("  {} against rate:\n  {:<11}", h2 ? "h2_norm" : "cost_ratio", "method");
     for (double f : rates) fmt::print(" {:>9}", fmt::format("{:g}Hz", f));
@@ -132,13 +185,14 @@ void print_table(const Comparison& c) {
     for (const auto& r : c.results) {
       if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
       fmt::print("  {:<11}", to_string(r.method));
-      for (const auto& x : r.rates) fmt::print(" {:>9}", x.stable ? number(h2 ? x.h2_norm : x.cost_ratio, "{:.5g}") : "unstable");
+      for (const auto& x : r.rates)
+        fmt::print(" {:>9}", r.skipped ? "skipped" : x.stable ? number(h2 ? x.h2_norm : x.cost_ratio, "{:.5g}") : "unstable");
       fmt::print("\n");
     }
   }
   fmt::print("\n");
   for (const auto& rec : c.recommendations)
-    fmt::print("fly ({}): {} - {}\n", rec.design, rec.method ? to_string(*rec.method) : "none", rec.reason);
+    fmt::print("fly ({}): {} - {}\n", rec.design, rec.method ? to_string(*rec.method) : "NOTHING", rec.reason);
 }
 
 // A one-line bar on stderr, redrawn in place; only on a terminal, so logs and pipes stay clean.
@@ -163,6 +217,14 @@ void add_compare(CLI::App& app) {
       "compare", "Compare discrete controllers (emulation by ZOH/Tustin/prewarp, dlqr, lqrd, discrete H2) "
                  "over sample rates: poles, Ts_max, exact sampled-data cost, H2 norm, nonlinear simulation");
   cmd->add_option("--model", args->model, "QBall-X4 parameter file (default: Table 3.1)");
+  cmd->add_flag("--accept-unidentifiable", args->accept_unidentifiable,
+                "use a --model whose parameters identify marked not identifiable");
+  cmd->add_option("--max-saturated-fraction", args->max_saturated_fraction,
+                  "a method with a motor at its limit for longer than this fraction of the waypoint task is not "
+                  "recommended")
+      ->capture_default_str();
+  cmd->add_option("--max-tilt", args->max_tilt_rad, "flight envelope: largest |theta| in the waypoint task, rad")
+      ->capture_default_str();
   cmd->add_option("--plant", args->plant, "plant file (LQR design) or generalized plant file (H2 design)");
   cmd->add_option("--controller", args->controller, "continuous controller file replacing the design's controller");
   cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")->capture_default_str();
@@ -186,17 +248,28 @@ void add_compare(CLI::App& app) {
       o.rates_hz.push_back(a.rate);
     o.computation_delay = a.delay;
     o.seed = a.seed;
-    o.parameters = model_or_default(a.model);
+    if (!a.plant.empty() && !a.model.empty())
+      throw InputError("--model: the QBall-X4 model does not apply to --plant (its linear plant is simulated)");
+    if (a.accept_unidentifiable && a.model.empty())
+      throw InputError("--accept-unidentifiable applies only with --model FILE");
+    const QballModel model = vehicle_model(a);
+    o.parameters = model.parameters;
+    o.model = model;
     o.simulation_s = a.duration;
     o.simulate = !a.no_simulation;
-    const std::vector<CompareDesign> designs = designs_from(a);
+    o.max_saturated_fraction = a.max_saturated_fraction;
+    o.max_tilt_rad = a.max_tilt_rad;
+    o.validate();
+    const std::vector<CompareDesign> designs = designs_from(a, o.parameters);
     ProgressBar bar;
     const Comparison c = compare(designs, o, bar);
-    if (!a.out.empty()) write_compare_report(c, a.out);
+    const std::string model_line =
+        !a.plant.empty() ? fmt::format("plant: {} (linear, simulated as such)", a.plant) : model_summary(model);
+    if (!a.out.empty()) write_compare_report(c, a.out, model_line);
     if (a.json) {
       print_json(to_json(c));
     } else {
-      print_table(c);
+      print_table(c, model_line);
       if (!a.out.empty()) fmt::print("report written to {}/report.md\n", a.out);
     }
   });

@@ -7,9 +7,10 @@
 namespace sdtk::cli {
 
 /// Writes into `dir` (created if missing): rates.csv, ts_max.csv, poles.csv, responses.csv,
-/// the figures response_<design>.png, cost_ratio.png, spectral_radius.png, ts_max.png,
-/// poles_<design>.png, and report.md. Throws InputError when the directory cannot be
-/// written and std::runtime_error when gnuplot fails.
-void write_compare_report(const Comparison& c, const std::string& dir);
+/// the figures response_<design>.png, task_<design>.png, flight_<design>.png,
+/// cost_ratio.png, spectral_radius.png, h2_norm.png, ts_max.png, poles_<design>.png, and
+/// report.md, which names the model (`model_line`). Throws InputError when the directory
+/// cannot be written and std::runtime_error when gnuplot fails.
+void write_compare_report(const Comparison& c, const std::string& dir, const std::string& model_line);
 
 }  // namespace sdtk::cli

@@ -65,7 +65,13 @@ void write_model(const std::string& path, const IdentifyArgs& a, const std::vect
     prov["Kf"] = fmt::format("not identified ({}); kept from the base model: {} N per PWM unit", r.Kf.reason, p.Kf);
   }
   prov["fit"] = fmt::format("{} samples, fit {:.2f} %, RMS {:.4g}", r.samples, r.fit_percent, r.rms);
-  save_qball_parameters(path, p, prov);
+  // The machine-readable record: `compare --model` refuses a parameter marked not identifiable
+  // (naming these logs) and a Kf in other units than the model's.
+  std::vector<IdentifiedParameter> identified{
+      {"delta", r.delta.value, r.delta.std, "rad/s", r.delta.identifiable, r.delta.reason, files}};
+  if (r.Kf.estimated && std::isfinite(r.Kf.value))
+    identified.push_back({"Kf", r.Kf.value, r.Kf.std, r.Kf.unit, r.Kf.identifiable, r.Kf.reason, files});
+  save_qball_parameters(path, p, prov, identified);
 }
 
 void run_identify(const IdentifyArgs& a, CLI::App& cmd) {

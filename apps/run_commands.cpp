@@ -130,8 +130,8 @@ struct ControllerArgs {
   double max_age_s = 0;
   int max_overruns = 50;
   std::string waypoints;
-  double waypoint_hold_s = 5;
-  double waypoint_ramp_s = 2;
+  double waypoint_hold_s = WaypointTask{}.hold_s;  // the task compare simulates
+  double waypoint_ramp_s = WaypointTask{}.ramp_s;
 };
 
 void print_controller_summary(const ControllerSummary& s, const std::string& file) {
@@ -263,7 +263,7 @@ struct DemoArgs {
   std::string controller;
   std::string design = "h2";
   double rate_hz = 500;
-  double duration_s = 25;
+  double duration_s = WaypointTask{}.duration_s();
   bool lockstep = false;
   int domain = 0;
   std::string out_dir;

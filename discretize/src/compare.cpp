@@ -72,6 +72,13 @@ HybridSetup simulation_setup(const CompareDesign& d, const CompareOptions& o) {
   return s;
 }
 
+HybridSetup task_setup(const CompareDesign& d, const CompareOptions& o, bool record) {
+  HybridSetup s = simulation_setup(d, o);
+  s.task = o.task;
+  s.record = record;
+  return s;
+}
+
 // The linear simulation needs a non-zero first state (its metrics are relative to it).
 bool simulates_linear(const CompareDesign& d, const CompareOptions& o) {
   return o.simulate && !d.qball_measurement && d.x0.size() > 0 && d.x0(0) != 0.0;
@@ -86,7 +93,8 @@ LinearSimulationSetup linear_setup(const CompareDesign& d, const CompareOptions&
   return s;
 }
 
-constexpr const char* kNoDisturbedLinear = "simulation_disturbed: only for the nonlinear QBall-X4";
+constexpr const char* kNoDisturbedLinear =
+    "simulation_disturbed and simulation_task: only for the nonlinear QBall-X4";
 
 RateResult continuous_result(const CompareDesign& d, const DesignSummary& summary, const CompareOptions& o) {
   RateResult r;
@@ -103,6 +111,9 @@ RateResult continuous_result(const CompareDesign& d, const DesignSummary& summar
     HybridResult sim = simulate_continuous(d.controller, s);
     r.simulation = sim.metrics;
     r.response = std::move(sim.trajectory);
+    HybridResult task = simulate_continuous(d.controller, task_setup(d, o, true));
+    r.simulation_task = task.metrics;
+    r.response_task = std::move(task.trajectory);
     r.note = "disturbed simulation only for sampled loops";
   } else if (simulates_linear(d, o)) {
     HybridResult sim = simulate_linear(d.plant, d.controller, linear_setup(d, o, true));
@@ -144,6 +155,9 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
     s.record = false;
     s.disturbances = true;
     r.simulation_disturbed = simulate_hybrid(k, s).metrics;
+    HybridResult task = simulate_hybrid(k, task_setup(d, o, record));
+    r.simulation_task = task.metrics;
+    r.response_task = std::move(task.trajectory);
   } else if (simulates_linear(d, o)) {
     HybridResult sim = simulate_linear(d.plant, k, linear_setup(d, o, record));
     r.simulation = sim.metrics;
@@ -156,6 +170,7 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
 }
 
 void validate(const std::vector<CompareDesign>& designs, const CompareOptions& o) {
+  o.validate();
   if (o.rates_hz.empty()) throw InputError("compare: no sample rates given");
   for (double f : o.rates_hz)
     if (!(f > 0.0) || !std::isfinite(f)) throw InputError(fmt::format("compare: rate {} Hz must be positive", f));
@@ -211,7 +226,38 @@ nlohmann::json to_json(const std::optional<HybridMetrics>& m) {
           {"overshoot_percent", m->overshoot_percent},
           {"peak_u", m->peak_u},
           {"intersample_error_m", m->intersample_error_m},
-          {"diverged", m->diverged}};
+          {"diverged", m->diverged},
+          {"diverged_at_s", to_json(m->diverged_at_s)},
+          {"saturated_s", to_json(m->saturated_s)},
+          {"max_tilt_rad", to_json(m->max_tilt_rad)},
+          {"simulated_s", m->simulated_s}};
+}
+
+// The sentences of the eligibility checks, from the task run at the lab rate.
+std::string task_failure(const EligibilityContext& x) {
+  const auto& t = x.at_lab.simulation_task;
+  if (!t || !t->diverged) return "";
+  return fmt::format("diverged in the waypoint task at t = {:.3g} s (|theta| {:.3g} rad, peak |u| {:.3g} PWM)",
+                     t->diverged_at_s.value_or(t->simulated_s), t->max_tilt_rad.value_or(0.0), t->peak_u);
+}
+
+std::string envelope_failure(const EligibilityContext& x) {
+  const auto& t = x.at_lab.simulation_task;
+  const double limit = x.comparison.options.max_tilt_rad;
+  if (!t || !t->max_tilt_rad || *t->max_tilt_rad <= limit) return "";
+  return fmt::format("leaves the flight envelope in the waypoint task: |theta| up to {:.3g} rad (limit {:.3g} rad)",
+                     *t->max_tilt_rad, limit);
+}
+
+std::string saturation_failure(const EligibilityContext& x) {
+  const auto& t = x.at_lab.simulation_task;
+  const double fraction = x.comparison.options.max_saturated_fraction;
+  if (!t || !t->saturated_s || !(t->simulated_s > 0)) return "";
+  const double share = *t->saturated_s / t->simulated_s;
+  if (share <= fraction) return "";
+  return fmt::format("a motor is at its limit for {:.3g} s of the {:.3g} s waypoint task ({:.3g} %, limit {:.3g} %; "
+                     "peak |u| {:.3g} PWM)",
+                     *t->saturated_s, t->simulated_s, 100.0 * share, 100.0 * fraction, t->peak_u);
 }
 
 }  // namespace
@@ -337,6 +383,15 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
       r.design = d.name;
       r.method = m;
       r.rates.resize(m == CompareMethod::kContinuous ? 1 : o.rates_hz.size());
+      if (m == CompareMethod::kPrewarp && !s.prewarp_rad_s) {
+        r.skipped = true;
+        r.note = "skipped: the loop gain sigma_max(K(jw) P22(jw)) never falls through 1 on 0.1 .. 1e5 rad/s, so "
+                 "there is no gain crossover to prewarp at";
+        for (std::size_t i = 0; i < r.rates.size(); ++i) {
+          r.rates[i].Ts_s = 1.0 / o.rates_hz[i];
+          r.rates[i].note = r.note;
+        }
+      }
       c.results.push_back(std::move(r));
     }
   }
@@ -357,6 +412,7 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
     for (CompareMethod m : d.methods) {
       MethodResult& r = c.results[slot++];
       const std::string label = fmt::format("{} {}", d.name, to_string(m));
+      if (r.skipped) continue;
       if (m == CompareMethod::kContinuous) {
         tasks.push_back([&, label] {
           r.rates[0] = continuous_result(d, s, o);
@@ -373,11 +429,16 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
       }
       if (is_emulation(m)) {
         tasks.push_back([&, m, label] {
-          r.Ts_max_s = largest_stable_period(
-              [&](double Ts) { return sample_loop(d.plant, discrete_controller(d, m, Ts, s.prewarp_rad_s),
-                                                  o.computation_delay); },
-              o.stability_search);
-          r.Ts_max_unbounded = !r.Ts_max_s;
+          try {
+            r.Ts_max_s = largest_stable_period(
+                [&](double Ts) { return sample_loop(d.plant, discrete_controller(d, m, Ts, s.prewarp_rad_s),
+                                                    o.computation_delay); },
+                o.stability_search);
+            r.Ts_max_unbounded = !r.Ts_max_s;
+          } catch (const NumericalError& e) {
+            // Unstable already at the search's smallest period: no Ts_max, and the rates say so.
+            r.note = fmt::format("Ts_max not defined: {}", e.what());
+          }
           report(label + " Ts_max");
         });
       }
@@ -391,7 +452,67 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
   return c;
 }
 
-std::vector<Recommendation> recommend(const Comparison& c) {
+void CompareOptions::validate() const {
+  if (!(max_saturated_fraction >= 0.0 && max_saturated_fraction <= 1.0))
+    throw InputError(fmt::format("compare: max_saturated_fraction = {} must be within [0, 1]", max_saturated_fraction));
+  if (!(max_tilt_rad > 0.0 && max_tilt_rad <= 1.5))
+    throw InputError(fmt::format("compare: max_tilt_rad = {} must be within (0, 1.5] rad", max_tilt_rad));
+  if (!(simulation_s > 0.0) || !std::isfinite(simulation_s))
+    throw InputError(fmt::format("compare: simulation_s = {} must be positive", simulation_s));
+}
+
+std::vector<EligibilityCheck> default_eligibility_checks() {
+  return {{"stable",
+           [](const EligibilityContext& x) -> std::string {
+             if (x.method.skipped) return x.method.note;
+             const auto& v = x.summary.continuous_h2 ? x.at_lab.h2_norm : x.at_lab.cost_ratio;
+             if (x.at_lab.stable && value_or_null(v)) return "";
+             return x.at_lab.spectral_radius
+                        ? fmt::format("unstable (spectral radius {:.6g})", *x.at_lab.spectral_radius)
+                        : fmt::format("no discrete controller ({})", x.at_lab.note);
+           }},
+          {"task", task_failure},
+          {"envelope", envelope_failure},
+          {"saturation", saturation_failure}};
+}
+
+namespace {
+
+std::string first_failure(const std::vector<EligibilityCheck>& checks, const EligibilityContext& x,
+                          std::string& check) {
+  for (const auto& c : checks) {
+    std::string why = c.failure(x);
+    if (!why.empty()) {
+      check = c.name;
+      return why;
+    }
+  }
+  return "";
+}
+
+// "flies the waypoint task (saturated 0.12 s, max |theta| 0.08 rad)" or why it was not checked.
+std::string vehicle_sentence(const Comparison& c, const DesignSummary& s, const RateResult& at) {
+  if (const auto& t = at.simulation_task)
+    return fmt::format("flies the {:.3g} s waypoint task (max |theta| {:.3g} rad, a motor at its limit {:.3g} s)",
+                       t->simulated_s, t->max_tilt_rad.value_or(0.0), t->saturated_s.value_or(0.0));
+  if (!c.options.simulate) return "not checked on the vehicle (no simulation)";
+  return s.simulated_plant == "linear plant" ? "checked on the linear plant only (no vehicle task)" : "";
+}
+
+std::string offset_sentence(const RateResult& at, const std::string& plant) {
+  if (!at.simulation) return "";
+  if (at.simulation->diverged)
+    return fmt::format(", but diverges from the initial offset at t = {:.3g} s",
+                       at.simulation->diverged_at_s.value_or(at.simulation->simulated_s));
+  if (at.simulation->settling_time_s)
+    return fmt::format(", settles from the initial offset in {:.3g} s on the {}", *at.simulation->settling_time_s,
+                       plant == "linear plant" ? "linear plant" : "nonlinear plant");
+  return "";
+}
+
+}  // namespace
+
+std::vector<Recommendation> recommend(const Comparison& c, const std::vector<EligibilityCheck>& checks) {
   const auto lab = std::find(c.options.rates_hz.begin(), c.options.rates_hz.end(), c.options.lab_rate_hz);
   const std::size_t li = static_cast<std::size_t>(lab - c.options.rates_hz.begin());
   std::vector<Recommendation> out;
@@ -408,8 +529,11 @@ std::vector<Recommendation> recommend(const Comparison& c) {
     for (const auto& r : c.results) {
       if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
       const RateResult& at = r.rates[li];
-      if (!at.stable || !criterion(at)) {
-        others.push_back(fmt::format("{} unstable", to_string(r.method)));
+      std::string check;
+      const std::string why = first_failure(checks, {c, s, r, at}, check);
+      if (!why.empty()) {
+        rec.excluded.push_back({r.method, check, why});
+        others.push_back(fmt::format("{} {}", to_string(r.method), why));
         continue;
       }
       others.push_back(fmt::format("{} {:.6g}", to_string(r.method), *criterion(at)));
@@ -418,7 +542,8 @@ std::vector<Recommendation> recommend(const Comparison& c) {
       if (!smallest || *criterion(at) < *criterion(smallest->rates[li])) smallest = &r;
     }
     if (!best) {
-      rec.reason = fmt::format("no sampled {} controller is stable at {:g} Hz", s.design, c.options.lab_rate_hz);
+      rec.reason = fmt::format("no sampled {} controller is fit to fly at {:g} Hz: {}", s.design,
+                               c.options.lab_rate_hz, fmt::join(others, "; "));
     } else {
       const RateResult& at = best->rates[li];
       rec.method = best->method;
@@ -427,12 +552,12 @@ std::vector<Recommendation> recommend(const Comparison& c) {
               ? fmt::format("has the smallest {}, {:.6g}", rec.criterion, *criterion(at))
               : fmt::format("has {} {:.6g}, within 0.1 % of the smallest ({} {:.6g}) and simpler", rec.criterion,
                             *criterion(at), to_string(smallest->method), *criterion(smallest->rates[li]));
-      rec.reason = fmt::format("at {:g} Hz {} {} (all: {}; continuous {:.6g}), spectral radius {:.6g}",
-                               c.options.lab_rate_hz, to_string(best->method), standing, fmt::join(others, ", "),
+      rec.reason = fmt::format("at {:g} Hz {} {} among the methods fit to fly (all: {}; continuous {:.6g}), "
+                               "spectral radius {:.6g}",
+                               c.options.lab_rate_hz, to_string(best->method), standing, fmt::join(others, "; "),
                                s.continuous_h2 ? *s.continuous_h2 : 1.0, at.spectral_radius.value_or(0.0));
-      if (at.simulation && at.simulation->settling_time_s)
-        rec.reason += fmt::format(", settles in {:.3g} s on the {}", *at.simulation->settling_time_s,
-                                  s.simulated_plant == "linear plant" ? "linear plant" : "nonlinear plant");
+      if (const std::string v = vehicle_sentence(c, s, at); !v.empty()) rec.reason += ", " + v;
+      rec.reason += offset_sentence(at, s.simulated_plant);
       if (best->Ts_max_s)
         rec.reason += fmt::format(", stable up to Ts = {:.4g} s ({:.3g} times the lab period)", *best->Ts_max_s,
                                   *best->Ts_max_s * c.options.lab_rate_hz);
@@ -442,6 +567,16 @@ std::vector<Recommendation> recommend(const Comparison& c) {
   return out;
 }
 
+namespace {
+
+nlohmann::json excluded_json(const std::vector<Exclusion>& excluded) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& e : excluded) out.push_back({{"method", to_string(e.method)}, {"check", e.check}, {"reason", e.reason}});
+  return out;
+}
+
+}  // namespace
+
 nlohmann::json to_json(const Comparison& c) {
   nlohmann::json j;
   j["lab_rate_hz"] = c.options.lab_rate_hz;
@@ -449,6 +584,15 @@ nlohmann::json to_json(const Comparison& c) {
   j["computation_delay"] = c.options.computation_delay;
   j["seed"] = c.options.seed;
   j["simulation_s"] = c.options.simulate ? nlohmann::json(c.options.simulation_s) : nlohmann::json(nullptr);
+  j["task"] = {{"waypoints_m", c.options.task.xy},
+               {"hold_s", c.options.task.hold_s},
+               {"ramp_s", c.options.task.ramp_s},
+               {"duration_s", c.options.task.duration_s()}};
+  j["max_saturated_fraction"] = c.options.max_saturated_fraction;
+  j["max_tilt_rad"] = c.options.max_tilt_rad;
+  const bool vehicle = std::any_of(c.summaries.begin(), c.summaries.end(),
+                                   [](const DesignSummary& s) { return s.simulated_plant == "nonlinear QBall-X4"; });
+  j["model"] = !vehicle ? nlohmann::json(nullptr) : to_json(c.options.model.value_or(default_qball_model()));
   j["summaries"] = nlohmann::json::array();
   for (const auto& s : c.summaries)
     j["summaries"].push_back({{"design", s.design},
@@ -469,12 +613,15 @@ nlohmann::json to_json(const Comparison& c) {
                        {"h2_norm", to_json(x.h2_norm)},
                        {"simulation", to_json(x.simulation)},
                        {"simulation_disturbed", to_json(x.simulation_disturbed)},
+                       {"simulation_task", to_json(x.simulation_task)},
                        {"note", x.note}});
     }
     j["designs"].push_back({{"design", r.design},
                             {"method", to_string(r.method)},
                             {"Ts_max", to_json(r.Ts_max_s)},
                             {"Ts_max_unbounded", r.Ts_max_unbounded},
+                            {"skipped", r.skipped},
+                            {"note", r.note},
                             {"rates", rates}});
   }
   j["recommendations"] = nlohmann::json::array();
@@ -482,7 +629,8 @@ nlohmann::json to_json(const Comparison& c) {
     j["recommendations"].push_back({{"design", rec.design},
                                     {"method", rec.method ? nlohmann::json(to_string(*rec.method)) : nlohmann::json(nullptr)},
                                     {"criterion", rec.criterion},
-                                    {"reason", rec.reason}});
+                                    {"reason", rec.reason},
+                                    {"excluded", excluded_json(rec.excluded)}});
   return j;
 }
 

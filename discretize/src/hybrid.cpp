@@ -34,36 +34,97 @@ void check(const StateSpace& k, const HybridSetup& s, const char* what) {
   if (k.inputs() != s.measurement.rows() || k.outputs() != 1)
     throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; expected {} and 1", what,
                                  k.inputs(), k.outputs(), s.measurement.rows()));
+  if (s.task) {
+    if (s.task->xy.empty()) throw InputError(fmt::format("{}: the waypoint task has no waypoint", what));
+    return;
+  }
   if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s) || !std::isfinite(s.initial_X_m) || s.initial_X_m == 0.0)
     throw InputError(fmt::format("{}: duration {} s must be positive and X(0) = {} m finite and non-zero", what,
                                  s.duration_s, s.initial_X_m));
 }
 
+// A part of the run with one target: the initial offset's 0, or one waypoint's X.
+struct Segment {
+  double from_s, target, step;
+};
+
+// What the X axis is asked to do: the set-points, the segments and the metrics' scale.
+struct Reference {
+  std::vector<Setpoint> schedule;  // empty: r = 0
+  std::vector<Segment> segments;
+  double scale = 1.0, X0 = 0.0, duration_s = 0.0;
+
+  double X_at(double t) const {
+    const Setpoint* r = setpoint_at(schedule, t);
+    return r ? r->setpoint(0) : 0.0;
+  }
+  Eigen::Matrix<double, 5, 1> axis_at(double t) const {
+    const Setpoint* r = setpoint_at(schedule, t);
+    return r ? Eigen::Matrix<double, 5, 1>(r->setpoint.head<kAxisStates>()) : Eigen::Matrix<double, 5, 1>::Zero();
+  }
+};
+
+Reference offset_reference(double X0, double duration_s) {
+  return {{}, {{0.0, 0.0, -X0}}, std::abs(X0), X0, duration_s};
+}
+
+Reference reference_of(const HybridSetup& s) {
+  if (!s.task) return offset_reference(s.initial_X_m, s.duration_s);
+  const WaypointTask& task = *s.task;
+  Reference r;
+  r.schedule = waypoint_schedule(s.parameters, task.xy, task.hold_s, task.ramp_s);
+  double from = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < task.xy.size(); ++i) {
+    const double to = task.xy[i].first;
+    r.segments.push_back({static_cast<double>(i) * task.hold_s, to, to - from});
+    scale = std::max(scale, std::abs(to - from));
+    from = to;
+  }
+  r.scale = scale > 0.0 ? scale : 1.0;  // a task without X motion: metrics in metres
+  r.duration_s = task.duration_s();
+  return r;
+}
+
 // Accumulates the metrics over the trajectory, point by point.
 class MetricsTracker {
  public:
-  explicit MetricsTracker(double X0) : X0_(X0) {}
+  explicit MetricsTracker(const Reference& r) : r_(r) {}
   // Returns false once the response has diverged.
   bool add(double t, double X, double theta) {
-    if (!std::isfinite(X) || std::abs(X) > kDivergence * std::abs(X0_) || !(std::abs(theta) < kFlipped_rad)) {
-      m_.diverged = true;
+    if (!std::isfinite(X) || std::abs(X) > kDivergence * r_.scale || !(std::abs(theta) < kFlipped_rad)) {
+      set_diverged(t);
       return false;
     }
-    if (std::abs(X) > kSettlingBand * std::abs(X0_)) last_outside_ = t;
-    m_.overshoot_percent = std::max(m_.overshoot_percent, -X / X0_ * 100.0);
+    max_tilt_ = std::max(max_tilt_, std::abs(theta));
+    if (std::abs(X - r_.X_at(t)) > kSettlingBand * r_.scale) last_outside_ = t;
+    while (segment_ + 1 < r_.segments.size() && r_.segments[segment_ + 1].from_s <= t) ++segment_;
+    const Segment& g = r_.segments[segment_];
+    if (g.step != 0.0)
+      m_.overshoot_percent = std::max(m_.overshoot_percent, (g.step > 0 ? X - g.target : g.target - X) / std::abs(g.step) * 100.0);
     return true;
   }
   void add_command(double u) { m_.peak_u = std::max(m_.peak_u, std::abs(u)); }
-  void set_diverged() { m_.diverged = true; }
+  void add_saturated(double dt) { saturated_ += dt; }
+  void set_diverged(double t) {
+    if (!m_.diverged) m_.diverged_at_s = t;
+    m_.diverged = true;
+  }
   void add_chord_error(double e) { m_.intersample_error_m = std::max(m_.intersample_error_m, e); }
-  HybridMetrics finish(double end_t) {
+  // `vehicle`: tilt and saturation exist (the QBall-X4), not for a linear plant.
+  HybridMetrics finish(double end_t, bool vehicle) {
     if (!m_.diverged && last_outside_ < end_t) m_.settling_time_s = last_outside_;
+    m_.simulated_s = m_.diverged ? *m_.diverged_at_s : end_t;
+    if (vehicle) {
+      m_.saturated_s = saturated_;
+      m_.max_tilt_rad = max_tilt_;
+    }
     return m_;
   }
 
  private:
-  double X0_;
-  double last_outside_ = 0.0;
+  const Reference& r_;
+  double last_outside_ = 0.0, max_tilt_ = 0.0, saturated_ = 0.0;
+  std::size_t segment_ = 0;
   HybridMetrics m_;
 };
 
@@ -73,9 +134,10 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
   check(k, s, "simulate_hybrid");
   if (!k.is_discrete()) throw InputError("simulate_hybrid: the controller must be discrete (Ts > 0)");
   const double Ts = k.Ts;
-  const auto periods = static_cast<long>(std::ceil(s.duration_s / Ts - 1e-9));
+  const Reference ref = reference_of(s);
+  const auto periods = static_cast<long>(std::ceil(ref.duration_s / Ts - 1e-9));
   auto [x, u] = qball::hover(s.parameters);
-  x(0) = s.initial_X_m;
+  x(0) = ref.X0;
 
   std::mt19937_64 rng(s.seed);
   std::normal_distribution<double> normal;
@@ -88,13 +150,14 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
 
   VectorXd xk = VectorXd::Zero(k.states()), y(k.inputs());
   double u_previous = 0.0;
-  MetricsTracker tracker(s.initial_X_m);
+  MetricsTracker tracker(ref);
   HybridResult result;
   std::vector<std::array<double, 3>> inside;  // (t, X, theta) at the steps of one period
   bool ok = tracker.add(0.0, x(0), x(2));
   for (long period = 0; ok && period < periods; ++period) {
     const double t0 = period * Ts;
-    y = s.measurement * x.head<kAxisStates>();
+    const Eigen::Matrix<double, 5, 1> r = ref.axis_at(t0);
+    y = s.measurement * (x.head<kAxisStates>() - r);
     qball::State disturbance = qball::State::Zero();
     if (s.disturbances) {
       for (int i = 0; i < y.size(); ++i) y(i) += measurement_std * normal(rng);
@@ -106,11 +169,13 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
     u(0) = s.computation_delay ? u_previous : u_new;
     u_previous = u_new;
     tracker.add_command(u(0));
+    bool clipped = false;
+    qball::saturate(s.parameters, u, &clipped);  // what nonlinear_rhs applies over this period
     inside.clear();
     const double X_start = x(0);
     x = qball::advance(s.parameters, x, u, Ts, disturbance, kTolerance, [&](double t, const qball::State& xt) {
       inside.push_back({t, xt(0), xt(2)});
-      if (s.record) result.trajectory.push_back({t0 + t, xt(0), xt(2), u(0)});
+      if (s.record) result.trajectory.push_back({t0 + t, xt(0), xt(2), u(0), r(0)});
     });
     const double X_end = x(0);
     for (const auto& [t, X, theta] : inside) {
@@ -118,8 +183,9 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
       tracker.add_chord_error(std::abs(X - (X_start + (X_end - X_start) * t / Ts)));
     }
     ok = tracker.add(t0 + Ts, X_end, x(2)) && ok;
+    if (clipped) tracker.add_saturated(Ts);
   }
-  result.metrics = tracker.finish(periods * Ts);
+  result.metrics = tracker.finish(periods * Ts, true);
   return result;
 }
 
@@ -130,31 +196,35 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
   if (s.disturbances) throw InputError("simulate_continuous: disturbances are simulated only in the hybrid loop");
   const int nk = k.states();
   const qball::Parameters& p = s.parameters;
+  const Reference ref = reference_of(s);
   auto [x_hover, u_hover] = qball::hover(p);
   using Vector = std::vector<double>;
   const int size = qball::kStates + nk;
-  const auto command = [&](const Vector& z) {
+  const auto error = [&](const Vector& z, double t) -> VectorXd {
     const Eigen::Map<const VectorXd> v(z.data(), size);
-    const VectorXd y = s.measurement * v.head<kAxisStates>();
-    return (k.C * v.tail(nk) + k.D * y)(0);
+    return s.measurement * (v.head<kAxisStates>() - ref.axis_at(t));
   };
-  const auto rhs = [&](const Vector& z, Vector& dz, double) {
+  const auto command = [&](const Vector& z, double t) {
+    const Eigen::Map<const VectorXd> v(z.data(), size);
+    return (k.C * v.tail(nk) + k.D * error(z, t))(0);
+  };
+  const auto rhs = [&](const Vector& z, Vector& dz, double t) {
     const Eigen::Map<const VectorXd> v(z.data(), size);
     Eigen::Map<VectorXd> dv(dz.data(), size);
     qball::Input u = u_hover;
-    u(0) = command(z);
+    u(0) = command(z, t);
     const qball::State x = v.head<qball::kStates>();
     dv.head<qball::kStates>() = qball::nonlinear_rhs(p, x, u);
-    dv.tail(nk) = k.A * v.tail(nk) + k.B * (s.measurement * v.head<kAxisStates>());
+    dv.tail(nk) = k.A * v.tail(nk) + k.B * error(z, t);
   };
   Vector z(size, 0.0);
   for (int i = 0; i < qball::kStates; ++i) z[i] = x_hover(i);
-  z[0] = s.initial_X_m;
+  z[0] = ref.X0;
   using Stepper = odeint::runge_kutta_dopri5<Vector>;
   auto stepper = odeint::make_dense_output(kTolerance.absolute, kTolerance.relative, Stepper());
   const double dt = 1e-3;
-  const auto steps = static_cast<long>(std::ceil(s.duration_s / dt - 1e-9));
-  MetricsTracker tracker(s.initial_X_m);
+  const auto steps = static_cast<long>(std::ceil(ref.duration_s / dt - 1e-9));
+  MetricsTracker tracker(ref);
   HybridResult result;
   bool ok = true;
   stepper.initialize(z, 0.0, dt / 4);
@@ -164,12 +234,17 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
       while (stepper.current_time() < t) stepper.do_step(rhs);
       stepper.calc_state(t, z);
     }
-    const double u = command(z);
+    const double u = command(z, t);
     ok = tracker.add(t, z[0], z[2]);
     tracker.add_command(u);
-    if (s.record) result.trajectory.push_back({t, z[0], z[2], u});
+    qball::Input ua = u_hover;
+    ua(0) = u;
+    bool clipped = false;
+    qball::saturate(p, ua, &clipped);
+    if (clipped && i < steps) tracker.add_saturated(dt);
+    if (s.record) result.trajectory.push_back({t, z[0], z[2], u, ref.X_at(t)});
   }
-  result.metrics = tracker.finish(steps * dt);
+  result.metrics = tracker.finish(steps * dt, true);
   return result;
 }
 
@@ -222,13 +297,14 @@ HybridResult simulate_linear(const GeneralizedPlant& plant, const StateSpace& k,
   };
   using Vector = std::vector<double>;
   using Stepper = odeint::runge_kutta_dopri5<Vector>;
-  MetricsTracker tracker(s.x0(0));
+  const Reference ref = offset_reference(s.x0(0), s.duration_s);
+  MetricsTracker tracker(ref);
   HybridResult result;
   // Adds a point; false once the run has diverged (x_1 by the tracker, the whole state here).
   const auto add = [&](double t, const Eigen::Ref<const VectorXd>& x) {
     const bool ok = tracker.add(t, x(0), 0.0);
     if (!(x.cwiseAbs().maxCoeff() <= blowup)) {  // also catches NaN
-      tracker.set_diverged();
+      tracker.set_diverged(t);
       return false;
     }
     return ok;
@@ -271,7 +347,7 @@ HybridResult simulate_linear(const GeneralizedPlant& plant, const StateSpace& k,
       }
       ok = add(t0 + Ts, Eigen::Map<const VectorXd>(z.data(), n)) && ok;
     }
-    result.metrics = tracker.finish(periods * Ts);
+    result.metrics = tracker.finish(periods * Ts, false);
     if (s.cost) result.cost = z[n];
     return result;
   }
@@ -304,7 +380,7 @@ HybridResult simulate_linear(const GeneralizedPlant& plant, const StateSpace& k,
     tracker.add_command(uc.size() ? uc.cwiseAbs().maxCoeff() : 0.0);
     if (s.record) result.trajectory.push_back({t, z[0], nan, uc.size() ? uc(0) : 0.0});
   }
-  result.metrics = tracker.finish(steps * kContinuousOutput_s);
+  result.metrics = tracker.finish(steps * kContinuousOutput_s, false);
   if (s.cost) result.cost = z[n + nk];
   return result;
 }

@@ -41,6 +41,33 @@ void Parameters::validate(const std::string& what) const {
     if (!std::isfinite(value) || value <= 0.0)
       throw InputError(fmt::format("{}: {} = {} must be finite and positive", what, name, value));
   }
+  const double lo = pwm_min(), hi = pwm_max(), hover = hover_command();
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hover) || !(hover < hi))
+    throw InputError(fmt::format("{}: the motor PWM range [{}, {}] must be finite and contain the hover command {:.6g} "
+                                 "(m g / (4 Kf)) strictly inside",
+                                 what, lo, hi, hover));
+}
+
+Eigen::Vector4d motor_commands(const Input& u) {
+  const double th = u(0), ph = u(1), z = u(2), ps = u(3);
+  return {z + th + ps, z + ph - ps, z - th + ps, z - ph - ps};
+}
+
+Input channel_commands(const Eigen::Vector4d& m) {
+  Input u;
+  u(0) = 0.5 * (m(0) - m(2));
+  u(1) = 0.5 * (m(1) - m(3));
+  u(2) = 0.25 * m.sum();
+  u(3) = 0.25 * (m(0) + m(2) - m(1) - m(3));
+  return u;
+}
+
+Input saturate(const Parameters& p, const Input& u, bool* clipped) {
+  const Eigen::Vector4d motors = motor_commands(u);
+  const Eigen::Vector4d limited = motors.cwiseMax(p.pwm_min()).cwiseMin(p.pwm_max());
+  const bool at_limit = (limited.array() != motors.array()).any();
+  if (clipped) *clipped = at_limit;
+  return at_limit ? channel_commands(limited) : u;
 }
 
 StateSpace x_position(const Parameters& p) {
@@ -73,7 +100,8 @@ StateSpace decoupled(const Parameters& p) {
   return block_diagonal({x_position(p), y_position(p), altitude(p), yaw(p)});
 }
 
-State nonlinear_rhs(const Parameters& p, const State& x, const Input& u) {
+State nonlinear_rhs(const Parameters& p, const State& x, const Input& commanded) {
+  const Input u = saturate(p, commanded);
   const double theta = x(2), phi = x(7), psi = x(13);
   const double v_theta = x(4), v_phi = x(9), v_z = x(12);
   const double thrust = 4.0 * p.Kf * v_z;  // F_z of (3.23), N

@@ -16,7 +16,9 @@
 
 #include "sdtk/discretize/hybrid.h"
 #include "sdtk/discretize/sampled_data.h"
+#include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
+#include "sdtk/model/waypoints.h"
 
 namespace sdtk {
 
@@ -66,9 +68,20 @@ struct CompareOptions {
   bool computation_delay = false;    ///< one sample of delay in every sampled loop
   std::uint64_t seed = 1;            ///< of the disturbed simulation
   qball::Parameters parameters;      ///< of the nonlinear simulation
-  double simulation_s = 15.0;        ///< simulated time, s
+  /// Named in the JSON and the report (file, parameters, sources); nullopt: Table 3.1.
+  std::optional<QballModel> model;
+  double simulation_s = 15.0;        ///< simulated time of the initial offset, s
   bool simulate = true;
+  WaypointTask task;                 ///< the lab's task (simulation_task), its own duration
+  /// A method whose task run at the lab rate has a motor at its limit for longer than this
+  /// fraction of the run is not recommended.
+  double max_saturated_fraction = 0.05;
+  /// The flight envelope: a task run tilting past this (rad) is not recommended.
+  double max_tilt_rad = 0.5;
   StabilityLimitSearch stability_search;
+  /// Throws InputError naming the field for a fraction outside [0, 1] or a tilt outside
+  /// (0, 1.5] rad (1.5 rad counts as flipped).
+  void validate() const;
 };
 
 struct RateResult {
@@ -77,8 +90,10 @@ struct RateResult {
   std::optional<double> spectral_radius;  ///< nullopt for continuous or no discretization
   Eigen::VectorXcd poles;              ///< z-plane (s-plane for continuous)
   std::optional<double> cost, cost_ratio, h2_norm;
-  std::optional<HybridMetrics> simulation, simulation_disturbed;
-  std::vector<TrajectoryPoint> response;  ///< undisturbed, at the lab rate (and continuous)
+  /// simulation: the initial offset; simulation_task: the waypoint task (QBall-X4 only).
+  std::optional<HybridMetrics> simulation, simulation_disturbed, simulation_task;
+  std::vector<TrajectoryPoint> response;       ///< undisturbed, at the lab rate (and continuous)
+  std::vector<TrajectoryPoint> response_task;  ///< the task, at the lab rate (and continuous)
   std::string note;                    ///< why a value is missing (discretization failed, ...)
 };
 
@@ -87,6 +102,10 @@ struct MethodResult {
   CompareMethod method = CompareMethod::kContinuous;
   std::optional<double> Ts_max_s;  ///< emulation only; nullopt also when unbounded
   bool Ts_max_unbounded = false;   ///< no instability up to the search's Ts_max_s
+  /// The method does not apply to this design (prewarp without a gain crossover): nothing
+  /// is computed for it, `note` says why.
+  bool skipped = false;
+  std::string note;                ///< why skipped, or why Ts_max is missing
   std::vector<RateResult> rates;   ///< in CompareOptions::rates_hz order (one entry, Ts 0, for continuous)
 };
 
@@ -99,12 +118,20 @@ struct DesignSummary {
   std::string simulated_plant;
 };
 
+/// A sampled method that the recommendation does not consider, and why.
+struct Exclusion {
+  CompareMethod method = CompareMethod::kZoh;
+  std::string check;   ///< the EligibilityCheck's name
+  std::string reason;  ///< its sentence, with the numbers
+};
+
 /// For one design at the lab rate: the method to fly and the numbers behind the choice.
 struct Recommendation {
   std::string design;
-  std::optional<CompareMethod> method;  ///< nullopt: nothing is stable at the lab rate
+  std::optional<CompareMethod> method;  ///< nullopt: no sampled method passes every check
   std::string criterion;                ///< "cost_ratio" or "h2_norm"
   std::string reason;                   ///< one sentence built from the numbers
+  std::vector<Exclusion> excluded;      ///< in method order, the first failed check of each
 };
 
 struct Comparison {
@@ -124,11 +151,39 @@ using CompareProgress = std::function<void(int, int, const std::string&)>;
 Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptions& options,
                    const CompareProgress& progress = {});
 
-/// The recommendation rule: among the sampled methods stable at the lab rate, the one with
-/// the smallest H2 norm (designs that report it) or cost ratio. Methods are taken in the
-/// design's order (simplest first: emulations, then direct designs); a later one replaces
-/// the best so far only when it is better by more than 0.1 %.
-std::vector<Recommendation> recommend(const Comparison& c);
+/// What an eligibility check sees: one sampled method of one design at the lab rate.
+struct EligibilityContext {
+  const Comparison& comparison;
+  const DesignSummary& summary;
+  const MethodResult& method;
+  const RateResult& at_lab;
+};
+
+/// One condition a method must meet at the lab rate to be recommended. `failure` returns
+/// the empty string when the method passes, else a sentence fragment with the numbers
+/// ("diverged in the waypoint task at t = 0.41 s"). Checks run in order; the first failure
+/// excludes the method.
+struct EligibilityCheck {
+  std::string name;
+  std::function<std::string(const EligibilityContext&)> failure;
+};
+
+/// The checks recommend() uses by default, in this order:
+///   "stable": the sampled loop is stable and its criterion finite;
+///   "task": the waypoint task run (simulation_task) did not diverge;
+///   "envelope": its max |theta| is at most options.max_tilt_rad;
+///   "saturation": its saturated_s is at most options.max_saturated_fraction of the run.
+/// The vehicle checks pass when there is no task run (linear plants, --no-simulation); the
+/// reason sentence then says the vehicle was not checked.
+std::vector<EligibilityCheck> default_eligibility_checks();
+
+/// The recommendation rule: among the sampled methods passing every check at the lab rate,
+/// the one with the smallest H2 norm (designs that report it) or cost ratio. Methods are
+/// taken in the design's order (simplest first: emulations, then direct designs); a later
+/// one replaces the best so far only when it is better by more than 0.1 %. With no
+/// eligible method, `method` is nullopt and the reason lists each method's failure.
+std::vector<Recommendation> recommend(const Comparison& c,
+                                      const std::vector<EligibilityCheck>& checks = default_eligibility_checks());
 
 /// The JSON object of `sdtk compare --json` (keys documented in docs/compare.md).
 nlohmann::json to_json(const Comparison& c);

@@ -2,7 +2,13 @@
 // Hybrid simulation of the X-axis loop of the nonlinear QBall-X4 (model/qball_x4.h): the
 // plant is integrated in continuous time (qball::advance: adaptive Dormand-Prince, exact
 // stop at every sample instant, command held), the controller runs at its Ts on samples of
-// [X, X', theta, theta', v_theta]. The other axes stay at hover (u_z = hover command).
+// [X, X', theta, theta', v_theta]. The other axes stay at hover (u_z = hover command). The
+// commands go through the motor limits of the model (qball::saturate, inside nonlinear_rhs).
+//
+// Two scenarios: the thesis's initial offset (X(0) = initial_X_m, regulated to 0, 5.5.2) and,
+// with `task` set, the lab's task of 5.6 on the X axis: from hover at the origin the X
+// set-points of the waypoint square with its ramps (model/waypoints.h, the schedule the
+// runtime flies), the controller fed e = y - measurement * r(t_k).
 //
 // With disturbances on, the seed's wind (5.80), x_w' = A_w1 x_w + B_w1 w1 with w1 unit
 // white noise, is sampled exactly (Van Loan) and enters the X rows through W1 C_w1 x_w,
@@ -19,6 +25,7 @@
 #include "sdtk/discretize/sampled_data.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/state_space.h"
+#include "sdtk/model/waypoints.h"
 
 namespace sdtk {
 
@@ -33,21 +40,35 @@ struct HybridSetup {
   qball::H2Weights weights;        ///< W1, W2 and the wind filter
   std::uint64_t seed = 1;          ///< of the noise generator (std::mt19937_64)
   bool record = false;             ///< keep the trajectory (for figures)
+  /// The waypoint task instead of the initial offset: X(0) = 0 and the run lasts
+  /// task->duration_s() (initial_X_m and duration_s are not used).
+  std::optional<WaypointTask> task;
 };
 
+/// Metrics of one run. Scale: |X(0)| for the initial offset, the largest X step between
+/// waypoints for the task. Each segment (the offset, or one waypoint) has a target and a step.
 struct HybridMetrics {
-  /// Last time |X| is outside 2 % of |X(0)|; nullopt when it has not settled at the end.
+  /// Last time |X - r(t)| is outside 2 % of the scale; nullopt when not settled at the end.
   std::optional<double> settling_time_s;
-  double overshoot_percent = 0;  ///< largest excursion past 0, in % of |X(0)|
-  double peak_u = 0;             ///< max |u_theta| over the run (PWM units)
+  /// Largest excursion past a segment's target in the direction of its step, in % of the
+  /// step (the offset: past 0 in % of |X(0)|).
+  double overshoot_percent = 0;
+  double peak_u = 0;             ///< max |u| the controller commanded (PWM units; before saturation)
   /// Largest |X(t) - chord through X(t_k), X(t_k+1)| inside a period, at the integrator's
   /// accepted steps: what the sampled model does not see, m.
   double intersample_error_m = 0;
-  bool diverged = false;  ///< |X| > 100 |X(0)| or |theta| > 1.5 rad (flipped); run stopped there
+  bool diverged = false;  ///< |X| > 100 x the scale or |theta| > 1.5 rad (flipped); run stopped there
+  std::optional<double> diverged_at_s;  ///< when it diverged
+  /// Time any motor command is at its limit (held commands: whole periods), s; nullopt for a
+  /// linear plant (no limits).
+  std::optional<double> saturated_s;
+  std::optional<double> max_tilt_rad;  ///< max |theta|; nullopt for a linear plant
+  double simulated_s = 0;              ///< the run's length (up to the divergence)
 };
 
 struct TrajectoryPoint {
   double t_s, X_m, theta_rad, u;
+  double X_ref_m = 0;  ///< the set-point in force (0 for the initial offset)
 };
 
 struct HybridResult {

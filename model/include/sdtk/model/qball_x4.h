@@ -8,6 +8,8 @@
 //   inputs  [u_theta, u_phi, u_z, u_psi]   (PWM commands; u_z is per rotor)
 // X, Y, Z in m, angles in rad, v_* the actuator states (PWM units, as u).
 #include <Eigen/Dense>
+#include <optional>
+#include <string>
 
 #include "sdtk/model/state_space.h"
 
@@ -24,10 +26,17 @@ struct Parameters {
   double Iyy = 0.03;    ///< kg m^2
   double Izz = 0.04;    ///< kg m^2
   double g = 9.81;      ///< m/s^2
+  /// Range of each motor's absolute PWM command (PWM units). The thesis states none; unset,
+  /// the assumption is rotors that cannot reverse their thrust (min 0) and a thrust-to-weight
+  /// ratio of 2 (max twice the hover command): hover trim +- hover_command() per motor.
+  std::optional<double> motor_pwm_min, motor_pwm_max;
 
   /// Per-rotor command that holds hover: 4 Kf u_z = m g.
   double hover_command() const { return m * g / (4.0 * Kf); }
-  /// Throws InputError naming the field unless every value is finite and positive.
+  double pwm_min() const { return motor_pwm_min.value_or(0.0); }
+  double pwm_max() const { return motor_pwm_max.value_or(2.0 * hover_command()); }
+  /// Throws InputError naming the field unless every value is finite and positive, and the
+  /// motor range is finite with pwm_min() < hover_command() < pwm_max().
   void validate(const std::string& what = "QBall-X4 parameters") const;
 };
 
@@ -48,8 +57,21 @@ StateSpace yaw(const Parameters& p);
 /// The four subsystems side by side (block diagonal), 15 states, 4 inputs, C = I15.
 StateSpace decoupled(const Parameters& p);
 
-/// Nonlinear right-hand side (3.16) with the actuator lag (3.26): dx/dt = f(x, u) with the
-/// absolute commands u (u_z includes the hover command) and v_z the absolute thrust state.
+/// The motor mixing of (3.20)-(3.25): motor i's PWM command is
+///   u_1 = u_z + u_theta + u_psi,  u_3 = u_z - u_theta + u_psi   (pitch pair, f_1 - f_3)
+///   u_2 = u_z + u_phi - u_psi,    u_4 = u_z - u_phi - u_psi     (roll pair, f_2 - f_4)
+/// (the yaw split between the pairs follows tau_psi = tau_1 + tau_3 - tau_2 - tau_4).
+Eigen::Vector4d motor_commands(const Input& u);
+/// The inverse of motor_commands.
+Input channel_commands(const Eigen::Vector4d& motors);
+/// The commands the vehicle applies: each motor's PWM limited to [pwm_min(), pwm_max()],
+/// mapped back to [u_theta, u_phi, u_z, u_psi]. `clipped`, when given, says whether any
+/// motor was at a limit.
+Input saturate(const Parameters& p, const Input& u, bool* clipped = nullptr);
+
+/// Nonlinear right-hand side (3.16) with the actuator lag (3.26): dx/dt = f(x, saturate(u))
+/// with the absolute commands u (u_z includes the hover command) and v_z the absolute thrust
+/// state. Every simulation of the vehicle goes through here, so all of them saturate alike.
 State nonlinear_rhs(const Parameters& p, const State& x, const Input& u);
 /// The hover equilibrium of nonlinear_rhs at the given position: (x, u) with f(x, u) = 0.
 std::pair<State, Input> hover(const Parameters& p, double X = 0, double Y = 0, double Z = 0);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "sdtk/model/state_space.h"
+#include "sdtk/model/waypoints.h"  // Setpoint
 #include "sdtk/runtime/messages.h"
 
 namespace sdtk::runtime {
@@ -15,12 +16,6 @@ inline constexpr int kMaxControllerStates = 40;
 
 using OutputVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxOutputs, 1>;
 using InputVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxInputs, 1>;
-
-/// r = `setpoint` from time `from_s` (plant sample time, s) until the next entry.
-struct Setpoint {
-  double from_s = 0;
-  Eigen::VectorXd setpoint;
-};
 
 class ControllerStep {
  public:

@@ -9,22 +9,13 @@
 
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
+#include "sdtk/model/waypoints.h"
 #include "sdtk/runtime/controller_step.h"
 
 namespace sdtk::runtime {
 
-/// (X, Y) in m: (0.3, 0.3), (-0.3, 0.3), (-0.3, -0.3), (0.3, -0.3), (0, 0).
-std::vector<std::pair<double, double>> waypoint_square();
-
-/// Set-points of the 15 measured states: waypoint i from i * hold_s on, each the hover
-/// equilibrium there (qball::hover), so that v_z's set-point is the hover command. With
-/// ramp_s > 0 the set-point moves from the previous waypoint (the origin before the first)
-/// in kRampSteps equal steps over ramp_s: a 0.6 m step at once tips the H2 loop over.
-/// Throws InputError unless 0 < hold_s and 0 <= ramp_s < hold_s.
-inline constexpr int kRampSteps = 20;
-std::vector<Setpoint> waypoint_schedule(const qball::Parameters& p,
-                                        const std::vector<std::pair<double, double>>& xy, double hold_s,
-                                        double ramp_s = 0);
+// waypoint_square() and waypoint_schedule() live in sdtk/model/waypoints.h (compare simulates
+// the same task).
 
 /// Parses "x,y;x,y;..." (m) or "square". Throws InputError naming the bad entry.
 std::vector<std::pair<double, double>> parse_waypoints(const std::string& text);
