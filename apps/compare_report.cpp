@@ -187,7 +187,6 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
     if (metrics && metrics->diverged) {
       title += fmt::format(" DIVERGED at {:.3g} s", metrics->diverged_at_s.value_or(metrics->simulated_s));
       ends.emplace_back(trace.back().t_s, &r);
-      ends.back().first = trace.back().t_s;
     }
     series.push_back({title, colour(r.method)});
   }
@@ -204,10 +203,11 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
   const double hi = c.options.parameters.pwm_max() - c.options.parameters.hover_command();
   const double u_max = 1.15 * std::max({u_late, linear ? 0.0 : 1.1 * std::max(-lo, hi), 1e-12});
   const std::string marks = ends.empty() ? "" : fmt::format(", \\\n  '{}' index {} using 1:{{}}:5 with points pt 2 ps 3 lw 3 lc rgb variable title 'diverged: run stopped'", file.filename().string(), series.size());
-  const std::string limits = linear ? "" : fmt::format(", \\\n  {} with lines dt 3 lw 1.5 lc 'black' title 'motor limit (u_theta at hover)', {} with lines dt 3 lw 1.5 lc 'black' notitle", hi, lo);
+  const std::string limits = linear ? "" : fmt::format(", \\\n  {} with lines dt 3 lw 1.5 lc 'black' title 'motor limit (u_theta at hover)' noenhanced, {} with lines dt 3 lw 1.5 lc 'black' notitle", hi, lo);
   script += fmt::format(
       "set output '{0}.png'\nset multiplot layout 3,1 title '{1}: {2}, each method at {3:g} Hz and the continuous "
-      "loop' noenhanced\nset xlabel 't [s]'\nset ylabel '{4}' noenhanced\nplot {5}{6}{7}\n"
+      "loop' noenhanced\nset xlabel 't [s]'\nset offsets 0, 0, graph 0.05, graph 0.05\nset ylabel '{4}' noenhanced\n"
+      "plot {5}{6}{7}\nset offsets\n"
       "set ylabel '{4} minus continuous' noenhanced\nplot {8}\n"
       "set ylabel '{9}' noenhanced\nset yrange [{10}:{11}]\nset title 'u axis scaled to t >= {12} s; the largest |u| is {13:.3g}' noenhanced\n"
       "plot {14}{15}{16}\nset yrange [*:*]\nunset title\nunset multiplot\n",
@@ -264,26 +264,30 @@ void poles_figure(const Comparison& c, const fs::path& dir, const std::string& d
   if (lab.empty()) return;
   const Window w = zoom_near_one(lab_poles);
   const auto outside = std::count_if(lab_poles.begin(), lab_poles.end(), [&](auto z) { return !w.contains(z); });
-  std::vector<std::string> parts;
+  std::vector<std::string> near, whole;
   for (std::size_t i = 0; i < lab.size(); ++i)
-    parts.push_back(fmt::format("'{}' index {} using 1:2 with points pt 7 ps 1.4 {} title '{}'", file.filename().string(), i,
-                                lab[i].style, lab[i].title));
+    near.push_back(fmt::format("'{}' index {} using 1:2 with points pt 7 ps 1.4 {} title '{}'", file.filename().string(),
+                               i, lab[i].style, lab[i].title));
+  whole = near;
   for (std::size_t i = 0; i < slow.size(); ++i)
-    parts.push_back(fmt::format("'{}' index {} using 1:2 with points pt 6 ps 1.4 lw 1.5 {} title '{}'",
+    whole.push_back(fmt::format("'{}' index {} using 1:2 with points pt 6 ps 1 lw 1.5 {} title '{}'",
                                 file.filename().string(), lab.size() + i, slow[i].style, slow[i].title));
-  const std::string all = fmt::format("{}", fmt::join(parts, ", \\\n  "));
+  // The main window holds the lab rate near z = 1; the inset, below the key, the whole
+  // plane with the slowest rate too, and the main window as a red box.
   script += fmt::format(
-      "set output 'poles_{0}.png'\nset multiplot\nset size 1,1\nset origin 0,0\nset key outside right\n"
-      "set title '{0}: closed-loop poles at {1:g} Hz near z = 1 ({2} of {3} outside this window; the inset shows "
-      "the whole plane, open circles {4:g} Hz)' noenhanced\nset size ratio -1\nset xlabel 'Re z'\nset ylabel 'Im z'\n"
+      "set output 'poles_{0}.png'\nset multiplot\nset size 0.74,1\nset origin 0,0\nset key at screen 0.99,0.97 right top\n"
+      "set title '{0}: closed-loop poles at {1:g} Hz near z = 1 ({2} of {3} outside this window)' noenhanced\n"
+      "set size ratio -1\nset xlabel 'Re z'\nset ylabel 'Im z'\n"
       "set xrange [{5}:{6}]\nset yrange [{7}:{8}]\nset parametric\nset trange [0:2*pi]\nset samples 2000\n"
       "plot cos(t),sin(t) with lines lc 'black' title 'unit circle', \\\n  {9}\n"
-      "set origin 0.07,0.52\nset size 0.34,0.4\nunset key\nset title 'whole z-plane' noenhanced\nunset xlabel\nunset ylabel\n"
+      "set origin 0.72,0.0\nset size 0.28,0.52\nunset key\nset title 'whole z-plane ({1:g} Hz filled, {4:g} Hz open)' "
+      "noenhanced font ',9'\nunset xlabel\nunset ylabel\n"
       "set xrange [{10}:{11}]\nset yrange [{10}:{11}]\nset object 1 rect from {5},{7} to {6},{8} fs empty border lc 'red' front\n"
-      "set object 2 rect from graph 0,0 to graph 1,1 fc rgb 'white' fs solid 1.0 behind\n"
-      "plot cos(t),sin(t) with lines lc 'black' notitle, \\\n  {9}\nunset object 1\nunset object 2\nunset parametric\n"
-      "unset multiplot\nset size noratio\nset size 1,1\nset origin 0,0\nset key outside right\nset xrange [*:*]\nset yrange [*:*]\nset samples 100\n",
-      d, c.options.lab_rate_hz, outside, lab_poles.size(), slowest, w.x0, w.x1, w.y0, w.y1, all, -extent, extent);
+      "plot cos(t),sin(t) with lines lc 'black' notitle, \\\n  {12}\nunset object 1\nunset parametric\n"
+      "unset multiplot\nset size noratio\nset size 1,1\nset origin 0,0\nset key outside right\nset xrange [*:*]\n"
+      "set yrange [*:*]\nset samples 100\nset title font ''\n",
+      d, c.options.lab_rate_hz, outside, lab_poles.size(), slowest, w.x0, w.x1, w.y0, w.y1,
+      fmt::format("{}", fmt::join(near, ", \\\n  ")), -extent, extent, fmt::format("{}", fmt::join(whole, ", \\\n  ")));
 }
 
 // Over the rates: cost ratio, 1 - spectral radius (log: 0.99 and 0.9999 are two decades

@@ -261,7 +261,9 @@ void run_plant_command(const PlantArgs& a) {
 // ---------------------------------------------------------------- run demo
 struct DemoArgs {
   std::string controller;
-  std::string design = "h2";
+  // With the motor limits of the model the H2 design flips the vehicle on the square (compare's
+  // simulation_task; the lockstep demo at 7.1 s), the LQR flies it: the default must fly.
+  std::string design = "lqr";
   double rate_hz = 500;
   double duration_s = WaypointTask{}.duration_s();
   bool lockstep = false;

@@ -510,6 +510,24 @@ std::string offset_sentence(const RateResult& at, const std::string& plant) {
   return "";
 }
 
+// What the design asks of the motors in the task against what they give: "the motors give
+// |u_theta| <= 0.0286 PWM at hover; the task runs ask up to 3.48 PWM (122 x)".
+std::string limits_sentence(const Comparison& c, const DesignSummary& s) {
+  if (s.simulated_plant != "nonlinear QBall-X4") return "";
+  const qball::Parameters& p = c.options.parameters;
+  const double available = std::min(p.hover_command() - p.pwm_min(), p.pwm_max() - p.hover_command());
+  // The continuous loop's run is the design's own demand (a diverging sampled run's peak is
+  // its runaway, not a demand).
+  double asked = 0.0;
+  for (const auto& r : c.results)
+    if (r.design == s.design && r.method == CompareMethod::kContinuous && r.rates[0].simulation_task)
+      asked = r.rates[0].simulation_task->peak_u;
+  if (!(asked > available)) return "";
+  return fmt::format(". The motors give |u_theta| <= {:.3g} PWM about hover; in the task the continuous design "
+                     "asks up to {:.3g} PWM ({:.3g} x): it needs more than the actuator limits",
+                     available, asked, asked / available);
+}
+
 }  // namespace
 
 std::vector<Recommendation> recommend(const Comparison& c, const std::vector<EligibilityCheck>& checks) {
@@ -544,6 +562,7 @@ std::vector<Recommendation> recommend(const Comparison& c, const std::vector<Eli
     if (!best) {
       rec.reason = fmt::format("no sampled {} controller is fit to fly at {:g} Hz: {}", s.design,
                                c.options.lab_rate_hz, fmt::join(others, "; "));
+      rec.reason += limits_sentence(c, s);
     } else {
       const RateResult& at = best->rates[li];
       rec.method = best->method;

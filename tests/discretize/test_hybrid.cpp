@@ -81,3 +81,49 @@ TEST_CASE("hybrid simulation rejects mismatched controllers", "[hybrid]") {
   s.disturbances = true;
   CHECK_THROWS_AS(simulate_continuous(d.controller, s), InputError);
 }
+
+TEST_CASE("the waypoint task feeds the X set-points of the runtime's schedule to the loop", "[hybrid]") {
+  const CompareDesign d = qball_lqr_design({});
+  HybridSetup s;
+  s.task = WaypointTask{};
+  s.record = true;
+  const HybridResult r = simulate_hybrid(discretize_controller(d.controller, 0.002, C2dMethod::kZoh), s);
+  const auto schedule = waypoint_schedule(s.parameters, s.task->xy, s.task->hold_s, s.task->ramp_s);
+  REQUIRE_FALSE(r.trajectory.empty());
+  CHECK(r.trajectory.front().X_m == 0.0);  // from hover at the origin
+  CHECK(r.metrics.simulated_s == Approx(25.0));
+  for (const auto& p : r.trajectory) {
+    // The set-point the loop saw is the schedule's at the period start (held over the period).
+    const double t_k = std::floor(p.t_s / 0.002 + 1e-9) * 0.002;
+    const Setpoint* at = setpoint_at(schedule, std::min(t_k, p.t_s));
+    REQUIRE(at != nullptr);
+    if (std::abs(p.t_s - t_k) > 1e-9) CHECK(p.X_ref_m == Approx(at->setpoint(0)).margin(1e-12));
+  }
+  REQUIRE(r.metrics.saturated_s.has_value());
+  REQUIRE(r.metrics.max_tilt_rad.has_value());
+  CHECK(*r.metrics.saturated_s >= 0.0);
+  CHECK(*r.metrics.max_tilt_rad > 0.0);
+  if (!r.metrics.diverged) {
+    // At the end of each hold the vehicle is at its waypoint (2 cm).
+    for (std::size_t i = 0; i < s.task->xy.size(); ++i) {
+      const double end = (i + 1) * s.task->hold_s - 1e-6;
+      const auto last = std::find_if(r.trajectory.rbegin(), r.trajectory.rend(), [&](const TrajectoryPoint& p) { return p.t_s <= end; });
+      INFO("waypoint " << i << " at t = " << last->t_s);
+      CHECK(last->X_m == Approx(s.task->xy[i].first).margin(0.02));
+    }
+  }
+}
+
+TEST_CASE("saturated time counts the periods a motor is at its limit", "[hybrid]") {
+  const CompareDesign d = qball_lqr_design({});
+  HybridSetup s = lqr_setup();
+  const StateSpace k = discretize_controller(d.controller, 0.002, C2dMethod::kZoh);
+  const HybridMetrics tight = simulate_hybrid(k, s).metrics;
+  s.parameters.motor_pwm_min = 0.0;
+  s.parameters.motor_pwm_max = 10.0;  // far beyond anything the LQR asks for from 0.5 m
+  const HybridMetrics wide = simulate_hybrid(k, s).metrics;
+  CHECK(*wide.saturated_s == 0.0);
+  CHECK(*tight.saturated_s > 0.0);  // the first command, 0.5 PWM, is 17 x the hover command
+  CHECK(*tight.saturated_s <= tight.simulated_s);
+  CHECK(std::fmod(*tight.saturated_s / 0.002 + 1e-9, 1.0) < 1e-6);  // whole periods
+}

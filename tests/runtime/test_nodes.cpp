@@ -50,7 +50,8 @@ void check_every_step_logged(const CsvTable& log, const nlohmann::json& summary)
 
 TEST_CASE("lockstep: the DDS closed loop equals the in-process hybrid simulation and reaches the waypoints") {
   test::NodeFixture f(1);
-  const std::string controller = write_demo_controller(f);
+  // The LQR: with the motor limits the H2 design flips the vehicle on the square (compare).
+  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
   const double hold = 6.0;
   const std::string duration = fmt::format("{}", hold * 5);
   auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
