@@ -143,6 +143,12 @@ std::string plot_list(const fs::path& file, const std::vector<Series>& series, c
   return fmt::format("{}", fmt::join(parts, ", \\\n  "));
 }
 
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
 // Linear interpolation of X in a trajectory sorted by time; NaN outside it.
 double X_at(const std::vector<TrajectoryPoint>& trace, double t) {
   if (trace.empty() || t < trace.front().t_s || t > trace.back().t_s) return kNaN;
@@ -168,17 +174,21 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
   for (const auto& r : c.results)
     if (r.design == d && r.method == CompareMethod::kContinuous)
       continuous = task ? &r.rates[0].response_task : &r.rates[0].response;
-  double u_late = 0.0, u_all = 0.0;
+  double u_all = 0.0;
+  std::vector<double> u_late, X_max;  // per series: max |u| after kSkip_s, max |X|
   for (const auto& r : c.results) {
     const RateResult& x = at_lab(c, r);
     const auto& trace = task ? x.response_task : x.response;
     const auto& metrics = task ? x.simulation_task : x.simulation;
     if (r.design != d || trace.empty()) continue;
+    u_late.push_back(0.0);
+    X_max.push_back(0.0);
     for (const auto& p : trace) {
       const double diff = continuous ? p.X_m - X_at(*continuous, p.t_s) : kNaN;
       out << fmt::format("{:.6g} {:.8g} {} {:.8g} {:.8g}\n", p.t_s, p.X_m, dat(diff), p.u, p.X_ref_m);
       u_all = std::max(u_all, std::abs(p.u));
-      if (p.t_s >= kSkip_s) u_late = std::max(u_late, std::abs(p.u));
+      if (p.t_s >= kSkip_s) u_late.back() = std::max(u_late.back(), std::abs(p.u));
+      X_max.back() = std::max({X_max.back(), std::abs(p.X_m), std::abs(p.X_ref_m)});
     }
     out << "\n\n";
     std::string title = r.method == CompareMethod::kContinuous
@@ -201,13 +211,16 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
   const bool linear = s && s->simulated_plant == "linear plant";
   const double lo = c.options.parameters.pwm_min() - c.options.parameters.hover_command();
   const double hi = c.options.parameters.pwm_max() - c.options.parameters.hover_command();
-  const double u_max = 1.15 * std::max({u_late, linear ? 0.0 : 1.1 * std::max(-lo, hi), 1e-12});
+  // Axes from the median series, so that one run-away trace (marked, titled) does not flatten
+  // the others.
+  const double u_max = 1.15 * std::max({median(u_late), linear ? 0.0 : 1.1 * std::max(-lo, hi), 1e-12});
+  const double X_lim = 1.2 * std::max(median(X_max), 1e-12);
   const std::string marks = ends.empty() ? "" : fmt::format(", \\\n  '{}' index {} using 1:{{}}:5 with points pt 2 ps 3 lw 3 lc rgb variable title 'diverged: run stopped'", file.filename().string(), series.size());
   const std::string limits = linear ? "" : fmt::format(", \\\n  {} with lines dt 3 lw 1.5 lc 'black' title 'motor limit (u_theta at hover)' noenhanced, {} with lines dt 3 lw 1.5 lc 'black' notitle", hi, lo);
   script += fmt::format(
       "set output '{0}.png'\nset multiplot layout 3,1 title '{1}: {2}, each method at {3:g} Hz and the continuous "
-      "loop' noenhanced\nset xlabel 't [s]'\nset offsets 0, 0, graph 0.05, graph 0.05\nset ylabel '{4}' noenhanced\n"
-      "plot {5}{6}{7}\nset offsets\n"
+      "loop' noenhanced\nunset title\nset xlabel 't [s]'\nset yrange [{17}:{18}]\nset ylabel '{4}' noenhanced\n"
+      "plot {5}{6}{7}\nset yrange [*:*]\n"
       "set ylabel '{4} minus continuous' noenhanced\nplot {8}\n"
       "set ylabel '{9}' noenhanced\nset yrange [{10}:{11}]\nset title 'u axis scaled to t >= {12} s; the largest |u| is {13:.3g}' noenhanced\n"
       "plot {14}{15}{16}\nset yrange [*:*]\nunset title\nunset multiplot\n",
@@ -216,7 +229,7 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
       task ? fmt::format(", \\\n  '{}' index 0 using 1:5 with lines dt 2 lw 1 lc 'gray' title 'set-point'", file.filename().string()) : "",
       fmt::format(fmt::runtime(marks), 2), plot_list(file, series, "1:3", "lines lw 2"),
       linear ? "u_1" : "u_theta [PWM] (commanded)", -u_max, u_max, kSkip_s, u_all,
-      plot_list(file, series, "1:4", "steps lw 1.5"), limits, fmt::format(fmt::runtime(marks), 4));
+      plot_list(file, series, "1:4", "steps lw 1.5"), limits, fmt::format(fmt::runtime(marks), 4), -X_lim, X_lim);
 }
 
 // The window of the pole map near z = 1: the lab-rate poles with Re z > 0.5 (the slow ones,

@@ -59,9 +59,12 @@ TEST_CASE("compare --json: one object with the documented keys", "[compare]") {
     CHECK(d["rates"].size() == (m == "continuous" ? 1u : 2u));
     for (const auto& x : d["rates"]) {
       for (const char* key : {"Ts", "stable", "spectral_radius", "cost", "cost_ratio", "h2_norm", "simulation",
-                              "simulation_disturbed", "poles"})
+                              "simulation_disturbed", "simulation_task", "poles"})
         CHECK(x.contains(key));
       CHECK(x["simulation"].is_object());
+      CHECK(x["simulation_task"].is_object());
+      for (const char* key : {"diverged", "diverged_at_s", "saturated_s", "max_tilt_rad", "simulated_s"})
+        CHECK(x["simulation_task"].contains(key));
       CHECK(x["h2_norm"].is_null() == (d["design"] == "lqr" || !x["stable"].get<bool>()));
       if (x["stable"].get<bool>() && m != "continuous") {
         CHECK(x["spectral_radius"].get<double>() < 1.0);
@@ -112,7 +115,8 @@ TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist",
   for (const char* file : {"rates.csv", "ts_max.csv", "poles.csv", "responses.csv"}) CHECK(fs::file_size(dir / file) > 100);
 
   // Each table row of report.md is (method, Ts_max, stable, radius, cost, ratio, h2, settling,
-  // overshoot, peak u, inter-sample error) at the lab rate, in the JSON's design order.
+  // overshoot, peak u, inter-sample error, offset outcome, saturated, task outcome, task
+  // saturated, task max tilt) at the lab rate, in the JSON's design order.
   const std::string md = read(dir / "report.md");
   const std::regex row(R"(\| (continuous|zoh|tustin|prewarp|dlqr|lqrd|dh2|dh2c) \|(.*)\|)");
   std::size_t index = 0;
@@ -123,7 +127,7 @@ TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist",
     std::vector<std::string> cells;
     std::stringstream cs((*it)[2].str());
     for (std::string c; std::getline(cs, c, '|');) cells.push_back(c.substr(1, c.size() - 2));
-    REQUIRE(cells.size() == 10);
+    REQUIRE(cells.size() == 15);
     const auto& x = d["rates"][0];  // lab rate 500 Hz is first (and the only continuous entry)
     const std::string what = d["design"].get<std::string>() + " " + d["method"].get<std::string>();
     check_cell(cells[0], d["Ts_max"], what + " Ts_max");
@@ -136,11 +140,22 @@ TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist",
     check_cell(cells[7], x["simulation"]["overshoot_percent"], what + " overshoot");
     check_cell(cells[8], x["simulation"]["peak_u"], what + " peak u");
     check_cell(cells[9], x["simulation"]["intersample_error_m"], what + " ripple");
+    CHECK((cells[10].find("diverged") != std::string::npos) == x["simulation"]["diverged"].get<bool>());
+    check_cell(cells[11], x["simulation"]["saturated_s"], what + " saturated");
+    CHECK((cells[12].find("diverged") != std::string::npos) == x["simulation_task"]["diverged"].get<bool>());
+    check_cell(cells[13], x["simulation_task"]["saturated_s"], what + " task saturated");
+    check_cell(cells[14], x["simulation_task"]["max_tilt_rad"], what + " task tilt");
   }
   CHECK(index == j["designs"].size());
-  for (const auto& rec : j["recommendations"])
-    CHECK(md.find("**" + rec["design"].get<std::string>() + ": fly " + rec["method"].get<std::string>() + "**") !=
-          std::string::npos);
+  for (const auto& rec : j["recommendations"]) {
+    const std::string method = rec["method"].is_null() ? "nothing" : rec["method"].get<std::string>();
+    CHECK(md.find("**" + rec["design"].get<std::string>() + ": fly " + method + "**") != std::string::npos);
+  }
+  CHECK(md.find("model: Table 3.1") != std::string::npos);
+  for (const char* png : {"task_lqr.png", "task_h2.png", "flight_lqr.png", "flight_h2.png"}) {
+    INFO(png);
+    CHECK(read(dir / png).substr(1, 3) == "PNG");
+  }
   fs::remove_all(dir);
 }
 

@@ -98,12 +98,12 @@ TEST_CASE("compare names the model it used, with the source of each parameter", 
 
 TEST_CASE("an unidentifiable model is refused unless accepted, and named when accepted", "[compare]") {
   test::Scratch scratch("sdtk_compare_model_");
-  const std::string model = scratch.file("identified_model.yaml", R"(model: qball_x4
+  const std::string model = scratch.file("identified_model.yaml", R"yaml(model: qball_x4
 parameters:
   delta: 17.6
 identified:
   delta: {value: 17.6, std: 5.0, unit: rad/s, identifiable: false, reason: "95 % interval reaches 0", logs: "flight_log.csv (command)"}
-)");
+)yaml");
   test::check_error("compare --rates 500 --no-simulation --model " + model, 2,
                     {model, "delta", "NOT IDENTIFIABLE", "flight_log.csv", "--accept-unidentifiable"});
   const json j = test::run_json("compare --rates 500 --no-simulation --json --accept-unidentifiable --model " + model);
@@ -122,12 +122,12 @@ identified:
 
 TEST_CASE("a model whose identified Kf is not in N per PWM unit is refused", "[compare]") {
   test::Scratch scratch("sdtk_compare_kf_");
-  const std::string model = scratch.file("kf.yaml", R"(model: qball_x4
+  const std::string model = scratch.file("kf.yaml", R"yaml(model: qball_x4
 parameters:
   Kf: 0.0003
 identified:
   Kf: {value: 0.0003, std: 0.0001, unit: m/s^2 per command unit, identifiable: true, reason: "", logs: "flight.csv"}
-)");
+)yaml");
   test::check_error("compare --rates 500 --no-simulation --accept-unidentifiable --model " + model, 2,
                     {model, "identified.Kf.unit", "m/s^2 per command unit", "N per PWM unit"});
 }
@@ -157,7 +157,7 @@ struct UserPlant {
 
 // Generalized plants x' = A x + B1 w + B2 u, z = C1 x + D12 u, y = C2 x + D21 w.
 const UserPlant kUserPlants[] = {
-    {"dc_motor", R"(# DC motor (speed, current), well damped: J 0.01, b 0.1, K 0.01, R 1, L 0.5
+    {"dc_motor", R"yaml(# DC motor (speed, current), well damped: J 0.01, b 0.1, K 0.01, R 1, L 0.5
 A: [[-10, 1], [-0.02, -2]]
 B1: [[1, 0], [0, 0]]
 B2: [[0], [2]]
@@ -165,8 +165,8 @@ C1: [[1, 0], [0, 0]]
 D12: [[0], [0.1]]
 C2: [[1, 0]]
 D21: [[0, 0.1]]
-)"},
-    {"two_mass_spring", R"(# two masses, spring 1, damping 0.01 (lightly damped), force on mass 1, x2 measured
+)yaml"},
+    {"two_mass_spring", R"yaml(# two masses, spring 1, damping 0.01 (lightly damped), force on mass 1, x2 measured
 A: [[0, 1, 0, 0], [-1, -0.01, 1, 0.01], [0, 0, 0, 1], [1, 0.01, -1, -0.01]]
 B1: [[0, 0], [0, 0], [0, 0], [1, 0]]
 B2: [[0], [1], [0], [0]]
@@ -174,16 +174,16 @@ C1: [[0, 0, 1, 0], [0, 0, 0, 0]]
 D12: [[0], [1]]
 C2: [[0, 0, 1, 0]]
 D21: [[0, 0.01]]
-)"},
-    {"scalar_textbook", R"(A: [[-1]]
+)yaml"},
+    {"scalar_textbook", R"yaml(A: [[-1]]
 B1: [[1, 0]]
 B2: [[1]]
 C1: [[1], [0]]
 D12: [[0], [1]]
 C2: [[1]]
 D21: [[0, 1]]
-)"},
-    {"unstable", R"(# an inverted-pendulum-like unstable plant, poles at +-sqrt(2)
+)yaml"},
+    {"unstable", R"yaml(# an inverted-pendulum-like unstable plant, poles at +-sqrt(2)
 A: [[0, 1], [2, 0]]
 B1: [[0, 0], [1, 0]]
 B2: [[0], [1]]
@@ -191,7 +191,7 @@ C1: [[1, 0], [0, 0]]
 D12: [[0], [0.1]]
 C2: [[1, 0]]
 D21: [[0, 0.01]]
-)"},
+)yaml"},
 };
 
 }  // namespace
