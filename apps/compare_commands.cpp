@@ -44,7 +44,9 @@ QballModel vehicle_model(const CompareArgs& a) {
   if (a.model.empty()) return default_qball_model();
   QballModel m = load_qball_model(a.model);
   for (const auto& e : m.identified) {
-    if (e.identifiable || a.accept_unidentifiable) continue;
+    // A fit the model does not use (identify keeps the base Kf when its unit differs) is no risk.
+    const bool applied = e.value == (e.name == "Kf" ? m.parameters.Kf : m.parameters.delta);
+    if (e.identifiable || !applied || a.accept_unidentifiable) continue;
     throw InputError(fmt::format("{}: parameter '{}' = {:.6g} {} is marked NOT IDENTIFIABLE by sdtk identify from "
                                  "the log(s) {} ({}); compare refuses advice built on it. Identify it from a log "
                                  "that excites it, remove it from the file to use Table 3.1's value, or pass "
@@ -254,7 +256,7 @@ void add_compare(CLI::App& app) {
       throw InputError("--accept-unidentifiable applies only with --model FILE");
     const QballModel model = vehicle_model(a);
     o.parameters = model.parameters;
-    o.model = model;
+    if (a.plant.empty()) o.model = model;
     o.simulation_s = a.duration;
     o.simulate = !a.no_simulation;
     o.max_saturated_fraction = a.max_saturated_fraction;

@@ -54,13 +54,19 @@ void write_model(const std::string& path, const IdentifyArgs& a, const std::vect
   prov["delta"] = fmt::format("fitted: {:.6g} rad/s, std {:.3g}, 95% [{:.6g}, {:.6g}]{}", r.delta.value, r.delta.std,
                               r.delta.ci95_low, r.delta.ci95_high,
                               r.delta.identifiable ? "" : "; NOT IDENTIFIABLE: " + r.delta.reason);
-  if (r.Kf.estimated && std::isfinite(r.Kf.value)) {
+  // Kf enters the model only in the model's unit (N per PWM unit per rotor); another unit (a
+  // flight log's specific force per command unit) is recorded, not used.
+  const bool kf_fitted = r.Kf.estimated && std::isfinite(r.Kf.value);
+  const bool kf_applies = kf_fitted && r.Kf.unit == kKfUnit;
+  if (kf_applies) {
     p.Kf = r.Kf.value;
+    prov["Kf"] = fmt::format("fitted: {:.6g} {} (std {:.3g}{})", r.Kf.value, r.Kf.unit, r.Kf.std,
+                             r.Kf.identifiable ? "" : "; NOT IDENTIFIABLE: " + r.Kf.reason);
+  } else if (kf_fitted) {
     prov["Kf"] = fmt::format(
-        "fitted: {:.6g} {} (std {:.3g}{}). This is the gain of the logged experiment, in its own units: "
-        "the QBall-X4 Kf is N per PWM unit per rotor, so it is that only for a QBall rotor logged in N "
-        "against PWM; for a flight log it is specific force per command unit (thrust / mass)",
-        r.Kf.value, r.Kf.unit, r.Kf.std, r.Kf.identifiable ? "" : "; NOT IDENTIFIABLE: " + r.Kf.reason);
+        "kept from the base model ({} N per PWM unit): the fit, {:.6g} {} (std {:.3g}{}), is not in the model's {} "
+        "(identify a QBall rotor logged in N against PWM: --output-unit N --input-unit 'PWM unit')",
+        p.Kf, r.Kf.value, r.Kf.unit, r.Kf.std, r.Kf.identifiable ? "" : "; NOT IDENTIFIABLE: " + r.Kf.reason, kKfUnit);
   } else {
     prov["Kf"] = fmt::format("not identified ({}); kept from the base model: {} N per PWM unit", r.Kf.reason, p.Kf);
   }
@@ -69,7 +75,7 @@ void write_model(const std::string& path, const IdentifyArgs& a, const std::vect
   // (naming these logs) and a Kf in other units than the model's.
   std::vector<IdentifiedParameter> identified{
       {"delta", r.delta.value, r.delta.std, "rad/s", r.delta.identifiable, r.delta.reason, files}};
-  if (r.Kf.estimated && std::isfinite(r.Kf.value))
+  if (kf_fitted)
     identified.push_back({"Kf", r.Kf.value, r.Kf.std, r.Kf.unit, r.Kf.identifiable, r.Kf.reason, files});
   save_qball_parameters(path, p, prov, identified);
 }

@@ -611,7 +611,11 @@ nlohmann::json to_json(const Comparison& c) {
   j["max_tilt_rad"] = c.options.max_tilt_rad;
   const bool vehicle = std::any_of(c.summaries.begin(), c.summaries.end(),
                                    [](const DesignSummary& s) { return s.simulated_plant == "nonlinear QBall-X4"; });
-  j["model"] = !vehicle ? nlohmann::json(nullptr) : to_json(c.options.model.value_or(default_qball_model()));
+  // The QBall-X4 model the designs and simulations were made with (the CLI sets it unless
+  // --plant); a caller's QBall-X4 comparison without one used Table 3.1.
+  j["model"] = c.options.model ? to_json(*c.options.model)
+               : vehicle       ? to_json(default_qball_model())
+                               : nlohmann::json(nullptr);
   j["summaries"] = nlohmann::json::array();
   for (const auto& s : c.summaries)
     j["summaries"].push_back({{"design", s.design},

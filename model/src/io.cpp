@@ -186,8 +186,14 @@ std::optional<IdentifiedParameter> legacy_identified(const std::string& name, co
   return e;
 }
 
-void check_kf_unit(const IdentifiedParameter& e, const std::string& where_text) {
-  if (e.name != "Kf" || e.unit == kKfUnit) return;
+// Whether the model uses the identified value (identify keeps the base model's Kf when the
+// fit is in other units, and records the fit only).
+bool applied(const IdentifiedParameter& e, const qball::Parameters& p) {
+  return e.value == (e.name == "Kf" ? p.Kf : p.delta);
+}
+
+void check_kf_unit(const IdentifiedParameter& e, const qball::Parameters& p, const std::string& where_text) {
+  if (e.name != "Kf" || !applied(e, p) || e.unit == kKfUnit) return;
   throw InputError(fmt::format(
       "{}: Kf was identified{} in '{}', but the model's Kf is {} per rotor; a flight log's gain is specific force "
       "per command unit, not the rotor thrust gain. Identify Kf from a thrust-stand log in N against the PWM "
@@ -256,13 +262,13 @@ QballModel load_qball_model(const std::string& path) {
       if (name != "delta" && name != "Kf")
         throw InputError(fmt::format("{}: unknown key (known: delta, Kf)", where(path, "identified." + name, kv.first)));
       m.identified.push_back(identified_entry(name, kv.second, path));
-      check_kf_unit(m.identified.back(), where(path, "identified.Kf.unit", kv.second["unit"]));
+      check_kf_unit(m.identified.back(), p, where(path, "identified.Kf.unit", kv.second["unit"]));
     }
   } else {
     for (const char* name : {"delta", "Kf"})
       if (auto e = legacy_identified(name, m)) {
         m.identified.push_back(*e);
-        check_kf_unit(*e, where(path, std::string("provenance.") + name, root["provenance"][name]));
+        check_kf_unit(*e, p, where(path, std::string("provenance.") + name, root["provenance"][name]));
       }
   }
   p.validate(path);
@@ -322,7 +328,8 @@ nlohmann::json to_json(const QballModel& m) {
   nlohmann::json identified = nlohmann::json::array();
   for (const auto& e : m.identified)
     identified.push_back({{"parameter", e.name}, {"value", e.value}, {"std", e.std}, {"unit", e.unit},
-                          {"identifiable", e.identifiable}, {"reason", e.reason}, {"logs", e.logs}});
+                          {"identifiable", e.identifiable}, {"reason", e.reason}, {"logs", e.logs},
+                          {"applied", applied(e, p)}});
   return {{"file", m.file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.file)},
           {"parameters",
            {{"Kf", p.Kf}, {"Ky", p.Ky}, {"delta", p.delta}, {"m", p.m}, {"l", p.l}, {"Ixx", p.Ixx}, {"Iyy", p.Iyy},

@@ -3,6 +3,8 @@
 // skipped with a note); the identify -> compare path refuses unidentifiable models.
 #include <catch2/catch.hpp>
 
+#include <fmt/format.h>
+
 #include <string>
 
 #include "cli_support.h"
@@ -142,10 +144,20 @@ TEST_CASE("identify on the real flight log writes a model compare refuses, namin
                                  "--output-unit m/s^2 --from 6 --to 41 --out " + scratch.path("fit") + " --json");
   REQUIRE(fit.exit_code == 0);
   const std::string model = scratch.path("fit") + "/identified_model.yaml";
-  // delta is not identifiable from this log (README), and Kf is specific force per command unit.
-  test::check_error("compare --rates 500 --no-simulation --model " + model, 2, {model, "crazyflie_flight"});
-  test::check_error("compare --rates 500 --no-simulation --accept-unidentifiable --model " + model, 2,
-                    {"N per PWM unit"});
+  // delta is not identifiable from this log (README); Kf, specific force per command unit, is
+  // recorded but not applied (the model keeps its N per PWM unit).
+  test::check_error("compare --rates 500 --no-simulation --model " + model, 2, {model, "delta", "crazyflie_flight"});
+  const json j = test::run_json("compare --rates 500 --no-simulation --json --accept-unidentifiable --model " + model);
+  CHECK(j["model"]["source"]["delta"] == "file");
+  CHECK(j["model"]["parameters"]["Kf"].get<double>() == 120.0);
+  bool kf_recorded = false;
+  for (const auto& e : j["model"]["identified"])
+    if (e["parameter"] == "Kf") {
+      kf_recorded = true;
+      CHECK(e["applied"] == false);
+      CHECK(e["unit"] == "m/s^2 per cmd_thrust unit");
+    }
+  CHECK(kf_recorded);
 }
 
 namespace {

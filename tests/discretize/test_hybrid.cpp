@@ -119,8 +119,8 @@ TEST_CASE("saturated time counts the periods a motor is at its limit", "[hybrid]
   HybridSetup s = lqr_setup();
   const StateSpace k = discretize_controller(d.controller, 0.002, C2dMethod::kZoh);
   const HybridMetrics tight = simulate_hybrid(k, s).metrics;
-  s.parameters.motor_pwm_min = 0.0;
-  s.parameters.motor_pwm_max = 10.0;  // far beyond anything the LQR asks for from 0.5 m
+  s.parameters.motor_pwm_min = -10.0;  // far beyond anything the LQR asks for from 0.5 m
+  s.parameters.motor_pwm_max = 10.0;
   const HybridMetrics wide = simulate_hybrid(k, s).metrics;
   CHECK(*wide.saturated_s == 0.0);
   CHECK(*tight.saturated_s > 0.0);  // the first command, 0.5 PWM, is 17 x the hover command
