@@ -166,8 +166,8 @@ struct ControllerArgs {
   double max_age_s = 0;
   int max_overruns = 50;
   std::string waypoints;
-  double waypoint_hold_s = 5;
-  double waypoint_ramp_s = 2;
+  double waypoint_hold_s = WaypointTask{}.hold_s;  // the task compare simulates
+  double waypoint_ramp_s = WaypointTask{}.ramp_s;
 };
 
 void print_controller_summary(const ControllerSummary& s, const std::string& file) {
@@ -417,11 +417,13 @@ FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz, double 
 struct DemoArgs {
   std::string structure = "cascade";
   std::string controller, flight, save_flight, save_controller;
-  std::string design = "h2";
+  // With the motor limits of the model the single H2 design flips the vehicle on the square
+  // (compare's simulation_task; the lockstep demo at 7.1 s), the LQR flies it: the default must fly.
+  std::string design = "lqr";
   std::string inner_design = "h2";
   double rate_hz = 500;
   double outer_rate_hz = 100;
-  double duration_s = 25;
+  double duration_s = WaypointTask{}.duration_s();
   bool lockstep = false;
   int domain = 0;
   std::string partition;

@@ -318,12 +318,14 @@ nlohmann::json eigenvalues_to_json(const Eigen::Ref<const Eigen::VectorXcd>& eig
   return out;
 }
 
-qball::Parameters load_qball_parameters(const std::string& path, std::vector<std::string>* from_file) {
+QballModel load_qball_model(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
-  check_keys(root, {"model", "parameters", "provenance"}, path);
+  check_keys(root, {"model", "parameters", "actuator_limits", "provenance", "identified"}, path);
   const YAML::Node params = root["parameters"];
   if (!params || !params.IsMap()) throw InputError(fmt::format("{}: missing map 'parameters'", path));
-  qball::Parameters p;
+  QballModel m = default_qball_model();
+  m.file = path;
+  qball::Parameters& p = m.parameters;
   std::map<std::string, double*> fields = {{"Kf", &p.Kf},   {"Ky", &p.Ky},   {"delta", &p.delta},
                                            {"m", &p.m},     {"l", &p.l},     {"Ixx", &p.Ixx},
                                            {"Iyy", &p.Iyy}, {"Izz", &p.Izz}, {"g", &p.g}};
@@ -332,20 +334,62 @@ qball::Parameters load_qball_parameters(const std::string& path, std::vector<std
     const auto key = kv.first.as<std::string>();
     auto it = fields.find(key);
     *it->second = number(kv.second, where(path, "parameters." + key, kv.second));
-    if (from_file) from_file->push_back(key);
+    m.source[key] = "file";
+  }
+  if (const YAML::Node lim = root["actuator_limits"]) {
+    if (!lim.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, "actuator_limits", lim)));
+    for (const auto& kv : lim) {
+      const auto key = kv.first.as<std::string>();
+      const std::string ctx = where(path, "actuator_limits." + key, kv.second);
+      if (key == "motor_pwm_min") p.motor_pwm_min = number(kv.second, ctx);
+      else if (key == "motor_pwm_max") p.motor_pwm_max = number(kv.second, ctx);
+      else throw InputError(fmt::format("{}: unknown key (known: motor_pwm_min, motor_pwm_max)", ctx));
+      m.source[key] = "file";
+    }
+  }
+  if (const YAML::Node prov = root["provenance"]) {
+    if (!prov.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, "provenance", prov)));
+    for (const auto& kv : prov)
+      m.provenance[kv.first.as<std::string>()] =
+          string_at(kv.second, where(path, "provenance." + kv.first.as<std::string>(), kv.second));
+  }
+  if (const YAML::Node id = root["identified"]) {
+    if (!id.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, "identified", id)));
+    for (const auto& kv : id) {
+      const auto name = kv.first.as<std::string>();
+      if (name != "delta" && name != "Kf")
+        throw InputError(fmt::format("{}: unknown key (known: delta, Kf)", where(path, "identified." + name, kv.first)));
+      m.identified.push_back(identified_entry(name, kv.second, path));
+      check_kf_unit(m.identified.back(), p, where(path, "identified.Kf.unit", kv.second["unit"]));
+    }
+  } else {
+    for (const char* name : {"delta", "Kf"})
+      if (auto e = legacy_identified(name, m)) {
+        m.identified.push_back(*e);
+        check_kf_unit(*e, p, where(path, std::string("provenance.") + name, root["provenance"][name]));
+      }
   }
   p.validate(path);
-  return p;
+  return m;
+}
+
+qball::Parameters load_qball_parameters(const std::string& path, std::vector<std::string>* from_file) {
+  const QballModel m = load_qball_model(path);
+  if (from_file)
+    for (const auto& [key, source] : m.source)
+      if (source == "file") from_file->push_back(key);
+  return m.parameters;
 }
 
 void save_qball_parameters(const std::string& path, const qball::Parameters& p,
-                           const std::map<std::string, std::string>& provenance) {
+                           const std::map<std::string, std::string>& provenance,
+                           const std::vector<IdentifiedParameter>& identified) {
   p.validate(path);
   YAML::Emitter out;
   out.SetDoublePrecision(17);
   out << YAML::BeginMap << YAML::Key << "model" << YAML::Value << "qball_x4";
   out << YAML::Key << "parameters" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "Kf" << YAML::Value << p.Kf << YAML::Comment("N");
+  out << YAML::Key << "Kf" << YAML::Value << p.Kf << YAML::Comment("N per PWM unit");
   out << YAML::Key << "Ky" << YAML::Value << p.Ky << YAML::Comment("N m");
   out << YAML::Key << "delta" << YAML::Value << p.delta << YAML::Comment("rad/s");
   out << YAML::Key << "m" << YAML::Value << p.m << YAML::Comment("kg");
@@ -355,13 +399,47 @@ void save_qball_parameters(const std::string& path, const qball::Parameters& p,
   out << YAML::Key << "Izz" << YAML::Value << p.Izz << YAML::Comment("kg m^2");
   out << YAML::Key << "g" << YAML::Value << p.g << YAML::Comment("m/s^2");
   out << YAML::EndMap;
+  if (p.motor_pwm_min || p.motor_pwm_max) {
+    out << YAML::Key << "actuator_limits" << YAML::Value << YAML::BeginMap;
+    if (p.motor_pwm_min) out << YAML::Key << "motor_pwm_min" << YAML::Value << *p.motor_pwm_min;
+    if (p.motor_pwm_max) out << YAML::Key << "motor_pwm_max" << YAML::Value << *p.motor_pwm_max;
+    out << YAML::EndMap;
+  }
   if (!provenance.empty()) {
     out << YAML::Key << "provenance" << YAML::Value << YAML::BeginMap;
     for (const auto& [k, v] : provenance) out << YAML::Key << k << YAML::Value << v;
     out << YAML::EndMap;
   }
+  if (!identified.empty()) {
+    out << YAML::Key << "identified" << YAML::Value << YAML::BeginMap;
+    for (const auto& e : identified) {
+      out << YAML::Key << e.name << YAML::Value << YAML::BeginMap;
+      out << YAML::Key << "value" << YAML::Value << e.value << YAML::Key << "std" << YAML::Value << e.std;
+      out << YAML::Key << "unit" << YAML::Value << e.unit << YAML::Key << "identifiable" << YAML::Value
+          << e.identifiable;
+      out << YAML::Key << "reason" << YAML::Value << e.reason << YAML::Key << "logs" << YAML::Value << e.logs;
+      out << YAML::EndMap;
+    }
+    out << YAML::EndMap;
+  }
   out << YAML::EndMap;
   write_output_file(path, std::string(out.c_str()) + "\n");
+}
+
+nlohmann::json to_json(const QballModel& m) {
+  const qball::Parameters& p = m.parameters;
+  nlohmann::json identified = nlohmann::json::array();
+  for (const auto& e : m.identified)
+    identified.push_back({{"parameter", e.name}, {"value", e.value}, {"std", e.std}, {"unit", e.unit},
+                          {"identifiable", e.identifiable}, {"reason", e.reason}, {"logs", e.logs},
+                          {"applied", applied(e, p)}});
+  return {{"file", m.file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.file)},
+          {"parameters",
+           {{"Kf", p.Kf}, {"Ky", p.Ky}, {"delta", p.delta}, {"m", p.m}, {"l", p.l}, {"Ixx", p.Ixx}, {"Iyy", p.Iyy},
+            {"Izz", p.Izz}, {"g", p.g}, {"motor_pwm_min", p.pwm_min()}, {"motor_pwm_max", p.pwm_max()},
+            {"hover_command", p.hover_command()}}},
+          {"source", m.source},
+          {"identified", identified}};
 }
 
 StateSpace load_state_space(const std::string& path) {
