@@ -469,7 +469,7 @@ void check_demo_options(const DemoArgs& a, const std::set<std::string>& given) {
   const std::vector<std::string> cascade_only{"--flight", "--save-flight", "--inner-design", "--outer-rate",
                                               "--imu-outage", "--kill-outer-at", "--stall-outer-at", "--mocap-latency"};
   const std::vector<std::string> single_only{"--controller", "--design", "--save-controller"};
-  const std::vector<std::string> realtime_only{"--delay", "--kill-outer-at", "--kill-inner-at", "--stall-outer-at",
+  const std::vector<std::string> realtime_only{"--delay", "--imu-outage", "--kill-outer-at", "--kill-inner-at", "--stall-outer-at",
                                                "--stall-inner-at", "--mocap-latency"};
   for (const auto& o : cascade ? single_only : cascade_only)
     if (given.count(o)) throw CLI::ValidationError(o, fmt::format("does not apply to --structure {}", a.structure));
@@ -506,9 +506,9 @@ std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, cons
   const auto faults = demo_fault_args(a);
   nodes[0].command.insert(nodes[0].command.end(), faults.begin(), faults.end());
   const std::vector<std::string> waypoints{"--waypoints", "square", "--waypoint-hold", fmt::format("{}", hold_s)};
+  if (!a.lockstep) nodes[0].command.insert(nodes[0].command.end(), {"--watchdog", fmt::format("{}", watchdog_s)});
   if (cascade) {
     nodes[0].command.insert(nodes[0].command.end(), {"--structure", "cascade", "--outer-rate", fmt::format("{}", a.outer_rate_hz)});
-    if (!a.lockstep) nodes[0].command.insert(nodes[0].command.end(), {"--watchdog", fmt::format("{}", watchdog_s)});
     nodes[1].name = "attitude";
     nodes[1].command = {exe, "run", "attitude", "--flight", file};
     nodes[2].name = "position";
@@ -629,6 +629,7 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
     save_flight(path, f);
     return path;
   }
+  watchdog_s = FallbackSettings{}.watchdog_s;
   if (!a.controller.empty()) {
     require_qball_controller(load_controller(a.controller).controller, a.controller);
     return a.controller;

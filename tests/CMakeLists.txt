@@ -17,7 +17,15 @@ function(sdtk_add_test name)
   add_dependencies(test_${name} sdtk)
   # --warn NoTests: a ctest entry whose name does not select its test case (a ';' in a
   # TEST_CASE name splits it into two entries) fails instead of passing with no test run.
-  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS ${name})
+  if(name STREQUAL "runtime")
+    # The fault matrix ([faults]): real-time flights, one at a time (label faults, RUN_SERIAL).
+    catch_discover_tests(test_${name} TEST_PREFIX "${name}: " TEST_SPEC "~[faults]" EXTRA_ARGS --warn NoTests
+                         PROPERTIES LABELS ${name})
+    catch_discover_tests(test_${name} TEST_PREFIX "${name}: " TEST_SPEC "[faults]" EXTRA_ARGS --warn NoTests
+                         PROPERTIES LABELS faults RUN_SERIAL TRUE TIMEOUT 300)
+  else()
+    catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS ${name})
+  endif()
 endfunction()
 
 # Each tests/<part>/ folder declares its dependencies in deps.cmake (one line:

@@ -50,6 +50,14 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   }
   double y[kImuChannels];
   CommandStatus own = CommandStatus::kOk;
+  missing_ = imu ? 0 : missing_ + 1;
+  if (!imu && missing_ <= kImuHoldSteps && held_) {
+    // A short gap (a late sample) holds the last command: the controller stays at its own period.
+    std::copy(last_u_, last_u_ + 4, u);
+    u[2] = applied_setpoint_(2);
+    if (compensator_) compensator_->advance(last_c_);
+    return worse(CommandStatus::kImuLost, sp_status);
+  }
   if (imu && compensator_) {
     if (!compensator_->compensate(imu, age, y)) return step(nullptr, 0, now_s, u);
     if (age > 0) own = CommandStatus::kCompensated;
@@ -69,6 +77,9 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   u[1] = c[1];
   u[2] = applied_setpoint_(2);
   u[3] = c[2];
+  std::copy(u, u + 4, last_u_);
+  std::copy(c, c + 3, last_c_);
+  held_ = true;
   return worse(own, sp_status);
 }
 
@@ -93,27 +104,30 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   else if (fresh) y = Eigen::Map<const Eigen::Vector3d>(xyz);
   if (fresh) {
     if (age > 0 && compensator_) status = CommandStatus::kCompensated;
-    if (degraded_) recover(y, reference_);
-    degraded_ = false;
+    if (last_fresh_s_ == kNever) recover(y, reference_);  // a (re)started node takes over from level hover
     last_fresh_s_ = now_s;
     step_.update_with(y.data(), reference_.data(), output_.data());
   } else if (last_fresh_s_ == kNever) {
     output_.setZero();  // nothing measured yet: level at the hover command
     status = CommandStatus::kLevel;
   } else {
+    // The controller keeps running on the dead-reckoned position, so that its state is current
+    // when the data returns: holding, it only keeps its state; levelled, it hovers at the
+    // estimated position where the stage began (braking on the model instead of coasting).
     const double lost = now_s - last_fresh_s_;
     status = flight_stage(std::max(lost, 1e-12), fallback_);
-    if (!degraded_) loss_z_ref_ = reference_(2);
-    degraded_ = true;
-    if (status != CommandStatus::kHoldSetpoint) {
-      // Level; the altitude loop on the dead-reckoned estimate (the set-point where there is none).
-      Eigen::Vector3d r = reference_;
-      r(2) = loss_z_ref_ + descent_offset_m(lost, fallback_);
-      if (!compensator_ || !compensator_->predict(y.data())) y = r;
-      step_.update_with(y.data(), r.data(), output_.data());
-      output_(0) = output_(1) = 0.0;
+    if (!compensator_ || !compensator_->predict(y.data())) y = reference_;
+    if (previous_ == CommandStatus::kOk || previous_ == CommandStatus::kCompensated) loss_z_ref_ = reference_(2);
+    if (status == CommandStatus::kHoldSetpoint) {
+      Eigen::Vector3d ignored;
+      step_.update_with(y.data(), reference_.data(), ignored.data());
+    } else {
+      if (previous_ != CommandStatus::kLevel && previous_ != CommandStatus::kDescend) hover_at_ = y;
+      reference_ << hover_at_(0), hover_at_(1), loss_z_ref_ + descent_offset_m(lost, fallback_);
+      step_.update_with(y.data(), reference_.data(), output_.data());
     }
   }
+  previous_ = status;
   output_(0) = std::clamp(output_(0), -tilt_limit_, tilt_limit_);
   output_(1) = std::clamp(output_(1), -tilt_limit_, tilt_limit_);
   output_(2) = std::clamp(output_(2), -hover_, hover_);  // total thrust between 0 and twice the hover thrust

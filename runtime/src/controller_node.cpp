@@ -184,15 +184,12 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       compute.push_back(static_cast<double>(compute_ns));
       status = last_sample_t > m.sample_time_s ? CommandStatus::kCompensated : CommandStatus::kOk;
       ++s.fresh;
-    } else if (compensator && compensator->predict(y_used.data())) {
-      // The stabilizing fallback: the controller on the model's prediction; after the hold
-      // periods the set-point moves to the predicted position (level hover there).
+    } else if (compensator && ++stale_periods > o.hold_periods && compensator->predict(y_used.data())) {
+      // The stabilizing fallback after the hold periods: the controller on the model's prediction
+      // with the set-point moved to the predicted position (level hover there). (A short gap holds
+      // the last command: a late sample then still finds the controller at its own period.)
       last_sample_t += Ts;
-      if (++stale_periods <= o.hold_periods) {
-        step.update(last_sample_t, y_used.data(), cmd.u);
-        status = CommandStatus::kHold;
-        ++s.held;
-      } else {
+      {
         if (stale_periods == o.hold_periods + 1) {
           safe_setpoint = step.setpoint_at(last_sample_t);
           for (int i : {0, 5, 10}) if (i < ny) safe_setpoint(i) = y_used(i);
@@ -201,7 +198,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
         status = CommandStatus::kSafe;
         ++s.safe;
       }
-    } else if (++stale_periods <= o.hold_periods) {
+    } else if ((compensator ? stale_periods : ++stale_periods) <= o.hold_periods) {
       status = CommandStatus::kHold;  // cmd.u keeps the last command
       ++s.held;
     } else {

@@ -9,11 +9,14 @@
 // AttitudeLoop and PositionLoop are one period of each node without DDS (the nodes and
 // simulate_cascade run the same code), with the degradation of degradation.h:
 // - a late sample is propagated by its age up to fallback.max_age_s (kCompensated), then stale;
-// - position data lost: the last set-point held (kHoldSetpoint), then level with the altitude
-//   loop on the dead-reckoned estimate (kLevel), then the altitude set-point descending
-//   (kDescend); on return the controller state is aligned to the set-point in force (bumpless);
+// - position data lost: the last set-point held (kHoldSetpoint), then level: the loops on the
+//   dead-reckoned estimate with the set-point at the estimated position where the stage began, so
+//   the vehicle brakes and hovers instead of coasting on (kLevel), then the altitude set-point
+//   descending (kDescend); the controller runs on the estimate throughout, so its state is current
+//   when data returns; a (re)started position node aligns its state to level hover (bumpless);
 // - no set-point at the attitude node for fallback.hold_s: level at the hover command
-//   (kNoSetpoint); no IMU sample: the attitude model's prediction (kImuLost).
+//   (kNoSetpoint); no IMU sample: the last command for up to 3 periods (a late sample then finds
+//   the controller at its own period), then the attitude model's prediction (kImuLost).
 // The attitude node's status is the worse of its own and the set-point's.
 #include <Eigen/Dense>
 #include <atomic>
@@ -56,6 +59,10 @@ class AttitudeLoop {
   Eigen::Vector3d setpoint_, applied_setpoint_;
   CommandStatus setpoint_status_ = CommandStatus::kNoSetpoint;
   double setpoint_time_s_ = -1e300;
+  static constexpr int kImuHoldSteps = 3;  // missing samples that hold the last command before dead reckoning
+  int missing_ = 0;
+  bool held_ = false;
+  double last_u_[4] = {0, 0, 0, 0}, last_c_[3] = {0, 0, 0};
 };
 
 class PositionLoop {
@@ -82,7 +89,8 @@ class PositionLoop {
   static constexpr double kNever = -1e300;
   double last_fresh_s_ = kNever;
   double loss_z_ref_ = 0;
-  bool degraded_ = true;  // nothing computed yet: the attitude node is level
+  Eigen::Vector3d hover_at_ = Eigen::Vector3d::Zero();  // levelled: the estimated position it hovers at
+  CommandStatus previous_ = CommandStatus::kLevel;
 };
 
 /// Node options of `sdtk run attitude` and `sdtk run position`.

@@ -26,7 +26,7 @@ struct FallbackSettings {
   double level_s = 2.0;           ///< then level and hover this long (attitude node: without set-points, for ever)
   double descent_rate_m_s = 0.2;  ///< then descend at this rate on the altitude estimate
   double max_age_s = 0.15;        ///< a late measurement is compensated up to this age, then stale
-  double watchdog_s = 0.1;        ///< plant: no command for this long stops applying the last one
+  double watchdog_s = 0.3;        ///< plant: no command for this long stops applying the last one
   /// Throws InputError naming the field unless all are finite and hold_s, level_s, max_age_s,
   /// watchdog_s > 0 and descent_rate_m_s >= 0.
   void validate() const;

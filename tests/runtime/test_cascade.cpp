@@ -1,0 +1,185 @@
+// The cascade (attitude and position nodes) and its degradation: the DDS-free policy (delay
+// compensation, fallback stages, bumpless take-over, dead reckoning), the flight file, and the
+// lockstep nodes against the in-process multi-rate simulation.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "node_fixture.h"
+#include "sdtk/discretize/c2d.h"
+#include "sdtk/model/simulate.h"
+#include "sdtk/runtime/cascade.h"
+#include "sdtk/runtime/demo.h"
+
+using namespace sdtk;
+using namespace sdtk::runtime;
+using namespace std::chrono_literals;
+
+namespace {
+
+// The demo's flight file (sdtk::lab's cascade design), written once by the CLI for all tests here.
+const std::string& flight_path() {
+  static const std::string path = [] {
+    const std::string dir = (std::filesystem::temp_directory_path() / ("sdtk-flight-" + std::to_string(getpid()))).string();
+    std::filesystem::create_directories(dir);
+    runtime::ChildProcess p({SDTK_CLI, "run", "demo", "--lockstep", "--duration", "0.2", "--domain", "231", "--partition",
+                             "sdtk-flight-" + std::to_string(getpid()), "--save-flight", dir + "/flight.yaml",
+                             "--out-dir", dir},
+                            dir + "/out.txt", dir + "/err.txt",
+                            {"CYCLONEDDS_URI=" + test::loopback_cyclone_config()});
+    REQUIRE(p.wait(120s) == 0);
+    return dir + "/flight.yaml";
+  }();
+  return path;
+}
+
+// A closed loop of the attitude node and the nonlinear plant, without DDS, with an IMU outage.
+double max_tilt_with_imu_outage(const FlightFile& f, double from_s, double for_s) {
+  const qball::Parameters p;
+  AttitudeLoop loop(f, p);
+  const double Ts = 1.0 / f.inner_rate_hz;
+  qball::State x = qball::hover(p).first;
+  x(2) = 0.05;  // tilted at the start: the loop must be working
+  const double sp[3] = {0.0, 0.0, p.hover_command()};
+  double tilt = 0;
+  for (int k = 0; k < static_cast<int>(2.0 / Ts); ++k) {
+    const double t = k * Ts;
+    loop.set_setpoint(sp, CommandStatus::kOk, t);
+    double imu[kImuChannels];
+    for (int i = 0; i < kImuChannels; ++i) imu[i] = x(kImuStates[i]);
+    qball::Input u;
+    const bool lost = t >= from_s && t < from_s + for_s;
+    const CommandStatus s = loop.step(lost ? nullptr : imu, 0, t, u.data());
+    if (lost && t > from_s + 0.01) REQUIRE(s == CommandStatus::kImuLost);
+    x = qball::advance(p, x, u, Ts);
+    if (t > 1.0) tilt = std::max({tilt, std::abs(x(2)), std::abs(x(7))});
+  }
+  return tilt;
+}
+
+}  // namespace
+
+TEST_CASE("degradation: a late sample is propagated exactly through a fully measured linear model") {
+  // The X chain sampled at 500 Hz, C = I: y sampled 7 steps ago plus the commands since gives now.
+  const StateSpace model = c2d(qball::x_position(qball::Parameters{}), 0.002, C2dMethod::kZoh);
+  DelayCompensator c(model, Eigen::MatrixXd(), 20);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(5);
+  x << 0.1, -0.2, 0.03, 0.1, 0.001;
+  std::vector<Eigen::VectorXd> states{x};
+  for (int k = 0; k < 30; ++k) {
+    const double u = 0.002 * std::sin(0.3 * k);
+    c.advance(&u);
+    x = model.A * x + model.B * u;
+    states.push_back(x);
+  }
+  Eigen::VectorXd out(5);
+  REQUIRE(c.compensate(states[states.size() - 1 - 7].data(), 7, out.data()));
+  CHECK((out - x).norm() < 1e-12 * (1 + x.norm()));
+  CHECK_FALSE(c.compensate(x.data(), 21, out.data()));  // older than the history: stale
+  // Dead reckoning from there on.
+  const double u = 0.001;
+  c.advance(&u);
+  x = model.A * x + model.B * u;
+  REQUIRE(c.predict(out.data()));
+  CHECK((out - x).norm() < 1e-12 * (1 + x.norm()));
+  CHECK_THROWS_AS(DelayCompensator(qball::x_position(qball::Parameters{}), Eigen::MatrixXd(), 5), InputError);
+}
+
+TEST_CASE("degradation: the stages of lost position data and the descent") {
+  FallbackSettings f;
+  f.hold_s = 0.1;
+  f.level_s = 2.0;
+  f.descent_rate_m_s = 0.2;
+  CHECK(flight_stage(0, f) == CommandStatus::kOk);
+  CHECK(flight_stage(0.05, f) == CommandStatus::kHoldSetpoint);
+  CHECK(flight_stage(0.5, f) == CommandStatus::kLevel);
+  CHECK(flight_stage(2.2, f) == CommandStatus::kDescend);
+  CHECK(descent_offset_m(1.0, f) == 0.0);
+  CHECK(descent_offset_m(3.1, f) == Approx(-0.2));
+  f.watchdog_s = 0;
+  CHECK_THROWS_WITH(f.validate(), Catch::Contains("watchdog_s"));
+}
+
+TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refused") {
+  const FlightFile f = load_flight(flight_path());
+  CHECK(f.inner_rate_hz == 500);
+  CHECK(f.outer_rate_hz == 100);
+  CHECK(f.attitude_controller().inputs() == 8);
+  CHECK(f.position_controller().outputs() == 3);
+  REQUIRE(f.position_compensation);
+  const std::string dir = std::filesystem::path(flight_path()).parent_path().string();
+  const std::string text = runtime::read_text_file(flight_path());
+  const auto write = [&](const std::string& name, const std::string& body) {
+    const std::string p = dir + "/" + name;
+    std::ofstream(p) << body;
+    return p;
+  };
+  CHECK_THROWS_WITH(load_flight(write("unknown.yaml", text + "\nspeed: 3\n")), Catch::Contains("unknown key 'speed'"));
+  CHECK_THROWS_WITH(load_flight(write("dup.yaml", text + "\ninner_rate_hz: 500\n")), Catch::Contains("given twice"));
+  std::string wrong_rate = text;
+  wrong_rate.replace(wrong_rate.find("inner_rate_hz: 500"), 18, "inner_rate_hz: 200");
+  CHECK_THROWS_WITH(load_flight(write("rate.yaml", wrong_rate)), Catch::Contains("Ts = 0.002"));
+  std::string swapped = text;
+  swapped.replace(swapped.find("pitch: pitch.yaml"), 17, "pitch: x.yaml");
+  CHECK_THROWS_AS(load_flight(write("swapped.yaml", swapped)), InputError);
+}
+
+TEST_CASE("cascade: position data lost: hold, level, descend in order, level hover at the estimate, no jump on return") {
+  const FlightFile f = load_flight(flight_path());
+  const qball::Parameters p;
+  PositionLoop loop(f, p, {{0.0, (Eigen::VectorXd(3) << 0.0, 0.0, 0.0).finished()}});
+  double sp[3], last[3] = {0, 0, 0};
+  const double xyz[3] = {0.05, -0.02, 0.0};
+  std::vector<CommandStatus> seen;
+  for (int k = 0; k < 400; ++k) {  // 4 s at 100 Hz: data for 0.5 s, lost for 3 s, back for 0.5 s
+    const double t = k * 0.01;
+    const bool lost = t >= 0.5 && t < 3.5;
+    const CommandStatus s = loop.step(t, lost ? nullptr : xyz, 0, t, sp);
+    if (seen.empty() || seen.back() != s) seen.push_back(s);
+    for (double v : sp) REQUIRE(std::isfinite(v));
+    if (s == CommandStatus::kHoldSetpoint) CHECK(std::equal(sp, sp + 3, last));
+    CHECK(std::abs(sp[0]) <= f.tilt_limit_rad);
+    if (t > 3.5 && t < 3.52) CHECK(std::abs(sp[0] - last[0]) < 0.05);  // no jump when the data returns
+    std::copy(sp, sp + 3, last);
+  }
+  CHECK(seen == std::vector<CommandStatus>{CommandStatus::kOk, CommandStatus::kHoldSetpoint, CommandStatus::kLevel,
+                                           CommandStatus::kDescend, CommandStatus::kOk});
+}
+
+TEST_CASE("cascade: on-board measurements lost for 0.2 s: the attitude model's prediction keeps the vehicle level") {
+  const FlightFile f = load_flight(flight_path());
+  CHECK(max_tilt_with_imu_outage(f, 1.2, 0.2) < 0.02);
+}
+
+TEST_CASE("cascade: the lockstep nodes equal the in-process multi-rate simulation") {
+  test::NodeFixture f(7);
+  const FlightFile flight = load_flight(flight_path());
+  const qball::Parameters p;
+  const double hold = 1.5;
+  auto position = f.start("position", f.node_command("position", {"--flight", flight_path(), "--lockstep", "--waypoints",
+                                                                    "square", "--waypoint-hold", fmt::format("{}", hold),
+                                                                    "--log", f.path("pos.csv"), "--json"}));
+  auto attitude = f.start("attitude", f.node_command("attitude", {"--flight", flight_path(), "--lockstep", "--log",
+                                                                    f.path("att.csv"), "--json"}));
+  auto plant = f.start("plant", f.node_command("plant", {"--structure", "cascade", "--lockstep", "--duration",
+                                                         fmt::format("{}", 5 * hold), "--log", f.path("plant.csv"), "--json"}));
+  const int prc = plant->wait(120s), arc = attitude->wait(30s), qrc = position->wait(30s);
+  INFO(f.errors("plant") << f.errors("attitude") << f.errors("position"));
+  REQUIRE(prc == 0);
+  REQUIRE(arc == 0);
+  REQUIRE(qrc == 0);
+  const CsvTable log = read_csv_table(f.path("plant.csv"));
+  const int samples = static_cast<int>(std::lround(5 * hold * flight.inner_rate_hz));
+  const auto sim = simulate_cascade(p, flight, position_schedule(p, waypoint_square(), hold, std::min(2.0, hold / 2)),
+                                    qball::hover(p).first, samples);
+  REQUIRE(log.rows.size() == sim.size());
+  const int cx = log.column("X");
+  double worst = 0;
+  for (std::size_t k = 0; k < sim.size(); ++k)
+    for (int i = 0; i < qball::kStates; ++i) worst = std::max(worst, std::abs(log.rows[k][cx + i] - sim[k].y(i)));
+  CHECK(worst < 1e-9);
+  const auto as = f.summary("attitude"), ps = f.summary("position");
+  CHECK(as["steps"] == samples + 1);
+  CHECK(ps["steps"] == samples / 5 + 1);
+  CHECK(as["status_steps"]["ok"] == samples + 1);
+}

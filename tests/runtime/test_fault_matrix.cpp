@@ -1,0 +1,150 @@
+// The fault matrix of issue 10: real-time flights of `sdtk run demo` (10 s, the waypoint square,
+// each waypoint held 2 s) with one fault at t = 3 s. For each: the flight ends as it should
+// (duration; the inner node killed: the plant's watchdog), the vehicle stays in its envelope
+// (tilt below 0.5 rad), the waypoints reached 2 s or more after the fault are within a stated
+// bound, and every node step is in its log. Tagged [faults]: ctest label `faults`, RUN_SERIAL.
+// Bounds are physical (the fault-free flight ends each 2 s hold 5-7 cm from its waypoint, the
+// set-point ramp takes 1 s of it), not timing: on a machine shared with builds the IMU samples
+// themselves come late now and then, which the nodes handle as any other late sample.
+#include <catch2/catch.hpp>
+
+#include <csignal>
+#include <thread>
+
+#include "node_fixture.h"
+#include "sdtk/runtime/csv_log.h"
+
+using namespace sdtk;
+using namespace sdtk::runtime;
+using namespace std::chrono_literals;
+
+namespace {
+
+constexpr double kFaultAt = 3.0;
+constexpr double kTiltLimit = 0.5;   // rad: well inside the 90-degree envelope, about 1.4 x the set-point limit
+constexpr double kAfterBound = 0.12; // m: waypoints 2 s or more after the fault
+
+struct Flight {
+  int rc = -1;
+  nlohmann::json j;
+  std::string errors;
+};
+
+Flight fly(test::NodeFixture& f, const std::string& structure, std::vector<std::string> faults) {
+  std::vector<std::string> cmd{SDTK_CLI, "run", "demo", "--structure", structure, "--duration", "10", "--json",
+                               "--out-dir", f.path("out"), "--domain", std::to_string(150 + getpid() % 50),
+                               "--partition", "sdtk-faults-" + std::to_string(getpid())};
+  cmd.insert(cmd.end(), faults.begin(), faults.end());
+  runtime::ChildProcess p(cmd, f.path("demo.json"), f.path("demo.err"),
+                          {"CYCLONEDDS_URI=" + test::loopback_cyclone_config()});
+  Flight r;
+  r.rc = p.wait(180s);
+  r.errors = runtime::read_text_file(f.path("demo.err"));
+  const std::string text = runtime::read_text_file(f.path("demo.json"));
+  if (!text.empty()) r.j = nlohmann::json::parse(text);
+  return r;
+}
+
+// Envelope, errors after the fault, logs complete; `fault_end` in plant time.
+void check_flight(const Flight& r, double fault_end, const std::vector<std::string>& expected_statuses) {
+  INFO(r.errors);
+  REQUIRE(r.rc == 0);
+  const auto& j = r.j;
+  CHECK(j["plant"]["stop_reason"] == "duration");
+  CHECK(j["plant"]["max_tilt_rad"].get<double>() < kTiltLimit);
+  REQUIRE(j["waypoints"].size() == 5);
+  for (const auto& w : j["waypoints"]) {
+    INFO("waypoint at " << w["t_s"] << " s: " << w["error_m"] << " m; degraded " << j["degraded_s"].dump());
+    if (w["t_s"].get<double>() >= fault_end + 2.0 - 1e-6) CHECK(w["error_m"].get<double>() < kAfterBound);
+  }
+  for (const auto& s : expected_statuses) {
+    INFO("status " << s << " expected in the plant log; degraded " << j["degraded_s"].dump());
+    CHECK(j["degraded_s"].contains(s));
+  }
+  for (const auto& [node, summary] : j["controller"].items()) {
+    if (!summary.is_object() || !summary.contains("steps")) continue;
+    const auto& logs = j["logs"][node];
+    const CsvTable log = read_csv_table(logs.is_array() ? logs.back().get<std::string>() : logs.get<std::string>());
+    CHECK(log.rows.size() == summary["steps"].get<std::size_t>());
+  }
+}
+
+}  // namespace
+
+TEST_CASE("faults: cascade, motion capture late by 10, 20, 50 and 100 ms", "[faults]") {
+  test::NodeFixture f(1);
+  for (const auto& [delay, length] : {std::pair{0.01, 0.5}, std::pair{0.02, 1.0}, std::pair{0.05, 1.0}, std::pair{0.1, 2.0}}) {
+    INFO("delay " << delay << " s for " << length << " s");
+    const Flight r = fly(f, "cascade", {"--delay", fmt::format("{}:{}:{}", kFaultAt, length, delay)});
+    check_flight(r, kFaultAt + length, {"compensated"});
+  }
+}
+
+TEST_CASE("faults: cascade, motion-capture outages of 0.2, 1 and 3 s", "[faults]") {
+  test::NodeFixture f(2);
+  for (const double length : {0.2, 1.0, 3.0}) {
+    INFO("outage " << length << " s");
+    const Flight r = fly(f, "cascade", {"--outage", fmt::format("{}:{}", kFaultAt, length)});
+    std::vector<std::string> expected{"hold-setpoint"};
+    if (length >= 1.0) expected.push_back("level");
+    if (length >= 3.0) expected.push_back("descend");
+    check_flight(r, kFaultAt + length, expected);
+  }
+}
+
+TEST_CASE("faults: cascade, 5 and 20 percent of the motion-capture samples dropped", "[faults]") {
+  test::NodeFixture f(3);
+  for (const double p : {0.05, 0.2}) {
+    INFO("drop probability " << p);
+    check_flight(fly(f, "cascade", {"--drop-probability", fmt::format("{}", p)}), 0.0, {"hold-setpoint"});
+  }
+}
+
+TEST_CASE("faults: cascade, NaN and Inf bursts in the motion capture", "[faults]") {
+  test::NodeFixture f(4);
+  // Motion-capture sequence numbers at 100 Hz: 300 is t = 3 s.
+  const Flight r = fly(f, "cascade", {"--nan-at", "300,301,302,303,304", "--inf-at", "400,401,402"});
+  check_flight(r, 4.1, {"hold-setpoint"});
+  CHECK(r.j["controller"]["position"]["rejected_nonfinite"] == 8);
+}
+
+TEST_CASE("faults: cascade, the position node killed for 1 s and restarted, stalled for 0.2 s", "[faults]") {
+  test::NodeFixture f(5);
+  const Flight killed = fly(f, "cascade", {"--kill-outer-at", fmt::format("{}:1", kFaultAt)});
+  check_flight(killed, kFaultAt + 1.0, {"no-setpoint"});
+  CHECK(killed.j["logs"]["position"].size() == 2);
+  const Flight stalled = fly(f, "cascade", {"--stall-outer-at", fmt::format("{}:0.2", kFaultAt)});
+  check_flight(stalled, kFaultAt + 0.2, {});
+}
+
+TEST_CASE("faults: cascade, the attitude node killed: the plant's watchdog stops the flight", "[faults]") {
+  test::NodeFixture f(6);
+  const Flight r = fly(f, "cascade", {"--kill-inner-at", fmt::format("{}:1", kFaultAt)});
+  INFO(r.errors);
+  CHECK(r.rc == 4);
+  CHECK(r.errors.find("watchdog") != std::string::npos);
+  REQUIRE(r.j.is_object());
+  CHECK(r.j["plant"]["stop_reason"] == "watchdog");
+  const double at = r.j["plant"]["watchdog_at_s"].get<double>();
+  CHECK(at > kFaultAt);
+  CHECK(at < kFaultAt + 0.3 + 0.2);  // the 0.3 s timeout, plus the demo's 20 ms polling and scheduling
+  CHECK(r.j["plant"]["max_tilt_rad"].get<double>() < kTiltLimit);
+}
+
+TEST_CASE("faults: cascade, the attitude node stalled for 0.2 s, and both CPUs loaded", "[faults]") {
+  test::NodeFixture f(7);
+  check_flight(fly(f, "cascade", {"--stall-inner-at", fmt::format("{}:0.2", kFaultAt)}), kFaultAt + 0.2, {});
+  std::vector<std::unique_ptr<runtime::ChildProcess>> busy;
+  for (int i = 0; i < 2; ++i)
+    busy.push_back(std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
+  const Flight loaded = fly(f, "cascade", {});
+  busy.clear();  // SIGKILL
+  check_flight(loaded, 0.0, {});
+}
+
+TEST_CASE("faults: single controller, late, lost and dropped measurements", "[faults]") {
+  test::NodeFixture f(8);
+  check_flight(fly(f, "single", {"--delay", fmt::format("{}:1:0.02", kFaultAt)}), kFaultAt + 1.0, {"compensated"});
+  check_flight(fly(f, "single", {"--outage", fmt::format("{}:0.2", kFaultAt)}), kFaultAt + 0.2, {"safe"});
+  check_flight(fly(f, "single", {"--drop-probability", "0.05"}), 0.0, {});
+}
