@@ -192,17 +192,23 @@ TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, 
   CHECK(*(safe - 11) == 0);
   CHECK(std::find(safe, s.end(), 0) != s.end());
   CHECK(cs["recoveries"].get<long>() >= 1);
-  // Safe output is the hover trim.
-  const int uz = log.column("u_z"), uth = log.column("u_theta");
-  CHECK(log.rows[std::distance(s.begin(), safe)][uz] == Approx(qball::Parameters{}.hover_command()));
-  CHECK(log.rows[std::distance(s.begin(), safe)][uth] == 0.0);
+  // The safe steps are the controller on the model's prediction (level hover at the predicted
+  // position), not a constant command: finite, and not all equal.
+  const int uth = log.column("u_theta");
+  const auto first_safe = static_cast<std::size_t>(std::distance(s.begin(), safe));
+  bool varies = false;
+  for (std::size_t k = first_safe; k < first_safe + 20 && k < log.rows.size() && s[k] == 2; ++k) {
+    REQUIRE(std::isfinite(log.rows[k][uth]));
+    varies = varies || log.rows[k][uth] != log.rows[first_safe][uth];
+  }
+  CHECK(varies);
 }
 
-TEST_CASE("faults: delayed and dropped measurements are held, counted and recovered from") {
+TEST_CASE("faults: delayed measurements are compensated, dropped ones held, counted and recovered from") {
   test::NodeFixture f(4);
   const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
   auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "3.5")));
-  // 0.1 s late during [1, 1.5) s: older than the 3-period age limit (15 ms); then 30 % dropped.
+  // 0.1 s late during [1, 1.5) s: within the compensation limit (0.15 s), propagated by their age; 30 % dropped.
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "3", "--json", "--delay",
                                                          "1:0.5:0.1", "--drop-probability", "0.3", "--seed", "5"}));
   REQUIRE(plant->wait(60s) == 0);
@@ -211,7 +217,7 @@ TEST_CASE("faults: delayed and dropped measurements are held, counted and recove
   const auto cs = f.summary("controller"), ps = f.summary("plant");
   CHECK(ps["delayed"].get<long>() > 50);  // 100 sampled in the window, less the dropped ones
   CHECK(ps["dropped"].get<long>() > 0);
-  CHECK(cs["rejected_stale"].get<long>() > 50);
+  CHECK(cs["compensated"].get<long>() > 50);
   CHECK(cs["held"].get<long>() > 0);
   CHECK(cs["fresh"].get<long>() > 0);
   CHECK(cs["recoveries"].get<long>() >= 1);
