@@ -384,7 +384,7 @@ struct DemoArgs {
   std::string structure = "cascade";
   std::string controller, flight, save_flight, save_controller;
   std::string design = "h2";
-  std::string inner_design = "h2";
+  std::string inner_design = "lqr";
   double rate_hz = 500;
   double outer_rate_hz = 100;
   double duration_s = 25;

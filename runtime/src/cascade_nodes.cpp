@@ -134,6 +134,7 @@ struct SampleJudge {
 
   int judge(const Measurement& m, CascadeNodeSummary& s, double& age_ns) {
     age_ns = lockstep ? 0.0 : static_cast<double>(realtime_ns() - m.write_time_ns);
+    if (m.n_outputs == 0) return -1;  // lockstep: a lost sample (nothing measured)
     if (m.n_outputs != static_cast<unsigned>(channels)) return ++s.rejected_dimension, -1;
     bool finite = std::isfinite(m.sample_time_s);
     for (int i = 0; i < channels; ++i) finite = finite && std::isfinite(m.y[i]);
@@ -155,6 +156,20 @@ void count(CascadeNodeSummary& s, CommandStatus status, int age, bool usable, Co
   else ++s.fresh;
   if (previous != CommandStatus::kOk && status == CommandStatus::kOk && s.steps > 1) ++s.recoveries;
   previous = status;
+}
+
+// Counts the step and publishes `c` (answering m, if any) with its status.
+void publish_step(CascadeNodeSummary& s, CommandStatus& previous, Command& c, const Measurement* m, CommandStatus status,
+                  int age, const Writer& writer) {
+  count(s, status, age, age >= 0, previous);
+  if (m) {
+    c.measurement_source = m->source;
+    c.measurement_seq = m->seq;
+    c.measurement_write_time_ns = m->write_time_ns;
+  }
+  c.step = static_cast<unsigned long long>(s.steps);
+  c.status = static_cast<unsigned>(status);
+  writer.write(&c);
 }
 
 std::unique_ptr<CsvLog> open_log(const std::string& path, std::vector<std::string> header) {
@@ -201,12 +216,7 @@ nlohmann::json CascadeNodeSummary::to_json() const {
           {"status_steps", statuses},
           {"stop_reason", stop_reason},
           {"rate_hz", rate_hz},
-          {"realtime",
-           {{"fifo", realtime.fifo},
-            {"priority", realtime.priority},
-            {"cpu", realtime.cpu},
-            {"memory_locked", realtime.memory_locked},
-            {"warnings", realtime.warnings}}},
+          {"realtime", runtime::to_json(realtime)},
           {"compute_ns", runtime::to_json(compute_ns)},
           {"age_ns", runtime::to_json(age_ns)},
           {"wake_error_ns", runtime::to_json(wake_error_ns)}};
@@ -245,15 +255,7 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
     const CommandStatus status = loop.step(age >= 0 ? m->y : nullptr, std::max(age, 0), now_s, cmd.u);
     compute.push_back(static_cast<double>(monotonic_ns() - t0));
     if (age >= 0) ages.push_back(age_ns);
-    count(s, status, age, age >= 0, previous);
-    if (m) {
-      cmd.measurement_source = m->source;
-      cmd.measurement_seq = m->seq;
-      cmd.measurement_write_time_ns = m->write_time_ns;
-    }
-    cmd.step = static_cast<unsigned long long>(s.steps);
-    cmd.status = static_cast<unsigned>(status);
-    writer->write(&cmd);
+    publish_step(s, previous, cmd, m, status, age, *writer);
     if (log) {
       CsvLog::Row row{};
       std::size_t c = 0;
@@ -329,15 +331,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
     const CommandStatus status = loop.step(t, age >= 0 ? m->y : nullptr, std::max(age, 0), now_s, sp.u);
     compute.push_back(static_cast<double>(monotonic_ns() - t0));
     if (age >= 0) ages.push_back(age_ns);
-    count(s, status, age, age >= 0, previous);
-    if (m) {
-      sp.measurement_source = m->source;
-      sp.measurement_seq = m->seq;
-      sp.measurement_write_time_ns = m->write_time_ns;
-    }
-    sp.step = static_cast<unsigned long long>(s.steps);
-    sp.status = static_cast<unsigned>(status);
-    writer->write(&sp);
+    publish_step(s, previous, sp, m, status, age, *writer);
     if (log) {
       CsvLog::Row row{};
       std::size_t c = 0;

@@ -36,6 +36,11 @@ std::vector<std::string> plant_log_header() {
   return h;
 }
 
+nlohmann::json to_json(const RealtimeState& r) {
+  return {{"fifo", r.fifo}, {"priority", r.priority}, {"cpu", r.cpu}, {"memory_locked", r.memory_locked},
+          {"warnings", r.warnings}};
+}
+
 nlohmann::json ControllerSummary::to_json() const {
   return {{"steps", steps},
           {"fresh", fresh},
@@ -53,12 +58,7 @@ nlohmann::json ControllerSummary::to_json() const {
           {"log_dropped", log_dropped},
           {"stop_reason", stop_reason},
           {"rate_hz", rate_hz},
-          {"realtime",
-           {{"fifo", realtime.fifo},
-            {"priority", realtime.priority},
-            {"cpu", realtime.cpu},
-            {"memory_locked", realtime.memory_locked},
-            {"warnings", realtime.warnings}}},
+          {"realtime", runtime::to_json(realtime)},
           {"compute_ns", runtime::to_json(compute_ns)},
           {"wake_error_ns", runtime::to_json(wake_error_ns)},
           {"age_ns", runtime::to_json(age_ns)},
@@ -150,7 +150,9 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       const bool finite = m.n_outputs <= static_cast<unsigned>(kMaxOutputs) &&
                           Eigen::Map<const Eigen::VectorXd>(m.y, m.n_outputs).allFinite() &&
                           std::isfinite(m.sample_time_s);
-      if (m.n_outputs != static_cast<unsigned>(ny)) {
+      if (m.n_outputs == 0) {
+        // lockstep: a lost sample (nothing measured), answered as a missing one
+      } else if (m.n_outputs != static_cast<unsigned>(ny)) {
         ++s.rejected_dimension;
       } else if (!finite) {
         ++s.rejected_nonfinite;

@@ -243,7 +243,10 @@ class SamplePublisher {
     double delay = o_.lockstep ? 0.0 : o_.mocap_latency_s * cascade_;
     if (in_window(t, f.outage_from_s, f.outage_for_s) || (f.drop_probability > 0 && uniform_(rng_) < f.drop_probability)) {
       ++s.dropped;
-      return;
+      // Lockstep waits for an answer to every sample: a lost one is sent empty (n_outputs 0, "nothing
+      // measured"), which the nodes treat as no sample, so drops and outages stay deterministic.
+      if (!o_.lockstep) return;
+      m_.n_outputs = 0;
     }
     if (!o_.lockstep && in_window(t, f.delay_from_s, f.delay_for_s) && f.delay_s > 0) {
       delay += f.delay_s;

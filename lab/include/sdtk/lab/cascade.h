@@ -59,7 +59,7 @@ InnerDesign parse_inner_design(const std::string& text);
 struct CascadeOptions {
   double inner_rate_hz = 500.0;  ///< on-board rate (the lab rate)
   double outer_rate_hz = 100.0;  ///< motion-capture rate (OptiTrack)
-  InnerDesign inner_design = InnerDesign::kH2;
+  InnerDesign inner_design = InnerDesign::kLqr;  ///< LQR: a static gain has no clock to run ahead when a late sample adds a step
   /// Inner H2: weight of the angle in z (1/rad) and of the command, U2 (1/PWM), and the torque
   /// disturbance weight on the rate row (the thesis' W1 entry for theta' is 0.011: with the
   /// measurement noise W2 = 0.01 its estimator poles are at 0.5-0.8 rad/s, which a set-point

@@ -42,6 +42,9 @@ struct NodeConfig {
 /// the file and the key.
 NodeConfig load_node_config(const std::string& path);
 
+/// {"fifo", "priority", "cpu", "memory_locked", "warnings"} (the `realtime` key of the summaries).
+nlohmann::json to_json(const RealtimeState& r);
+
 /// Controller steps are logged with these columns (QBall-X4 names, qball_x4.h order).
 std::vector<std::string> controller_log_header();
 /// Plant samples are logged with these columns.
