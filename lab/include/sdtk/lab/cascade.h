@@ -8,7 +8,7 @@
 //             writes u_theta (deviation from 0, PWM).
 //     roll:   measures [phi, phi', v_phi] (states 7, 8, 9), e = y - [phi_ref, 0, 0], writes u_phi.
 //     yaw:    measures [psi, psi'] (states 13, 14), e = y - [psi_ref, 0] (psi_ref = 0), writes u_psi.
-//     Pitch and roll by the H2 design of chapter 5 on an attitude generalized plant with the thesis
+//     Pitch and roll by LQR (the default) or by the H2 design of chapter 5 on an attitude generalized plant with the thesis
 //     weights' structure (a wind-like torque disturbance through the first-order filter of (5.80)
 //     on the rate row, measurement noise W2 on each measured state, z = [q theta; U2 u]) or by LQR
 //     (InnerDesign); yaw by its own LQR (a static gain).
