@@ -10,8 +10,8 @@
 //     yaw:    measures [psi, psi'] (states 13, 14), e = y - [psi_ref, 0] (psi_ref = 0), writes u_psi.
 //     Pitch and roll by LQR (the default) or by the H2 design of chapter 5 on an attitude generalized plant with the thesis
 //     weights' structure (a wind-like torque disturbance through the first-order filter of (5.80)
-//     on the rate row, measurement noise W2 on each measured state, z = [q theta; U2 u]) or by LQR
-//     (InnerDesign); yaw by its own LQR (a static gain).
+//     on the rate row, white process noise on the chain, measurement noise W2 on each measured
+//     state, z = [q theta; U2 u]) (InnerDesign); yaw by its own LQR (a static gain).
 //   outer loops (ground station, outer_rate_hz, default 100 Hz, motion-capture position only):
 //     X:        measures X (state 0), e = X - X_ref, writes theta_ref (rad).
 //     Y:        measures Y (state 5), e = Y - Y_ref, writes phi_ref (rad).
