@@ -37,6 +37,11 @@ std::vector<std::string> plant_log_header() {
   return h;
 }
 
+nlohmann::json to_json(const RealtimeState& r) {
+  return {{"fifo", r.fifo}, {"priority", r.priority}, {"cpu", r.cpu}, {"memory_locked", r.memory_locked},
+          {"warnings", r.warnings}};
+}
+
 nlohmann::json ControllerSummary::to_json() const {
   return {{"steps", steps},
           {"fresh", fresh},
@@ -56,12 +61,7 @@ nlohmann::json ControllerSummary::to_json() const {
           {"log_dropped", log_dropped},
           {"stop_reason", stop_reason},
           {"rate_hz", rate_hz},
-          {"realtime",
-           {{"fifo", realtime.fifo},
-            {"priority", realtime.priority},
-            {"cpu", realtime.cpu},
-            {"memory_locked", realtime.memory_locked},
-            {"warnings", realtime.warnings}}},
+          {"realtime", runtime::to_json(realtime)},
           {"compute_ns", runtime::to_json(compute_ns)},
           {"wake_error_ns", runtime::to_json(wake_error_ns)},
           {"age_ns", runtime::to_json(age_ns)},
@@ -158,7 +158,9 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       const bool finite = m.n_outputs <= static_cast<unsigned>(kMaxOutputs) &&
                           Eigen::Map<const Eigen::VectorXd>(m.y, m.n_outputs).allFinite() &&
                           std::isfinite(m.sample_time_s);
-      if (m.n_outputs != static_cast<unsigned>(ny)) {
+      if (m.n_outputs == 0) {
+        // lockstep: a lost sample (nothing measured), answered as a missing one
+      } else if (m.n_outputs != static_cast<unsigned>(ny)) {
         ++s.rejected_dimension;
       } else if (!finite) {
         ++s.rejected_nonfinite;
@@ -192,15 +194,12 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       compute.push_back(static_cast<double>(compute_ns));
       status = last_sample_t > m.sample_time_s ? CommandStatus::kCompensated : CommandStatus::kOk;
       ++s.fresh;
-    } else if (compensator && compensator->predict(y_used.data())) {
-      // The stabilizing fallback: the controller on the model's prediction; after the hold
-      // periods the set-point moves to the predicted position (level hover there).
+    } else if (compensator && ++stale_periods > o.hold_periods && compensator->predict(y_used.data())) {
+      // The stabilizing fallback after the hold periods: the controller on the model's prediction
+      // with the set-point moved to the predicted position (level hover there). (A short gap holds
+      // the last command: a late sample then still finds the controller at its own period.)
       last_sample_t += Ts;
-      if (++stale_periods <= o.hold_periods) {
-        step.update(last_sample_t, y_used.data(), cmd.u);
-        status = CommandStatus::kHold;
-        ++s.held;
-      } else {
+      {
         if (stale_periods == o.hold_periods + 1) {
           safe_setpoint = step.setpoint_at(last_sample_t);
           for (int i : {0, 5, 10}) if (i < ny) safe_setpoint(i) = y_used(i);
@@ -209,7 +208,7 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
         status = CommandStatus::kSafe;
         ++s.safe;
       }
-    } else if (++stale_periods <= o.hold_periods) {
+    } else if ((compensator ? stale_periods : ++stale_periods) <= o.hold_periods) {
       status = CommandStatus::kHold;  // cmd.u keeps the last command
       ++s.held;
     } else {

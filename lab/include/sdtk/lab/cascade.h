@@ -8,10 +8,10 @@
 //             writes u_theta (deviation from 0, PWM).
 //     roll:   measures [phi, phi', v_phi] (states 7, 8, 9), e = y - [phi_ref, 0, 0], writes u_phi.
 //     yaw:    measures [psi, psi'] (states 13, 14), e = y - [psi_ref, 0] (psi_ref = 0), writes u_psi.
-//     Pitch and roll by the H2 design of chapter 5 on an attitude generalized plant with the thesis
+//     Pitch and roll by LQR (the default) or by the H2 design of chapter 5 on an attitude generalized plant with the thesis
 //     weights' structure (a wind-like torque disturbance through the first-order filter of (5.80)
-//     on the rate row, measurement noise W2 on each measured state, z = [q theta; U2 u]) or by LQR
-//     (InnerDesign); yaw by its own LQR (a static gain).
+//     on the rate row, white process noise on the chain, measurement noise W2 on each measured
+//     state, z = [q theta; U2 u]) (InnerDesign); yaw by its own LQR (a static gain).
 //   outer loops (ground station, outer_rate_hz, default 100 Hz, motion-capture position only):
 //     X:        measures X (state 0), e = X - X_ref, writes theta_ref (rad).
 //     Y:        measures Y (state 5), e = Y - Y_ref, writes phi_ref (rad).
@@ -59,7 +59,7 @@ InnerDesign parse_inner_design(const std::string& text);
 struct CascadeOptions {
   double inner_rate_hz = 500.0;  ///< on-board rate (the lab rate)
   double outer_rate_hz = 100.0;  ///< motion-capture rate (OptiTrack)
-  InnerDesign inner_design = InnerDesign::kH2;
+  InnerDesign inner_design = InnerDesign::kLqr;  ///< LQR: a static gain has no clock to run ahead when a late sample adds a step
   /// Inner H2: weight of the angle in z (1/rad) and of the command, U2 (1/PWM), and the torque
   /// disturbance weight on the rate row (the thesis' W1 entry for theta' is 0.011: with the
   /// measurement noise W2 = 0.01 its estimator poles are at 0.5-0.8 rad/s, which a set-point
