@@ -104,18 +104,24 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
   std::this_thread::sleep_for(1500ms);
   // The injection of the issue: a second plant, 3 m away, publishing fresh measurements.
   auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
-                                                         "--json"}));
+                                                         "--log", f.path("rival.csv"), "--json"}));
   const int rival_rc = rival->wait(60s);
   const int plant_rc = plant->wait(60s);
   ctrl->signal(SIGINT);
   const int ctrl_rc = ctrl->wait(30s);
   INFO(f.errors("plant") << f.errors("rival") << f.errors("controller"));
   REQUIRE(plant_rc == 0);
-  REQUIRE(rival_rc == 0);
   REQUIRE(ctrl_rc == 0);
-  const auto cs = f.summary("controller"), rs = f.summary("rival");
-  CHECK(rs["published"].get<long>() > 300);
-  CHECK(cs["rejected_foreign"].get<long>() > 250);
+  // The rival flies its own simulation, open loop, on commands meant for the genuine vehicle: it
+  // may leave its envelope before its 2 s are up (seen at 0.74 s). Each of its log rows is a
+  // measurement it published.
+  CHECK((rival_rc == 0 || f.errors("rival").find("left its flight envelope") != std::string::npos));
+  const auto rival_samples = static_cast<long>(read_csv_table(f.path("rival.csv")).rows.size());
+  CHECK(rival_samples > 100);
+  const auto cs = f.summary("controller");
+  // All of them reached the controller and were refused (but a few that the next one replaced in
+  // the reader's one-sample history before they were taken; measured: all 401).
+  CHECK(cs["rejected_foreign"].get<long>() > 0.8 * static_cast<double>(rival_samples));
   CHECK(cs["peer_switches"] == 0);
   // Not a single step was computed from the rival's state: the logged measurements are the
   // genuine plant's, near the origin (the rival's are at 3 m).
