@@ -238,7 +238,9 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
   Writer writer(participant, ctopic, o.dds.qos);
   command_writer = &writer;
-  Reader reader(participant, mtopic, o.dds.qos,
+  QosSettings pinned_qos = o.dds.qos;  // every writer's sample is judged (peer_pin.h)
+  pinned_qos.history_depth = std::max(pinned_qos.history_depth, kPinnedReaderDepth);
+  Reader reader(participant, mtopic, pinned_qos,
                 on_arrival ? std::function<void()>(on_measurement) : std::function<void()>{});
   WaitSet waitset(participant);
   if (!on_arrival) waitset.attach(reader);

@@ -193,7 +193,9 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   Topic mtopic(participant, &sdtk_msgs_Measurement_desc, kMeasurementTopic);
   Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
   Writer writer(participant, mtopic, o.dds.qos);
-  Reader reader(participant, ctopic, o.dds.qos, [&] {
+  QosSettings pinned_qos = o.dds.qos;  // every writer's sample is judged (peer_pin.h)
+  pinned_qos.history_depth = std::max(pinned_qos.history_depth, kPinnedReaderDepth);
+  Reader reader(participant, ctopic, pinned_qos, [&] {
     if (const Reader* r = command_reader.load()) mailbox.receive(*r);
   });
   command_reader.store(&reader);

@@ -26,19 +26,34 @@ const std::string kRate = "200";
 // How far (m) the real-time flight may stray from the hybrid simulation of the genuine loop
 // (stalls of a loaded machine delay commands); an obeyed rival moves the vehicle by metres.
 constexpr double kFlightTolerance = 0.03;
+// The set-point moves to the waypoint over this long (s): a step at once asks for the largest
+// tilt just when a loaded machine's stall hurts most (a genuine flight flipped so at t = 0.96 s).
+constexpr double kRampS = 1.0;
 
 std::vector<std::string> controller_args(const std::string& controller, const std::string& waypoint,
                                          const std::string& log) {
   return {"--controller", controller, "--rate", kRate, "--priority", "0", "--cpu", "-2", "--waypoints", waypoint,
-          "--waypoint-hold", "100", "--waypoint-ramp", "0", "--log", log, "--json"};
+          "--waypoint-hold", "100", "--waypoint-ramp", fmt::format("{}", kRampS), "--log", log, "--json"};
 }
 
-// The genuine controller's flight: hover, then a step to `waypoint`, compared with the hybrid
+// The genuine controller's flight: hover, then a ramp to `waypoint`, compared with the hybrid
 // simulation up to plant time until_s.
 double worst_deviation(const std::string& controller, const std::string& waypoint, const CsvTable& plant,
                        double until_s) {
-  return test::worst_deviation(controller, waypoint_schedule(qball::Parameters{}, parse_waypoints(waypoint), 100, 0),
-                               plant, until_s);
+  return test::worst_deviation(controller,
+                               waypoint_schedule(qball::Parameters{}, parse_waypoints(waypoint), 100, kRampS), plant,
+                               until_s);
+}
+
+// A node's JSON summary without its distributions, for the message of a failed check.
+std::string counters(const std::string& path) {
+  try {
+    auto j = nlohmann::json::parse(read_text_file(path));
+    for (const char* k : {"age_ns", "compute_ns", "wake_error_ns", "arrival_wait_ns", "realtime"}) j.erase(k);
+    return j.dump();
+  } catch (const std::exception&) {
+    return "(no summary)";
+  }
 }
 
 }  // namespace
@@ -81,7 +96,7 @@ TEST_CASE("injection: a rival controller is ignored while the pinned one is aliv
   CHECK(ps["peer_switches"] == 1);
   // Up to the kill the flight is the genuine controller's alone: within 3 cm of the hybrid
   // simulation (measured 0.07 mm, and 1.3 cm once when the loaded machine stalled the genuine
-  // controller during the 0.1 m step); the rival's commands flip the vehicle within 0.2 s.
+  // controller during its move); the rival's commands flip the vehicle within 0.2 s.
   const CsvTable c1 = read_csv_table(f.path("c1.csv"));
   const CsvTable log = read_csv_table(f.path("plant.csv"));
   const double killed_at = c1.rows.back()[c1.column("t")];
@@ -102,14 +117,20 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"),
                                                          "--json"}));
   std::this_thread::sleep_for(1500ms);
-  // The injection of the issue: a second plant, 3 m away, publishing fresh measurements.
-  auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
-                                                         "--log", f.path("rival.csv"), "--json"}));
+  // The injection of the issue: a second plant, 3 m away, publishing fresh measurements. It is
+  // niced: flying open loop (below) its vehicle diverges and its integrator's steps shrink, and
+  // on this loaded 2-CPU machine that alone starved the genuine pair until its vehicle flipped;
+  // denial of service by load is not what this test is about.
+  std::vector<std::string> rival_cmd = f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial",
+                                                                "3,3,0", "--log", f.path("rival.csv"), "--json"});
+  rival_cmd.insert(rival_cmd.begin(), {"nice", "-n", "19"});
+  auto rival = f.start("rival", rival_cmd);
   const int rival_rc = rival->wait(60s);
   const int plant_rc = plant->wait(60s);
   ctrl->signal(SIGINT);
   const int ctrl_rc = ctrl->wait(30s);
   INFO(f.errors("plant") << f.errors("rival") << f.errors("controller"));
+  INFO("controller counters: " << counters(f.path("controller.json")));
   REQUIRE(plant_rc == 0);
   REQUIRE(ctrl_rc == 0);
   // The rival flies its own simulation, open loop, on commands meant for the genuine vehicle: it

@@ -9,11 +9,19 @@
 // dds_sample_info_t), which the payload cannot forge. No DDS here, so it is unit-tested alone.
 //
 // What it cannot do: tell the genuine peer from a rival that started first, or that takes
-// over during a silence longer than silence_ns (trust on first use). Only DDS Security
+// over during a silence longer than silence_ns (trust on first use), or from a rival that
+// floods more than kPinnedReaderDepth samples per genuine one for that long. Only DDS Security
 // (sdtk security init, --secure) keeps an unauthorized participant out altogether.
 #include <cstdint>
 
 namespace sdtk::runtime {
+
+/// History depth of a pinned reader (at least; the QoS's depth if larger). The sdtk topics have
+/// no key, so every writer's samples share one instance: with KEEP_LAST(1) a rival publishing
+/// just after each genuine sample displaced it before it was taken (seen under load: the
+/// pinned plant looked silent for the whole timeout and the rival was taken). With this depth
+/// every sample is judged; the newest accepted one is used, so nothing queues.
+inline constexpr int kPinnedReaderDepth = 32;
 
 class PeerPin {
  public:
