@@ -117,14 +117,11 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"),
                                                          "--json"}));
   std::this_thread::sleep_for(1500ms);
-  // The injection of the issue: a second plant, 3 m away, publishing fresh measurements. It is
-  // niced: flying open loop (below) its vehicle diverges and its integrator's steps shrink, and
-  // on this loaded 2-CPU machine that alone starved the genuine pair until its vehicle flipped;
-  // denial of service by load is not what this test is about.
-  std::vector<std::string> rival_cmd = f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial",
-                                                                "3,3,0", "--log", f.path("rival.csv"), "--json"});
-  rival_cmd.insert(rival_cmd.begin(), {"nice", "-n", "19"});
-  auto rival = f.start("rival", rival_cmd);
+  // The injection of the issue: a second plant, 3 m away, publishing fresh measurements at the
+  // same rate. (With a one-sample reader history its sample, arriving just after each genuine
+  // one, displaced it under load; the genuine plant looked silent and the rival was taken.)
+  auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
+                                                         "--log", f.path("rival.csv"), "--json"}));
   const int rival_rc = rival->wait(60s);
   const int plant_rc = plant->wait(60s);
   ctrl->signal(SIGINT);
