@@ -1,9 +1,9 @@
 #pragma once
 // Continuous (CARE) and discrete (DARE) algebraic Riccati equations with cross term S and
 // descriptor matrix E, solved for the stabilizing solution. Default path (RiccatiMethod::kAuto):
-// for E = I and R > 0, structured doubling (riccati_doubling.h; fixed-size Eigen for n <= 8,
-// m = 1) polished by Newton steps and accepted only with a relative residual <= 1e-14 and a
-// strictly stable closed loop; otherwise, and for every other problem, the ordered generalized
+// for E = I and R > 0, structured doubling (riccati_doubling.h; fixed-size Eigen for the
+// QBall-X4 sizes (n, m) = (5, 1), (2, 1)) polished by Newton steps and accepted only with a
+// relative residual <= 1e-14 and a strictly stable closed loop; otherwise, and for every other problem, the ordered generalized
 // Schur (QZ) decomposition of the extended Hamiltonian / symplectic pencil (LAPACK dgges),
 // with scaling, balancing variants and Newton refinement (the better of the two is returned).
 //
