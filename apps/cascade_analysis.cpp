@@ -224,7 +224,7 @@ struct AxisWork {
 std::string rejection(const CascadeAnalysisOptions& o, const AxisWork& w, std::size_t i, double Ti, double To,
                       const std::map<CascadeLoop, StateSpace>& k, MultirateDelayMargins& margins) {
   margins = multirate_delay_margins(pair_loop(w.spec, w.pair_inner[i], w.pair_outer[i], Ti, To), o.margin_search);
-  const auto below = [](const DelayMargin& m, double required) {
+  const auto below = [](const LoopDelayMargin& m, double required) {
     return !m.unbounded && (!m.delay_s || *m.delay_s < required);
   };
   if (w.spec.inner && below(margins.inner, Ti)) return "inner delay margin below one inner period";
@@ -238,7 +238,7 @@ std::string rejection(const CascadeAnalysisOptions& o, const AxisWork& w, std::s
   return "";
 }
 
-std::string margin_text(bool has_loop, const DelayMargin& m) {
+std::string margin_text(bool has_loop, const LoopDelayMargin& m) {
   if (!has_loop) return "none (no such loop)";
   return m.unbounded ? "beyond the search" : m.delay_s ? fmt::format("{:.2f} ms", 1e3 * *m.delay_s) : "none";
 }

@@ -35,7 +35,7 @@ json to_json(const CascadePair& p) {
           {"note", p.note}};
 }
 
-json to_json(const DelayMargin& m) { return {{"delay_s", number(m.delay_s)}, {"unbounded", m.unbounded}}; }
+json to_json(const LoopDelayMargin& m) { return {{"delay_s", number(m.delay_s)}, {"unbounded", m.unbounded}}; }
 
 json to_json(const QballCascadeResult& r) {
   return {{"diverged", r.diverged},          {"settling_time_s", number(r.settling_time_s)},
@@ -78,7 +78,7 @@ void write_csv(const CascadeAnalysis& a, const fs::path& dir) {
 
 // The sweep figure: the flown cascade (redesigned at each pair) against the outer rate, one
 // colour per inner rate (the same colour in every panel): cost ratio and the two delay margins.
-std::string margin_ms(const DelayMargin& m) { return m.delay_s ? fmt::format("{:.6g}", 1e3 * *m.delay_s) : "nan"; }
+std::string margin_ms(const LoopDelayMargin& m) { return m.delay_s ? fmt::format("{:.6g}", 1e3 * *m.delay_s) : "nan"; }
 
 void write_figures(const CascadeAnalysis& a, const fs::path& dir) {
   const std::vector<std::string> colours{"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
@@ -133,7 +133,7 @@ void write_markdown(const CascadeAnalysis& a, const fs::path& dir) {
          "= age of the motion-capture sample.\n\n";
   out << "| axis | loops | flown | radius | cost ratio | inner margin [ms] | outer margin [ms] | recommended | cost "
          "ratio |\n|---|---|---|---|---|---|---|---|---|\n";
-  const auto margin = [](const DelayMargin& m) {
+  const auto margin = [](const LoopDelayMargin& m) {
     return m.unbounded ? std::string("> search") : m.delay_s ? fmt::format("{:.2f}", 1e3 * *m.delay_s) : "-";
   };
   for (const auto& x : a.axes)
@@ -215,7 +215,7 @@ void print_cascade(const CascadeAnalysis& a) {
              lab::to_string(d.inner_design));
   fmt::print("  {:<9} {:<15} {:<11} {:>10} {:>11} {:>12} {:>12}  {}\n", "axis", "loops", "flown", "radius",
              "cost_ratio", "inner_dm[ms]", "outer_dm[ms]", "recommended (cost ratio)");
-  const auto margin = [](bool has, const DelayMargin& m) {
+  const auto margin = [](bool has, const LoopDelayMargin& m) {
     return !has ? std::string("-") : m.unbounded ? std::string(">max") : m.delay_s ? fmt::format("{:.2f}", 1e3 * *m.delay_s) : "-";
   };
   for (const auto& x : a.axes)

@@ -549,6 +549,7 @@ std::string margins_phrase(const RateResult& at) {
     else if (r->cost_p95) out += fmt::format(" (cost p95 {:.6g})", *r->cost_p95);
   }
   return out;
+}
 
 }  // namespace
 

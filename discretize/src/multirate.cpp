@@ -378,12 +378,12 @@ void DelayMarginSearch::validate() const {
 
 namespace {
 
-DelayMargin margin_of(const MultirateLoop& loop, bool inner, double period, const DelayMarginSearch& s) {
+LoopDelayMargin margin_of(const MultirateLoop& loop, bool inner, double period, const DelayMarginSearch& s) {
   const auto stable = [&](double d) {
     const LoopDelays delays = inner ? LoopDelays{d, 0.0} : LoopDelays{0.0, d};
     return spectral_radius(lift_multirate(loop, delays)) < 1.0;
   };
-  DelayMargin r;
+  LoopDelayMargin r;
   if (!stable(0.0)) return r;
   const double step = period / s.steps_per_period;
   double a = 0.0, b = 0.0;

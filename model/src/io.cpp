@@ -318,6 +318,92 @@ nlohmann::json eigenvalues_to_json(const Eigen::Ref<const Eigen::VectorXcd>& eig
   return out;
 }
 
+namespace {
+
+constexpr const char* kTableDefault = "Table 3.1 default";
+constexpr const char* kLimitAssumption =
+    "assumption (the thesis states no range): 0 to twice the hover command, thrust-to-weight 2";
+
+std::string string_at(const YAML::Node& v, const std::string& context) {
+  if (!v.IsScalar()) throw InputError(fmt::format("{}: expected a string", context));
+  return v.Scalar();
+}
+
+bool bool_at(const YAML::Node& v, const std::string& context) {
+  try {
+    if (v.IsScalar()) return v.as<bool>();
+  } catch (const YAML::Exception&) {
+  }
+  throw InputError(fmt::format("{}: expected true or false", context));
+}
+
+IdentifiedParameter identified_entry(const std::string& name, const YAML::Node& n, const std::string& path) {
+  const std::string key = "identified." + name;
+  if (!n.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, key, n)));
+  IdentifiedParameter e;
+  e.name = name;
+  for (const auto& kv : n) {
+    const auto k = kv.first.as<std::string>();
+    const std::string ctx = where(path, key + "." + k, kv.second);
+    if (k == "value") e.value = number(kv.second, ctx);
+    else if (k == "std") e.std = kv.second.IsNull() ? 0.0 : number(kv.second, ctx);
+    else if (k == "unit") e.unit = string_at(kv.second, ctx);
+    else if (k == "identifiable") e.identifiable = bool_at(kv.second, ctx);
+    else if (k == "reason") e.reason = string_at(kv.second, ctx);
+    else if (k == "logs") e.logs = string_at(kv.second, ctx);
+    else
+      throw InputError(fmt::format("{}: unknown key (known: value, std, unit, identifiable, reason, logs)", ctx));
+  }
+  if (!n["value"] || !n["unit"] || !n["identifiable"])
+    throw InputError(fmt::format("{}: needs value, unit and identifiable", where(path, key, n)));
+  return e;
+}
+
+// Model files written before the `identified` map carry the fit only as provenance text,
+// "fitted: <value> <unit> (std ...)" or "fitted: <value> rad/s, std ...", with "NOT
+// IDENTIFIABLE: <reason>"; read them into the same record.
+std::optional<IdentifiedParameter> legacy_identified(const std::string& name, const QballModel& m) {
+  const auto it = m.provenance.find(name);
+  if (it == m.provenance.end() || it->second.rfind("fitted: ", 0) != 0) return std::nullopt;
+  const std::string& text = it->second;
+  IdentifiedParameter e;
+  e.name = name;
+  e.value = name == "Kf" ? m.parameters.Kf : m.parameters.delta;
+  const std::size_t unit_start = text.find(' ', 8) + 1;
+  const std::size_t unit_end = name == "Kf" ? text.find(" (std", unit_start) : text.find(',', unit_start);
+  e.unit = unit_start == 0 || unit_end == std::string::npos ? "" : text.substr(unit_start, unit_end - unit_start);
+  const std::size_t flag = text.find("NOT IDENTIFIABLE");
+  e.identifiable = flag == std::string::npos;
+  if (!e.identifiable) e.reason = text.substr(std::min(text.size(), flag + 18));
+  if (const auto logs = m.provenance.find("logs"); logs != m.provenance.end()) e.logs = logs->second;
+  return e;
+}
+
+// Whether the model uses the identified value (identify keeps the base model's Kf when the
+// fit is in other units, and records the fit only).
+bool applied(const IdentifiedParameter& e, const qball::Parameters& p) {
+  return e.value == (e.name == "Kf" ? p.Kf : p.delta);
+}
+
+void check_kf_unit(const IdentifiedParameter& e, const qball::Parameters& p, const std::string& where_text) {
+  if (e.name != "Kf" || !applied(e, p) || e.unit == kKfUnit) return;
+  throw InputError(fmt::format(
+      "{}: Kf was identified{} in '{}', but the model's Kf is {} per rotor; a flight log's gain is specific force "
+      "per command unit, not the rotor thrust gain. Identify Kf from a thrust-stand log in N against the PWM "
+      "command (sdtk identify --output-unit N --input-unit 'PWM unit'), or remove Kf from 'parameters' and "
+      "'identified' to keep Table 3.1's",
+      where_text, e.logs.empty() ? "" : " from " + e.logs, e.unit, kKfUnit));
+}
+
+}  // namespace
+
+QballModel default_qball_model() {
+  QballModel m;
+  for (const char* k : {"Kf", "Ky", "delta", "m", "l", "Ixx", "Iyy", "Izz", "g"}) m.source[k] = kTableDefault;
+  m.source["motor_pwm_min"] = m.source["motor_pwm_max"] = kLimitAssumption;
+  return m;
+}
+
 QballModel load_qball_model(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
   check_keys(root, {"model", "parameters", "actuator_limits", "provenance", "identified"}, path);

@@ -171,11 +171,15 @@ void add_files(py::module_& m) {
         save_controller(path, ControllerFile{k, prov});
       }, py::arg("path"), py::arg("controller"), py::arg("provenance") = std::map<std::string, std::string>{},
         "Writes a controller file that load_controller and the sdtk commands read (17 significant digits).");
-  m.def("load_model", &load_qball_parameters, py::arg("path"),
+  m.def("load_model", [](const std::string& path) { return load_qball_parameters(path); }, py::arg("path"),
         "A QBall-X4 model file (examples/qball_x4.yaml, sdtk identify --out): `parameters` with any of Kf, Ky, delta, m,\n"
         "l, Ixx, Iyy, Izz, g; absent ones keep Table 3.1.");
-  m.def("save_model", &save_qball_parameters, py::arg("path"), py::arg("parameters"),
-        py::arg("provenance") = std::map<std::string, std::string>{}, "Writes a model file that load_model reads.");
+  m.def("save_model",
+        [](const std::string& path, const qball::Parameters& p, const std::map<std::string, std::string>& prov) {
+          save_qball_parameters(path, p, prov);
+        },
+        py::arg("path"), py::arg("parameters"), py::arg("provenance") = std::map<std::string, std::string>{},
+        "Writes a model file that load_model reads.");
 }
 
 }  // namespace

@@ -76,7 +76,7 @@ GeneralizedPlant discrete_test_plant() {
 }
 
 // The closed loop with D22 != 0, by substitution: u = (I - Dk D22)^-1 (Ck xk + Dk (C2 x + D21 w)).
-StateSpace closed_loop_with_d22(const GeneralizedPlant& p, const StateSpace& k) {
+StateSpace reference_closed_loop_d22(const GeneralizedPlant& p, const StateSpace& k) {
   const int n = p.states(), nk = k.states();
   const Eigen::MatrixXd Phi =
       (Eigen::MatrixXd::Identity(p.controls(), p.controls()) - k.D * p.D22).partialPivLu().inverse();
@@ -210,7 +210,9 @@ TEST_CASE("discrete H2 (current form) with D22 != 0: the loop shift keeps gamma"
   const H2Design d = h2_synthesis(p, DiscreteH2Form::kCurrent);
   CHECK(d.loop_shifted);
   CHECK(std::abs(d.gamma - plain.gamma) / plain.gamma < 1e-12);
-  CHECK(std::abs(h2_norm(closed_loop_with_d22(p, d.controller)) - d.gamma) / d.gamma < 1e-9);
+  CHECK(std::abs(h2_norm(reference_closed_loop_d22(p, d.controller)) - d.gamma) / d.gamma < 1e-9);
+  // The library's loop shift (h2.h, used by h2norm --controller) against the test's own.
+  CHECK(std::abs(h2_norm(sdtk::closed_loop_with_d22(p, d.controller)) - d.gamma) / d.gamma < 1e-9);
 }
 
 TEST_CASE("each failed H2 assumption is named") {

@@ -121,12 +121,12 @@ struct DelayMarginSearch {
 /// delay held at 0): stable for every delay below delay_s. nullopt with unbounded = true when
 /// the scan reaches max_delay_s without an instability; nullopt and unbounded false when the
 /// cascade is unstable without delay.
-struct DelayMargin {
+struct LoopDelayMargin {
   std::optional<double> delay_s;
   bool unbounded = false;
 };
 struct MultirateDelayMargins {
-  DelayMargin inner, outer;
+  LoopDelayMargin inner, outer;
 };
 MultirateDelayMargins multirate_delay_margins(const MultirateLoop& loop, const DelayMarginSearch& search = {});
 
