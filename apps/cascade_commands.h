@@ -10,7 +10,7 @@ namespace sdtk::cli {
 struct CascadeCli {
   std::string structure = "single";
   double inner_rate_hz = 500.0, outer_rate_hz = 100.0, waypoint_hold_s = 5.0;
-  std::string inner_design = "h2";
+  std::string inner_design = "lqr";  // what run demo flies (lab::CascadeOptions)
   bool no_sweep = false;
 };
 

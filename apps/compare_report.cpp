@@ -219,7 +219,7 @@ std::string robustness_figure(const Comparison& c, const fs::path& dir, const st
         "the H2 norm (h2) or cost (lqr)'\nset yrange [*:*]\nplot {}\n",
         fmt::join(parts, ", \\\n  "));
   }
-  return script + "unset multiplot\nset yrange [*:*]\nset terminal pngcairo size 1200,800 font 'Sans,11'\n";
+  return script + "unset multiplot\nunset logscale\nset yrange [*:*]\nset terminal pngcairo size 1200,800 font 'Sans,11'\n";
 }
 
 double median(std::vector<double> v) {

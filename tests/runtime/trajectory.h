@@ -15,7 +15,7 @@ namespace sdtk::test {
 /// The largest distance in X or Y (m) between the plant's logged trajectory and the hybrid
 /// simulation of `controller` with `schedule` from hover at the origin, over the logged samples
 /// up to plant time `until_s`.
-inline double worst_deviation(const std::string& controller, const std::vector<runtime::Setpoint>& schedule,
+inline double worst_deviation(const std::string& controller, const std::vector<Setpoint>& schedule,
                               const runtime::CsvTable& plant, double until_s) {
   const qball::Parameters p;
   runtime::ControllerStep step(load_controller(controller).controller, qball::hover(p).second, schedule);
