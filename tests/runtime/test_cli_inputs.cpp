@@ -67,10 +67,10 @@ TEST_CASE("run controller, plant and demo refuse options that do not apply", "[!
            {"plant --noise negative", "run plant --noise -0.1", {"--noise"}},
            {"plant --duration 0", "run plant --duration 0", {"--duration"}},
            {"plant --wait nan", "run plant --wait nan", {"--wait"}},
-           {"demo --design with --controller", "run demo --controller " + other + " --design lqr", {"--design", "--controller"}},
+           {"demo --design with --controller", "run demo --structure single --controller " + other + " --design lqr", {"--design", "--controller"}},
            {"demo --save-controller with --controller",
-            "run demo --controller " + other + " --save-controller " + scratch().path("s.yaml"), {"--save-controller"}},
-           {"demo --design bogus", "run demo --design bogus", {"--design"}},
+            "run demo --structure single --controller " + other + " --save-controller " + scratch().path("s.yaml"), {"--save-controller"}},
+           {"demo --design bogus", "run demo --structure single --design bogus", {"--design"}},
        }) {
     DYNAMIC_SECTION(row.name) {
       const TmpRun r = run_with_tmpdir(row.args, "rules");
@@ -91,8 +91,8 @@ TEST_CASE("run commands name a missing or directory file with exit 2", "[!mayfai
            {"run controller --controller " + dir, dir + ": is a directory"},
            {"run plant --duration 1 --model " + missing, missing + ": no such file"},
            {"run plant --duration 1 --dds-config " + dir, dir + ": is a directory"},
-           {"run demo --controller " + missing, missing + ": no such file"},
-           {"run demo --model " + dir, dir + ": is a directory"},
+           {"run demo --structure single --controller " + missing, missing + ": no such file"},
+           {"run demo --structure single --model " + dir, dir + ": is a directory"},
        }) {
     const TmpRun r = run_with_tmpdir(args, "files");
     INFO(r.result.out);
@@ -115,27 +115,27 @@ TEST_CASE("run demo and bench runtime leave no folder behind when they fail", "[
   CHECK(r.left.empty());
   // A failure after the temporary folder was made (the composed controller cannot be saved):
   // the folder goes again.
-  r = run_with_tmpdir("run demo --save-controller " + scratch().path("no/such/folder/c.yaml"), "demo_save");
+  r = run_with_tmpdir("run demo --structure single --save-controller " + scratch().path("no/such/folder/c.yaml"), "demo_save");
   INFO(r.result.out);
   CHECK(r.result.exit_code == 2);
   CHECK_THAT(r.result.out, Contains("no/such/folder/c.yaml: cannot write file"));
   CHECK(r.left.empty());
   // With --out: the folders it created are removed, a folder that existed is kept.
   const auto made = scratch().path("made");
-  r = run_with_tmpdir("run demo --out " + made + "/demo --save-controller " + scratch().path("no/c.yaml"), "demo_out");
+  r = run_with_tmpdir("run demo --structure single --out " + made + "/demo --save-controller " + scratch().path("no/c.yaml"), "demo_out");
   CHECK(r.result.exit_code == 2);
   CHECK_FALSE(fs::exists(made));
   const auto existing = scratch().path("existing");
   fs::create_directories(existing);
-  r = run_with_tmpdir("run demo --out " + existing + " --save-controller " + scratch().path("no/c.yaml"), "demo_existing");
+  r = run_with_tmpdir("run demo --structure single --out " + existing + " --save-controller " + scratch().path("no/c.yaml"), "demo_existing");
   CHECK(r.result.exit_code == 2);
   CHECK(fs::exists(existing));
 }
 
 TEST_CASE("run demo and bench runtime keep --out-dir as a deprecated spelling of --out") {
-  const auto r = run_cli("run demo --out-dir " + scratch().path("x") + " --out " + scratch().path("y"), true);
+  const auto r = run_cli("run demo --structure single --out-dir " + scratch().path("x") + " --out " + scratch().path("y"), true);
   CHECK(r.exit_code == 1);  // both spellings at once
-  const auto help = run_cli("run demo --help");
+  const auto help = run_cli("run demo --structure single --help");
   CHECK_THAT(help.out, Contains("--out"));
   CHECK_THAT(help.out, !Contains("--out-dir"));  // hidden: only the current name is advertised
 }

@@ -149,7 +149,7 @@ SecurityFiles permit_all(const test::NodeFixture& f, const std::string& identity
 }
 
 std::vector<std::string> demo_args(const test::NodeFixture& f, const std::string& secure, double duration) {
-  return {SDTK_CLI, "run", "demo", "--design", "lqr", "--rate", "200", "--duration", fmt::format("{}", duration),
+  return {SDTK_CLI, "run", "demo", "--structure", "single", "--design", "lqr", "--rate", "200", "--duration", fmt::format("{}", duration),
           "--domain", std::to_string(f.domain()), "--out-dir", f.path("demo"), "--secure", secure, "--json"};
 }
 
@@ -332,7 +332,7 @@ TEST_CASE("security: bench runtime --secure reports the secure loop beside the p
   REQUIRE(run.contains("secure"));
   const auto& s = run["secure"];
   for (const char* k : {"latency_ns", "compute_ns", "wake_error_ns", "controller", "plant"}) CHECK(s.contains(k));
-  CHECK(s["latency_ns"]["count"].get<long>() > 150);
+  CHECK(s["latency_ns"]["count"].get<long>() > 100);  // of 200: the secure handshake takes part of the 1 s
   CHECK(s["controller"]["rejected_foreign"] == 0);
   CHECK(run["ratios"]["secure_latency_p50_over_plain"].get<double>() > 0);
   CHECK(run["rounds"][0]["ratios"]["secure_latency_p50_over_plain"].get<double>() > 0);
