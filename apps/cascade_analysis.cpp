@@ -10,9 +10,13 @@
 #include <map>
 
 #include "sdtk/model/error.h"
-#include "sdtk/runtime/flight.h"
+#include "sdtk/model/qball_x4.h"
 
 namespace sdtk::cli {
+
+// The runtime flight file's default set-point limit (runtime/flight.h, tilt_limit_rad), kept
+// here so that compare, which the demo build makes without the runtime part, clamps alike.
+constexpr double kRuntimeTiltLimitRad = 0.35;
 namespace {
 
 using Eigen::MatrixXd;
@@ -163,7 +167,7 @@ std::string pair_name(const CascadePair& p) {
 // runtime's set-point limits (runtime/flight.h defaults: |theta_ref|, |phi_ref| <= the tilt
 // limit, the thrust offset within one hover command), so the vehicle is the one the nodes fly.
 std::vector<QballCascadeLoop> vehicle_loops(const qball::Parameters& p, const std::map<CascadeLoop, StateSpace>& k) {
-  const double inf = std::numeric_limits<double>::infinity(), tilt = runtime::FlightFile{}.tilt_limit_rad;
+  const double inf = std::numeric_limits<double>::infinity(), tilt = kRuntimeTiltLimitRad;
   const auto loop = [&](CascadeLoop l, std::vector<int> measured, bool inner, int input, int set_point, double limit) {
     return QballCascadeLoop{k.at(l), std::move(measured), inner, input, set_point, limit};
   };
