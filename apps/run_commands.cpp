@@ -759,13 +759,15 @@ void register_run(CLI::App& app) {
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--safe-output", ca->safe_output,
                 "a constant command after the hold, u_theta,u_phi,u_z,u_psi (default: no constant command, the controller "
                 "on the model's prediction with the set-point at the predicted position)");
   c->add_option("--max-age", ca->max_age_s,
                 "late measurements are propagated by their age up to this, older ones are stale, s (default 0.15; "
-                "with --safe-output 3 periods)");
+                "with --safe-output 3 periods)")
+      ->check(positive_number());
   c->add_option("--max-overruns", ca->max_overruns, "consecutive overruns that stop the loop")->capture_default_str();
   c->add_option("--waypoints", ca->waypoints, "set-points 'x,y;x,y;...' in m, or 'square' (section 5.6)");
   c->add_option("--waypoint-hold", ca->waypoint_hold_s, "seconds per waypoint")

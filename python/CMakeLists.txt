@@ -48,8 +48,4 @@ if(SDTK_BUILD_TESTS)
     set_tests_properties("python: ${tname}" PROPERTIES LABELS python
       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SDTK_SHARED_DIR=${SDTK_SHARED_DIR};SDTK_SOURCE_DIR=${PROJECT_SOURCE_DIR};SDTK_CLI=$<TARGET_FILE:sdtk>;MPLBACKEND=Agg")
   endforeach()
-  # Open after session 3's merge (the model readers' new provenance API): in the closing note.
-  if(TEST "python: test_module")
-    set_tests_properties("python: test_module" PROPERTIES DISABLED TRUE)
-  endif()
 endif()

@@ -97,6 +97,22 @@ with Qd = int_0^Ts e^{As} G Qn G' e^{A's} ds (Van Loan) and Rd = Rn / Ts. G defa
 Returns a KalmdDesign.)");
 }
 
+// The provenance compare's JSON reports: Table 3.1's sources, "Python argument" for each value
+// the caller's Parameters changed.
+QballModel argument_model(const qball::Parameters& p) {
+  QballModel m = default_qball_model();
+  const qball::Parameters d;
+  const std::pair<const char*, bool> changed[] = {
+      {"Kf", p.Kf != d.Kf},       {"Ky", p.Ky != d.Ky},    {"delta", p.delta != d.delta},
+      {"m", p.m != d.m},          {"l", p.l != d.l},       {"Ixx", p.Ixx != d.Ixx},
+      {"Iyy", p.Iyy != d.Iyy},    {"Izz", p.Izz != d.Izz}, {"g", p.g != d.g},
+      {"motor_pwm_min", p.motor_pwm_min.has_value()},     {"motor_pwm_max", p.motor_pwm_max.has_value()}};
+  for (const auto& [key, is_changed] : changed)
+    if (is_changed) m.source[key] = "Python argument";
+  m.parameters = p;
+  return m;
+}
+
 py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& rates_hz, bool delay, bool simulate,
                     double duration_s, std::uint64_t seed, const qball::Parameters& model, double rho) {
   CompareOptions o;
@@ -108,6 +124,7 @@ py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& ra
   o.simulation_s = duration_s;
   o.seed = seed;
   o.parameters = model;
+  o.model = argument_model(model);
   Comparison c;
   {
     py::gil_scoped_release release;  // compare() runs worker threads for seconds

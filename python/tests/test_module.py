@@ -23,6 +23,8 @@ def assert_same_structure(ours, theirs, path="", skip=("time_s",)):
         assert len(ours) == len(theirs), path
         for i, (a, b) in enumerate(zip(ours, theirs)):
             assert_same_structure(a, b, f"{path}[{i}]", skip)
+    elif isinstance(theirs, list) and theirs and all(isinstance(x, str) for x in theirs):
+        assert list(ours) == theirs, (path, ours, theirs)
     elif isinstance(theirs, list):
         if path.endswith(("poles", "eig")) and theirs:
             theirs = [complex(re, im) for re, im in theirs]

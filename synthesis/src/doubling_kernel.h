@@ -160,11 +160,14 @@ struct Kernel {
       const MatN H_next = sym(Hk + V1.transpose() * Hk * Ak);
       Gk = sym(Gk + Ak * V2 * Ak.transpose());
       Ak = (Ak * V1).eval();
-      if (!H_next.allFinite()) {
-        a.why = fmt::format("the iteration diverged at doubling {}", k);
+      // The norm, not only the entries: an iterate near 1e160 (an unstabilizable or boundary
+      // mode) overflows the norm, and inf <= inf would pass the convergence test below.
+      const double h_norm = H_next.norm();
+      if (!std::isfinite(h_norm)) {
+        a.why = fmt::format("the iteration diverged at doubling {} (no stabilizing solution)", k);
         return false;
       }
-      const bool converged = (H_next - Hk).norm() <= kStepTolerance * H_next.norm();
+      const bool converged = (H_next - Hk).norm() <= kStepTolerance * h_norm;
       Hk = H_next;
       if (converged) {
         X = Hk;

@@ -100,7 +100,7 @@ TEST_CASE("the recommendation follows from the JSON numbers", "[compare]") {
   }
 }
 
-TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist", "[compare][!mayfail]") {
+TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist", "[compare]") {
   const fs::path dir = temp_dir("out");
   const auto r = test::run_cli("compare --rates 500,100,20 --duration 4 --json --out " + dir.string());
   REQUIRE(r.exit_code == 0);
@@ -160,7 +160,7 @@ TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist",
   fs::remove_all(dir);
 }
 
-TEST_CASE("compare failures exit 2 and write nothing", "[compare][!mayfail]") {
+TEST_CASE("compare failures exit 2 and write nothing", "[compare]") {
   const fs::path dir = temp_dir("fail");
   CHECK(test::run_cli("compare --rates 0,100 --out " + dir.string()).exit_code == 1);
   CHECK(test::run_cli("compare --plant /nonexistent/plant.yaml --out " + dir.string()).exit_code == 2);

@@ -258,7 +258,7 @@ TEST_CASE("gain margins agree with the Nyquist crossings of the discrete loop", 
   }
 }
 
-TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance", "[margins][!mayfail]") {
+TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance", "[margins]") {
   const ParameterUncertainty v = uncertainty_from_vary("delta=10%,Kf=5%");
   CHECK(v.relative_covariance(0, 0) == Approx(0.01));
   CHECK(v.relative_covariance(1, 1) == Approx(0.0025));
@@ -343,7 +343,7 @@ TEST_CASE("intersample noise power equals a quadrature of the state covariance o
   }
 }
 
-TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins, refused options", "[margins][!mayfail]") {
+TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins, refused options", "[margins]") {
   test::Scratch dir("sdtk_test_margins_cli_");
   const auto out = dir.path("report");
   const auto j = test::run_json("compare --rates 500,100 --no-simulation --vary delta=10%,Kf=5% --samples 50 --json --out " +

@@ -15,12 +15,5 @@ foreach(doc IN LISTS doc_files)
                    --scratch ${CMAKE_CURRENT_BINARY_DIR}/scratch ${doc})
   set_tests_properties("docs: ${name}" PROPERTIES LABELS docs TIMEOUT 900)
 endforeach()
-# Open after session 3's merge (the options renamed and the cascade demo's real-time flights in
-# these pages' marked blocks): listed in the closing note, to be re-enabled first next session.
-foreach(open_page IN ITEMS README.md docs/compare.md docs/runtime.md)
-  if(TEST "docs: ${open_page}")
-    set_tests_properties("docs: ${open_page}" PROPERTIES DISABLED TRUE)
-  endif()
-endforeach()
 add_test(NAME "docs: marker parser" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --self-test)
 set_tests_properties("docs: marker parser" PROPERTIES LABELS docs)

@@ -3,6 +3,8 @@
 // simulation of the same loop, and `sdtk compare --structure cascade` against that lifting,
 // its nonlinear scenarios and its option checks.
 #include <catch2/catch.hpp>
+#include <set>
+#include <string>
 #include <cmath>
 #include <filesystem>
 
@@ -77,7 +79,7 @@ TEST_CASE("lab cascade X axis: the lifting equals the fine-step simulation of th
   }
 }
 
-TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal to the library lifting", "[lab][multirate][!mayfail]") {
+TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal to the library lifting", "[lab][multirate]") {
   const nlohmann::json j = test::run_json("compare --structure cascade --no-sweep --json");
   test::require_keys(j, {"structure", "inner_rate_hz", "outer_rate_hz", "ratio", "inner_design", "simulation_s", "axes",
                          "scenarios", "sweep"});
@@ -110,7 +112,17 @@ TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal 
   double cheapest = 1e300;
   for (const auto& p : x["pairs"])
     if (p["stable"] == true) cheapest = std::min(cheapest, p["cost_ratio"].get<double>());
-  CHECK(x["pairs"].size() == 25);
+  // Every (inner, outer) combination once: the LQR inner loop's methods times the H2 outer loop's.
+  std::set<std::string> inner_methods, outer_methods, combinations;
+  for (const auto& p : x["pairs"]) {
+    inner_methods.insert(p["inner_method"].dump());
+    outer_methods.insert(p["outer_method"].dump());
+    combinations.insert(p["inner_method"].dump() + "/" + p["outer_method"].dump());
+  }
+  CHECK(inner_methods.size() >= 3);
+  CHECK(outer_methods.size() >= 5);
+  CHECK(combinations.size() == x["pairs"].size());
+  CHECK(x["pairs"].size() == inner_methods.size() * outer_methods.size());
   CHECK(x["recommended"]["cost_ratio"].get<double>() <= cheapest * 1.001 + 1e-15);
   // The vehicle at both rates: from X = 0.5 m and through the thesis waypoints, nothing diverges,
   // every waypoint is reached within 1 cm.

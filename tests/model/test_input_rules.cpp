@@ -99,7 +99,7 @@ TEST_CASE("A list or map where a value is expected names the file and key, never
   CHECK_THAT(msg, !Contains("bad conversion"));
 }
 
-TEST_CASE("A partial model file reports which parameters it set", "[!mayfail]") {
+TEST_CASE("A partial model file reports which parameters it set") {
   const auto p = scratch().file("partial.yaml", "parameters:\n  delta: 12\n  Kf: 100\n");
   std::vector<std::string> from_file;
   const qball::Parameters q = load_qball_parameters(p, &from_file);

@@ -100,7 +100,7 @@ TEST_CASE("degradation: the stages of lost position data and the descent") {
   CHECK_THROWS_WITH(f.validate(), Catch::Contains("watchdog_s"));
 }
 
-TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refused", "[!mayfail]") {
+TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refused") {
   const FlightFile f = load_flight(flight_path());
   CHECK(f.inner_rate_hz == 500);
   CHECK(f.outer_rate_hz == 100);
@@ -115,7 +115,7 @@ TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refus
     return p;
   };
   CHECK_THROWS_WITH(load_flight(write("unknown.yaml", text + "\nspeed: 3\n")), Catch::Contains("unknown key 'speed'"));
-  CHECK_THROWS_WITH(load_flight(write("dup.yaml", text + "\ninner_rate_hz: 500\n")), Catch::Contains("given twice"));
+  CHECK_THROWS_WITH(load_flight(write("dup.yaml", text + "\ninner_rate_hz: 500\n")), Catch::Contains("duplicate key 'inner_rate_hz'"));
   std::string wrong_rate = text;
   wrong_rate.replace(wrong_rate.find("inner_rate_hz: 500"), 18, "inner_rate_hz: 200");
   CHECK_THROWS_WITH(load_flight(write("rate.yaml", wrong_rate)), Catch::Contains("Ts = 0.002"));

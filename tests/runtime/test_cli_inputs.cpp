@@ -40,7 +40,7 @@ TmpRun run_with_tmpdir(const std::string& args, const std::string& name) {
 
 }  // namespace
 
-TEST_CASE("run controller, plant and demo refuse options that do not apply", "[!mayfail]") {
+TEST_CASE("run controller, plant and demo refuse options that do not apply") {
   const auto k = scratch().file("k.yaml", "Dk: [[1]]\nTs: 0.002\n");
   const auto other = scratch().file("other.yaml", "Dk: [[1]]\nTs: 0.002\n");
   struct Row {
@@ -82,7 +82,7 @@ TEST_CASE("run controller, plant and demo refuse options that do not apply", "[!
   }
 }
 
-TEST_CASE("run commands name a missing or directory file with exit 2", "[!mayfail]") {
+TEST_CASE("run commands name a missing or directory file with exit 2") {
   const auto dir = scratch().path("folder");
   fs::create_directories(dir);
   const auto missing = scratch().path("missing.yaml");
@@ -102,7 +102,7 @@ TEST_CASE("run commands name a missing or directory file with exit 2", "[!mayfai
   }
 }
 
-TEST_CASE("run demo and bench runtime leave no folder behind when they fail", "[!mayfail]") {
+TEST_CASE("run demo and bench runtime leave no folder behind when they fail") {
   // Refused before any folder exists.
   TmpRun r = run_with_tmpdir("bench runtime --duration 0", "bench0");
   CHECK(r.result.exit_code == 1);

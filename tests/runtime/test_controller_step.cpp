@@ -110,8 +110,11 @@ TEST_CASE("demo controller: both designs stabilize the sampled linearized QBall-
   }
 }
 
-TEST_CASE("hybrid simulation: the H2 demo controller flies the waypoint square on the nonlinear model", "[!mayfail]") {
-  const qball::Parameters p;
+namespace {
+
+/// The H2 demo controller at 200 Hz flown through the waypoint square on the nonlinear model
+/// with the given motor range; the state at the end of each waypoint's hold.
+std::vector<sdtk::runtime::HybridSample> h2_square_ends(const qball::Parameters& p, std::vector<double>* tilt = nullptr) {
   const double Ts = 0.005, hold = 6.0;
   const auto wps = waypoint_square();
   ControllerStep step(demo_controller(p, DemoDesign::kH2, Ts).controller, qball::hover(p).second,
@@ -119,12 +122,32 @@ TEST_CASE("hybrid simulation: the H2 demo controller flies the waypoint square o
   const int samples = static_cast<int>(hold * wps.size() / Ts);
   const auto run = simulate_hybrid(p, step, qball::hover(p).first, samples);
   REQUIRE(run.size() == static_cast<std::size_t>(samples + 1));
+  std::vector<sdtk::runtime::HybridSample> ends;
+  for (std::size_t i = 0; i < wps.size(); ++i) ends.push_back(run[static_cast<std::size_t>((i + 1) * hold / Ts)]);
+  if (tilt)
+    for (const auto& s : run) tilt->push_back(std::max(std::abs(s.y(2)), std::abs(s.y(7))));
+  return ends;
+}
+
+}  // namespace
+
+// The chapter-5 H2 design asks far more of the motors than they give (compare's finding,
+// docs/compare.md): with motors that never saturate it flies the square; inside the assumed
+// 0..2x hover PWM range it leaves the flight envelope, which is why the runtime defaults to LQR.
+TEST_CASE("hybrid simulation: the H2 demo controller flies the waypoint square only with unlimited motors") {
+  qball::Parameters unlimited;
+  unlimited.motor_pwm_min = -1e3;
+  unlimited.motor_pwm_max = 1e3;
+  const auto wps = waypoint_square();
+  const auto ends = h2_square_ends(unlimited);
   for (std::size_t i = 0; i < wps.size(); ++i) {
-    const auto& end = run[static_cast<std::size_t>((i + 1) * hold / Ts)];
-    INFO("waypoint " << i << " at t = " << end.t_s);
-    CHECK(std::hypot(end.y(0) - wps[i].first, end.y(5) - wps[i].second) < 0.05);
-    CHECK(std::abs(end.y(10)) < 0.01);  // altitude held
+    INFO("waypoint " << i << " at t = " << ends[i].t_s);
+    CHECK(std::hypot(ends[i].y(0) - wps[i].first, ends[i].y(5) - wps[i].second) < 0.05);
+    CHECK(std::abs(ends[i].y(10)) < 0.01);  // altitude held
   }
+  std::vector<double> tilt;
+  h2_square_ends(qball::Parameters{}, &tilt);
+  CHECK(*std::max_element(tilt.begin(), tilt.end()) > 1.0);  // flipped: beyond any flight envelope
 }
 
 TEST_CASE("stats: nearest-rank percentiles and a histogram that counts every sample") {

@@ -140,7 +140,7 @@ TEST_CASE("doubling refuses R not positive definite, bad shapes, asymmetry and N
   require_failure([&] { sdtk::dare_doubling(A_nan, B, Q, MatrixXd::Ones(1, 1)); }, RiccatiFailure::kNonFinite);
 }
 
-TEST_CASE("doubling reports an unstabilizable pair or a boundary eigenvalue as an error and not a wrong X", "[riccati_doubling][!mayfail]") {
+TEST_CASE("doubling reports an unstabilizable pair or a boundary eigenvalue as an error and not a wrong X", "[riccati_doubling]") {
   const MatrixXd Q = MatrixXd::Identity(2, 2), R = MatrixXd::Identity(1, 1);
   // The second state is uncontrollable and unstable (1.5 outside the unit circle, +0.5 right of the axis).
   const MatrixXd B = (MatrixXd(2, 1) << 1, 0).finished();
