@@ -216,6 +216,7 @@ void run_controller_command(const ControllerArgs& a) {
   if (!a.safe_output.empty()) o.safe_output = parse_vector(a.safe_output, "--safe-output");
   // Without --safe-output the fallback is the controller on the sampled model's prediction.
   if (a.safe_output.empty()) o.compensation_model = c2d(qball::decoupled(p), 1.0 / a.rate_hz, C2dMethod::kZoh);
+  o.actuator_model = p;
   o.max_consecutive_overruns = a.max_overruns;
   o.wait_s = a.dds.wait_s;
   o.realtime = realtime_options(a.dds, RealtimeOptions{});

@@ -101,7 +101,9 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     compensator.emplace(*o.compensation_model, Eigen::MatrixXd(), static_cast<int>(max_age_ns / period_ns));
   if (compensator && (compensator->outputs() != ny || compensator->inputs() != nu))
     throw InputError("compensation model: its inputs and outputs must be the controller's commands and measurements");
-  OutputVector y_used(ny), safe_setpoint(ny);
+  if (o.actuator_model && nu != qball::kInputs)
+    throw InputError("actuator model: the QBall-X4's motors take 4 commands");
+  OutputVector y_used(ny);
   InputVector deviation(nu);
   double last_sample_t = 0;
 
@@ -195,19 +197,16 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
       status = last_sample_t > m.sample_time_s ? CommandStatus::kCompensated : CommandStatus::kOk;
       ++s.fresh;
     } else if (compensator && ++stale_periods > o.hold_periods && compensator->predict(y_used.data())) {
-      // The stabilizing fallback after the hold periods: the controller on the model's prediction
-      // with the set-point moved to the predicted position (level hover there). (A short gap holds
-      // the last command: a late sample then still finds the controller at its own period.)
+      // The stabilizing fallback after the hold periods: the controller on the model's prediction,
+      // still on its set-point schedule. The set-point stays continuous both ways: a set-point
+      // moved to the predicted position is a step of the position gain times the tracking error
+      // (0.1 m: three times what the motors give about hover), and the saturated kick is what
+      // the linear prediction then cannot follow. (A short gap holds the last command: a late
+      // sample then still finds the controller at its own period.)
       last_sample_t += Ts;
-      {
-        if (stale_periods == o.hold_periods + 1) {
-          safe_setpoint = step.setpoint_at(last_sample_t);
-          for (int i : {0, 5, 10}) if (i < ny) safe_setpoint(i) = y_used(i);
-        }
-        step.update_with(y_used.data(), safe_setpoint.data(), cmd.u);
-        status = CommandStatus::kSafe;
-        ++s.safe;
-      }
+      step.update(last_sample_t, y_used.data(), cmd.u);
+      status = CommandStatus::kSafe;
+      ++s.safe;
     } else if ((compensator ? stale_periods : ++stale_periods) <= o.hold_periods) {
       status = CommandStatus::kHold;  // cmd.u keeps the last command
       ++s.held;
@@ -220,7 +219,9 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
     cmd.status = static_cast<unsigned>(status);
     command_writer->write(&cmd);
     if (compensator) {
-      for (int i = 0; i < nu; ++i) deviation(i) = cmd.u[i] - step.trim()(i);
+      for (int i = 0; i < nu; ++i) deviation(i) = cmd.u[i];
+      if (o.actuator_model) deviation = qball::saturate(*o.actuator_model, qball::Input(deviation));
+      deviation -= step.trim();
       compensator->advance(deviation.data());
     }
     if (log) {

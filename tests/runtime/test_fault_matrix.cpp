@@ -32,7 +32,7 @@ struct Flight {
 
 Flight fly(test::NodeFixture& f, const std::string& structure, std::vector<std::string> faults) {
   std::vector<std::string> cmd{SDTK_CLI, "run", "demo", "--structure", structure, "--duration", "10", "--json",
-                               "--out-dir", f.path("out"), "--domain", std::to_string(150 + getpid() % 50),
+                               "--out", f.path("out"), "--domain", std::to_string(150 + getpid() % 50),
                                "--partition", "sdtk-faults-" + std::to_string(getpid())};
   cmd.insert(cmd.end(), faults.begin(), faults.end());
   runtime::ChildProcess p(cmd, f.path("demo.json"), f.path("demo.err"),
@@ -62,8 +62,15 @@ void check_flight(const Flight& r, double fault_end, const std::vector<std::stri
     INFO("status " << s << " expected in the plant log; degraded " << j["degraded_s"].dump());
     CHECK(j["degraded_s"].contains(s));
   }
-  for (const auto& [node, summary] : j["controller"].items()) {
-    if (!summary.is_object() || !summary.contains("steps")) continue;
+  // Per node (cascade: attitude, position) or the one controller (single).
+  std::vector<std::pair<std::string, nlohmann::json>> nodes;
+  if (j["controller"].contains("steps")) nodes.emplace_back("controller", j["controller"]);
+  else
+    for (const auto& [node, summary] : j["controller"].items())
+      if (summary.is_object() && summary.contains("steps")) nodes.emplace_back(node, summary);
+  CHECK(!nodes.empty());
+  for (const auto& [node, summary] : nodes) {
+    INFO("node " << node);
     const auto& logs = j["logs"][node];
     const CsvTable log = read_csv_table(logs.is_array() ? logs.back().get<std::string>() : logs.get<std::string>());
     CHECK(log.rows.size() == summary["steps"].get<std::size_t>());
@@ -148,5 +155,67 @@ TEST_CASE("faults: cascade, the attitude node stalled for 0.2 s, and both CPUs l
   check_flight(loaded, 0.0, {});
 }
 
-// The single structure is not in the matrix: on this shared machine its demo H2 loop diverged with
-// 20 ms late samples and after a 0.2 s outage, and flipped once with 5 % drops (docs/runtime.md).
+// The single structure: one full-state controller (LQR for X and Y, Q = I5, R = 1) reading all
+// 15 states from the plant's measurement stream at 500 Hz, its fallback the controller on the
+// model's prediction (driven by the saturated commands). Its fault-free flight ends each 2 s hold
+// 0.14-0.23 m from the waypoint (the full-state LQR is slower than the cascade's loops), so its
+// bound after a fault is that plus a margin.
+constexpr double kSingleAfterBound = 0.3;  // m
+
+TEST_CASE("faults: single, measurements late by 10, 20, 50 and 100 ms", "[faults]") {
+  test::NodeFixture f(11);
+  for (const auto& [delay, length] : {std::pair{0.01, 0.5}, std::pair{0.02, 1.0}, std::pair{0.05, 1.0}, std::pair{0.1, 2.0}}) {
+    INFO("delay " << delay << " s for " << length << " s");
+    const Flight r = fly(f, "single", {"--delay", fmt::format("{}:{}:{}", kFaultAt, length, delay)});
+    check_flight(r, kFaultAt + length, {"compensated"}, kSingleAfterBound);
+  }
+}
+
+TEST_CASE("faults: single, measurement outages of 0.2, 1 and 3 s", "[faults]") {
+  test::NodeFixture f(12);
+  for (const double length : {0.2, 1.0, 3.0}) {
+    INFO("outage " << length << " s");
+    const Flight r = fly(f, "single", {"--outage", fmt::format("{}:{}", kFaultAt, length)});
+    // 3 s on the prediction alone: the dead-reckoning error (0.3 m measured) is taken out after.
+    check_flight(r, kFaultAt + length, {"hold", "safe"}, length >= 3.0 ? 0.4 : kSingleAfterBound);
+  }
+}
+
+TEST_CASE("faults: single, 5 and 20 percent of the measurements dropped, NaN and Inf bursts", "[faults]") {
+  test::NodeFixture f(13);
+  for (const double p : {0.05, 0.2}) {
+    INFO("drop probability " << p);
+    check_flight(fly(f, "single", {"--drop-probability", fmt::format("{}", p)}), 0.0, {"hold"}, kSingleAfterBound);
+  }
+  // Sequence numbers at 500 Hz: 1500 is t = 3 s.
+  const Flight r = fly(f, "single", {"--nan-at", "1500,1501,1502,1503,1504", "--inf-at", "2000,2001,2002"});
+  check_flight(r, 4.1, {"hold"}, kSingleAfterBound);
+  // Each bad sample is refused; one may be passed over for a newer one before it is judged.
+  CHECK(r.j["controller"]["rejected_nonfinite"].get<int>() >= 6);
+  CHECK(r.j["controller"]["rejected_nonfinite"].get<int>() <= 8);
+}
+
+TEST_CASE("faults: single, the controller killed: the plant's watchdog stops the flight", "[faults]") {
+  test::NodeFixture f(14);
+  const Flight r = fly(f, "single", {"--kill-inner-at", fmt::format("{}:1", kFaultAt)});
+  INFO(r.errors);
+  CHECK(r.rc == 4);
+  REQUIRE(r.j.is_object());
+  CHECK(r.j["plant"]["stop_reason"] == "watchdog");
+  const double at = r.j["plant"]["watchdog_at_s"].get<double>();
+  CHECK(at > kFaultAt);
+  CHECK(at < kFaultAt + 0.3 + 0.2);
+  CHECK(r.j["plant"]["max_tilt_rad"].get<double>() < kTiltLimit);
+}
+
+TEST_CASE("faults: single, the controller stalled for 0.2 s, and both CPUs loaded", "[faults]") {
+  test::NodeFixture f(15);
+  check_flight(fly(f, "single", {"--stall-inner-at", fmt::format("{}:0.2", kFaultAt)}), kFaultAt + 0.2, {},
+               kSingleAfterBound);
+  std::vector<std::unique_ptr<runtime::ChildProcess>> busy;
+  for (int i = 0; i < 2; ++i)
+    busy.push_back(std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
+  const Flight loaded = fly(f, "single", {});
+  busy.clear();  // SIGKILL
+  check_flight(loaded, 0.0, {}, kSingleAfterBound);
+}

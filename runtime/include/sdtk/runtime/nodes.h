@@ -83,9 +83,12 @@ struct ControllerNodeOptions {
   /// The plant the controller sees, discrete at its period, inputs the commands minus the trim,
   /// C = I (every state measured): late measurements are propagated through it by their age,
   /// and without measurements the controller runs on its prediction (kHold), after
-  /// hold_periods with the set-point at the predicted position (kSafe, level hover) instead of
-  /// a constant command. Empty: the last command held, then safe_output.
+  /// hold_periods still on its set-point schedule (kSafe) instead of a constant command.
+  /// Empty: the last command held, then safe_output.
   std::optional<StateSpace> compensation_model;
+  /// The QBall-X4 whose motors saturate (qball::saturate; 4 commands only): the prediction is
+  /// driven by the commands the vehicle applies, not by those asked beyond its motor range.
+  std::optional<qball::Parameters> actuator_model;
   int hold_periods = 10;     ///< periods the last command is held before the safe output
   Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)
   int max_consecutive_overruns = 50;  ///< more stop the loop
