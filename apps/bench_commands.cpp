@@ -7,8 +7,10 @@
 
 #include "cli_checks.h"
 #include "command_registry.h"
+#include "demo_flight.h"
 #include "sdtk/model/error.h"
 #include "sdtk/runtime/bench.h"
+#include "sdtk/runtime/flight.h"
 #include "sdtk/runtime/process.h"
 #include "sdtk/runtime/security.h"
 
@@ -41,6 +43,21 @@ void print_histogram(const char* name, const nlohmann::json& d) {
   fmt::print("  {} histogram:\n{}", name, format_histogram(dist, "    "));
 }
 
+// The cascade's inner loop (attitude node on the vehicle) beside the single loop's rows.
+void print_cascade(const nlohmann::json& j) {
+  const auto& c = j["cascade"];
+  const auto& r = j["ratios"];
+  fmt::print("  cascade (attitude node at this rate, position node at {} Hz):\n",
+             c["position"]["rate_hz"].is_number() ? c["position"]["rate_hz"].get<double>() : 0.0);
+  fmt::print("{}; ratio p50 over the round trip {:.2f}\n", row("  IMU-to-command", c["latency_ns"]),
+             r["cascade_latency_p50_over_rtt"].get<double>());
+  fmt::print("{}; ratio p99 over cyclictest {:.2f}\n", row("  wake-up error", c["wake_error_ns"]),
+             r["cascade_wake_p99_over_cyclictest"].get<double>());
+  fmt::print("{}\n", row("  attitude update", c["compute_ns"]));
+  fmt::print("  {:<20} latency p50 {:+.1f} us, update p50 {:+.2f} us (cascade minus single, same round)\n",
+             "  extra cost", c["extra_latency_p50_ns"].get<double>() / 1e3, c["extra_compute_p50_ns"].get<double>() / 1e3);
+}
+
 void run_bench_runtime(const BenchArgs& a) {
   for (const char* node : {"plant", "controller"})  // before anything is written
     if (!a.secure.empty()) security_files(a.secure, node);
@@ -63,6 +80,9 @@ void run_bench_runtime(const BenchArgs& a) {
     o.work_dir = dir;
     o.sdtk = self_executable();
     o.secure_dir = a.secure;
+    // The lab's structure beside the single loop: the demo's cascade at this inner rate.
+    o.flight_file = (std::filesystem::path(dir) / fmt::format("flight_{}hz.yaml", rate)).string();
+    save_flight(o.flight_file, demo_flight(qball::Parameters{}, rate, o.outer_rate_hz, "lqr"));
     const auto j = to_json(run_runtime_benchmark(o));
     runs.push_back(j);
     if (a.json) continue;
@@ -108,6 +128,7 @@ void run_bench_runtime(const BenchArgs& a) {
     fmt::print("  (detail above: the round with the median latency ratio)\n");
     fmt::print("  steps {}, overruns {}, missed periods {}\n", j["controller"]["steps"].get<long>(),
                j["controller"]["overruns"].get<long>(), j["controller"]["missed_periods"].get<long>());
+    print_cascade(j);
     print_histogram("sensor-to-command", j["latency_ns"]);
     print_histogram("wake-up error", j["wake_error_ns"]);
   }

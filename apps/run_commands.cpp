@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "cli_checks.h"
+#include "demo_flight.h"
 #include "command_registry.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/lab/cascade.h"
@@ -383,35 +384,6 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
   } else {
     print_cascade_summary(s, a.flight);
   }
-}
-
-// The flight file of the demo: lab's cascade design for the parameters, its loops saved beside it.
-FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz, double outer_rate_hz,
-                       const std::string& inner_design) {
-  lab::CascadeOptions co;
-  co.inner_rate_hz = inner_rate_hz;
-  co.outer_rate_hz = outer_rate_hz;
-  co.inner_design = lab::parse_inner_design(inner_design);
-  const lab::CascadeDesign d = lab::design_cascade(p, co);
-  FlightFile f;
-  f.inner_rate_hz = inner_rate_hz;
-  f.outer_rate_hz = outer_rate_hz;
-  for (std::size_t i = 0; i < kFlightLoops.size(); ++i) {
-    const lab::LoopDesign& l = d.loops[i];
-    f.loop_files[i] = fmt::format("{}.yaml", kFlightLoops[i]);
-    f.loops[i].controller = l.discrete;
-    f.loops[i].provenance = {{"loop", kFlightLoops[i]},
-                             {"method", to_string(l.method)},
-                             {"Ts", fmt::format("{}", l.Ts_s)},
-                             {"command", l.command},
-                             {"reason", l.reason},
-                             {"design", lab::is_inner(l.loop) ? fmt::format("{} (sdtk::lab)", inner_design)
-                                                              : "lqr output feedback, inner loop closed (sdtk::lab)"}};
-  }
-  const lab::CompensationModel am = lab::attitude_compensation_model(d), pm = lab::position_compensation_model(d);
-  f.attitude_compensation = CompensationSpec{am.model, am.L};
-  f.position_compensation = CompensationSpec{pm.model, pm.L};
-  return f;
 }
 
 // ---------------------------------------------------------------- run demo
@@ -898,4 +870,34 @@ void register_run(CLI::App& app) {
 SDTK_REGISTER_COMMANDS(register_run);
 
 }  // namespace
+
+// The flight file of the demo: lab's cascade design for the parameters, its loops saved beside it.
+runtime::FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz, double outer_rate_hz,
+                       const std::string& inner_design) {
+  lab::CascadeOptions co;
+  co.inner_rate_hz = inner_rate_hz;
+  co.outer_rate_hz = outer_rate_hz;
+  co.inner_design = lab::parse_inner_design(inner_design);
+  const lab::CascadeDesign d = lab::design_cascade(p, co);
+  runtime::FlightFile f;
+  f.inner_rate_hz = inner_rate_hz;
+  f.outer_rate_hz = outer_rate_hz;
+  for (std::size_t i = 0; i < runtime::kFlightLoops.size(); ++i) {
+    const lab::LoopDesign& l = d.loops[i];
+    f.loop_files[i] = fmt::format("{}.yaml", runtime::kFlightLoops[i]);
+    f.loops[i].controller = l.discrete;
+    f.loops[i].provenance = {{"loop", runtime::kFlightLoops[i]},
+                             {"method", to_string(l.method)},
+                             {"Ts", fmt::format("{}", l.Ts_s)},
+                             {"command", l.command},
+                             {"reason", l.reason},
+                             {"design", lab::is_inner(l.loop) ? fmt::format("{} (sdtk::lab)", inner_design)
+                                                              : "lqr output feedback, inner loop closed (sdtk::lab)"}};
+  }
+  const lab::CompensationModel am = lab::attitude_compensation_model(d), pm = lab::position_compensation_model(d);
+  f.attitude_compensation = runtime::CompensationSpec{am.model, am.L};
+  f.position_compensation = runtime::CompensationSpec{pm.model, pm.L};
+  return f;
+}
+
 }  // namespace sdtk::cli

@@ -85,8 +85,7 @@ DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, int roun
 // p99 come in bursts, and only a baseline taken at the same time sees the same ones. Both have
 // the same interval, priority and CPU, at an arbitrary phase to each other, so they rarely
 // wake together.
-CyclictestBaseline run_cyclictest(const BenchOptions& o, int round, const std::function<void()>& alongside) {
-  const std::string tag = round_tag(o, round);
+CyclictestBaseline run_cyclictest(const BenchOptions& o, const std::string& tag, const std::function<void()>& alongside) {
   CyclictestBaseline b;
   const long interval_us = std::lround(1e6 / o.rate_hz);
   const long loops = std::max(1L, std::lround(o.duration_s * o.rate_hz));
@@ -172,6 +171,36 @@ std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const 
           nlohmann::json::parse(read_text_file(file_in(o.work_dir, "plant_" + tag + ".json")))};
 }
 
+// The cascade of the flight file: the plant (IMU at the inner rate, motion capture at the
+// outer), the attitude node with the requested scheduling (the loop on the vehicle, the one
+// cyclictest runs beside) and the position node; returns {attitude, position, plant}.
+std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(const BenchOptions& o, const std::string& tag) {
+  const std::string domain = std::to_string(o.domain);
+  const auto named = [&](const std::string& node, const char* ext) { return file_in(o.work_dir, node + "_" + tag + ext); };
+  std::vector<std::string> attitude_cmd{o.sdtk, "run", "attitude", "--flight", o.flight_file, "--domain", domain,
+                                        "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu),
+                                        "--json", "--log", named("attitude", ".csv")};
+  std::vector<std::string> position_cmd{o.sdtk, "run", "position", "--flight", o.flight_file, "--domain", domain,
+                                        "--cpu", "-2", "--priority", "0", "--json", "--log", named("position", ".csv")};
+  std::vector<std::string> plant_cmd{o.sdtk, "run", "plant", "--structure", "cascade", "--rate", fmt::format("{}", o.rate_hz),
+                                     "--outer-rate", fmt::format("{}", o.outer_rate_hz), "--duration",
+                                     fmt::format("{}", o.duration_s), "--domain", domain, "--json", "--log",
+                                     named("plant", ".csv")};
+  ChildProcess attitude(attitude_cmd, named("attitude", ".json"), named("attitude", ".err"));
+  ChildProcess position(position_cmd, named("position", ".json"), named("position", ".err"));
+  ChildProcess plant(plant_cmd, named("plant", ".json"), named("plant", ".err"));
+  const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
+  for (ChildProcess* c : {&attitude, &position}) c->signal(SIGINT);
+  const int arc = attitude.wait(15s), qrc = position.wait(15s);
+  if (prc != 0 || arc != 0 || qrc != 0)
+    throw Error(fmt::format("bench: cascade plant exited with {}, attitude with {}, position with {}: {}{}{}", prc, arc, qrc,
+                            read_text_file(named("plant", ".err")), read_text_file(named("attitude", ".err")),
+                            read_text_file(named("position", ".err"))));
+  return {nlohmann::json::parse(read_text_file(named("attitude", ".json"))),
+          nlohmann::json::parse(read_text_file(named("position", ".json"))),
+          nlohmann::json::parse(read_text_file(named("plant", ".json")))};
+}
+
 }  // namespace
 
 __attribute__((optimize("no-tree-vectorize"))) double measure_scalar_flop_rate() {
@@ -233,8 +262,12 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
   for (int round = 0; round < o.rounds; ++round) {
     BenchRound r;
     const std::string tag = round_tag(o, round);
-    r.cyclictest = run_cyclictest(o, round, [&] { std::tie(r.controller, r.plant) = run_loop(o, controller, tag, ""); });
+    r.cyclictest = run_cyclictest(o, tag, [&] { std::tie(r.controller, r.plant) = run_loop(o, controller, tag, ""); });
     r.ddsperf = run_ddsperf(o, b.payload_bytes, round);
+    if (!o.flight_file.empty())
+      r.cascade_cyclictest = run_cyclictest(o, "cascade_" + tag, [&] {
+        std::tie(r.cascade_attitude, r.cascade_position, r.cascade_plant) = run_cascade_loop(o, "cascade_" + tag);
+      });
     if (!o.secure_dir.empty())
       std::tie(r.secure_controller, r.secure_plant) = run_loop(o, controller, "secure_" + tag, o.secure_dir);
     b.rounds.push_back(std::move(r));
@@ -251,6 +284,19 @@ double BenchRound::secure_latency_p50_over_plain() const {
   if (secure_plant.is_null()) return 0.0;
   const double plain = plant["latency_ns"]["p50_ns"].get<double>();
   return plain > 0 ? secure_plant["latency_ns"]["p50_ns"].get<double>() / plain : 0.0;
+}
+
+double BenchRound::cascade_latency_p50_over_rtt() const {
+  const double rtt50 = 2 * ddsperf.half_rtt_p50_ns;
+  return !cascade_plant.is_null() && ddsperf.ran && rtt50 > 0 ? cascade_plant["latency_ns"]["p50_ns"].get<double>() / rtt50
+                                                              : 0.0;
+}
+
+double BenchRound::cascade_wake_p99_over_cyclictest() const {
+  const double cyc99 = cascade_cyclictest.latency_ns.p99_ns;
+  return !cascade_attitude.is_null() && cascade_cyclictest.ran && cyc99 > 0
+             ? cascade_attitude["wake_error_ns"]["p99_ns"].get<double>() / cyc99
+             : 0.0;
 }
 
 double BenchRound::wake_p99_over_cyclictest() const {
@@ -289,6 +335,39 @@ void add_secure_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
                  {"wake_error_ns", t.secure_controller["wake_error_ns"]},
                  {"controller", t.secure_controller},
                  {"plant", t.secure_plant}};
+}
+
+// The cascade's keys (see bench.h) beside the single loop's in `j`.
+void add_cascade_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
+  std::vector<double> latency_ratios, wake_ratios;
+  for (std::size_t i = 0; i < b.rounds.size(); ++i) {
+    const BenchRound& r = b.rounds[i];
+    latency_ratios.push_back(r.cascade_latency_p50_over_rtt());
+    wake_ratios.push_back(r.cascade_wake_p99_over_cyclictest());
+    j["rounds"][i]["ratios"]["cascade_latency_p50_over_rtt"] = latency_ratios.back();
+    j["rounds"][i]["ratios"]["cascade_wake_p99_over_cyclictest"] = wake_ratios.back();
+    j["rounds"][i]["cascade_latency_ns"] = r.cascade_plant["latency_ns"];
+    j["rounds"][i]["cascade_cyclictest_p99_ns"] = r.cascade_cyclictest.latency_ns.p99_ns;
+  }
+  const double median = median_of(latency_ratios);
+  std::size_t typical = 0;
+  for (std::size_t i = 0; i < latency_ratios.size(); ++i)
+    if (latency_ratios[i] == median) typical = i;
+  const BenchRound& t = b.rounds[typical];
+  j["ratios"]["cascade_latency_p50_over_rtt"] = median;
+  j["ratios"]["cascade_wake_p99_over_cyclictest"] = median_of(wake_ratios);
+  const auto p50 = [](const nlohmann::json& d) { return d["p50_ns"].get<double>(); };
+  j["cascade"] = {{"latency_ns", t.cascade_plant["latency_ns"]},
+                  {"compute_ns", t.cascade_attitude["compute_ns"]},
+                  {"wake_error_ns", t.cascade_attitude["wake_error_ns"]},
+                  {"cyclictest", {{"ran", t.cascade_cyclictest.ran},
+                                  {"error", t.cascade_cyclictest.error},
+                                  {"latency_ns", to_json(t.cascade_cyclictest.latency_ns)}}},
+                  {"extra_latency_p50_ns", p50(t.cascade_plant["latency_ns"]) - p50(t.plant["latency_ns"])},
+                  {"extra_compute_p50_ns", p50(t.cascade_attitude["compute_ns"]) - p50(t.controller["compute_ns"])},
+                  {"attitude", t.cascade_attitude},
+                  {"position", t.cascade_position},
+                  {"plant", t.cascade_plant}};
 }
 
 }  // namespace
@@ -342,6 +421,7 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
           {"controller", t.controller},
           {"plant", t.plant}};
   if (!b.rounds.front().secure_plant.is_null()) add_secure_loop(j, b);
+  if (!b.rounds.front().cascade_plant.is_null()) add_cascade_loop(j, b);
   return j;
 }
 

@@ -14,8 +14,8 @@ TEST_CASE("bench runtime: one short round per rate, every documented key, baseli
   test::NodeFixture f(10);
   setenv("CYCLONEDDS_URI", test::loopback_cyclone_config().c_str(), 1);
   const std::string domain = std::to_string(200 + getpid() % 30);
-  const auto r = test::run_cli("bench runtime --rate 200 --duration 1 --rounds 1 --priority 0 --json --domain " +
-                               domain + " --out-dir " + f.path("bench"));
+  const auto r = test::run_cli("bench runtime --rates 200 --duration 1 --rounds 1 --priority 0 --json --domain " +
+                               domain + " --out " + f.path("bench"));
   unsetenv("CYCLONEDDS_URI");
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);
@@ -24,7 +24,7 @@ TEST_CASE("bench runtime: one short round per rate, every documented key, baseli
   const auto& run = j["runs"][0];
   for (const char* k : {"rate_hz", "duration_s", "payload_bytes", "compute_ns", "latency_ns", "wake_error_ns",
                         "plant_wake_error_ns", "ddsperf", "cyclictest", "flops", "ratios", "rounds", "controller",
-                        "plant"})
+                        "plant", "cascade"})
     CHECK(run.contains(k));
   CHECK(run["rate_hz"] == 200.0);
   REQUIRE(run["rounds"].size() == 1);
@@ -45,4 +45,16 @@ TEST_CASE("bench runtime: one short round per rate, every documented key, baseli
     CHECK(run["ratios"]["wake_p99_over_cyclictest"].get<double>() == 0.0);
   }
   CHECK(run["flops"]["h2_update"].get<long>() > 0);
+  // The cascade beside it: the attitude node answered the IMU samples at the inner rate, the
+  // position node ran at the outer rate, and the extra cost is the difference of the two loops.
+  const auto& c = run["cascade"];
+  for (const char* k : {"latency_ns", "compute_ns", "wake_error_ns", "cyclictest", "extra_latency_p50_ns",
+                        "extra_compute_p50_ns", "attitude", "position", "plant"})
+    CHECK(c.contains(k));
+  CHECK(c["latency_ns"]["count"].get<long>() > 150);
+  CHECK(c["position"]["steps"].get<long>() > 50);
+  CHECK(run["ratios"]["cascade_latency_p50_over_rtt"].get<double>() > 0);
+  CHECK(run["rounds"][0]["ratios"].contains("cascade_wake_p99_over_cyclictest"));
+  CHECK(c["extra_latency_p50_ns"].get<double>() ==
+        Approx(c["latency_ns"]["p50_ns"].get<double>() - run["latency_ns"]["p50_ns"].get<double>()));
 }

@@ -38,7 +38,15 @@ struct BenchRound {
   /// With BenchOptions::secure_dir: the same loop with DDS Security, right after (empty otherwise).
   nlohmann::json secure_controller;
   nlohmann::json secure_plant;
+  /// With BenchOptions::flight_file: the cascade right after, cyclictest beside its attitude node.
+  nlohmann::json cascade_attitude, cascade_position, cascade_plant;
+  CyclictestBaseline cascade_cyclictest;
   double latency_p50_over_rtt() const;       ///< 0 when ddsperf did not run
+  /// The cascade's inner loop: IMU sample written to its motor command received (the plant's
+  /// latency_ns), p50 over the ddsperf round trip; 0 without the cascade or ddsperf.
+  double cascade_latency_p50_over_rtt() const;
+  /// The attitude node's wake-up p99 over the cyclictest run beside it (0 without either).
+  double cascade_wake_p99_over_cyclictest() const;
   double wake_p99_over_cyclictest() const;   ///< 0 when cyclictest did not run
   /// Sensor-to-command p50 of the secure loop over the plain loop's (0 without the secure loop).
   double secure_latency_p50_over_plain() const;
@@ -69,6 +77,11 @@ struct BenchOptions {
   /// A DDS Security directory (sdtk security init) with plant and controller identities: each
   /// round then also flies the loop with --secure, after the plain loop and ddsperf.
   std::string secure_dir;
+  /// A cascade flight file (sdtk run demo --save-flight) whose inner rate is rate_hz: each round
+  /// then also flies the cascade (plant, attitude node with the scheduling above, position node
+  /// at outer_rate_hz) with cyclictest beside the attitude node. Empty: the single loop only.
+  std::string flight_file;
+  double outer_rate_hz = 100;
 };
 
 /// Runs the loop and its baselines once. Throws Error when a node fails; a missing ddsperf
@@ -85,7 +98,13 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& options);
 /// With the secure loop also: ratios.secure_latency_p50_over_plain (median over the rounds),
 /// rounds[].ratios.secure_latency_p50_over_plain, rounds[].secure_latency_ns, and secure
 /// {latency_ns, compute_ns, wake_error_ns, controller, plant} of the round with the median
-/// secure ratio.
+/// secure ratio. With the cascade also: ratios.cascade_latency_p50_over_rtt and
+/// ratios.cascade_wake_p99_over_cyclictest (medians over the rounds), the same per round with
+/// rounds[].cascade_latency_ns and rounds[].cascade_cyclictest_p99_ns, and cascade {latency_ns
+/// (inner loop: IMU sample to motor command), compute_ns, wake_error_ns (attitude node),
+/// cyclictest {ran, error, latency_ns}, extra_latency_p50_ns and extra_compute_p50_ns (cascade
+/// minus single loop, same round), attitude, position, plant} of the round with the median
+/// cascade latency ratio.
 nlohmann::json to_json(const RuntimeBenchmark& b);
 
 /// Scalar (not vectorized) double multiply-add throughput of this machine, flop/s.
