@@ -18,6 +18,13 @@
 namespace sdtk::cli {
 namespace {
 
+// The lab rate in every rate figure: a labelled black dash-dot line, apart from the dotted grid.
+std::string lab_rate_marker(double lab_rate_hz) {
+  return fmt::format("set arrow 1 from {0:g}, graph 0 to {0:g}, graph 1 nohead dt 4 lw 2 lc 'black' front\n"
+                     "set label 1 'lab {0:g} Hz' at {0:g}, graph 0.97 right offset -0.5, 0 tc 'black' front\n",
+                     lab_rate_hz);
+}
+
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -194,14 +201,14 @@ std::string robustness_figure(const Comparison& c, const fs::path& dir, const st
   const bool robust = !c.options.uncertainty.empty();
   std::string script = fmt::format(
       "set terminal pngcairo size 1200,{3} font 'Sans,11'\nset output 'robustness.png'\nset logscale x\n"
-      "unset logscale y\nset xlabel 'sample rate [Hz]'\n"
+      "unset logscale y\nset xlabel 'sample rate [Hz]'\n{4}"
       "set multiplot layout {0},1 title 'Robustness of each sampled loop against rate{1}'\n"
       "set ylabel 'delay margin [periods]'\nset title 'Extra input delay the loop survives (unstable: not drawn; "
       "the recommendation needs >= 1 period)'\nset yrange [0:*]\nplot {2}, 1 with lines dt 2 lc 'black' "
       "title '1 period'\n",
       robust ? 3 : 1,
       robust ? fmt::format(": {} draws of {}", c.options.robust_samples, c.options.uncertainty.source) : "",
-      plot_list(file, series, "1:2", "linespoints lw 2"), robust ? 1050 : 500);
+      plot_list(file, series, "1:2", "linespoints lw 2"), robust ? 1050 : 500, lab_rate_marker(c.options.lab_rate_hz));
   if (robust) {
     script += fmt::format(
         "set ylabel 'stable fraction'\nset title 'Fraction of the parameter draws with a stable loop (>= 0.99 "
@@ -219,7 +226,7 @@ std::string robustness_figure(const Comparison& c, const fs::path& dir, const st
         "the H2 norm (h2) or cost (lqr)'\nset yrange [*:*]\nplot {}\n",
         fmt::join(parts, ", \\\n  "));
   }
-  return script + "unset multiplot\nunset logscale\nset yrange [*:*]\nset terminal pngcairo size 1200,800 font 'Sans,11'\n";
+  return script + "unset multiplot\nunset arrow 1\nunset label 1\nunset logscale\nset yrange [*:*]\nset terminal pngcairo size 1200,800 font 'Sans,11'\n";
 }
 
 double median(std::vector<double> v) {
@@ -412,10 +419,9 @@ void sweep_figures(const Comparison& c, const fs::path& dir, std::string& script
     colours.push_back(colour(r.method));
   }
   if (series.empty()) return;
-  const std::string lab = fmt::format("set arrow 1 from {0:g}, graph 0 to {0:g}, graph 1 nohead dt 3 lc 'gray'\n",
-                                      c.options.lab_rate_hz);
+  const std::string lab = lab_rate_marker(c.options.lab_rate_hz);
   script += fmt::format(
-      "set output 'cost_ratio.png'\nset logscale x\nunset logscale y\nset xlabel 'sample rate [Hz] (lab rate dotted)'\n{}"
+      "set output 'cost_ratio.png'\nset logscale x\nunset logscale y\nset xlabel 'sample rate [Hz]'\n{}"
       "set ylabel 'J sampled / J continuous'\nset title 'Exact sampled-data cost from x0 over the continuous "
       "design''s cost (unstable: not drawn; lqr solid, h2 dashed)'\nplot {}\n",
       lab, plot_list(file, series, "1:2", "linespoints lw 2"));
@@ -438,7 +444,7 @@ void sweep_figures(const Comparison& c, const fs::path& dir, std::string& script
         "sampled loop over the continuous optimum (unstable: not drawn)'\nplot {}\n",
         fmt::join(parts, ", \\\n  "));
   }
-  script += "unset logscale\nunset arrow 1\n";
+  script += "unset logscale\nunset arrow 1\nunset label 1\n";
   script += robustness_figure(c, dir, series);
 }
 
@@ -490,14 +496,14 @@ void flight_figure(const Comparison& c, const fs::path& dir, const std::string& 
   }
   script += fmt::format(
       "set output 'flight_{0}.png'\nset multiplot layout 2,1 title '{0}: where each method flies on the nonlinear "
-      "QBall-X4 (marker colour: method; lab rate dotted; envelope {1:.3g} rad, saturation limit {2:.3g} %)' noenhanced\n"
+      "QBall-X4 (marker colour: method; envelope {1:.3g} rad, saturation limit {2:.3g} %)' noenhanced\n"
       "set logscale x\nset xrange [{3}:{4}]\nset yrange [0.5:{5}.5]\nset ytics ({6})\nset xlabel 'sample rate [Hz]'\n"
-      "unset ylabel\nset arrow 1 from {7:g}, graph 0 to {7:g}, graph 1 nohead dt 3 lc 'gray'\n{8}unset multiplot\n"
-      "unset arrow 1\nunset logscale\nset xrange [*:*]\nset yrange [*:*]\nset ytics autofreq\nunset title\n",
+      "unset ylabel\n{7}{8}unset multiplot\n"
+      "unset arrow 1\nunset label 1\nunset logscale\nset xrange [*:*]\nset yrange [*:*]\nset ytics autofreq\nunset title\n",
       d, c.options.max_tilt_rad, 100.0 * c.options.max_saturated_fraction,
       0.8 * *std::min_element(c.options.rates_hz.begin(), c.options.rates_hz.end()),
       1.25 * *std::max_element(c.options.rates_hz.begin(), c.options.rates_hz.end()), rows.size(),
-      fmt::join(tics, ", "), c.options.lab_rate_hz, panels);
+      fmt::join(tics, ", "), lab_rate_marker(c.options.lab_rate_hz), panels);
 }
 
 void ts_max_figure(const Comparison& c, const fs::path& dir, std::string& script) {
