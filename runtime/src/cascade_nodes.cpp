@@ -11,6 +11,7 @@
 
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/csv_log.h"
+#include "sdtk/runtime/peer_pin.h"
 
 namespace sdtk::runtime {
 namespace {
@@ -22,11 +23,12 @@ class ArrivalDriver {
  public:
   using Step = std::function<void(const Measurement*, std::int64_t wake_ns, std::int64_t wake_error_ns)>;
 
-  ArrivalDriver(double period_s, Step step)
-      : period_ns_(static_cast<std::int64_t>(std::llround(period_s * 1e9))), step_(std::move(step)) {}
+  ArrivalDriver(double period_s, std::int64_t peer_timeout_ns, Step step)
+      : period_ns_(static_cast<std::int64_t>(std::llround(period_s * 1e9))), pin_(peer_timeout_ns), step_(std::move(step)) {}
 
   std::mutex& mutex() { return mutex_; }
   long skipped() const { return skipped_; }
+  const PeerPin& pin() const { return pin_; }
   void attach(const Reader* reader) { reader_.store(reader); }
 
   void on_data() noexcept {
@@ -40,7 +42,7 @@ class ArrivalDriver {
       return;
     }
     try {
-      if (reader->take_newest(m_) == 0) return;
+      if (take(*reader) == 0) return;
       step_(&m_, now, 0);
     } catch (...) {
       failure_ = std::current_exception();
@@ -56,7 +58,15 @@ class ArrivalDriver {
   std::string run_lockstep(const Reader& reader, WaitSet& waitset, double wait_s, const std::atomic<bool>& stop);
 
  private:
+  // The newest sample of the pinned plant writer (a rival's are counted and dropped).
+  int take(const Reader& reader) {
+    return reader.take_newest_if(m_, [this](const Measurement&, const dds_sample_info_t& si) {
+      return PeerPin::accepted(pin_.admit(si.publication_handle, monotonic_ns()));
+    });
+  }
+
   const std::int64_t period_ns_;
+  PeerPin pin_;
   Step step_;
   std::mutex mutex_;
   std::atomic<const Reader*> reader_{nullptr};
@@ -97,7 +107,7 @@ std::string ArrivalDriver::run_realtime(const Reader& reader, double duration_s,
     if (steps_ != seen) {
       deadline = last_step_ns_ + grace_ns;
     } else {
-      step_(reader.take_newest(m_) > 0 ? &m_ : nullptr, wake, wake - deadline);
+      step_(take(reader) > 0 ? &m_ : nullptr, wake, wake - deadline);
       last_step_ns_ = wake;
       ++steps_;
       deadline += period_ns_;
@@ -117,7 +127,7 @@ std::string ArrivalDriver::run_lockstep(const Reader& reader, WaitSet& waitset, 
     while (!stop.load() && !waitset.wait(std::chrono::milliseconds(100)))
       if (monotonic_ns() > give_up) throw Error(fmt::format("lockstep: no sample within {} s", wait_s));
     if (stop.load()) return "signal";
-    if (reader.take_newest(m_) == 0) continue;
+    if (take(reader) == 0) continue;
     step_(&m_, monotonic_ns(), 0);
     if (m_.last) return "plant finished";
   }
@@ -185,12 +195,19 @@ void finish(CascadeNodeSummary& s, std::unique_ptr<CsvLog>& log, std::vector<dou
 }
 
 // Lockstep: waits for the set-point that answers motion-capture sample `seq` of `source`.
-bool wait_for_setpoint(const Reader& reader, WaitSet& ws, unsigned long long source, unsigned long long seq,
-                       double wait_s, const std::atomic<bool>& stop, Command& sp) {
+// The newest set-point of the pinned position-node writer.
+int take_setpoint(const Reader& reader, PeerPin& pin, Command& sp) {
+  return reader.take_newest_if(sp, [&pin](const Command&, const dds_sample_info_t& si) {
+    return PeerPin::accepted(pin.admit(si.publication_handle, monotonic_ns()));
+  });
+}
+
+bool wait_for_setpoint(const Reader& reader, PeerPin& pin, WaitSet& ws, unsigned long long source,
+                       unsigned long long seq, double wait_s, const std::atomic<bool>& stop, Command& sp) {
   const std::int64_t give_up = monotonic_ns() + static_cast<std::int64_t>(wait_s * 1e9);
   Command c;
   for (;;) {
-    if (reader.take_newest(c) > 0) sp = c;
+    if (take_setpoint(reader, pin, c) > 0) sp = c;
     if (sp.measurement_source == source && sp.measurement_seq >= seq) return true;
     if (stop.load()) return false;
     if (monotonic_ns() > give_up) throw Error(fmt::format("lockstep: no set-point for motion-capture sample {} within {} s", seq, wait_s));
@@ -212,6 +229,8 @@ nlohmann::json CascadeNodeSummary::to_json() const {
           {"rejected_stale", rejected_stale},
           {"rejected_dimension", rejected_dimension},
           {"skipped_backlog", skipped_backlog},
+          {"rejected_foreign", rejected_foreign},
+          {"peer_switches", peer_switches},
           {"recoveries", recoveries},
           {"status_steps", statuses},
           {"stop_reason", stop_reason},
@@ -239,14 +258,16 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   const Writer* writer = nullptr;
   const Reader* sp_reader = nullptr;
   WaitSet* sp_waitset = nullptr;
+  const auto peer_timeout_ns = static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9);
+  PeerPin sp_pin(peer_timeout_ns);
   const std::int64_t start = monotonic_ns();
 
   const auto step = [&](const Measurement* m, std::int64_t wake, std::int64_t) {
     const double now_s = o.lockstep && m ? m->sample_time_s : static_cast<double>(wake - start) * 1e-9;
     if (o.lockstep && m && m->seq % ratio == 0) {
-      if (!wait_for_setpoint(*sp_reader, *sp_waitset, m->source, m->seq / ratio, o.wait_s, stop, sp)) return;
+      if (!wait_for_setpoint(*sp_reader, sp_pin, *sp_waitset, m->source, m->seq / ratio, o.wait_s, stop, sp)) return;
       loop.set_setpoint(sp.u, static_cast<CommandStatus>(sp.status), now_s);
-    } else if (!o.lockstep && sp_reader->take_newest(sp) > 0) {
+    } else if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0) {
       loop.set_setpoint(sp.u, static_cast<CommandStatus>(sp.status), now_s);  // taken: a new one
     }
     double age_ns = std::nan("");
@@ -273,19 +294,20 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
     }
   };
 
-  ArrivalDriver driver(Ts, step);
+  ArrivalDriver driver(Ts, peer_timeout_ns, step);
   Participant participant(o.dds.domain, o.dds.cyclone_config);
   Topic imu_topic(participant, &sdtk_msgs_Measurement_desc, kImuTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
   Topic cmd_topic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
   Writer cmd_writer(participant, cmd_topic, o.dds.qos);
   writer = &cmd_writer;
-  Reader setpoints(participant, sp_topic, o.dds.qos);
+  const QosSettings pinned_qos = pinned_reader_qos(o.dds.qos);
+  Reader setpoints(participant, sp_topic, pinned_qos);
   sp_reader = &setpoints;
   WaitSet sp_ws(participant);
   sp_ws.attach(setpoints);
   sp_waitset = &sp_ws;
-  Reader imu(participant, imu_topic, o.dds.qos,
+  Reader imu(participant, imu_topic, pinned_qos,
              o.lockstep ? std::function<void()>{} : std::function<void()>([&] { driver.on_data(); }));
   WaitSet imu_ws(participant);
   imu_ws.attach(imu);
@@ -295,6 +317,8 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   s.stop_reason = o.lockstep ? driver.run_lockstep(imu, imu_ws, o.wait_s, stop)
                              : driver.run_realtime(imu, o.duration_s, stop, wake_error);
   s.skipped_backlog = driver.skipped();
+  s.rejected_foreign = driver.pin().rejected_foreign() + sp_pin.rejected_foreign();
+  s.peer_switches = driver.pin().switches() + sp_pin.switches();
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
   return s;
 }
@@ -348,13 +372,13 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
     }
   };
 
-  ArrivalDriver driver(Ts, step);
+  ArrivalDriver driver(Ts, static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9), step);
   Participant participant(o.dds.domain, o.dds.cyclone_config);
   Topic mocap_topic(participant, &sdtk_msgs_Measurement_desc, kMocapTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
   Writer sp_writer(participant, sp_topic, o.dds.qos);
   writer = &sp_writer;
-  Reader mocap(participant, mocap_topic, o.dds.qos,
+  Reader mocap(participant, mocap_topic, pinned_reader_qos(o.dds.qos),
                o.lockstep ? std::function<void()>{} : std::function<void()>([&] { driver.on_data(); }));
   WaitSet ws(participant);
   ws.attach(mocap);
@@ -364,6 +388,8 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
   s.stop_reason = o.lockstep ? driver.run_lockstep(mocap, ws, o.wait_s, stop)
                              : driver.run_realtime(mocap, o.duration_s, stop, wake_error);
   s.skipped_backlog = driver.skipped();
+  s.rejected_foreign = driver.pin().rejected_foreign();
+  s.peer_switches = driver.pin().switches();
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
   return s;
 }

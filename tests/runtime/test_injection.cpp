@@ -7,6 +7,7 @@
 // trajectory against the in-process hybrid simulation of the genuine controller.
 #include <catch2/catch.hpp>
 #include <csignal>
+#include <cstdlib>
 #include <thread>
 
 #include "node_fixture.h"
@@ -149,4 +150,53 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
     if (!std::isnan(r[cx])) REQUIRE(std::abs(r[cx]) < 0.5);
   const CsvTable log = read_csv_table(f.path("plant.csv"));
   CHECK(worst_deviation(controller, "0.1,0", log, 5.0) < kFlightTolerance);
+}
+
+TEST_CASE("injection: the cascade's nodes ignore a rival plant's IMU and motion capture while the pinned plant is alive") {
+  test::NodeFixture f(8);
+  // The demo's flight file, composed and flown briefly in lockstep to write it.
+  const std::string flight = f.path("flight.yaml");
+  setenv("CYCLONEDDS_URI", test::loopback_cyclone_config().c_str(), 1);
+  const auto composed = test::run_cli(fmt::format("run demo --lockstep --duration 0.5 --domain {} --partition {}-compose "
+                                                  "--save-flight {}",
+                                                  f.domain(), f.partition(), flight));
+  unsetenv("CYCLONEDDS_URI");
+  REQUIRE(composed.exit_code == 0);
+  auto attitude = f.start("attitude", f.node_command("attitude", {"--flight", flight, "--priority", "0", "--cpu", "-2",
+                                                                  "--json", "--log", f.path("attitude.csv")}));
+  auto position = f.start("position", f.node_command("position", {"--flight", flight, "--waypoints", "0.1,0",
+                                                                  "--waypoint-hold", "100", "--json", "--log",
+                                                                  f.path("position.csv")}));
+  auto plant = f.start("plant", f.node_command("plant", {"--structure", "cascade", "--duration", "5", "--log",
+                                                         f.path("plant.csv"), "--json"}));
+  std::this_thread::sleep_for(1500ms);
+  // A second cascade plant 3 m away publishing IMU and motion-capture samples at the same rates.
+  auto rival = f.start("rival", f.node_command("plant", {"--structure", "cascade", "--duration", "2", "--initial",
+                                                         "3,3,0", "--log", f.path("rival.csv"), "--json"}));
+  const int rival_rc = rival->wait(60s);
+  const int plant_rc = plant->wait(60s);
+  attitude->signal(SIGINT);
+  position->signal(SIGINT);
+  const int attitude_rc = attitude->wait(30s), position_rc = position->wait(30s);
+  INFO(f.errors("plant") << f.errors("rival") << f.errors("attitude") << f.errors("position"));
+  REQUIRE(plant_rc == 0);
+  REQUIRE(attitude_rc == 0);
+  REQUIRE(position_rc == 0);
+  CHECK((rival_rc == 0 || f.errors("rival").find("left its flight envelope") != std::string::npos));
+  const auto rs = f.summary("rival");
+  const auto as = f.summary("attitude"), ps = f.summary("position");
+  INFO("rival " << rs["imu_published"] << " IMU, " << rs["mocap_published"] << " motion-capture samples; attitude "
+                << as["rejected_foreign"] << ", position " << ps["rejected_foreign"] << " rejected");
+  CHECK(rs["imu_published"].get<long>() > 300);
+  CHECK(as["rejected_foreign"].get<double>() > 0.8 * rs["imu_published"].get<double>());
+  CHECK(ps["rejected_foreign"].get<double>() > 0.8 * rs["mocap_published"].get<double>());
+  CHECK(as["peer_switches"] == 0);
+  CHECK(ps["peer_switches"] == 0);
+  // No step was computed from the rival's state: the position node's logged positions stay near
+  // the origin (the rival's are at 3 m), and the genuine vehicle stays level.
+  const CsvTable p = read_csv_table(f.path("position.csv"));
+  const int px = p.column("X"), py = p.column("Y");
+  for (const auto& r : p.rows)
+    if (!std::isnan(r[px])) REQUIRE(std::hypot(r[px], r[py]) < 0.5);
+  CHECK(f.summary("plant")["max_tilt_rad"].get<double>() < 0.1);
 }

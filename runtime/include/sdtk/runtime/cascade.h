@@ -113,6 +113,10 @@ struct CascadeNodeSummary {
   long without_sample = 0;   ///< steps without a usable sample (watchdog)
   long rejected_nonfinite = 0, rejected_stale = 0, rejected_dimension = 0;
   long skipped_backlog = 0;  ///< arrivals left for a newer one (a backlog after a stall)
+  /// Samples of another writer while the pinned one is alive (PeerPin: the plant's IMU or
+  /// motion capture, the position node's set-points), dropped; peer_switches: writers taken
+  /// after the pinned one fell silent (restarts).
+  long rejected_foreign = 0, peer_switches = 0;
   long recoveries = 0;
   std::array<long, kCommandStatuses> status_steps{};  ///< steps per status
   std::string stop_reason;   ///< "duration", "signal", "plant finished"

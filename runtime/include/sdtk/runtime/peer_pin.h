@@ -23,6 +23,13 @@ namespace sdtk::runtime {
 /// every sample is judged; the newest accepted one is used, so nothing queues.
 inline constexpr int kPinnedReaderDepth = 32;
 
+/// `qos` with at least kPinnedReaderDepth of history, for a reader whose samples a PeerPin judges.
+template <class Qos>
+Qos pinned_reader_qos(Qos qos) {
+  if (qos.history_depth < kPinnedReaderDepth) qos.history_depth = kPinnedReaderDepth;
+  return qos;
+}
+
 class PeerPin {
  public:
   enum class Verdict {
