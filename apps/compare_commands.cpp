@@ -65,39 +65,15 @@ std::vector<CompareDesign> designs_from(const CompareArgs& a, const qball::Param
   if (a.plant.empty()) {
     designs = {qball_lqr_design(p, a.rho), qball_h2_design(p)};
   } else if (is_generalized_plant_file(a.plant)) {
-    CompareDesign d;
-    d.name = "h2";
-    d.plant = load_generalized_plant(a.plant);
-    if (d.plant.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (a continuous plant)", a.plant));
-    d.controller = h2_synthesis(d.plant).controller;
-    d.cost = {d.plant.C1.transpose() * d.plant.C1, d.plant.D12.transpose() * d.plant.D12,
-              d.plant.C1.transpose() * d.plant.D12};
-    d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh,  CompareMethod::kTustin,
-                 CompareMethod::kPrewarp,    CompareMethod::kDh2, CompareMethod::kDh2Current};
-    d.report_h2 = true;
-    designs = {d};
+    const GeneralizedPlant g = load_generalized_plant(a.plant);
+    if (g.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (a continuous plant)", a.plant));
+    designs = {h2_design(g)};
   } else {
     const StateSpace s = load_state_space(a.plant);
     if (s.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (a continuous plant)", a.plant));
-    const LqrWeights w = output_weights(s.C, s.inputs(), a.rho);
-    const int n = s.states(), m = s.inputs();
-    CompareDesign d;
-    d.name = "lqr";
-    d.plant = GeneralizedPlant{s.A, Eigen::MatrixXd::Zero(n, 0), s.B, Eigen::MatrixXd::Zero(0, n),
-                               Eigen::MatrixXd::Identity(n, n), Eigen::MatrixXd::Zero(0, 0),
-                               Eigen::MatrixXd::Zero(0, m), Eigen::MatrixXd::Zero(n, 0),
-                               Eigen::MatrixXd::Zero(n, m), 0.0};
-    d.controller = {Eigen::MatrixXd::Zero(0, 0), Eigen::MatrixXd::Zero(0, n), Eigen::MatrixXd::Zero(m, 0),
-                    -lqr(s.A, s.B, w).K, 0.0};
-    d.cost = {w.Q, w.R, Eigen::MatrixXd::Zero(n, m)};
-    d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kDlqr, CompareMethod::kLqrd};
-    designs = {d};
+    designs = {lqr_design(s, a.rho)};
   }
   for (auto& d : designs) {
-    if (!a.plant.empty()) {
-      d.x0 = Eigen::VectorXd::Zero(d.plant.states());
-      d.x0(0) = 0.5;
-    }
     if (!a.x0.empty()) {
       if (static_cast<int>(a.x0.size()) > d.plant.states())
         throw InputError(fmt::format("--x0 has {} entries, the {} plant {} states", a.x0.size(), d.name,

@@ -348,36 +348,46 @@ GeneralizedPlant lqr_plant(const StateSpace& x, double rho) {
 
 }  // namespace
 
-CompareDesign qball_lqr_design(const qball::Parameters& p, double rho) {
-  const StateSpace x = qball::x_position(p);
-  const LqrWeights w = output_weights(x.C, x.inputs(), rho);
-  const int n = x.states(), m = x.inputs();
+CompareDesign lqr_design(const StateSpace& plant, double rho) {
+  if (plant.is_discrete()) throw InputError("lqr_design: the plant must be continuous (Ts = 0)");
+  const LqrWeights w = output_weights(plant.C, plant.inputs(), rho);
+  const int n = plant.states(), m = plant.inputs();
   CompareDesign d;
   d.name = "lqr";
-  d.plant = lqr_plant(x, rho);
-  d.plant_of = [rho](const qball::Parameters& q) { return lqr_plant(qball::x_position(q), rho); };
-  d.controller = static_gain(-lqr(x.A, x.B, w).K, 0.0);
+  d.plant = lqr_plant(plant, rho);
+  d.controller = static_gain(-lqr(plant.A, plant.B, w).K, 0.0);
   d.cost = {w.Q, w.R, MatrixXd::Zero(n, m)};
   d.x0 = Eigen::VectorXd::Zero(n);
   d.x0(0) = 0.5;
   d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kDlqr, CompareMethod::kLqrd};
+  return d;
+}
+
+CompareDesign h2_design(const GeneralizedPlant& plant) {
+  if (plant.is_discrete()) throw InputError("h2_design: the generalized plant must be continuous (Ts = 0)");
+  CompareDesign d;
+  d.name = "h2";
+  d.plant = plant;
+  d.controller = h2_synthesis(plant).controller;
+  d.cost = {plant.C1.transpose() * plant.C1, plant.D12.transpose() * plant.D12, plant.C1.transpose() * plant.D12};
+  d.x0 = Eigen::VectorXd::Zero(plant.states());
+  d.x0(0) = 0.5;
+  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh,  CompareMethod::kTustin,
+               CompareMethod::kPrewarp,    CompareMethod::kDh2, CompareMethod::kDh2Current};
+  d.report_h2 = true;
+  return d;
+}
+
+CompareDesign qball_lqr_design(const qball::Parameters& p, double rho) {
+  CompareDesign d = lqr_design(qball::x_position(p), rho);
+  d.plant_of = [rho](const qball::Parameters& q) { return lqr_plant(qball::x_position(q), rho); };
   d.qball_measurement = MatrixXd::Identity(5, 5);
   return d;
 }
 
 CompareDesign qball_h2_design(const qball::Parameters& p) {
-  CompareDesign d;
-  d.name = "h2";
-  d.plant = qball::h2_seed_plant(p);
+  CompareDesign d = h2_design(qball::h2_seed_plant(p));
   d.plant_of = [](const qball::Parameters& q) { return qball::h2_seed_plant(q); };
-  d.controller = h2_synthesis(d.plant).controller;
-  d.cost = {d.plant.C1.transpose() * d.plant.C1, d.plant.D12.transpose() * d.plant.D12,
-            d.plant.C1.transpose() * d.plant.D12};
-  d.x0 = Eigen::VectorXd::Zero(d.plant.states());
-  d.x0(0) = 0.5;
-  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh,  CompareMethod::kTustin,
-               CompareMethod::kPrewarp,    CompareMethod::kDh2, CompareMethod::kDh2Current};
-  d.report_h2 = true;
   d.qball_measurement = d.plant.C2.leftCols(5);
   return d;
 }

@@ -113,8 +113,29 @@ QballModel argument_model(const qball::Parameters& p) {
   return m;
 }
 
+// The designs compared: the QBall-X4 pair of `model`, or the one design of a user's plant (a
+// StateSpace: LQR; a GeneralizedPlant: H2) simulated as its linear plant.
+std::vector<CompareDesign> designs_of(const py::object& plant, const py::object& model, double rho,
+                                      const std::optional<std::vector<double>>& x0) {
+  if (plant.is_none()) {
+    if (x0) throw InputError("compare: x0 applies to a plant given with plant=");
+    const qball::Parameters p = model.is_none() ? qball::Parameters{} : model.cast<qball::Parameters>();
+    return {qball_lqr_design(p, rho), qball_h2_design(p)};
+  }
+  if (!model.is_none()) throw InputError("compare: model (the QBall-X4 parameters) does not apply to plant=");
+  CompareDesign d = py::isinstance<GeneralizedPlant>(plant) ? h2_design(plant.cast<GeneralizedPlant>())
+                                                            : lqr_design(plant.cast<StateSpace>(), rho);
+  if (x0) {
+    if (x0->size() != static_cast<std::size_t>(d.plant.states()))
+      throw InputError(fmt::format("compare: x0 has {} entries, the plant {} states", x0->size(), d.plant.states()));
+    d.x0 = Eigen::Map<const Eigen::VectorXd>(x0->data(), static_cast<Eigen::Index>(x0->size()));
+  }
+  return {d};
+}
+
 py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& rates_hz, bool delay, bool simulate,
-                    double duration_s, std::uint64_t seed, const qball::Parameters& model, double rho) {
+                    double duration_s, std::uint64_t seed, const py::object& model, double rho, const py::object& plant,
+                    const std::optional<std::vector<double>>& x0) {
   CompareOptions o;
   o.lab_rate_hz = rate_hz;
   o.rates_hz = rates_hz ? *rates_hz : default_rates_hz(rate_hz);
@@ -123,12 +144,15 @@ py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& ra
   o.simulate = simulate;
   o.simulation_s = duration_s;
   o.seed = seed;
-  o.parameters = model;
-  o.model = argument_model(model);
+  const std::vector<CompareDesign> designs = designs_of(plant, model, rho, x0);
+  if (plant.is_none()) {
+    o.parameters = model.is_none() ? qball::Parameters{} : model.cast<qball::Parameters>();
+    o.model = argument_model(o.parameters);
+  }
   Comparison c;
   {
     py::gil_scoped_release release;  // compare() runs worker threads for seconds
-    c = compare({qball_lqr_design(model, rho), qball_h2_design(model)}, o);
+    c = compare(designs, o);
   }
   return json_to_python(to_json(c)).cast<py::dict>();
 }
@@ -140,9 +164,12 @@ void add_discretize(py::module_& m) {
   add_direct(m);
   m.def("compare", &compare_py, py::arg("rate_hz") = 500.0, py::arg("rates_hz") = py::none(),
         py::arg("delay") = false, py::arg("simulate") = true, py::arg("duration_s") = 15.0, py::arg("seed") = 1,
-        py::arg("model") = qball::Parameters{}, py::arg("rho") = 1.0,
-        R"(The method comparison of `sdtk compare --json` for the QBall-X4 designs of `model` (the
-chapter 4 LQR with R = rho and the chapter 5 H2 controller): every discretization (zoh, tustin,
+        py::arg("model") = py::none(), py::arg("rho") = 1.0, py::arg("plant") = py::none(), py::arg("x0") = py::none(),
+        R"(The method comparison of `sdtk compare --json` for the QBall-X4 designs of `model` (a
+qball.Parameters, default Table 3.1: the chapter 4 LQR with R = rho and the chapter 5 H2
+controller), or, with plant=, of a user's continuous plant as `sdtk compare --plant` does (a
+StateSpace: LQR with Q = C'C, R = rho I; a GeneralizedPlant: its H2 controller), simulated as
+the linear plant from x0 (default 0.5 on the first state): every discretization (zoh, tustin,
 prewarp) and direct design (dlqr, lqrd, dh2, dh2c) at each rate in rates_hz (default: 10 Hz to
 1 kHz, 4 per decade, plus rate_hz and 100 Hz; rate_hz is added when missing), with closed-loop
 poles, spectral radius, the largest stable period Ts_max, the exact sampled-data cost and its

@@ -25,6 +25,11 @@ def assert_same_structure(ours, theirs, path="", skip=("time_s",)):
             assert_same_structure(a, b, f"{path}[{i}]", skip)
     elif isinstance(theirs, list) and theirs and all(isinstance(x, str) for x in theirs):
         assert list(ours) == theirs, (path, ours, theirs)
+    elif isinstance(theirs, list) and not path.endswith(("poles", "eig")) and any(
+            x is None or isinstance(x, list) for x in theirs):
+        assert len(ours) == len(theirs), path  # missing values or nested lists: element by element
+        for i, (a, b) in enumerate(zip(ours, theirs)):
+            assert_same_structure(a, b, f"{path}[{i}]", skip)
     elif isinstance(theirs, list):
         if path.endswith(("poles", "eig")) and theirs:
             theirs = [complex(re, im) for re, im in theirs]
@@ -77,6 +82,28 @@ def test_compare_is_the_cli_json(cli_json):
     lqr = next(d for d in ours["designs"] if d["design"] == "lqr" and d["method"] == "zoh")
     assert isinstance(lqr["rates"][0]["poles"], np.ndarray) and np.iscomplexobj(lqr["rates"][0]["poles"])
     assert [r["design"] for r in ours["recommendations"]] == ["lqr", "h2"]
+
+
+def test_compare_of_a_user_plant_is_the_cli_json(cli_json, tmp_path):
+    """A DC motor (LQR on a StateSpace) and the textbook scalar generalized plant (H2), as
+    `sdtk compare --plant` compares them; the prewarp method without a gain crossover is
+    skipped with a note, not an abort."""
+    motor = sdtk.StateSpace([[0, 1], [0, -10]], [[0], [50]])
+    (tmp_path / "motor.yaml").write_text("A: [[0, 1], [0, -10]]\nB: [[0], [50]]\n")
+    rates = ["--rates", "1000,100,20", "--rate", "100"]
+    ours = sdtk.compare(rate_hz=100, rates_hz=[1000, 100, 20], plant=motor)
+    assert_same_structure(ours, cli_json("compare", "--plant", str(tmp_path / "motor.yaml"), *rates))
+    assert [d["design"] for d in ours["designs"]] == ["lqr"] * 4
+    scalar = sdtk.GeneralizedPlant(A=[[-1]], B1=[[1, 0]], B2=[[1]], C1=[[1], [0]], C2=[[1]], D11=[[0, 0], [0, 0]],
+                                   D12=[[0], [1]], D21=[[0, 1]], D22=[[0]])
+    (tmp_path / "scalar.yaml").write_text("A: [[-1]]\nB1: [[1, 0]]\nB2: [[1]]\nC1: [[1], [0]]\nC2: [[1]]\n"
+                                          "D11: [[0, 0], [0, 0]]\nD12: [[0], [1]]\nD21: [[0, 1]]\nD22: [[0]]\n")
+    ours = sdtk.compare(rate_hz=100, rates_hz=[1000, 100, 20], plant=scalar, x0=[1.0])
+    assert_same_structure(ours, cli_json("compare", "--plant", str(tmp_path / "scalar.yaml"), "--x0", "1", *rates))
+    with pytest.raises(sdtk.InputError, match="x0 has 2 entries"):
+        sdtk.compare(plant=scalar, x0=[1.0, 2.0])
+    with pytest.raises(sdtk.InputError, match="does not apply to plant="):
+        sdtk.compare(plant=motor, model=sdtk.qball.Parameters())
 
 
 def test_identify_is_the_cli_json(cli, cli_json, tmp_path):

@@ -51,7 +51,19 @@ struct CompareDesign {
   std::function<GeneralizedPlant(const qball::Parameters&)> plant_of;
 };
 
-/// Chapter 4 LQR of the X subsystem (3.32): Q = C'C = I5, R = rho, x0 = [0.5 0 0 0 0].
+/// LQR state feedback u = -K x for a continuous plant (n states, m inputs; its C weights the
+/// states): Q = C'C, R = rho I (output_weights), the full state measured, cost plant
+/// z = [C x; sqrt(rho) u]; x0 = 0.5 on the first state, 0 elsewhere; methods continuous, zoh,
+/// dlqr, lqrd; simulated as the linear plant. Throws InputError for a discrete plant,
+/// RiccatiError when the LQR has no stabilizing solution.
+CompareDesign lqr_design(const StateSpace& plant, double rho = 1.0);
+/// The H2 controller of a continuous generalized plant (h2_synthesis), cost z'z (Q = C1'C1,
+/// R = D12'D12, N = C1'D12), x0 = 0.5 on the first state; methods continuous, zoh, tustin,
+/// prewarp, dh2, dh2c, with H2 norms; simulated as the linear plant. Throws InputError for a
+/// discrete plant, H2Error when the synthesis' assumptions fail.
+CompareDesign h2_design(const GeneralizedPlant& plant);
+/// Chapter 4 LQR of the X subsystem (3.32): lqr_design(x_position(p), rho) (Q = I5, R = rho,
+/// x0 = [0.5 0 0 0 0]), flown on the nonlinear QBall-X4 with the parameter draws.
 CompareDesign qball_lqr_design(const qball::Parameters& p, double rho = 1.0);
 /// Chapter 5 H2 controller on h2_seed_plant (5.81)-(5.83); cost z'z (Q = C1'C1,
 /// R = D12'D12, N = C1'D12), x0 = [0.5 0 0 0 0 0] (wind state 0); X and theta measured.
