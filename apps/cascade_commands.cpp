@@ -7,10 +7,12 @@
 #include <array>
 #include <cmath>
 
-#include "cascade_analysis.h"
+#include "cascade_report.h"
 #include "command_registry.h"
 
 namespace sdtk::cli {
+
+using namespace sdtk::lab;  // the analysis and its types (lab/cascade_analysis.h)
 namespace {
 
 constexpr std::array kCascadeOnly{"--inner-rate", "--outer-rate", "--inner-design", "--waypoint-hold", "--no-sweep"};

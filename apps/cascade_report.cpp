@@ -9,11 +9,13 @@
 #include <fstream>
 #include <stdexcept>
 
-#include "cascade_analysis.h"
+#include "cascade_report.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
 
 namespace sdtk::cli {
+
+using namespace sdtk::lab;  // the analysis and its types (lab/cascade_analysis.h)
 namespace {
 
 namespace fs = std::filesystem;

@@ -40,6 +40,11 @@ struct Parameters {
   void validate(const std::string& what = "QBall-X4 parameters") const;
 };
 
+/// The cascade's limit on the pitch and roll set-points, rad: the outer loops' commands are
+/// clamped to it (the runtime flight file's default `limits: tilt_rad`, and compare's
+/// simulations of the cascade, which the demo build makes without the runtime part).
+inline constexpr double kTiltSetpointLimitRad = 0.35;
+
 inline constexpr int kStates = 15;
 inline constexpr int kInputs = 4;
 using State = Eigen::Matrix<double, kStates, 1>;

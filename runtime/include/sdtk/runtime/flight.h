@@ -46,7 +46,7 @@ struct FlightFile {
   std::array<std::string, 6> loop_files;       ///< as written in the file (relative paths kept)
   std::array<ControllerFile, 6> loops;         ///< loaded, in kFlightLoops order
   std::optional<CompensationSpec> attitude_compensation, position_compensation;
-  double tilt_limit_rad = 0.35;
+  double tilt_limit_rad = qball::kTiltSetpointLimitRad;
   FallbackSettings fallback;
 
   /// Block diagonal of pitch, roll, yaw: 8 inputs, 3 outputs [u_theta, u_phi, u_psi].

@@ -1,5 +1,5 @@
 // sdtk compare --structure cascade: the analysis (cascade_analysis.h).
-#include "cascade_analysis.h"
+#include "sdtk/lab/cascade_analysis.h"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -12,16 +12,12 @@
 #include "sdtk/model/error.h"
 #include "sdtk/model/qball_x4.h"
 
-namespace sdtk::cli {
+namespace sdtk::lab {
 
-// The runtime flight file's default set-point limit (runtime/flight.h, tilt_limit_rad), kept
-// here so that compare, which the demo build makes without the runtime part, clamps alike.
-constexpr double kRuntimeTiltLimitRad = 0.35;
 namespace {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-using lab::CascadeLoop;
 
 constexpr double kOffset = 0.5;        // m (rad for yaw) on the axis' first state, as compare's x0
 constexpr double kBetterBy = 1e-3;     // a less simple pair must be better by more than 0.1 %
@@ -96,9 +92,9 @@ VectorXd axis_x0(const AxisSpec& s) {
 }
 
 // compare's view of one loop of the design, to build its other discrete controllers.
-CompareDesign compare_design(const lab::LoopDesign& l) {
+CompareDesign compare_design(const LoopDesign& l) {
   CompareDesign d;
-  d.name = lab::to_string(l.loop);
+  d.name = to_string(l.loop);
   d.plant = l.plant;
   d.controller = l.controller;
   d.cost = {l.plant.C1.transpose() * l.plant.C1, l.plant.D12.transpose() * l.plant.D12,
@@ -118,14 +114,14 @@ struct Candidate {
   std::string note;
 };
 
-std::vector<Candidate> candidates(const lab::LoopDesign& l) {
+std::vector<Candidate> candidates(const LoopDesign& l) {
   const CompareDesign d = compare_design(l);
   const std::optional<double> prewarp = crossover_frequency(d.plant, d.controller);
   std::vector<Candidate> out;
   for (CompareMethod m : d.methods) {
     Candidate c{m, std::nullopt, ""};
     try {
-      c.controller = m == l.method ? l.discrete : lab::discrete_controller_for(d, m, l.Ts_s, prewarp);
+      c.controller = m == l.method ? l.discrete : discrete_controller_for(d, m, l.Ts_s, prewarp);
     } catch (const Error& e) {
       c.note = e.what();
     }
@@ -167,7 +163,7 @@ std::string pair_name(const CascadePair& p) {
 // runtime's set-point limits (runtime/flight.h defaults: |theta_ref|, |phi_ref| <= the tilt
 // limit, the thrust offset within one hover command), so the vehicle is the one the nodes fly.
 std::vector<QballCascadeLoop> vehicle_loops(const qball::Parameters& p, const std::map<CascadeLoop, StateSpace>& k) {
-  const double inf = std::numeric_limits<double>::infinity(), tilt = kRuntimeTiltLimitRad;
+  const double inf = std::numeric_limits<double>::infinity(), tilt = qball::kTiltSetpointLimitRad;
   const auto loop = [&](CascadeLoop l, std::vector<int> measured, bool inner, int input, int set_point, double limit) {
     return QballCascadeLoop{k.at(l), std::move(measured), inner, input, set_point, limit};
   };
@@ -177,7 +173,7 @@ std::vector<QballCascadeLoop> vehicle_loops(const qball::Parameters& p, const st
           loop(CascadeLoop::kAltitude, {10}, false, 2, -1, p.hover_command())};
 }
 
-std::map<CascadeLoop, StateSpace> flown_controllers(const lab::CascadeDesign& d) {
+std::map<CascadeLoop, StateSpace> flown_controllers(const CascadeDesign& d) {
   std::map<CascadeLoop, StateSpace> k;
   for (const auto& l : d.loops) k[l.loop] = l.discrete;
   return k;
@@ -282,7 +278,7 @@ void recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w, const st
   if (!rejected.empty()) r.reason += fmt::format("; skipped: {}", fmt::join(rejected, ", "));
 }
 
-CascadeAxisResult analyze_axis(const lab::CascadeDesign& d, const CascadeAnalysisOptions& o, CascadeAxis a,
+CascadeAxisResult analyze_axis(const CascadeDesign& d, const CascadeAnalysisOptions& o, CascadeAxis a,
                                std::map<CascadeLoop, StateSpace>& recommended) {
   const double Ti = 1.0 / o.design.inner_rate_hz, To = Ti * std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz);
   AxisWork w{axis_spec(o.parameters, a), {}, {}, {}, {}};
@@ -290,8 +286,8 @@ CascadeAxisResult analyze_axis(const lab::CascadeDesign& d, const CascadeAnalysi
   r.axis = a;
   r.inner_loop = w.spec.inner;
   r.outer_loop = w.spec.outer;
-  const lab::LoopDesign* inner = w.spec.inner ? &d.loop(*w.spec.inner) : nullptr;
-  const lab::LoopDesign* outer = w.spec.outer ? &d.loop(*w.spec.outer) : nullptr;
+  const LoopDesign* inner = w.spec.inner ? &d.loop(*w.spec.inner) : nullptr;
+  const LoopDesign* outer = w.spec.outer ? &d.loop(*w.spec.outer) : nullptr;
   r.continuous_cost = continuous_cascade_cost(
       axis_loop(w.spec, inner ? &inner->controller : nullptr, outer ? &outer->controller : nullptr, 0.0, 0.0),
       axis_cost(w.spec), axis_x0(w.spec));
@@ -347,13 +343,13 @@ void add_sweep(const CascadeAnalysisOptions& o, CascadeAnalysis& a) {
     for (double fo : o.sweep_outer_hz) {
       const double N = fi / fo;
       if (N < 1.0 - 1e-9 || std::abs(N - std::round(N)) > 1e-9 * N) continue;  // To must be a multiple of Ti
-      lab::CascadeOptions co = o.design;
+      CascadeOptions co = o.design;
       co.inner_rate_hz = fi;
       co.outer_rate_hz = fo;
-      std::optional<lab::CascadeDesign> d;
+      std::optional<CascadeDesign> d;
       std::string note;
       try {
-        d = lab::design_cascade(o.parameters, co);
+        d = design_cascade(o.parameters, co);
       } catch (const NumericalError& e) {
         note = e.what();
       }
@@ -370,8 +366,8 @@ void add_sweep(const CascadeAnalysisOptions& o, CascadeAnalysis& a) {
             return Candidate{d->loop(*l).method, d->loop(*l).discrete, ""};
           };
           const auto ci = only(s.inner), co_ = only(s.outer);
-          const lab::LoopDesign* li = s.inner ? &d->loop(*s.inner) : nullptr;
-          const lab::LoopDesign* lo = s.outer ? &d->loop(*s.outer) : nullptr;
+          const LoopDesign* li = s.inner ? &d->loop(*s.inner) : nullptr;
+          const LoopDesign* lo = s.outer ? &d->loop(*s.outer) : nullptr;
           const double Jc = continuous_cascade_cost(
               axis_loop(s, li ? &li->controller : nullptr, lo ? &lo->controller : nullptr, 0.0, 0.0), axis_cost(s),
               axis_x0(s));
@@ -417,7 +413,7 @@ CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& o) {
   validate(o);
   CascadeAnalysis a;
   a.options = o;
-  const lab::CascadeDesign d = lab::design_cascade(o.parameters, o.design);
+  const CascadeDesign d = design_cascade(o.parameters, o.design);
   std::map<CascadeLoop, StateSpace> recommended = flown_controllers(d);
   for (CascadeAxis axis : {CascadeAxis::kX, CascadeAxis::kY, CascadeAxis::kAltitude, CascadeAxis::kYaw})
     a.axes.push_back(analyze_axis(d, o, axis, recommended));
@@ -430,4 +426,4 @@ CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& o) {
   return a;
 }
 
-}  // namespace sdtk::cli
+}  // namespace sdtk::lab

@@ -4,8 +4,7 @@
 // cost and delay margins of the inner loop at Ti and the outer loop at To = N Ti around the
 // full axis plant, every pair of discretization methods (the recommendation per loop), the
 // nonlinear two-rate simulation of the whole vehicle (cascade_hybrid.h), and a sweep over
-// (inner, outer) rate pairs.
-#include <nlohmann/json.hpp>
+// (inner, outer) rate pairs. The CLI (apps/cascade_report.cpp) prints and writes it.
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,7 +14,7 @@
 #include "sdtk/discretize/multirate.h"
 #include "sdtk/lab/cascade.h"
 
-namespace sdtk::cli {
+namespace sdtk::lab {
 
 /// The four axes of the cascade: X/pitch (x_position), Y/roll (y_position), altitude (the
 /// outer altitude loop, its u_z passed through the on-board node at Ti) and yaw (inner only).
@@ -23,7 +22,7 @@ enum class CascadeAxis { kX, kY, kAltitude, kYaw };
 const char* to_string(CascadeAxis axis);
 
 struct CascadeAnalysisOptions {
-  lab::CascadeOptions design;  ///< rates and weights of the design (lab/cascade.h)
+  CascadeOptions design;  ///< rates and weights of the design (lab/cascade.h)
   qball::Parameters parameters;
   bool simulate = true;
   double simulation_s = 15.0;     ///< initial-offset run
@@ -45,7 +44,7 @@ struct CascadePair {
 
 struct CascadeAxisResult {
   CascadeAxis axis = CascadeAxis::kX;
-  std::optional<lab::CascadeLoop> inner_loop, outer_loop;
+  std::optional<CascadeLoop> inner_loop, outer_loop;
   double continuous_cost = 0;  ///< J of the continuous cascade from x0
   CascadePair flown;           ///< the design's methods (compare's per-loop recommendation)
   Eigen::VectorXcd poles;      ///< of the flown lifting (z over one outer period)
@@ -81,11 +80,4 @@ struct CascadeAnalysis {
 /// is not an integer multiple of the inner one, NumericalError when the design fails.
 CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& options);
 
-/// The JSON object of `sdtk compare --structure cascade --json` (keys in docs/compare.md).
-nlohmann::json to_json(const CascadeAnalysis& a);
-/// The terminal summary.
-void print_cascade(const CascadeAnalysis& a);
-/// report.md, CSV and the sweep figure into dir (apps/cascade_report.cpp).
-void write_cascade_report(const CascadeAnalysis& a, const std::string& dir);
-
-}  // namespace sdtk::cli
+}  // namespace sdtk::lab
