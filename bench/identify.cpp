@@ -146,7 +146,7 @@ int main(int argc, char** argv) {
     const double median = seconds[seconds.size() / 2];
     if (n == 30001) budget_case_s = median;
     fmt::print("{:>9} {:>9.1f} {:>6} {:>12.4f} {:>12.4f} {:>6} {:>11.5f} {:>12.3g} {:>10.2f}\n", log.size(),
-               s.duration_s, runs, median, seconds.back(), r.iterations, r.delta.value, r.delta.std,
+               s.duration_s, runs, median, seconds.back(), r.summary.iterations, r.delta.value, r.delta.std,
                1e6 * median / log.size());
   }
   if (budget_case_s >= 0)

@@ -44,7 +44,7 @@ TEST_CASE("thrust stand pulse tests converge from the default start") {
   CAPTURE(command);
   const MotorLog log = thrust_stand(command);
   const FitResult r = fit_motor({log});
-  CHECK(r.converged);
+  CHECK(r.summary.converged());
   CHECK(r.delta.identifiable);
   // identifiable with margin: measured 0.161 / 0.064 / 0.107 (0500 / 1200 / 1500) against 0.255
   CHECK(relative_std(r.delta) < 0.75 * FitOptions{}.max_relative_std);
@@ -61,7 +61,7 @@ TEST_CASE("thrust stand pulse tests converge from the default start") {
 
 TEST_CASE("the three thrust stand logs fitted together share one bandwidth") {
   const FitResult r = fit_motor({thrust_stand("0500"), thrust_stand("1200"), thrust_stand("1500")});
-  CHECK(r.converged);
+  CHECK(r.summary.converged());
   CHECK(r.parameters == 1 + 3 * 4);
   CHECK(r.delta.identifiable);
   CHECK(relative_std(r.delta) < 0.5 * FitOptions{}.max_relative_std);  // measured 0.096
@@ -81,7 +81,7 @@ TEST_CASE("the flight log's bandwidth is flagged, not given a narrow interval") 
     options.loss = loss;
     const FitResult r = fit_motor({log}, options);
     CAPTURE(to_string(loss), r.delta.value, r.delta.std, r.delta.std_colored);
-    CHECK(r.converged);
+    CHECK(r.summary.converged());
     CHECK_FALSE(r.delta.identifiable);
     CHECK_FALSE(r.delta.reason.empty());
     // flagged with margin: measured 0.569 (squared) and 0.764 (Huber) against 0.255; with

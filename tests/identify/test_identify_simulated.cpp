@@ -36,7 +36,7 @@ TEST_CASE("a PRBS log with delay and offset: every estimate within 3 standard er
   const SimulationSpec s = short_log(Excitation::kPrbs, 7);
   const MotorLog log = simulate_log(s);
   const FitResult r = fit_motor({log});
-  REQUIRE(r.converged);
+  REQUIRE(r.summary.converged());
   CHECK(z_score(r.delta, s.delta) < 3.0);
   CHECK(z_score(r.Kf, s.Kf) < 3.0);
   const auto& p = r.logs[0].parameters;
@@ -70,7 +70,7 @@ TEST_CASE("standard errors match the spread over 200 noise realizations and 95 %
     SimulationSpec s = short_log(excitation, 1000 + run);
     s.delay_s = true_delay;
     const FitResult r = fit_motor({simulate_log(s)});
-    REQUIRE(r.converged);
+    REQUIRE(r.summary.converged());
     const Estimate& d = r.logs[0].parameters[2];
     delta.push_back(r.delta.value), delta_std.push_back(r.delta.std);
     kf.push_back(r.Kf.value), kf_std.push_back(r.Kf.std);
@@ -160,7 +160,7 @@ TEST_CASE("a step log without command: step times and size estimated between the
   std::normal_distribution<double> noise(0.0, 0.05);
   for (int k = 0; k < n; ++k) log.y[k] += noise(rng);
   const FitResult r = fit_motor({log});
-  REQUIRE(r.converged);
+  REQUIRE(r.summary.converged());
   CHECK_FALSE(r.Kf.estimated);  // no command: Kf is not determined, the amplitude is
   CHECK_FALSE(r.Kf.identifiable);
   CHECK(z_score(r.delta, delta) < 3.0);
@@ -201,7 +201,7 @@ TEST_CASE("a 60 s log at 500 Hz, the benchmark's budget case, fits the truth") {
   const MotorLog log = simulate_log(s);
   REQUIRE(log.size() == 30001);
   const FitResult r = fit_motor({log});
-  REQUIRE(r.converged);
+  REQUIRE(r.summary.converged());
   CHECK(z_score(r.delta, s.delta) < 3.0);
   CHECK(z_score(r.logs[0].parameters[2], s.delay_s) < 3.0);
 }

@@ -46,6 +46,36 @@ struct FitOptions {
   /// Ceres' own log (glog: per-iteration lines, warnings) on stderr; otherwise only its
   /// errors. glog is initialised on the first fit unless the program did it already.
   bool verbose = false;
+
+  /// Checks each field: delay_s (when set) finite and >= 0, max_delay_s finite and > 0,
+  /// max_iterations >= 1, max_relative_std finite and > 0, rank_tolerance in (0, 1),
+  /// autocorrelation_lags >= 1. Throws InputError naming the first field that fails.
+  void validate() const;
+};
+
+/// How the solve ended (Ceres' TerminationType, without the user callbacks sdtk does not use).
+enum class FitTermination {
+  kConverged,       ///< a function, gradient or parameter tolerance was reached
+  kIterationLimit,  ///< max_iterations ran out first: the estimate need not be a minimum
+  kFailure,         ///< Ceres stopped on a numerical failure (the message says which)
+};
+/// "converged", "iteration_limit", "failure".
+const char* to_string(FitTermination termination);
+
+/// The solver's side of a fit, in the manner of ceres::Solver::Summary.
+struct FitSummary {
+  FitTermination termination = FitTermination::kFailure;
+  std::string message;  ///< Ceres' message of the last solve
+  int solves = 0;       ///< 1, or 2 when the weights are re-estimated (several logs, robust loss)
+  int iterations = 0;   ///< Ceres' iterations over all solves
+  /// Ceres' cost (1/2 sum of rho of the squared weighted residuals) before the first and
+  /// after the last solve; the weights of the two solves differ, so compare within a solve.
+  double initial_cost = std::numeric_limits<double>::quiet_NaN();
+  double final_cost = std::numeric_limits<double>::quiet_NaN();
+  double time_s = 0.0;  ///< wall time of the whole fit including the covariance
+  bool converged() const { return termination == FitTermination::kConverged; }
+  /// One line: solves, iterations, initial and final cost, termination, time.
+  std::string brief_report() const;
 };
 
 /// One estimated quantity. `std` is from ceres::Covariance times sigma^2 (white residuals);
@@ -98,15 +128,14 @@ struct FitResult {
   double sigma = 0.0;          ///< residual standard deviation of the weighted residuals
   double rms = 0.0;            ///< over all logs, output units (meaningful for one unit)
   double fit_percent = 0.0;    ///< over all logs
-  int iterations = 0;
-  double time_s = 0.0;         ///< wall time of the fit including the covariance
-  bool converged = false;
-  std::string termination;     ///< Ceres' message
   Loss loss = Loss::kSquared;
+  FitSummary summary;          ///< how the solve ended, iterations, wall time
 };
 
-/// Fits the logs. Throws InputError for an empty list or an invalid log (MotorLog::validate)
-/// and FitError (error.h) when the problem cannot be set up or solved (non-finite cost).
+/// Fits the logs: the stages of fit_stages.h in turn (set-up, solve, residuals, uncertainty,
+/// delay interval). Throws InputError for invalid options (FitOptions::validate), an empty
+/// list or an invalid log (MotorLog::validate) and FitError (error.h) when the problem cannot
+/// be set up or solved (non-finite cost, fewer samples than parameters).
 FitResult fit_motor(const std::vector<MotorLog>& logs, const FitOptions& options = {});
 
 /// The result as JSON: {"parameters": {"delta": E, "Kf": E}, "logs": [...], "fit": {...},
