@@ -16,6 +16,7 @@
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/peer_pin.h"
+#include "sdtk/runtime/plant_policy.h"
 
 namespace sdtk::runtime {
 
@@ -60,9 +61,6 @@ void require_in_envelope(const qball::State& x, double t_s) {
 }
 
 bool in_window(double t, double from, double length) { return from >= 0 && t >= from && t < from + length; }
-bool listed(const std::vector<long>& seqs, unsigned long long seq) {
-  return std::find(seqs.begin(), seqs.end(), static_cast<long>(seq)) != seqs.end();
-}
 
 }  // namespace
 
@@ -191,6 +189,7 @@ class SamplePublisher {
         ratio_(cascade_ ? std::lround(o.rate_hz / o.outer_rate_hz) : 1),
         rng_(o.seed),
         noise_(0.0, o.noise_std > 0 ? o.noise_std : 1.0),
+        faults_(o.faults, o.lockstep, cascade_ ? o.mocap_latency_s : 0.0),
         full_topic_(participant, &sdtk_msgs_Measurement_desc, cascade_ ? kMocapTopic : kMeasurementTopic),
         faulted_(participant, full_topic_, o.dds.qos),
         delayed_(256) {
@@ -248,26 +247,21 @@ class SamplePublisher {
   }
 
   void publish_faulted(double t, PlantSummary& s) {
-    const PlantFaults& f = o_.faults;
-    if (listed(f.nan_at, m_.seq) || listed(f.inf_at, m_.seq)) {
-      const double bad = listed(f.nan_at, m_.seq) ? std::nan("") : INFINITY;
-      for (unsigned i = 0; i < m_.n_outputs; ++i) m_.y[i] = bad;
+    const SampleFate fate = faults_.fate(m_.seq, t, rng_);
+    if (fate.corrupted()) {
+      for (unsigned i = 0; i < m_.n_outputs; ++i) m_.y[i] = fate.corrupt_with;
       ++s.corrupted;
     }
-    double delay = o_.lockstep ? 0.0 : o_.mocap_latency_s * cascade_;
-    if (in_window(t, f.outage_from_s, f.outage_for_s) || (f.drop_probability > 0 && uniform_(rng_) < f.drop_probability)) {
+    if (fate.dropped) {
       ++s.dropped;
       // Lockstep waits for an answer to every sample: a lost one is sent empty (n_outputs 0, "nothing
       // measured"), which the nodes treat as no sample, so drops and outages stay deterministic.
       if (!o_.lockstep) return;
       m_.n_outputs = 0;
     }
-    if (!o_.lockstep && in_window(t, f.delay_from_s, f.delay_for_s) && f.delay_s > 0) {
-      delay += f.delay_s;
-      ++s.delayed;
-    }
-    if (delay > 0 && head_ - tail_ < delayed_.size()) {
-      delayed_[head_++ % delayed_.size()] = {monotonic_ns() + static_cast<std::int64_t>(delay * 1e9), m_};
+    if (fate.delayed) ++s.delayed;
+    if (fate.delay_s > 0 && head_ - tail_ < delayed_.size()) {
+      delayed_[head_++ % delayed_.size()] = {monotonic_ns() + static_cast<std::int64_t>(fate.delay_s * 1e9), m_};
       return;
     }
     faulted_.write(&m_);
@@ -280,7 +274,7 @@ class SamplePublisher {
   const long ratio_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_;
-  std::uniform_real_distribution<double> uniform_{0.0, 1.0};
+  FaultSchedule faults_;
   Topic full_topic_;
   Writer faulted_;
   std::unique_ptr<Topic> imu_topic_;
@@ -304,6 +298,50 @@ void validate_plant_options(const PlantNodeOptions& o) {
   }
 }
 
+// Real time: sleeps to the next sample instant, releasing delayed measurements when due.
+void sleep_releasing(SamplePublisher& publisher, std::int64_t next_ns, const std::atomic<bool>& stop, PlantSummary& s) {
+  for (;;) {
+    const std::int64_t until = std::min(next_ns, publisher.release(s));
+    sleep_until(until, &stop);
+    publisher.release(s);
+    if (until == next_ns || stop.load()) return;
+  }
+}
+
+// Real time: integrates the period [t, t + Ts) applying each command from its arrival on;
+// returns the plant time integrated to (t + Ts).
+double integrate_period(const PlantNodeOptions& o, qball::State& x, CommandIntake& intake,
+                        const std::array<CommandMailbox::Arrival, 64>& arrivals, std::size_t n, std::int64_t start,
+                        double t, double Ts, double integrated_s, const qball::State& disturbance,
+                        unsigned long long k) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const double arrival_s = std::min(static_cast<double>(arrivals[i].at_ns - start) * 1e-9, t + Ts);
+    if (arrival_s > integrated_s + 1e-9) {
+      x = qball::advance(o.parameters, x, intake.input(), arrival_s - integrated_s, disturbance);
+      integrated_s = arrival_s;
+    }
+    intake.apply(arrivals[i].command, arrivals[i].at_ns, arrivals[i].latency_ns, k);
+  }
+  if (t + Ts > integrated_s + 1e-9) x = qball::advance(o.parameters, x, intake.input(), t + Ts - integrated_s, disturbance);
+  return t + Ts;
+}
+
+// Lockstep: waits for the command that answers sample k (false: stopped first).
+bool wait_for_answer(const PlantNodeOptions& o, CommandMailbox& mailbox, CommandIntake& intake,
+                     std::array<CommandMailbox::Arrival, 64>& arrivals, long k, const std::atomic<bool>& stop) {
+  const std::int64_t give_up = monotonic_ns() + static_cast<std::int64_t>(o.wait_s * 1e9);
+  bool answered = false;
+  while (!answered && !stop.load()) {
+    const std::size_t n = mailbox.wait_and_drain(arrivals, std::chrono::milliseconds(100));
+    for (std::size_t i = 0; i < n; ++i)
+      answered = intake.apply(arrivals[i].command, arrivals[i].at_ns, arrivals[i].latency_ns,
+                              static_cast<unsigned long long>(k)) || answered;
+    if (!answered && monotonic_ns() > give_up)
+      throw Error(fmt::format("lockstep: no command answering sample {} within {} s", k, o.wait_s));
+  }
+  return answered;
+}
+
 }  // namespace
 
 PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& stop) {
@@ -312,7 +350,6 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   const auto period_ns = static_cast<std::int64_t>(std::llround(Ts * 1e9));
   const long samples = std::lround(o.duration_s * o.rate_hz);
   const auto wait = std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9));
-
   PlantSummary s;
   std::vector<double> wake_error;
   wake_error.reserve(samples + 1);
@@ -343,27 +380,10 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   for (const auto& w : rt.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
 
   qball::State x = o.initial;
-  qball::Input u = qball::hover(o.parameters).second;
-  unsigned status = static_cast<unsigned>(CommandStatus::kSafe);
-  double latency_last = std::nan("");
+  CommandIntake intake(qball::hover(o.parameters).second, source, o.watchdog_s);
+  const qball::Input& u = intake.input();
   qball::State disturbance = qball::State::Zero();
   std::array<CommandMailbox::Arrival, 64> arrivals;
-  std::int64_t last_command_ns = -1;
-
-  // Applies one received command (a malformed or non-finite one is ignored); true when it
-  // answers measurement `seq` of this plant.
-  const auto apply = [&](const CommandMailbox::Arrival& a, unsigned long long seq) {
-    const Command& c = a.command;
-    last_command_ns = a.at_ns;
-    if (c.n_inputs != qball::kInputs) return false;
-    qball::Input next;
-    for (int i = 0; i < qball::kInputs; ++i) next(i) = c.u[i];
-    if (!next.allFinite()) return false;
-    u = next;
-    status = c.status;
-    if (!std::isnan(a.latency_ns)) latency_last = a.latency_ns;
-    return c.measurement_source == source && c.measurement_seq == seq;
-  };
 
   CsvLog::Row row{};
   const std::int64_t start = monotonic_ns();
@@ -382,8 +402,8 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
       row[c++] = static_cast<double>(k);
       for (int i = 0; i < qball::kStates; ++i) row[c++] = x(i);
       for (int i = 0; i < qball::kInputs; ++i) row[c++] = u(i);
-      row[c++] = static_cast<double>(status);
-      row[c++] = latency_last;
+      row[c++] = static_cast<double>(intake.status());
+      row[c++] = intake.last_latency_ns();
       log->push(row);
     }
     if (k == samples) break;
@@ -391,44 +411,22 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
 
     if (o.lockstep) {
       // Advance exactly one period with the command that answers this sample.
-      const std::int64_t give_up = monotonic_ns() + wait.count();
-      bool answered = false;
-      while (!answered && !stop.load()) {
-        const std::size_t n = mailbox.wait_and_drain(arrivals, std::chrono::milliseconds(100));
-        for (std::size_t i = 0; i < n; ++i) answered = apply(arrivals[i], static_cast<unsigned long long>(k)) || answered;
-        if (!answered && monotonic_ns() > give_up)
-          throw Error(fmt::format("lockstep: no command answering sample {} within {} s", k, o.wait_s));
-      }
-      if (stop.load()) continue;
+      if (!wait_for_answer(o, mailbox, intake, arrivals, k, stop) || stop.load()) continue;
       x = qball::advance(o.parameters, x, u, Ts, disturbance);
       require_in_envelope(x, t + Ts);
       continue;
     }
-    // Real time: sleep to the next sample instant, releasing delayed measurements when due;
-    // then apply the commands of this period, each from its arrival on.
+    // Real time: sleep to the next sample instant, then apply the commands of this period,
+    // each from its arrival on.
     const std::int64_t next_ns = start + (k + 1) * period_ns;
-    for (;;) {
-      const std::int64_t until = std::min(next_ns, publisher.release(s));
-      sleep_until(until, &stop);
-      publisher.release(s);
-      if (until == next_ns || stop.load()) break;
-    }
+    sleep_releasing(publisher, next_ns, stop, s);
     if (stop.load()) continue;  // the signal ended the sleep early; the loop's top stops
     wake_error.push_back(static_cast<double>(monotonic_ns() - next_ns));
-    const std::size_t n = mailbox.drain(arrivals);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double arrival_s = std::min(static_cast<double>(arrivals[i].at_ns - start) * 1e-9, t + Ts);
-      if (arrival_s > integrated_s + 1e-9) {
-        x = qball::advance(o.parameters, x, u, arrival_s - integrated_s, disturbance);
-        integrated_s = arrival_s;
-      }
-      apply(arrivals[i], static_cast<unsigned long long>(k));
-    }
-    if (t + Ts > integrated_s + 1e-9) x = qball::advance(o.parameters, x, u, t + Ts - integrated_s, disturbance);
-    integrated_s = t + Ts;
+    integrated_s = integrate_period(o, x, intake, arrivals, mailbox.drain(arrivals), start, t, Ts, integrated_s,
+                                    disturbance, static_cast<unsigned long long>(k));
     require_in_envelope(x, integrated_s);
     // The vehicle's failsafe: a command that stopped coming is not applied for ever.
-    if (o.watchdog_s > 0 && last_command_ns >= 0 && monotonic_ns() - last_command_ns > o.watchdog_s * 1e9) {
+    if (intake.watchdog_expired(monotonic_ns())) {
       s.stop_reason = "watchdog";
       s.watchdog_at_s = integrated_s;
       break;
