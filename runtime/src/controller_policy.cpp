@@ -27,7 +27,6 @@ ControllerPolicy::ControllerPolicy(ControllerStep& step, const ControllerNodeOpt
       period_ns_(static_cast<std::int64_t>(std::llround(Ts_ * 1e9))),
       safe_(safe_output(step, o)),
       y_used_(step.outputs()),
-      safe_setpoint_(step.outputs()),
       deviation_(step.inputs()),
       stale_periods_(o.hold_periods + 1) {
   if (o.hold_periods < 0 || o.max_consecutive_overruns < 1)
@@ -38,6 +37,9 @@ ControllerPolicy::ControllerPolicy(ControllerStep& step, const ControllerNodeOpt
     compensator_.emplace(*o.compensation_model, Eigen::MatrixXd(), static_cast<int>(max_age_ns_ / period_ns_));
   if (compensator_ && (compensator_->outputs() != step.outputs() || compensator_->inputs() != step.inputs()))
     throw InputError("compensation model: its inputs and outputs must be the controller's commands and measurements");
+  if (o.actuator_model && step.inputs() != qball::kInputs)
+    throw InputError("actuator model: the QBall-X4's motors take 4 commands");
+  actuator_ = o.actuator_model;
   s_.rate_hz = 1.0 / Ts_;
 }
 
@@ -76,16 +78,14 @@ CommandStatus ControllerPolicy::run_controller(const Measurement& m, Command& cm
 // No usable measurement this period: hold, then the fallback.
 CommandStatus ControllerPolicy::fallback(Command& cmd) {
   if (compensator_ && ++stale_periods_ > hold_periods_ && compensator_->predict(y_used_.data())) {
-    // The stabilizing fallback after the hold periods: the controller on the model's prediction
-    // with the set-point moved to the predicted position (level hover there). (A short gap holds
-    // the last command: a late sample then still finds the controller at its own period.)
+    // The stabilizing fallback after the hold periods: the controller on the model's prediction,
+    // still on its set-point schedule. The set-point stays continuous both ways: a set-point
+    // moved to the predicted position is a step of the position gain times the tracking error
+    // (0.1 m: three times what the motors give about hover), and the saturated kick is what
+    // the linear prediction then cannot follow. (A short gap holds the last command: a late
+    // sample then still finds the controller at its own period.)
     last_sample_t_ += Ts_;
-    if (stale_periods_ == hold_periods_ + 1) {
-      safe_setpoint_ = step_.setpoint_at(last_sample_t_);
-      for (int i : {0, 5, 10})
-        if (i < step_.outputs()) safe_setpoint_(i) = y_used_(i);
-    }
-    step_.update_with(y_used_.data(), safe_setpoint_.data(), cmd.u);
+    step_.update(last_sample_t_, y_used_.data(), cmd.u);
     ++s_.safe;
     return CommandStatus::kSafe;
   }
@@ -121,7 +121,10 @@ ControllerPolicy::Decision ControllerPolicy::step(const Measurement* m, std::int
   cmd.step = static_cast<unsigned long long>(s_.steps);
   cmd.status = static_cast<unsigned>(d.status);
   if (compensator_) {
-    for (int i = 0; i < step_.inputs(); ++i) deviation_(i) = cmd.u[i] - step_.trim()(i);
+    // the model is driven by what the motors apply, not by commands beyond their range
+    for (int i = 0; i < step_.inputs(); ++i) deviation_(i) = cmd.u[i];
+    if (actuator_) deviation_ = qball::saturate(*actuator_, qball::Input(deviation_));
+    deviation_ -= step_.trim();
     compensator_->advance(deviation_.data());
   }
   ++s_.steps;

@@ -179,7 +179,7 @@ TEST_CASE("controller policy: with a loop model late samples are compensated and
   // (the held command: u - trim = 0.1 + 2 * 0.2)
   CHECK(policy.used()(0) == Approx(0.1 + 2 * 0.1 * (0.1 + 2 * 0.2)));
   for (int k = 0; k < f.options.hold_periods; ++k) CHECK(policy.step(nullptr, f.now, f.cmd).status == CommandStatus::kHold);
-  // then the controller on the prediction, the set-point at the predicted position: a command
+  // then the controller on the prediction, on its set-point schedule: a command
   // that is computed (not the constant safe output)
   CHECK(policy.step(nullptr, f.now, f.cmd).status == CommandStatus::kSafe);
   CHECK(f.cmd.u[0] != -1.0);
@@ -199,6 +199,9 @@ TEST_CASE("controller policy: options that cannot work are refused with their na
   f.options.max_consecutive_overruns = 0;
   CHECK_THROWS_WITH(ControllerPolicy(f.step, f.options), Catch::Contains("overrun limit"));
   f.options.max_consecutive_overruns = 1;
+  f.options.actuator_model = qball::Parameters{};  // the motors of the QBall-X4: 4 commands, not 1
+  CHECK_THROWS_WITH(ControllerPolicy(f.step, f.options), Catch::Contains("actuator model"));
+  f.options.actuator_model.reset();
   StateSpace wrong;
   wrong.A = Eigen::MatrixXd::Identity(3, 3);
   wrong.B = Eigen::MatrixXd::Zero(3, 1);

@@ -2,9 +2,9 @@
 // The controller node's policy for one period, without DDS (unit-tested without processes):
 // judge the measurement taken (size, finite values, newer than the last, age), then command
 // from it (fresh, or compensated by its age through the loop model), else hold, else the
-// fallback (with a model: the controller on the model's prediction, after hold_periods with
-// the set-point moved to the predicted position; without: the last command, then the safe
-// output), and count each decision and each return to fresh data. run_controller_node
+// fallback (with a model: after hold_periods the controller on the model's prediction, on its
+// set-point schedule; without: the last command, then the safe output), and count each
+// decision and each return to fresh data. run_controller_node
 // (nodes.h) feeds it what the reader took and publishes the command it fills.
 #include <cstdint>
 #include <optional>
@@ -29,9 +29,10 @@ enum class MeasurementVerdict {
 class ControllerPolicy {
  public:
   /// Reads the step's sizes, period and trim and the options' safe output, hold periods,
-  /// overrun limit, age limit and compensation model. Throws InputError for a safe output
-  /// that is not one finite value per command, hold_periods < 0, max_consecutive_overruns < 1,
-  /// or a compensation model whose inputs and outputs are not the controller's.
+  /// overrun limit, age limit, compensation and actuator models. Throws InputError for a safe
+  /// output that is not one finite value per command, hold_periods < 0,
+  /// max_consecutive_overruns < 1, a compensation model whose inputs and outputs are not the
+  /// controller's, or an actuator model for other than 4 commands.
   ControllerPolicy(ControllerStep& step, const ControllerNodeOptions& options);
 
   struct Decision {
@@ -73,7 +74,8 @@ class ControllerPolicy {
   std::int64_t max_age_ns_ = 0;
   InputVector safe_;
   std::optional<DelayCompensator> compensator_;
-  OutputVector y_used_, safe_setpoint_;
+  std::optional<qball::Parameters> actuator_;
+  OutputVector y_used_;
   InputVector deviation_;
   double last_sample_t_ = 0;
   bool have_source_ = false;
