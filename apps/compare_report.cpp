@@ -42,10 +42,8 @@ std::size_t rate_index(const Comparison& c, double rate) {
   const auto& r = c.options.rates_hz;
   return static_cast<std::size_t>(std::find(r.begin(), r.end(), rate) - r.begin());
 }
-std::size_t lab_index(const Comparison& c) { return rate_index(c, c.options.lab_rate_hz); }
-
 const RateResult& at_lab(const Comparison& c, const MethodResult& r) {
-  return r.method == CompareMethod::kContinuous ? r.rates[0] : r.rates[lab_index(c)];
+  return r.method == CompareMethod::kContinuous ? r.rates[0] : r.rates[c.lab_index()];
 }
 
 const DesignSummary* summary_of(const Comparison& c, const std::string& design) {

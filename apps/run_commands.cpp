@@ -173,7 +173,7 @@ struct ControllerArgs {
 
 void print_controller_summary(const ControllerSummary& s, const std::string& file) {
   fmt::print("controller {} at {} Hz: {} steps ({}), stopped by {}\n", file, s.rate_hz, s.steps,
-             fmt::format("{} fresh, {} held, {} safe", s.fresh, s.held, s.safe), s.stop_reason);
+             fmt::format("{} fresh, {} held, {} safe", s.fresh, s.held, s.safe), to_string(s.stop_reason));
   fmt::print("  rejected measurements: {} non-finite, {} stale, {} wrong size, {} from another plant; {} recoveries, "
              "{} plant restarts taken\n",
              s.rejected_nonfinite, s.rejected_stale, s.rejected_dimension, s.rejected_foreign, s.recoveries,
@@ -185,7 +185,7 @@ void print_controller_summary(const ControllerSummary& s, const std::string& fil
   fmt::print("  controller update : {}\n", format_percentiles(s.compute_ns));
   fmt::print("  wake-up error     : {}\n", format_percentiles(s.wake_error_ns));
   fmt::print("  measurement age   : {}\n", format_percentiles(s.age_ns));
-  if (s.wake == "phase-lock") fmt::print("  wait for arrival  : {}\n", format_percentiles(s.arrival_wait_ns));
+  if (s.wake == ControllerWake::kPhaseLock) fmt::print("  wait for arrival  : {}\n", format_percentiles(s.arrival_wait_ns));
 }
 
 void run_controller_command(const ControllerArgs& a) {
@@ -233,7 +233,7 @@ void run_controller_command(const ControllerArgs& a) {
   } else {
     print_controller_summary(s, a.controller);
   }
-  if (s.stop_reason == "overruns")
+  if (s.stop_reason == StopReason::kOverruns)
     throw Error(fmt::format("stopped: more than {} consecutive overruns at {} Hz (the step does not fit the period)",
                             a.max_overruns, s.rate_hz));
 }
@@ -311,7 +311,7 @@ void run_plant_command(const PlantArgs& a) {
   const PlantSummary s = run_plant_node(o, g_stop);
   // The watchdog ends the flight with the summary printed and exit status 4.
   const auto watchdog = [&] {
-    if (s.stop_reason == "watchdog")
+    if (s.stop_reason == StopReason::kWatchdog)
       throw Error(fmt::format("plant: command watchdog: no command for {} s, the last one no longer applied; "
                               "flight stopped at t = {:.3f} s",
                               a.watchdog_s, s.watchdog_at_s));
@@ -323,7 +323,7 @@ void run_plant_command(const PlantArgs& a) {
   }
   fmt::print("plant at {} Hz{}: {} samples, {} published, {} dropped, {} delayed, {} corrupted; stopped by {}\n",
              a.rate_hz, a.lockstep ? " (lockstep)" : "", s.samples, s.published, s.dropped, s.delayed, s.corrupted,
-             s.stop_reason);
+             to_string(s.stop_reason));
   fmt::print("  commands received {}, samples answered {}, rejected from another writer {}, controller restarts "
              "taken {}\n",
              s.commands, s.answered, s.rejected_foreign, s.peer_switches);
@@ -346,7 +346,7 @@ struct CascadeArgs {
 
 void print_cascade_summary(const CascadeNodeSummary& s, const std::string& flight) {
   fmt::print("{} node ({}) at {} Hz: {} steps ({} fresh, {} compensated, {} without a sample), stopped by {}\n", s.node,
-             flight, s.rate_hz, s.steps, s.fresh, s.compensated, s.without_sample, s.stop_reason);
+             flight, s.rate_hz, s.steps, s.fresh, s.compensated, s.without_sample, to_string(s.stop_reason));
   fmt::print("  rejected samples: {} non-finite, {} stale, {} wrong size; backlog skipped {}; {} recoveries\n",
              s.rejected_nonfinite, s.rejected_stale, s.rejected_dimension, s.skipped_backlog, s.recoveries);
   std::string statuses;

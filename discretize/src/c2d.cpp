@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 #include "sdtk/discretize/matrix_functions.h"
+#include "sdtk/model/enum_names.h"
 
 namespace sdtk {
 
@@ -265,34 +266,32 @@ StateSpace matched_zero_pole(const StateSpace& sys, double Ts) {
 
 }  // namespace
 
-const char* to_string(C2dMethod method) {
-  switch (method) {
-    case C2dMethod::kZoh: return "zoh";
-    case C2dMethod::kFoh: return "foh";
-    case C2dMethod::kTustin: return "tustin";
-    case C2dMethod::kPrewarp: return "prewarp";
-    case C2dMethod::kMatched: return "matched";
-    case C2dMethod::kImpulse: return "impulse";
-    case C2dMethod::kEuler: return "euler";
-    case C2dMethod::kBackwardEuler: return "backward-euler";
-  }
-  return "?";
-}
+namespace {
+
+constexpr EnumNames<C2dMethod, 8> kC2dMethodNames{{{C2dMethod::kZoh, "zoh"},
+                                                   {C2dMethod::kFoh, "foh"},
+                                                   {C2dMethod::kTustin, "tustin"},
+                                                   {C2dMethod::kPrewarp, "prewarp"},
+                                                   {C2dMethod::kMatched, "matched"},
+                                                   {C2dMethod::kImpulse, "impulse"},
+                                                   {C2dMethod::kEuler, "euler"},
+                                                   {C2dMethod::kBackwardEuler, "backward-euler"}}};
+
+}  // namespace
+
+const char* to_string(C2dMethod method) { return enum_name(kC2dMethodNames, method); }
 
 const std::vector<C2dMethod>& all_c2d_methods() {
-  static const std::vector<C2dMethod> all{C2dMethod::kZoh,     C2dMethod::kFoh,     C2dMethod::kTustin,
-                                          C2dMethod::kPrewarp, C2dMethod::kMatched, C2dMethod::kImpulse,
-                                          C2dMethod::kEuler,   C2dMethod::kBackwardEuler};
+  static const std::vector<C2dMethod> all = [] {
+    std::vector<C2dMethod> v;
+    for (const auto& e : kC2dMethodNames) v.push_back(e.value);
+    return v;
+  }();
   return all;
 }
 
 C2dMethod c2d_method_from_string(const std::string& name) {
-  std::string valid;
-  for (const auto m : all_c2d_methods()) {
-    if (name == to_string(m)) return m;
-    valid += (valid.empty() ? "" : ", ") + std::string(to_string(m));
-  }
-  throw InputError(fmt::format("unknown discretization method '{}' (valid: {})", name, valid));
+  return parse_enum(kC2dMethodNames, name, "discretization method");
 }
 
 ZohMatrices zoh_matrices(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B, double Ts) {

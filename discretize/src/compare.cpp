@@ -172,13 +172,19 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
   return r;
 }
 
+std::size_t lab_position(const CompareOptions& o) {
+  const auto lab = std::find(o.rates_hz.begin(), o.rates_hz.end(), o.lab_rate_hz);
+  if (lab == o.rates_hz.end())
+    throw InputError(fmt::format("compare: the lab rate {} Hz is not among the rates", o.lab_rate_hz));
+  return static_cast<std::size_t>(lab - o.rates_hz.begin());
+}
+
 void validate(const std::vector<CompareDesign>& designs, const CompareOptions& o) {
   o.validate();
   if (o.rates_hz.empty()) throw InputError("compare: no sample rates given");
   for (double f : o.rates_hz)
     if (!(f > 0.0) || !std::isfinite(f)) throw InputError(fmt::format("compare: rate {} Hz must be positive", f));
-  if (std::find(o.rates_hz.begin(), o.rates_hz.end(), o.lab_rate_hz) == o.rates_hz.end())
-    throw InputError(fmt::format("compare: the lab rate {} Hz is not among the rates", o.lab_rate_hz));
+  lab_position(o);
   for (const auto& d : designs) {
     d.plant.validate(fmt::format("compare: design '{}' plant", d.name));
     d.controller.validate(fmt::format("compare: design '{}' controller", d.name));
@@ -634,9 +640,10 @@ std::string limits_sentence(const Comparison& c, const DesignSummary& s) {
 
 }  // namespace
 
+std::size_t Comparison::lab_index() const { return lab_position(options); }
+
 std::vector<Recommendation> recommend(const Comparison& c, const std::vector<EligibilityCheck>& checks) {
-  const auto lab = std::find(c.options.rates_hz.begin(), c.options.rates_hz.end(), c.options.lab_rate_hz);
-  const std::size_t li = static_cast<std::size_t>(lab - c.options.rates_hz.begin());
+  const std::size_t li = c.lab_index();
   std::vector<Recommendation> out;
   for (const auto& s : c.summaries) {
     Recommendation rec;

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 
+#include "sdtk/model/enum_names.h"
 #include "sdtk/discretize/delay.h"
 #include "sdtk/model/error.h"
 
@@ -79,14 +80,14 @@ std::pair<std::optional<double>, std::optional<double>> p50_p95(std::vector<doub
 
 }  // namespace
 
-const char* to_string(MarginOutcome o) {
-  switch (o) {
-    case MarginOutcome::kFound: return "found";
-    case MarginOutcome::kCapped: return "capped";
-    case MarginOutcome::kUnstable: return "unstable";
-  }
-  return "?";
-}
+namespace {
+
+constexpr EnumNames<MarginOutcome, 3> kMarginOutcomeNames{
+    {{MarginOutcome::kFound, "found"}, {MarginOutcome::kCapped, "capped"}, {MarginOutcome::kUnstable, "unstable"}}};
+
+}  // namespace
+
+const char* to_string(MarginOutcome o) { return enum_name(kMarginOutcomeNames, o); }
 
 void DelayMarginOptions::validate() const {
   require_finite(max_delay_samples, "delay margin: max_delay_samples");

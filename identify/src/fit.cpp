@@ -32,21 +32,9 @@ void configure_solver_logging(bool verbose) {
 
 }  // namespace
 
-const char* to_string(Loss loss) {
-  switch (loss) {
-    case Loss::kSquared: return "squared";
-    case Loss::kHuber: return "huber";
-    case Loss::kCauchy: return "cauchy";
-  }
-  return "?";
-}
+const char* to_string(Loss loss) { return enum_name(kLossNames, loss); }
 
-Loss loss_from_string(const std::string& s) {
-  if (s == "squared") return Loss::kSquared;
-  if (s == "huber") return Loss::kHuber;
-  if (s == "cauchy") return Loss::kCauchy;
-  throw InputError(fmt::format("--loss '{}' is not one of squared, huber, cauchy", s));
-}
+Loss loss_from_string(const std::string& s) { return parse_enum(kLossNames, s, "--loss"); }
 
 void FitOptions::validate() const {
   if (delay_s && !(std::isfinite(*delay_s) && *delay_s >= 0.0))
@@ -63,14 +51,7 @@ void FitOptions::validate() const {
     throw InputError(fmt::format("identify: autocorrelation_lags {} must be >= 1", autocorrelation_lags));
 }
 
-const char* to_string(FitTermination termination) {
-  switch (termination) {
-    case FitTermination::kConverged: return "converged";
-    case FitTermination::kIterationLimit: return "iteration_limit";
-    case FitTermination::kFailure: return "failure";
-  }
-  return "?";
-}
+const char* to_string(FitTermination termination) { return enum_name(kFitTerminationNames, termination); }
 
 std::string FitSummary::brief_report() const {
   return fmt::format("{} solve(s), {} iterations, cost {:.6g} -> {:.6g}, {} ({}), {:.3f} s", solves, iterations,

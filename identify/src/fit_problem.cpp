@@ -128,16 +128,19 @@ Parameter FitProblem::add(double value, double scale, Estimate* e, bool positive
   return params_.back();
 }
 
+Parameter FitProblem::add_offset(const MotorLog& log, const LogStart& s, Estimate* e) {
+  const double y_scale = std::sqrt((log.y.array() - log.y.mean()).square().mean());
+  return add(s.offset, y_scale, e, false, std::nullopt, std::nullopt);
+}
+
 ceres::CostFunction* FitProblem::add_command_log(std::size_t i, const LogStart& s) {
   const MotorLog& log = logs_[i];
   LogFit& lf = report_.logs[i];
   std::vector<Parameter>& b = log_params_[i];
-  const std::string& out_unit = log.spec.output_unit;
-  const double y_scale = std::sqrt((log.y.array() - log.y.mean()).square().mean());
-  lf.parameters = {detail::named("offset", out_unit), detail::named("x0", log.spec.input_unit),
+  lf.parameters = {detail::named("offset", log.spec.output_unit), detail::named("x0", log.spec.input_unit),
                    detail::named("delay", "s")};
   const double u_scale = std::max(log.u.cwiseAbs().maxCoeff(), 1e-300);
-  b.push_back(add(s.offset, y_scale, &lf.parameters[0], false, std::nullopt, std::nullopt));
+  b.push_back(add_offset(log, s, &lf.parameters[0]));
   // Kf x + offset matches the start when x0 = u[0] (the log starts at rest)
   b.push_back(add(log.u[0], u_scale, &lf.parameters[1], false, std::nullopt, std::nullopt));
   b.push_back(add(s.delay_s, detail::mean_step(log), &lf.parameters[2], false, 0.0,
@@ -151,20 +154,18 @@ ceres::CostFunction* FitProblem::add_command_log(std::size_t i, const LogStart& 
 }
 
 ceres::CostFunction* FitProblem::add_step_log(std::size_t i, const LogStart& s) {
+  const bool known_command = logs_[i].spec.step_command.has_value();
   const MotorLog& log = logs_[i];
-  LogFit& lf = report_.logs[i];
   std::vector<Parameter>& b = log_params_[i];
-  const std::string& out_unit = log.spec.output_unit;
-  const double y_scale = std::sqrt((log.y.array() - log.y.mean()).square().mean());
-  const double dt = detail::mean_step(log);
-  const bool known_command = log.spec.step_command.has_value();
+  LogFit& lf = report_.logs[i];
   lf.parameters.reserve(2 + s.steps.size());  // no reallocation: the parameters point into it
   if (!known_command) {
-    lf.parameters.push_back(detail::named("amplitude", out_unit));
+    lf.parameters.push_back(detail::named("amplitude", log.spec.output_unit));
     b[1] = add(s.gain, s.gain, &lf.parameters.back(), true, std::nullopt, std::nullopt);
   }
-  lf.parameters.push_back(detail::named("offset", out_unit));
-  b.push_back(add(s.offset, y_scale, &lf.parameters.back(), false, std::nullopt, std::nullopt));
+  lf.parameters.push_back(detail::named("offset", log.spec.output_unit));
+  b.push_back(add_offset(log, s, &lf.parameters.back()));
+  const double dt = detail::mean_step(log);
   for (std::size_t j = 0; j < s.steps.size(); ++j) {
     lf.parameters.push_back(detail::named(fmt::format("step_time_{}", j + 1), "s"));
     b.push_back(add(s.steps[j], dt, &lf.parameters.back(), false, log.t[0], log.t[log.size() - 1]));

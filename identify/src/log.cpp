@@ -194,20 +194,10 @@ Column resolve(const std::string& what, const std::string& column, const std::ve
 
 }  // namespace
 
-const char* to_string(LogKind kind) {
-  switch (kind) {
-    case LogKind::kStand: return "stand";
-    case LogKind::kStep: return "step";
-    case LogKind::kFlight: return "flight";
-  }
-  return "?";
-}
+const char* to_string(LogKind kind) { return enum_name(kLogKindNames, kind); }
 
 LogKind log_kind_from_string(const std::string& s, const std::string& context) {
-  if (s == "stand") return LogKind::kStand;
-  if (s == "step") return LogKind::kStep;
-  if (s == "flight") return LogKind::kFlight;
-  throw InputError(fmt::format("{}: kind '{}' is not one of stand, step, flight", context, s));
+  return parse_enum(kLogKindNames, s, context + ": kind");
 }
 
 void MotorLog::validate(int min_samples) const {

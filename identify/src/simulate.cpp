@@ -11,21 +11,9 @@
 
 namespace sdtk::identify {
 
-const char* to_string(Excitation e) {
-  switch (e) {
-    case Excitation::kSteps: return "steps";
-    case Excitation::kPrbs: return "prbs";
-    case Excitation::kChirp: return "chirp";
-  }
-  return "?";
-}
+const char* to_string(Excitation e) { return enum_name(kExcitationNames, e); }
 
-Excitation excitation_from_string(const std::string& s) {
-  if (s == "steps") return Excitation::kSteps;
-  if (s == "prbs") return Excitation::kPrbs;
-  if (s == "chirp") return Excitation::kChirp;
-  throw InputError(fmt::format("excitation '{}' is not one of steps, prbs, chirp", s));
-}
+Excitation excitation_from_string(const std::string& s) { return parse_enum(kExcitationNames, s, "excitation"); }
 
 MotorLog simulate_log(const SimulationSpec& s) {
   auto require = [](bool ok, const std::string& what) {

@@ -53,9 +53,9 @@ class ArrivalDriver {
     ++steps_;
   }
 
-  std::string run_realtime(const Reader& reader, double duration_s, const std::atomic<bool>& stop,
-                           std::vector<double>& wake_error);
-  std::string run_lockstep(const Reader& reader, WaitSet& waitset, double wait_s, const std::atomic<bool>& stop);
+  StopReason run_realtime(const Reader& reader, double duration_s, const std::atomic<bool>& stop,
+                          std::vector<double>& wake_error);
+  StopReason run_lockstep(const Reader& reader, WaitSet& waitset, double wait_s, const std::atomic<bool>& stop);
 
  private:
   // The newest sample of the pinned plant writer (a rival's are counted and dropped).
@@ -77,8 +77,8 @@ class ArrivalDriver {
   std::exception_ptr failure_;
 };
 
-std::string ArrivalDriver::run_realtime(const Reader& reader, double duration_s, const std::atomic<bool>& stop,
-                                        std::vector<double>& wake_error) {
+StopReason ArrivalDriver::run_realtime(const Reader& reader, double duration_s, const std::atomic<bool>& stop,
+                                       std::vector<double>& wake_error) {
   const std::int64_t grace_ns = period_ns_ + period_ns_ / 2;
   const std::int64_t start = monotonic_ns();
   const std::int64_t end = duration_s > 0 ? start + static_cast<std::int64_t>(duration_s * 1e9) : INT64_MAX;
@@ -89,19 +89,19 @@ std::string ArrivalDriver::run_realtime(const Reader& reader, double duration_s,
   attach(&reader);
   std::int64_t deadline = start + grace_ns;
   long seen = 0;
-  std::string reason;
+  StopReason reason = StopReason::kDuration;
   for (;;) {
     sleep_until(deadline, &stop);
     const std::int64_t wake = monotonic_ns();
     std::lock_guard<std::mutex> lock(mutex_);
     if (failure_) break;
     if (stop.load()) {
-      reason = "signal";
+      reason = StopReason::kSignal;
       break;
     }
     wake_error.push_back(static_cast<double>(wake - deadline));
     if (wake >= end) {
-      reason = "duration";
+      reason = StopReason::kDuration;
       break;
     }
     if (steps_ != seen) {
@@ -120,16 +120,16 @@ std::string ArrivalDriver::run_realtime(const Reader& reader, double duration_s,
   return reason;
 }
 
-std::string ArrivalDriver::run_lockstep(const Reader& reader, WaitSet& waitset, double wait_s,
-                                        const std::atomic<bool>& stop) {
+StopReason ArrivalDriver::run_lockstep(const Reader& reader, WaitSet& waitset, double wait_s,
+                                       const std::atomic<bool>& stop) {
   for (;;) {
     const std::int64_t give_up = monotonic_ns() + static_cast<std::int64_t>(wait_s * 1e9);
     while (!stop.load() && !waitset.wait(std::chrono::milliseconds(100)))
       if (monotonic_ns() > give_up) throw Error(fmt::format("lockstep: no sample within {} s", wait_s));
-    if (stop.load()) return "signal";
+    if (stop.load()) return StopReason::kSignal;
     if (take(reader) == 0) continue;
     step_(&m_, monotonic_ns(), 0);
-    if (m_.last) return "plant finished";
+    if (m_.last) return StopReason::kPlantFinished;
   }
 }
 
@@ -233,7 +233,7 @@ nlohmann::json CascadeNodeSummary::to_json() const {
           {"peer_switches", peer_switches},
           {"recoveries", recoveries},
           {"status_steps", statuses},
-          {"stop_reason", stop_reason},
+          {"stop_reason", to_string(stop_reason)},
           {"rate_hz", rate_hz},
           {"realtime", runtime::to_json(realtime)},
           {"compute_ns", runtime::to_json(compute_ns)},

@@ -59,30 +59,19 @@ nlohmann::json ControllerSummary::to_json() const {
           {"overruns", overruns},
           {"max_consecutive_overruns", max_consecutive_overruns},
           {"log_dropped", log_dropped},
-          {"stop_reason", stop_reason},
+          {"stop_reason", to_string(stop_reason)},
           {"rate_hz", rate_hz},
           {"realtime", runtime::to_json(realtime)},
           {"compute_ns", runtime::to_json(compute_ns)},
           {"wake_error_ns", runtime::to_json(wake_error_ns)},
           {"age_ns", runtime::to_json(age_ns)},
-          {"wake", wake},
+          {"wake", wake ? to_string(*wake) : "lockstep"},
           {"arrival_wait_ns", runtime::to_json(arrival_wait_ns)}};
 }
 
-std::string to_string(ControllerWake wake) {
-  switch (wake) {
-    case ControllerWake::kArrival: return "arrival";
-    case ControllerWake::kPhaseLock: return "phase-lock";
-    case ControllerWake::kClock: return "clock";
-  }
-  return "?";
-}
+std::string to_string(ControllerWake wake) { return enum_name(kControllerWakeNames, wake); }
 
-ControllerWake parse_controller_wake(const std::string& text) {
-  for (auto w : {ControllerWake::kArrival, ControllerWake::kPhaseLock, ControllerWake::kClock})
-    if (text == to_string(w)) return w;
-  throw InputError(fmt::format("wake '{}': arrival, phase-lock or clock", text));
-}
+ControllerWake parse_controller_wake(const std::string& text) { return parse_enum(kControllerWakeNames, text, "--wake"); }
 
 namespace {
 
@@ -103,7 +92,7 @@ class ControllerLoop {
     if (log_ && (ny_ > kMaxOutputs || 7 + ny_ + nu_ > static_cast<int>(CsvLog::kMaxColumns)))
       throw InputError("controller too large for the step log");
     s.rate_hz = policy.counters().rate_hz;
-    s.wake = o.lockstep ? "lockstep" : to_string(o.wake);
+    if (!o.lockstep) s.wake = o.wake;
     const long expected = o.duration_s > 0 ? static_cast<long>(o.duration_s / step.period_s()) + 2 : 1 << 20;
     compute.reserve(expected);
     wake_error.reserve(expected);
@@ -259,16 +248,16 @@ void run_arrival(ControllerLoop& loop, ArrivalStep& arrival, const Reader& reade
     std::lock_guard<std::mutex> lock(loop.mutex);
     if (arrival.failure) break;
     if (stop.load()) {  // a signal may end the sleep early: no wake-up error to record
-      loop.s.stop_reason = "signal";
+      loop.s.stop_reason = StopReason::kSignal;
       break;
     }
     loop.wake_error.push_back(static_cast<double>(wake - deadline));
     if (loop.consecutive_overruns > loop.options.max_consecutive_overruns) {
-      loop.s.stop_reason = "overruns";
+      loop.s.stop_reason = StopReason::kOverruns;
       break;
     }
     if (wake >= end) {
-      loop.s.stop_reason = "duration";
+      loop.s.stop_reason = StopReason::kDuration;
       break;
     }
     if (loop.steps() != steps_seen) {
@@ -298,14 +287,14 @@ void run_lockstep(ControllerLoop& loop, const Reader& reader, WaitSet& waitset, 
     }
     const std::int64_t wake = monotonic_ns();
     if (stop.load()) {
-      loop.s.stop_reason = "signal";
+      loop.s.stop_reason = StopReason::kSignal;
       return;
     }
     const int taken = reader.take_newest_if(
         loop.m, [&](const Measurement&, const dds_sample_info_t& si) { return loop.from_pinned_plant(si); });
     loop.run_step(taken, wake, 0);
     if (taken > 0 && loop.m.last) {
-      loop.s.stop_reason = "plant finished";
+      loop.s.stop_reason = StopReason::kPlantFinished;
       return;
     }
   }
@@ -347,7 +336,7 @@ void run_timed(ControllerLoop& loop, const Reader& reader, WaitSet& waitset, std
     const std::int64_t wake = monotonic_ns();
     const std::int64_t arrival = phase_lock && !stop.load() ? lock.wait(loop, waitset, deadline, wake) : -1;
     if (stop.load()) {
-      loop.s.stop_reason = "signal";
+      loop.s.stop_reason = StopReason::kSignal;
       return;
     }
     const int taken = reader.take_newest_if(
@@ -363,11 +352,11 @@ void run_timed(ControllerLoop& loop, const Reader& reader, WaitSet& waitset, std
       deadline += missed * loop.period_ns;
     }
     if (loop.count_overrun(overran)) {
-      loop.s.stop_reason = "overruns";
+      loop.s.stop_reason = StopReason::kOverruns;
       return;
     }
     if (deadline > end) {
-      loop.s.stop_reason = "duration";
+      loop.s.stop_reason = StopReason::kDuration;
       return;
     }
   }

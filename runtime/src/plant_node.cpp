@@ -69,7 +69,7 @@ nlohmann::json PlantSummary::to_json() const {
   return {{"samples", samples},   {"published", published}, {"dropped", dropped},
           {"delayed", delayed},   {"corrupted", corrupted}, {"commands", commands},
           {"answered", answered}, {"rejected_foreign", rejected_foreign}, {"peer_switches", peer_switches},
-          {"stop_reason", stop_reason}, {"final_state", x},
+          {"stop_reason", to_string(stop_reason)}, {"final_state", x},
           {"watchdog_at_s", watchdog_at_s}, {"max_tilt_rad", max_tilt_rad},
           {"imu_published", imu_published}, {"mocap_published", mocap_published},
           {"latency_ns", runtime::to_json(latency_ns)}, {"wake_error_ns", runtime::to_json(wake_error_ns)}};
@@ -375,7 +375,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     throw Error(fmt::format("no controller node matched within {} s (domain, partition and network settings "
                             "must agree)",
                             o.wait_s));
-  s.stop_reason = "duration";
+  s.stop_reason = StopReason::kDuration;
   const RealtimeState rt = apply_realtime(o.realtime);
   for (const auto& w : rt.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
 
@@ -390,7 +390,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   double integrated_s = 0;  // real time: x is the state at this plant time
   for (long k = 0; k <= samples; ++k) {
     if (stop.load()) {
-      s.stop_reason = "signal";
+      s.stop_reason = StopReason::kSignal;
       break;
     }
     const double t = static_cast<double>(k) * Ts;
@@ -427,7 +427,7 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     require_in_envelope(x, integrated_s);
     // The vehicle's failsafe: a command that stopped coming is not applied for ever.
     if (intake.watchdog_expired(monotonic_ns())) {
-      s.stop_reason = "watchdog";
+      s.stop_reason = StopReason::kWatchdog;
       s.watchdog_at_s = integrated_s;
       break;
     }

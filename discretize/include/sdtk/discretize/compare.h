@@ -152,6 +152,10 @@ struct Comparison {
   std::vector<DesignSummary> summaries;
   std::vector<MethodResult> results;
   std::vector<Recommendation> recommendations;
+  /// The index of options.lab_rate_hz in options.rates_hz, which is that of the lab rate in
+  /// each sampled method's `rates`. Throws InputError when the lab rate is not among the
+  /// rates (compare() refuses such options, so never for its result).
+  std::size_t lab_index() const;
 };
 
 /// Called after each unit of work with (done, total, what).

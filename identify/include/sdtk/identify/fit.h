@@ -19,12 +19,15 @@
 #include <vector>
 
 #include "sdtk/identify/log.h"
+#include "sdtk/model/enum_names.h"
 #include "sdtk/identify/motor_model.h"
 
 namespace sdtk::identify {
 
 enum class Loss { kSquared, kHuber, kCauchy };
-/// "squared", "huber", "cauchy"; inverse throws InputError.
+inline constexpr EnumNames<Loss, 3> kLossNames{
+    {{Loss::kSquared, "squared"}, {Loss::kHuber, "huber"}, {Loss::kCauchy, "cauchy"}}};
+/// "squared", "huber", "cauchy"; loss_from_string throws InputError (naming --loss) listing them.
 const char* to_string(Loss loss);
 Loss loss_from_string(const std::string& s);
 
@@ -59,6 +62,9 @@ enum class FitTermination {
   kIterationLimit,  ///< max_iterations ran out first: the estimate need not be a minimum
   kFailure,         ///< Ceres stopped on a numerical failure (the message says which)
 };
+inline constexpr EnumNames<FitTermination, 3> kFitTerminationNames{{{FitTermination::kConverged, "converged"},
+                                                                   {FitTermination::kIterationLimit, "iteration_limit"},
+                                                                   {FitTermination::kFailure, "failure"}}};
 /// "converged", "iteration_limit", "failure".
 const char* to_string(FitTermination termination);
 

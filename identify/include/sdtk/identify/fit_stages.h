@@ -100,6 +100,7 @@ class FitProblem {
  private:
   Parameter add(double value, double scale, Estimate* e, bool positive_scale, std::optional<double> lower,
                 std::optional<double> upper);
+  Parameter add_offset(const MotorLog& log, const LogStart& s, Estimate* e);  // scaled by the output's RMS
   ceres::CostFunction* add_command_log(std::size_t i, const LogStart& s);
   ceres::CostFunction* add_step_log(std::size_t i, const LogStart& s);
   void set_bounds();

@@ -14,9 +14,13 @@
 #include <string>
 #include <vector>
 
+#include "sdtk/model/enum_names.h"
+
 namespace sdtk::identify {
 
 enum class LogKind { kStand, kStep, kFlight };
+inline constexpr EnumNames<LogKind, 3> kLogKindNames{
+    {{LogKind::kStand, "stand"}, {LogKind::kStep, "step"}, {LogKind::kFlight, "flight"}}};
 /// "stand", "step", "flight".
 const char* to_string(LogKind kind);
 /// Inverse of to_string; throws InputError naming `context` for anything else.

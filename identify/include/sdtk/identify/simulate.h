@@ -10,6 +10,8 @@
 namespace sdtk::identify {
 
 enum class Excitation { kSteps, kPrbs, kChirp };
+inline constexpr EnumNames<Excitation, 3> kExcitationNames{
+    {{Excitation::kSteps, "steps"}, {Excitation::kPrbs, "prbs"}, {Excitation::kChirp, "chirp"}}};
 /// "steps", "prbs", "chirp"; the inverse throws InputError.
 const char* to_string(Excitation e);
 Excitation excitation_from_string(const std::string& s);

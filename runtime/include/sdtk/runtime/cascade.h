@@ -119,7 +119,7 @@ struct CascadeNodeSummary {
   long rejected_foreign = 0, peer_switches = 0;
   long recoveries = 0;
   std::array<long, kCommandStatuses> status_steps{};  ///< steps per status
-  std::string stop_reason;   ///< "duration", "signal", "plant finished"
+  StopReason stop_reason = StopReason::kDuration;  ///< duration, signal, plant finished
   double rate_hz = 0;
   RealtimeState realtime;
   Distribution compute_ns, age_ns, wake_error_ns;

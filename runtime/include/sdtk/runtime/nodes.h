@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/runtime/controller_step.h"
 #include "sdtk/runtime/dds.h"
@@ -65,9 +66,29 @@ enum class ControllerWake {
   kPhaseLock,  ///< on its thread, a fifth of a period before a measurement is due, then waiting for it
   kClock,      ///< on its thread, at free-running deadlines; takes whatever measurement is newest
 };
-/// "arrival", "phase-lock", "clock"; parse_controller_wake throws InputError for other text.
+inline constexpr EnumNames<ControllerWake, 3> kControllerWakeNames{{{ControllerWake::kArrival, "arrival"},
+                                                                   {ControllerWake::kPhaseLock, "phase-lock"},
+                                                                   {ControllerWake::kClock, "clock"}}};
+/// "arrival", "phase-lock", "clock"; parse_controller_wake throws InputError (naming --wake)
+/// listing them for other text.
 std::string to_string(ControllerWake wake);
 ControllerWake parse_controller_wake(const std::string& text);
+
+/// Why a node's loop ended (the nodes' `stop_reason`).
+enum class StopReason {
+  kDuration,       ///< the duration ran out (the plant: its last sample)
+  kSignal,         ///< SIGINT or SIGTERM (the stop flag)
+  kPlantFinished,  ///< lockstep: the plant's last sample answered
+  kOverruns,       ///< more consecutive overruns than allowed
+  kWatchdog,       ///< plant: no command for watchdog_s
+};
+inline constexpr EnumNames<StopReason, 5> kStopReasonNames{{{StopReason::kDuration, "duration"},
+                                                            {StopReason::kSignal, "signal"},
+                                                            {StopReason::kPlantFinished, "plant finished"},
+                                                            {StopReason::kOverruns, "overruns"},
+                                                            {StopReason::kWatchdog, "watchdog"}}};
+/// "duration", "signal", "plant finished", "overruns", "watchdog" (the JSON values).
+inline const char* to_string(StopReason r) { return enum_name(kStopReasonNames, r); }
 
 struct ControllerNodeOptions {
   NodeConfig dds;
@@ -114,13 +135,13 @@ struct ControllerSummary {
   long overruns = 0;         ///< steps that ended after the next deadline (arrival: took over a period)
   long max_consecutive_overruns = 0;
   long log_dropped = 0;
-  std::string stop_reason;   ///< "duration", "signal", "plant finished", "overruns"
+  StopReason stop_reason = StopReason::kDuration;  ///< duration, signal, plant finished, overruns
   RealtimeState realtime;
   double rate_hz = 0;
   Distribution compute_ns;   ///< controller update alone
   Distribution wake_error_ns;  ///< wake-up minus deadline (real time; arrival: the watchdog's wake-ups)
   Distribution age_ns;       ///< measurement age when used (write stamp to use)
-  std::string wake;          ///< "lockstep" or to_string(ControllerWake)
+  std::optional<ControllerWake> wake;  ///< none: lockstep (JSON "lockstep")
   /// Phase lock: time from the wake-up to the measurement's arrival, for the steps that waited.
   Distribution arrival_wait_ns;
 
@@ -188,7 +209,7 @@ struct PlantSummary {
   long answered = 0;     ///< samples answered by an "ok" command (latency measured)
   long rejected_foreign = 0;  ///< commands of another writer while the pinned one is alive (PeerPin)
   long peer_switches = 0;    ///< new command writers taken after the pinned one was silent
-  std::string stop_reason;  ///< "duration", "signal", "watchdog"
+  StopReason stop_reason = StopReason::kDuration;  ///< duration, signal, watchdog
   double watchdog_at_s = -1;  ///< plant time the watchdog stopped the flight (-1: it did not)
   double max_tilt_rad = 0;    ///< largest |pitch| or |roll| over the flight
   long imu_published = 0, mocap_published = 0;  ///< cascade
