@@ -4,13 +4,13 @@
 #include <fmt/ranges.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
 #include "cascade_analysis.h"
 #include "sdtk/model/error.h"
+#include "sdtk/model/gnuplot.h"
 #include "sdtk/model/io.h"
 
 namespace sdtk::cli {
@@ -118,9 +118,7 @@ void write_figures(const CascadeAnalysis& a, const fs::path& dir) {
     auto out = open(dir / "cascade_figures.gp");
     out << script;
   }
-  const std::string cmd = fmt::format("cd '{}' && gnuplot cascade_figures.gp 2> cascade_gnuplot.log", dir.string());
-  if (std::system(cmd.c_str()) != 0)
-    throw std::runtime_error(fmt::format("gnuplot failed; see {}", (dir / "cascade_gnuplot.log").string()));
+  run_gnuplot(dir.string(), "cascade_figures.gp", "cascade_gnuplot.log");
 }
 
 void write_markdown(const CascadeAnalysis& a, const fs::path& dir) {

@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -14,6 +13,7 @@
 #include <stdexcept>
 
 #include "sdtk/model/error.h"
+#include "sdtk/model/gnuplot.h"
 
 namespace sdtk::cli {
 namespace {
@@ -542,9 +542,7 @@ void write_figures(const Comparison& c, const fs::path& dir) {
     auto out = open(dir / "figures.gp");
     out << script;
   }
-  const std::string cmd = fmt::format("cd '{}' && gnuplot figures.gp 2> gnuplot.log", dir.string());
-  if (std::system(cmd.c_str()) != 0)
-    throw std::runtime_error(fmt::format("gnuplot failed; see {}", (dir / "gnuplot.log").string()));
+  run_gnuplot(dir.string(), "figures.gp", "gnuplot.log");
 }
 
 // Margins of each sampled method at the lab rate: delay margin, gain margin and, with

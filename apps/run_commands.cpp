@@ -17,12 +17,14 @@
 
 #include "cli_checks.h"
 #include "command_registry.h"
+#include "plot_commands.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/lab/cascade.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/demo.h"
+#include "sdtk/runtime/flight_figures.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/process.h"
 
@@ -530,6 +532,16 @@ std::vector<std::string> demo_fault_args(const DemoArgs& a) {
   return f;
 }
 
+// The faults of the flight as given, for the figures' titles ("" without faults).
+std::string demo_fault_text(const DemoArgs& a) {
+  std::string text;
+  for (const auto& f : demo_fault_args(a)) text += " " + f;
+  for (const auto& [flag, v] : {std::pair{"--kill-outer-at", &a.kill_outer}, std::pair{"--kill-inner-at", &a.kill_inner},
+                                std::pair{"--stall-outer-at", &a.stall_outer}, std::pair{"--stall-inner-at", &a.stall_inner}})
+    if (!v->empty()) text += fmt::format(" {} {}", flag, *v);
+  return text;
+}
+
 // The demo's nodes: plant first, then the controller, or the attitude and position nodes.
 std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, const std::string& file, double watchdog_s) {
   const std::string exe = self_executable(), domain = std::to_string(a.domain), rate = fmt::format("{}", a.rate_hz);
@@ -607,19 +619,10 @@ int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
 // Waypoint errors at the end of each hold and the time spent in each degraded status, from the plant log.
 std::pair<nlohmann::json, nlohmann::json> flight_record(const std::string& plant_log, double hold_s, double Ts) {
   const CsvTable rows = read_csv_table(plant_log);
-  const int ct = rows.column("t"), cx = rows.column("X"), cy = rows.column("Y"), cs = rows.column("status");
-  const auto waypoints = waypoint_square();
+  const int cs = rows.column("status");
   nlohmann::json errors = nlohmann::json::array();
-  for (std::size_t i = 0; i < waypoints.size(); ++i) {
-    const double end = static_cast<double>(i + 1) * hold_s;
-    const std::vector<double>* last = nullptr;
-    for (const auto& r : rows.rows)
-      if (r[ct] <= end + 1e-9) last = &r;
-    if (!last || (*last)[ct] < end - hold_s / 2) continue;  // the flight ended before this waypoint's hold
-    errors.push_back({{"waypoint", {waypoints[i].first, waypoints[i].second}},
-                      {"t_s", (*last)[ct]},
-                      {"error_m", std::hypot((*last)[cx] - waypoints[i].first, (*last)[cy] - waypoints[i].second)}});
-  }
+  for (const WaypointError& e : waypoint_errors(rows, waypoint_square(), hold_s))
+    errors.push_back({{"waypoint", {e.X_m, e.Y_m}}, {"t_s", e.t_s}, {"error_m", e.error_m}});
   // From the first command computed on a measurement on: the start-up is not a degradation.
   std::array<long, kCommandStatuses> counts{};
   bool flying = false;
@@ -681,6 +684,28 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
   return path;
 }
 
+// The pictures of the demo's flight (--out DIR) from all its logs, the plant's summary when it has one.
+nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& nodes, const std::string& plant_json,
+                            const std::string& dir, const std::string& file, double hold_s) {
+  std::vector<std::string> paths;
+  for (const auto& n : nodes)
+    for (const auto& log : n.logs)
+      if (std::filesystem::is_regular_file(log) && std::filesystem::file_size(log) > 0) paths.push_back(log);
+  FlightLogs logs = read_flight_logs(paths);
+  if (!plant_json.empty()) logs.plant_summary = nlohmann::json::parse(plant_json);
+  FlightPictureOptions o;
+  o.hold_s = hold_s;
+  o.parameters = model_or_default(a.model);
+  if (a.structure == "cascade") {
+    const FlightFile f = load_flight(file);
+    o.tilt_limit_rad = f.tilt_limit_rad;
+    o.max_age_s = f.fallback.max_age_s;
+  }
+  o.title = fmt::format("sdtk run demo --structure {}{}{}", a.structure, a.lockstep ? " --lockstep" : " (real time)",
+                        demo_fault_text(a));
+  return write_flight_figures(logs, o, dir);
+}
+
 void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
   check_demo_options(a, given);
   const qball::Parameters p = model_or_default(a.model);
@@ -711,7 +736,18 @@ void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
                                            read_text_file(nodes[i].file("err")));
     failed = failed || (i > 0 && rcs[i] != 0 && !watchdog);
   }
-  if (failed) throw Error(fmt::format("demo: a node failed; logs in {}\n{}", dir, errors));
+  if (failed) {
+    // A flight that failed (the vehicle left its envelope) is the one to look at: its pictures
+    // are drawn from what the logs hold, best effort, since the failure is what is reported.
+    std::string pictures;
+    if (!a.out_dir.empty()) try {
+        demo_figures(a, nodes, plant_json, dir, file, hold_s);
+        pictures = " (pictures: report.md)";
+      } catch (const std::exception& e) {
+        pictures = fmt::format(" (no pictures: {})", e.what());
+      }
+    throw Error(fmt::format("demo: a node failed; logs in {}{}\n{}", dir, pictures, errors));
+  }
 
   nlohmann::json j{{"structure", a.structure}, {"rate_hz", a.rate_hz}, {"duration_s", a.duration_s},
                    {"lockstep", a.lockstep}, {"out_dir", dir}};
@@ -727,8 +763,10 @@ void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
   j["controller"] = a.structure == "cascade" ? controllers : controllers["controller"];
   j["logs"] = logs;
   std::tie(j["waypoints"], j["degraded_s"]) = flight_record(nodes[0].logs.back(), hold_s, 1.0 / a.rate_hz);
+  if (!a.out_dir.empty()) j["figures"] = demo_figures(a, nodes, plant_json, dir, file, hold_s);
   if (a.json) print_json(j);
   else print_demo(a, file, j, hold_s);
+  if (!a.json && j.contains("figures")) print_flight_figures(j["figures"]);
   if (watchdog)
     throw Error(fmt::format("demo: the plant's command watchdog stopped the flight at t = {:.3f} s ({} s without a "
                             "command); logs in {}",

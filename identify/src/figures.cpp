@@ -1,22 +1,12 @@
 #include "sdtk/identify/figures.h"
 
-#include <cstdlib>
 #include <fmt/format.h>
 #include <fstream>
 
 #include "sdtk/model/error.h"
+#include "sdtk/model/gnuplot.h"
 
 namespace sdtk::identify {
-namespace {
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("''") : std::string(1, c);
-  return q + "'";
-}
-
-}  // namespace
-
 std::vector<std::string> write_fit_figures(const std::string& dir, const std::vector<std::string>& stems,
                                            const std::vector<MotorLog>& logs, const FitResult& result) {
   std::vector<std::string> pngs;
@@ -38,17 +28,16 @@ std::vector<std::string> write_fit_figures(const std::string& dir, const std::ve
       std::ofstream gp(base + ".gp");
       if (!gp) throw InputError(fmt::format("{}.gp: cannot write file", base));
       gp << "set terminal pngcairo noenhanced size 900,600 font ',10'\n"
-         << "set output " << quoted(base + ".png") << "\n"
-         << "set multiplot layout 2,1 title " << quoted(title) << "\n"
-         << "set grid\nset ylabel " << quoted("output [" + log.spec.output_unit + "]") << "\n"
-         << "plot " << quoted(base + ".dat") << " using 1:2 with points pt 7 ps 0.4 lc rgb '#777777' title 'measured', \\\n"
+         << "set output " << gnuplot_quoted(stems[i] + ".png") << "\n"
+         << "set multiplot layout 2,1 title " << gnuplot_quoted(title) << "\n"
+         << "set grid\nset ylabel " << gnuplot_quoted("output [" + log.spec.output_unit + "]") << "\n"
+         << "plot " << gnuplot_quoted(stems[i] + ".dat") << " using 1:2 with points pt 7 ps 0.4 lc rgb '#777777' title 'measured', \\\n"
          << "     '' using 1:3 with lines lw 2 lc rgb '#cc3311' title 'simulated (fitted model)'\n"
-         << "set xlabel 'time [s]'\nset ylabel " << quoted("residual [" + log.spec.output_unit + "]") << "\n"
-         << "plot " << quoted(base + ".dat") << " using 1:4 with lines lc rgb '#0077bb' notitle\n"
+         << "set xlabel 'time [s]'\nset ylabel " << gnuplot_quoted("residual [" + log.spec.output_unit + "]") << "\n"
+         << "plot " << gnuplot_quoted(stems[i] + ".dat") << " using 1:4 with lines lc rgb '#0077bb' notitle\n"
          << "unset multiplot\n";
     }
-    const std::string cmd = "gnuplot " + quoted(base + ".gp") + " 2>&1";
-    if (std::system(cmd.c_str()) != 0) throw Error(fmt::format("gnuplot failed on {}.gp", base));
+    run_gnuplot(dir, stems[i] + ".gp", stems[i] + ".gnuplot.log");
     pngs.push_back(base + ".png");
   }
   return pngs;

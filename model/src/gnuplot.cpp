@@ -1,0 +1,35 @@
+#include "sdtk/model/gnuplot.h"
+
+#include <fmt/format.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "sdtk/model/error.h"
+
+namespace sdtk {
+
+namespace {
+
+// A path for the shell, in single quotes.
+std::string shell_quoted(const std::string& text) {
+  std::string q = "'";
+  for (char c : text) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace
+
+void run_gnuplot(const std::string& dir, const std::string& script, const std::string& log) {
+  const std::string cmd = fmt::format("cd {} && gnuplot {} 2> {}", shell_quoted(dir), shell_quoted(script), shell_quoted(log));
+  if (std::system(cmd.c_str()) != 0)
+    throw Error(fmt::format("gnuplot failed; see {}", (std::filesystem::path(dir) / log).string()));
+}
+
+std::string gnuplot_quoted(const std::string& text) {
+  std::string q = "'";
+  for (char c : text) q += c == '\'' ? std::string("''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace sdtk
