@@ -9,6 +9,7 @@
 #include "command_registry.h"
 #include "sdtk/model/error.h"
 #include "sdtk/runtime/bench.h"
+#include "sdtk/runtime/bench_figures.h"
 #include "sdtk/runtime/process.h"
 #include "sdtk/runtime/security.h"
 
@@ -49,6 +50,7 @@ void run_bench_runtime(const BenchArgs& a) {
   const std::vector<double> rates = a.rates.empty() ? std::vector<double>{100, 200, 500, 1000} : a.rates;
   const auto machine = machine_description();
   nlohmann::json runs = nlohmann::json::array();
+  std::vector<RuntimeBenchmark> results;
   if (!a.json)
     fmt::print("machine: {} ({} CPUs), {} {}\n", machine["cpu"].get<std::string>(), machine["online_cpus"].get<long>(),
                machine["kernel"].get<std::string>(), machine["kernel_version"].get<std::string>());
@@ -63,7 +65,8 @@ void run_bench_runtime(const BenchArgs& a) {
     o.work_dir = dir;
     o.sdtk = self_executable();
     o.secure_dir = a.secure;
-    const auto j = to_json(run_runtime_benchmark(o));
+    results.push_back(run_runtime_benchmark(o));
+    const auto j = to_json(results.back());
     runs.push_back(j);
     if (a.json) continue;
     fmt::print("\n{} Hz, {} round(s) of {} s, payload {} B, controller {}\n", rate, a.rounds, a.duration_s,
@@ -111,9 +114,11 @@ void run_bench_runtime(const BenchArgs& a) {
     print_histogram("sensor-to-command", j["latency_ns"]);
     print_histogram("wake-up error", j["wake_error_ns"]);
   }
-  folder.keep();
-  if (a.json) print_json({{"machine", machine}, {"runs", runs}, {"out_dir", dir}});
-  else fmt::print("\nlogs and raw baseline output: {}\n", dir);
+  folder.keep();  // the measurements ran: their logs stay, also when a figure fails
+  const std::vector<std::string> figures = write_bench_figures(results, machine, dir);
+  if (a.json) print_json({{"machine", machine}, {"runs", runs}, {"out_dir", dir}, {"figures", figures}});
+  else fmt::print("\nlogs and raw baseline output: {}\nfigures: bench_histograms.png, bench_percentiles.png, "
+                  "bench_timeseries.png (data: their .csv)\n", dir);
 }
 
 void register_bench(CLI::App& app) {

@@ -32,4 +32,10 @@ std::string gnuplot_quoted(const std::string& text) {
   return q + "'";
 }
 
+std::string gnuplot_text(const std::string& text) {
+  std::string q = "\"";
+  for (char c : text) q += c == '\n' ? std::string("\\n") : c == '"' || c == '\\' ? std::string("\\") + c : std::string(1, c);
+  return q + "\"";
+}
+
 }  // namespace sdtk

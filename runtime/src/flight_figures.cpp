@@ -67,13 +67,6 @@ std::string status_name(double code) {
   return s == CommandStatus::kOk ? "fresh" : to_string(s);
 }
 
-// A gnuplot double-quoted string (newlines as \n, which single quotes would print as is).
-std::string gp_string(const std::string& text) {
-  std::string q = "\"";
-  for (char c : text) q += c == '\n' ? std::string("\\n") : c == '"' || c == '\\' ? std::string("\\") + c : std::string(1, c);
-  return q + "\"";
-}
-
 std::string num(double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : ""; }
 
 std::ofstream open(const fs::path& path, std::vector<std::string>& files) {
@@ -288,8 +281,9 @@ void node_runs(const NodeLog& n, double end_s, std::vector<StatusRun>& runs) {
 
 std::vector<StatusRun> status_runs(const FlightLogs& logs) {
   const NodeLog* plant = logs.find(FlightLogKind::kPlant);
-  double end_s = 0;
+  double end_s = 0;  // the plant's last sample, else the last row of any log
   for (const auto& n : logs.nodes) end_s = std::max(end_s, n.t_s.back());
+  if (plant) end_s = plant->t_s.back();
   std::vector<StatusRun> runs;
   for (const auto& n : logs.nodes) node_runs(n, end_s, runs);
   const auto& ps = logs.plant_summary;
@@ -400,7 +394,7 @@ std::string time_figure_head(const FlightData& d, const std::string& png, int pa
       "set terminal pngcairo size 1200,{} font 'Sans,11'\nset output '{}'\nset xrange [0:{:g}]\n"
       "set multiplot layout {},1 margins 0.08,0.78,{:.4f},{:.4f} spacing 0,{:.4f} title {} noenhanced\n"
       "set format x ''\n",
-      height, png, d.t_end, panels + 2, 60 / height, 1 - 70 / height, 40 / height, gp_string(title));
+      height, png, d.t_end, panels + 2, 60 / height, 1 - 70 / height, 40 / height, gnuplot_text(title));
 }
 
 // A y range of at least `span` about the data: numerical noise (1e-8 rad of yaw) is not drawn as a signal.
@@ -475,7 +469,7 @@ std::string path_figure(const FlightData& d, const fs::path& dir, const std::str
       "  '' using 2:3:5 with circles lw 2 lc rgb '{}' title 'error circle', \\\n"
       "  '' using 2:3:(sprintf('%d: %.1f cm', $1, 100*$5)) with labels offset 2.5,1.2 notitle\n"
       "set size noratio\nset offsets 0,0,0,0\nset key outside right top vertical\nunset xlabel\n",
-      gp_string(title + "\nXY path (circles: each waypoint's error at the end of its hold)"), kVehicle, kSetpoint, kSetpoint,
+      gnuplot_text(title + "\nXY path (circles: each waypoint's error at the end of its hold)"), kVehicle, kSetpoint, kSetpoint,
       kLimit);
 }
 
@@ -574,7 +568,7 @@ void write_flight_report(const FlightData& d, const FlightLogs& logs, const Flig
   for (const auto& r : d.runs)
     times[{static_cast<int>(r.node), r.status}] += std::max(0.0, std::min(r.to_s, d.t_end) - std::max(r.from_s, 0.0));
   for (const auto& [key, s] : times)
-    out << fmt::format("| {} | {} | {:.3f} |\n", to_string(static_cast<FlightLogKind>(key.first)), key.second, s);
+    if (s >= 0.0005) out << fmt::format("| {} | {} | {:.3f} |\n", to_string(static_cast<FlightLogKind>(key.first)), key.second, s);
   out << "\n";
   for (const auto& png : {"flight_path", "flight_position", "flight_attitude", "flight_motors"})
     if (std::find(files.begin(), files.end(), std::string(png) + ".csv") != files.end())

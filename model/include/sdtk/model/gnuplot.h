@@ -10,7 +10,9 @@ namespace sdtk {
 /// log when gnuplot cannot be run or fails.
 void run_gnuplot(const std::string& dir, const std::string& script, const std::string& log);
 
-/// A string as a gnuplot single-quoted string literal ('' for a quote inside).
+/// A string as a gnuplot single-quoted string literal ('' for a quote inside), printed as is.
 std::string gnuplot_quoted(const std::string& text);
+/// A string as a gnuplot double-quoted literal: its newlines become line breaks of a title.
+std::string gnuplot_text(const std::string& text);
 
 }  // namespace sdtk
