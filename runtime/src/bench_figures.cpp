@@ -4,6 +4,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -31,6 +32,7 @@ constexpr SeriesStyle kDdsperf{"ddsperf_rtt", "ddsperf round trip", "#ff7f0e"};
 constexpr SeriesStyle kWake{"loop_wake", "loop wake-up error", "#2ca02c"};
 constexpr SeriesStyle kCompute{"loop_compute", "controller update", "#9467bd"};
 constexpr SeriesStyle kCyclictest{"cyclictest", "cyclictest wake-up", "#d62728"};
+constexpr std::array<const SeriesStyle*, 4> kPercentileSeries{&kLatency, &kDdsperf, &kWake, &kCyclictest};
 
 // Log-spaced bins, 10 per decade from 100 ns to 1 s.
 constexpr double kFirstEdgeNs = 100;
@@ -136,13 +138,16 @@ std::vector<std::tuple<double, double, double>> summary_bins(const nlohmann::jso
   return bins;
 }
 
-void write_percentile_row(std::ofstream& out, double rate, const SeriesStyle& s, const nlohmann::json& d) {
-  out << fmt::format("{:g},{},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", rate, s.key, d["p50_ns"].get<double>(),
-                     d["p90_ns"].get<double>(), d["p99_ns"].get<double>(), d["p99_9_ns"].get<double>(),
-                     d["max_ns"].get<double>());
+// The percentile columns of one series: p50, p90, p99, p99.9, max (ns; nan where there is none).
+constexpr int kPercentiles = 5;
+std::string percentile_cells(const nlohmann::json& d) {
+  return fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}", d["p50_ns"].get<double>(), d["p90_ns"].get<double>(),
+                     d["p99_ns"].get<double>(), d["p99_9_ns"].get<double>(), d["max_ns"].get<double>());
 }
+constexpr const char* kNoPercentiles = "nan,nan,nan,nan,nan";
 
 struct BenchData {
+  double duration_s = 0;
   std::vector<double> rates;
   std::vector<nlohmann::json> json;  // to_json of each run
 };
@@ -152,7 +157,10 @@ void write_data(const std::vector<RuntimeBenchmark>& runs, const BenchData& b, c
   auto hist = open(dir / "bench_histograms.csv", files);
   hist << "rate_hz,series,from_ns,to_ns,count,fraction,fraction_per_decade\n";
   auto pct = open(dir / "bench_percentiles.csv", files);
-  pct << "rate_hz,series,p50_ns,p90_ns,p99_ns,p99_9_ns,max_ns\n";
+  pct << "rate_hz";  // per series (kPercentileSeries order): p50, p90, p99, p99.9, max
+  for (const SeriesStyle* st : kPercentileSeries)
+    for (const char* p : {"p50", "p90", "p99", "p99_9", "max"}) pct << fmt::format(",{}_{}_ns", st->key, p);
+  pct << "\n";
   auto ts = open(dir / "bench_timeseries.csv", files);
   ts << "rate_hz,round,series,t_s,value_ns\n";
   for (std::size_t r = 0; r < runs.size(); ++r) {
@@ -172,14 +180,17 @@ void write_data(const std::vector<RuntimeBenchmark>& runs, const BenchData& b, c
     // arrival): the summary's histogram of the round.
     write_histogram_rows(hist, rate, kWake, summary_bins(runs[r].rounds[round].controller["wake_error_ns"]));
     write_histogram_rows(hist, rate, kCyclictest, log_bins(c_cyc));
-    write_percentile_row(pct, rate, kLatency, j["latency_ns"]);
-    write_percentile_row(pct, rate, kWake, j["wake_error_ns"]);
-    if (j["cyclictest"]["ran"].get<bool>()) write_percentile_row(pct, rate, kCyclictest, j["cyclictest"]["latency_ns"]);
     const auto& dp = j["ddsperf"];
-    if (dp["ran"].get<bool>())  // the printed half round trips, doubled; no p99.9 (nan)
-      pct << fmt::format("{:g},{},{:.6g},{:.6g},{:.6g},nan,{:.6g}\n", rate, kDdsperf.key,
-                         2 * dp["half_rtt_p50_ns"].get<double>(), 2 * dp["half_rtt_p90_ns"].get<double>(),
-                         2 * dp["half_rtt_p99_ns"].get<double>(), 2 * dp["half_rtt_max_ns"].get<double>());
+    // ddsperf: the printed half round trips, doubled; it prints no p99.9.
+    const std::string ddsperf = dp["ran"].get<bool>()
+                                    ? fmt::format("{:.6g},{:.6g},{:.6g},nan,{:.6g}", 2 * dp["half_rtt_p50_ns"].get<double>(),
+                                                  2 * dp["half_rtt_p90_ns"].get<double>(),
+                                                  2 * dp["half_rtt_p99_ns"].get<double>(),
+                                                  2 * dp["half_rtt_max_ns"].get<double>())
+                                    : kNoPercentiles;
+    pct << fmt::format("{:g},{},{},{},{}\n", rate, percentile_cells(j["latency_ns"]), ddsperf,
+                       percentile_cells(j["wake_error_ns"]),
+                       j["cyclictest"]["ran"].get<bool>() ? percentile_cells(j["cyclictest"]["latency_ns"]) : kNoPercentiles);
     for (std::size_t i = 0; i < lat.ns.size(); ++i)
       ts << fmt::format("{:g},{},{},{:.9g},{:.6g}\n", rate, round, kLatency.key, lat.t_s[i], lat.ns[i]);
     for (std::size_t i = 0; i < compute.ns.size(); ++i)
@@ -193,9 +204,10 @@ std::string caption(const nlohmann::json& machine, const RuntimeBenchmark& first
                      machine["kernel_version"].get<std::string>(), first.rounds.size(), first.duration_s);
 }
 
-// A series of a CSV in long form, filtered by rate and series name (gnuplot ternary).
-std::string filtered(const std::string& column, double rate, const SeriesStyle& s) {
-  return fmt::format("(($1 == {:g} && strcol(2) eq '{}') ? {} : NaN)", rate, s.key, column);
+// A series of a CSV in long form (rate in column 1, the series' name in `name_column`),
+// filtered by rate and series (gnuplot ternary).
+std::string filtered(const std::string& column, double rate, const SeriesStyle& s, int name_column = 2) {
+  return fmt::format("(($1 == {:g} && strcol({}) eq '{}') ? {} : NaN)", rate, name_column, s.key, column);
 }
 
 std::string histogram_panel(double rate, const SeriesStyle& loop, const SeriesStyle& base, bool ddsperf_lines,
@@ -225,7 +237,7 @@ std::string histogram_figure(const BenchData& b, const std::string& cap) {
       "set terminal pngcairo size 1600,{} font 'Sans,11'\nset output 'bench_histograms.png'\n"
       "set multiplot layout {},2 title {} noenhanced\nset logscale xy\nset xrange [0.1:1e5]\nset yrange [1e-4:10]\n"
       "set format x '%g'\nset format y '10^{{%T}}'\nset xlabel 'latency [us] (log scale)'\n"
-      "set ylabel 'fraction of samples per decade'\nset key top right\n",
+      "set ylabel 'fraction of samples per decade'\nset key top left\n",
       300 * n + 80, n,
       gnuplot_text(fmt::format("Latency and wake-up of the loop beside its baselines (same run; loop wake-up: its summary's "
                                "12 bins, the others 10 bins per decade)\n{}", cap)));
@@ -237,24 +249,29 @@ std::string histogram_figure(const BenchData& b, const std::string& cap) {
 }
 
 // p50 (solid), p99 (dashed) and max (dotted) of each series against the rate, log-log.
-std::string percentile_figure(const std::string& cap) {
+std::string percentile_figure(const BenchData& b, const std::string& cap) {
+  std::vector<std::string> tics;
+  for (double r : b.rates) tics.push_back(fmt::format("{:g}", r));
   std::string s = fmt::format(
       "set terminal pngcairo size 1400,700 font 'Sans,11'\nset output 'bench_percentiles.png'\n"
       "set multiplot layout 1,2 title {} noenhanced\nset logscale xy\nset xlabel 'loop rate [Hz]'\n"
-      "set ylabel 'latency [us]'\nset format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
-      "set xrange [*:*] writeback\nset offsets graph 0.05, graph 0.05, 0, 0\n",
-      gnuplot_text(fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)));
-  for (const auto& [title, loop, base] : {std::tuple{"sensor-to-command latency", kLatency, kDdsperf},
-                                          std::tuple{"wake-up error", kWake, kCyclictest}}) {
+      "set format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
+      "set xtics ({})\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n",
+      fmt::join(tics, ", "), gnuplot_text(fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)));
+  for (const auto& [title, loop, base] : {std::tuple{"sensor-to-command latency", &kLatency, &kDdsperf},
+                                          std::tuple{"wake-up error", &kWake, &kCyclictest}}) {
     std::vector<std::string> plots;
-    for (const SeriesStyle& st : {loop, base})
-      for (const auto& [column, dash, what] : {std::tuple{3, 1, "p50"}, {5, 2, "p99"}, {7, 3, "max"}})
-        plots.push_back(fmt::format("'bench_percentiles.csv' using 1:(strcol(2) eq '{}' ? ${}/1e3 : NaN) with linespoints "
-                                    "lw 2 pt 7 dt {} lc rgb '{}' title '{} {}'",  // ns in the CSV, us on the axis
-                                    st.key, column, dash, st.colour, st.title, what));
-    s += fmt::format("set title '{}'\nplot {}\n", title, fmt::join(plots, ", \\\n  "));
+    for (const SeriesStyle* st : {loop, base}) {
+      const auto first = 2 + kPercentiles * (std::find(kPercentileSeries.begin(), kPercentileSeries.end(), st) -
+                                             kPercentileSeries.begin());
+      for (const auto& [offset, dash, what] : {std::tuple{0, 1, "p50"}, {2, 2, "p99"}, {4, 3, "max"}})
+        plots.push_back(fmt::format("'bench_percentiles.csv' using 1:(${}/1e3) with linespoints lw 2 pt 7 dt {} lc rgb "
+                                    "'{}' title '{} {}'",  // ns in the CSV, us on the axis
+                                    first + offset, dash, st->colour, st->title, what));
+    }
+    s += fmt::format("set title '{0}'\nset ylabel '{0} [us]'\nplot {1}\n", title, fmt::join(plots, ", \\\n  "));
   }
-  return s + "unset multiplot\nunset logscale\nset offsets 0,0,0,0\nset format y '%g'\nset key default\n";
+  return s + "unset multiplot\nunset logscale\nset offsets 0,0,0,0\nset format y '%g'\nset key default\nset xtics autofreq\n";
 }
 
 // Per rate: the typical round's latency and controller update time over the run, log y.
@@ -264,20 +281,21 @@ std::string timeseries_figure(const BenchData& b, const std::string& cap) {
       "set terminal pngcairo size 1600,{} font 'Sans,11'\nset output 'bench_timeseries.png'\n"
       "set multiplot layout {},1 title {} noenhanced\nset logscale y\nset format y '10^{{%T}}'\n"
       "set xlabel 'plant time in the run [s]'\nset ylabel 'per step [us]'\nset key outside right top\nset yrange [0.1:*]\n"
-      "set format y '%g'\n",
+      "set format y '%g'\nset xrange [0:{:g}]\nset offsets 0, 0, graph 0.08, 0\n",
       260 * n + 100, n,
-      gnuplot_text(fmt::format("Each step of one run (the round with the median latency ratio): a stall is a spike\n{}", cap)));
+      gnuplot_text(fmt::format("Each step of one run (the round with the median latency ratio): a stall is a spike\n{}", cap)),
+      b.duration_s);
   for (std::size_t r = 0; r < n; ++r) {
     const double rate = b.rates[r];
     const auto& j = b.json[r];
     std::vector<std::string> plots;
     for (const SeriesStyle& st : {kLatency, kCompute})
       plots.push_back(fmt::format("'bench_timeseries.csv' using 4:{} with points pt 7 ps 0.3 lc rgb '{}' title '{}'",
-                                  filtered("($5/1e3)", rate, st), st.colour, st.title));
+                                  filtered("($5/1e3)", rate, st, 3), st.colour, st.title));
     plots.push_back(fmt::format("{:g} with lines dt 2 lw 2 lc rgb '#000000' title 'period'", 1e6 / rate));
     s += fmt::format("set title '{:g} Hz, round {}'\nplot {}\n", rate, typical_round(j), fmt::join(plots, ", \\\n  "));
   }
-  return s + "unset multiplot\nunset logscale\nset format y '%g'\nset yrange [*:*]\n";
+  return s + "unset multiplot\nunset logscale\nset format y '%g'\nset yrange [*:*]\nset xrange [*:*]\nset offsets 0,0,0,0\n";
 }
 
 }  // namespace
@@ -287,6 +305,7 @@ std::vector<std::string> write_bench_figures(const std::vector<RuntimeBenchmark>
   if (runs.empty()) throw InputError("bench figures: no run");
   const fs::path dir(folder);
   BenchData b;
+  b.duration_s = runs.front().duration_s;
   for (const auto& r : runs) {
     b.rates.push_back(r.rate_hz);
     b.json.push_back(to_json(r));
@@ -297,7 +316,7 @@ std::vector<std::string> write_bench_figures(const std::vector<RuntimeBenchmark>
   {
     auto out = open(dir / "bench_figures.gp", files);
     out << "set grid\nset datafile separator ','\nset datafile columnheaders\n"
-        << histogram_figure(b, cap) << percentile_figure(cap) << timeseries_figure(b, cap);
+        << histogram_figure(b, cap) << percentile_figure(b, cap) << timeseries_figure(b, cap);
   }
   run_gnuplot(folder, "bench_figures.gp", "bench_gnuplot.log");
   for (const char* png : {"bench_histograms.png", "bench_percentiles.png", "bench_timeseries.png"}) files.push_back(png);
