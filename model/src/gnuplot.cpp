@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 
 #include <cstdlib>
+#include <deque>
 #include <filesystem>
+#include <fstream>
 
 #include "sdtk/model/error.h"
 
@@ -22,8 +24,18 @@ std::string shell_quoted(const std::string& text) {
 
 void run_gnuplot(const std::string& dir, const std::string& script, const std::string& log) {
   const std::string cmd = fmt::format("cd {} && gnuplot {} 2> {}", shell_quoted(dir), shell_quoted(script), shell_quoted(log));
-  if (std::system(cmd.c_str()) != 0)
-    throw Error(fmt::format("gnuplot failed; see {}", (std::filesystem::path(dir) / log).string()));
+  if (std::system(cmd.c_str()) == 0) return;
+  // gnuplot's message ends the log: its last lines say what failed.
+  const std::string path = (std::filesystem::path(dir) / log).string();
+  std::ifstream in(path);
+  std::deque<std::string> last;
+  for (std::string line; std::getline(in, line);) {
+    last.push_back(line);
+    if (last.size() > 3) last.pop_front();
+  }
+  std::string tail;
+  for (const auto& l : last) tail += "\n  " + l;
+  throw Error(fmt::format("gnuplot failed; see {}{}", path, tail));
 }
 
 std::string gnuplot_quoted(const std::string& text) {

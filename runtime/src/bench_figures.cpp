@@ -257,7 +257,8 @@ std::string percentile_figure(const BenchData& b, const std::string& cap) {
       "set multiplot layout 1,2 title {} noenhanced\nset logscale xy\nset xlabel 'loop rate [Hz]'\n"
       "set format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
       "set xtics ({})\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n",
-      fmt::join(tics, ", "), gnuplot_text(fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)));
+      gnuplot_text(fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)),
+      fmt::join(tics, ", "));
   for (const auto& [title, loop, base] : {std::tuple{"sensor-to-command latency", &kLatency, &kDdsperf},
                                           std::tuple{"wake-up error", &kWake, &kCyclictest}}) {
     std::vector<std::string> plots;
