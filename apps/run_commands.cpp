@@ -76,7 +76,30 @@ struct DdsArgs {
   std::string secure;      ///< DDS Security directory (sdtk security init)
   double peer_timeout_s = 0;  ///< 0: the configuration's (default 0.5 s)
   std::string role;        ///< the node's identity in the security directory: its command name
+  std::string out_dir;     ///< --out: pictures of the flight from --log
 };
+
+// --out DIR of a node: the folder is made before the flight, so that a flight is never flown
+// into a folder that cannot be made; it needs the log the pictures are drawn from.
+std::unique_ptr<OutputFolder> node_out_folder(const DdsArgs& a) {
+  if (a.out_dir.empty()) return nullptr;
+  if (a.log.empty()) throw CLI::ValidationError("--out", "needs --log FILE (the pictures are drawn from the log)");
+  return std::make_unique<OutputFolder>(a.out_dir, "");
+}
+
+// After the flight: the pictures of this node's log (the plant's with its summary) into the
+// folder; returns the `figures` JSON (null without --out).
+nlohmann::json node_figures(const DdsArgs& a, OutputFolder* folder, const nlohmann::json& plant_summary,
+                            FlightPictureOptions o = {}) {
+  if (!folder) return nullptr;
+  FlightLogs logs = read_flight_logs({a.log});
+  logs.plant_summary = plant_summary;
+  o.parameters = model_or_default(a.model);
+  o.title = fmt::format("sdtk run {} (log {})", a.role, a.log);
+  nlohmann::json f = write_flight_figures(logs, o, folder->path());
+  folder->keep();
+  return f;
+}
 
 void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
   a.role = sub->get_name();
@@ -100,6 +123,7 @@ void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
       ->capture_default_str()
       ->check(positive_number());
   sub->add_option("--log", a.log, "CSV log of every step (time, sequence, y, u, status, latencies)");
+  sub->add_option("--out", a.out_dir, "with --log: pictures of the flight from the log into this folder (as plot-flight)");
   sub->add_flag("--json", a.json, "print one JSON object (the summary)");
   sub->add_option("--model", a.model, "QBall-X4 parameter YAML (default Table 3.1)");
 }
@@ -223,15 +247,25 @@ void run_controller_command(const ControllerArgs& a) {
   o.realtime = realtime_options(a.dds, RealtimeOptions{});
   o.log_path = a.dds.log;
 
+  const auto folder = node_out_folder(a.dds);
   install_stop_handlers();
   const ControllerSummary s = run_controller_node(step, o, g_stop);
   for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
+  FlightPictureOptions pictures;  // the waypoints flown, when given (else: the square over the flight)
+  if (!a.waypoints.empty()) {
+    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.hold_s = a.waypoint_hold_s;
+    pictures.ramp_s = a.waypoint_ramp_s;
+  }
+  const nlohmann::json figures = node_figures(a.dds, folder.get(), nullptr, pictures);
   if (a.dds.json) {
     auto j = s.to_json();
     j["controller"] = a.controller;
+    if (!figures.is_null()) j["figures"] = figures;
     print_json(j);
   } else {
     print_controller_summary(s, a.controller);
+    if (!figures.is_null()) print_flight_figures(figures);
   }
   if (s.stop_reason == "overruns")
     throw Error(fmt::format("stopped: more than {} consecutive overruns at {} Hz (the step does not fit the period)",
@@ -307,8 +341,10 @@ void run_plant_command(const PlantArgs& a) {
   o.realtime = realtime_options(a.dds, RealtimeOptions{0, -2, false});
   o.log_path = a.dds.log;
 
+  const auto folder = node_out_folder(a.dds);
   install_stop_handlers();
   const PlantSummary s = run_plant_node(o, g_stop);
+  const nlohmann::json figures = node_figures(a.dds, folder.get(), s.to_json());
   // The watchdog ends the flight with the summary printed and exit status 4.
   const auto watchdog = [&] {
     if (s.stop_reason == "watchdog")
@@ -317,7 +353,9 @@ void run_plant_command(const PlantArgs& a) {
                               a.watchdog_s, s.watchdog_at_s));
   };
   if (a.dds.json) {
-    print_json(s.to_json());
+    auto j = s.to_json();
+    if (!figures.is_null()) j["figures"] = figures;
+    print_json(j);
     watchdog();
     return;
   }
@@ -330,6 +368,7 @@ void run_plant_command(const PlantArgs& a) {
   fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5), s.final_state(10));
   fmt::print("  sensor-to-command : {}\n", format_percentiles(s.latency_ns));
   fmt::print("  largest tilt {:.4f} rad\n", s.max_tilt_rad);
+  if (!figures.is_null()) print_flight_figures(figures);
   watchdog();
 }
 
@@ -374,15 +413,27 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
                                      : position_schedule(p, parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                                          std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
   }
+  const auto folder = node_out_folder(a.dds);
   install_stop_handlers();
   const CascadeNodeSummary s = attitude ? run_attitude_node(flight, o, g_stop) : run_position_node(flight, o, g_stop);
   for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
+  FlightPictureOptions pictures;
+  pictures.tilt_limit_rad = flight.tilt_limit_rad;
+  pictures.max_age_s = flight.fallback.max_age_s;
+  if (!attitude && !a.waypoints.empty()) {
+    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.hold_s = a.waypoint_hold_s;
+    pictures.ramp_s = a.waypoint_ramp_s;
+  }
+  const nlohmann::json figures = node_figures(a.dds, folder.get(), nullptr, pictures);
   if (a.dds.json) {
     auto j = s.to_json();
     j["flight"] = a.flight;
+    if (!figures.is_null()) j["figures"] = figures;
     print_json(j);
   } else {
     print_cascade_summary(s, a.flight);
+    if (!figures.is_null()) print_flight_figures(figures);
   }
 }
 
