@@ -62,7 +62,8 @@ struct TimedSamples {
   std::vector<double> t_s, ns;
 };
 
-// The plant's log repeats the last latency until a new command arrives: each change is a sample.
+// The plant's log repeats the last latency until a new command arrives: each change is a sample
+// (of the time series; a second command in one period is not in the log).
 TimedSamples loop_latency(const std::string& plant_log) {
   const CsvTable t = read_csv_table(plant_log);
   const int ct = t.column("t"), cl = t.column("latency_ns");
@@ -170,14 +171,14 @@ void write_data(const std::vector<RuntimeBenchmark>& runs, const BenchData& b, c
     const std::string name = tag(rate, round);
     const TimedSamples lat = loop_latency((dir / ("plant_" + name + ".csv")).string());
     const TimedSamples compute = loop_compute((dir / ("controller_" + name + ".csv")).string());
-    std::vector<double> c_lat(kBins), c_cyc(kBins);
-    for (double v : lat.ns) bin(c_lat, v, 1);
+    std::vector<double> c_cyc(kBins);
     if (runs[r].rounds[round].cyclictest.ran)
       for (const auto& [ns, count] : cyclictest_histogram((dir / ("cyclictest_" + name + ".txt")).string()))
         bin(c_cyc, ns, count);
-    write_histogram_rows(hist, rate, kLatency, log_bins(c_lat));
-    // The wake-ups of the loop are not in its log (with --wake arrival the logged steps run on
-    // arrival): the summary's histogram of the round.
+    // The loop's histograms are its summaries' (every sample): the plant log keeps one latency
+    // per sample (a second command in the same period overwrites the first), and the wake-ups
+    // are not in the controller's log (with --wake arrival the logged steps run on arrival).
+    write_histogram_rows(hist, rate, kLatency, summary_bins(runs[r].rounds[round].plant["latency_ns"]));
     write_histogram_rows(hist, rate, kWake, summary_bins(runs[r].rounds[round].controller["wake_error_ns"]));
     write_histogram_rows(hist, rate, kCyclictest, log_bins(c_cyc));
     const auto& dp = j["ddsperf"];
@@ -237,10 +238,10 @@ std::string histogram_figure(const BenchData& b, const std::string& cap) {
       "set terminal pngcairo size 1600,{} font 'Sans,11'\nset output 'bench_histograms.png'\n"
       "set multiplot layout {},2 title {} noenhanced\nset logscale xy\nset xrange [0.1:1e5]\nset yrange [1e-4:10]\n"
       "set format x '%g'\nset format y '10^{{%T}}'\nset xlabel 'latency [us] (log scale)'\n"
-      "set ylabel 'fraction of samples per decade'\nset key top left\n",
+      "set ylabel 'fraction of samples per decade'\nset key top left Left reverse\n",
       300 * n + 80, n,
-      gnuplot_text(fmt::format("Latency and wake-up of the loop beside its baselines (same run; loop wake-up: its summary's "
-                               "12 bins, the others 10 bins per decade)\n{}", cap)));
+      gnuplot_text(fmt::format("Latency and wake-up of the loop beside its baselines (same run; the loop: its summaries' 12 "
+                               "log bins, cyclictest: 10 bins per decade)\n{}", cap)));
   for (std::size_t r = 0; r < n; ++r) {
     s += histogram_panel(b.rates[r], kLatency, kDdsperf, true, b.json[r]);
     s += histogram_panel(b.rates[r], kWake, kCyclictest, false, b.json[r]);
@@ -280,7 +281,7 @@ std::string timeseries_figure(const BenchData& b, const std::string& cap) {
   const std::size_t n = b.rates.size();
   std::string s = fmt::format(
       "set terminal pngcairo size 1600,{} font 'Sans,11'\nset output 'bench_timeseries.png'\n"
-      "set multiplot layout {},1 title {} noenhanced\nset logscale y\nset format y '10^{{%T}}'\n"
+      "set multiplot layout {},1 title {} noenhanced\nset logscale y\n"
       "set xlabel 'plant time in the run [s]'\nset ylabel 'per step [us]'\nset key outside right top\nset yrange [0.1:*]\n"
       "set format y '%g'\nset xrange [0:{:g}]\nset offsets 0, 0, graph 0.08, 0\n",
       260 * n + 100, n,

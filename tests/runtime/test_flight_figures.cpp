@@ -231,7 +231,7 @@ TEST_CASE("bench runtime figures hold the samples of its logs and baselines") {
   CHECK(pct.header.size() == 1 + 4 * 5);
   CHECK(pct.rows[0][pct.column("ddsperf_rtt_p50_ns")] == Approx(8e4));  // the printed half, doubled
   CHECK(pct.rows[1][pct.column("rate_hz")] == 500);
-  // Histograms: every sample of the plant log (one latency change per sample) and of cyclictest.
+  // Histograms: every sample of the loop's summaries and of cyclictest's histogram.
   std::ifstream hist(dir / "bench_histograms.csv");
   std::string line;
   std::getline(hist, line);
