@@ -46,25 +46,27 @@ const char* node_colour(FlightLogKind k) {
   return "#7f7f7f";
 }
 
-// Band order and colours: fresh first, then the milder degradations, the failsafe last.
-const std::vector<std::pair<std::string, unsigned>>& status_palette() {
-  static const std::vector<std::pair<std::string, unsigned>> p{
-      {"fresh", 0x98df8a},       {"compensated", 0x17becf}, {"hold", 0xffdd57},     {"safe", 0xff9f40},
-      {"hold-setpoint", 0xbcbd22}, {"level", 0xc5b0d5},      {"descend", 0x8c564b},  {"no-setpoint", 0xf7b6d2},
-      {"imu-lost", 0x7f7f7f},    {"down", 0x000000},        {"failsafe", 0xd62728}};
+static_assert(kCommandStatuses == static_cast<int>(BandStatus::kDown), "BandStatus follows CommandStatus");
+
+// Legend order and colours: fresh first, then the milder degradations, the failsafe last.
+const std::vector<std::pair<BandStatus, unsigned>>& status_palette() {
+  static const std::vector<std::pair<BandStatus, unsigned>> p{
+      {BandStatus::kFresh, 0x98df8a},      {BandStatus::kCompensated, 0x17becf}, {BandStatus::kHold, 0xffdd57},
+      {BandStatus::kSafe, 0xff9f40},       {BandStatus::kHoldSetpoint, 0xbcbd22}, {BandStatus::kLevel, 0xc5b0d5},
+      {BandStatus::kDescend, 0x8c564b},    {BandStatus::kNoSetpoint, 0xf7b6d2},  {BandStatus::kImuLost, 0x7f7f7f},
+      {BandStatus::kDown, 0x000000},       {BandStatus::kFailsafe, 0xd62728}};
   return p;
 }
 
-unsigned status_colour(const std::string& s) {
-  for (const auto& [name, c] : status_palette())
-    if (name == s) return c;
+unsigned status_colour(BandStatus s) {
+  for (const auto& [status, c] : status_palette())
+    if (status == s) return c;
   return 0xffffff;
 }
 
-std::string status_name(double code) {
-  if (!std::isfinite(code) || code < 0 || code >= kCommandStatuses) return "unknown";
-  const auto s = static_cast<CommandStatus>(static_cast<unsigned>(code));
-  return s == CommandStatus::kOk ? "fresh" : to_string(s);
+BandStatus band_status(double code) {
+  if (!std::isfinite(code) || code < 0 || code >= kCommandStatuses) return BandStatus::kUnknown;
+  return static_cast<BandStatus>(static_cast<int>(code));
 }
 
 std::string num(double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : ""; }
@@ -128,6 +130,16 @@ std::vector<double> series(const FlightLogs& logs, const std::string& column, co
 }
 
 }  // namespace
+
+const char* to_string(BandStatus s) {
+  switch (s) {
+    case BandStatus::kFresh: return "fresh";
+    case BandStatus::kDown: return "down";
+    case BandStatus::kFailsafe: return "failsafe";
+    case BandStatus::kUnknown: return "unknown";
+    default: return to_string(static_cast<CommandStatus>(static_cast<int>(s)));
+  }
+}
 
 const char* to_string(FlightLogKind kind) {
   switch (kind) {
@@ -265,7 +277,7 @@ void node_runs(const NodeLog& n, double end_s, std::vector<StatusRun>& runs) {
   const int cs = n.table.column("status");
   const double gap = 5 * std::max(n.period_s, 1e-6);
   for (std::size_t i = 0; i < n.t_s.size(); ++i) {
-    const std::string s = status_name(n.table.rows[i][cs]);
+    const BandStatus s = band_status(n.table.rows[i][cs]);
     const double t = n.t_s[i];
     const double next = i + 1 < n.t_s.size() ? n.t_s[i + 1] : std::max(end_s, t + n.period_s);
     const double to = next - t > gap ? t + n.period_s : next;
@@ -273,7 +285,7 @@ void node_runs(const NodeLog& n, double end_s, std::vector<StatusRun>& runs) {
       runs.back().to_s = to;
     else
       runs.push_back({n.kind, t, to, s});
-    if (next - t > gap) runs.push_back({n.kind, to, next, "down"});
+    if (next - t > gap) runs.push_back({n.kind, to, next, BandStatus::kDown});
   }
 }
 
@@ -289,7 +301,7 @@ std::vector<StatusRun> status_runs(const FlightLogs& logs) {
   const auto& ps = logs.plant_summary;
   if (plant && ps.is_object() && ps.value("stop_reason", "") == "watchdog") {
     const double at = ps.value("watchdog_at_s", plant->t_s.back());
-    runs.push_back({FlightLogKind::kPlant, std::min(last_command_s(*plant), at), std::max(at, plant->t_s.back()), "failsafe"});
+    runs.push_back({FlightLogKind::kPlant, std::min(last_command_s(*plant), at), std::max(at, plant->t_s.back()), BandStatus::kFailsafe});
   }
   return runs;
 }
@@ -375,9 +387,9 @@ std::string age_and_status_panels(const FlightData& d, const FlightLogs& logs) {
   for (std::size_t i = 0; i < d.band_rows.size(); ++i)
     tics.push_back(fmt::format("'{}' {}", to_string(d.band_rows[i]), i));
   std::vector<std::string> legend;
-  for (const auto& [name, colour] : status_palette())
-    if (std::any_of(d.runs.begin(), d.runs.end(), [&](const StatusRun& r) { return r.status == name; }))
-      legend.push_back(fmt::format("NaN with boxes fs solid 1.0 lc rgb '#{:06x}' title '{}'", colour, name));
+  for (const auto& [status, colour] : status_palette())
+    if (std::any_of(d.runs.begin(), d.runs.end(), [&](const StatusRun& r) { return r.status == status; }))
+      legend.push_back(fmt::format("NaN with boxes fs solid 1.0 lc rgb '#{:06x}' title '{}'", colour, to_string(status)));
   s += fmt::format(
       "set ylabel 'status'\nset yrange [-0.6:{}]\nset ytics ({})\nset format x '%g'\nset xlabel 'plant time [s]'\n"
       "set title 'status of each node''s output (bands)' offset 0,-0.6\n"
@@ -432,7 +444,7 @@ void write_age_status_csv(const FlightData& d, const FlightLogs& logs, const fs:
   status << "node,row,from_s,to_s,status,colour\n";
   for (const auto& r : d.runs) {
     const auto row = std::find(d.band_rows.begin(), d.band_rows.end(), r.node) - d.band_rows.begin();
-    status << fmt::format("{},{},{:.9g},{:.9g},{},{}\n", to_string(r.node), row, r.from_s, r.to_s, r.status,
+    status << fmt::format("{},{},{:.9g},{:.9g},{},{}\n", to_string(r.node), row, r.from_s, r.to_s, to_string(r.status),
                           status_colour(r.status));
   }
 }
@@ -564,11 +576,11 @@ void write_flight_report(const FlightData& d, const FlightLogs& logs, const Flig
   }
   out << "Time in each status [s] (plant time; `down`: the node logged nothing, `failsafe`: the plant's watchdog):\n\n"
          "| node | status | time [s] |\n|---|---|---|\n";
-  std::map<std::pair<int, std::string>, double> times;
+  std::map<std::pair<FlightLogKind, BandStatus>, double> times;
   for (const auto& r : d.runs)
-    times[{static_cast<int>(r.node), r.status}] += std::max(0.0, std::min(r.to_s, d.t_end) - std::max(r.from_s, 0.0));
+    times[{r.node, r.status}] += std::max(0.0, std::min(r.to_s, d.t_end) - std::max(r.from_s, 0.0));
   for (const auto& [key, s] : times)
-    if (s >= 0.0005) out << fmt::format("| {} | {} | {:.3f} |\n", to_string(static_cast<FlightLogKind>(key.first)), key.second, s);
+    if (s >= 0.0005) out << fmt::format("| {} | {} | {:.3f} |\n", to_string(key.first), to_string(key.second), s);
   out << "\n";
   for (const auto& png : {"flight_path", "flight_position", "flight_attitude", "flight_motors"})
     if (std::find(files.begin(), files.end(), std::string(png) + ".csv") != files.end())

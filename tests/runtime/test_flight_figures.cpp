@@ -160,7 +160,8 @@ TEST_CASE("plot-flight writes nothing for a bad log or option") {
        {"tilt limit with a flight file", "plot-flight " + log + " --tilt-limit 0.3 --flight " + (d / "flight.yaml").string(),
         1, {"--tilt-limit"}},
        {"bad waypoints", "plot-flight " + log + " --waypoints 1,x", 2, {"--waypoints"}},
-       {"negative hold", "plot-flight " + log + " --waypoint-hold -1", 1, {"--waypoint-hold"}}},
+       {"negative hold", "plot-flight " + log + " --waypoint-hold -1", 1, {"--waypoint-hold"}},
+       {"a node's --out without --log", "run plant --duration 1", 1, {"--out", "needs --log"}}},
       "--out");
 }
 

@@ -14,7 +14,6 @@
 // attitude_log_header(), position_log_header()), recognized by their header; a restarted node's
 // logs (plant.csv, attitude.1.csv, ...) are merged in time. Any subset is drawn: what a missing
 // log would have given is said in FlightPictures::missing and in the report.
-#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -80,13 +79,20 @@ struct WaypointError {
 std::vector<WaypointError> waypoint_errors(const CsvTable& plant, const std::vector<std::pair<double, double>>& xy,
                                            double hold_s);
 
-/// A run of one status of one node: [from_s, to_s) plant time. Besides the CommandStatus
-/// names: "down" (the node logged nothing for more than 5 periods: killed, stopped) and
-/// "failsafe" (the plant's watchdog: no command since from_s, the flight stopped at to_s).
+/// The status of a node's output in the bands: the CommandStatus of its step (same order, kOk
+/// drawn as "fresh"), then kDown (the node logged nothing for more than 5 of its periods: killed,
+/// stopped) and kFailsafe (the plant's watchdog: no command since the band's start, the flight
+/// stopped at its end).
+enum class BandStatus { kFresh, kHold, kSafe, kCompensated, kHoldSetpoint, kLevel, kDescend, kNoSetpoint, kImuLost,
+                        kDown, kFailsafe, kUnknown };
+/// "fresh", the CommandStatus names, "down", "failsafe", "unknown".
+const char* to_string(BandStatus s);
+
+/// A run of one status of one node: [from_s, to_s) plant time.
 struct StatusRun {
   FlightLogKind node;
   double from_s, to_s;
-  std::string status;
+  BandStatus status;
 };
 
 std::vector<StatusRun> status_runs(const FlightLogs& logs);
