@@ -32,7 +32,14 @@ constexpr SeriesStyle kDdsperf{"ddsperf_rtt", "ddsperf round trip", "#ff7f0e"};
 constexpr SeriesStyle kWake{"loop_wake", "loop wake-up error", "#2ca02c"};
 constexpr SeriesStyle kCompute{"loop_compute", "controller update", "#9467bd"};
 constexpr SeriesStyle kCyclictest{"cyclictest", "cyclictest wake-up", "#d62728"};
-constexpr std::array<const SeriesStyle*, 4> kPercentileSeries{&kLatency, &kDdsperf, &kWake, &kCyclictest};
+// The cascade's inner loop (BenchOptions::flight_file): its plant's latency, the attitude node's
+// wake-ups and the cyclictest run beside that node.
+constexpr SeriesStyle kCascadeLatency{"cascade_latency", "cascade inner loop sensor-to-command", "#17becf"};
+constexpr SeriesStyle kCascadeWake{"cascade_wake", "attitude node wake-up error", "#8c564b"};
+constexpr SeriesStyle kCascadeCyclictest{"cascade_cyclictest", "cyclictest beside the attitude node", "#e377c2"};
+constexpr std::array<const SeriesStyle*, 7> kPercentileSeries{&kLatency,        &kDdsperf,     &kWake,
+                                                              &kCyclictest,     &kCascadeLatency, &kCascadeWake,
+                                                              &kCascadeCyclictest};
 
 // Log-spaced bins, 10 per decade from 100 ns to 1 s.
 constexpr double kFirstEdgeNs = 100;
@@ -149,6 +156,7 @@ constexpr const char* kNoPercentiles = "nan,nan,nan,nan,nan";
 
 struct BenchData {
   double duration_s = 0;
+  bool cascade = false;  // every run has the cascade's rows
   std::vector<double> rates;
   std::vector<nlohmann::json> json;  // to_json of each run
 };
@@ -181,6 +189,16 @@ void write_data(const std::vector<RuntimeBenchmark>& runs, const BenchData& b, c
     write_histogram_rows(hist, rate, kLatency, summary_bins(runs[r].rounds[round].plant["latency_ns"]));
     write_histogram_rows(hist, rate, kWake, summary_bins(runs[r].rounds[round].controller["wake_error_ns"]));
     write_histogram_rows(hist, rate, kCyclictest, log_bins(c_cyc));
+    const BenchRound& t = runs[r].rounds[round];
+    if (b.cascade) {
+      std::vector<double> c_casc(kBins);
+      if (t.cascade_cyclictest.ran)
+        for (const auto& [ns, count] : cyclictest_histogram((dir / ("cyclictest_cascade_" + name + ".txt")).string()))
+          bin(c_casc, ns, count);
+      write_histogram_rows(hist, rate, kCascadeLatency, summary_bins(t.cascade_plant["latency_ns"]));
+      write_histogram_rows(hist, rate, kCascadeWake, summary_bins(t.cascade_attitude["wake_error_ns"]));
+      write_histogram_rows(hist, rate, kCascadeCyclictest, log_bins(c_casc));
+    }
     const auto& dp = j["ddsperf"];
     // ddsperf: the printed half round trips, doubled; it prints no p99.9.
     const std::string ddsperf = dp["ran"].get<bool>()
@@ -189,9 +207,15 @@ void write_data(const std::vector<RuntimeBenchmark>& runs, const BenchData& b, c
                                                   2 * dp["half_rtt_p99_ns"].get<double>(),
                                                   2 * dp["half_rtt_max_ns"].get<double>())
                                     : kNoPercentiles;
-    pct << fmt::format("{:g},{},{},{},{}\n", rate, percentile_cells(j["latency_ns"]), ddsperf,
+    const bool cascade = j.contains("cascade");
+    pct << fmt::format("{:g},{},{},{},{},{},{},{}\n", rate, percentile_cells(j["latency_ns"]), ddsperf,
                        percentile_cells(j["wake_error_ns"]),
-                       j["cyclictest"]["ran"].get<bool>() ? percentile_cells(j["cyclictest"]["latency_ns"]) : kNoPercentiles);
+                       j["cyclictest"]["ran"].get<bool>() ? percentile_cells(j["cyclictest"]["latency_ns"]) : kNoPercentiles,
+                       cascade ? percentile_cells(j["cascade"]["latency_ns"]) : kNoPercentiles,
+                       cascade ? percentile_cells(j["cascade"]["wake_error_ns"]) : kNoPercentiles,
+                       cascade && j["cascade"]["cyclictest"]["ran"].get<bool>()
+                           ? percentile_cells(j["cascade"]["cyclictest"]["latency_ns"])
+                           : kNoPercentiles);
     for (std::size_t i = 0; i < lat.ns.size(); ++i)
       ts << fmt::format("{:g},{},{},{:.9g},{:.6g}\n", rate, round, kLatency.key, lat.t_s[i], lat.ns[i]);
     for (std::size_t i = 0; i < compute.ns.size(); ++i)
@@ -211,16 +235,14 @@ std::string filtered(const std::string& column, double rate, const SeriesStyle& 
   return fmt::format("(($1 == {:g} && strcol({}) eq '{}') ? {} : NaN)", rate, name_column, s.key, column);
 }
 
-std::string histogram_panel(double rate, const SeriesStyle& loop, const SeriesStyle& base, bool ddsperf_lines,
+std::string histogram_panel(double rate, const std::vector<const SeriesStyle*>& series, bool latency,
                             const nlohmann::json& j) {
   std::vector<std::string> plots;
-  for (const SeriesStyle* s : {&loop, &base}) {
-    if (s == &kDdsperf) continue;
+  for (const SeriesStyle* s : series)
     plots.push_back(fmt::format("'bench_histograms.csv' using (sqrt($3*$4)/1e3):{} with histeps lw 2 lc rgb '{}' title '{}'",
                                 filtered("($7 > 0 ? $7 : 1e-9)", rate, *s), s->colour, s->title));
-  }
   std::string arrows;
-  if (ddsperf_lines && j["ddsperf"]["ran"].get<bool>()) {
+  if (latency && j["ddsperf"]["ran"].get<bool>()) {
     const double p50 = 2 * j["ddsperf"]["half_rtt_p50_ns"].get<double>(), p99 = 2 * j["ddsperf"]["half_rtt_p99_ns"].get<double>();
     arrows = fmt::format("set arrow 1 from {0:g},graph 0 to {0:g},graph 1 nohead lw 2 dt 2 lc rgb '{2}'\n"
                          "set arrow 2 from {1:g},graph 0 to {1:g},graph 1 nohead lw 2 dt 3 lc rgb '{2}'\n",
@@ -229,22 +251,27 @@ std::string histogram_panel(double rate, const SeriesStyle& loop, const SeriesSt
                                 kDdsperf.colour));
   }
   return fmt::format("set title '{:g} Hz: {}' noenhanced\n{}plot {}\nunset arrow\n", rate,
-                     ddsperf_lines ? "sensor-to-command latency" : "wake-up error", arrows, fmt::join(plots, ", \\\n  "));
+                     latency ? "sensor-to-command latency" : "wake-up error", arrows, fmt::join(plots, ", \\\n  "));
 }
 
 std::string histogram_figure(const BenchData& b, const std::string& cap) {
   const std::size_t n = b.rates.size();
   std::string s = fmt::format(
       "set terminal pngcairo size 1600,{} font 'Sans,11'\nset output 'bench_histograms.png'\n"
-      "set multiplot layout {},2 title {} noenhanced\nset logscale xy\nset xrange [0.1:1e5]\nset yrange [1e-4:10]\n"
+      "set multiplot layout {},2 title {} noenhanced\nset logscale xy\nset xrange [0.1:1e5]\nset yrange [1e-4:100]\n"
       "set format x '%g'\nset format y '10^{{%T}}'\nset xlabel 'latency [us] (log scale)'\n"
       "set ylabel 'fraction of samples per decade'\nset key top left Left reverse\n",
       300 * n + 80, n,
       gnuplot_text(fmt::format("Latency and wake-up of the loop beside its baselines (same run; the loop: its summaries' 12 "
                                "log bins, cyclictest: 10 bins per decade)\n{}", cap)));
   for (std::size_t r = 0; r < n; ++r) {
-    s += histogram_panel(b.rates[r], kLatency, kDdsperf, true, b.json[r]);
-    s += histogram_panel(b.rates[r], kWake, kCyclictest, false, b.json[r]);
+    std::vector<const SeriesStyle*> latency{&kLatency}, wake{&kWake, &kCyclictest};
+    if (b.cascade) {
+      latency.push_back(&kCascadeLatency);
+      wake.insert(wake.end(), {&kCascadeWake, &kCascadeCyclictest});
+    }
+    s += histogram_panel(b.rates[r], latency, true, b.json[r]);
+    s += histogram_panel(b.rates[r], wake, false, b.json[r]);
   }
   return s + "unset multiplot\nunset logscale\nset format x '%g'\nset format y '%g'\nset xrange [*:*]\nset yrange [*:*]\n";
 }
@@ -254,16 +281,21 @@ std::string percentile_figure(const BenchData& b, const std::string& cap) {
   std::vector<std::string> tics;
   for (double r : b.rates) tics.push_back(fmt::format("{:g}", r));
   std::string s = fmt::format(
-      "set terminal pngcairo size 1400,700 font 'Sans,11'\nset output 'bench_percentiles.png'\n"
-      "set multiplot layout 1,2 title {} noenhanced\nset logscale xy\nset xlabel 'loop rate [Hz]'\n"
+      "set terminal pngcairo size 1400,{} font 'Sans,11'\nset output 'bench_percentiles.png'\n"
+      "set multiplot layout 1,2 title {} noenhanced\nset logscale xy\nset xlabel 'loop (inner) rate [Hz]'\n"
       "set format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
       "set xtics ({})\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n",
-      gnuplot_text(fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)),
+      b.cascade ? 800 : 700, gnuplot_text(fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)),
       fmt::join(tics, ", "));
-  for (const auto& [title, loop, base] : {std::tuple{"sensor-to-command latency", &kLatency, &kDdsperf},
-                                          std::tuple{"wake-up error", &kWake, &kCyclictest}}) {
+  using Panel = std::pair<const char*, std::vector<const SeriesStyle*>>;
+  std::vector<Panel> panels{{"sensor-to-command latency", {&kLatency, &kDdsperf}}, {"wake-up error", {&kWake, &kCyclictest}}};
+  if (b.cascade) {
+    panels[0].second.push_back(&kCascadeLatency);
+    panels[1].second.insert(panels[1].second.end(), {&kCascadeWake, &kCascadeCyclictest});
+  }
+  for (const auto& [title, series] : panels) {
     std::vector<std::string> plots;
-    for (const SeriesStyle* st : {loop, base}) {
+    for (const SeriesStyle* st : series) {
       const auto first = 2 + kPercentiles * (std::find(kPercentileSeries.begin(), kPercentileSeries.end(), st) -
                                              kPercentileSeries.begin());
       for (const auto& [offset, dash, what] : {std::tuple{0, 1, "p50"}, {2, 2, "p99"}, {4, 3, "max"}})
@@ -308,6 +340,9 @@ std::vector<std::string> write_bench_figures(const std::vector<RuntimeBenchmark>
   const fs::path dir(folder);
   BenchData b;
   b.duration_s = runs.front().duration_s;
+  b.cascade = std::all_of(runs.begin(), runs.end(), [](const RuntimeBenchmark& r) {
+    return std::all_of(r.rounds.begin(), r.rounds.end(), [](const BenchRound& x) { return !x.cascade_plant.is_null(); });
+  });
   for (const auto& r : runs) {
     b.rates.push_back(r.rate_hz);
     b.json.push_back(to_json(r));

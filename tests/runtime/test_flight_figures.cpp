@@ -169,7 +169,7 @@ namespace {
 
 // A benchmark of one rate and round with the logs bench.cpp would leave: plant and controller
 // step logs and cyclictest's histogram, with known samples.
-sdtk::runtime::RuntimeBenchmark synthetic_bench(const fs::path& dir, double rate, int steps) {
+sdtk::runtime::RuntimeBenchmark synthetic_bench(const fs::path& dir, double rate, int steps, bool cascade) {
   using nlohmann::json;
   const std::string tag = fmt::format("{}hz_r0", rate);
   {
@@ -211,6 +211,14 @@ sdtk::runtime::RuntimeBenchmark synthetic_bench(const fs::path& dir, double rate
   r.ddsperf.half_rtt_max_ns = 2e5;
   r.cyclictest.ran = true;
   r.cyclictest.latency_ns = sdtk::runtime::summarize(std::vector<double>(100, 4e4));
+  if (cascade) {  // the cascade's rows (BenchOptions::flight_file)
+    r.cascade_plant = r.plant;
+    r.cascade_attitude = r.controller;
+    r.cascade_position = r.controller;
+    r.cascade_cyclictest = r.cyclictest;
+    std::ofstream cyc(dir / ("cyclictest_cascade_" + tag + ".txt"));
+    cyc << "# Histogram\n000050 000070\n";
+  }
   b.rounds.push_back(r);
   return b;
 }
@@ -220,7 +228,9 @@ sdtk::runtime::RuntimeBenchmark synthetic_bench(const fs::path& dir, double rate
 TEST_CASE("bench runtime figures hold the samples of its logs and baselines") {
   const fs::path dir = scratch().path("bench");
   fs::create_directories(dir);
-  const std::vector<sdtk::runtime::RuntimeBenchmark> runs{synthetic_bench(dir, 200, 400), synthetic_bench(dir, 500, 1000)};
+  const bool cascade = GENERATE(false, true);
+  const std::vector<sdtk::runtime::RuntimeBenchmark> runs{synthetic_bench(dir, 200, 400, cascade),
+                                                          synthetic_bench(dir, 500, 1000, cascade)};
   const nlohmann::json machine = {{"cpu", "test CPU"}, {"online_cpus", 2}, {"kernel", "Linux"}, {"kernel_version", "#1"}};
   const auto files = sdtk::runtime::write_bench_figures(runs, machine, dir.string());
   for (const char* png : {"bench_histograms.png", "bench_percentiles.png", "bench_timeseries.png"}) {
@@ -229,7 +239,8 @@ TEST_CASE("bench runtime figures hold the samples of its logs and baselines") {
   }
   const CsvTable pct = read_csv_table((dir / "bench_percentiles.csv").string());
   REQUIRE(pct.rows.size() == 2);
-  CHECK(pct.header.size() == 1 + 4 * 5);
+  CHECK(pct.header.size() == 1 + 7 * 5);
+  CHECK(std::isfinite(pct.rows[0][pct.column("cascade_latency_p50_ns")]) == cascade);
   CHECK(pct.rows[0][pct.column("ddsperf_rtt_p50_ns")] == Approx(8e4));  // the printed half, doubled
   CHECK(pct.rows[1][pct.column("rate_hz")] == 500);
   // Histograms: every sample of the loop's summaries and of cyclictest's histogram.
@@ -248,6 +259,8 @@ TEST_CASE("bench runtime figures hold the samples of its logs and baselines") {
   CHECK(counts["500 loop_latency"] == 1000);
   CHECK(counts["200 cyclictest"] == 100);
   CHECK(counts["500 loop_wake"] == 1000);
+  CHECK(counts["500 cascade_latency"] == (cascade ? 1000 : 0));
+  CHECK(counts["500 cascade_cyclictest"] == (cascade ? 70 : 0));
   // The time series: every latency sample and every controller step after the start.
   std::ifstream ts(dir / "bench_timeseries.csv");
   std::size_t rows = 0;
