@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <numeric>
+#include <limits>
 
 #include "sdtk/model/error.h"
 #include "sdtk/model/gnuplot.h"
