@@ -517,6 +517,7 @@ std::string attitude_figure(const FlightData& d, const FlightLogs& logs, const F
 
 std::string motors_figure(const FlightData& d, const FlightLogs& logs, const FlightPictureOptions& o,
                           const fs::path& dir, const std::string& title, std::vector<std::string>& files) {
+  double lo = INFINITY, hi = -INFINITY;
   {
     auto out = open(dir / "flight_motors.csv", files);
     out << "t_s,motor1_pwm,motor2_pwm,motor3_pwm,motor4_pwm\n";
@@ -524,21 +525,30 @@ std::string motors_figure(const FlightData& d, const FlightLogs& logs, const Fli
       qball::Input u;
       u << get(d, "u_theta")[i], get(d, "u_phi")[i], get(d, "u_z")[i], get(d, "u_psi")[i];
       const Eigen::Vector4d m = qball::motor_commands(u);
+      if (m.allFinite()) lo = std::min(lo, m.minCoeff()), hi = std::max(hi, m.maxCoeff());
       out << fmt::format("{:.9g},{},{},{},{}\n", d.t[i], num(m(0)), num(m(1)), num(m(2)), num(m(3)));
     }
   }
+  // The axis shows the motors' range with a margin: commands far beyond it (the vehicle applies
+  // them saturated) would flatten what the motors do; their extremes are in the title.
+  const double range = o.parameters.pwm_max() - o.parameters.pwm_min();
+  const double y0 = o.parameters.pwm_min() - 0.5 * range, y1 = o.parameters.pwm_max() + 0.5 * range;
+  const bool beyond = lo < y0 || hi > y1;
   const char* source = logs.find(FlightLogKind::kPlant) ? "as the plant received them" : "as the node commanded them";
   std::string s = time_figure_head(
       d, "flight_motors.png", 1,
-      fmt::format("{}\nmotor PWM commands ({}); actuator limits [{:.4g}, {:.4g}], hover {:.4g}", title, source,
-                  o.parameters.pwm_min(), o.parameters.pwm_max(), o.parameters.hover_command()));
+      fmt::format("{}\nmotor PWM commands ({}); actuator limits [{:.4g}, {:.4g}], hover {:.4g}{}", title, source,
+                  o.parameters.pwm_min(), o.parameters.pwm_max(), o.parameters.hover_command(),
+                  beyond ? fmt::format("\ncommands from {:.4g} to {:.4g} (beyond the axis: saturated)", lo, hi) : ""));
+  if (beyond) s += fmt::format("set yrange [{:.6g}:{:.6g}]\n", y0, y1);
   std::vector<std::string> plots;
   for (int m = 0; m < 4; ++m)
     plots.push_back(fmt::format("'flight_motors.csv' using 1:{} with lines lw 1 lc rgb '{}' title 'motor {}'", m + 2,
                                 kMotorColours[m], m + 1));
   plots.push_back(fmt::format("{:g} with lines dt 4 lw 2 lc rgb '{}' title 'actuator limits'", o.parameters.pwm_max(), kLimit));
   plots.push_back(fmt::format("{:g} with lines dt 4 lw 2 lc rgb '{}' notitle", o.parameters.pwm_min(), kLimit));
-  s += fmt::format("set ylabel 'PWM command [PWM units]'\nset title ''\nplot {}\n", fmt::join(plots, ", \\\n  "));
+  s += fmt::format("set ylabel 'PWM command [PWM units]'\nset title ''\nplot {}\nset yrange [*:*]\n",
+                   fmt::join(plots, ", \\\n  "));
   return s + age_and_status_panels(d, logs) + "unset multiplot\n";
 }
 
