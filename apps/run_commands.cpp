@@ -18,12 +18,14 @@
 #include "cli_checks.h"
 #include "demo_flight.h"
 #include "command_registry.h"
+#include "plot_commands.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/lab/cascade.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/demo.h"
+#include "sdtk/runtime/flight_figures.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/process.h"
 
@@ -75,7 +77,30 @@ struct DdsArgs {
   std::string secure;      ///< DDS Security directory (sdtk security init)
   double peer_timeout_s = 0;  ///< 0: the configuration's (default 0.5 s)
   std::string role;        ///< the node's identity in the security directory: its command name
+  std::string out_dir;     ///< --out: pictures of the flight from --log
 };
+
+// --out DIR of a node: the folder is made before the flight, so that a flight is never flown
+// into a folder that cannot be made; it needs the log the pictures are drawn from.
+std::unique_ptr<OutputFolder> node_out_folder(const DdsArgs& a) {
+  if (a.out_dir.empty()) return nullptr;
+  if (a.log.empty()) throw CLI::ValidationError("--out", "needs --log FILE (the pictures are drawn from the log)");
+  return std::make_unique<OutputFolder>(a.out_dir, "");
+}
+
+// After the flight: the pictures of this node's log (the plant's with its summary) into the
+// folder; returns the `figures` JSON (null without --out).
+nlohmann::json node_figures(const DdsArgs& a, OutputFolder* folder, const nlohmann::json& plant_summary,
+                            FlightPictureOptions o = {}) {
+  if (!folder) return nullptr;
+  FlightLogs logs = read_flight_logs({a.log});
+  logs.plant_summary = plant_summary;
+  o.parameters = model_or_default(a.model);
+  o.title = fmt::format("sdtk run {} (log {})", a.role, a.log);
+  nlohmann::json f = write_flight_figures(logs, o, folder->path());
+  folder->keep();
+  return f;
+}
 
 void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
   a.role = sub->get_name();
@@ -99,6 +124,7 @@ void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
       ->capture_default_str()
       ->check(positive_number());
   sub->add_option("--log", a.log, "CSV log of every step (time, sequence, y, u, status, latencies)");
+  sub->add_option("--out", a.out_dir, "with --log: pictures of the flight from the log into this folder (as plot-flight)");
   sub->add_flag("--json", a.json, "print one JSON object (the summary)");
   sub->add_option("--model", a.model, "QBall-X4 parameter YAML (default Table 3.1)");
 }
@@ -223,15 +249,25 @@ void run_controller_command(const ControllerArgs& a) {
   o.realtime = realtime_options(a.dds, RealtimeOptions{});
   o.log_path = a.dds.log;
 
+  const auto folder = node_out_folder(a.dds);
   install_stop_handlers();
   const ControllerSummary s = run_controller_node(step, o, g_stop);
   for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
+  FlightPictureOptions pictures;  // the waypoints flown, when given (else: the square over the flight)
+  if (!a.waypoints.empty()) {
+    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.hold_s = a.waypoint_hold_s;
+    pictures.ramp_s = a.waypoint_ramp_s;
+  }
+  const nlohmann::json figures = node_figures(a.dds, folder.get(), nullptr, pictures);
   if (a.dds.json) {
     auto j = s.to_json();
     j["controller"] = a.controller;
+    if (!figures.is_null()) j["figures"] = figures;
     print_json(j);
   } else {
     print_controller_summary(s, a.controller);
+    if (!figures.is_null()) print_flight_figures(figures);
   }
   if (s.stop_reason == StopReason::kOverruns)
     throw Error(fmt::format("stopped: more than {} consecutive overruns at {} Hz (the step does not fit the period)",
@@ -307,8 +343,10 @@ void run_plant_command(const PlantArgs& a) {
   o.realtime = realtime_options(a.dds, RealtimeOptions{0, -2, false});
   o.log_path = a.dds.log;
 
+  const auto folder = node_out_folder(a.dds);
   install_stop_handlers();
   const PlantSummary s = run_plant_node(o, g_stop);
+  const nlohmann::json figures = node_figures(a.dds, folder.get(), s.to_json());
   // The watchdog ends the flight with the summary printed and exit status 4.
   const auto watchdog = [&] {
     if (s.stop_reason == StopReason::kWatchdog)
@@ -317,7 +355,9 @@ void run_plant_command(const PlantArgs& a) {
                               a.watchdog_s, s.watchdog_at_s));
   };
   if (a.dds.json) {
-    print_json(s.to_json());
+    auto j = s.to_json();
+    if (!figures.is_null()) j["figures"] = figures;
+    print_json(j);
     watchdog();
     return;
   }
@@ -330,6 +370,7 @@ void run_plant_command(const PlantArgs& a) {
   fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5), s.final_state(10));
   fmt::print("  sensor-to-command : {}\n", format_percentiles(s.latency_ns));
   fmt::print("  largest tilt {:.4f} rad\n", s.max_tilt_rad);
+  if (!figures.is_null()) print_flight_figures(figures);
   watchdog();
 }
 
@@ -374,15 +415,27 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
                                      : position_schedule(p, parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                                          std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
   }
+  const auto folder = node_out_folder(a.dds);
   install_stop_handlers();
   const CascadeNodeSummary s = attitude ? run_attitude_node(flight, o, g_stop) : run_position_node(flight, o, g_stop);
   for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
+  FlightPictureOptions pictures;
+  pictures.tilt_limit_rad = flight.tilt_limit_rad;
+  pictures.max_age_s = flight.fallback.max_age_s;
+  if (!attitude && !a.waypoints.empty()) {
+    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.hold_s = a.waypoint_hold_s;
+    pictures.ramp_s = a.waypoint_ramp_s;
+  }
+  const nlohmann::json figures = node_figures(a.dds, folder.get(), nullptr, pictures);
   if (a.dds.json) {
     auto j = s.to_json();
     j["flight"] = a.flight;
+    if (!figures.is_null()) j["figures"] = figures;
     print_json(j);
   } else {
     print_cascade_summary(s, a.flight);
+    if (!figures.is_null()) print_flight_figures(figures);
   }
 }
 
@@ -503,6 +556,16 @@ std::vector<std::string> demo_fault_args(const DemoArgs& a) {
   return f;
 }
 
+// The faults of the flight as given, for the figures' titles ("" without faults).
+std::string demo_fault_text(const DemoArgs& a) {
+  std::string text;
+  for (const auto& f : demo_fault_args(a)) text += " " + f;
+  for (const auto& [flag, v] : {std::pair{"--kill-outer-at", &a.kill_outer}, std::pair{"--kill-inner-at", &a.kill_inner},
+                                std::pair{"--stall-outer-at", &a.stall_outer}, std::pair{"--stall-inner-at", &a.stall_inner}})
+    if (!v->empty()) text += fmt::format(" {} {}", flag, *v);
+  return text;
+}
+
 // The demo's nodes: plant first, then the controller, or the attitude and position nodes.
 std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, const std::string& file, double watchdog_s) {
   const std::string exe = self_executable(), domain = std::to_string(a.domain), rate = fmt::format("{}", a.rate_hz);
@@ -580,19 +643,10 @@ int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
 // Waypoint errors at the end of each hold and the time spent in each degraded status, from the plant log.
 std::pair<nlohmann::json, nlohmann::json> flight_record(const std::string& plant_log, double hold_s, double Ts) {
   const CsvTable rows = read_csv_table(plant_log);
-  const int ct = rows.column("t"), cx = rows.column("X"), cy = rows.column("Y"), cs = rows.column("status");
-  const auto waypoints = waypoint_square();
+  const int cs = rows.column("status");
   nlohmann::json errors = nlohmann::json::array();
-  for (std::size_t i = 0; i < waypoints.size(); ++i) {
-    const double end = static_cast<double>(i + 1) * hold_s;
-    const std::vector<double>* last = nullptr;
-    for (const auto& r : rows.rows)
-      if (r[ct] <= end + 1e-9) last = &r;
-    if (!last || (*last)[ct] < end - hold_s / 2) continue;  // the flight ended before this waypoint's hold
-    errors.push_back({{"waypoint", {waypoints[i].first, waypoints[i].second}},
-                      {"t_s", (*last)[ct]},
-                      {"error_m", std::hypot((*last)[cx] - waypoints[i].first, (*last)[cy] - waypoints[i].second)}});
-  }
+  for (const WaypointError& e : waypoint_errors(rows, waypoint_square(), hold_s))
+    errors.push_back({{"waypoint", {e.X_m, e.Y_m}}, {"t_s", e.t_s}, {"error_m", e.error_m}});
   // From the first command computed on a measurement on: the start-up is not a degradation.
   std::array<long, kCommandStatuses> counts{};
   bool flying = false;
@@ -654,6 +708,28 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
   return path;
 }
 
+// The pictures of the demo's flight (--out DIR) from all its logs, the plant's summary when it has one.
+nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& nodes, const std::string& plant_json,
+                            const std::string& dir, const std::string& file, double hold_s) {
+  std::vector<std::string> paths;
+  for (const auto& n : nodes)
+    for (const auto& log : n.logs)
+      if (std::filesystem::is_regular_file(log) && std::filesystem::file_size(log) > 0) paths.push_back(log);
+  FlightLogs logs = read_flight_logs(paths);
+  if (!plant_json.empty()) logs.plant_summary = nlohmann::json::parse(plant_json);
+  FlightPictureOptions o;
+  o.hold_s = hold_s;
+  o.parameters = model_or_default(a.model);
+  if (a.structure == "cascade") {
+    const FlightFile f = load_flight(file);
+    o.tilt_limit_rad = f.tilt_limit_rad;
+    o.max_age_s = f.fallback.max_age_s;
+  }
+  o.title = fmt::format("sdtk run demo --structure {}{}{}", a.structure, a.lockstep ? " --lockstep" : " (real time)",
+                        demo_fault_text(a));
+  return write_flight_figures(logs, o, dir);
+}
+
 void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
   check_demo_options(a, given);
   const qball::Parameters p = model_or_default(a.model);
@@ -684,7 +760,18 @@ void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
                                            read_text_file(nodes[i].file("err")));
     failed = failed || (i > 0 && rcs[i] != 0 && !watchdog);
   }
-  if (failed) throw Error(fmt::format("demo: a node failed; logs in {}\n{}", dir, errors));
+  if (failed) {
+    // A flight that failed (the vehicle left its envelope) is the one to look at: its pictures
+    // are drawn from what the logs hold, best effort, since the failure is what is reported.
+    std::string pictures;
+    if (!a.out_dir.empty()) try {
+        demo_figures(a, nodes, plant_json, dir, file, hold_s);
+        pictures = " (pictures: report.md)";
+      } catch (const std::exception& e) {
+        pictures = fmt::format(" (no pictures: {})", e.what());
+      }
+    throw Error(fmt::format("demo: a node failed; logs in {}{}\n{}", dir, pictures, errors));
+  }
 
   nlohmann::json j{{"structure", a.structure}, {"rate_hz", a.rate_hz}, {"duration_s", a.duration_s},
                    {"lockstep", a.lockstep}, {"out_dir", dir}};
@@ -700,8 +787,10 @@ void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
   j["controller"] = a.structure == "cascade" ? controllers : controllers["controller"];
   j["logs"] = logs;
   std::tie(j["waypoints"], j["degraded_s"]) = flight_record(nodes[0].logs.back(), hold_s, 1.0 / a.rate_hz);
+  if (!a.out_dir.empty()) j["figures"] = demo_figures(a, nodes, plant_json, dir, file, hold_s);
   if (a.json) print_json(j);
   else print_demo(a, file, j, hold_s);
+  if (!a.json && j.contains("figures")) print_flight_figures(j["figures"]);
   if (watchdog)
     throw Error(fmt::format("demo: the plant's command watchdog stopped the flight at t = {:.3f} s ({} s without a "
                             "command); logs in {}",
