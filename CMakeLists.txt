@@ -10,6 +10,9 @@ option(SDTK_BUILD_TESTS "Catch2 tests, SLICOT/Octave comparisons, package and do
 option(SDTK_BUILD_BENCH "Google Benchmark programs in bench/" ${PROJECT_IS_TOP_LEVEL})
 option(SDTK_BUILD_PYTHON "the Python module (pybind11)" ${PROJECT_IS_TOP_LEVEL})
 option(SDTK_INSTALL "install rules and the CMake package" ON)
+# The libFuzzer harnesses (clang with SDTK_SANITIZE=address,undefined; docs/testing.md). Without
+# it, the tests still replay their corpora through the same harness code.
+option(SDTK_BUILD_FUZZ "libFuzzer harnesses of the file readers in fuzz/ (clang)" OFF)
 
 if(PROJECT_IS_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -64,6 +67,9 @@ if(SDTK_BUILD_PYTHON)
 endif()
 if(SDTK_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(SDTK_BUILD_FUZZ OR SDTK_BUILD_TESTS)
+  add_subdirectory(fuzz)
 endif()
 if(SDTK_BUILD_BENCH)
   add_subdirectory(bench)

@@ -277,8 +277,7 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--seed", args->seed, "seed of the disturbance and noise")->capture_default_str();
   auto* uncertainty = cmd->add_option("--uncertainty", args->uncertainty,
                                       "fit.json of `sdtk identify --out`: draw delta and Kf from its covariance and "
-                                      "evaluate every controller on the drawn plants")
-                          ->check(CLI::ExistingFile);
+                                      "evaluate every controller on the drawn plants");
   auto* vary = cmd->add_option("--vary", args->vary,
                                "independent 1-sigma relative uncertainty, e.g. delta=10%,Kf=5% (instead of "
                                "--uncertainty)");

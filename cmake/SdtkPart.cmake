@@ -12,6 +12,31 @@
 add_library(sdtk_warnings INTERFACE)
 target_compile_options(sdtk_warnings INTERFACE -Wall -Wextra)
 
+# SDTK_SANITIZE=address,undefined (or thread): sdtk's own targets (parts, program, tests, fuzz
+# harnesses) compiled and linked with those sanitizers, through sdtk_warnings, so that neither
+# the flags nor the runtime reach a project that uses sdtk. Meant for clang 14 (scripts/test
+# --sanitize, docs/testing.md). UBSan stops at the first report (-fno-sanitize-recover), and
+# -O1 with frame pointers keeps the reports' stacks whole without making the suite crawl.
+set(SDTK_SANITIZE "" CACHE STRING "Sanitizers for sdtk's own targets: address,undefined | thread | empty")
+if(SDTK_SANITIZE)
+  if(NOT SDTK_SANITIZE MATCHES "^(address|undefined|address,undefined|undefined,address|thread)$")
+    message(FATAL_ERROR "SDTK_SANITIZE='${SDTK_SANITIZE}': use address,undefined, address, undefined or thread")
+  endif()
+  add_library(sdtk_sanitize INTERFACE)
+  target_compile_options(sdtk_sanitize INTERFACE -fsanitize=${SDTK_SANITIZE} -fno-omit-frame-pointer -O1
+                         -gline-tables-only)
+  if(SDTK_SANITIZE MATCHES "undefined")
+    target_compile_options(sdtk_sanitize INTERFACE -fno-sanitize-recover=all)
+  endif()
+  target_link_options(sdtk_sanitize INTERFACE -fsanitize=${SDTK_SANITIZE})
+  # The fuzz harnesses are guided by the coverage of sdtk's code, so the parts are
+  # instrumented for it (the harnesses alone link libFuzzer, fuzz/CMakeLists.txt).
+  if(SDTK_BUILD_FUZZ)
+    target_compile_options(sdtk_sanitize INTERFACE -fsanitize=fuzzer-no-link)
+  endif()
+  target_link_libraries(sdtk_warnings INTERFACE sdtk_sanitize)
+endif()
+
 function(sdtk_part_packages part)
   foreach(spec IN LISTS ARGN)
     separate_arguments(args UNIX_COMMAND "${spec}")

@@ -12,6 +12,7 @@
 
 #include "sdtk/discretize/delay.h"
 #include "sdtk/model/error.h"
+#include "sdtk/model/io.h"
 
 namespace sdtk {
 namespace {
@@ -195,8 +196,9 @@ GainMargin gain_margin(const GeneralizedPlant& plant, const StateSpace& k, bool 
 }
 
 ParameterUncertainty uncertainty_from_fit(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(fmt::format("{}: cannot read the fit file", path));
+  // The readers' file rules: a missing file, a directory or an oversized file is InputError
+  // naming the path (exit 2), not the option parser's exit 1.
+  std::ifstream in = open_input_file(path, input_limits().max_file_bytes);
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(in);

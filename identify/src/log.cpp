@@ -1,168 +1,18 @@
 #include "sdtk/identify/log.h"
 
 #include <charconv>
-#include <cstring>
 #include <cmath>
 #include <fmt/format.h>
 #include <fstream>
 #include <set>
 #include <sstream>
 
+#include "sdtk/model/csv.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
 
 namespace sdtk::identify {
 namespace {
-
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return s;
-}
-
-/// Physical lines of a file read in blocks (the file is never held whole), each at most
-/// InputLimits::max_line_bytes long, without the line end ("\n" or "\r\n").
-class LineReader {
- public:
-  LineReader(std::ifstream in, const std::string& path)
-      : in_(std::move(in)), path_(path), buffer_(1 << 16), limit_(input_limits().max_line_bytes) {}
-
-  bool next(std::string& line) {
-    line.clear();
-    while (true) {
-      if (begin_ == end_ && !fill()) {
-        if (line.empty() && at_end_) return false;
-        break;
-      }
-      const char* start = buffer_.data() + begin_;
-      const void* nl = std::memchr(start, '\n', end_ - begin_);
-      const std::size_t take = nl ? static_cast<const char*>(nl) - start : end_ - begin_;
-      if (static_cast<long>(line.size() + take) > limit_)
-        throw InputError(fmt::format("{}:{}: line longer than {} bytes (limit SDTK_MAX_LINE_BYTES)", path_,
-                                     number_ + 1, limit_));
-      line.append(start, take);
-      begin_ += take;
-      if (nl) {
-        ++begin_;
-        break;
-      }
-    }
-    ++number_;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (number_ == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 byte-order mark
-    return true;
-  }
-  /// 1-based number of the line last returned.
-  int number() const { return number_; }
-
- private:
-  bool fill() {
-    if (at_end_) return false;
-    in_.read(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
-    begin_ = 0;
-    end_ = static_cast<std::size_t>(in_.gcount());
-    if (in_.bad()) throw InputError(fmt::format("{}: read error after line {}", path_, number_));
-    if (end_ < buffer_.size()) at_end_ = true;
-    return end_ > 0;
-  }
-
-  std::ifstream in_;
-  const std::string& path_;
-  std::vector<char> buffer_;
-  std::size_t begin_ = 0, end_ = 0;
-  bool at_end_ = false;
-  int number_ = 0;
-  long limit_;
-};
-
-/// Records of an RFC 4180 file: cells separated by commas, a cell in double quotes may hold
-/// commas, doubled quotes ("") and line breaks. Spaces around a cell are dropped.
-class CsvRecords {
- public:
-  CsvRecords(std::ifstream in, const std::string& path) : lines_(std::move(in), path), path_(path) {}
-
-  /// The next record that is not empty or a '#' comment; false at the end of the file.
-  bool next(std::vector<std::string_view>& cells) {
-    while (lines_.next(line_)) {
-      first_line_ = lines_.number();
-      const std::string_view t = trim(line_);
-      if (t.empty() || t.front() == '#') continue;
-      if (line_.find('"') == std::string::npos) split_plain(t, cells);
-      else split_quoted(cells);
-      return true;
-    }
-    return false;
-  }
-  /// Line on which the last record starts.
-  int line() const { return first_line_; }
-
- private:
-  static void split_plain(std::string_view line, std::vector<std::string_view>& cells) {
-    cells.clear();
-    std::size_t start = 0;
-    while (true) {
-      const std::size_t comma = line.find(',', start);
-      cells.push_back(trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
-      if (comma == std::string_view::npos) break;
-      start = comma + 1;
-    }
-  }
-
-  void split_quoted(std::vector<std::string_view>& cells) {
-    text_.clear();
-    std::vector<std::pair<std::size_t, std::size_t>> spans;
-    std::size_t cell_start = 0;
-    bool quoted = false, was_quoted = false;
-    std::size_t i = 0;
-    while (true) {
-      if (i == line_.size()) {
-        if (!quoted) break;
-        text_.push_back('\n');  // a line break inside quotes belongs to the cell
-        if (!lines_.next(line_))
-          throw InputError(fmt::format("{}:{}: a quoted cell is not closed before the end of the file", path_,
-                                       first_line_));
-        i = 0;
-        continue;
-      }
-      const char c = line_[i++];
-      if (quoted) {
-        if (c != '"') text_.push_back(c);
-        else if (i < line_.size() && line_[i] == '"') text_.push_back('"'), ++i;
-        else quoted = false;
-      } else if (c == '"') {
-        quoted = was_quoted = true;
-        if (!trim(std::string_view(text_).substr(cell_start)).empty())
-          throw InputError(fmt::format("{}:{}: a quote inside an unquoted cell (RFC 4180: quote the whole cell)",
-                                       path_, lines_.number()));
-        text_.resize(cell_start);
-      } else if (c == ',') {
-        spans.emplace_back(cell_start, text_.size() - cell_start);
-        cell_start = text_.size();
-        was_quoted = false;
-      } else if (!was_quoted || (c != ' ' && c != '\t')) {
-        if (was_quoted)
-          throw InputError(fmt::format("{}:{}: text after a closing quote", path_, lines_.number()));
-        text_.push_back(c);
-      }
-    }
-    spans.emplace_back(cell_start, text_.size() - cell_start);
-    cells.clear();
-    for (const auto& [from, size] : spans) cells.push_back(trim(std::string_view(text_).substr(from, size)));
-  }
-
-  LineReader lines_;
-  const std::string& path_;
-  std::string line_, text_;
-  int first_line_ = 0;
-};
-
-/// Parses a whole cell as a double (NaN and Inf parse, and are rejected by the caller).
-bool parse_number(std::string_view cell, double& x) {
-  if (cell.empty()) return false;
-  if (cell.front() == '+') cell.remove_prefix(1);
-  const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), x);
-  return ec == std::errc() && end == cell.data() + cell.size();
-}
 
 bool is_column_number(const std::string& s) {
   return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
@@ -176,11 +26,14 @@ struct Column {
 Column resolve(const std::string& what, const std::string& column, const std::vector<std::string>& header,
                std::size_t fields, const std::string& path) {
   if (is_column_number(column)) {
-    const int n = std::stoi(column);
-    if (n < 1 || static_cast<std::size_t>(n) > fields)
+    // from_chars, not std::stoi: a number past int's range is out of range here too, not an
+    // escaping std::out_of_range (found by fuzz/fuzz_log_spec.cpp).
+    std::size_t n = 0;
+    const auto [end, ec] = std::from_chars(column.data(), column.data() + column.size(), n);
+    if (ec != std::errc() || n < 1 || n > fields)
       throw InputError(fmt::format("{}:1: {} column number {} is out of range (the file has {} columns)",
-                                   path, what, n, fields));
-    return {column, n - 1};
+                                   path, what, column, fields));
+    return {column, static_cast<int>(n - 1)};
   }
   if (header.empty())
     throw InputError(fmt::format("{}:1: {} column '{}' named, but the file has no header row (use a column "
@@ -231,7 +84,7 @@ void MotorLog::validate(int min_samples) const {
 }
 
 MotorLog read_log(const std::string& path, const LogSpec& spec) {
-  CsvRecords records(open_input_file(path), path);
+  CsvReader records(path);
   const long max_rows = input_limits().max_log_rows;
 
   std::vector<std::string_view> cells;
@@ -252,7 +105,7 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
     if (!columns_known) {
       double x;
       bool all_numbers = true;
-      for (auto c : cells) all_numbers = all_numbers && parse_number(c, x);
+      for (auto c : cells) all_numbers = all_numbers && parse_csv_number(c, x);
       if (!all_numbers) {
         for (auto c : cells) header.emplace_back(c);
       }
@@ -272,7 +125,7 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
                                      line_no, c.index + 1, cells.size(), what, c.label, c.index + 1));
       const std::string_view cell = cells[c.index];
       double x;
-      if (!parse_number(cell, x))
+      if (!parse_csv_number(cell, x))
         throw InputError(fmt::format("{}:{}:{}: '{}' in the {} column '{}' is not a number", path, line_no,
                                      c.index + 1, cell, what, c.label));
       if (!std::isfinite(x))

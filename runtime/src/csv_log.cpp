@@ -9,10 +9,10 @@
 #include <chrono>
 #include <cstring>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
+#include "sdtk/model/csv.h"
 #include "sdtk/model/error.h"
+#include "sdtk/model/io.h"
 
 namespace sdtk::runtime {
 
@@ -101,23 +101,30 @@ int CsvTable::column(const std::string& name) const {
   throw InputError(fmt::format("log has no column '{}' (columns: {})", name, fmt::join(header, ", ")));
 }
 
+// The identify log reader's CSV layer (model/csv.h: streamed, RFC 4180 quotes, byte-order
+// mark), so that a log read back here and one given to identify are read alike.
 CsvTable read_csv_table(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(fmt::format("{}: cannot open the log", path));
+  CsvReader records(path);
   CsvTable t;
-  std::string line;
-  if (!std::getline(in, line)) throw InputError(fmt::format("{}: empty log", path));
-  std::stringstream hs(line);
-  for (std::string h; std::getline(hs, h, ',');) t.header.push_back(h);
-  for (int number = 2; std::getline(in, line); ++number) {
+  std::vector<std::string_view> cells;
+  if (!records.next(cells)) throw InputError(fmt::format("{}: empty log", path));
+  for (auto c : cells) t.header.emplace_back(c);
+  const long max_rows = input_limits().max_log_rows;
+  while (records.next(cells)) {
+    if (static_cast<long>(t.rows.size()) >= max_rows)
+      throw InputError(fmt::format("{}:{}: more than {} data rows (limit SDTK_MAX_LOG_ROWS)", path, records.line(),
+                                   max_rows));
+    // Every row as wide as the header: callers index rows by column().
+    if (cells.size() != t.header.size())
+      throw InputError(fmt::format("{}:{}: {} cells, the header has {}", path, records.line(), cells.size(),
+                                   t.header.size()));
     std::vector<double> row;
-    std::stringstream rs(line);
-    int col = 1;
-    for (std::string cell; std::getline(rs, cell, ','); ++col) {
-      char* end = nullptr;
-      const double v = cell.empty() ? std::nan("") : std::strtod(cell.c_str(), &end);
-      if (!cell.empty() && *end != '\0')
-        throw InputError(fmt::format("{}: line {}, column {}: '{}' is not a number", path, number, col, cell));
+    row.reserve(cells.size());
+    for (std::size_t col = 0; col < cells.size(); ++col) {
+      double v = std::nan("");
+      if (!cells[col].empty() && !parse_csv_number(cells[col], v))
+        throw InputError(fmt::format("{}: line {}, column {}: '{}' is not a number", path, records.line(), col + 1,
+                                     cells[col]));
       row.push_back(v);
     }
     t.rows.push_back(std::move(row));

@@ -404,6 +404,11 @@ TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins,
   const auto fit = dir.file("fit.json", R"({"covariance": {"parameters": ["delta"], "values": [15.0], "matrix": [[1.0]]}})");
   test::check_error("compare --vary delta=10% --uncertainty " + fit + " --no-simulation", 1, {"--uncertainty", "--vary"});
   test::check_error("compare --uncertainty " + plant + " --no-simulation", 2, {plant});
+  // File problems are bad input (exit 2, the path named), as for every other file option.
+  const std::string missing = dir.path("no_fit.json");
+  test::check_error("compare --uncertainty " + missing + " --no-simulation", 2, {missing, "no such file"});
+  const std::string folder = dir.path("");
+  test::check_error("compare --uncertainty " + folder + " --no-simulation", 2, {folder, "directory"});
 }
 
 TEST_CASE("identify --out writes the delta-Kf covariance that compare --uncertainty reads", "[margins]") {

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -85,5 +86,32 @@ TEST_CASE("csv log: SIGKILL leaves complete rows and loses at most the last writ
     CHECK(pushed_at_kill - rows <= 20 * per_period);
   }
   ::munmap(shared, sizeof(std::atomic<long>));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("read_csv_table reads as identify does: byte-order mark quotes comments and short rows refused") {
+  using sdtk::runtime::read_csv_table;
+  const auto dir = std::filesystem::temp_directory_path() / ("sdtk_csv_table_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  auto write = [&](const std::string& name, const std::string& text) {
+    const std::string p = (dir / name).string();
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  };
+  // A byte-order mark, CRLF, a quoted header cell with a comma and doubled quotes, a comment.
+  const auto t = read_csv_table(write("bom.csv", "\xEF\xBB\xBFt,\"u, PWM\",\"y \"\"N\"\"\"\r\n# note\r\n0,\"1.5\",\r\n0.01,2,nan\r\n"));
+  REQUIRE(t.header == std::vector<std::string>{"t", "u, PWM", "y \"N\""});
+  REQUIRE(t.rows.size() == 2);
+  CHECK(t.rows[0][0] == 0.0);
+  CHECK(t.rows[0][1] == 1.5);
+  CHECK(std::isnan(t.rows[0][2]));
+  CHECK(t.column("t") == 0);
+  CHECK(std::isnan(t.rows[1][2]));
+  // A row narrower than the header (callers index rows by column) and a cell that is no number.
+  CHECK_THROWS_WITH(read_csv_table(write("short.csv", "t,X\n0,1\n0.1\n")), Catch::Contains("short.csv:3") && Catch::Contains("1 cells"));
+  CHECK_THROWS_WITH(read_csv_table(write("text.csv", "t,X\n0,abc\n")), Catch::Contains("'abc' is not a number"));
+  CHECK_THROWS_WITH(read_csv_table(write("open.csv", "t,X\n0,\"1\n")), Catch::Contains("not closed"));
+  CHECK_THROWS_WITH(read_csv_table((dir / "missing.csv").string()), Catch::Contains("missing.csv") && Catch::Contains("no such file"));
+  CHECK_THROWS_WITH(read_csv_table(dir.string()), Catch::Contains("directory"));
   std::filesystem::remove_all(dir);
 }

@@ -63,9 +63,11 @@ struct CsvTable {
   int column(const std::string& name) const;
 };
 
-/// Reads a CSV file with a header row; empty cells and "nan" read as NaN. Throws InputError
-/// naming the file when it cannot be read, is empty, or a cell is not a number (with the
-/// line and column).
+/// Reads a CSV file with a header row, streamed and in identify's CSV dialect (model/csv.h:
+/// RFC 4180 quotes, byte-order mark, '#' comments); empty cells and "nan" read as NaN.
+/// Throws InputError naming the file when it cannot be read (open_input_file), is empty, a
+/// row is not as wide as the header, a cell is not a number (with the line and column), or
+/// it has more than InputLimits::max_log_rows rows.
 CsvTable read_csv_table(const std::string& path);
 
 }  // namespace sdtk::runtime

@@ -1,0 +1,1 @@
+cyclonedds: "<CycloneDDS><Domain><General><AllowMulticast>false</AllowMulticast></General></Domain></CycloneDDS>"
