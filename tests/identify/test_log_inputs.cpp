@@ -197,3 +197,15 @@ TEST_CASE("identify and simulate-log refuse options that do not apply, and value
   CHECK_THAT(r.out, Contains("SDTK_MAX_LOG_ROWS"));
   CHECK_FALSE(fs::exists(out));
 }
+
+// Found by fuzz/fuzz_log_spec.cpp (docs/testing.md): a column number past int's range escaped
+// as std::out_of_range from std::stoi (exit 4, no file named) instead of the range error.
+TEST_CASE("A column number too large for an int is out of range like any other") {
+  const std::string log = scratch().file("huge_column.csv", "t,u,y\n" + rows(20));
+  LogSpec spec = tuy();
+  spec.output = "99999999999999999999";
+  CHECK_THROWS_WITH(read_log(log, spec), Contains("huge_column.csv:1") && Contains("output column number 99999999999999999999 is out of range"));
+  spec.output = "4294967299";  // 2^32 + 3: no wrap-around to column 3
+  CHECK_THROWS_WITH(read_log(log, spec), Contains("out of range (the file has 3 columns)"));
+  test::check_error("identify " + log + " --time t --input u --output 99999999999", 2, {"huge_column.csv", "out of range"});
+}
