@@ -15,15 +15,18 @@ target_compile_options(sdtk_warnings INTERFACE -Wall -Wextra)
 # SDTK_SANITIZE=address,undefined (or thread): sdtk's own targets (parts, program, tests, fuzz
 # harnesses) compiled and linked with those sanitizers, through sdtk_warnings, so that neither
 # the flags nor the runtime reach a project that uses sdtk. Meant for clang 14 (scripts/test
-# --sanitize, docs/testing.md). UBSan stops at the first report (-fno-sanitize-recover), and
-# -O1 with frame pointers keeps the reports' stacks whole without making the suite crawl.
+# --sanitize, docs/testing.md). UBSan stops at the first report (-fno-sanitize-recover); frame
+# pointers and line tables keep the reports' stacks whole. SDTK_SANITIZE_OPTIMIZE is the -O
+# level: 1 runs faster, 0 compiles about ten times faster (the Eigen-heavy sources under UBSan
+# took up to 15 min each at -O1 on a loaded 2-core machine; the scripts use 0).
 set(SDTK_SANITIZE "" CACHE STRING "Sanitizers for sdtk's own targets: address,undefined | thread | empty")
+set(SDTK_SANITIZE_OPTIMIZE 1 CACHE STRING "-O level of the sanitizer builds (0, 1 or 2)")
 if(SDTK_SANITIZE)
   if(NOT SDTK_SANITIZE MATCHES "^(address|undefined|address,undefined|undefined,address|thread)$")
     message(FATAL_ERROR "SDTK_SANITIZE='${SDTK_SANITIZE}': use address,undefined, address, undefined or thread")
   endif()
   add_library(sdtk_sanitize INTERFACE)
-  target_compile_options(sdtk_sanitize INTERFACE -fsanitize=${SDTK_SANITIZE} -fno-omit-frame-pointer -O1
+  target_compile_options(sdtk_sanitize INTERFACE -fsanitize=${SDTK_SANITIZE} -fno-omit-frame-pointer -O${SDTK_SANITIZE_OPTIMIZE}
                          -gline-tables-only)
   if(SDTK_SANITIZE MATCHES "undefined")
     target_compile_options(sdtk_sanitize INTERFACE -fno-sanitize-recover=all)

@@ -93,6 +93,34 @@ std::string line_of(const std::string& file, const YAML::Mark& mark) {
 // One pass over the document as the readers will see it (aliases expanded): duplicate keys
 // (yaml-cpp keeps both pairs and lookups see the first), keys that are not scalars, and the
 // node budget that stops an alias bomb before any reader walks it.
+/// Offset of the first byte of `s` that does not belong to well-formed UTF-8 (RFC 3629: no
+/// overlong forms, no surrogates, nothing past U+10FFFF), or npos.
+std::size_t invalid_utf8_at(const std::string& s) {
+  const auto* b = reinterpret_cast<const unsigned char*>(s.data());
+  const std::size_t n = s.size();
+  for (std::size_t i = 0; i < n;) {
+    const unsigned c = b[i];
+    std::size_t len = 0;
+    unsigned lo = 0x80, hi = 0xBF;  // the range of the second byte
+    if (c < 0x80) len = 1;
+    else if (c >= 0xC2 && c <= 0xDF) len = 2;
+    else if (c == 0xE0) len = 3, lo = 0xA0;
+    else if ((c >= 0xE1 && c <= 0xEC) || c == 0xEE || c == 0xEF) len = 3;
+    else if (c == 0xED) len = 3, hi = 0x9F;
+    else if (c == 0xF0) len = 4, lo = 0x90;
+    else if (c >= 0xF1 && c <= 0xF3) len = 4;
+    else if (c == 0xF4) len = 4, hi = 0x8F;
+    else return i;
+    if (i + len > n) return i;
+    for (std::size_t k = 1; k < len; ++k) {
+      const unsigned d = b[i + k];
+      if (d < (k == 1 ? lo : 0x80) || d > (k == 1 ? hi : 0xBF)) return i;
+    }
+    i += len;
+  }
+  return std::string::npos;
+}
+
 class DocumentCheck {
  public:
   DocumentCheck(const std::string& file, long budget) : file_(file), budget_(budget) {}
@@ -106,13 +134,16 @@ class DocumentCheck {
       throw InputError(fmt::format("{}: more than {} YAML nodes once aliases are expanded (limit "
                                    "SDTK_MAX_YAML_NODES; raise it for a larger model)",
                                    file_, budget_));
-    if (node.IsSequence()) {
+    if (node.IsScalar()) {
+      check_text(node);
+    } else if (node.IsSequence()) {
       for (const auto& item : node) visit(item, depth + 1);
     } else if (node.IsMap()) {
       std::map<std::string, int> lines;
       for (const auto& kv : node) {
         if (!kv.first.IsScalar())
           throw InputError(fmt::format("{}: a key must be a name, not a list or a map", line_of(file_, kv.first.Mark())));
+        check_text(kv.first);
         const std::string& key = kv.first.Scalar();
         const int line = kv.first.Mark().line + 1;
         if (const auto [it, inserted] = lines.emplace(key, line); !inserted)
@@ -124,6 +155,16 @@ class DocumentCheck {
   }
 
  private:
+  // Text is UTF-8 (YAML 1.2 and JSON require it) after escapes are decoded ("\uD800" is not):
+  // file text reaches the --json outputs (provenance, model notes), whose writer rejects
+  // anything else (found by fuzz/fuzz_model.cpp).
+  void check_text(const YAML::Node& scalar) const {
+    const std::size_t at = invalid_utf8_at(scalar.Scalar());
+    if (at != std::string::npos)
+      throw InputError(fmt::format("{}: not UTF-8 text (byte 0x{:02X} at offset {} of the value)",
+                                   line_of(file_, scalar.Mark()), static_cast<unsigned char>(scalar.Scalar()[at]), at));
+  }
+
   static constexpr int kMaxDepth = 64;
   const std::string& file_;
   long budget_;
