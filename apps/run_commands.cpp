@@ -124,14 +124,20 @@ Eigen::VectorXd parse_vector(const std::string& text, const char* option) {
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
+    double x = 0;
+    std::size_t used = 0;
     try {
-      std::size_t used = 0;
-      v.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
+      x = std::stod(item, &used);
     } catch (const std::exception&) {
-      throw InputError(fmt::format("{}: '{}' is not a number", option, item));
+      used = 0;
     }
+    // NaN and Inf are refused here (they reached the nodes: run plant --initial nan,0,0), and
+    // an empty item too (parse_window read element 0 of the empty vector of "1::0.5").
+    if (item.empty() || used != item.size() || !std::isfinite(x))
+      throw InputError(fmt::format("{}: '{}' is not a finite number", option, item));
+    v.push_back(x);
   }
+  if (v.empty()) throw InputError(fmt::format("{}: '{}' has no numbers", option, text));
   return Eigen::Map<Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
 
@@ -148,7 +154,12 @@ std::vector<double> parse_window(const std::string& text, std::size_t fields, co
 std::vector<long> parse_sequence_list(const std::string& text, const char* option) {
   std::vector<long> out;
   if (text.empty()) return out;
-  for (double d : parse_vector(text, option)) out.push_back(std::lround(d));
+  for (double d : parse_vector(text, option)) {
+    // std::lround of a value past long's range is unspecified: sequence numbers are counts.
+    if (d < 0 || d > 1e15 || d != std::floor(d))
+      throw InputError(fmt::format("{}: {} is not a sequence number (a whole number from 0)", option, d));
+    out.push_back(std::lround(d));
+  }
   return out;
 }
 

@@ -27,7 +27,7 @@ Column resolve(const std::string& what, const std::string& column, const std::ve
                std::size_t fields, const std::string& path) {
   if (is_column_number(column)) {
     // from_chars, not std::stoi: a number past int's range is out of range here too, not an
-    // escaping std::out_of_range (found by fuzz/fuzz_log_spec.cpp).
+    // escaping std::out_of_range (seen while writing fuzz/fuzz_log_spec.cpp).
     std::size_t n = 0;
     const auto [end, ec] = std::from_chars(column.data(), column.data() + column.size(), n);
     if (ec != std::errc() || n < 1 || n > fields)

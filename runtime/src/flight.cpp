@@ -133,7 +133,8 @@ FlightFile load_flight(const std::string& path) {
   const fs::path dir = fs::path(path).parent_path();
   for (std::size_t i = 0; i < kFlightLoops.size(); ++i) {
     if (!loops[kFlightLoops[i]]) throw InputError(fmt::format("{}: loops: missing key '{}'", path, kFlightLoops[i]));
-    f.loop_files[i] = loops[kFlightLoops[i]].as<std::string>();
+    // text_from_yaml: a list or map here is InputError naming the key, not yaml-cpp's bad conversion.
+    f.loop_files[i] = text_from_yaml(loops, kFlightLoops[i], path);
     const fs::path file = fs::path(f.loop_files[i]).is_absolute() ? fs::path(f.loop_files[i]) : dir / f.loop_files[i];
     f.loops[i] = load_controller(file.string());
   }

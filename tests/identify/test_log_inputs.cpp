@@ -198,8 +198,8 @@ TEST_CASE("identify and simulate-log refuse options that do not apply, and value
   CHECK_FALSE(fs::exists(out));
 }
 
-// Found by fuzz/fuzz_log_spec.cpp (docs/testing.md): a column number past int's range escaped
-// as std::out_of_range from std::stoi (exit 4, no file named) instead of the range error.
+// Seen while writing fuzz/fuzz_log_spec.cpp (docs/testing.md): a column number past int's
+// range escaped as std::out_of_range from std::stoi (exit 4, no file named), not the range error.
 TEST_CASE("A column number too large for an int is out of range like any other") {
   const std::string log = scratch().file("huge_column.csv", "t,u,y\n" + rows(20));
   LogSpec spec = tuy();

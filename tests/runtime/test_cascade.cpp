@@ -122,6 +122,11 @@ TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refus
   std::string swapped = text;
   swapped.replace(swapped.find("pitch: pitch.yaml"), 17, "pitch: x.yaml");
   CHECK_THROWS_AS(load_flight(write("swapped.yaml", swapped)), InputError);
+  // A loop given as a list: InputError naming the key (it escaped as yaml-cpp's bad
+  // conversion; fuzz/corpus/flight/loop_list.yaml replays it through the fuzz harness).
+  std::string listed = text;
+  listed.replace(listed.find("pitch: pitch.yaml"), 17, "pitch: [pitch.yaml]");
+  CHECK_THROWS_WITH(load_flight(write("listed.yaml", listed)), Catch::Contains("'pitch'") && Catch::Contains("not a list"));
 }
 
 TEST_CASE("cascade: position data lost: hold, level, descend in order, level hover at the estimate, no jump on return") {

@@ -139,3 +139,26 @@ TEST_CASE("run demo and bench runtime keep --out-dir as a deprecated spelling of
   CHECK_THAT(help.out, Contains("--out"));
   CHECK_THAT(help.out, !Contains("--out-dir"));  // hidden: only the current name is advertised
 }
+
+// The run commands' own list parsers (apps/run_commands.cpp), found in the review of every
+// user-input parser (docs/testing.md): NaN reached the plant's initial state, an empty field
+// of a fault window read element 0 of an empty vector, and a huge sequence number went to
+// std::lround. Each is bad input (exit 2) naming the option, before any node starts.
+TEST_CASE("run plant refuses non-finite list values and empty window fields") {
+  for (const auto& [args, option] : std::vector<std::pair<std::string, std::string>>{
+           {"run plant --initial nan,0,0", "--initial"},
+           {"run plant --initial 0,inf,0", "--initial"},
+           {"run plant --initial 0,,0", "--initial"},
+           {"run plant --outage :0.5", "--outage"},
+           {"run plant --delay 1::0.02", "--delay"},
+           {"run plant --nan-at 1e300", "--nan-at"},
+           {"run plant --inf-at 2.5", "--inf-at"},
+       }) {
+    DYNAMIC_SECTION(args) {
+      const auto r = run_cli(args + " --wait 0.1", true);
+      INFO(r.out);
+      CHECK(r.exit_code == 2);
+      CHECK_THAT(r.out, Contains(option));
+    }
+  }
+}
