@@ -155,9 +155,9 @@ class DocumentCheck {
   }
 
  private:
-  // Text is UTF-8 (YAML 1.2 and JSON require it) after escapes are decoded ("\uD800" is not):
-  // file text reaches the --json outputs (provenance, model notes), whose writer rejects
-  // anything else (found by fuzz/fuzz_model.cpp).
+  // Text is UTF-8 (YAML 1.2 and JSON require it), checked on the decoded scalars: file text
+  // reaches the --json outputs (provenance, model notes), whose writer rejects anything else
+  // (found by fuzz/fuzz_model.cpp).
   void check_text(const YAML::Node& scalar) const {
     const std::size_t at = invalid_utf8_at(scalar.Scalar());
     if (at != std::string::npos)
