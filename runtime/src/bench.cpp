@@ -311,6 +311,15 @@ double median_of(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
+// The round whose ratio is the median: it stands for the rate in the detailed keys.
+std::size_t median_round(const std::vector<double>& ratios) {
+  const double median = median_of(ratios);
+  std::size_t typical = 0;
+  for (std::size_t i = 0; i < ratios.size(); ++i)
+    if (ratios[i] == median) typical = i;
+  return typical;
+}
+
 }  // namespace
 
 namespace {
@@ -324,12 +333,8 @@ void add_secure_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
     j["rounds"][i]["ratios"]["secure_latency_p50_over_plain"] = ratios.back();
     j["rounds"][i]["secure_latency_ns"] = r.secure_plant["latency_ns"];
   }
-  const double median = median_of(ratios);
-  std::size_t typical = 0;
-  for (std::size_t i = 0; i < ratios.size(); ++i)
-    if (ratios[i] == median) typical = i;
-  const BenchRound& t = b.rounds[typical];
-  j["ratios"]["secure_latency_p50_over_plain"] = median;
+  const BenchRound& t = b.rounds[median_round(ratios)];
+  j["ratios"]["secure_latency_p50_over_plain"] = median_of(ratios);
   j["secure"] = {{"latency_ns", t.secure_plant["latency_ns"]},
                  {"compute_ns", t.secure_controller["compute_ns"]},
                  {"wake_error_ns", t.secure_controller["wake_error_ns"]},
@@ -349,12 +354,8 @@ void add_cascade_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
     j["rounds"][i]["cascade_latency_ns"] = r.cascade_plant["latency_ns"];
     j["rounds"][i]["cascade_cyclictest_p99_ns"] = r.cascade_cyclictest.latency_ns.p99_ns;
   }
-  const double median = median_of(latency_ratios);
-  std::size_t typical = 0;
-  for (std::size_t i = 0; i < latency_ratios.size(); ++i)
-    if (latency_ratios[i] == median) typical = i;
-  const BenchRound& t = b.rounds[typical];
-  j["ratios"]["cascade_latency_p50_over_rtt"] = median;
+  const BenchRound& t = b.rounds[median_round(latency_ratios)];
+  j["ratios"]["cascade_latency_p50_over_rtt"] = median_of(latency_ratios);
   j["ratios"]["cascade_wake_p99_over_cyclictest"] = median_of(wake_ratios);
   const auto p50 = [](const nlohmann::json& d) { return d["p50_ns"].get<double>(); };
   j["cascade"] = {{"latency_ns", t.cascade_plant["latency_ns"]},
@@ -386,12 +387,8 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
                       {"wake_error_ns", r.controller["wake_error_ns"]},
                       {"cyclictest_p99_ns", r.cyclictest.latency_ns.p99_ns}});
   }
-  // The round whose latency ratio is the median stands for the rate in the detailed keys.
   const double median_latency_ratio = median_of(latency_ratios);
-  std::size_t typical = 0;
-  for (std::size_t i = 0; i < b.rounds.size(); ++i)
-    if (latency_ratios[i] == median_latency_ratio) typical = i;
-  const BenchRound& t = b.rounds.at(typical);
+  const BenchRound& t = b.rounds.at(median_round(latency_ratios));
   nlohmann::json j = {{"rate_hz", b.rate_hz},
           {"duration_s", b.duration_s},
           {"payload_bytes", b.payload_bytes},

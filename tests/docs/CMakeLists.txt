@@ -13,7 +13,9 @@ foreach(doc IN LISTS doc_files)
                    --shared ${SDTK_SHARED_DIR} --bin $<TARGET_FILE_DIR:sdtk> --build ${PROJECT_BINARY_DIR}
                    --python-path ${PROJECT_BINARY_DIR}/python --python ${Python3_EXECUTABLE}
                    --scratch ${CMAKE_CURRENT_BINARY_DIR}/scratch ${doc})
-  set_tests_properties("docs: ${name}" PROPERTIES LABELS docs TIMEOUT 900)
+  # The pages fly `sdtk run demo` on the default DDS domain and partition: two pages at once
+  # (or a page beside another flight) would answer each other's samples.
+  set_tests_properties("docs: ${name}" PROPERTIES LABELS docs TIMEOUT 900 RUN_SERIAL TRUE)
 endforeach()
 add_test(NAME "docs: marker parser" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --self-test)
 set_tests_properties("docs: marker parser" PROPERTIES LABELS docs)

@@ -153,7 +153,7 @@ TEST_CASE("plot-flight writes nothing for a bad log or option") {
       {{"missing log", "plot-flight " + scratch().path("none.csv"), 2, {"none.csv", "no such file"}},
        {"not a node log", "plot-flight " + not_a_log, 2, {"not_a_log.csv", "not a node's step log"}},
        {"no rows", "plot-flight " + no_rows, 2, {"no_rows.csv", "no rows"}},
-       {"short row", "plot-flight " + truncated, 2, {"truncated.csv", "line 2"}},
+       {"short row", "plot-flight " + truncated, 2, {"truncated.csv:2:", "cells"}},
        {"given twice", "plot-flight " + log + " " + log, 2, {"given twice"}},
        {"not a plant summary", "plot-flight " + log + " " + (d / "attitude.json").string(), 2, {"not a plant summary"}},
        {"tilt limit out of range", "plot-flight " + log + " --tilt-limit 3", 1, {"--tilt-limit"}},
