@@ -215,6 +215,20 @@ bool wait_for_setpoint(const Reader& reader, PeerPin& pin, WaitSet& ws, unsigned
   }
 }
 
+// Runs a node's loop on `reader` (lockstep, or real time with the node's scheduling) and fills
+// the summary's counters of the run: stop reason, backlog, the pinned plant writer's rivals.
+void drive(ArrivalDriver& driver, const Reader& reader, WaitSet& ws, const CascadeNodeOptions& o,
+           const std::atomic<bool>& stop, std::vector<double>& wake_error, CascadeNodeSummary& s) {
+  s.realtime = apply_realtime(o.realtime);
+  s.stop_reason = o.lockstep ? driver.run_lockstep(reader, ws, o.wait_s, stop)
+                             : driver.run_realtime(reader, o.duration_s, stop, wake_error);
+  s.skipped_backlog = driver.skipped();
+  s.rejected_foreign += driver.pin().rejected_foreign();
+  s.peer_switches += driver.pin().switches();
+}
+
+std::int64_t peer_timeout_ns(const CascadeNodeOptions& o) { return static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9); }
+
 }  // namespace
 
 nlohmann::json CascadeNodeSummary::to_json() const {
@@ -258,8 +272,7 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   const Writer* writer = nullptr;
   const Reader* sp_reader = nullptr;
   WaitSet* sp_waitset = nullptr;
-  const auto peer_timeout_ns = static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9);
-  PeerPin sp_pin(peer_timeout_ns);
+  PeerPin sp_pin(peer_timeout_ns(o));
   const std::int64_t start = monotonic_ns();
 
   const auto step = [&](const Measurement* m, std::int64_t wake, std::int64_t) {
@@ -294,7 +307,7 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
     }
   };
 
-  ArrivalDriver driver(Ts, peer_timeout_ns, step);
+  ArrivalDriver driver(Ts, peer_timeout_ns(o), step);
   Participant participant(o.dds.domain, o.dds.cyclone_config);
   Topic imu_topic(participant, &sdtk_msgs_Measurement_desc, kImuTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
@@ -313,12 +326,9 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   imu_ws.attach(imu);
   if (o.lockstep && !wait_for_match(cmd_writer, imu, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
     throw Error(fmt::format("lockstep: no plant node matched within {} s", o.wait_s));
-  s.realtime = apply_realtime(o.realtime);
-  s.stop_reason = o.lockstep ? driver.run_lockstep(imu, imu_ws, o.wait_s, stop)
-                             : driver.run_realtime(imu, o.duration_s, stop, wake_error);
-  s.skipped_backlog = driver.skipped();
-  s.rejected_foreign = driver.pin().rejected_foreign() + sp_pin.rejected_foreign();
-  s.peer_switches = driver.pin().switches() + sp_pin.switches();
+  drive(driver, imu, imu_ws, o, stop, wake_error, s);
+  s.rejected_foreign += sp_pin.rejected_foreign();
+  s.peer_switches += sp_pin.switches();
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
   return s;
 }
@@ -372,7 +382,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
     }
   };
 
-  ArrivalDriver driver(Ts, static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9), step);
+  ArrivalDriver driver(Ts, peer_timeout_ns(o), step);
   Participant participant(o.dds.domain, o.dds.cyclone_config);
   Topic mocap_topic(participant, &sdtk_msgs_Measurement_desc, kMocapTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
@@ -384,12 +394,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
   ws.attach(mocap);
   if (o.lockstep && !wait_for_match(sp_writer, mocap, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
     throw Error(fmt::format("lockstep: the plant and the attitude node did not match within {} s", o.wait_s));
-  s.realtime = apply_realtime(o.realtime);
-  s.stop_reason = o.lockstep ? driver.run_lockstep(mocap, ws, o.wait_s, stop)
-                             : driver.run_realtime(mocap, o.duration_s, stop, wake_error);
-  s.skipped_backlog = driver.skipped();
-  s.rejected_foreign = driver.pin().rejected_foreign();
-  s.peer_switches = driver.pin().switches();
+  drive(driver, mocap, ws, o, stop, wake_error, s);
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
   return s;
 }
