@@ -302,6 +302,7 @@ struct PlantArgs {
   double mocap_latency_s = 0;
   std::string imu_outage;
   double watchdog_s = 0;
+  std::string flight;  ///< cascade: rates, watchdog and the vehicle's leveller from this flight file
 };
 
 void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
@@ -312,6 +313,11 @@ void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
   o.outer_rate_hz = a.outer_rate_hz;
   o.mocap_latency_s = a.mocap_latency_s;
   o.watchdog_s = a.watchdog_s;
+  if (a.flight.empty()) return;
+  o.leveller_flight = load_flight(a.flight);
+  o.rate_hz = o.leveller_flight->inner_rate_hz;
+  o.outer_rate_hz = o.leveller_flight->outer_rate_hz;
+  o.watchdog_s = a.lockstep ? 0.0 : o.leveller_flight->fallback.watchdog_s;
   if (!a.imu_outage.empty()) {
     const auto w = parse_window(a.imu_outage, 2, "--imu-outage");
     o.imu_outage_from_s = w[0];
@@ -321,10 +327,10 @@ void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
 
 void run_plant_command(const PlantArgs& a) {
   PlantNodeOptions o;
+  o.rate_hz = a.rate_hz;
   cascade_plant_options(a, o);
   o.dds = node_config(a.dds);
   o.parameters = model_or_default(a.dds.model);
-  o.rate_hz = a.rate_hz;
   o.duration_s = a.duration_s;
   o.lockstep = a.lockstep;
   o.wait_s = a.dds.wait_s;
@@ -363,7 +369,7 @@ void run_plant_command(const PlantArgs& a) {
     if (s.stop_reason == StopReason::kWatchdog)
       throw Error(fmt::format("plant: command watchdog: no command for {} s, the last one no longer applied; "
                               "flight stopped at t = {:.3f} s",
-                              a.watchdog_s, s.watchdog_at_s));
+                              o.watchdog_s, s.watchdog_at_s));
   };
   if (a.dds.json) {
     auto j = s.to_json();
@@ -373,7 +379,7 @@ void run_plant_command(const PlantArgs& a) {
     return;
   }
   fmt::print("plant at {} Hz{}: {} samples, {} published, {} dropped, {} delayed, {} corrupted; stopped by {}\n",
-             a.rate_hz, a.lockstep ? " (lockstep)" : "", s.samples, s.published, s.dropped, s.delayed, s.corrupted,
+             o.rate_hz, a.lockstep ? " (lockstep)" : "", s.samples, s.published, s.dropped, s.delayed, s.corrupted,
              to_string(s.stop_reason));
   fmt::print("  commands received {}, samples answered {}, rejected from another writer {}, controller restarts "
              "taken {}\n",
@@ -381,6 +387,8 @@ void run_plant_command(const PlantArgs& a) {
   fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5), s.final_state(10));
   fmt::print("  sensor-to-command : {}\n", format_percentiles(s.latency_ns));
   fmt::print("  largest tilt {:.4f} rad\n", s.max_tilt_rad);
+  if (o.leveller_flight)
+    fmt::print("  vehicle's leveller: {} takeovers, {} samples\n", s.leveller_takeovers, s.leveller_steps);
   if (!figures.is_null()) print_flight_figures(figures);
   watchdog();
 }
@@ -589,19 +597,25 @@ std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, cons
   const bool cascade = a.structure == "cascade";
   std::vector<DemoNode> nodes(cascade ? 3 : 2);
   nodes[0].name = "plant";
-  nodes[0].command = {exe, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", a.duration_s)};
+  // The simulator stands for the vehicle's physics, which no other process delays: SCHED_FIFO 75
+  // (between the position node's 70 and the attitude node's 80), its receive thread too. At the
+  // default policy, with both CPUs busy, it was seen 0.17-0.42 s late (p99, max), which its
+  // watchdog took for a silent attitude node.
+  nodes[0].command = {exe, "run", "plant", "--duration", fmt::format("{}", a.duration_s), "--priority", "75"};
   const auto faults = demo_fault_args(a);
   nodes[0].command.insert(nodes[0].command.end(), faults.begin(), faults.end());
   const std::vector<std::string> waypoints{"--waypoints", "square", "--waypoint-hold", fmt::format("{}", hold_s)};
-  if (!a.lockstep) nodes[0].command.insert(nodes[0].command.end(), {"--watchdog", fmt::format("{}", watchdog_s)});
   if (cascade) {
-    nodes[0].command.insert(nodes[0].command.end(), {"--structure", "cascade", "--outer-rate", fmt::format("{}", a.outer_rate_hz)});
+    // The vehicle carries the flight: its rates, its watchdog and its own leveller.
+    nodes[0].command.insert(nodes[0].command.end(), {"--structure", "cascade", "--flight", file});
     nodes[1].name = "attitude";
     nodes[1].command = {exe, "run", "attitude", "--flight", file};
     nodes[2].name = "position";
     nodes[2].command = {exe, "run", "position", "--flight", file};
     nodes[2].command.insert(nodes[2].command.end(), waypoints.begin(), waypoints.end());
   } else {
+    nodes[0].command.insert(nodes[0].command.end(), {"--rate", rate});
+    if (!a.lockstep) nodes[0].command.insert(nodes[0].command.end(), {"--watchdog", fmt::format("{}", watchdog_s)});
     nodes[1].name = "controller";
     nodes[1].command = {exe, "run", "controller", "--controller", file, "--rate", rate};
     nodes[1].command.insert(nodes[1].command.end(), waypoints.begin(), waypoints.end());
@@ -625,6 +639,25 @@ std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, cons
   return nodes;
 }
 
+// The plant time now, for the kill and stall schedules. The log as read lags the flight (its
+// writer and this loop are not real-time threads: on a loaded machine a kill asked at 3 s was taken
+// at 3.36 s); a real-time plant's time runs with the monotonic clock, so from the earliest sight of
+// the log on, the clock gives the time (never behind the log). Lockstep: the log's time.
+class PlantClock {
+ public:
+  explicit PlantClock(bool lockstep) : lockstep_(lockstep) {}
+  double now(double log_t_s) {
+    if (lockstep_) return log_t_s;
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    origin_s_ = std::min(origin_s_, wall - log_t_s);
+    return std::max(log_t_s, wall - origin_s_);
+  }
+
+ private:
+  bool lockstep_;
+  double origin_s_ = INFINITY;  // the wall time of plant time 0, as early as the log showed it
+};
+
 // Runs the flight; applies the kill and stall schedules by plant time and shows a live status
 // line on a terminal. Returns the plant's exit code.
 int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
@@ -633,11 +666,12 @@ int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
   const bool live = isatty(STDERR_FILENO) != 0;
   const auto waypoints = waypoint_square();
   const auto budget = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long>((a.duration_s * 3 + 30) * 1000));
+  PlantClock clock(a.lockstep);
   while (nodes[0].process->running() && std::chrono::steady_clock::now() < budget) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
     const std::vector<double> row = last_row(nodes[0].logs.back());
     if (row.size() < 2 + qball::kStates + qball::kInputs + 1) continue;
-    const double t = row[0];
+    const double t = clock.now(row[0]);
     for (std::size_t i = 1; i < nodes.size(); ++i) nodes[i].at(t);
     if (live) {
       const std::size_t w = std::min(waypoints.size() - 1, static_cast<std::size_t>(t / hold_s));
@@ -720,14 +754,20 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
 }
 
 // The pictures of the demo's flight (--out DIR) from all its logs, the plant's summary when it has one.
-nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& nodes, const std::string& plant_json,
-                            const std::string& dir, const std::string& file, double hold_s) {
+// Every node's logs (all incarnations) with the plant's summary.
+FlightLogs demo_logs(const std::vector<DemoNode>& nodes, const std::string& plant_json) {
   std::vector<std::string> paths;
   for (const auto& n : nodes)
     for (const auto& log : n.logs)
       if (std::filesystem::is_regular_file(log) && std::filesystem::file_size(log) > 0) paths.push_back(log);
   FlightLogs logs = read_flight_logs(paths);
   if (!plant_json.empty()) logs.plant_summary = nlohmann::json::parse(plant_json);
+  return logs;
+}
+
+nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& nodes, const std::string& plant_json,
+                            const std::string& dir, const std::string& file, double hold_s) {
+  FlightLogs logs = demo_logs(nodes, plant_json);
   FlightPictureOptions o;
   o.hold_s = hold_s;
   o.parameters = model_or_default(a.model);
@@ -741,8 +781,14 @@ nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& node
   return write_flight_figures(logs, o, dir);
 }
 
-void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
-  check_demo_options(a, given);
+void run_demo_command(const DemoArgs& args, const std::set<std::string>& given) {
+  check_demo_options(args, given);
+  DemoArgs a = args;
+  if (!a.flight.empty()) {  // the flight file's rates are the flight's
+    const FlightFile f = load_flight(a.flight);
+    a.rate_hz = f.inner_rate_hz;
+    a.outer_rate_hz = f.outer_rate_hz;
+  }
   const qball::Parameters p = model_or_default(a.model);
   if (!a.secure.empty()) {  // before anything is written
     const bool cascade = a.structure == "cascade";
@@ -890,8 +936,17 @@ void register_run(CLI::App& app) {
   pl->add_option("--watchdog", pa->watchdog_s,
                  "real time: once commands came, none for S s stops the flight (stop_reason watchdog, exit 4); 0 = off")
       ->check(CLI::Range(0.0, 60.0));
+  pl->add_option("--flight", pa->flight,
+                 "cascade: the flight file; its rates, its fallback.watchdog_s and, from fallback.leveller_s without a "
+                 "command, its attitude loop as the vehicle's own leveller (status vehicle-level)")
+;
   add_dds_options(pl, pa->dds, false);
-  pl->callback([pa] { run_plant_command(*pa); });
+  auto pl_rules = std::make_shared<OptionRules>(pl);
+  pl_rules->only_if("--flight", [pa] { return pa->structure == "cascade"; }, "it composes the cascade (--structure cascade)")
+      .excludes("--rate", "--flight", "the flight file's inner_rate_hz is the plant's rate")
+      .excludes("--outer-rate", "--flight", "the flight file's outer_rate_hz is the motion-capture rate")
+      .excludes("--watchdog", "--flight", "the flight file's fallback.watchdog_s is the watchdog");
+  pl->callback(checked(pl_rules, [pa] { run_plant_command(*pa); }));
 
   for (const bool attitude : {true, false}) {
     auto na = std::make_shared<CascadeArgs>();
@@ -958,7 +1013,9 @@ void register_run(CLI::App& app) {
   d_rules->excludes("--design", "--controller", "the controller file replaces the composed design")
       .excludes("--save-controller", "--controller", "only a composed controller is saved")
       .excludes("--inner-design", "--flight", "the flight file replaces the composed design")
-      .excludes("--save-flight", "--flight", "only a composed flight is saved");
+      .excludes("--save-flight", "--flight", "only a composed flight is saved")
+      .excludes("--rate", "--flight", "the flight file's inner_rate_hz is the rate")
+      .excludes("--outer-rate", "--flight", "the flight file's outer_rate_hz is the motion-capture rate");
   d->callback(checked(d_rules, [da, d] {
     std::set<std::string> given;
     for (const CLI::Option* o : d->get_options())

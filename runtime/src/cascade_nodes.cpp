@@ -217,9 +217,11 @@ bool wait_for_setpoint(const Reader& reader, PeerPin& pin, WaitSet& ws, unsigned
 
 // Runs a node's loop on `reader` (lockstep, or real time with the node's scheduling) and fills
 // the summary's counters of the run: stop reason, backlog, the pinned plant writer's rivals.
-void drive(ArrivalDriver& driver, const Reader& reader, WaitSet& ws, const CascadeNodeOptions& o,
-           const std::atomic<bool>& stop, std::vector<double>& wake_error, CascadeNodeSummary& s) {
+void drive(ArrivalDriver& driver, const Participant& participant, const Reader& reader, WaitSet& ws,
+           const CascadeNodeOptions& o, const std::atomic<bool>& stop, std::vector<double>& wake_error,
+           CascadeNodeSummary& s) {
   s.realtime = apply_realtime(o.realtime);
+  if (!participant.warning().empty()) s.realtime.warnings.push_back(participant.warning());
   s.stop_reason = o.lockstep ? driver.run_lockstep(reader, ws, o.wait_s, stop)
                              : driver.run_realtime(reader, o.duration_s, stop, wake_error);
   s.skipped_backlog = driver.skipped();
@@ -228,6 +230,13 @@ void drive(ArrivalDriver& driver, const Reader& reader, WaitSet& ws, const Casca
 }
 
 std::int64_t peer_timeout_ns(const CascadeNodeOptions& o) { return static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9); }
+
+// Real time: the node's step runs on arrivals in Cyclone's receive thread, so that thread gets
+// the node's priority (at the default policy a loaded machine delayed it past 3 periods: the
+// attitude node flew on its model's prediction, imu-lost, with fresh samples queued).
+Participant node_participant(const CascadeNodeOptions& o) {
+  return Participant(o.dds.domain, o.dds.cyclone_config, o.lockstep ? 0 : o.realtime.fifo_priority);
+}
 
 }  // namespace
 
@@ -308,7 +317,7 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   };
 
   ArrivalDriver driver(Ts, peer_timeout_ns(o), step);
-  Participant participant(o.dds.domain, o.dds.cyclone_config);
+  Participant participant = node_participant(o);
   Topic imu_topic(participant, &sdtk_msgs_Measurement_desc, kImuTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
   Topic cmd_topic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
@@ -326,7 +335,7 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   imu_ws.attach(imu);
   if (o.lockstep && !wait_for_match(cmd_writer, imu, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
     throw Error(fmt::format("lockstep: no plant node matched within {} s", o.wait_s));
-  drive(driver, imu, imu_ws, o, stop, wake_error, s);
+  drive(driver, participant, imu, imu_ws, o, stop, wake_error, s);
   s.rejected_foreign += sp_pin.rejected_foreign();
   s.peer_switches += sp_pin.switches();
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
@@ -383,7 +392,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
   };
 
   ArrivalDriver driver(Ts, peer_timeout_ns(o), step);
-  Participant participant(o.dds.domain, o.dds.cyclone_config);
+  Participant participant = node_participant(o);
   Topic mocap_topic(participant, &sdtk_msgs_Measurement_desc, kMocapTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
   Writer sp_writer(participant, sp_topic, o.dds.qos);
@@ -394,7 +403,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
   ws.attach(mocap);
   if (o.lockstep && !wait_for_match(sp_writer, mocap, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
     throw Error(fmt::format("lockstep: the plant and the attitude node did not match within {} s", o.wait_s));
-  drive(driver, mocap, ws, o, stop, wake_error, s);
+  drive(driver, participant, mocap, ws, o, stop, wake_error, s);
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
   return s;
 }

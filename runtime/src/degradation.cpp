@@ -10,10 +10,15 @@ namespace sdtk::runtime {
 
 void FallbackSettings::validate() const {
   const std::pair<const char*, double> positive[] = {
-      {"hold_s", hold_s}, {"level_s", level_s}, {"max_age_s", max_age_s}, {"watchdog_s", watchdog_s}};
+      {"hold_s", hold_s}, {"level_s", level_s}, {"max_age_s", max_age_s}, {"watchdog_s", watchdog_s},
+      {"leveller_s", leveller_s}};
   for (const auto& [name, v] : positive)
     if (!std::isfinite(v) || v <= 0)
       throw InputError(fmt::format("fallback: {} = {} must be finite and positive", name, v));
+  if (leveller_s >= watchdog_s)
+    throw InputError(fmt::format("fallback: leveller_s = {} s must be below watchdog_s = {} s (the leveller flies "
+                                 "between the two)",
+                                 leveller_s, watchdog_s));
   if (!std::isfinite(descent_rate_m_s) || descent_rate_m_s < 0)
     throw InputError(fmt::format("fallback: descent_rate_m_s = {} must be finite and >= 0", descent_rate_m_s));
 }

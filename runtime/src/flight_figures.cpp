@@ -51,10 +51,10 @@ static_assert(kCommandStatuses == static_cast<int>(BandStatus::kDown), "BandStat
 // Legend order and colours: fresh first, then the milder degradations, the failsafe last.
 const std::vector<std::pair<BandStatus, unsigned>>& status_palette() {
   static const std::vector<std::pair<BandStatus, unsigned>> p{
-      {BandStatus::kFresh, 0x98df8a},      {BandStatus::kCompensated, 0x17becf}, {BandStatus::kHold, 0xffdd57},
+      {BandStatus::kFresh, 0x98df8a},      {BandStatus::kCompensated, 0x17becf},  {BandStatus::kHold, 0xffdd57},
       {BandStatus::kSafe, 0xff9f40},       {BandStatus::kHoldSetpoint, 0xbcbd22}, {BandStatus::kLevel, 0xc5b0d5},
-      {BandStatus::kDescend, 0x8c564b},    {BandStatus::kNoSetpoint, 0xf7b6d2},  {BandStatus::kImuLost, 0x7f7f7f},
-      {BandStatus::kDown, 0x000000},       {BandStatus::kFailsafe, 0xd62728}};
+      {BandStatus::kDescend, 0x8c564b},    {BandStatus::kNoSetpoint, 0xf7b6d2},   {BandStatus::kImuLost, 0x7f7f7f},
+      {BandStatus::kVehicleLevel, 0x1f3a93}, {BandStatus::kDown, 0x000000},       {BandStatus::kFailsafe, 0xd62728}};
   return p;
 }
 

@@ -13,6 +13,7 @@ const char* to_string(CommandStatus s) {
     case CommandStatus::kDescend: return "descend";
     case CommandStatus::kNoSetpoint: return "no-setpoint";
     case CommandStatus::kImuLost: return "imu-lost";
+    case CommandStatus::kVehicleLevel: return "vehicle-level";
   }
   return "unknown";
 }

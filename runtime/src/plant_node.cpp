@@ -71,6 +71,7 @@ nlohmann::json PlantSummary::to_json() const {
           {"answered", answered}, {"rejected_foreign", rejected_foreign}, {"peer_switches", peer_switches},
           {"stop_reason", to_string(stop_reason)}, {"final_state", x},
           {"watchdog_at_s", watchdog_at_s}, {"max_tilt_rad", max_tilt_rad},
+          {"leveller_steps", leveller_steps}, {"leveller_takeovers", leveller_takeovers},
           {"imu_published", imu_published}, {"mocap_published", mocap_published},
           {"latency_ns", runtime::to_json(latency_ns)}, {"wake_error_ns", runtime::to_json(wake_error_ns)}};
 }
@@ -290,6 +291,16 @@ void validate_plant_options(const PlantNodeOptions& o) {
   if (o.noise_std < 0 || o.faults.drop_probability < 0 || o.faults.drop_probability > 1 || o.faults.delay_s < 0)
     throw InputError("plant: noise must be >= 0, the drop probability in [0, 1], the delay >= 0");
   if (!(o.watchdog_s >= 0) || !(o.mocap_latency_s >= 0)) throw InputError("plant: watchdog and latency must be >= 0");
+  if (o.leveller_flight) {
+    if (o.structure != PlantStructure::kCascade) throw InputError("plant: the vehicle's leveller needs the cascade");
+    o.leveller_flight->validate("plant: the leveller's flight");
+    if (std::abs(o.leveller_flight->inner_rate_hz - o.rate_hz) > 1e-9 * o.rate_hz)
+      throw InputError(fmt::format("plant: the flight's inner rate {} Hz is not the plant's {} Hz",
+                                   o.leveller_flight->inner_rate_hz, o.rate_hz));
+    if (std::abs(o.leveller_flight->outer_rate_hz - o.outer_rate_hz) > 1e-9 * o.outer_rate_hz)
+      throw InputError(fmt::format("plant: the flight's outer rate {} Hz is not the plant's motion-capture rate {} Hz",
+                                   o.leveller_flight->outer_rate_hz, o.outer_rate_hz));
+  }
   if (o.structure == PlantStructure::kCascade) {
     const double ratio = o.rate_hz / o.outer_rate_hz;
     if (!(o.outer_rate_hz > 0) || ratio < 1 || std::abs(ratio - std::round(ratio)) > 1e-9)
@@ -360,7 +371,10 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   CommandMailbox mailbox(source, static_cast<std::size_t>(samples) + 1,
                          static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9));
   std::atomic<const Reader*> command_reader{nullptr};
-  Participant participant(o.dds.domain, o.dds.cyclone_config);
+  // The command listener runs in Cyclone's receive thread: with the loop's priority, so that a
+  // simulator given SCHED_FIFO (it stands for physics, which nothing delays) is not left with
+  // commands stuck behind the machine's other work, which its watchdog would count as silence.
+  Participant participant(o.dds.domain, o.dds.cyclone_config, o.realtime.fifo_priority);
   SamplePublisher publisher(o, participant, source);
   Wind wind(Ts, publisher.rng());
   Topic ctopic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
@@ -378,12 +392,15 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   s.stop_reason = StopReason::kDuration;
   const RealtimeState rt = apply_realtime(o.realtime);
   for (const auto& w : rt.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
+  if (!participant.warning().empty()) fmt::print(stderr, "sdtk: warning: {}\n", participant.warning());
 
   qball::State x = o.initial;
   CommandIntake intake(qball::hover(o.parameters).second, source, o.watchdog_s);
   const qball::Input& u = intake.input();
   qball::State disturbance = qball::State::Zero();
   std::array<CommandMailbox::Arrival, 64> arrivals;
+  std::optional<VehicleLeveller> leveller;
+  if (o.leveller_flight && !o.lockstep) leveller.emplace(*o.leveller_flight, o.parameters);
 
   CsvLog::Row row{};
   const std::int64_t start = monotonic_ns();
@@ -416,6 +433,9 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
       require_in_envelope(x, t + Ts);
       continue;
     }
+    // The attitude node silent: the vehicle's own leveller commands from this sample on.
+    if (leveller)
+      if (const auto level = leveller->command(x, t, intake.silent_s(monotonic_ns()), intake.status())) intake.take_over(*level);
     // Real time: sleep to the next sample instant, then apply the commands of this period,
     // each from its arrival on.
     const std::int64_t next_ns = start + (k + 1) * period_ns;
@@ -434,6 +454,10 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   }
   if (log) log->close();
   s.final_state = x;
+  if (leveller) {
+    s.leveller_steps = leveller->steps();
+    s.leveller_takeovers = leveller->takeovers();
+  }
   s.commands = mailbox.commands();
   const PeerPin pin = mailbox.pin();
   s.rejected_foreign = pin.rejected_foreign();

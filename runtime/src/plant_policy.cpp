@@ -40,4 +40,19 @@ bool CommandIntake::apply(const Command& c, std::int64_t at_ns, double latency_n
   return c.measurement_source == source_ && c.measurement_seq == seq;
 }
 
+std::optional<qball::Input> VehicleLeveller::command(const qball::State& x, double t_s, double silent_s,
+                                                     unsigned intake_status) {
+  if (silent_s <= flight_.fallback.leveller_s) return std::nullopt;
+  if (intake_status != static_cast<unsigned>(CommandStatus::kVehicleLevel)) {
+    loop_.emplace(flight_, p_);
+    ++takeovers_;
+  }
+  double imu[kImuChannels];
+  for (int i = 0; i < kImuChannels; ++i) imu[i] = x(kImuStates[static_cast<std::size_t>(i)]);
+  qball::Input u;
+  loop_->step(imu, 0, t_s, u.data());
+  ++steps_;
+  return u;
+}
+
 }  // namespace sdtk::runtime

@@ -10,6 +10,7 @@
 #include "sdtk/model/simulate.h"
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/demo.h"
+#include "sdtk/runtime/plant_policy.h"
 
 using namespace sdtk;
 using namespace sdtk::runtime;
@@ -98,6 +99,11 @@ TEST_CASE("degradation: the stages of lost position data and the descent") {
   CHECK(descent_offset_m(3.1, f) == Approx(-0.2));
   f.watchdog_s = 0;
   CHECK_THROWS_WITH(f.validate(), Catch::Contains("watchdog_s"));
+  f.watchdog_s = 0.3;
+  f.leveller_s = 0.3;  // the leveller flies between its time and the watchdog's
+  CHECK_THROWS_WITH(f.validate(), Catch::Contains("leveller_s") && Catch::Contains("below watchdog_s"));
+  f.leveller_s = 0;
+  CHECK_THROWS_WITH(f.validate(), Catch::Contains("leveller_s"));
 }
 
 TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refused") {
@@ -149,6 +155,59 @@ TEST_CASE("cascade: position data lost: hold, level, descend in order, level hov
   }
   CHECK(seen == std::vector<CommandStatus>{CommandStatus::kOk, CommandStatus::kHoldSetpoint, CommandStatus::kLevel,
                                            CommandStatus::kDescend, CommandStatus::kOk});
+}
+
+// The vehicle's own failsafe (plant_policy.h) on the nonlinear model, without DDS: the state a
+// stalled attitude node leaves (tilted and turning), flown by the leveller at the inner rate.
+TEST_CASE("vehicle leveller: the flight's attitude loop on board levels a vehicle a silent node left tilting") {
+  const FlightFile f = load_flight(flight_path());
+  const qball::Parameters p;
+  const double Ts = 1.0 / f.inner_rate_hz;
+  qball::State tilted = qball::hover(p).first;
+  tilted(2) = 0.3;    // theta, rad
+  tilted(3) = 1.5;    // theta', rad/s
+  tilted(7) = -0.2;   // phi
+  tilted(8) = -1.0;   // phi'
+  tilted(13) = 0.1;   // psi
+  const auto tilt = [](const qball::State& x) { return std::max(std::abs(x(2)), std::abs(x(7))); };
+  SECTION("the hover trim (no differential thrust) leaves the attitude turning: not a failsafe") {
+    qball::State x = tilted;
+    for (int k = 0; k < static_cast<int>(0.3 / Ts); ++k) x = qball::advance(p, x, qball::hover(p).second, Ts);
+    CHECK(tilt(x) > 0.6);
+  }
+  VehicleLeveller leveller(f, p);
+  CommandIntake intake(qball::hover(p).second, 7, f.fallback.watchdog_s);
+  CHECK_FALSE(leveller.command(tilted, 0.0, 0.5 * f.fallback.leveller_s, intake.status()));  // not silent long enough
+  qball::State x = tilted;
+  double late_tilt = 0, peak_tilt = 0;
+  for (int k = 0; k < static_cast<int>(1.5 / Ts); ++k) {
+    const auto u = leveller.command(x, k * Ts, f.fallback.leveller_s + (k + 1) * Ts, intake.status());
+    REQUIRE(u);
+    REQUIRE(u->allFinite());
+    intake.take_over(*u);
+    CHECK((*u)(2) == Approx(p.hover_command()));  // the hover collective: altitude is the ground's
+    x = qball::advance(p, x, intake.input(), Ts);
+    peak_tilt = std::max(peak_tilt, tilt(x));
+    if (k * Ts > 1.0) late_tilt = std::max(late_tilt, tilt(x));
+  }
+  CHECK(intake.status() == static_cast<unsigned>(CommandStatus::kVehicleLevel));
+  CHECK(leveller.takeovers() == 1);
+  CHECK(leveller.steps() == static_cast<long>(1.5 / Ts));
+  CHECK(peak_tilt < 0.5);
+  CHECK(late_tilt < 0.01);
+  CHECK(std::abs(x(3)) < 0.05);
+  CHECK(std::abs(x(8)) < 0.05);
+  CHECK(std::abs(x(13)) < 0.05);  // yaw held at its level reference too
+  // The node's next command replaces the leveller's; the next silence is a new takeover.
+  Command c{};
+  c.n_inputs = qball::kInputs;
+  c.status = static_cast<unsigned>(CommandStatus::kOk);
+  for (int i = 0; i < qball::kInputs; ++i) c.u[i] = qball::hover(p).second(i);
+  intake.apply(c, 1'000'000'000, std::nan(""), 0);
+  CHECK(intake.status() == static_cast<unsigned>(CommandStatus::kOk));
+  CHECK(intake.silent_s(1'010'000'000) == Approx(0.01));
+  REQUIRE(leveller.command(x, 2.0, 2 * f.fallback.leveller_s, intake.status()));
+  CHECK(leveller.takeovers() == 2);
 }
 
 TEST_CASE("cascade: on-board measurements lost for 0.2 s: the attitude model's prediction keeps the vehicle level") {

@@ -77,6 +77,14 @@ void check_flight(const Flight& r, double fault_end, const std::vector<std::stri
   }
 }
 
+// Plant time of the first step of the node's last incarnation (a restarted node's return: its
+// process start and discovery take 0.1-0.3 s after the restart, more on a loaded machine).
+double returned_at(const Flight& r, const std::string& node) {
+  const CsvTable log = read_csv_table(r.j["logs"][node].back().get<std::string>());
+  REQUIRE(!log.rows.empty());
+  return log.rows.front()[0];
+}
+
 }  // namespace
 
 TEST_CASE("faults: cascade, motion capture late by 10, 20, 50 and 100 ms", "[faults]") {
@@ -122,7 +130,7 @@ TEST_CASE("faults: cascade, the position node killed for 1 s and restarted, stal
   // Without the position node the vehicle levels but keeps the velocity it had (the attitude node
   // has no position to brake on): 2 s after the restart it is back within 0.2 m.
   const Flight killed = fly(f, "cascade", {"--kill-outer-at", fmt::format("{}:1", kFaultAt)});
-  check_flight(killed, kFaultAt + 1.0, {"no-setpoint"}, 0.2);
+  check_flight(killed, returned_at(killed, "position"), {"no-setpoint"}, 0.2);
   CHECK(killed.j["logs"]["position"].size() == 2);
   const Flight stalled = fly(f, "cascade", {"--stall-outer-at", fmt::format("{}:0.2", kFaultAt)});
   check_flight(stalled, kFaultAt + 0.2, {});
@@ -137,22 +145,23 @@ TEST_CASE("faults: cascade, the attitude node killed: the plant's watchdog stops
   REQUIRE(r.j.is_object());
   CHECK(r.j["plant"]["stop_reason"] == "watchdog");
   const double at = r.j["plant"]["watchdog_at_s"].get<double>();
-  CHECK(at > kFaultAt);
-  CHECK(at < kFaultAt + 0.3 + 0.2);  // the 0.3 s timeout, plus the demo's 20 ms polling and scheduling
-  // The last command applied for the 0.3 s of the timeout tilts the vehicle (0.82 rad measured),
-  // inside the 90-degree envelope: the timeout is chosen above the 0.2 s stall the matrix survives.
-  CHECK(r.j["plant"]["max_tilt_rad"].get<double>() < M_PI / 2);
+  CHECK(at > kFaultAt + 0.3 - 0.02);
+  CHECK(at < kFaultAt + 0.3 + 0.1);  // the 0.3 s timeout, plus the demo's 5 ms polling and scheduling
+  // From 20 ms of silence to the watchdog the vehicle's own leveller flies (before it, the last
+  // command held for the 0.3 s tilted the vehicle to 0.82 rad).
+  CHECK(r.j["plant"]["leveller_takeovers"].get<long>() >= 1);
+  CHECK(r.j["degraded_s"].contains("vehicle-level"));
+  CHECK(r.j["plant"]["max_tilt_rad"].get<double>() < kTiltLimit);
 }
 
 TEST_CASE("faults: cascade, the attitude node stalled for 0.2 s, and both CPUs loaded", "[faults]") {
   test::NodeFixture f(7);
-  // While the attitude node is stopped the vehicle applies its last motor command (the 0.3 s
-  // watchdog has not fired): mid-move that command keeps accelerating the attitude, and the
-  // tilt reached 0.44-0.84 rad in idle-machine runs (session 3's code alike). The bound here is
-  // the flight envelope (the plant's 90 degrees), not kTiltLimit; a vehicle-side policy that
-  // stops the differential thrust sooner is open (docs/runtime.md).
-  check_flight(fly(f, "cascade", {"--stall-inner-at", fmt::format("{}:0.2", kFaultAt)}), kFaultAt + 0.2, {},
-               kAfterBound, M_PI / 2);
+  // While the attitude node is stopped the vehicle's own leveller flies from 20 ms of silence on
+  // (holding the last motor command for the whole stall, as before, tilted it 0.44-0.84 rad);
+  // the node's commands take over again when it resumes.
+  const Flight stalled = fly(f, "cascade", {"--stall-inner-at", fmt::format("{}:0.2", kFaultAt)});
+  check_flight(stalled, kFaultAt + 0.2, {"vehicle-level"});
+  CHECK(stalled.j["plant"]["leveller_takeovers"].get<long>() >= 1);
   std::vector<std::unique_ptr<runtime::ChildProcess>> busy;
   for (int i = 0; i < 2; ++i)
     busy.push_back(std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
@@ -211,8 +220,8 @@ TEST_CASE("faults: single, the controller killed: the plant's watchdog stops the
   REQUIRE(r.j.is_object());
   CHECK(r.j["plant"]["stop_reason"] == "watchdog");
   const double at = r.j["plant"]["watchdog_at_s"].get<double>();
-  CHECK(at > kFaultAt);
-  CHECK(at < kFaultAt + 0.3 + 0.2);
+  CHECK(at > kFaultAt + 0.3 - 0.02);
+  CHECK(at < kFaultAt + 0.3 + 0.1);
   CHECK(r.j["plant"]["max_tilt_rad"].get<double>() < kTiltLimit);
 }
 

@@ -27,8 +27,14 @@ struct FallbackSettings {
   double descent_rate_m_s = 0.2;  ///< then descend at this rate on the altitude estimate
   double max_age_s = 0.15;        ///< a late measurement is compensated up to this age, then stale
   double watchdog_s = 0.3;        ///< plant: no command for this long stops applying the last one
+  /// Plant (cascade, real time): no command from the attitude node for this long, and the
+  /// vehicle's own leveller (the flight's attitude loop at a level set-point) flies until commands
+  /// return or the watchdog stops the flight. Holding the last motor command through a 0.2 s stall
+  /// tilted the vehicle 0.44-0.84 rad; 20 ms of it (10 periods at 500 Hz) moves it by about 1 %
+  /// of that (the tilt grows with the square of the time), above the scheduling jitter seen here.
+  double leveller_s = 0.02;
   /// Throws InputError naming the field unless all are finite and hold_s, level_s, max_age_s,
-  /// watchdog_s > 0 and descent_rate_m_s >= 0.
+  /// watchdog_s, leveller_s > 0, leveller_s < watchdog_s and descent_rate_m_s >= 0.
   void validate() const;
 };
 

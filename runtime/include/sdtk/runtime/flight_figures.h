@@ -84,7 +84,7 @@ std::vector<WaypointError> waypoint_errors(const CsvTable& plant, const std::vec
 /// stopped) and kFailsafe (the plant's watchdog: no command since the band's start, the flight
 /// stopped at its end).
 enum class BandStatus { kFresh, kHold, kSafe, kCompensated, kHoldSetpoint, kLevel, kDescend, kNoSetpoint, kImuLost,
-                        kDown, kFailsafe, kUnknown };
+                        kVehicleLevel, kDown, kFailsafe, kUnknown };
 /// "fresh", the CommandStatus names, "down", "failsafe", "unknown".
 const char* to_string(BandStatus s);
 

@@ -31,11 +31,12 @@ enum class CommandStatus : unsigned {
   kDescend = 6,      ///< position data lost longer still: level, descending at the set rate
   kNoSetpoint = 7,   ///< attitude node: no set-point (position node silent): level hover
   kImuLost = 8,      ///< attitude node: no on-board measurement, the attitude model's prediction
+  kVehicleLevel = 9, ///< plant (cascade): no command for fallback.leveller_s, the vehicle's own leveller flies
 };
-inline constexpr int kCommandStatuses = 9;
+inline constexpr int kCommandStatuses = 10;
 
 /// "ok", "hold", "safe", "compensated", "hold-setpoint", "level", "descend", "no-setpoint",
-/// "imu-lost" (logs, JSON).
+/// "imu-lost", "vehicle-level" (logs, JSON).
 const char* to_string(CommandStatus s);
 
 }  // namespace sdtk::runtime

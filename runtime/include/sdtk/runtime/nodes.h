@@ -25,6 +25,7 @@
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/runtime/controller_step.h"
 #include "sdtk/runtime/dds.h"
+#include "sdtk/runtime/flight.h"
 #include "sdtk/runtime/realtime.h"
 #include "sdtk/runtime/security.h"
 #include "sdtk/runtime/stats.h"
@@ -185,6 +186,10 @@ struct PlantNodeOptions {
   /// Real time: once commands have come, none for this long stops the flight (the vehicle's
   /// failsafe: the last command is not applied for ever); stop_reason "watchdog". 0: off.
   double watchdog_s = 0;
+  /// Cascade, real time: the flight whose attitude loop is the vehicle's own leveller
+  /// (plant_policy.h), from fallback.leveller_s of silence until a command returns; empty: none
+  /// (the last command stays until the watchdog).
+  std::optional<FlightFile> leveller_flight;
   qball::Parameters parameters;
   double rate_hz = 500;          ///< measurement rate; lockstep: 1 / the sample period
   double duration_s = 10;        ///< simulated time
@@ -212,6 +217,8 @@ struct PlantSummary {
   StopReason stop_reason = StopReason::kDuration;  ///< duration, signal, watchdog
   double watchdog_at_s = -1;  ///< plant time the watchdog stopped the flight (-1: it did not)
   double max_tilt_rad = 0;    ///< largest |pitch| or |roll| over the flight
+  long leveller_steps = 0;      ///< samples the vehicle's own leveller commanded (status vehicle-level)
+  long leveller_takeovers = 0;  ///< times it took over from a silent attitude node
   long imu_published = 0, mocap_published = 0;  ///< cascade
   qball::State final_state;
   Distribution latency_ns;  ///< measurement written to its command received, plant clock

@@ -7,10 +7,18 @@
 // - CommandIntake: which received command is applied (one with a command per input, all
 //   finite), whether it answers the current sample, and the vehicle's watchdog: once commands
 //   have come, none for watchdog_s stops the flight.
+// - VehicleLeveller: the cascade vehicle's own failsafe between the attitude node's silence
+//   (fallback.leveller_s) and the watchdog: the flight's attitude loop flown on board without
+//   set-points, which levels the vehicle at the hover collective. The attitude node is the one
+//   loop of the cascade that cannot wait for the network: a stalled or dead node would otherwise
+//   leave its last differential thrust on the motors, and the attitude (a double integrator
+//   behind the rotor lag) keeps accelerating.
 #include <cstdint>
+#include <optional>
 #include <random>
 
 #include "sdtk/model/qball_x4.h"
+#include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/nodes.h"
 
@@ -54,7 +62,17 @@ class CommandIntake {
   bool apply(const Command& c, std::int64_t at_ns, double latency_ns, unsigned long long seq);
   /// True when commands came and the last one is more than watchdog_s before now_ns.
   bool watchdog_expired(std::int64_t now_ns) const {
-    return watchdog_ns_ > 0 && last_command_ns_ >= 0 && static_cast<double>(now_ns - last_command_ns_) > watchdog_ns_;
+    return watchdog_ns_ > 0 && silent_s(now_ns) > watchdog_ns_ * 1e-9;
+  }
+  /// Seconds since the last command at now_ns (0 before the first: nothing to miss yet).
+  double silent_s(std::int64_t now_ns) const {
+    return last_command_ns_ >= 0 ? static_cast<double>(now_ns - last_command_ns_) * 1e-9 : 0.0;
+  }
+  /// The vehicle's own command `u` replaces the silent node's (status kVehicleLevel) until the
+  /// next command arrives; it does not feed the watchdog.
+  void take_over(const qball::Input& u) {
+    u_ = u;
+    status_ = static_cast<unsigned>(CommandStatus::kVehicleLevel);
   }
   const qball::Input& input() const { return u_; }
   unsigned status() const { return status_; }
@@ -67,6 +85,24 @@ class CommandIntake {
   unsigned status_ = static_cast<unsigned>(CommandStatus::kSafe);
   double latency_last_ = std::numeric_limits<double>::quiet_NaN();
   std::int64_t last_command_ns_ = -1;
+};
+
+class VehicleLeveller {
+ public:
+  /// `flight`: its attitude loop and fallback.leveller_s; p: the vehicle (hover collective).
+  VehicleLeveller(const FlightFile& flight, const qball::Parameters& p) : flight_(flight), p_(p) {}
+  /// The vehicle's command for state x at plant time t_s when the node has been silent for
+  /// silent_s (nullopt: not silent long enough, the node's command stays). The loop starts
+  /// afresh at each takeover (`intake_status` not yet kVehicleLevel): its state would be stale.
+  std::optional<qball::Input> command(const qball::State& x, double t_s, double silent_s, unsigned intake_status);
+  long steps() const { return steps_; }
+  long takeovers() const { return takeovers_; }
+
+ private:
+  const FlightFile& flight_;
+  const qball::Parameters& p_;
+  std::optional<AttitudeLoop> loop_;
+  long steps_ = 0, takeovers_ = 0;
 };
 
 }  // namespace sdtk::runtime
