@@ -7,7 +7,8 @@
 
 #include "cli_checks.h"
 #include "command_registry.h"
-#include "demo_flight.h"
+#include "sdtk/lab/demo.h"
+#include "sdtk/lab/demo_flight.h"
 #include "sdtk/model/error.h"
 #include "sdtk/runtime/bench.h"
 #include "sdtk/runtime/bench_figures.h"
@@ -84,8 +85,8 @@ void run_bench_runtime(const BenchArgs& a) {
     o.secure_dir = a.secure;
     // The lab's structure beside the single loop: the demo's cascade at this inner rate.
     o.flight_file = (std::filesystem::path(dir) / fmt::format("flight_{}hz.yaml", rate)).string();
-    save_flight(o.flight_file, demo_flight(qball::Parameters{}, rate, o.outer_rate_hz, "lqr"));
-    results.push_back(run_runtime_benchmark(o));
+    save_flight(o.flight_file, lab::demo_flight(qball::Parameters{}, rate, o.outer_rate_hz, "lqr"));
+    results.push_back(run_runtime_benchmark(o, lab::bench_controllers(qball::Parameters{}, rate)));
     const auto j = to_json(results.back());
     runs.push_back(j);
     if (a.json) continue;

@@ -9,8 +9,8 @@
 
 #include "cli_checks.h"
 #include "command_registry.h"
+#include "sdtk/lab/demo.h"
 #include "sdtk/model/error.h"
-#include "sdtk/runtime/demo.h"
 #include "sdtk/runtime/flight.h"
 
 namespace sdtk::cli {
@@ -45,7 +45,7 @@ struct PlotArgs {
 
 FlightPictureOptions picture_options(const PlotArgs& a) {
   FlightPictureOptions o;
-  o.waypoints = parse_waypoints(a.waypoints);
+  o.waypoints = lab::parse_waypoints(a.waypoints);
   o.hold_s = a.hold_s;
   o.ramp_s = a.ramp_s;
   o.parameters = model_or_default(a.model);

@@ -1,4 +1,4 @@
-// sdtk run controller | plant | demo: the Cyclone DDS runtime (runtime/nodes.h, demo.h).
+// sdtk run controller | plant | demo: the Cyclone DDS runtime (runtime/nodes.h, lab/demo.h).
 #include <fmt/format.h>
 #include <signal.h>
 #include <stdlib.h>
@@ -16,15 +16,15 @@
 #include <unistd.h>
 
 #include "cli_checks.h"
-#include "demo_flight.h"
 #include "command_registry.h"
 #include "plot_commands.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/lab/cascade.h"
+#include "sdtk/lab/demo.h"
+#include "sdtk/lab/demo_flight.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/csv_log.h"
-#include "sdtk/runtime/demo.h"
 #include "sdtk/runtime/flight_figures.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/process.h"
@@ -228,7 +228,7 @@ void print_controller_summary(const ControllerSummary& s, const std::string& fil
 void run_controller_command(const ControllerArgs& a) {
   // Everything about the file is checked before any DDS entity exists.
   const ControllerFile file = load_controller(a.controller);
-  require_qball_controller(file.controller, a.controller);
+  lab::require_qball_controller(file.controller, a.controller);
   if (!(a.rate_hz > 0)) throw InputError(fmt::format("--rate {} Hz must be positive", a.rate_hz));
   if (std::abs(file.controller.Ts * a.rate_hz - 1.0) > 1e-9)
     throw InputError(fmt::format("{}: Ts = {} s, but --rate {} Hz runs it every {} s; discretize the continuous "
@@ -238,7 +238,7 @@ void run_controller_command(const ControllerArgs& a) {
                                  1.0 / file.controller.Ts));
   const qball::Parameters p = model_or_default(a.dds.model);
   std::vector<Setpoint> schedule;
-  if (!a.waypoints.empty()) schedule = waypoint_schedule(p, parse_waypoints(a.waypoints), a.waypoint_hold_s,
+  if (!a.waypoints.empty()) schedule = waypoint_schedule(p, lab::parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                  std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
   else schedule = {{0.0, qball::hover(p).first}};
   ControllerStep step(file.controller, qball::hover(p).second, schedule);
@@ -266,7 +266,7 @@ void run_controller_command(const ControllerArgs& a) {
   for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
   FlightPictureOptions pictures;  // the waypoints flown, when given (else: the square over the flight)
   if (!a.waypoints.empty()) {
-    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.waypoints = lab::parse_waypoints(a.waypoints);
     pictures.hold_s = a.waypoint_hold_s;
     pictures.ramp_s = a.waypoint_ramp_s;
   }
@@ -423,7 +423,7 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
   if (!attitude) {
     if (!(a.waypoint_hold_s > 0)) throw InputError("--waypoint-hold must be positive");
     o.schedule = a.waypoints.empty() ? position_schedule(p, {{0.0, 0.0}}, a.waypoint_hold_s, 0)
-                                     : position_schedule(p, parse_waypoints(a.waypoints), a.waypoint_hold_s,
+                                     : position_schedule(p, lab::parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                                          std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
   }
   const auto folder = node_out_folder(a.dds);
@@ -434,7 +434,7 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
   pictures.tilt_limit_rad = flight.tilt_limit_rad;
   pictures.max_age_s = flight.fallback.max_age_s;
   if (!attitude && !a.waypoints.empty()) {
-    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.waypoints = lab::parse_waypoints(a.waypoints);
     pictures.hold_s = a.waypoint_hold_s;
     pictures.ramp_s = a.waypoint_ramp_s;
   }
@@ -701,7 +701,7 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
       watchdog_s = load_flight(a.flight).fallback.watchdog_s;
       return a.flight;
     }
-    const FlightFile f = demo_flight(p, a.rate_hz, a.outer_rate_hz, a.inner_design);
+    const FlightFile f = lab::demo_flight(p, a.rate_hz, a.outer_rate_hz, a.inner_design);
     watchdog_s = f.fallback.watchdog_s;
     const std::string path = a.save_flight.empty() ? (fs::path(dir) / "flight.yaml").string() : a.save_flight;
     save_flight(path, f);
@@ -709,11 +709,11 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
   }
   watchdog_s = FallbackSettings{}.watchdog_s;
   if (!a.controller.empty()) {
-    require_qball_controller(load_controller(a.controller).controller, a.controller);
+    lab::require_qball_controller(load_controller(a.controller).controller, a.controller);
     return a.controller;
   }
   if (a.design != "h2" && a.design != "lqr") throw InputError("--design must be h2 or lqr");
-  const ControllerFile f = demo_controller(p, a.design == "h2" ? DemoDesign::kH2 : DemoDesign::kLqr, 1.0 / a.rate_hz);
+  const ControllerFile f = lab::demo_controller(p, a.design == "h2" ? lab::DemoDesign::kH2 : lab::DemoDesign::kLqr, 1.0 / a.rate_hz);
   const std::string path = a.save_controller.empty() ? (fs::path(dir) / "controller.yaml").string() : a.save_controller;
   save_controller(path, f);
   return path;
@@ -970,34 +970,5 @@ void register_run(CLI::App& app) {
 SDTK_REGISTER_COMMANDS(register_run);
 
 }  // namespace
-
-// The flight file of the demo: lab's cascade design for the parameters, its loops saved beside it.
-runtime::FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz, double outer_rate_hz,
-                       const std::string& inner_design) {
-  lab::CascadeOptions co;
-  co.inner_rate_hz = inner_rate_hz;
-  co.outer_rate_hz = outer_rate_hz;
-  co.inner_design = lab::parse_inner_design(inner_design);
-  const lab::CascadeDesign d = lab::design_cascade(p, co);
-  runtime::FlightFile f;
-  f.inner_rate_hz = inner_rate_hz;
-  f.outer_rate_hz = outer_rate_hz;
-  for (std::size_t i = 0; i < runtime::kFlightLoops.size(); ++i) {
-    const lab::LoopDesign& l = d.loops[i];
-    f.loop_files[i] = fmt::format("{}.yaml", runtime::kFlightLoops[i]);
-    f.loops[i].controller = l.discrete;
-    f.loops[i].provenance = {{"loop", runtime::kFlightLoops[i]},
-                             {"method", to_string(l.method)},
-                             {"Ts", fmt::format("{}", l.Ts_s)},
-                             {"command", l.command},
-                             {"reason", l.reason},
-                             {"design", lab::is_inner(l.loop) ? fmt::format("{} (sdtk::lab)", inner_design)
-                                                              : "lqr output feedback, inner loop closed (sdtk::lab)"}};
-  }
-  const lab::CompensationModel am = lab::attitude_compensation_model(d), pm = lab::position_compensation_model(d);
-  f.attitude_compensation = runtime::CompensationSpec{am.model, am.L};
-  f.position_compensation = runtime::CompensationSpec{pm.model, pm.L};
-  return f;
-}
 
 }  // namespace sdtk::cli

@@ -1,1 +1,1 @@
-set(BENCH_DEPS sdtk::runtime)
+set(BENCH_DEPS sdtk::lab)

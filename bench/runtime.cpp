@@ -6,7 +6,7 @@
 
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/runtime/controller_step.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/lab/demo.h"
 #include "sdtk/synthesis/h2.h"
 
 namespace {
@@ -35,7 +35,7 @@ void BM_ControllerStep_H2_X(benchmark::State& state) { run_step(state, h2_x_cont
 BENCHMARK(BM_ControllerStep_H2_X);
 
 void BM_ControllerStep_Demo(benchmark::State& state) {
-  run_step(state, runtime::demo_controller(qball::Parameters{}, runtime::DemoDesign::kH2, kTs).controller);
+  run_step(state, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kH2, kTs).controller);
 }
 BENCHMARK(BM_ControllerStep_Demo);
 

@@ -1,10 +1,10 @@
 # The Cyclone DDS runtime: message types (idlc), the RAII DDS layer, the controller and
-# plant nodes, the step log, and the process helpers of the demo, the benchmark and tests.
+# plant nodes, the flight file, the step log, the benchmark's process and statistics
+# machinery. It flies controller files: above model only (the lab's designs are in lab/).
 sdtk_part_packages(runtime "CycloneDDS 0.10" Threads)
 idlc_generate(TARGET sdtk_runtime_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/sdtk_messages.idl
               DEFAULT_EXTENSIBILITY final)
-# synthesis and discretize design the demo's controller (demo.h).
-set(runtime_deps sdtk::model sdtk::synthesis sdtk::discretize CycloneDDS::ddsc Eigen3::Eigen fmt::fmt
+set(runtime_deps sdtk::model CycloneDDS::ddsc Eigen3::Eigen fmt::fmt
     nlohmann_json::nlohmann_json Threads::Threads)
 # The generated .c is compiled into the library (PRIVATE, and build-only: its interface sources
 # must not be compiled again by every consumer); the generated header is public and installed

@@ -15,13 +15,11 @@
 #include <tuple>
 #include <utility>
 
+#include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/controller_step.h"
-#include "sdtk/runtime/demo.h"
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/process.h"
-#include "sdtk/discretize/c2d.h"
-#include "sdtk/synthesis/h2.h"
 
 namespace sdtk::runtime {
 
@@ -125,17 +123,20 @@ CyclictestBaseline run_cyclictest(const BenchOptions& o, const std::string& tag,
   return b;
 }
 
-// Median over batches of the per-update time of the 6-state H2 X controller.
+// Median over batches of the per-update time of the controller `k` (the lab's 6-state H2 X
+// controller), from a small first measurement.
 double time_h2_update(const StateSpace& k) {
-  ControllerStep step(k, Eigen::VectorXd::Zero(1));
-  double y[5] = {0.01, 0.0, 0.002, 0.0, 0.0}, u[1];
+  ControllerStep step(k, Eigen::VectorXd::Zero(k.outputs()));
+  std::vector<double> y(static_cast<std::size_t>(k.inputs()), 0.0), u(static_cast<std::size_t>(k.outputs()), 0.0);
+  if (!y.empty()) y[0] = 0.01;
+  if (y.size() > 2) y[2] = 0.002;
   std::vector<double> per_update;
   constexpr int kBatch = 20000;
   for (int b = 0; b < 15; ++b) {
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < kBatch; ++i) {
-      step.update(0.0, y, u);
-      y[0] = u[0] * 1e-9;  // a dependency, so that the calls are not hoisted
+      step.update(0.0, y.data(), u.data());
+      if (!y.empty() && !u.empty()) y[0] = u[0] * 1e-9;  // a dependency, so that the calls are not hoisted
     }
     per_update.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() / kBatch);
   }
@@ -239,26 +240,25 @@ nlohmann::json machine_description() {
           {"machine", u.machine}};
 }
 
-RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o) {
-  if (!(o.rate_hz > 0) || !(o.duration_s > 0)) throw InputError("bench: rate and duration must be positive");
+void BenchOptions::validate() const {
+  if (!(rate_hz > 0) || !(duration_s > 0)) throw InputError("bench: rate and duration must be positive");
+  if (rounds < 1) throw InputError("bench: at least one round");
+}
+
+RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o, const BenchControllers& controllers) {
+  o.validate();
   std::filesystem::create_directories(o.work_dir);
   RuntimeBenchmark b;
   b.rate_hz = o.rate_hz;
   b.duration_s = o.duration_s;
   b.payload_bytes = sizeof(Measurement);
-  const double Ts = 1.0 / o.rate_hz;
-  const qball::Parameters p;
-  const ControllerFile demo = demo_controller(p, DemoDesign::kH2, Ts);
   const std::string controller = file_in(o.work_dir, fmt::format("controller_{}hz.yaml", o.rate_hz));
-  save_controller(controller, demo);
-  b.update_flops = ControllerStep(demo.controller, qball::hover(p).second).flops();
-  const StateSpace h2x =
-      discretize_controller(h2_synthesis(qball::h2_seed_plant(p)).controller, Ts, C2dMethod::kTustin);
-  b.h2_update_flops = ControllerStep(h2x, Eigen::VectorXd::Zero(1)).flops();
-  b.h2_update_ns = time_h2_update(h2x);
+  save_controller(controller, controllers.loop);
+  b.update_flops = ControllerStep(controllers.loop.controller, controllers.loop_trim).flops();
+  b.h2_update_flops = ControllerStep(controllers.timed, Eigen::VectorXd::Zero(controllers.timed.outputs())).flops();
+  b.h2_update_ns = time_h2_update(controllers.timed);
   b.scalar_flops_per_s = measure_scalar_flop_rate();
 
-  if (o.rounds < 1) throw InputError("bench: at least one round");
   for (int round = 0; round < o.rounds; ++round) {
     BenchRound r;
     const std::string tag = round_tag(o, round);

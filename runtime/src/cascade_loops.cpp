@@ -5,7 +5,7 @@
 
 #include "sdtk/model/simulate.h"
 #include "sdtk/runtime/cascade.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/model/waypoints.h"
 
 namespace sdtk::runtime {
 namespace {

@@ -1,1 +1,2 @@
-set(TEST_DEPS sdtk::runtime)
+# The node tests fly controllers designed by sdtk::lab (demo.h).
+set(TEST_DEPS sdtk::runtime sdtk::lab)

@@ -9,7 +9,7 @@
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/model/simulate.h"
 #include "sdtk/runtime/cascade.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/model/waypoints.h"
 
 using namespace sdtk;
 using namespace sdtk::runtime;

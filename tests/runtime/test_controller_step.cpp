@@ -5,7 +5,7 @@
 #include <random>
 
 #include "sdtk/discretize/sampled_data.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/lab/demo.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/stats.h"
 #include "support.h"
@@ -80,9 +80,9 @@ TEST_CASE("controller step: continuous, oversized or mismatched controllers are 
   StateSpace k = random_discrete(2, 3, 1, 1);
   k.Ts = 0;
   CHECK_THROWS_AS(ControllerStep(k, Eigen::VectorXd::Zero(1)), InputError);
-  CHECK_THROWS_WITH(require_qball_controller(k, "k.yaml"), Catch::Contains("continuous") && Catch::Contains("c2d"));
+  CHECK_THROWS_WITH(lab::require_qball_controller(k, "k.yaml"), Catch::Contains("continuous") && Catch::Contains("c2d"));
   k.Ts = 0.002;
-  CHECK_THROWS_WITH(require_qball_controller(k, "k.yaml"), Catch::Contains("reads 3 measurements"));
+  CHECK_THROWS_WITH(lab::require_qball_controller(k, "k.yaml"), Catch::Contains("reads 3 measurements"));
   CHECK_THROWS_AS(ControllerStep(k, Eigen::VectorXd::Zero(2)), InputError);
   CHECK_THROWS_AS(ControllerStep(k, Eigen::VectorXd::Zero(1), {{0.0, Eigen::VectorXd::Zero(2)}}), InputError);
   CHECK_THROWS_AS(ControllerStep(random_discrete(kMaxControllerStates + 1, 2, 1, 2), Eigen::VectorXd::Zero(1)),
@@ -102,10 +102,10 @@ TEST_CASE("demo controller: both designs stabilize the sampled linearized QBall-
   g.D12 = Eigen::MatrixXd::Zero(1, 4);
   g.D21 = Eigen::MatrixXd::Zero(15, 1);
   g.D22 = Eigen::MatrixXd::Zero(15, 4);
-  for (auto design : {DemoDesign::kH2, DemoDesign::kLqr}) {
-    const ControllerFile f = demo_controller(p, design, 0.002);
-    require_qball_controller(f.controller, "demo");
-    CHECK(f.controller.states() == (design == DemoDesign::kH2 ? 12 : 0));
+  for (auto design : {lab::DemoDesign::kH2, lab::DemoDesign::kLqr}) {
+    const ControllerFile f = lab::demo_controller(p, design, 0.002);
+    lab::require_qball_controller(f.controller, "demo");
+    CHECK(f.controller.states() == (design == lab::DemoDesign::kH2 ? 12 : 0));
     CHECK(spectral_radius(sample_loop(g, f.controller)) < 1.0);
   }
 }
@@ -117,7 +117,7 @@ namespace {
 std::vector<sdtk::runtime::HybridSample> h2_square_ends(const qball::Parameters& p, std::vector<double>* tilt = nullptr) {
   const double Ts = 0.005, hold = 6.0;
   const auto wps = waypoint_square();
-  ControllerStep step(demo_controller(p, DemoDesign::kH2, Ts).controller, qball::hover(p).second,
+  ControllerStep step(lab::demo_controller(p, lab::DemoDesign::kH2, Ts).controller, qball::hover(p).second,
                       waypoint_schedule(p, wps, hold, 2.0));
   const int samples = static_cast<int>(hold * wps.size() / Ts);
   const auto run = simulate_hybrid(p, step, qball::hover(p).first, samples);

@@ -13,7 +13,7 @@
 #include "node_fixture.h"
 #include "trajectory.h"
 #include "sdtk/model/io.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/lab/demo.h"
 #include "sdtk/runtime/nodes.h"
 
 using namespace sdtk;
@@ -42,7 +42,7 @@ std::vector<std::string> controller_args(const std::string& controller, const st
 double worst_deviation(const std::string& controller, const std::string& waypoint, const CsvTable& plant,
                        double until_s) {
   return test::worst_deviation(controller,
-                               waypoint_schedule(qball::Parameters{}, parse_waypoints(waypoint), 100, kRampS), plant,
+                               waypoint_schedule(qball::Parameters{}, lab::parse_waypoints(waypoint), 100, kRampS), plant,
                                until_s);
 }
 
@@ -62,7 +62,7 @@ std::string counters(const std::string& path) {
 TEST_CASE("injection: a rival controller is ignored while the pinned one is alive and a restarted one is accepted") {
   test::NodeFixture f(7);
   const std::string controller = f.path("controller.yaml");
-  save_controller(controller, demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs));
+  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
   auto first = f.start("controller1", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c1.csv"))));
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "60", "--log", f.path("plant.csv"),
                                                          "--json"}));
@@ -113,7 +113,7 @@ TEST_CASE("injection: a rival controller is ignored while the pinned one is aliv
 TEST_CASE("injection: a rival plant is ignored by the controller while the pinned plant is alive") {
   test::NodeFixture f(7);
   const std::string controller = f.path("controller.yaml");
-  save_controller(controller, demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs));
+  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
   auto ctrl = f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"),
                                                          "--json"}));

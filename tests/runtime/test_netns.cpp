@@ -7,7 +7,7 @@
 
 #include "node_fixture.h"
 #include "sdtk/model/io.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/lab/demo.h"
 
 using namespace sdtk;
 using namespace std::chrono_literals;
@@ -72,7 +72,7 @@ TEST_CASE("network namespaces: the loop runs across a veth pair with unicast dis
   }
   test::NodeFixture f(7);
   const std::string controller = f.path("controller.yaml");
-  save_controller(controller, runtime::demo_controller(qball::Parameters{}, runtime::DemoDesign::kLqr, 0.005));
+  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, 0.005));
   auto in_ns = [&](const std::string& ns, std::vector<std::string> cmd) {
     cmd.insert(cmd.begin(), {"ip", "netns", "exec", ns});
     return cmd;

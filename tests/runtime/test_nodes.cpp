@@ -6,7 +6,7 @@
 
 #include "node_fixture.h"
 #include "sdtk/model/io.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/lab/demo.h"
 #include "sdtk/runtime/nodes.h"
 
 using namespace sdtk;
@@ -18,9 +18,9 @@ namespace {
 constexpr double kTs = 0.005;  // 200 Hz keeps the tests short on a shared machine
 const std::string kRate = "200";
 
-std::string write_demo_controller(const test::NodeFixture& f, DemoDesign design = DemoDesign::kH2) {
+std::string write_demo_controller(const test::NodeFixture& f, lab::DemoDesign design = lab::DemoDesign::kH2) {
   const std::string path = f.path("controller.yaml");
-  save_controller(path, demo_controller(qball::Parameters{}, design, kTs));
+  save_controller(path, lab::demo_controller(qball::Parameters{}, design, kTs));
   return path;
 }
 
@@ -51,7 +51,7 @@ void check_every_step_logged(const CsvTable& log, const nlohmann::json& summary)
 TEST_CASE("lockstep: the DDS closed loop equals the in-process hybrid simulation and reaches the waypoints") {
   test::NodeFixture f(1);
   // The LQR: with the motor limits the H2 design flips the vehicle on the square (compare).
-  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   const double hold = 6.0;
   const std::string duration = fmt::format("{}", hold * 5);
   auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
@@ -93,7 +93,7 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
   test::NodeFixture f(8);
   // LQR: well damped, so that the small real-time effects (a command applied one transport hop
   // after its sample, clock jitter) stay small; the H2 design's slow oscillation amplifies them.
-  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   const double hold = 4.0, ramp = 1.0;
   const std::string waypoints = "0.3,0.3;0,0";
   auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
@@ -111,7 +111,7 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
 
   const qball::Parameters p;
   ControllerStep step(load_controller(controller).controller, qball::hover(p).second,
-                      waypoint_schedule(p, parse_waypoints(waypoints), hold, ramp));
+                      waypoint_schedule(p, lab::parse_waypoints(waypoints), hold, ramp));
   const auto hybrid = simulate_hybrid(p, step, qball::hover(p).first, static_cast<int>(std::lround(2 * hold / kTs)));
   const CsvTable log = read_csv_table(f.path("plant.csv"));
   REQUIRE(log.rows.size() == hybrid.size());
@@ -122,7 +122,7 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
   // A lost or late measurement holds one command for a period; a few of them move the path by
   // well under a centimetre (measured here: 0.05 mm).
   CHECK(worst < 0.01);
-  const auto wps = parse_waypoints(waypoints);
+  const auto wps = lab::parse_waypoints(waypoints);
   for (std::size_t i = 0; i < wps.size(); ++i) {
     const auto& row = log.rows[static_cast<std::size_t>(std::lround((i + 1) * hold / kTs))];
     CHECK(std::hypot(row[x] - wps[i].first, row[y] - wps[i].second) < 0.03);
@@ -136,7 +136,7 @@ TEST_CASE("real time: each wake mode flies, logs every step and (but the free cl
       GENERATE(std::string("arrival"), std::string("arrival fifo"), std::string("phase-lock"), std::string("clock"));
   const std::string mode = variant.substr(0, variant.find(' '));
   test::NodeFixture f(9);
-  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   std::vector<std::string> args = realtime_controller_args(controller, f.path("c.csv"), "2.5");
   args.insert(args.end(), {"--wake", mode});
   if (variant == "arrival fifo") args.insert(args.end(), {"--receive-priority", "50"});
@@ -162,7 +162,7 @@ TEST_CASE("real time: each wake mode flies, logs every step and (but the free cl
 
 TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, every step logged") {
   test::NodeFixture f(3);
-  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   // The controller runs until told (duration 0), so a slow restart on a loaded machine cannot end it first.
   auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "0")));
   {
@@ -210,7 +210,7 @@ TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, 
 
 TEST_CASE("faults: delayed measurements are compensated, dropped ones held, counted and recovered from") {
   test::NodeFixture f(4);
-  const std::string controller = write_demo_controller(f, DemoDesign::kLqr);
+  const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "3.5")));
   // 0.1 s late during [1, 1.5) s: within the compensation limit (0.15 s), propagated by their age; 30 % dropped.
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "3", "--json", "--delay",
@@ -259,7 +259,7 @@ TEST_CASE("faults: NaN and Inf measurements are rejected and never reach the con
 
 TEST_CASE("bad controller files are refused before any DDS entity is created") {
   test::NodeFixture f(6);
-  const StateSpace good = demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs).controller;
+  const StateSpace good = lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs).controller;
   StateSpace x_only = good;  // the X block alone: 5 measurements, 1 command
   x_only.D = good.D.topLeftCorner(1, 5);
   x_only.B.resize(0, 5);
@@ -296,7 +296,7 @@ TEST_CASE("bad controller files are refused before any DDS entity is created") {
 
 TEST_CASE("an unstable closed loop stops the plant with a clear message instead of hanging the integrator") {
   test::NodeFixture f(2);
-  ControllerFile destabilizing = demo_controller(qball::Parameters{}, DemoDesign::kLqr, kTs);
+  ControllerFile destabilizing = lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs);
   destabilizing.controller.D *= -1.0;  // positive feedback
   const std::string controller = f.path("positive_feedback.yaml");
   save_controller(controller, destabilizing);

@@ -15,7 +15,7 @@
 
 #include "node_fixture.h"
 #include "sdtk/model/io.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/lab/demo.h"
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/security.h"
@@ -287,7 +287,7 @@ TEST_CASE("security: init writes signed documents, private keys 0600, refuses wh
 TEST_CASE("security: --secure and the security section are checked before any DDS entity exists") {
   test::NodeFixture f(6);
   const std::string dir = init_dir(f, "sec", "plant");
-  save_controller(f.path("c.yaml"), demo_controller(qball::Parameters{}, DemoDesign::kLqr, 0.005));
+  save_controller(f.path("c.yaml"), lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, 0.005));
   const std::string ctrl = "run controller --controller " + f.path("c.yaml") + " --rate 200 --duration 1 --priority 0 --cpu -2 ";
   // No controller identity in the folder: exit 2 naming the missing file.
   const auto missing = test::run_cli(ctrl + "--secure " + dir, true);

@@ -1,11 +1,12 @@
 #pragma once
-// sdtk bench runtime: the real-time loop of the demo controller against the plant (both as
-// processes over DDS, like the lab), with its baselines measured in the same run on the
+// sdtk bench runtime: the real-time loop of a full-vehicle controller against the plant (both
+// as processes over DDS, like the lab; sdtk::lab designs the demo's, lab/demo.h), with its baselines measured in the same run on the
 // same machine: ddsperf ping/pong (same payload size and rate), cyclictest (same interval,
 // SCHED_FIFO priority and CPU) and the update's flop count against the scalar flop rate.
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "sdtk/model/io.h"
 #include "sdtk/runtime/stats.h"
 
 namespace sdtk::runtime {
@@ -59,8 +60,8 @@ struct RuntimeBenchmark {
   /// Rounds alternate the loop with its baselines, so that a machine whose load drifts (a
   /// shared one) loads both alike; ratios are reported per round and as their median.
   std::vector<BenchRound> rounds;
-  long update_flops = 0;       ///< of the demo controller's update
-  long h2_update_flops = 0;    ///< of the 6-state H2 X-position controller alone
+  long update_flops = 0;       ///< of the loop controller's update (BenchControllers::loop)
+  long h2_update_flops = 0;    ///< of BenchControllers::timed (the lab's: the 6-state H2 X controller)
   double h2_update_ns = 0;     ///< its measured update time (median of repeated batches)
   double scalar_flops_per_s = 0;
 };
@@ -82,11 +83,22 @@ struct BenchOptions {
   /// at outer_rate_hz) with cyclictest beside the attitude node. Empty: the single loop only.
   std::string flight_file;
   double outer_rate_hz = 100;
+  /// Throws InputError unless rate_hz and duration_s are positive and rounds >= 1.
+  void validate() const;
 };
 
-/// Runs the loop and its baselines once. Throws Error when a node fails; a missing ddsperf
-/// or cyclictest only leaves that baseline empty with its error.
-RuntimeBenchmark run_runtime_benchmark(const BenchOptions& options);
+/// The controllers of the benchmark, designed by the caller (sdtk::lab::bench_controllers).
+struct BenchControllers {
+  /// Flown by the loop: discrete at 1 / rate_hz, the 15 QBall-X4 states in, its 4 commands out.
+  ControllerFile loop;
+  Eigen::VectorXd loop_trim;  ///< the loop controller's trim command (4)
+  StateSpace timed;           ///< discrete; its update alone is counted and timed (h2_update keys)
+};
+
+/// Runs the loop of `controllers.loop` and its baselines once. Throws InputError when
+/// options.validate() does, Error when a node fails; a missing ddsperf or cyclictest only
+/// leaves that baseline empty with its error.
+RuntimeBenchmark run_runtime_benchmark(const BenchOptions& options, const BenchControllers& controllers);
 
 /// Keys: rate_hz, duration_s, payload_bytes, flops {update, h2_update, h2_update_ns,
 /// scalar_flops_per_s, update_bound_ns, h2_update_bound_ns}, ratios {latency_p50_over_rtt,

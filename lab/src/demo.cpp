@@ -1,16 +1,16 @@
-#include "sdtk/runtime/demo.h"
-
-#include "sdtk/discretize/sampled_data.h"
+#include "sdtk/lab/demo.h"
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <sstream>
 
 #include "sdtk/discretize/c2d.h"
+#include "sdtk/discretize/sampled_data.h"
 #include "sdtk/synthesis/h2.h"
 #include "sdtk/synthesis/lqr.h"
 
-namespace sdtk::runtime {
+namespace sdtk::lab {
 
 std::vector<std::pair<double, double>> parse_waypoints(const std::string& text) {
   if (text == "square") return waypoint_square();
@@ -89,4 +89,14 @@ void require_qball_controller(const StateSpace& k, const std::string& file) {
                                  file, k.inputs(), k.outputs(), qball::kStates, qball::kInputs));
 }
 
-}  // namespace sdtk::runtime
+runtime::BenchControllers bench_controllers(const qball::Parameters& p, double rate_hz) {
+  if (!std::isfinite(rate_hz) || !(rate_hz > 0)) throw InputError(fmt::format("bench: the rate {} Hz must be positive and finite", rate_hz));
+  const double Ts = 1.0 / rate_hz;
+  runtime::BenchControllers c;
+  c.loop = demo_controller(p, DemoDesign::kH2, Ts);
+  c.loop_trim = qball::hover(p).second;
+  c.timed = discretize_controller(h2_synthesis(qball::h2_seed_plant(p)).controller, Ts, C2dMethod::kTustin);
+  return c;
+}
+
+}  // namespace sdtk::lab

@@ -10,9 +10,9 @@
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/waypoints.h"
-#include "sdtk/runtime/controller_step.h"
+#include "sdtk/runtime/bench.h"
 
-namespace sdtk::runtime {
+namespace sdtk::lab {
 
 // waypoint_square() and waypoint_schedule() live in sdtk/model/waypoints.h (compare simulates
 // the same task).
@@ -33,4 +33,10 @@ ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, do
 /// Throws InputError saying which command to use instead.
 void require_qball_controller(const StateSpace& controller, const std::string& file);
 
-}  // namespace sdtk::runtime
+/// What `sdtk bench runtime` flies and times at rate_hz (> 0, finite): the H2 demo controller
+/// (demo_controller(p, kH2, 1 / rate_hz)) with the hover command as its trim, and the 6-state
+/// H2 X-position controller of the seed plant alone, discretized by Tustin. Throws InputError
+/// for a bad rate, otherwise what the designs throw.
+runtime::BenchControllers bench_controllers(const qball::Parameters& p, double rate_hz);
+
+}  // namespace sdtk::lab
