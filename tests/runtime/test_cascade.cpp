@@ -9,7 +9,7 @@
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/model/simulate.h"
 #include "sdtk/runtime/cascade.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/model/waypoints.h"
 #include "sdtk/runtime/plant_policy.h"
 
 using namespace sdtk;
