@@ -247,3 +247,31 @@ TEST_CASE("cascade: the lockstep nodes equal the in-process multi-rate simulatio
   CHECK(ps["steps"] == samples / 5 + 1);
   CHECK(as["status_steps"]["ok"] == samples + 1);
 }
+
+// Issue 10's criterion: the real-time cascade reaches each waypoint within 1 cm of the lockstep
+// run of the same flight (measured on an idle machine: within 24 um; on one loaded by builds:
+// 0.6 mm). `sdtk run demo` at its defaults, the square over 10 s.
+TEST_CASE("cascade: real time reaches every waypoint within 1 cm of the lockstep flight") {
+  test::NodeFixture f(8);
+  const auto fly = [&](bool lockstep) {
+    std::vector<std::string> cmd = f.node_command("demo", {"--duration", "10", "--json", "--out",
+                                                           f.path(lockstep ? "lockstep" : "realtime")});
+    if (lockstep) cmd.push_back("--lockstep");
+    auto demo = f.start(lockstep ? "lockstep" : "realtime", cmd);
+    INFO(f.errors(lockstep ? "lockstep" : "realtime"));
+    REQUIRE(demo->wait(120s) == 0);
+    return f.summary(lockstep ? "lockstep" : "realtime");
+  };
+  const nlohmann::json lockstep = fly(true), realtime = fly(false);
+  REQUIRE(lockstep["waypoints"].size() == 5);
+  REQUIRE(realtime["waypoints"].size() == 5);
+  for (std::size_t i = 0; i < 5; ++i) {
+    const auto& l = lockstep["waypoints"][i];
+    const auto& r = realtime["waypoints"][i];
+    INFO("waypoint " << i << ": lockstep " << l["error_m"] << " m, real time " << r["error_m"] << " m");
+    CHECK(l["t_s"] == r["t_s"]);
+    CHECK(std::abs(l["error_m"].get<double>() - r["error_m"].get<double>()) < 0.01);
+    CHECK(l["error_m"].get<double>() < 0.12);  // the 2 s holds end 5-8 cm off (the ramp takes 1 s)
+  }
+  CHECK(realtime["plant"]["stop_reason"] == "duration");
+}

@@ -207,8 +207,11 @@ TEST_CASE("faults: single, 5 and 20 percent of the measurements dropped, NaN and
   // Sequence numbers at 500 Hz: 1500 is t = 3 s.
   const Flight r = fly(f, "single", {"--nan-at", "1500,1501,1502,1503,1504", "--inf-at", "2000,2001,2002"});
   check_flight(r, 4.1, {"hold"}, kSingleAfterBound);
-  // Each bad sample is refused; one may be passed over for a newer one before it is judged.
-  CHECK(r.j["controller"]["rejected_nonfinite"].get<int>() >= 6);
+  // Every bad sample the controller judges is refused (the flight checks above: finite commands,
+  // the envelope); it takes the newest sample, so on a loaded machine some of a burst are passed
+  // over for a newer one (4 of 8 judged in one run), but never a whole burst (10 and 6 ms long).
+  CHECK(r.j["plant"]["corrupted"].get<int>() == 8);
+  CHECK(r.j["controller"]["rejected_nonfinite"].get<int>() >= 2);
   CHECK(r.j["controller"]["rejected_nonfinite"].get<int>() <= 8);
 }
 
