@@ -32,6 +32,12 @@ foreach(part IN LISTS built_parts)
   list(APPEND sdtk_cli_deps sdtk::${part})
 endforeach()
 target_link_libraries(sdtk PRIVATE ${sdtk_cli_deps})
+# SDTK_HAVE_<PART> for each built part, for the few places that offer a stand-in when one is
+# left out (cascade_commands.h).
+foreach(part IN LISTS built_parts)
+  string(TOUPPER ${part} upper)
+  target_compile_definitions(sdtk PRIVATE SDTK_HAVE_${upper})
+endforeach()
 if(SDTK_INSTALL)
   install(TARGETS sdtk RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
