@@ -39,7 +39,7 @@ std::shared_ptr<CascadeCli> add_cascade_options(CLI::App* cmd) {
   cmd->add_option("--outer-rate", c->outer_rate_hz, "cascade: motion-capture (outer) rate, Hz; inner/outer an integer")
       ->capture_default_str();
   cmd->add_option("--inner-design", c->inner_design, "cascade: pitch/roll by h2 or lqr")
-      ->check(CLI::IsMember({"h2", "lqr"}))
+      ->check(CLI::IsMember(enum_name_strings(lab::kInnerDesignNames)))
       ->capture_default_str();
   cmd->add_option("--waypoint-hold", c->waypoint_hold_s, "cascade: hold per waypoint of the thesis task, s")
       ->capture_default_str();

@@ -253,7 +253,7 @@ void add_identify_commands(CLI::App& app) {
   sim->add_option("--out,-o", sa->out, "CSV file to write")->required();
   sim->add_option("--excitation", sa->excitation, "steps, prbs or chirp")
       ->capture_default_str()
-      ->check(CLI::IsMember({"steps", "prbs", "chirp"}));
+      ->check(CLI::IsMember(enum_name_strings(kExcitationNames)));
   sim->add_option("--delta", sa->spec.delta, "motor bandwidth, rad/s (default: the model's)")->check(positive_number());
   sim->add_option("--kf", sa->spec.Kf, "thrust gain, N per PWM unit (default: the model's)")->check(positive_number());
   sim->add_option("--delay", sa->spec.delay_s, "input delay, s")->capture_default_str()->check(non_negative_number());

@@ -102,6 +102,30 @@ nlohmann::json node_figures(const DdsArgs& a, OutputFolder* folder, const nlohma
   return f;
 }
 
+// The waypoints of --waypoints for the pictures (without them: the square over the flight).
+void picture_waypoints(FlightPictureOptions& o, const std::string& waypoints, double hold_s, double ramp_s) {
+  if (waypoints.empty()) return;
+  o.waypoints = lab::parse_waypoints(waypoints);
+  o.hold_s = hold_s;
+  o.ramp_s = ramp_s;
+}
+
+// A node's report after the flight: with --json one object, its summary with `file_key` (the
+// file it flew) and the figures; else print_summary(s, file) and the figures' list.
+template <class Summary, class Print>
+void report_node(const DdsArgs& a, const Summary& s, const char* file_key, const std::string& file,
+                 const nlohmann::json& figures, Print print_summary) {
+  if (a.json) {
+    auto j = s.to_json();
+    j[file_key] = file;
+    if (!figures.is_null()) j["figures"] = figures;
+    print_json(j);
+  } else {
+    print_summary(s, file);
+    if (!figures.is_null()) print_flight_figures(figures);
+  }
+}
+
 void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
   a.role = sub->get_name();
   sub->add_option("--secure", a.secure,
@@ -264,22 +288,10 @@ void run_controller_command(const ControllerArgs& a) {
   install_stop_handlers();
   const ControllerSummary s = run_controller_node(step, o, g_stop);
   for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
-  FlightPictureOptions pictures;  // the waypoints flown, when given (else: the square over the flight)
-  if (!a.waypoints.empty()) {
-    pictures.waypoints = lab::parse_waypoints(a.waypoints);
-    pictures.hold_s = a.waypoint_hold_s;
-    pictures.ramp_s = a.waypoint_ramp_s;
-  }
-  const nlohmann::json figures = node_figures(a.dds, folder.get(), nullptr, pictures);
-  if (a.dds.json) {
-    auto j = s.to_json();
-    j["controller"] = a.controller;
-    if (!figures.is_null()) j["figures"] = figures;
-    print_json(j);
-  } else {
-    print_controller_summary(s, a.controller);
-    if (!figures.is_null()) print_flight_figures(figures);
-  }
+  FlightPictureOptions pictures;
+  picture_waypoints(pictures, a.waypoints, a.waypoint_hold_s, a.waypoint_ramp_s);
+  report_node(a.dds, s, "controller", a.controller, node_figures(a.dds, folder.get(), nullptr, pictures),
+              print_controller_summary);
   if (s.stop_reason == StopReason::kOverruns)
     throw Error(fmt::format("stopped: more than {} consecutive overruns at {} Hz (the step does not fit the period)",
                             a.max_overruns, s.rate_hz));
@@ -305,7 +317,7 @@ struct PlantArgs {
 };
 
 void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
-  o.structure = a.structure == "cascade" ? PlantStructure::kCascade : PlantStructure::kSingle;
+  o.structure = parse_enum(kPlantStructureNames, a.structure, "--structure");
   const bool cascade = o.structure == PlantStructure::kCascade;
   if (!cascade && (!a.imu_outage.empty() || a.mocap_latency_s != 0 || a.outer_rate_hz != 100))
     throw CLI::ValidationError("--imu-outage, --mocap-latency, --outer-rate", "apply to --structure cascade only");
@@ -433,21 +445,9 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
   FlightPictureOptions pictures;
   pictures.tilt_limit_rad = flight.tilt_limit_rad;
   pictures.max_age_s = flight.fallback.max_age_s;
-  if (!attitude && !a.waypoints.empty()) {
-    pictures.waypoints = lab::parse_waypoints(a.waypoints);
-    pictures.hold_s = a.waypoint_hold_s;
-    pictures.ramp_s = a.waypoint_ramp_s;
-  }
-  const nlohmann::json figures = node_figures(a.dds, folder.get(), nullptr, pictures);
-  if (a.dds.json) {
-    auto j = s.to_json();
-    j["flight"] = a.flight;
-    if (!figures.is_null()) j["figures"] = figures;
-    print_json(j);
-  } else {
-    print_cascade_summary(s, a.flight);
-    if (!figures.is_null()) print_flight_figures(figures);
-  }
+  if (!attitude) picture_waypoints(pictures, a.waypoints, a.waypoint_hold_s, a.waypoint_ramp_s);
+  report_node(a.dds, s, "flight", a.flight, node_figures(a.dds, folder.get(), nullptr, pictures),
+              print_cascade_summary);
 }
 
 // ---------------------------------------------------------------- run demo
@@ -712,8 +712,7 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
     lab::require_qball_controller(load_controller(a.controller).controller, a.controller);
     return a.controller;
   }
-  if (a.design != "h2" && a.design != "lqr") throw InputError("--design must be h2 or lqr");
-  const ControllerFile f = lab::demo_controller(p, a.design == "h2" ? lab::DemoDesign::kH2 : lab::DemoDesign::kLqr, 1.0 / a.rate_hz);
+  const ControllerFile f = lab::demo_controller(p, parse_enum(lab::kDemoDesignNames, a.design, "--design"), 1.0 / a.rate_hz);
   const std::string path = a.save_controller.empty() ? (fs::path(dir) / "controller.yaml").string() : a.save_controller;
   save_controller(path, f);
   return path;
@@ -825,7 +824,7 @@ void register_run(CLI::App& app) {
   c->add_option("--wake", ca->wake,
                 "real time: arrival (step in the DDS receive thread), phase-lock (own thread, locked to the "
                 "arrivals) or clock (free-running)")
-      ->check(CLI::IsMember({"arrival", "phase-lock", "clock"}))
+      ->check(CLI::IsMember(enum_name_strings(kControllerWakeNames)))
       ->capture_default_str();
   c->add_option("--receive-priority", ca->receive_priority,
                 "--wake arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step (0: default policy)")
@@ -881,7 +880,7 @@ void register_run(CLI::App& app) {
   pl->add_option("--structure", pa->structure,
                  "single (the 15 states on one topic) or cascade (on-board measurements at the rate, motion-capture "
                  "positions at --outer-rate; the faults above act on the motion-capture stream)")
-      ->check(CLI::IsMember({"single", "cascade"}))
+      ->check(CLI::IsMember(enum_name_strings(kPlantStructureNames)))
       ->capture_default_str();
   pl->add_option("--outer-rate", pa->outer_rate_hz, "cascade: motion-capture rate, Hz")->capture_default_str();
   pl->add_option("--mocap-latency", pa->mocap_latency_s, "cascade: every motion-capture sample this much later, s")
@@ -919,7 +918,7 @@ void register_run(CLI::App& app) {
   d->add_option("--flight", da->flight, "cascade: a flight file (default: composed by sdtk::lab)");
   d->add_option("--save-flight", da->save_flight, "cascade: write the composed flight file (and its loop files) here");
   d->add_option("--inner-design", da->inner_design, "cascade: h2 or lqr for pitch and roll")
-      ->check(CLI::IsMember({"h2", "lqr"}))
+      ->check(CLI::IsMember(enum_name_strings(lab::kInnerDesignNames)))
       ->capture_default_str();
   d->add_option("--outer-rate", da->outer_rate_hz, "cascade: motion-capture (outer loop) rate, Hz")
       ->capture_default_str()
@@ -927,7 +926,7 @@ void register_run(CLI::App& app) {
   d->add_option("--controller", da->controller, "single: a full QBall-X4 controller file (default: composed, see --design)");
   d->add_option("--design", da->design, "single: h2 or lqr for X and Y (altitude and yaw: LQR)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"h2", "lqr"}));
+      ->check(CLI::IsMember(enum_name_strings(lab::kDemoDesignNames)));
   d->add_option("--save-controller", da->save_controller, "single: write the composed controller file here");
   d->add_option("--rate", da->rate_hz, "lab (inner loop) rate, Hz")->capture_default_str()->check(positive_number());
   d->add_option("--duration", da->duration_s, "flight time, s (each waypoint held a fifth of it)")

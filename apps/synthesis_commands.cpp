@@ -383,8 +383,8 @@ json controller_json(const StateSpace& k) {
 void run_h2(const CLI::App& sub, const H2Cli& o) {
   const NamedPlant np = generalized_plant_or_default(o.plant, o.model, o.ts);
   const GeneralizedPlant& p = np.plant;
-  const DiscreteH2Form discrete_form = o.form == "current" ? DiscreteH2Form::kCurrent : DiscreteH2Form::kPredictor;
-  if (o.form == "current" && !p.is_discrete())
+  const DiscreteH2Form discrete_form = parse_enum(kDiscreteH2FormNames, o.form, "--form");
+  if (discrete_form == DiscreteH2Form::kCurrent && !p.is_discrete())
     throw InputError("h2: --form current is for discrete plants (give --Ts or a plant file with Ts > 0)");
   const std::string form = !p.is_discrete()                         ? "continuous"
                            : discrete_form == DiscreteH2Form::kCurrent ? "discrete, current-estimator form"
@@ -684,7 +684,7 @@ void add_synthesis_commands(CLI::App& app) {
     sub->add_option("--method", o->method, "riccati (default) or lmi")->check(CLI::IsMember({"riccati", "lmi"}));
     sub->add_option("--form", o->form,
                     "discrete: predictor (strictly proper, default) or current (u[k] uses y[k]: smaller gamma)")
-        ->check(CLI::IsMember({"predictor", "current"}));
+        ->check(CLI::IsMember(enum_name_strings(kDiscreteH2FormNames)));
     sub->add_option("--out", o->out, "write the controller file (Ak, Bk, Ck, Dk, Ts, provenance)");
     sub->add_flag("--json", o->json, "print one JSON object");
     auto rules = std::make_shared<OptionRules>(sub);

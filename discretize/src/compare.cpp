@@ -314,20 +314,6 @@ nlohmann::json to_json(const std::optional<RobustStatistics>& r) {
 
 }  // namespace
 
-const char* to_string(CompareMethod m) {
-  switch (m) {
-    case CompareMethod::kContinuous: return "continuous";
-    case CompareMethod::kZoh: return "zoh";
-    case CompareMethod::kTustin: return "tustin";
-    case CompareMethod::kPrewarp: return "prewarp";
-    case CompareMethod::kDlqr: return "dlqr";
-    case CompareMethod::kLqrd: return "lqrd";
-    case CompareMethod::kDh2: return "dh2";
-    case CompareMethod::kDh2Current: return "dh2c";
-  }
-  return "?";
-}
-
 bool is_emulation(CompareMethod m) {
   return m == CompareMethod::kZoh || m == CompareMethod::kTustin || m == CompareMethod::kPrewarp;
 }

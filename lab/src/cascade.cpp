@@ -214,28 +214,8 @@ LoopDesign altitude_loop(const qball::Parameters& p, const CascadeOptions& o) {
 
 }  // namespace
 
-const char* to_string(CascadeLoop loop) {
-  switch (loop) {
-    case CascadeLoop::kPitch: return "pitch";
-    case CascadeLoop::kRoll: return "roll";
-    case CascadeLoop::kYaw: return "yaw";
-    case CascadeLoop::kX: return "x";
-    case CascadeLoop::kY: return "y";
-    case CascadeLoop::kAltitude: return "altitude";
-  }
-  return "?";
-}
-
 bool is_inner(CascadeLoop loop) {
   return loop == CascadeLoop::kPitch || loop == CascadeLoop::kRoll || loop == CascadeLoop::kYaw;
-}
-
-const char* to_string(InnerDesign d) { return d == InnerDesign::kH2 ? "h2" : "lqr"; }
-
-InnerDesign parse_inner_design(const std::string& text) {
-  if (text == "h2") return InnerDesign::kH2;
-  if (text == "lqr") return InnerDesign::kLqr;
-  throw InputError(fmt::format("inner design '{}': h2 or lqr", text));
 }
 
 void CascadeOptions::validate() const {

@@ -399,16 +399,6 @@ void validate(const CascadeAnalysisOptions& o) {
 
 }  // namespace
 
-const char* to_string(CascadeAxis a) {
-  switch (a) {
-    case CascadeAxis::kX: return "x_pitch";
-    case CascadeAxis::kY: return "y_roll";
-    case CascadeAxis::kAltitude: return "altitude";
-    case CascadeAxis::kYaw: return "yaw";
-  }
-  return "?";
-}
-
 CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& o) {
   validate(o);
   CascadeAnalysis a;

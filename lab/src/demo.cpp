@@ -65,7 +65,7 @@ ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, do
   blocks.push_back(lqr_loop(qball::yaw(p), Ts));
   f.controller = block_diagonal(blocks);
   const char* xy = design == DemoDesign::kH2 ? "h2 (5.81)-(5.83), discrete H2 on the sampled plant, current-estimator form" : "lqr Q = I5, R = 1";
-  f.provenance = {{"design", design == DemoDesign::kH2 ? "h2" : "lqr"},
+  f.provenance = {{"design", to_string(design)},
                   {"X", xy},
                   {"Y", xy},
                   {"Z", "lqr Q = I3, R = 1 about hover"},

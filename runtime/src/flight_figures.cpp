@@ -132,23 +132,9 @@ std::vector<double> series(const FlightLogs& logs, const std::string& column, co
 }  // namespace
 
 const char* to_string(BandStatus s) {
-  switch (s) {
-    case BandStatus::kFresh: return "fresh";
-    case BandStatus::kDown: return "down";
-    case BandStatus::kFailsafe: return "failsafe";
-    case BandStatus::kUnknown: return "unknown";
-    default: return to_string(static_cast<CommandStatus>(static_cast<int>(s)));
-  }
-}
-
-const char* to_string(FlightLogKind kind) {
-  switch (kind) {
-    case FlightLogKind::kPlant: return "plant";
-    case FlightLogKind::kController: return "controller";
-    case FlightLogKind::kAttitude: return "attitude";
-    case FlightLogKind::kPosition: return "position";
-  }
-  return "unknown";
+  for (const auto& e : kBandOnlyStatusNames)
+    if (e.value == s) return e.name;
+  return to_string(static_cast<CommandStatus>(static_cast<int>(s)));
 }
 
 FlightLogKind flight_log_kind(const CsvTable& table, const std::string& file) {

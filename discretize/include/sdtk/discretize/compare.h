@@ -17,6 +17,7 @@
 #include "sdtk/discretize/hybrid.h"
 #include "sdtk/discretize/margins.h"
 #include "sdtk/discretize/sampled_data.h"
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/waypoints.h"
@@ -24,8 +25,16 @@
 namespace sdtk {
 
 enum class CompareMethod { kContinuous, kZoh, kTustin, kPrewarp, kDlqr, kLqrd, kDh2, kDh2Current };
-/// "continuous", "zoh", "tustin", "prewarp", "dlqr", "lqrd", "dh2", "dh2c" (current-estimator form).
-const char* to_string(CompareMethod method);
+/// The `method` names of the JSON and the figures; "dh2c" is the current-estimator form.
+inline constexpr EnumNames<CompareMethod, 8> kCompareMethodNames{{{CompareMethod::kContinuous, "continuous"},
+                                                                  {CompareMethod::kZoh, "zoh"},
+                                                                  {CompareMethod::kTustin, "tustin"},
+                                                                  {CompareMethod::kPrewarp, "prewarp"},
+                                                                  {CompareMethod::kDlqr, "dlqr"},
+                                                                  {CompareMethod::kLqrd, "lqrd"},
+                                                                  {CompareMethod::kDh2, "dh2"},
+                                                                  {CompareMethod::kDh2Current, "dh2c"}}};
+inline const char* to_string(CompareMethod method) { return enum_name(kCompareMethodNames, method); }
 /// True for zoh, tustin and prewarp (a continuous controller discretized at each Ts).
 bool is_emulation(CompareMethod method);
 
@@ -62,10 +71,10 @@ CompareDesign lqr_design(const StateSpace& plant, double rho = 1.0);
 /// prewarp, dh2, dh2c, with H2 norms; simulated as the linear plant. Throws InputError for a
 /// discrete plant, H2Error when the synthesis' assumptions fail.
 CompareDesign h2_design(const GeneralizedPlant& plant);
-/// Chapter 4 LQR of the X subsystem (3.32): lqr_design(x_position(p), rho) (Q = I5, R = rho,
+/// Chapter 4 LQR of the X subsystem [Thesis, (3.32)]: lqr_design(x_position(p), rho) (Q = I5, R = rho,
 /// x0 = [0.5 0 0 0 0]), flown on the nonlinear QBall-X4 with the parameter draws.
 CompareDesign qball_lqr_design(const qball::Parameters& p, double rho = 1.0);
-/// Chapter 5 H2 controller on h2_seed_plant (5.81)-(5.83); cost z'z (Q = C1'C1,
+/// Chapter 5 H2 controller on h2_seed_plant [Thesis, (5.81)-(5.83)]; cost z'z (Q = C1'C1,
 /// R = D12'D12, N = C1'D12), x0 = [0.5 0 0 0 0 0] (wind state 0); X and theta measured.
 CompareDesign qball_h2_design(const qball::Parameters& p);
 
@@ -84,7 +93,7 @@ struct CompareOptions {
   bool computation_delay = false;    ///< one sample of delay in every sampled loop
   std::uint64_t seed = 1;            ///< of the disturbed simulation
   qball::Parameters parameters;      ///< of the nonlinear simulation
-  /// Named in the JSON and the report (file, parameters, sources); nullopt: Table 3.1.
+  /// Named in the JSON and the report (file, parameters, sources); nullopt: [Thesis, Table 3.1].
   std::optional<QballModel> model;
   double simulation_s = 15.0;        ///< simulated time of the initial offset, s
   bool simulate = true;

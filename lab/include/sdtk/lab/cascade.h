@@ -1,5 +1,5 @@
 #pragma once
-// The cascaded flight controller of thesis section 5.6 (Figure 5.6) for the QBall-X4, each
+// The cascaded flight controller [Thesis, section 5.6, Fig. 5.6] for the QBall-X4, each
 // loop designed with the toolkit's synthesis and discretized at its own rate by the method
 // `compare` recommends for it:
 //
@@ -8,8 +8,8 @@
 //             writes u_theta (deviation from 0, PWM).
 //     roll:   measures [phi, phi', v_phi] (states 7, 8, 9), e = y - [phi_ref, 0, 0], writes u_phi.
 //     yaw:    measures [psi, psi'] (states 13, 14), e = y - [psi_ref, 0] (psi_ref = 0), writes u_psi.
-//     Pitch and roll by LQR (the default) or by the H2 design of chapter 5 on an attitude generalized plant with the thesis
-//     weights' structure (a wind-like torque disturbance through the first-order filter of (5.80)
+//     Pitch and roll by LQR (the default) or by the H2 design of [Thesis, ch. 5] on an attitude generalized plant with the thesis
+//     weights' structure (a wind-like torque disturbance through the first-order filter of [Thesis, (5.80)]
 //     on the rate row, white process noise on the chain, measurement noise W2 on each measured
 //     state, z = [q theta; U2 u]) (InnerDesign); yaw by its own LQR (a static gain).
 //   outer loops (ground station, outer_rate_hz, default 100 Hz, motion-capture position only):
@@ -24,7 +24,7 @@
 //     the estimator knows the inner loop's lag; at inner rates well above the outer rate
 //     the discrete inner loop is close to it (the multi-rate analysis checks that).
 //
-// Set-point coupling (the linearization of (3.16) about hover, qball_x4.h): X'' = g theta and
+// Set-point coupling (the linearization of [Thesis, (3.16)] about hover, qball_x4.h): X'' = g theta and
 // Y'' = -g phi, so a positive theta_ref moves the vehicle towards +X and a positive phi_ref
 // towards -Y; the designs carry the sign, no node flips it.
 //
@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "sdtk/discretize/compare.h"
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/state_space.h"
 
@@ -45,16 +46,25 @@ namespace sdtk::lab {
 
 /// The six loops of the cascade, inner first.
 enum class CascadeLoop { kPitch, kRoll, kYaw, kX, kY, kAltitude };
-/// "pitch", "roll", "yaw", "x", "y", "altitude" (flight-file keys, JSON).
-const char* to_string(CascadeLoop loop);
+/// The flight-file keys (runtime::kFlightLoops, in the same order) and JSON names.
+inline constexpr EnumNames<CascadeLoop, 6> kCascadeLoopNames{{{CascadeLoop::kPitch, "pitch"},
+                                                              {CascadeLoop::kRoll, "roll"},
+                                                              {CascadeLoop::kYaw, "yaw"},
+                                                              {CascadeLoop::kX, "x"},
+                                                              {CascadeLoop::kY, "y"},
+                                                              {CascadeLoop::kAltitude, "altitude"}}};
+inline const char* to_string(CascadeLoop loop) { return enum_name(kCascadeLoopNames, loop); }
 /// The inner loops run on board at the inner rate; the others at the outer rate.
 bool is_inner(CascadeLoop loop);
 
 /// How pitch and roll are designed.
 enum class InnerDesign { kH2, kLqr };
-/// "h2", "lqr"; parse_inner_design throws InputError for other text.
-const char* to_string(InnerDesign d);
-InnerDesign parse_inner_design(const std::string& text);
+inline constexpr EnumNames<InnerDesign, 2> kInnerDesignNames{{{InnerDesign::kH2, "h2"}, {InnerDesign::kLqr, "lqr"}}};
+inline const char* to_string(InnerDesign d) { return enum_name(kInnerDesignNames, d); }
+/// Throws InputError ("inner design '<text>' is not one of h2, lqr") for other text.
+inline InnerDesign parse_inner_design(const std::string& text) {
+  return parse_enum(kInnerDesignNames, text, "inner design");
+}
 
 struct CascadeOptions {
   double inner_rate_hz = 500.0;  ///< on-board rate (the lab rate)

@@ -19,7 +19,12 @@ namespace sdtk::lab {
 /// The four axes of the cascade: X/pitch (x_position), Y/roll (y_position), altitude (the
 /// outer altitude loop, its u_z passed through the on-board node at Ti) and yaw (inner only).
 enum class CascadeAxis { kX, kY, kAltitude, kYaw };
-const char* to_string(CascadeAxis axis);
+/// The axes' JSON and file names: each outer loop with the inner loop it commands.
+inline constexpr EnumNames<CascadeAxis, 4> kCascadeAxisNames{{{CascadeAxis::kX, "x_pitch"},
+                                                              {CascadeAxis::kY, "y_roll"},
+                                                              {CascadeAxis::kAltitude, "altitude"},
+                                                              {CascadeAxis::kYaw, "yaw"}}};
+inline const char* to_string(CascadeAxis axis) { return enum_name(kCascadeAxisNames, axis); }
 
 struct CascadeAnalysisOptions {
   CascadeOptions design;  ///< rates and weights of the design (lab/cascade.h)

@@ -1,12 +1,13 @@
 #pragma once
-// The flight of section 5.6: the waypoint square with 0.3 m corners, back to the origin,
+// The flight of section 5.6 [Thesis]: the waypoint square with 0.3 m corners, back to the origin,
 // flown by one block-diagonal discrete controller for the whole QBall-X4 (15 measured
-// states in, 4 commands out): X and Y by the H2 design (5.81)-(5.83) or by LQR, altitude
+// states in, 4 commands out): X and Y by the H2 design [Thesis, (5.81)-(5.83)] or by LQR, altitude
 // and yaw by their own LQR loops, all about the hover trim.
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/waypoints.h"
@@ -21,6 +22,9 @@ namespace sdtk::lab {
 std::vector<std::pair<double, double>> parse_waypoints(const std::string& text);
 
 enum class DemoDesign { kH2, kLqr };
+/// The names of `sdtk run demo --design` and of the provenance's `design` key.
+inline constexpr EnumNames<DemoDesign, 2> kDemoDesignNames{{{DemoDesign::kH2, "h2"}, {DemoDesign::kLqr, "lqr"}}};
+inline const char* to_string(DemoDesign d) { return enum_name(kDemoDesignNames, d); }
 
 /// The composed controller file for the QBall-X4 with period Ts (s): X and Y by
 /// h2_synthesis(h2_position_plant(...)) discretized by Tustin (kH2) or by continuous LQR

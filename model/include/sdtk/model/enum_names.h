@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "sdtk/model/error.h"
 
@@ -39,6 +40,14 @@ std::string enum_name_list(const EnumNames<E, N>& table) {
   std::string list;
   for (const auto& e : table) list += (list.empty() ? "" : ", ") + std::string(e.name);
   return list;
+}
+
+/// The names in table order, as a list (CLI11's IsMember checks of the options they name).
+template <class E, std::size_t N>
+std::vector<std::string> enum_name_strings(const EnumNames<E, N>& table) {
+  std::vector<std::string> names;
+  for (const auto& e : table) names.emplace_back(e.name);
+  return names;
 }
 
 /// The value named `text`. Throws InputError "<what> '<text>' is not one of <names>" for

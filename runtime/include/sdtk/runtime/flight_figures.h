@@ -20,14 +20,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/runtime/csv_log.h"
 
 namespace sdtk::runtime {
 
 enum class FlightLogKind { kPlant, kController, kAttitude, kPosition };
-/// "plant", "controller", "attitude", "position".
-const char* to_string(FlightLogKind kind);
+/// The nodes' names (sdtk run plant|controller|attitude|position).
+inline constexpr EnumNames<FlightLogKind, 4> kFlightLogKindNames{{{FlightLogKind::kPlant, "plant"},
+                                                                  {FlightLogKind::kController, "controller"},
+                                                                  {FlightLogKind::kAttitude, "attitude"},
+                                                                  {FlightLogKind::kPosition, "position"}}};
+inline const char* to_string(FlightLogKind kind) { return enum_name(kFlightLogKindNames, kind); }
 
 /// The kind of a log by its header; throws InputError naming `file` when it is no node's log.
 FlightLogKind flight_log_kind(const CsvTable& table, const std::string& file);
@@ -85,7 +90,12 @@ std::vector<WaypointError> waypoint_errors(const CsvTable& plant, const std::vec
 /// stopped at its end).
 enum class BandStatus { kFresh, kHold, kSafe, kCompensated, kHoldSetpoint, kLevel, kDescend, kNoSetpoint, kImuLost,
                         kDown, kFailsafe, kUnknown };
-/// "fresh", the CommandStatus names, "down", "failsafe", "unknown".
+/// The band's own names; its other values are CommandStatus's and carry its names.
+inline constexpr EnumNames<BandStatus, 4> kBandOnlyStatusNames{{{BandStatus::kFresh, "fresh"},
+                                                                {BandStatus::kDown, "down"},
+                                                                {BandStatus::kFailsafe, "failsafe"},
+                                                                {BandStatus::kUnknown, "unknown"}}};
+/// "fresh", the CommandStatus names (kCommandStatusNames), "down", "failsafe", "unknown".
 const char* to_string(BandStatus s);
 
 /// A run of one status of one node: [from_s, to_s) plant time.

@@ -1,5 +1,6 @@
 #pragma once
 // The idlc-generated message types (runtime/idl/sdtk_messages.idl) and what their fields mean.
+#include "sdtk/model/enum_names.h"
 #include "sdtk_messages.h"
 
 namespace sdtk::runtime {
@@ -34,8 +35,17 @@ enum class CommandStatus : unsigned {
 };
 inline constexpr int kCommandStatuses = 9;
 
-/// "ok", "hold", "safe", "compensated", "hold-setpoint", "level", "descend", "no-setpoint",
-/// "imu-lost" (logs, JSON).
-const char* to_string(CommandStatus s);
+/// The names of the logs' status column and of the JSON.
+inline constexpr EnumNames<CommandStatus, kCommandStatuses> kCommandStatusNames{
+    {{CommandStatus::kOk, "ok"},
+     {CommandStatus::kHold, "hold"},
+     {CommandStatus::kSafe, "safe"},
+     {CommandStatus::kCompensated, "compensated"},
+     {CommandStatus::kHoldSetpoint, "hold-setpoint"},
+     {CommandStatus::kLevel, "level"},
+     {CommandStatus::kDescend, "descend"},
+     {CommandStatus::kNoSetpoint, "no-setpoint"},
+     {CommandStatus::kImuLost, "imu-lost"}}};
+inline const char* to_string(CommandStatus s) { return enum_name(kCommandStatusNames, s); }
 
 }  // namespace sdtk::runtime

@@ -174,6 +174,9 @@ struct PlantFaults {
 /// What the plant publishes: the full state for one controller (sdtk_measurement), or the
 /// cascade's on-board measurements at the rate and motion-capture positions at outer_rate_hz.
 enum class PlantStructure { kSingle, kCascade };
+/// The names of `sdtk run plant --structure`.
+inline constexpr EnumNames<PlantStructure, 2> kPlantStructureNames{{{PlantStructure::kSingle, "single"},
+                                                                    {PlantStructure::kCascade, "cascade"}}};
 
 struct PlantNodeOptions {
   NodeConfig dds;
@@ -191,7 +194,7 @@ struct PlantNodeOptions {
   bool lockstep = false;
   double wait_s = 10;            ///< wait for the controller to match; lockstep: for each command
   double noise_std = 0;          ///< Gaussian measurement noise, each output's unit
-  bool wind = false;             ///< the wind disturbance (5.80) on X and Y
+  bool wind = false;             ///< the wind disturbance [Thesis, (5.80)] on X and Y
   unsigned seed = 1;             ///< noise, wind and drops
   qball::State initial = qball::hover(qball::Parameters{}).first;
   PlantFaults faults;  ///< cascade: on the motion-capture stream (nan_at, inf_at: its sequence numbers)

@@ -1,17 +1,17 @@
 #pragma once
-// H2-optimal output feedback for the generalized plant (5.7) by the two Riccati equations
-// (5.59)-(5.60), generalized to cross terms (thesis assumption 6 is not required):
+// H2-optimal output feedback for the generalized plant [Thesis, (5.7)] by the two Riccati
+// equations [Thesis, (5.59)-(5.60)] ([DGKF1989]), generalized to cross terms (thesis assumption 6 is not required):
 //   X:  care/dare(A,  B2,  C1'C1, D12'D12, S = C1'D12),  F = -K_X  (u = F x_hat)
 //   Y:  care/dare(A', C2', B1 B1', D21 D21', S = B1 D21'), L = -K_Y' (thesis sign, L C2 < 0)
-// The controller returned is the observer-based realization (5.55) whose state is the
+// The controller returned is the observer-based realization [Thesis, (5.55)] whose state is the
 // estimate x_hat of the plant state:
 //   x_hat' = A x_hat + B2 u + L (C2 x_hat - y),  u = F x_hat
 //   =>  Ak = A + B2 F + L C2,  Bk = -L,  Ck = F,  Dk = 0.
-// (5.57)-(5.58) (Bk = L, Ck = -F) is the same controller with the state sign flipped, -x_hat.
+// [Thesis, (5.57)-(5.58)] (Bk = L, Ck = -F) is the same controller with the state sign flipped, -x_hat.
 // In discrete time the same formulas with the DARE solutions give the predictor form
 // (x_hat[k+1] uses y[k], u[k] = F x_hat[k|k-1]): the optimal strictly proper controller.
 // The current-estimator form (DiscreteH2Form::kCurrent) also uses y[k] in u[k], the optimal
-// controller with feedthrough (Zhou, Doyle & Glover, ch. 21): with R_x = D12'D12 + B2'X B2,
+// controller with feedthrough ([ZDG1996, ch. 21]): with R_x = D12'D12 + B2'X B2,
 //   F0 = -R_x^-1 (B2'X B1 + D12'D11),  L0 = (F Y C2' + F0 D21') (C2 Y C2' + D21 D21')^-1,
 //   Ak = A + B2 F + L C2 - B2 L0 C2,  Bk = B2 L0 - L,  Ck = F - L0 C2,  Dk = L0,
 // and gamma^2 = tr(B1'X B1 + D11'D11 - F0'R_x F0)
@@ -19,7 +19,7 @@
 // (completion of squares about the full-information law u = F x + F0 w; L0 = 0 gives the
 // predictor's formula below).
 //
-// gamma = ||T_zw||_2 is computed from the Lyapunov Gramian of the closed loop (5.61)-(5.62)
+// gamma = ||T_zw||_2 is computed from the Lyapunov Gramian of the closed loop [Thesis, (5.61)-(5.62)]
 // (h2_norm(closed_loop(...))); gamma_riccati from the Riccati formula
 //   continuous  gamma^2 = tr(B1'X B1) + tr(D12'D12 F Y F')
 //   discrete    gamma^2 = tr(B1'X B1) + tr(D11'D11) + tr((D12'D12 + B2'X B2) F Y F')
@@ -29,13 +29,14 @@
 #include <Eigen/Dense>
 #include <string>
 
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/state_space.h"
 #include "sdtk/synthesis/riccati.h"
 
 namespace sdtk {
 
-/// The assumptions of thesis section 5.2 that can fail (2 and 6 are handled, not required).
+/// The assumptions of section 5.2 [Thesis] that can fail (2 and 6 are handled, not required).
 enum class H2Failure {
   kD11NonZero,              ///< 1) continuous time needs D11 = 0 for a finite H2 norm
   kNotStabilizable,         ///< 3) (A, B2) has an uncontrollable mode that is not stable
@@ -73,6 +74,9 @@ enum class DiscreteH2Form {
   kPredictor,  ///< u[k] = F x_hat[k|k-1]: strictly proper (Dk = 0), allows a computation delay
   kCurrent,    ///< u[k] uses y[k] too (Dk = L0): the smaller gamma, needs y[k] before u[k]
 };
+/// The names of `sdtk h2 --form`.
+inline constexpr EnumNames<DiscreteH2Form, 2> kDiscreteH2FormNames{{{DiscreteH2Form::kPredictor, "predictor"},
+                                                                    {DiscreteH2Form::kCurrent, "current"}}};
 
 struct H2Design {
   StateSpace controller;  ///< Ak, Bk, Ck, Dk, Ts = plant.Ts; realization above
@@ -83,7 +87,7 @@ struct H2Design {
   RiccatiSolution y;      ///< the Y equation (y.X is Y, y.K = -L')
   double gamma = 0;          ///< ||T_zw||_2 from the closed-loop Gramian
   double gamma_riccati = 0;  ///< from the Riccati formula above
-  Eigen::VectorXcd closed_loop_eigenvalues;  ///< of the closed-loop A (5.62), 2n of them
+  Eigen::VectorXcd closed_loop_eigenvalues;  ///< of the closed-loop A [Thesis, (5.62)], 2n of them
   bool loop_shifted = false;  ///< D22 != 0 was handled by the loop shift
 };
 
@@ -94,7 +98,7 @@ struct H2Design {
 /// the discrete controller; it is ignored in continuous time.
 H2Design h2_synthesis(const GeneralizedPlant& plant, DiscreteH2Form form = DiscreteH2Form::kPredictor);
 
-/// Closed loop (5.61)-(5.62) of `plant` with `controller` (xk' = Ak xk + Bk y, u = Ck xk + Dk y)
+/// Closed loop [Thesis, (5.61)-(5.62)] of `plant` with `controller` (xk' = Ak xk + Bk y, u = Ck xk + Dk y)
 /// for any D22, by the loop shift: the controller is rewritten for y - D22 u,
 ///   S = (I - Dk D22)^-1:  Ak + Bk D22 S Ck,  Bk + Bk D22 S Dk,  S Ck,  S Dk,
 /// and closed with the plant without D22 (closed_loop). With D22 = 0 this is closed_loop.
