@@ -5,7 +5,7 @@
 //
 // Stages: (1) the cross term is removed and G = B R^-1 B' formed; (2) CARE only: the Cayley
 // transform to a symplectic pencil; (3) doubling until the step is below 1e-9 relative (the
-// error is then about the step squared); (4) up to two Newton steps (Hewer / Kleinman) on the
+// error is then about the step squared); (4) up to two Newton steps ([Hewer1971] / [Kleinman1968]) on the
 // true residual, each correction from a Smith iteration (CARE: after a Cayley transform of the
 // closed loop), kept only if it lowers the residual; (5) verification: closed-loop eigenvalues
 // strictly stable (sqrt(eps) margin); the caller decides whether the residual is good enough.
@@ -125,7 +125,7 @@ struct Kernel {
     MatN Hk = sym(Q - S * Rinv_St);
     MatN Gk = sym(B * r_llt.solve(B.transpose()));
     if (eq == Equation::kContinuous) {
-      // Cayley transform of the Hamiltonian [A -G; -Q -A'] (Chu, Fan, Lin 2005): with
+      // Cayley transform of the Hamiltonian [A -G; -Q -A'] ([ChuFanLin2005]): with
       // A_g = A - gamma I and W = A_g' + Q A_g^-1 G,
       //   A_0 = I + 2 gamma W^-T,  G_0 = 2 gamma A_g^-1 G W^-1,  H_0 = 2 gamma W^-1 Q A_g^-1.
       double gamma = std::max(1.0, Ak.norm() / std::sqrt(static_cast<double>(n)));

@@ -19,3 +19,7 @@ foreach(doc IN LISTS doc_files)
 endforeach()
 add_test(NAME "docs: marker parser" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --self-test)
 set_tests_properties("docs: marker parser" PROPERTIES LABELS docs)
+# The headers cite docs/references.md by key, thesis equations as [Thesis, (5.81)].
+add_test(NAME "docs: citations" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_citations.py
+         --source ${PROJECT_SOURCE_DIR})
+set_tests_properties("docs: citations" PROPERTIES LABELS docs)

@@ -1,5 +1,6 @@
 #pragma once
-// Continuous-to-discrete conversion of LTI systems (plants and controllers) and back.
+// Continuous-to-discrete conversion of LTI systems (plants and controllers) and back
+// ([FPW1998]).
 //
 // Every method returns a discrete StateSpace with the given Ts (s); C and D change only
 // where the method requires it. Conventions (T = Ts):

@@ -1,6 +1,6 @@
 #pragma once
 // Hybrid simulation of the nonlinear QBall-X4 (model/qball_x4.h) flown by a cascade at two
-// rates (thesis section 5.6, Figure 5.6): inner loops at Ti on on-board states, outer loops
+// rates ([Thesis, section 5.6, Fig. 5.6]): inner loops at Ti on on-board states, outer loops
 // at To = N Ti on positions, outer outputs feeding inner set-points (or a plant input
 // directly, as the altitude loop's u_z). The 15-state model is integrated by qball::advance
 // (adaptive Dormand-Prince, exact stop at every inner instant, commands held); at an outer
@@ -71,7 +71,7 @@ struct QballCascadeResult {
 /// not measure), Ti or the ratio are not positive, or the duration is not positive.
 QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& setup);
 
-/// The thesis' waypoint task (section 5.6): [0.3, 0.3], [-0.3, 0.3], [-0.3, -0.3], [0.3, -0.3],
+/// The waypoint task [Thesis, section 5.6]: [0.3, 0.3], [-0.3, 0.3], [-0.3, -0.3], [0.3, -0.3],
 /// back to the origin, each held hold_s seconds from t = 0.
 std::vector<CascadeWaypoint> thesis_waypoints(double hold_s = 5.0);
 

@@ -10,7 +10,7 @@
 // set-points of the waypoint square with its ramps (model/waypoints.h, the schedule the
 // runtime flies), the controller fed e = y - measurement * r(t_k).
 //
-// With disturbances on, the seed's wind (5.80), x_w' = A_w1 x_w + B_w1 w1 with w1 unit
+// With disturbances on, the seed's wind [Thesis, (5.80)], x_w' = A_w1 x_w + B_w1 w1 with w1 unit
 // white noise, is sampled exactly (Van Loan) and enters the X rows through W1 C_w1 x_w,
 // held over each period; the measurement gets W2 times unit white noise averaged over the
 // period (covariance W2^2 / Ts per sample), the noise model of sampled_data_h2_norm.

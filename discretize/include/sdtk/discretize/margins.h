@@ -14,9 +14,8 @@
 //    plants rebuilt from parameter draws (delta, Kf of the QBall-X4), drawn from the
 //    covariance of an identification (`identify --out` fit.json) or from given percentages.
 //
-// Works cited: K. J. Astrom, B. Wittenmark, Computer-Controlled Systems, 3rd ed., sec. 2.3
-// (sampling a plant with a time delay, the modified z-transform); C. F. Van Loan, Computing
-// integrals involving the matrix exponential, IEEE TAC 1978.
+// Works cited (docs/references.md): [AstromWittenmark1997, sec. 2.3] (sampling a plant with a
+// time delay, the modified z-transform); [VanLoan1978].
 #include <Eigen/Dense>
 #include <cstdint>
 #include <optional>

@@ -5,7 +5,7 @@
 
 namespace sdtk {
 
-/// e^M for a square M, by Eigen's scaling and squaring with Pade approximants (Higham 2005,
+/// e^M for a square M, by Eigen's scaling and squaring with Pade approximants ([Higham2005],
 /// unsupported/Eigen/MatrixFunctions). A compiled function rather than the template at each
 /// call: the template costs about 20 s of compile time in every translation unit that uses it.
 /// Throws InputError unless M is square; a non-finite entry gives a non-finite result.

@@ -1,6 +1,6 @@
 #pragma once
-// Exact analysis of a two-rate cascade around a continuous LTI plant (thesis section 5.6,
-// Figure 5.6: an inner loop at the lab rate, an outer loop at the motion-capture rate):
+// Exact analysis of a two-rate cascade around a continuous LTI plant ([Thesis, section 5.6,
+// Fig. 5.6]: an inner loop at the lab rate, an outer loop at the motion-capture rate):
 //
 //   plant        x' = A x + B u                       (continuous, ZOH on u)
 //   inner, Ti    xi[k+1] = Ai xi[k] + Bi [y_i[k]; r[k]],  u[k] = Ci xi[k] + Di [y_i[k]; r[k]],

@@ -2,8 +2,9 @@
 // The algebra of a sampled-data loop: a continuous plant driven through a zero-order hold,
 // a discrete controller running at Ts, optionally one sample of computation delay (u[k],
 // computed from y(t_k), is applied at t_{k+1}). Everything here is exact for the linear
-// loop: poles, the continuous-time quadratic cost of the hybrid response (Van Loan over one
-// period, then a discrete Lyapunov sum) and the H2 norm of the hybrid loop; no simulation.
+// loop: poles, the continuous-time quadratic cost of the hybrid response ([VanLoan1978] over
+// one period, then a discrete Lyapunov sum) and the H2 norm of the hybrid loop
+// ([ChenFrancis1995]); no simulation.
 //
 // Plant: the GeneralizedPlant x' = A x + B1 w + B2 u, z = C1 x + D12 u, y = C2 x + D21 w
 // (D22 = 0). The controller xk[k+1] = Ak xk + Bk y[k], u[k] = Ck xk + Dk y[k] has Ts > 0.

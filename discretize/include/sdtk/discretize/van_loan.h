@@ -1,6 +1,5 @@
 #pragma once
-// Sampled quadratic costs and noise covariances by Van Loan's block exponential
-// (C. F. Van Loan, "Computing integrals involving the matrix exponential", IEEE TAC 1978).
+// Sampled quadratic costs and noise covariances by Van Loan's block exponential [VanLoan1978].
 #include <Eigen/Dense>
 
 namespace sdtk {

@@ -1,6 +1,6 @@
 #pragma once
-// Fitting the rotor model (motor_model.h) to one or several logs with Ceres: the
-// simulation (output) error criterion, started from an equation-error (ARX least squares)
+// Fitting the rotor model (motor_model.h) to one or several logs with Ceres [Ceres]: the
+// simulation (output) error criterion [Ljung1999], started from an equation-error (ARX least squares)
 // estimate, trust region with bounds delta > 0, Kf > 0, automatic differentiation through
 // the exact lag propagation, and the covariance from ceres::Covariance scaled by the
 // residual variance sigma^2 = SSR / (N - p).

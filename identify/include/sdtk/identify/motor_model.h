@@ -1,5 +1,5 @@
 #pragma once
-// The rotor model of the thesis (3.18), f(s) = Kf delta / (s + delta) u, on the sample
+// The rotor model [Thesis, (3.18)], f(s) = Kf delta / (s + delta) u, on the sample
 // instants of a log: the lag state x (command units) is integrated exactly between time
 // stamps with the command held constant (zero-order hold), so non-uniform stamps and a
 // continuous input delay are exact too. The output is y = Kf x + offset.

@@ -1,5 +1,5 @@
 #pragma once
-// Synthetic motor logs from the QBall-X4 rotor model (3.18), for tests, benchmarks and
+// Synthetic motor logs from the QBall-X4 rotor model [Thesis, (3.18)], for tests, benchmarks and
 // demonstrations of `sdtk identify`: a known excitation through the exact lag, plus white
 // Gaussian measurement noise.
 #include <cstdint>
@@ -17,7 +17,7 @@ const char* to_string(Excitation e);
 Excitation excitation_from_string(const std::string& s);
 
 struct SimulationSpec {
-  double delta = 15.0;        ///< rad/s (Table 3.1)
+  double delta = 15.0;        ///< rad/s ([Thesis, Table 3.1])
   double Kf = 120.0;          ///< output units per command unit (N per PWM unit)
   double delay_s = 0.0;       ///< input delay, s
   double offset = 0.0;        ///< added to the output

@@ -103,9 +103,9 @@ struct IdentifiedParameter {
   std::string logs;    ///< the logs it was fitted to
 };
 
-/// A QBall-X4 model as read from a file (or Table 3.1), with where each value came from.
+/// A QBall-X4 model as read from a file (or [Thesis, Table 3.1]), with where each value came from.
 struct QballModel {
-  std::string file;                ///< empty: Table 3.1
+  std::string file;                ///< empty: [Thesis, Table 3.1]
   qball::Parameters parameters;
   /// Per parameter (Kf, Ky, delta, m, l, Ixx, Iyy, Izz, g, motor_pwm_min, motor_pwm_max):
   /// "file" or "Table 3.1 default" (the motor range: "assumption: ..." when not in the file).
@@ -114,11 +114,11 @@ struct QballModel {
   std::vector<IdentifiedParameter> identified;
 };
 
-/// The Table 3.1 model with every source "Table 3.1 default".
+/// The [Thesis, Table 3.1] model with every source "Table 3.1 default".
 QballModel default_qball_model();
 
 /// QBall-X4 model file (examples/qball_x4.yaml): a `parameters` map with any of Kf, Ky,
-/// delta, m, l, Ixx, Iyy, Izz, g (absent ones keep Table 3.1 values); optional
+/// delta, m, l, Ixx, Iyy, Izz, g (absent ones keep [Thesis, Table 3.1] values); optional
 /// `actuator_limits` {motor_pwm_min, motor_pwm_max} (each motor's absolute PWM range, the
 /// same for the four motors), `provenance` (text) and `identified` (what identify fitted:
 /// per parameter value, std, unit, identifiable, reason, logs). Unknown keys are errors, and
@@ -135,7 +135,7 @@ void save_qball_parameters(const std::string& path, const qball::Parameters& p,
                            const std::vector<IdentifiedParameter>& identified = {});
 /// The unit of Kf in the model: N per PWM unit per rotor.
 inline constexpr const char* kKfUnit = "N per PWM unit";
-/// The `model` object of the JSON outputs: file (null for Table 3.1), parameters, source,
+/// The `model` object of the JSON outputs: file (null for [Thesis, Table 3.1]), parameters, source,
 /// the motor range and the identified entries.
 nlohmann::json to_json(const QballModel& m);
 

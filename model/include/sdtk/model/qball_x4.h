@@ -1,7 +1,7 @@
 #pragma once
-// The Quanser QBall-X4 quadrotor of the thesis (chapter 3): parameters of Table 3.1, the
-// decoupled linear subsystems (3.27)-(3.32), the nonlinear model (3.16) with the
-// actuator dynamics (3.26), and the generalized plant of the H2 design (5.79)-(5.83).
+// The Quanser QBall-X4 quadrotor [Thesis, ch. 3]: parameters of [Thesis, Table 3.1], the
+// decoupled linear subsystems [Thesis, (3.27)-(3.32)], the nonlinear model [Thesis, (3.16)] with the
+// actuator dynamics [Thesis, (3.26)], and the generalized plant of the H2 design [Thesis, (5.79)-(5.83)].
 //
 // One state and input order is used everywhere (linear and nonlinear alike):
 //   states  [X, X', theta, theta', v_theta,  Y, Y', phi, phi', v_phi,  Z, Z', v_z,  psi, psi']
@@ -15,7 +15,7 @@
 
 namespace sdtk::qball {
 
-/// Table 3.1, SI units.
+/// [Thesis, Table 3.1], SI units.
 struct Parameters {
   double Kf = 120.0;    ///< thrust gain, N per PWM unit
   double Ky = 4.0;      ///< reaction torque gain, N m per PWM unit
@@ -50,19 +50,19 @@ inline constexpr int kInputs = 4;
 using State = Eigen::Matrix<double, kStates, 1>;
 using Input = Eigen::Matrix<double, kInputs, 1>;
 
-/// X-position subsystem (3.32): states [X, X', theta, theta', v_theta], input u_theta, C = I5.
+/// X-position subsystem [Thesis, (3.32)]: states [X, X', theta, theta', v_theta], input u_theta, C = I5.
 StateSpace x_position(const Parameters& p);
-/// Y-position subsystem (3.29): states [Y, Y', phi, phi', v_phi], input u_phi, C = I5.
+/// Y-position subsystem [Thesis, (3.29)]: states [Y, Y', phi, phi', v_phi], input u_phi, C = I5.
 StateSpace y_position(const Parameters& p);
-/// Altitude (3.31) about hover: states [Z, Z', v_z], input u_z, C = I3. The gravity term
-/// Omega of (3.27) is cancelled by the hover command, so u_z here is the deviation from it.
+/// Altitude [Thesis, (3.31)] about hover: states [Z, Z', v_z], input u_z, C = I3. The gravity term
+/// Omega of [Thesis, (3.27)] is cancelled by the hover command, so u_z here is the deviation from it.
 StateSpace altitude(const Parameters& p);
-/// Yaw (3.30): states [psi, psi'], input u_psi, C = I2.
+/// Yaw [Thesis, (3.30)]: states [psi, psi'], input u_psi, C = I2.
 StateSpace yaw(const Parameters& p);
 /// The four subsystems side by side (block diagonal), 15 states, 4 inputs, C = I15.
 StateSpace decoupled(const Parameters& p);
 
-/// The motor mixing of (3.20)-(3.25): motor i's PWM command is
+/// The motor mixing of [Thesis, (3.20)-(3.25)]: motor i's PWM command is
 ///   u_1 = u_z + u_theta + u_psi,  u_3 = u_z - u_theta + u_psi   (pitch pair, f_1 - f_3)
 ///   u_2 = u_z + u_phi - u_psi,    u_4 = u_z - u_phi - u_psi     (roll pair, f_2 - f_4)
 /// (the yaw split between the pairs follows tau_psi = tau_1 + tau_3 - tau_2 - tau_4).
@@ -74,14 +74,14 @@ Input channel_commands(const Eigen::Vector4d& motors);
 /// motor was at a limit.
 Input saturate(const Parameters& p, const Input& u, bool* clipped = nullptr);
 
-/// Nonlinear right-hand side (3.16) with the actuator lag (3.26): dx/dt = f(x, saturate(u))
+/// Nonlinear right-hand side [Thesis, (3.16)] with the actuator lag [Thesis, (3.26)]: dx/dt = f(x, saturate(u))
 /// with the absolute commands u (u_z includes the hover command) and v_z the absolute thrust
 /// state. Every simulation of the vehicle goes through here, so all of them saturate alike.
 State nonlinear_rhs(const Parameters& p, const State& x, const Input& u);
 /// The hover equilibrium of nonlinear_rhs at the given position: (x, u) with f(x, u) = 0.
 std::pair<State, Input> hover(const Parameters& p, double X = 0, double Y = 0, double Z = 0);
 
-/// Weights of the thesis H2 design (5.80), (5.83).
+/// Weights of the H2 design [Thesis, (5.80), (5.83)].
 struct H2Weights {
   Eigen::Matrix<double, 5, 1> W1 = (Eigen::Matrix<double, 5, 1>() << 0, 0.0198, 0, 0.011, 0).finished();
   double W2 = 0.01;          ///< measurement noise weight, W2 = 0.01 I5
@@ -92,7 +92,7 @@ struct H2Weights {
   Eigen::Matrix<double, 5, 1> measured = (Eigen::Matrix<double, 5, 1>() << 1, 0, 1, 0, 0).finished();
 };
 
-/// Generalized plant (5.81)-(5.82) for a 5-state position subsystem (x_position or
+/// Generalized plant [Thesis, (5.81)-(5.82)] for a 5-state position subsystem (x_position or
 /// y_position): state [x; x_w1], w = [w1; w2] (1 + 5), u = u_theta, z = [X; U2 u],
 /// y = C2 x + W2 w2 with C2 = diag(measured).
 GeneralizedPlant h2_position_plant(const StateSpace& position_subsystem, const H2Weights& w = {});

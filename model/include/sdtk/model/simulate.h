@@ -18,7 +18,7 @@ struct IntegrationTolerance {
 using StepObserver = std::function<void(double t_s, const State& x)>;
 
 /// Integrates dx/dt = nonlinear_rhs(p, x, u) + disturbance over duration_s (> 0) with the
-/// adaptive Dormand-Prince 5(4) method of Boost.Odeint, u and the additive disturbance
+/// adaptive Dormand-Prince 5(4) method [DormandPrince1980] of Boost.Odeint, u and the additive disturbance
 /// (state-derivative units, e.g. m/s^2 on the velocity rows) held constant. Returns the state
 /// at the end. Throws InputError for duration_s <= 0 or non-finite inputs.
 State advance(const Parameters& p, const State& x, const Input& u, double duration_s,

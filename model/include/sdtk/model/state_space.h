@@ -1,6 +1,6 @@
 #pragma once
 // State-space value types: a (continuous or discrete) LTI system, the generalized plant
-// of the H2 problem (thesis eq. 5.7) and the closed-loop interconnection (5.61)-(5.62).
+// of the H2 problem [Thesis, (5.7)] and the closed-loop interconnection [Thesis, (5.61)-(5.62)].
 #include <Eigen/Dense>
 #include <string>
 #include <vector>
@@ -23,7 +23,7 @@ struct StateSpace {
   void validate(const std::string& what = "system") const;
 };
 
-/// Generalized plant (5.7):
+/// Generalized plant [Thesis, (5.7)]:
 ///   x' = A x + B1 w + B2 u,  z = C1 x + D11 w + D12 u,  y = C2 x + D21 w + D22 u.
 struct GeneralizedPlant {
   Eigen::MatrixXd A, B1, B2, C1, C2, D11, D12, D21, D22;
@@ -48,7 +48,7 @@ struct GeneralizedPlant {
 };
 
 /// Closed loop of the generalized plant with the controller K (xk' = Ak xk + Bk y,
-/// u = Ck xk + Dk y), as (5.61)-(5.62): state [x; xk], input w, output z. Requires
+/// u = Ck xk + Dk y), as [Thesis, (5.61)-(5.62)]: state [x; xk], input w, output z. Requires
 /// D22 = 0 (throws InputError otherwise) and matching sample periods.
 StateSpace closed_loop(const GeneralizedPlant& plant, const StateSpace& controller);
 

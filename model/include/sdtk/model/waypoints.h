@@ -1,5 +1,5 @@
 #pragma once
-// The lab's task of thesis section 5.6: the waypoint square with 0.3 m corners, back to the
+// The lab's task of section 5.6 [Thesis]: the waypoint square with 0.3 m corners, back to the
 // origin, each waypoint the hover equilibrium there, reached through set-point ramps. The
 // runtime flies it (`sdtk run demo`, `sdtk run controller --waypoints`) and `sdtk compare`
 // simulates it (the `simulation_task` scenario), both from this one schedule.

@@ -1,5 +1,5 @@
 #pragma once
-// The cascade of section 5.6 as the runtime flies it (flight.h composes it from files):
+// The cascade of section 5.6 [Thesis] as the runtime flies it (flight.h composes it from files):
 //
 //   plant --IMU [theta, theta', v_theta, phi, phi', v_phi, psi, psi'] at the inner rate--> attitude node
 //   plant --motion capture [X, Y, Z] at the outer rate (latency, drops, faults)---------> position node

@@ -1,7 +1,7 @@
 #pragma once
 // One period of a discrete controller around an operating point, as the runtime executes it:
 //   e = y - r(t),   u = u_trim + Ck xk + Dk e,   xk <- Ak xk + Bk e
-// with r(t) a piecewise-constant set-point schedule (waypoints as set-point offsets, (4.14)).
+// with r(t) a piecewise-constant set-point schedule (waypoints as set-point offsets, [Thesis, (4.14)]).
 // The matrices live in bounded fixed-capacity Eigen storage, so update() never allocates.
 #include <Eigen/Dense>
 #include <vector>

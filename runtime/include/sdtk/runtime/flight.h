@@ -1,5 +1,5 @@
 #pragma once
-// The flight file (YAML): how the cascade of section 5.6 is composed from the user's own
+// The flight file (YAML): how the cascade of section 5.6 [Thesis] is composed from the user's own
 // per-loop designs, with its rates, set-point limits and fallback settings.
 //
 //   inner_rate_hz: 500            # attitude node (on board)

@@ -1,18 +1,18 @@
 #pragma once
-// The LMI route to continuous-time H2-optimal output feedback (thesis section 5.4), as a
+// The LMI route to continuous-time H2-optimal output feedback [Thesis, section 5.4], as a
 // cross-check of h2.h. With the thesis names (Q_L, P_L, W_L symmetric; X_L, Y_L, U_L, V_L):
 //   minimize trace(W_L) subject to
 //   [W_L, C1 Q_L + D12 Y_L, C1; *, Q_L, I; *, *, P_L]                          >= eps I
 //   -[A Q_L + B2 Y_L + (.)', A + X_L', B1; *, P_L A + U_L C2 + (.)', P_L B1 + U_L D21;
 //     *, *, -I]                                                                >= eps I
-// which is (5.77) with D11 = 0 and V_L = Dk = 0 (D11 + D12 V_L D21 = 0 is then met; V_L = 0 is
+// which is [Thesis, (5.77)] with D11 = 0 and V_L = Dk = 0 (D11 + D12 V_L D21 = 0 is then met; V_L = 0 is
 // its only solution under assumption 4), the strict inequalities as margins eps. The SDP is
-// solved by CSDP. The controller is recovered by inverting the change of variables (5.75)
+// solved by CSDP. The controller is recovered by inverting the change of variables [Thesis, (5.75)]
 // with the factorization U V' = I - Q_L P_L, U = I:
 //   Dk = 0,  Ck = Y_L,  Bk = V^-1 U_L,  Ak = V^-1 (X_L - P_L A Q_L - P_L B2 Y_L - U_L C2 Q_L)
 // (the realization differs from h2.h's by a state transformation; the transfer function is
 // the one the LMI certifies). gamma is then computed independently from the Gramian of the
-// closed loop (5.61); sqrt(trace W_L) is the LMI's upper bound on it in exact arithmetic
+// closed loop [Thesis, (5.61)]; sqrt(trace W_L) is the LMI's upper bound on it in exact arithmetic
 // (CSDP's feasibility tolerance, 1e-8, can leave it slightly below).
 #include <Eigen/Dense>
 #include <string>

@@ -1,8 +1,7 @@
 #pragma once
 // H-infinity norm of a stable continuous or discrete LTI system,
 //   ||G||_inf = sup_w sigma_max(G(jw))   (continuous),   sup_theta sigma_max(G(e^{j theta}))  (discrete),
-// by the Bruinsma-Steinbuch iteration (Bruinsma & Steinbuch 1990, "A fast algorithm to compute
-// the H-infinity norm of a transfer function matrix"; Boyd & Balakrishnan 1990 for the
+// by the Bruinsma-Steinbuch iteration ([BruinsmaSteinbuch1990]; [BoydBalakrishnan1990] for the
 // convergence): for gamma slightly above the best lower bound, the imaginary-axis eigenvalues
 // of the Hamiltonian
 //   H(gamma) = [A - B R^-1 D'C,           -gamma B R^-1 B';

@@ -1,5 +1,5 @@
 #pragma once
-// Linear-quadratic regulators (thesis chapter 4): the state feedback u = -K x minimizing
+// Linear-quadratic regulators [Thesis, ch. 4]: the state feedback u = -K x minimizing
 //   continuous  J = int_0^inf (x'Q x + u'R u + 2 x'N u) dt
 //   discrete    J = sum_k     (x'Q x + u'R u + 2 x'N u)
 // through the stabilizing solution X of the CARE / DARE (riccati.h, with S = N). The result
@@ -19,7 +19,7 @@ struct LqrWeights {
   Eigen::MatrixXd N;  ///< n x m cross weight
 };
 
-/// Output weighting of thesis section 4.2: Q = C'C, R = rho I_inputs, N = 0.
+/// Output weighting of section 4.2 [Thesis]: Q = C'C, R = rho I_inputs, N = 0.
 /// Throws InputError unless rho > 0 and finite, inputs >= 1 and C is finite.
 LqrWeights output_weights(const Eigen::Ref<const Eigen::MatrixXd>& C, int inputs, double rho);
 

@@ -1,7 +1,7 @@
 #pragma once
 // Lyapunov equations and H2 norms.
 //   continuous: A X + X A' + Q = 0        discrete: A X A' - X + Q = 0
-// Solved by Bartels-Stewart on the real Schur form (LAPACK). Preconditions: A square, Q
+// Solved by Bartels-Stewart [BartelsStewart1972] on the real Schur form (LAPACK). Preconditions: A square, Q
 // symmetric of the same order, finite; the equation must be uniquely solvable
 // (no lambda_i + lambda_j = 0, resp. lambda_i lambda_j = 1); otherwise NumericalError.
 #include <Eigen/Dense>

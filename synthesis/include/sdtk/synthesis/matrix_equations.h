@@ -13,8 +13,7 @@
 // A1 X B1 + A2 X B2 + Q = 0; with the complex generalized Schur forms (LAPACK zgges)
 // A1 = U S1 V^H, A2 = U T1 V^H and B1 = W S2 Z^H, B2 = W T2 Z^H it becomes
 // S1 Y S2 + T1 Y T2 = -U^H Q Z with Y = V^H X W, solved column by column by triangular
-// back substitution (the generalized Bartels-Stewart method; Gardiner, Laub, Amato, Moler
-// 1992, "Solution of the Sylvester matrix equation A X B' + C X D' = E"). The equation is
+// back substitution (the generalized Bartels-Stewart method, [GardinerLaub1992]). The equation is
 // uniquely solvable iff no coefficient d_ij = S2_jj S1_ii + T2_jj T1_ii vanishes, i.e. no
 // lambda_i + mu_j = 0 (continuous) or lambda_i mu_j = 1 (discrete) for the eigenvalues of the
 // two pencils.

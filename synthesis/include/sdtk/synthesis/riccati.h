@@ -4,8 +4,9 @@
 // for E = I and R > 0, structured doubling (riccati_doubling.h; fixed-size Eigen for the
 // QBall-X4 sizes (n, m) = (5, 1), (2, 1)) polished by Newton steps and accepted only with a
 // relative residual <= 1e-14 and a strictly stable closed loop; otherwise, and for every other problem, the ordered generalized
-// Schur (QZ) decomposition of the extended Hamiltonian / symplectic pencil (LAPACK dgges),
-// with scaling, balancing variants and Newton refinement (the better of the two is returned).
+// Schur (QZ) decomposition of the extended Hamiltonian / symplectic pencil (LAPACK dgges;
+// [ArnoldLaub1984], [VanDooren1981]), with scaling, balancing variants and Newton refinement
+// ([Kleinman1968], [Hewer1971]; the better of the two is returned).
 //
 //   CARE: A'XE + E'XA - (E'XB + S) R^-1 (B'XE + S') + Q = 0,   K = R^-1 (B'XE + S')
 //   DARE: A'XA - E'XE - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0,

@@ -1,6 +1,6 @@
 #pragma once
-// The stabilizing Riccati solution by the structured doubling algorithm (SDA; Chu, Fan, Lin
-// 2005) for E = I, polished by Newton steps. care / dare (riccati.h) use the same kernel as
+// The stabilizing Riccati solution by the structured doubling algorithm (SDA; [ChuFanLin2005])
+// for E = I, polished by Newton steps. care / dare (riccati.h) use the same kernel as
 // their default path and fall back to their QZ solver; these functions give the doubling alone
 // and refuse anything they cannot verify, so a caller may catch RiccatiError and use care / dare.
 //
@@ -13,7 +13,7 @@
 // until ||H_{k+1} - H_k||_F <= 1e-9 ||H_{k+1}||_F (H_k -> X quadratically, so the error is then
 // about the square of that). CARE: the Hamiltonian is mapped to a symplectic pencil by the
 // Cayley transform with gamma = max(1, max_i |A_ii|, ||A||_F / sqrt(n)), then the same
-// iteration. Then up to two Newton steps (Hewer / Kleinman) on the true residual, each
+// iteration. Then up to two Newton steps ([Hewer1971] / [Kleinman1968]) on the true residual, each
 // correction from a Smith iteration (CARE: after a Cayley transform of the closed loop), kept
 // only if it lowers the residual. The work is done in fixed-size Eigen matrices for (n, m) =
 // (2, 1) and (5, 1) (no heap allocation until the result is copied out), in dynamic ones else.
