@@ -2,7 +2,7 @@
 # bench/<name>.cmake (set(BENCH_DEPS ...)) when it needs more than the sdtk parts; a
 # benchmark whose parts are not built is left out.
 find_package(benchmark REQUIRED)
-sdtk_find_slicot()
+sdtk_add_test_support()
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src IN LISTS bench_sources)
   get_filename_component(name ${src} NAME_WE)

@@ -1,1 +1,1 @@
-set(BENCH_DEPS sdtk::synthesis sdtk::slicot nlohmann_json::nlohmann_json)
+set(BENCH_DEPS sdtk::synthesis sdtk::test_support nlohmann_json::nlohmann_json)

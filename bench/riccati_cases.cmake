@@ -1,1 +1,1 @@
-set(BENCH_DEPS sdtk::synthesis sdtk::slicot)
+set(BENCH_DEPS sdtk::synthesis sdtk::test_support)

@@ -77,14 +77,17 @@ function(sdtk_add_part name)
   endif()
 endfunction()
 
-# SLICOT (Fortran, with LAPACK, BLAS and the gfortran runtime) as sdtk::slicot: a reference
-# for the tests and benchmarks only, never a dependency of the libraries.
-function(sdtk_find_slicot)
-  if(NOT TARGET sdtk::slicot)
+# sdtk::test_support: what the tests and the benchmarks share, and nothing else does: SLICOT
+# (Fortran, with LAPACK, BLAS and the gfortran runtime) as the comparator, the C++ declarations
+# of its routines and the CAREX / DAREX sweep (tests/support/). Never a dependency of the
+# libraries; bench/ reaches tests/support only through this target.
+function(sdtk_add_test_support)
+  if(NOT TARGET sdtk::test_support)
     find_package(SLICOT REQUIRED)
-    # The C++ declarations of the routines the tests and bench/riccati call.
-    target_include_directories(SLICOT::SLICOT INTERFACE ${PROJECT_SOURCE_DIR}/tests/support)
-    add_library(sdtk::slicot ALIAS SLICOT::SLICOT)
+    add_library(sdtk_test_support INTERFACE)
+    target_include_directories(sdtk_test_support INTERFACE ${PROJECT_SOURCE_DIR}/tests/support)
+    target_link_libraries(sdtk_test_support INTERFACE SLICOT::SLICOT)
+    add_library(sdtk::test_support ALIAS sdtk_test_support)
   endif()
 endfunction()
 

@@ -254,16 +254,23 @@ std::string histogram_panel(double rate, const std::vector<const SeriesStyle*>& 
                      latency ? "sensor-to-command latency" : "wake-up error", arrows, fmt::join(plots, ", \\\n  "));
 }
 
+// The start of a figure: the PNG `file`, width x height px, one multiplot of rows x cols panels.
+std::string multiplot(const char* file, int width, std::size_t height, std::size_t rows, int cols,
+                      const std::string& title) {
+  return fmt::format("set terminal pngcairo size {},{} font 'Sans,11'\nset output '{}'\n"
+                     "set multiplot layout {},{} title {} noenhanced\n",
+                     width, height, file, rows, cols, gnuplot_text(title));
+}
+
 std::string histogram_figure(const BenchData& b, const std::string& cap) {
   const std::size_t n = b.rates.size();
-  std::string s = fmt::format(
-      "set terminal pngcairo size 1600,{} font 'Sans,11'\nset output 'bench_histograms.png'\n"
-      "set multiplot layout {},2 title {} noenhanced\nset logscale xy\nset xrange [0.1:1e5]\nset yrange [1e-4:100]\n"
-      "set format x '%g'\nset format y '10^{{%T}}'\nset xlabel 'latency [us] (log scale)'\n"
-      "set ylabel 'fraction of samples per decade'\nset key top left Left reverse\n",
-      300 * n + 80, n,
-      gnuplot_text(fmt::format("Latency and wake-up of the loop beside its baselines (same run; the loop: its summaries' 12 "
-                               "log bins, cyclictest: 10 bins per decade)\n{}", cap)));
+  std::string s =
+      multiplot("bench_histograms.png", 1600, 300 * n + 80, n, 2,
+                fmt::format("Latency and wake-up of the loop beside its baselines (same run; the loop: its summaries' 12 "
+                            "log bins, cyclictest: 10 bins per decade)\n{}", cap)) +
+      "set logscale xy\nset xrange [0.1:1e5]\nset yrange [1e-4:100]\n"
+      "set format x '%g'\nset format y '10^{%T}'\nset xlabel 'latency [us] (log scale)'\n"
+      "set ylabel 'fraction of samples per decade'\nset key top left Left reverse\n";
   for (std::size_t r = 0; r < n; ++r) {
     std::vector<const SeriesStyle*> latency{&kLatency}, wake{&kWake, &kCyclictest};
     if (b.cascade) {
@@ -280,13 +287,13 @@ std::string histogram_figure(const BenchData& b, const std::string& cap) {
 std::string percentile_figure(const BenchData& b, const std::string& cap) {
   std::vector<std::string> tics;
   for (double r : b.rates) tics.push_back(fmt::format("{:g}", r));
-  std::string s = fmt::format(
-      "set terminal pngcairo size 1400,{} font 'Sans,11'\nset output 'bench_percentiles.png'\n"
-      "set multiplot layout 1,2 title {} noenhanced\nset logscale xy\nset xlabel 'loop (inner) rate [Hz]'\n"
-      "set format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
-      "set xtics ({})\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n",
-      b.cascade ? 800 : 700, gnuplot_text(fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)),
-      fmt::join(tics, ", "));
+  std::string s =
+      multiplot("bench_percentiles.png", 1400, b.cascade ? 800 : 700, 1, 2,
+                fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)) +
+      fmt::format("set logscale xy\nset xlabel 'loop (inner) rate [Hz]'\n"
+                  "set format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
+                  "set xtics ({})\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n",
+                  fmt::join(tics, ", "));
   using Panel = std::pair<const char*, std::vector<const SeriesStyle*>>;
   std::vector<Panel> panels{{"sensor-to-command latency", {&kLatency, &kDdsperf}}, {"wake-up error", {&kWake, &kCyclictest}}};
   if (b.cascade) {
@@ -311,14 +318,13 @@ std::string percentile_figure(const BenchData& b, const std::string& cap) {
 // Per rate: the typical round's latency and controller update time over the run, log y.
 std::string timeseries_figure(const BenchData& b, const std::string& cap) {
   const std::size_t n = b.rates.size();
-  std::string s = fmt::format(
-      "set terminal pngcairo size 1600,{} font 'Sans,11'\nset output 'bench_timeseries.png'\n"
-      "set multiplot layout {},1 title {} noenhanced\nset logscale y\n"
-      "set xlabel 'plant time in the run [s]'\nset ylabel 'per step [us]'\nset key outside right top\nset yrange [0.1:*]\n"
-      "set format y '%g'\nset xrange [0:{:g}]\nset offsets 0, 0, graph 0.08, 0\n",
-      260 * n + 100, n,
-      gnuplot_text(fmt::format("Each step of one run (the round with the median latency ratio): a stall is a spike\n{}", cap)),
-      b.duration_s);
+  std::string s =
+      multiplot("bench_timeseries.png", 1600, 260 * n + 100, n, 1,
+                fmt::format("Each step of one run (the round with the median latency ratio): a stall is a spike\n{}", cap)) +
+      fmt::format("set logscale y\nset xlabel 'plant time in the run [s]'\nset ylabel 'per step [us]'\n"
+                  "set key outside right top\nset yrange [0.1:*]\nset format y '%g'\nset xrange [0:{:g}]\n"
+                  "set offsets 0, 0, graph 0.08, 0\n",
+                  b.duration_s);
   for (std::size_t r = 0; r < n; ++r) {
     const double rate = b.rates[r];
     const auto& j = b.json[r];

@@ -1,1 +1,1 @@
-set(TEST_DEPS sdtk::discretize sdtk::slicot)
+set(TEST_DEPS sdtk::discretize sdtk::test_support)

@@ -1,6 +1,6 @@
 #pragma once
 // Debian's libslicot (Fortran 77, gfortran ABI) as a comparator for the tests and benchmarks
-// (target sdtk::slicot puts this folder on the include path): the CAREX / DAREX generators
+// (target sdtk::test_support puts this folder on the include path): the CAREX / DAREX generators
 // BB01AD / BB02AD, the Riccati solver SB02OD, the Lyapunov / Sylvester solvers SB03MD, SB04MD,
 // SB04QD, SG03AD and the L-infinity norm AB13DD.
 // LOGICAL is a 4-byte integer; each CHARACTER argument adds a hidden length at the end.

@@ -1,1 +1,1 @@
-set(TEST_DEPS sdtk::synthesis sdtk::slicot)
+set(TEST_DEPS sdtk::synthesis sdtk::test_support)
