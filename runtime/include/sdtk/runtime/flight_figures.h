@@ -89,7 +89,7 @@ std::vector<WaypointError> waypoint_errors(const CsvTable& plant, const std::vec
 /// stopped) and kFailsafe (the plant's watchdog: no command since the band's start, the flight
 /// stopped at its end).
 enum class BandStatus { kFresh, kHold, kSafe, kCompensated, kHoldSetpoint, kLevel, kDescend, kNoSetpoint, kImuLost,
-                        kDown, kFailsafe, kUnknown };
+                        kVehicleLevel, kDown, kFailsafe, kUnknown };
 /// The band's own names; its other values are CommandStatus's and carry its names.
 inline constexpr EnumNames<BandStatus, 4> kBandOnlyStatusNames{{{BandStatus::kFresh, "fresh"},
                                                                 {BandStatus::kDown, "down"},

@@ -32,8 +32,9 @@ enum class CommandStatus : unsigned {
   kDescend = 6,      ///< position data lost longer still: level, descending at the set rate
   kNoSetpoint = 7,   ///< attitude node: no set-point (position node silent): level hover
   kImuLost = 8,      ///< attitude node: no on-board measurement, the attitude model's prediction
+  kVehicleLevel = 9, ///< plant (cascade): no command for fallback.leveller_s, the vehicle's own leveller flies
 };
-inline constexpr int kCommandStatuses = 9;
+inline constexpr int kCommandStatuses = 10;
 
 /// The names of the logs' status column and of the JSON.
 inline constexpr EnumNames<CommandStatus, kCommandStatuses> kCommandStatusNames{
@@ -45,7 +46,8 @@ inline constexpr EnumNames<CommandStatus, kCommandStatuses> kCommandStatusNames{
      {CommandStatus::kLevel, "level"},
      {CommandStatus::kDescend, "descend"},
      {CommandStatus::kNoSetpoint, "no-setpoint"},
-     {CommandStatus::kImuLost, "imu-lost"}}};
+     {CommandStatus::kImuLost, "imu-lost"},
+     {CommandStatus::kVehicleLevel, "vehicle-level"}}};
 inline const char* to_string(CommandStatus s) { return enum_name(kCommandStatusNames, s); }
 
 }  // namespace sdtk::runtime
