@@ -16,6 +16,7 @@
 #include <fmt/format.h>
 #include <limits>
 #include <optional>
+#include <variant>
 
 #include "doubling_kernel.h"
 #include "preconditions.h"
@@ -184,12 +185,6 @@ double step_length(const Problem& p, const Evaluation& e, const MatrixXd& D) {
   return t_best;
 }
 
-VectorXcd closed_loop_eigenvalues(const Problem& p, const MatrixXd& K) {
-  MatrixXd Ac = p.A - p.B * K;
-  if (p.descriptor) Ac = p.E.partialPivLu().solve(Ac);
-  return Eigen::EigenSolver<MatrixXd>(Ac, false).eigenvalues();
-}
-
 /// Smallest singular value of [A - lambda E, B] (controllability) or [A - lambda E; C]
 /// (observability) relative to the norm of the data.
 double pbh_margin(const MatrixXd& A, const MatrixXd& E, const MatrixXd& BorC, std::complex<double> lambda,
@@ -215,6 +210,22 @@ VectorXcd pencil_eigenvalues(const MatrixXd& A, const MatrixXd& E, bool descript
       .eigenvalues();
 }
 
+/// A - B R^-1 S' and Q - S R^-1 S' when R is invertible and the latter is positive
+/// semidefinite (to rounding): the form in which detectability is judged and in which the
+/// stabilizing X is known to be >= 0.
+struct ReducedWeight {
+  MatrixXd A, Q;
+};
+std::optional<ReducedWeight> weight_semidefinite(const Problem& p) {
+  const Eigen::FullPivLU<MatrixXd> luR(p.R);
+  if (!luR.isInvertible()) return std::nullopt;
+  const MatrixXd RinvSt = luR.solve(p.S.transpose());
+  ReducedWeight w{p.A - p.B * RinvSt, symmetric_part(p.Q - p.S * RinvSt)};
+  const Eigen::SelfAdjointEigenSolver<MatrixXd> eigQ(w.Q, Eigen::EigenvaluesOnly);
+  if (eigQ.eigenvalues().minCoeff() < -1e3 * kEps * std::max(1.0, w.Q.norm())) return std::nullopt;
+  return w;
+}
+
 /// Called when the Schur method did not deliver a stabilizing solution: finds the precondition that
 /// fails (PBH test on the non-stable modes, then the boundary) and throws; `fallback` says what was
 /// seen when no precondition can be blamed.
@@ -223,38 +234,29 @@ VectorXcd pencil_eigenvalues(const MatrixXd& A, const MatrixXd& E, bool descript
   for (const auto& lambda : pencil_eigenvalues(p.A, p.E, p.descriptor)) {
     const auto d = boundary_distance(p.kind, lambda, scale);
     if (d.stable && d.distance > kBoundaryTolerance) continue;
-    if (pbh_margin(p.A, p.E, p.B, lambda, true) <= kRankTolerance)
+    const double margin = pbh_margin(p.A, p.E, p.B, lambda, true);
+    if (margin <= kRankTolerance)
       fail(p.kind, RiccatiFailure::kNotStabilizable,
            fmt::format("(A, B) is not stabilizable: the mode {:.6g}{:+.6g}i is uncontrollable "
-                       "(PBH test: rank [A - lambda E, B] < n)",
-                       lambda.real(), lambda.imag()));
+                       "(PBH test: rank [A - lambda E, B] < n, smallest singular value {:.2g} relative, "
+                       "tolerance {:.0e})",
+                       lambda.real(), lambda.imag(), margin, kRankTolerance));
   }
   if (boundary_seen) {
     // With Q - S R^-1 S' >= 0, a boundary eigenvalue of the pencil is an unobservable mode of
     // (A - B R^-1 S', Q - S R^-1 S') on the boundary.
-    const Eigen::FullPivLU<MatrixXd> luR(p.R);
-    if (luR.isInvertible()) {
-      const MatrixXd RinvSt = luR.solve(p.S.transpose());
-      const MatrixXd Qt = p.Q - p.S * RinvSt;
-      const MatrixXd At = p.A - p.B * RinvSt;
-      const Eigen::SelfAdjointEigenSolver<MatrixXd> eigQ(0.5 * (Qt + Qt.transpose()), Eigen::EigenvaluesOnly);
-      const bool semidefinite = eigQ.eigenvalues().minCoeff() >= -1e3 * kEps * std::max(1.0, Qt.norm());
-      if (semidefinite) {
-        for (const auto& lambda : pencil_eigenvalues(At, p.E, p.descriptor)) {
-          if (boundary_distance(p.kind, lambda, scale).distance > kBoundaryTolerance) continue;
-          if (pbh_margin(At, p.E, Qt, lambda, false) <= kRankTolerance)
-            fail(p.kind, RiccatiFailure::kNotDetectable,
-                 fmt::format("not detectable: the mode {:.6g}{:+.6g}i on the stability boundary is "
-                             "unobservable from Q - S R^-1 S'",
-                             lambda.real(), lambda.imag()));
-        }
+    if (const auto w = weight_semidefinite(p)) {
+      for (const auto& lambda : pencil_eigenvalues(w->A, p.E, p.descriptor)) {
+        if (boundary_distance(p.kind, lambda, scale).distance > kBoundaryTolerance) continue;
+        if (pbh_margin(w->A, p.E, w->Q, lambda, false) <= kRankTolerance)
+          fail(p.kind, RiccatiFailure::kNotDetectable,
+               fmt::format("not detectable: the mode {:.6g}{:+.6g}i on the stability boundary is "
+                           "unobservable from Q - S R^-1 S'",
+                           lambda.real(), lambda.imag()));
       }
     }
     fail(p.kind, RiccatiFailure::kBoundaryEigenvalues,
-         fmt::format("the {} pencil has eigenvalues on the {} (to a relative {:.0e}); no stabilizing "
-                     "solution exists",
-                     p.kind == Kind::kContinuous ? "Hamiltonian" : "symplectic",
-                     p.kind == Kind::kContinuous ? "imaginary axis" : "unit circle", kBoundaryTolerance));
+         fmt::format("no stabilizing solution to working precision: {}", fallback));
   }
   fail(p.kind, RiccatiFailure::kNoStabilizingSolution, fallback);
 }
@@ -266,26 +268,44 @@ lapack_logical select_stable_discrete(const double* alphar, const double* alphai
   return std::hypot(*alphar, *alphai) < *beta;
 }
 
-// Newton refinement runs only above this relative residual: below it the Schur solution is
-// already at the level of SB02OD's and a step would cost as much as the solve for small n.
-constexpr double kRefineAbove = 1e-14;
+/// A variant of the Schur method that did not deliver a stabilizing X: why, and whether an
+/// eigenvalue was seen on (or within rounding of) the stability boundary. Which precondition
+/// fails is asked (diagnose) only once every variant has missed: one variant's miss says
+/// nothing about the data (CAREX 2.9, the Kalman filter CARE, misses balanced only).
+struct Miss {
+  bool boundary_seen = false;
+  std::string why;
+};
 
-/// One Schur solve with or without balancing, then Newton refinement.
-RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps) {
-  const Index n = p.n, m = p.m, n2 = 2 * n, N = n2 + m;
-  const bool continuous = p.kind == Kind::kContinuous;
+template <class T>
+using Outcome = std::variant<T, Miss>;
 
-  // Problem scaling (as SB02OD): Q, R, S divided by sigma = ||Q||_1 + ||R||_1 + ||S||_1 leave K
-  // unchanged and divide X by sigma, so the weights no longer dwarf A, B, E in the pencil
-  // (DAREX 2.4, CAREX 2.6 have weights of 1e6 and lose digits without it).
+/// Weight scaling (as SB02OD): Q, R, S divided by sigma = ||Q||_1 + ||R||_1 + ||S||_1 leave K
+/// unchanged and divide X by sigma, so the weights no longer dwarf A, B, E in the pencil
+/// (DAREX 2.4, CAREX 2.6 have weights of 1e6 and lose digits without it).
+double weight_scale(const Problem& p) {
   const double q_norm = p.Q.cwiseAbs().colwise().sum().maxCoeff();
   const double r_norm = p.R.cwiseAbs().colwise().sum().maxCoeff();
   const double s_norm = p.S.cwiseAbs().colwise().sum().maxCoeff();
-  const double sigma = q_norm + r_norm + s_norm > 0.0 ? q_norm + r_norm + s_norm : 1.0;
+  const double sigma = q_norm + r_norm + s_norm;
+  return sigma > 0.0 ? sigma : 1.0;
+}
 
-  // Extended pencil L - lambda M on [x; y; u] with y = X E x and u = -K x:
-  //   continuous  L = [A 0 B; Q A' S; S' B' R],    M = [E 0 0; 0 -E' 0; 0 0 0]
-  //   discrete    L = [A 0 B; -Q E' -S; S' 0 R],   M = [E 0 0; 0 A' 0; 0 -B' 0]
+/// The 2n pencil L - lambda M whose stable deflating subspace holds X.
+struct Pencil {
+  MatrixXd L, M;
+};
+
+/// Builds the extended (2n + m) pencil of the weight-scaled problem and compresses it to 2n.
+/// Working on the extended pencil needs no R^-1 (SB02OD's reason for it: a nearly singular R,
+/// CAREX 2.2, is not inverted). On [x; y; u] with y = X E x and u = -K x:
+///   continuous  L = [A 0 B; Q A' S; S' B' R],    M = [E 0 0; 0 -E' 0; 0 0 0]
+///   discrete    L = [A 0 B; -Q E' -S; S' 0 R],   M = [E 0 0; 0 A' 0; 0 -B' 0]
+/// With W = L(:, 2n+1:end) = Qw [Rw; 0], the last 2n rows of Qw' [L M] form a 2n pencil with
+/// the same finite eigenvalues and deflating subspaces in x, y (Van Dooren 1981). A
+/// rank-deficient W is a property of the data and is refused at once.
+Pencil compressed_pencil(const Problem& p, double sigma) {
+  const Index n = p.n, m = p.m, n2 = 2 * n, N = n2 + m;
   MatrixXd LM = MatrixXd::Zero(N, 2 * n2);  // [L(:, 1:2n)  M(:, 1:2n)]
   MatrixXd W(N, m);                         // L(:, 2n+1:end); M is zero there
   auto L = LM.leftCols(n2);
@@ -295,7 +315,7 @@ RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps)
   L.bottomLeftCorner(m, n) = p.S.transpose() / sigma;
   W.topRows(n) = p.B;
   W.bottomRows(m) = p.R / sigma;
-  if (continuous) {
+  if (p.kind == Kind::kContinuous) {
     L.block(n, 0, n, n) = p.Q / sigma;
     L.block(n, n, n, n) = p.A.transpose();
     L.block(n2, n, m, n) = p.B.transpose();
@@ -308,125 +328,225 @@ RiccatiSolution solve_once(const Problem& p, bool balance, int refinement_steps)
     M.block(n2, n, m, n) = -p.B.transpose();
     W.middleRows(n, n) = -p.S / sigma;
   }
-
-  // Compress: with W = Qw [Rw; 0], the last 2n rows of Qw' [L M] form a 2n pencil with the same
-  // finite eigenvalues and deflating subspaces in x, y (Van Dooren 1981).
   const Eigen::HouseholderQR<MatrixXd> qr(W);
   const double wmax = W.cwiseAbs().maxCoeff();
   for (Index k = 0; k < m; ++k) {
     if (!(std::abs(qr.matrixQR()(k, k)) > N * kEps * wmax)) {
-      if (continuous) fail(p.kind, RiccatiFailure::kRNotPositiveDefinite, "[B; S; R] is rank deficient");
+      if (p.kind == Kind::kContinuous) fail(p.kind, RiccatiFailure::kRNotPositiveDefinite, "[B; S; R] is rank deficient");
       fail(p.kind, RiccatiFailure::kSingularClosedLoopR,
            "[B; -S; R] is rank deficient, so R + B'XB is singular for every X");
     }
   }
   LM.applyOnTheLeft(qr.householderQ().transpose());
-  MatrixXd Lr = LM.block(m, 0, n2, n2);
-  MatrixXd Mr = LM.block(m, n2, n2, n2);
+  return {LM.block(m, 0, n2, n2), LM.block(m, n2, n2, n2)};
+}
 
+/// A pencil eigenvalue within rounding of the boundary is only noted, not refused: CAREX 2.8
+/// (eps = 1e-7) has a stabilizing solution whose closed loop is 5e-15 from the axis, so its
+/// Hamiltonian eigenvalues are too. The closed loop (verify_stabilizing) decides.
+bool pencil_boundary_seen(const Problem& p, const Eigen::VectorXd& alphar, const Eigen::VectorXd& alphai,
+                          const Eigen::VectorXd& beta, double pencil_scale) {
+  for (Index k = 0; k < beta.size(); ++k) {
+    if (beta(k) <= 0.0) continue;  // infinite eigenvalue: unstable side, far from the boundary
+    const std::complex<double> lambda(alphar(k) / beta(k), alphai(k) / beta(k));
+    if (boundary_distance(p.kind, lambda, pencil_scale).distance <= kBoundaryTolerance) return true;
+  }
+  return false;
+}
+
+/// Balancing (optional, LAPACK dggbal) and ordered QZ (dgges with a stable-half select
+/// function): an orthonormal basis U (2n x n) of the stable deflating subspace, in the
+/// coordinates of the unbalanced pencil.
+Outcome<MatrixXd> stable_subspace(const Problem& p, Pencil pencil, bool balance) {
+  const Index n = p.n, n2 = 2 * n;
+  MatrixXd& Lr = pencil.L;
+  MatrixXd& Mr = pencil.M;
   const char job = balance ? 'B' : 'N';
   lapack_int ilo = 1, ihi = static_cast<lapack_int>(n2);
   Eigen::VectorXd lscale(n2), rscale(n2);
   if (LAPACKE_dggbal(LAPACK_COL_MAJOR, job, n2, Lr.data(), n2, Mr.data(), n2, &ilo, &ihi, lscale.data(),
                      rscale.data()) != 0)
-    fail(p.kind, RiccatiFailure::kNoStabilizingSolution, "balancing the pencil (dggbal) failed");
+    return Miss{false, "balancing the pencil (dggbal) failed"};
 
   const double pencil_scale = Lr.norm() / std::max(Mr.norm(), std::numeric_limits<double>::min());
+  const double l_norm = Lr.norm(), m_norm = Mr.norm();
   lapack_int sdim = 0;
   Eigen::VectorXd alphar(n2), alphai(n2), beta(n2);
   MatrixXd Z(n2, n2);
   const lapack_int info = LAPACKE_dgges(
-      LAPACK_COL_MAJOR, 'N', 'V', 'S', continuous ? select_stable_continuous : select_stable_discrete, n2,
-      Lr.data(), n2, Mr.data(), n2, &sdim, alphar.data(), alphai.data(), beta.data(), nullptr, 1, Z.data(), n2);
-  if (info < 0 || (info > 0 && info <= n2))
-    fail(p.kind, RiccatiFailure::kNoStabilizingSolution, fmt::format("the QZ algorithm failed (dgges info {})", info));
+      LAPACK_COL_MAJOR, 'N', 'V', 'S', p.kind == Kind::kContinuous ? select_stable_continuous : select_stable_discrete,
+      n2, Lr.data(), n2, Mr.data(), n2, &sdim, alphar.data(), alphai.data(), beta.data(), nullptr, 1, Z.data(), n2);
+  if (info < 0 || (info > 0 && info <= n2)) return Miss{false, fmt::format("the QZ algorithm failed (dgges info {})", info)};
 
   // A singular pencil (det(L - lambda M) = 0 for all lambda) shows as alpha = beta = 0.
-  const double l_norm = Lr.norm(), m_norm = Mr.norm();
   for (Index k = 0; k < n2; ++k)
     if (std::hypot(alphar(k), alphai(k)) <= 10 * n2 * kEps * l_norm && beta(k) <= 10 * n2 * kEps * m_norm)
-      diagnose(p, false, "the extended pencil is singular: the equation has no unique solution");
-
-  bool boundary = false;
-  for (Index k = 0; k < n2; ++k) {
-    if (beta(k) <= 0.0) continue;  // infinite eigenvalue: unstable side, far from the boundary
-    const std::complex<double> lambda(alphar(k) / beta(k), alphai(k) / beta(k));
-    if (boundary_distance(p.kind, lambda, pencil_scale).distance <= kBoundaryTolerance) boundary = true;
-  }
-  if (boundary) diagnose(p, true, "");
+      return Miss{false, "the extended pencil is singular: the equation has no unique solution"};
+  const bool boundary = pencil_boundary_seen(p, alphar, alphai, beta, pencil_scale);
+  const std::string note =
+      boundary ? fmt::format("the {} pencil has eigenvalues on the {} (to a relative {:.0e}); ",
+                             p.kind == Kind::kContinuous ? "Hamiltonian" : "symplectic",
+                             p.kind == Kind::kContinuous ? "imaginary axis" : "unit circle", kBoundaryTolerance)
+               : "";
   if (info > 0)  // n2 + 2: reordering failed; n2 + 3: roundoff moved eigenvalues across the boundary
-    diagnose(p, false, fmt::format("reordering the generalized Schur form failed (dgges info {})", info));
-  if (sdim != n)
-    diagnose(p, false, fmt::format("the pencil has {} stable eigenvalues, expected n = {}", sdim, n));
+    return Miss{boundary, note + fmt::format("reordering the generalized Schur form failed (dgges info {})", info)};
+  if (sdim != n) return Miss{boundary, note + fmt::format("the pencil has {} stable eigenvalues, expected n = {}", sdim, n)};
 
   MatrixXd U = Z.leftCols(n);
-  if (balance)
-    LAPACKE_dggbak(LAPACK_COL_MAJOR, job, 'R', n2, ilo, ihi, lscale.data(), rscale.data(), n, U.data(), n2);
-  // Orthonormal basis of the stable deflating subspace (balancing scaled Z's rows).
-  U = Eigen::HouseholderQR<MatrixXd>(U).householderQ() * MatrixXd::Identity(n2, n);
-  const MatrixXd U1 = U.topRows(n), U2 = U.bottomRows(n);
+  if (balance) LAPACKE_dggbak(LAPACK_COL_MAJOR, job, 'R', n2, ilo, ihi, lscale.data(), rscale.data(), n, U.data(), n2);
+  // Balancing scaled Z's rows: orthonormalize again, so that rcond(U1) measures the graph.
+  return MatrixXd(Eigen::HouseholderQR<MatrixXd>(U).householderQ() * MatrixXd::Identity(n2, n));
+}
+
+/// X from the stable basis [U1; U2]: X E U1 = U2, i.e. (E U1)' X = U2' for symmetric X, by an
+/// LU solve (no inverse), symmetrized and scaled back by sigma. rcond(U1) is reported.
+struct Graph {
+  MatrixXd X;
+  double rcond;
+};
+Outcome<Graph> graph_solution(const Problem& p, const MatrixXd& U, double sigma) {
+  const MatrixXd U1 = U.topRows(p.n), U2 = U.bottomRows(p.n);
   const Eigen::PartialPivLU<MatrixXd> luU1(U1);
   const double rcond = luU1.rcond();
   if (!(rcond > kEps))
-    diagnose(p, false, fmt::format("the stable deflating subspace is not a graph: U11 is singular "
-                                   "(rcond = {:.3g})",
-                                   rcond));
+    return Miss{false, fmt::format("the stable deflating subspace is not a graph: U11 is singular (rcond = {:.3g})", rcond)};
+  const MatrixXd X = p.descriptor ? MatrixXd((p.E * U1).transpose().partialPivLu().solve(U2.transpose()))
+                                  : MatrixXd(luU1.transpose().solve(U2.transpose()));
+  return Graph{symmetric_part(X) * sigma, rcond};
+}
 
-  // X E U1 = U2, i.e. (E U1)' X = U2' for symmetric X.
-  MatrixXd X = p.descriptor ? MatrixXd((p.E * U1).transpose().partialPivLu().solve(U2.transpose()))
-                            : MatrixXd(luU1.transpose().solve(U2.transpose()));
-  X = symmetric_part(X) * sigma;
+// Newton refinement runs only above this relative residual: below it the Schur solution is
+// already at the level of SB02OD's and a step would cost as much as the solve for small n.
+constexpr double kRefineAbove = 1e-14;
 
-  auto e = evaluate(p, X);
-  if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
-  for (int step = 0; step < refinement_steps && e->residual.relative() > kRefineAbove; ++step) {
-    const auto D = newton_direction(p, *e);
-    if (!D) break;
-    MatrixXd X1 = symmetric_part(X + step_length(p, *e, *D) * *D);
+/// Newton (Kleinman / Hewer) refinement with the CARE's exact line search: at most `steps`
+/// steps, each kept only if it lowers the true relative residual (recomputed from the data, not
+/// predicted by the model), stopping at the first that does not or below kRefineAbove.
+void refine(const Problem& p, MatrixXd& X, Evaluation& e, int steps) {
+  for (int step = 0; step < steps && e.residual.relative() > kRefineAbove; ++step) {
+    const auto D = newton_direction(p, e);
+    if (!D) return;
+    MatrixXd X1 = symmetric_part(X + step_length(p, e, *D) * *D);
     auto e1 = evaluate(p, X1);
-    if (!e1 || !(e1->residual.relative() < e->residual.relative())) break;
+    if (!e1 || !(e1->residual.relative() < e.residual.relative())) return;
     X = std::move(X1);
-    e = std::move(e1);
+    e = std::move(*e1);
   }
+}
+
+/// Eigenvalues of E^-1 (A - B K) with LAPACK's error bound for each, eps ||Ac||_F / s(lambda)
+/// (dgeevx, s the reciprocal condition number; LAPACK Users' Guide, section 4.8).
+struct ClosedLoop {
+  VectorXcd eigenvalues;
+  Eigen::VectorXd error_bound;
+};
+ClosedLoop closed_loop(const Problem& p, const MatrixXd& K) {
+  MatrixXd Ac = p.A - p.B * K;
+  if (p.descriptor) Ac = p.E.partialPivLu().solve(Ac);
+  const Index n = p.n;
+  Eigen::VectorXd wr(n), wi(n), scale(n), rconde(n), rcondv(n);
+  MatrixXd vl(n, n), vr(n, n);
+  lapack_int ilo = 0, ihi = 0;
+  double abnrm = 0;
+  const double ac_norm = Ac.norm();
+  const lapack_int info = LAPACKE_dgeevx(LAPACK_COL_MAJOR, 'N', 'V', 'V', 'E', n, Ac.data(), n, wr.data(), wi.data(),
+                                         vl.data(), n, vr.data(), n, &ilo, &ihi, scale.data(), &abnrm, rconde.data(),
+                                         rcondv.data());
+  ClosedLoop c{VectorXcd(n), Eigen::VectorXd(n)};
+  for (Index k = 0; k < n; ++k) {
+    c.eigenvalues(k) = {wr(k), wi(k)};
+    c.error_bound(k) = info == 0 && rconde(k) > 0.0 ? kEps * ac_norm / rconde(k) : std::numeric_limits<double>::infinity();
+  }
+  return c;
+}
+
+/// Whether X, which solves the equation to `e`'s residual, is the stabilizing solution.
+/// Two independent tests, so that a wrong X cannot be returned:
+/// * every closed-loop eigenvalue is on the stable side, and not within rounding of the
+///   boundary: closer than 100 eps relative (kBoundaryTolerance) counts only when the
+///   eigenvalue's own error bound certifies the distance (CAREX 2.8 at eps = 1e-7 keeps a true
+///   margin of 5e-15, four times its bound; a defective eigenvalue has no useful bound and the
+///   flat test alone judges it);
+/// * with R > 0 and Q - S R^-1 S' >= 0 the stabilizing X is >= 0 (it is the Gramian of the
+///   closed loop driven by that weight), so an X with a negative eigenvalue beyond rounding is
+///   another solution of the equation whose closed loop only looks stable (SB02OD's X for CAREX
+///   2.8 at eps = 1e-8 has the eigenvalue -0.016 and closed-loop eigenvalues 1e-16 from the axis).
+std::optional<Miss> verify_stabilizing(const Problem& p, const MatrixXd& X, const ClosedLoop& c) {
+  const double scale = std::max(p.A.norm(), p.E.norm());
+  for (Index k = 0; k < c.eigenvalues.size(); ++k) {
+    const std::complex<double> lambda = c.eigenvalues(k);
+    const auto d = boundary_distance(p.kind, lambda, scale);
+    const double margin = p.kind == Kind::kContinuous ? std::abs(lambda.real()) : std::abs(1.0 - std::abs(lambda));
+    if (d.distance <= kBoundaryTolerance && !(margin > c.error_bound(k)))
+      return Miss{true, fmt::format("the closed-loop eigenvalue {:.6g}{:+.6g}i is within rounding of the boundary "
+                                    "(distance {:.2g}, error bound {:.2g})",
+                                    lambda.real(), lambda.imag(), margin, c.error_bound(k))};
+    if (!d.stable)
+      return Miss{false, fmt::format("the closed loop has the unstable eigenvalue {:.6g}{:+.6g}i", lambda.real(),
+                                     lambda.imag())};
+  }
+  if (const auto w = weight_semidefinite(p); w) {
+    const double x_min = Eigen::SelfAdjointEigenSolver<MatrixXd>(X, Eigen::EigenvaluesOnly).eigenvalues()(0);
+    if (x_min < -std::sqrt(kEps) * std::max(X.norm(), std::numeric_limits<double>::min()))
+      return Miss{true, fmt::format("X has the eigenvalue {:.3g} although Q - S R^-1 S' >= 0: it is not the "
+                                    "stabilizing solution (its closed loop is stable only within rounding)",
+                                    x_min)};
+  }
+  return std::nullopt;
+}
+
+/// One variant of the Schur method, each stage in order: weight scaling, compressed extended
+/// pencil, (balanced) ordered QZ, graph X, Newton refinement, verification.
+Outcome<RiccatiSolution> solve_once(const Problem& p, bool balance, int refinement_steps) {
+  const double sigma = weight_scale(p);
+  auto U = stable_subspace(p, compressed_pencil(p, sigma), balance);
+  if (auto* miss = std::get_if<Miss>(&U)) return *miss;
+  auto graph = graph_solution(p, std::get<MatrixXd>(U), sigma);
+  if (auto* miss = std::get_if<Miss>(&graph)) return *miss;
+  Graph& g = std::get<Graph>(graph);
+
+  auto e = evaluate(p, g.X);
+  if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
+  refine(p, g.X, *e, refinement_steps);
+  ClosedLoop c = closed_loop(p, e->K);
+  if (auto miss = verify_stabilizing(p, g.X, c)) return *miss;
 
   RiccatiSolution s;
-  s.closed_loop_eigenvalues = closed_loop_eigenvalues(p, e->K);
-  const double scale = std::max(p.A.norm(), p.E.norm());
-  for (const auto& lambda : s.closed_loop_eigenvalues) {
-    const auto d = boundary_distance(p.kind, lambda, scale);
-    if (d.distance <= kBoundaryTolerance) diagnose(p, true, "");
-    if (!d.stable)
-      diagnose(p, false, fmt::format("the closed loop has the unstable eigenvalue {:.6g}{:+.6g}i",
-                                     lambda.real(), lambda.imag()));
-  }
-  s.X = std::move(X);
+  s.closed_loop_eigenvalues = std::move(c.eigenvalues);
+  s.X = std::move(g.X);
   s.K = std::move(e->K);
   s.relative_residual = e->residual.relative();
-  s.rcond = rcond;
+  s.rcond = g.rcond;
   s.method = RiccatiMethod::kSchur;
   return s;
 }
 
-// Above this relative residual the balanced solution is cross-checked with the unbalanced one.
-constexpr double kRetryResidual = 1e-12;
+// Above this relative residual (SB02OD's level) the other balancing variant is solved too and
+// the better result kept: balancing rescues CAREX 2.1 and DAREX 2.3 but leaves CAREX 2.2
+// (eps = 1e-8) at 2e-13 and CAREX 2.4 (eps = 1e-10) at 3e-14 where the plain pencil reaches
+// 1e-14 and 1e-16.
+constexpr double kRetryResidual = kRefineAbove;
 
+/// The Schur method: balanced first (unless options.balance is false), then unbalanced when the
+/// first misses or ends above kRetryResidual; the lower residual wins. When every variant
+/// misses, diagnose names the failing precondition.
 RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
-  if (!options.balance) return solve_once(p, false, options.refinement_steps);
-  std::optional<RiccatiSolution> balanced;
-  try {
-    balanced = solve_once(p, true, options.refinement_steps);
-    if (balanced->relative_residual <= kRetryResidual) return *balanced;
-  } catch (const RiccatiError& e) {
-    // Only the numerical stage depends on balancing; failed preconditions are final.
-    if (e.failure() != RiccatiFailure::kNoStabilizingSolution) throw;
+  std::optional<RiccatiSolution> best;
+  std::optional<Miss> miss;
+  for (const bool balance : {true, false}) {
+    if (balance && !options.balance) continue;
+    auto r = solve_once(p, balance, options.refinement_steps);
+    if (auto* s = std::get_if<RiccatiSolution>(&r)) {
+      if (!best || s->relative_residual < best->relative_residual) best = std::move(*s);
+      if (best->relative_residual <= kRetryResidual) break;
+    } else if (!miss) {
+      miss = std::get<Miss>(r);
+    } else {
+      miss->boundary_seen = miss->boundary_seen || std::get<Miss>(r).boundary_seen;
+    }
   }
-  try {
-    RiccatiSolution plain = solve_once(p, false, options.refinement_steps);
-    if (!balanced || plain.relative_residual < balanced->relative_residual) return plain;
-  } catch (const RiccatiError&) {
-    if (!balanced) throw;
-  }
-  return *balanced;
+  if (best) return *best;
+  diagnose(p, miss->boundary_seen, miss->why);
 }
 
 // The doubling result is returned without trying QZ when its relative residual is at most this

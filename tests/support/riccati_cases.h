@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -116,10 +117,29 @@ inline Eigen::MatrixXd gain(const Example& e, bool continuous, const Eigen::Matr
   return lu.solve(e.B.transpose() * X * e.A + e.S.transpose());
 }
 
-/// X counts when it is finite and its gain stabilizes the closed loop (computed here, not
-/// taken from the solver).
+/// False when X cannot be the stabilizing solution by its sign: with R > 0 and
+/// Q - S R^-1 S' >= 0 the stabilizing X is >= 0 (the Gramian of the closed loop driven by that
+/// weight), so an X with an eigenvalue below -sqrt(eps) ||X|| is another solution of the
+/// equation whose closed loop is stable only by rounding (SB02OD's X for CAREX 2.8 at
+/// eps = 1e-8 and 1e-9: eigenvalues -0.016 and -290, closed-loop eigenvalues 1e-16 from the axis).
+inline bool sign_admissible(const Example& e, const Eigen::MatrixXd& X) {
+  const Eigen::LLT<Eigen::MatrixXd> llt(e.R);
+  if (llt.info() != Eigen::Success) return true;
+  const Eigen::MatrixXd W = e.Q - e.S * llt.solve(e.S.transpose());
+  const Eigen::MatrixXd Ws = 0.5 * (W + W.transpose());
+  const double eps = std::numeric_limits<double>::epsilon();
+  if (Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Ws, Eigen::EigenvaluesOnly).eigenvalues()(0) <
+      -1e3 * eps * std::max(1.0, Ws.norm()))
+    return true;
+  const Eigen::MatrixXd Xs = 0.5 * (X + X.transpose());
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Xs, Eigen::EigenvaluesOnly).eigenvalues()(0) >=
+         -std::sqrt(eps) * Xs.norm();
+}
+
+/// X counts when it is finite, its gain stabilizes the closed loop (computed here, not taken
+/// from the solver) and its sign admits it (sign_admissible).
 inline bool stabilizing(const Example& e, bool continuous, const Eigen::MatrixXd& X) {
-  if (!X.allFinite()) return false;
+  if (!X.allFinite() || !sign_admissible(e, X)) return false;
   const Eigen::MatrixXd K = gain(e, continuous, X);
   if (K.size() == 0 || !K.allFinite()) return false;
   const Eigen::VectorXcd eig = Eigen::EigenSolver<Eigen::MatrixXd>(e.A - e.B * K, false).eigenvalues();

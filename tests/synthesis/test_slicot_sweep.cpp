@@ -15,15 +15,8 @@ namespace {
 
 // The cases that still break the rule (issue 12, docs/riccati.md), each by "name (parameters)".
 // They are reported, not hidden: a case listed here must still be solved or refused with a
-// typed error, and any other case that breaks the rule fails the test.
-const std::set<std::string> kOpenCases = {
-    "CAREX 2.2 (eps = 1e-08)",            // 2.3e-13 against Newton-LS 9.4e-15
-    "CAREX 2.4 (eps = 1e-10)",            // 2.6e-14 against SB02OD 1.8e-16
-    "CAREX 2.8 (eps = 1e-09)",            // refused (not stabilizable); SB02OD 3.3e-15
-    "CAREX 2.8 (eps = 1e-08)",            // refused (boundary); SB02OD stabilizing
-    "CAREX 2.8 (eps = 1e-07)",            // refused (boundary); SB02OD stabilizing
-    "CAREX 2.9 (Kalman filter CARE)",     // 8.5e-13 against 1e-17
-};
+// typed error, and any other case that breaks the rule fails the test. None is open now.
+const std::set<std::string> kOpenCases = {};
 
 std::string cell(const sdtk::slicot::Outcome& o) {
   return o.residual ? fmt::format("{:.2e}", *o.residual) : "(" + o.note + ")";
