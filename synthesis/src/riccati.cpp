@@ -341,7 +341,7 @@ Pencil compressed_pencil(const Problem& p, double sigma) {
   return {LM.block(m, 0, n2, n2), LM.block(m, n2, n2, n2)};
 }
 
-/// A pencil eigenvalue within rounding of the boundary is only noted, not refused: CAREX 2.8
+/// A pencil eigenvalue within 100 eps of the boundary is only noted, not refused: CAREX 2.8
 /// (eps = 1e-7) has a stabilizing solution whose closed loop is 5e-15 from the axis, so its
 /// Hamiltonian eigenvalues are too. The closed loop (verify_stabilizing) decides.
 bool pencil_boundary_seen(const Problem& p, const Eigen::VectorXd& alphar, const Eigen::VectorXd& alphai,
@@ -354,10 +354,17 @@ bool pencil_boundary_seen(const Problem& p, const Eigen::VectorXd& alphar, const
   return false;
 }
 
+/// An orthonormal basis U (2n x n) of the stable deflating subspace, in the coordinates of the
+/// unbalanced pencil, and the note on pencil eigenvalues near the boundary (empty if none): a
+/// later miss is then blamed on the boundary (CAREX 2.6 as eps -> 0).
+struct StableSubspace {
+  MatrixXd U;
+  std::string boundary_note;
+};
+
 /// Balancing (optional, LAPACK dggbal) and ordered QZ (dgges with a stable-half select
-/// function): an orthonormal basis U (2n x n) of the stable deflating subspace, in the
-/// coordinates of the unbalanced pencil.
-Outcome<MatrixXd> stable_subspace(const Problem& p, Pencil pencil, bool balance) {
+/// function).
+Outcome<StableSubspace> stable_subspace(const Problem& p, Pencil pencil, bool balance) {
   const Index n = p.n, n2 = 2 * n;
   MatrixXd& Lr = pencil.L;
   MatrixXd& Mr = pencil.M;
@@ -395,7 +402,7 @@ Outcome<MatrixXd> stable_subspace(const Problem& p, Pencil pencil, bool balance)
   MatrixXd U = Z.leftCols(n);
   if (balance) LAPACKE_dggbak(LAPACK_COL_MAJOR, job, 'R', n2, ilo, ihi, lscale.data(), rscale.data(), n, U.data(), n2);
   // Balancing scaled Z's rows: orthonormalize again, so that rcond(U1) measures the graph.
-  return MatrixXd(Eigen::HouseholderQR<MatrixXd>(U).householderQ() * MatrixXd::Identity(n2, n));
+  return StableSubspace{Eigen::HouseholderQR<MatrixXd>(U).householderQ() * MatrixXd::Identity(n2, n), note};
 }
 
 /// X from the stable basis [U1; U2]: X E U1 = U2, i.e. (E U1)' X = U2' for symmetric X, by an
@@ -499,17 +506,22 @@ std::optional<Miss> verify_stabilizing(const Problem& p, const MatrixXd& X, cons
 /// pencil, (balanced) ordered QZ, graph X, Newton refinement, verification.
 Outcome<RiccatiSolution> solve_once(const Problem& p, bool balance, int refinement_steps) {
   const double sigma = weight_scale(p);
-  auto U = stable_subspace(p, compressed_pencil(p, sigma), balance);
-  if (auto* miss = std::get_if<Miss>(&U)) return *miss;
-  auto graph = graph_solution(p, std::get<MatrixXd>(U), sigma);
-  if (auto* miss = std::get_if<Miss>(&graph)) return *miss;
+  auto subspace = stable_subspace(p, compressed_pencil(p, sigma), balance);
+  if (auto* miss = std::get_if<Miss>(&subspace)) return *miss;
+  const StableSubspace& u = std::get<StableSubspace>(subspace);
+  const auto blamed = [&u](Miss miss) {
+    if (!u.boundary_note.empty()) miss = Miss{true, u.boundary_note + miss.why};
+    return miss;
+  };
+  auto graph = graph_solution(p, u.U, sigma);
+  if (auto* miss = std::get_if<Miss>(&graph)) return blamed(*miss);
   Graph& g = std::get<Graph>(graph);
 
   auto e = evaluate(p, g.X);
   if (!e) fail(p.kind, RiccatiFailure::kSingularClosedLoopR, "R + B'XB is singular at the Schur solution");
   refine(p, g.X, *e, refinement_steps);
   ClosedLoop c = closed_loop(p, e->K);
-  if (auto miss = verify_stabilizing(p, g.X, c)) return *miss;
+  if (auto miss = verify_stabilizing(p, g.X, c)) return blamed(*miss);
 
   RiccatiSolution s;
   s.closed_loop_eigenvalues = std::move(c.eigenvalues);
