@@ -533,14 +533,15 @@ Outcome<RiccatiSolution> solve_once(const Problem& p, bool balance, int refineme
   return s;
 }
 
-// Above this relative residual (SB02OD's level) the other balancing variant is solved too and
-// the better result kept: balancing rescues CAREX 2.1 and DAREX 2.3 but leaves CAREX 2.2
-// (eps = 1e-8) at 2e-13 and CAREX 2.4 (eps = 1e-10) at 3e-14 where the plain pencil reaches
-// 1e-14 and 1e-16.
-constexpr double kRetryResidual = kRefineAbove;
+// Above this relative residual the other balancing variant is solved too and the better result
+// kept: 10 n eps, the level of a backward-stable solve of order n, and at least SB02OD's 1e-14.
+// Balancing rescues CAREX 2.1 and DAREX 2.3 but leaves CAREX 2.2 (eps = 1e-8) at 2e-13 and
+// CAREX 2.4 (eps = 1e-10) at 3e-14 where the plain pencil reaches 1.5e-14 and 1.1e-16; the
+// n-dependence spares a second QZ on large well-solved problems (2e-14 ... 9e-14 at n = 20 ... 100).
+double retry_residual(Index n) { return std::max(kRefineAbove, 10.0 * static_cast<double>(n) * kEps); }
 
 /// The Schur method: balanced first (unless options.balance is false), then unbalanced when the
-/// first misses or ends above kRetryResidual; the lower residual wins. When every variant
+/// first misses or ends above retry_residual; the lower residual wins. When every variant
 /// misses, diagnose names the failing precondition.
 RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   std::optional<RiccatiSolution> best;
@@ -550,7 +551,7 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
     auto r = solve_once(p, balance, options.refinement_steps);
     if (auto* s = std::get_if<RiccatiSolution>(&r)) {
       if (!best || s->relative_residual < best->relative_residual) best = std::move(*s);
-      if (best->relative_residual <= kRetryResidual) break;
+      if (best->relative_residual <= retry_residual(p.n)) break;
     } else if (!miss) {
       miss = std::get<Miss>(r);
     } else {
