@@ -19,7 +19,9 @@
 // stabilizable and the pencil must have no eigenvalues on the stability boundary
 // (imaginary axis / unit circle), which with Q - S R^-1 S' >= 0 is detectability. An X whose
 // relative residual stays above 1e-10 after refinement is not returned (kIllConditioned, with
-// the residual and rcond in the message).
+// the residual and rcond in the message); nor is one whose closed loop is within rounding of
+// the boundary (LAPACK's eigenvalue error bound) or, with R > 0 and Q - S R^-1 S' >= 0, one
+// that is not >= 0 (kBoundaryEigenvalues: no stabilizing solution to working precision).
 #include <Eigen/Dense>
 #include <string>
 
@@ -78,9 +80,11 @@ struct RiccatiSolution {
 
 struct RiccatiOptions {
   /// Balance the compressed pencil (LAPACK dggbal) before QZ. When the balanced solve finds no
-  /// stabilizing solution or leaves a relative residual above 1e-12, the unbalanced pencil is
-  /// solved too and the better result kept (balancing helps CAREX 2.1 and DAREX 2.3 but hurts
-  /// DAREX 2.4). With balance = false only the unbalanced pencil is used.
+  /// stabilizing solution or leaves a relative residual above max(1e-14, 10 n eps), the
+  /// unbalanced pencil is solved too and the better result kept (balancing helps CAREX 2.1 and
+  /// DAREX 2.3 but hurts DAREX 2.4, CAREX 2.2 and 2.4 at small eps). Which precondition fails is
+  /// diagnosed only after both variants failed. With balance = false only the unbalanced pencil
+  /// is used.
   bool balance = true;
   /// At most this many Newton (Kleinman / Hewer) steps after the Schur solution (0 = none);
   /// a step is kept only if it lowers the relative residual, and refinement stops at the
