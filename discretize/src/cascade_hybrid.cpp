@@ -78,7 +78,11 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
   check(s);
   const double Ti = s.Ti_s;
   const auto steps = static_cast<long>(std::ceil(s.duration_s / Ti - 1e-9));
-  auto [x, u_hover] = qball::hover(s.parameters);
+  // Not a structured binding: the lambdas below capture x, which clang 14 (the sanitizer and
+  // fuzz builds' compiler) does not allow for a binding.
+  const auto trim = qball::hover(s.parameters);
+  qball::State x = trim.first;
+  const qball::Input u_hover = trim.second;
   x += s.initial_offset;
   std::vector<LoopState> state(s.loops.size());
   for (std::size_t i = 0; i < s.loops.size(); ++i) state[i].x = VectorXd::Zero(s.loops[i].controller.states());

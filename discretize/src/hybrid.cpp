@@ -136,7 +136,11 @@ HybridResult simulate_hybrid(const StateSpace& k, const HybridSetup& s) {
   const double Ts = k.Ts;
   const Reference ref = reference_of(s);
   const auto periods = static_cast<long>(std::ceil(ref.duration_s / Ts - 1e-9));
-  auto [x, u] = qball::hover(s.parameters);
+  // Not structured bindings (here and below): lambdas capture them, which clang 14 (the
+  // sanitizer and fuzz builds' compiler) does not allow.
+  const auto trim = qball::hover(s.parameters);
+  qball::State x = trim.first;
+  qball::Input u = trim.second;
   x(0) = ref.X0;
 
   std::mt19937_64 rng(s.seed);
@@ -197,7 +201,9 @@ HybridResult simulate_continuous(const StateSpace& k, const HybridSetup& s) {
   const int nk = k.states();
   const qball::Parameters& p = s.parameters;
   const Reference ref = reference_of(s);
-  auto [x_hover, u_hover] = qball::hover(p);
+  const auto hover_point = qball::hover(p);
+  const qball::State& x_hover = hover_point.first;
+  const qball::Input& u_hover = hover_point.second;
   using Vector = std::vector<double>;
   const int size = qball::kStates + nk;
   const auto error = [&](const Vector& z, double t) -> VectorXd {

@@ -218,8 +218,11 @@ ParameterUncertainty uncertainty_from_fit(const std::string& path) {
   int index[2] = {-1, -1};
   for (std::size_t i = 0; i < names.size(); ++i) {
     const std::string n = names[i].is_string() ? names[i].get<std::string>() : "";
-    if (n == "delta") index[0] = static_cast<int>(i);
-    else if (n == "Kf") index[1] = static_cast<int>(i);
+    const int which = n == "delta" ? 0 : n == "Kf" ? 1 : -1;
+    if (which >= 0 && index[which] >= 0)
+      throw InputError(fmt::format("{}: covariance.parameters lists {} twice (entries {} and {})", where, n,
+                                   index[which], i));
+    if (which >= 0) index[which] = static_cast<int>(i);
     else throw InputError(fmt::format("{}: covariance.parameters[{}] = {} is neither delta nor Kf", where, i, names[i].dump()));
   }
   ParameterUncertainty u;
@@ -242,6 +245,12 @@ ParameterUncertainty uncertainty_from_fit(const std::string& path) {
     }
   }
   if (index[0] < 0 && index[1] < 0) throw InputError(fmt::format("{}: covariance lists neither delta nor Kf", where));
+  // The eigen-solvers here and in draw_parameters read one triangle only: an asymmetric matrix
+  // would lose its other off-diagonal entry silently.
+  const Eigen::Matrix2d& c = u.relative_covariance;
+  if (std::abs(c(0, 1) - c(1, 0)) > 1e-9 * c.cwiseAbs().maxCoeff())
+    throw InputError(fmt::format("{}: covariance.matrix is not symmetric (the delta-Kf entries differ: {} and {})", where,
+                                 matrix[index[0]][index[1]].dump(), matrix[index[1]][index[0]].dump()));
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(u.relative_covariance);
   if (!u.relative_covariance.allFinite() || eig.eigenvalues().minCoeff() < -1e-12 * eig.eigenvalues().cwiseAbs().maxCoeff())
     throw InputError(fmt::format("{}: covariance.matrix is not a covariance (not symmetric positive semidefinite)", where));
@@ -252,6 +261,8 @@ ParameterUncertainty uncertainty_from_vary(const std::string& spec) {
   ParameterUncertainty u;
   u.source = spec;
   bool seen[2] = {false, false};
+  // getline drops a last empty entry: "delta=5%," would pass for "delta=5%".
+  if (!spec.empty() && spec.back() == ',') throw InputError(fmt::format("--vary: '{}' ends with an empty entry", spec));
   std::stringstream items(spec);
   std::string item;
   while (std::getline(items, item, ',')) {

@@ -263,7 +263,8 @@ TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance
   CHECK(v.relative_covariance(0, 0) == Approx(0.01));
   CHECK(v.relative_covariance(1, 1) == Approx(0.0025));
   CHECK(v.relative_covariance(0, 1) == 0.0);
-  for (const char* bad : {"delta=10", "m=5%", "delta=10%,delta=5%", "delta=-1%", "delta=abc%", "", "Kf=200%"}) {
+  for (const char* bad : {"delta=10", "m=5%", "delta=10%,delta=5%", "delta=-1%", "delta=abc%", "", "Kf=200%",
+                          "delta=5%,", ",delta=5%", "delta=5%,,Kf=1%"}) {
     INFO(bad);
     CHECK_THROWS_AS(uncertainty_from_vary(bad), InputError);
   }
@@ -279,6 +280,14 @@ TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance
   const auto unidentifiable = dir.file("null.json", R"({"covariance": {"parameters": ["delta", "Kf"],
       "values": [20.0, 100.0], "matrix": [[4.0, null], [null, null]]}})");
   CHECK_THROWS_WITH(uncertainty_from_fit(unidentifiable), Catch::Contains("not identifiable"));
+  // One triangle would be read and the other dropped: an asymmetric matrix is refused, and so
+  // is a parameter listed twice (the second would replace the first).
+  const auto asymmetric = dir.file("asym.json", R"({"covariance": {"parameters": ["delta", "Kf"],
+      "values": [20.0, 100.0], "matrix": [[4.0, -10.0], [0.0, 100.0]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(asymmetric), Catch::Contains("not symmetric"));
+  const auto twice = dir.file("twice.json", R"({"covariance": {"parameters": ["delta", "delta"],
+      "values": [20.0, 10.0], "matrix": [[4.0, 0.0], [0.0, 1.0]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(twice), Catch::Contains("lists delta twice"));
 }
 
 TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within their sampling error",
