@@ -203,7 +203,8 @@ ParameterUncertainty uncertainty_from_fit(const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number past double's range (found by fuzz/fuzz_fit.cpp).
     throw InputError(fmt::format("{}: not JSON ({})", path, e.what()));
   }
   const std::string where = path;

@@ -387,9 +387,11 @@ std::string age_and_status_panels(const FlightData& d, const FlightLogs& logs) {
   for (std::size_t i = 0; i < d.band_rows.size(); ++i)
     tics.push_back(fmt::format("'{}' {}", to_string(d.band_rows[i]), i));
   std::vector<std::string> legend;
-  for (const auto& [status, colour] : status_palette())
+  for (const auto& entry : status_palette()) {  // not a binding: clang 14 cannot capture one
+    const auto status = entry.first;
     if (std::any_of(d.runs.begin(), d.runs.end(), [&](const StatusRun& r) { return r.status == status; }))
-      legend.push_back(fmt::format("NaN with boxes fs solid 1.0 lc rgb '#{:06x}' title '{}'", colour, to_string(status)));
+      legend.push_back(fmt::format("NaN with boxes fs solid 1.0 lc rgb '#{:06x}' title '{}'", entry.second, to_string(status)));
+  }
   s += fmt::format(
       "set ylabel 'status'\nset yrange [-0.6:{}]\nset ytics ({})\nset format x '%g'\nset xlabel 'plant time [s]'\n"
       "set title 'status of each node''s output (bands)' offset 0,-0.6\n"

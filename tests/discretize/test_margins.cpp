@@ -290,6 +290,17 @@ TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance
   CHECK_THROWS_WITH(uncertainty_from_fit(twice), Catch::Contains("lists delta twice"));
 }
 
+TEST_CASE("fit.json with a number past the range of double is not JSON for sdtk", "[margins]") {
+  // The input fuzz/fuzz_fit.cpp crashed on (nlohmann's out_of_range.406 escaped the reader); it
+  // is also the seed fuzz/corpus/fit/number_overflow.json.
+  test::Scratch dir("sdtk_test_margins_overflow_");
+  const auto crash = dir.file("crash.json", "{\": [0]f#t\":6666666666666633333333333332e66666666666666666666666666elta\":");
+  CHECK_THROWS_AS(uncertainty_from_fit(crash), InputError);
+  CHECK_THROWS_WITH(uncertainty_from_fit(crash), Catch::Contains("crash.json: not JSON") && Catch::Contains("overflow"));
+  const auto big = dir.file("big.json", R"({"covariance": {"parameters": ["delta"], "values": [1e400], "matrix": [[1]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(big), Catch::Contains("big.json: not JSON"));
+}
+
 TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within their sampling error",
           "[margins]") {
   // The sampled LQR gain at 130 Hz, close to its Ts_max of 9.434 ms: a part of the draws is unstable.
