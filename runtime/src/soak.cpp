@@ -58,6 +58,10 @@ double load_average_1min() {
 struct LogColumns {
   int counter = -1;
   std::vector<std::pair<int, Distribution SoakWindow::*>> windowed;
+  /// The controller logs 0 for what a step did not measure: the wake-up error of a step the
+  /// measurement's arrival started (phase-lock wake), the update time of a step without a
+  /// fresh measurement. Those zeros are left out of its windows.
+  bool zero_is_missing = false;
 };
 
 LogColumns columns_of(const std::string& path, const std::vector<std::string>& header) {
@@ -71,6 +75,7 @@ LogColumns columns_of(const std::string& path, const std::vector<std::string>& h
   } else if (header == controller_log_header()) {
     c.counter = index("step");
     c.windowed = {{index("wake_error_ns"), &SoakWindow::wake_error_ns}, {index("compute_ns"), &SoakWindow::compute_ns}};
+    c.zero_is_missing = true;
   } else {
     throw InputError(fmt::format("{}: not a plant or controller step log (columns: {})", path, fmt::join(header, ",")));
   }
@@ -87,7 +92,7 @@ class WindowAccumulator {
     current_ = window;
     for (std::size_t i = 0; i < columns_.windowed.size(); ++i) {
       const double v = row[static_cast<std::size_t>(columns_.windowed[i].first)];
-      if (std::isfinite(v)) values_[i].push_back(v);
+      if (std::isfinite(v) && !(columns_.zero_is_missing && v == 0)) values_[i].push_back(v);
     }
   }
   void flush() {

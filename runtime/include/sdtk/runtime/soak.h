@@ -54,8 +54,11 @@ struct LogCheck {
   long lost() const { return expected - rows; }
 };
 
-/// One window of the flight: the plant's sensor-to-command latency (log column latency_ns),
-/// the controller's wake-up error and update time (its log columns), rows by their counter.
+/// One window of the flight, rows placed by their counter: the plant's sensor-to-command
+/// latency (log column latency_ns: per sample, that of the command in force), the
+/// controller's wake-up error of its timed wake-ups and update time of its updates (its log
+/// columns without their zeros, which mark a step started by an arrival, resp. without a
+/// fresh measurement).
 struct SoakWindow {
   double from_s = 0, to_s = 0;
   Distribution latency_ns, wake_error_ns, compute_ns;  ///< without histograms
