@@ -104,7 +104,10 @@ std::optional<double> reference_delay_margin(const GeneralizedPlant& p, const St
 // Im L on a fine grid and bisection.
 std::pair<double, std::optional<double>> nyquist_gain_margin(const GeneralizedPlant& p, const StateSpace& k,
                                                              bool delayed) {
-  const auto [Ad, Bd] = zoh_matrices(p.A, p.B2, k.Ts);
+  // Not a structured binding: the lambda captures them, which clang 14 (the sanitizer build) does not allow.
+  const auto zoh = zoh_matrices(p.A, p.B2, k.Ts);
+  const auto& Ad = zoh.Ad;
+  const auto& Bd = zoh.Bd;
   const int n = p.states();
   const auto L = [&](double w) {
     const std::complex<double> z = std::polar(1.0, w);

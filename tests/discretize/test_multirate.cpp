@@ -274,7 +274,9 @@ TEST_CASE("multirate delay margins: stable just below, unstable just above, for 
     const MultirateDelayMargins margins = multirate_delay_margins(loop);
     REQUIRE(margins.inner.delay_s);
     REQUIRE(margins.outer.delay_s);
-    for (const auto& [d, inner] : {std::pair{*margins.inner.delay_s, true}, std::pair{*margins.outer.delay_s, false}}) {
+    for (const auto& margin : {std::pair{*margins.inner.delay_s, true}, std::pair{*margins.outer.delay_s, false}}) {
+      const double d = margin.first;  // not bindings: the lambda below captures them (clang 14)
+      const bool inner = margin.second;
       INFO((inner ? "inner" : "outer") << " margin " << d << " s");
       CHECK(d > 0.0);
       const auto at = [&](double delay) {
