@@ -1,4 +1,4 @@
-// sdtk run controller | plant | demo: the Cyclone DDS runtime (runtime/nodes.h, demo.h).
+// sdtk run controller | plant | demo: the Cyclone DDS runtime (runtime/nodes.h, lab/demo.h).
 #include <fmt/format.h>
 #include <signal.h>
 #include <stdlib.h>
@@ -16,15 +16,15 @@
 #include <unistd.h>
 
 #include "cli_checks.h"
-#include "demo_flight.h"
 #include "command_registry.h"
 #include "plot_commands.h"
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/lab/cascade.h"
+#include "sdtk/lab/demo.h"
+#include "sdtk/lab/demo_flight.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/csv_log.h"
-#include "sdtk/runtime/demo.h"
 #include "sdtk/runtime/flight_figures.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/process.h"
@@ -228,7 +228,7 @@ void print_controller_summary(const ControllerSummary& s, const std::string& fil
 void run_controller_command(const ControllerArgs& a) {
   // Everything about the file is checked before any DDS entity exists.
   const ControllerFile file = load_controller(a.controller);
-  require_qball_controller(file.controller, a.controller);
+  lab::require_qball_controller(file.controller, a.controller);
   if (!(a.rate_hz > 0)) throw InputError(fmt::format("--rate {} Hz must be positive", a.rate_hz));
   if (std::abs(file.controller.Ts * a.rate_hz - 1.0) > 1e-9)
     throw InputError(fmt::format("{}: Ts = {} s, but --rate {} Hz runs it every {} s; discretize the continuous "
@@ -238,7 +238,7 @@ void run_controller_command(const ControllerArgs& a) {
                                  1.0 / file.controller.Ts));
   const qball::Parameters p = model_or_default(a.dds.model);
   std::vector<Setpoint> schedule;
-  if (!a.waypoints.empty()) schedule = waypoint_schedule(p, parse_waypoints(a.waypoints), a.waypoint_hold_s,
+  if (!a.waypoints.empty()) schedule = waypoint_schedule(p, lab::parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                  std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
   else schedule = {{0.0, qball::hover(p).first}};
   ControllerStep step(file.controller, qball::hover(p).second, schedule);
@@ -266,7 +266,7 @@ void run_controller_command(const ControllerArgs& a) {
   for (const auto& w : s.realtime.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
   FlightPictureOptions pictures;  // the waypoints flown, when given (else: the square over the flight)
   if (!a.waypoints.empty()) {
-    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.waypoints = lab::parse_waypoints(a.waypoints);
     pictures.hold_s = a.waypoint_hold_s;
     pictures.ramp_s = a.waypoint_ramp_s;
   }
@@ -302,6 +302,7 @@ struct PlantArgs {
   double mocap_latency_s = 0;
   std::string imu_outage;
   double watchdog_s = 0;
+  std::string flight;  ///< cascade: rates, watchdog and the vehicle's leveller from this flight file
 };
 
 void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
@@ -312,6 +313,11 @@ void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
   o.outer_rate_hz = a.outer_rate_hz;
   o.mocap_latency_s = a.mocap_latency_s;
   o.watchdog_s = a.watchdog_s;
+  if (a.flight.empty()) return;
+  o.leveller_flight = load_flight(a.flight);
+  o.rate_hz = o.leveller_flight->inner_rate_hz;
+  o.outer_rate_hz = o.leveller_flight->outer_rate_hz;
+  o.watchdog_s = a.lockstep ? 0.0 : o.leveller_flight->fallback.watchdog_s;
   if (!a.imu_outage.empty()) {
     const auto w = parse_window(a.imu_outage, 2, "--imu-outage");
     o.imu_outage_from_s = w[0];
@@ -321,10 +327,10 @@ void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
 
 void run_plant_command(const PlantArgs& a) {
   PlantNodeOptions o;
+  o.rate_hz = a.rate_hz;
   cascade_plant_options(a, o);
   o.dds = node_config(a.dds);
   o.parameters = model_or_default(a.dds.model);
-  o.rate_hz = a.rate_hz;
   o.duration_s = a.duration_s;
   o.lockstep = a.lockstep;
   o.wait_s = a.dds.wait_s;
@@ -363,7 +369,7 @@ void run_plant_command(const PlantArgs& a) {
     if (s.stop_reason == StopReason::kWatchdog)
       throw Error(fmt::format("plant: command watchdog: no command for {} s, the last one no longer applied; "
                               "flight stopped at t = {:.3f} s",
-                              a.watchdog_s, s.watchdog_at_s));
+                              o.watchdog_s, s.watchdog_at_s));
   };
   if (a.dds.json) {
     auto j = s.to_json();
@@ -373,7 +379,7 @@ void run_plant_command(const PlantArgs& a) {
     return;
   }
   fmt::print("plant at {} Hz{}: {} samples, {} published, {} dropped, {} delayed, {} corrupted; stopped by {}\n",
-             a.rate_hz, a.lockstep ? " (lockstep)" : "", s.samples, s.published, s.dropped, s.delayed, s.corrupted,
+             o.rate_hz, a.lockstep ? " (lockstep)" : "", s.samples, s.published, s.dropped, s.delayed, s.corrupted,
              to_string(s.stop_reason));
   fmt::print("  commands received {}, samples answered {}, rejected from another writer {}, controller restarts "
              "taken {}\n",
@@ -381,6 +387,8 @@ void run_plant_command(const PlantArgs& a) {
   fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5), s.final_state(10));
   fmt::print("  sensor-to-command : {}\n", format_percentiles(s.latency_ns));
   fmt::print("  largest tilt {:.4f} rad\n", s.max_tilt_rad);
+  if (o.leveller_flight)
+    fmt::print("  vehicle's leveller: {} takeovers, {} samples\n", s.leveller_takeovers, s.leveller_steps);
   if (!figures.is_null()) print_flight_figures(figures);
   watchdog();
 }
@@ -423,7 +431,7 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
   if (!attitude) {
     if (!(a.waypoint_hold_s > 0)) throw InputError("--waypoint-hold must be positive");
     o.schedule = a.waypoints.empty() ? position_schedule(p, {{0.0, 0.0}}, a.waypoint_hold_s, 0)
-                                     : position_schedule(p, parse_waypoints(a.waypoints), a.waypoint_hold_s,
+                                     : position_schedule(p, lab::parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                                          std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
   }
   const auto folder = node_out_folder(a.dds);
@@ -434,7 +442,7 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
   pictures.tilt_limit_rad = flight.tilt_limit_rad;
   pictures.max_age_s = flight.fallback.max_age_s;
   if (!attitude && !a.waypoints.empty()) {
-    pictures.waypoints = parse_waypoints(a.waypoints);
+    pictures.waypoints = lab::parse_waypoints(a.waypoints);
     pictures.hold_s = a.waypoint_hold_s;
     pictures.ramp_s = a.waypoint_ramp_s;
   }
@@ -589,19 +597,25 @@ std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, cons
   const bool cascade = a.structure == "cascade";
   std::vector<DemoNode> nodes(cascade ? 3 : 2);
   nodes[0].name = "plant";
-  nodes[0].command = {exe, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", a.duration_s)};
+  // The simulator stands for the vehicle's physics, which no other process delays: SCHED_FIFO 75
+  // (between the position node's 70 and the attitude node's 80), its receive thread too. At the
+  // default policy, with both CPUs busy, it was seen 0.17-0.42 s late (p99, max), which its
+  // watchdog took for a silent attitude node.
+  nodes[0].command = {exe, "run", "plant", "--duration", fmt::format("{}", a.duration_s), "--priority", "75"};
   const auto faults = demo_fault_args(a);
   nodes[0].command.insert(nodes[0].command.end(), faults.begin(), faults.end());
   const std::vector<std::string> waypoints{"--waypoints", "square", "--waypoint-hold", fmt::format("{}", hold_s)};
-  if (!a.lockstep) nodes[0].command.insert(nodes[0].command.end(), {"--watchdog", fmt::format("{}", watchdog_s)});
   if (cascade) {
-    nodes[0].command.insert(nodes[0].command.end(), {"--structure", "cascade", "--outer-rate", fmt::format("{}", a.outer_rate_hz)});
+    // The vehicle carries the flight: its rates, its watchdog and its own leveller.
+    nodes[0].command.insert(nodes[0].command.end(), {"--structure", "cascade", "--flight", file});
     nodes[1].name = "attitude";
     nodes[1].command = {exe, "run", "attitude", "--flight", file};
     nodes[2].name = "position";
     nodes[2].command = {exe, "run", "position", "--flight", file};
     nodes[2].command.insert(nodes[2].command.end(), waypoints.begin(), waypoints.end());
   } else {
+    nodes[0].command.insert(nodes[0].command.end(), {"--rate", rate});
+    if (!a.lockstep) nodes[0].command.insert(nodes[0].command.end(), {"--watchdog", fmt::format("{}", watchdog_s)});
     nodes[1].name = "controller";
     nodes[1].command = {exe, "run", "controller", "--controller", file, "--rate", rate};
     nodes[1].command.insert(nodes[1].command.end(), waypoints.begin(), waypoints.end());
@@ -625,6 +639,25 @@ std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, cons
   return nodes;
 }
 
+// The plant time now, for the kill and stall schedules. The log as read lags the flight (its
+// writer and this loop are not real-time threads: on a loaded machine a kill asked at 3 s was taken
+// at 3.36 s); a real-time plant's time runs with the monotonic clock, so from the earliest sight of
+// the log on, the clock gives the time (never behind the log). Lockstep: the log's time.
+class PlantClock {
+ public:
+  explicit PlantClock(bool lockstep) : lockstep_(lockstep) {}
+  double now(double log_t_s) {
+    if (lockstep_) return log_t_s;
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    origin_s_ = std::min(origin_s_, wall - log_t_s);
+    return std::max(log_t_s, wall - origin_s_);
+  }
+
+ private:
+  bool lockstep_;
+  double origin_s_ = INFINITY;  // the wall time of plant time 0, as early as the log showed it
+};
+
 // Runs the flight; applies the kill and stall schedules by plant time and shows a live status
 // line on a terminal. Returns the plant's exit code.
 int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
@@ -633,11 +666,12 @@ int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
   const bool live = isatty(STDERR_FILENO) != 0;
   const auto waypoints = waypoint_square();
   const auto budget = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long>((a.duration_s * 3 + 30) * 1000));
+  PlantClock clock(a.lockstep);
   while (nodes[0].process->running() && std::chrono::steady_clock::now() < budget) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
     const std::vector<double> row = last_row(nodes[0].logs.back());
     if (row.size() < 2 + qball::kStates + qball::kInputs + 1) continue;
-    const double t = row[0];
+    const double t = clock.now(row[0]);
     for (std::size_t i = 1; i < nodes.size(); ++i) nodes[i].at(t);
     if (live) {
       const std::size_t w = std::min(waypoints.size() - 1, static_cast<std::size_t>(t / hold_s));
@@ -701,7 +735,7 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
       watchdog_s = load_flight(a.flight).fallback.watchdog_s;
       return a.flight;
     }
-    const FlightFile f = demo_flight(p, a.rate_hz, a.outer_rate_hz, a.inner_design);
+    const FlightFile f = lab::demo_flight(p, a.rate_hz, a.outer_rate_hz, a.inner_design);
     watchdog_s = f.fallback.watchdog_s;
     const std::string path = a.save_flight.empty() ? (fs::path(dir) / "flight.yaml").string() : a.save_flight;
     save_flight(path, f);
@@ -709,25 +743,31 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
   }
   watchdog_s = FallbackSettings{}.watchdog_s;
   if (!a.controller.empty()) {
-    require_qball_controller(load_controller(a.controller).controller, a.controller);
+    lab::require_qball_controller(load_controller(a.controller).controller, a.controller);
     return a.controller;
   }
   if (a.design != "h2" && a.design != "lqr") throw InputError("--design must be h2 or lqr");
-  const ControllerFile f = demo_controller(p, a.design == "h2" ? DemoDesign::kH2 : DemoDesign::kLqr, 1.0 / a.rate_hz);
+  const ControllerFile f = lab::demo_controller(p, a.design == "h2" ? lab::DemoDesign::kH2 : lab::DemoDesign::kLqr, 1.0 / a.rate_hz);
   const std::string path = a.save_controller.empty() ? (fs::path(dir) / "controller.yaml").string() : a.save_controller;
   save_controller(path, f);
   return path;
 }
 
 // The pictures of the demo's flight (--out DIR) from all its logs, the plant's summary when it has one.
-nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& nodes, const std::string& plant_json,
-                            const std::string& dir, const std::string& file, double hold_s) {
+// Every node's logs (all incarnations) with the plant's summary.
+FlightLogs demo_logs(const std::vector<DemoNode>& nodes, const std::string& plant_json) {
   std::vector<std::string> paths;
   for (const auto& n : nodes)
     for (const auto& log : n.logs)
       if (std::filesystem::is_regular_file(log) && std::filesystem::file_size(log) > 0) paths.push_back(log);
   FlightLogs logs = read_flight_logs(paths);
   if (!plant_json.empty()) logs.plant_summary = nlohmann::json::parse(plant_json);
+  return logs;
+}
+
+nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& nodes, const std::string& plant_json,
+                            const std::string& dir, const std::string& file, double hold_s) {
+  FlightLogs logs = demo_logs(nodes, plant_json);
   FlightPictureOptions o;
   o.hold_s = hold_s;
   o.parameters = model_or_default(a.model);
@@ -741,8 +781,14 @@ nlohmann::json demo_figures(const DemoArgs& a, const std::vector<DemoNode>& node
   return write_flight_figures(logs, o, dir);
 }
 
-void run_demo_command(const DemoArgs& a, const std::set<std::string>& given) {
-  check_demo_options(a, given);
+void run_demo_command(const DemoArgs& args, const std::set<std::string>& given) {
+  check_demo_options(args, given);
+  DemoArgs a = args;
+  if (!a.flight.empty()) {  // the flight file's rates are the flight's
+    const FlightFile f = load_flight(a.flight);
+    a.rate_hz = f.inner_rate_hz;
+    a.outer_rate_hz = f.outer_rate_hz;
+  }
   const qball::Parameters p = model_or_default(a.model);
   if (!a.secure.empty()) {  // before anything is written
     const bool cascade = a.structure == "cascade";
@@ -890,8 +936,17 @@ void register_run(CLI::App& app) {
   pl->add_option("--watchdog", pa->watchdog_s,
                  "real time: once commands came, none for S s stops the flight (stop_reason watchdog, exit 4); 0 = off")
       ->check(CLI::Range(0.0, 60.0));
+  pl->add_option("--flight", pa->flight,
+                 "cascade: the flight file; its rates, its fallback.watchdog_s and, from fallback.leveller_s without a "
+                 "command, its attitude loop as the vehicle's own leveller (status vehicle-level)")
+;
   add_dds_options(pl, pa->dds, false);
-  pl->callback([pa] { run_plant_command(*pa); });
+  auto pl_rules = std::make_shared<OptionRules>(pl);
+  pl_rules->only_if("--flight", [pa] { return pa->structure == "cascade"; }, "it composes the cascade (--structure cascade)")
+      .excludes("--rate", "--flight", "the flight file's inner_rate_hz is the plant's rate")
+      .excludes("--outer-rate", "--flight", "the flight file's outer_rate_hz is the motion-capture rate")
+      .excludes("--watchdog", "--flight", "the flight file's fallback.watchdog_s is the watchdog");
+  pl->callback(checked(pl_rules, [pa] { run_plant_command(*pa); }));
 
   for (const bool attitude : {true, false}) {
     auto na = std::make_shared<CascadeArgs>();
@@ -958,7 +1013,9 @@ void register_run(CLI::App& app) {
   d_rules->excludes("--design", "--controller", "the controller file replaces the composed design")
       .excludes("--save-controller", "--controller", "only a composed controller is saved")
       .excludes("--inner-design", "--flight", "the flight file replaces the composed design")
-      .excludes("--save-flight", "--flight", "only a composed flight is saved");
+      .excludes("--save-flight", "--flight", "only a composed flight is saved")
+      .excludes("--rate", "--flight", "the flight file's inner_rate_hz is the rate")
+      .excludes("--outer-rate", "--flight", "the flight file's outer_rate_hz is the motion-capture rate");
   d->callback(checked(d_rules, [da, d] {
     std::set<std::string> given;
     for (const CLI::Option* o : d->get_options())
@@ -970,34 +1027,5 @@ void register_run(CLI::App& app) {
 SDTK_REGISTER_COMMANDS(register_run);
 
 }  // namespace
-
-// The flight file of the demo: lab's cascade design for the parameters, its loops saved beside it.
-runtime::FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz, double outer_rate_hz,
-                       const std::string& inner_design) {
-  lab::CascadeOptions co;
-  co.inner_rate_hz = inner_rate_hz;
-  co.outer_rate_hz = outer_rate_hz;
-  co.inner_design = lab::parse_inner_design(inner_design);
-  const lab::CascadeDesign d = lab::design_cascade(p, co);
-  runtime::FlightFile f;
-  f.inner_rate_hz = inner_rate_hz;
-  f.outer_rate_hz = outer_rate_hz;
-  for (std::size_t i = 0; i < runtime::kFlightLoops.size(); ++i) {
-    const lab::LoopDesign& l = d.loops[i];
-    f.loop_files[i] = fmt::format("{}.yaml", runtime::kFlightLoops[i]);
-    f.loops[i].controller = l.discrete;
-    f.loops[i].provenance = {{"loop", runtime::kFlightLoops[i]},
-                             {"method", to_string(l.method)},
-                             {"Ts", fmt::format("{}", l.Ts_s)},
-                             {"command", l.command},
-                             {"reason", l.reason},
-                             {"design", lab::is_inner(l.loop) ? fmt::format("{} (sdtk::lab)", inner_design)
-                                                              : "lqr output feedback, inner loop closed (sdtk::lab)"}};
-  }
-  const lab::CompensationModel am = lab::attitude_compensation_model(d), pm = lab::position_compensation_model(d);
-  f.attitude_compensation = runtime::CompensationSpec{am.model, am.L};
-  f.position_compensation = runtime::CompensationSpec{pm.model, pm.L};
-  return f;
-}
 
 }  // namespace sdtk::cli

@@ -9,7 +9,8 @@
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/model/simulate.h"
 #include "sdtk/runtime/cascade.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/model/waypoints.h"
+#include "sdtk/runtime/plant_policy.h"
 
 using namespace sdtk;
 using namespace sdtk::runtime;
@@ -98,6 +99,11 @@ TEST_CASE("degradation: the stages of lost position data and the descent") {
   CHECK(descent_offset_m(3.1, f) == Approx(-0.2));
   f.watchdog_s = 0;
   CHECK_THROWS_WITH(f.validate(), Catch::Contains("watchdog_s"));
+  f.watchdog_s = 0.3;
+  f.leveller_s = 0.3;  // the leveller flies between its time and the watchdog's
+  CHECK_THROWS_WITH(f.validate(), Catch::Contains("leveller_s") && Catch::Contains("below watchdog_s"));
+  f.leveller_s = 0;
+  CHECK_THROWS_WITH(f.validate(), Catch::Contains("leveller_s"));
 }
 
 TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refused") {
@@ -151,6 +157,59 @@ TEST_CASE("cascade: position data lost: hold, level, descend in order, level hov
                                            CommandStatus::kDescend, CommandStatus::kOk});
 }
 
+// The vehicle's own failsafe (plant_policy.h) on the nonlinear model, without DDS: the state a
+// stalled attitude node leaves (tilted and turning), flown by the leveller at the inner rate.
+TEST_CASE("vehicle leveller: the flight's attitude loop on board levels a vehicle a silent node left tilting") {
+  const FlightFile f = load_flight(flight_path());
+  const qball::Parameters p;
+  const double Ts = 1.0 / f.inner_rate_hz;
+  qball::State tilted = qball::hover(p).first;
+  tilted(2) = 0.3;    // theta, rad
+  tilted(3) = 1.5;    // theta', rad/s
+  tilted(7) = -0.2;   // phi
+  tilted(8) = -1.0;   // phi'
+  tilted(13) = 0.1;   // psi
+  const auto tilt = [](const qball::State& x) { return std::max(std::abs(x(2)), std::abs(x(7))); };
+  SECTION("the hover trim (no differential thrust) leaves the attitude turning: not a failsafe") {
+    qball::State x = tilted;
+    for (int k = 0; k < static_cast<int>(0.3 / Ts); ++k) x = qball::advance(p, x, qball::hover(p).second, Ts);
+    CHECK(tilt(x) > 0.6);
+  }
+  VehicleLeveller leveller(f, p);
+  CommandIntake intake(qball::hover(p).second, 7, f.fallback.watchdog_s);
+  CHECK_FALSE(leveller.command(tilted, 0.0, 0.5 * f.fallback.leveller_s, intake.status()));  // not silent long enough
+  qball::State x = tilted;
+  double late_tilt = 0, peak_tilt = 0;
+  for (int k = 0; k < static_cast<int>(1.5 / Ts); ++k) {
+    const auto u = leveller.command(x, k * Ts, f.fallback.leveller_s + (k + 1) * Ts, intake.status());
+    REQUIRE(u);
+    REQUIRE(u->allFinite());
+    intake.take_over(*u);
+    CHECK((*u)(2) == Approx(p.hover_command()));  // the hover collective: altitude is the ground's
+    x = qball::advance(p, x, intake.input(), Ts);
+    peak_tilt = std::max(peak_tilt, tilt(x));
+    if (k * Ts > 1.0) late_tilt = std::max(late_tilt, tilt(x));
+  }
+  CHECK(intake.status() == static_cast<unsigned>(CommandStatus::kVehicleLevel));
+  CHECK(leveller.takeovers() == 1);
+  CHECK(leveller.steps() == static_cast<long>(1.5 / Ts));
+  CHECK(peak_tilt < 0.5);
+  CHECK(late_tilt < 0.01);
+  CHECK(std::abs(x(3)) < 0.05);
+  CHECK(std::abs(x(8)) < 0.05);
+  CHECK(std::abs(x(13)) < 0.05);  // yaw held at its level reference too
+  // The node's next command replaces the leveller's; the next silence is a new takeover.
+  Command c{};
+  c.n_inputs = qball::kInputs;
+  c.status = static_cast<unsigned>(CommandStatus::kOk);
+  for (int i = 0; i < qball::kInputs; ++i) c.u[i] = qball::hover(p).second(i);
+  intake.apply(c, 1'000'000'000, std::nan(""), 0);
+  CHECK(intake.status() == static_cast<unsigned>(CommandStatus::kOk));
+  CHECK(intake.silent_s(1'010'000'000) == Approx(0.01));
+  REQUIRE(leveller.command(x, 2.0, 2 * f.fallback.leveller_s, intake.status()));
+  CHECK(leveller.takeovers() == 2);
+}
+
 TEST_CASE("cascade: on-board measurements lost for 0.2 s: the attitude model's prediction keeps the vehicle level") {
   const FlightFile f = load_flight(flight_path());
   CHECK(max_tilt_with_imu_outage(f, 1.2, 0.2) < 0.02);
@@ -187,4 +246,32 @@ TEST_CASE("cascade: the lockstep nodes equal the in-process multi-rate simulatio
   CHECK(as["steps"] == samples + 1);
   CHECK(ps["steps"] == samples / 5 + 1);
   CHECK(as["status_steps"]["ok"] == samples + 1);
+}
+
+// Issue 10's criterion: the real-time cascade reaches each waypoint within 1 cm of the lockstep
+// run of the same flight (measured on an idle machine: within 24 um; on one loaded by builds:
+// 0.6 mm). `sdtk run demo` at its defaults, the square over 10 s.
+TEST_CASE("cascade: real time reaches every waypoint within 1 cm of the lockstep flight") {
+  test::NodeFixture f(8);
+  const auto fly = [&](bool lockstep) {
+    std::vector<std::string> cmd = f.node_command("demo", {"--duration", "10", "--json", "--out",
+                                                           f.path(lockstep ? "lockstep" : "realtime")});
+    if (lockstep) cmd.push_back("--lockstep");
+    auto demo = f.start(lockstep ? "lockstep" : "realtime", cmd);
+    INFO(f.errors(lockstep ? "lockstep" : "realtime"));
+    REQUIRE(demo->wait(120s) == 0);
+    return f.summary(lockstep ? "lockstep" : "realtime");
+  };
+  const nlohmann::json lockstep = fly(true), realtime = fly(false);
+  REQUIRE(lockstep["waypoints"].size() == 5);
+  REQUIRE(realtime["waypoints"].size() == 5);
+  for (std::size_t i = 0; i < 5; ++i) {
+    const auto& l = lockstep["waypoints"][i];
+    const auto& r = realtime["waypoints"][i];
+    INFO("waypoint " << i << ": lockstep " << l["error_m"] << " m, real time " << r["error_m"] << " m");
+    CHECK(l["t_s"] == r["t_s"]);
+    CHECK(std::abs(l["error_m"].get<double>() - r["error_m"].get<double>()) < 0.01);
+    CHECK(l["error_m"].get<double>() < 0.12);  // the 2 s holds end 5-8 cm off (the ramp takes 1 s)
+  }
+  CHECK(realtime["plant"]["stop_reason"] == "duration");
 }
