@@ -8,7 +8,7 @@
 #include "cli_checks.h"
 #include "command_registry.h"
 #include "sdtk/model/io.h"
-#include "sdtk/runtime/demo.h"
+#include "sdtk/lab/demo.h"
 #include "sdtk/runtime/process.h"
 #include "sdtk/runtime/soak.h"
 
@@ -74,7 +74,7 @@ void run_bench_soak(SoakArgs& a) {
   o.work_dir = folder.path();
   // The demo's H2 controller at the loop's rate, as bench runtime flies it.
   o.controller = (std::filesystem::path(o.work_dir) / fmt::format("controller_{}hz.yaml", o.rate_hz)).string();
-  save_controller(o.controller, demo_controller(qball::Parameters{}, DemoDesign::kH2, 1.0 / o.rate_hz));
+  save_controller(o.controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kH2, 1.0 / o.rate_hz));
   if (!a.json) {
     fmt::print("soak: {} s at {} Hz, /proc samples every {} s, windows of {} s, in {}\n", o.duration_s, o.rate_hz,
                o.sample_every_s, o.window_s, o.work_dir);
