@@ -67,7 +67,9 @@ TEST_CASE("Every reader refuses an unknown key") {
       {"controller", [](const std::string& f) { load_controller(f); }},
       {"model", [](const std::string& f) { load_qball_parameters(f); }},
   };
-  for (const auto& [name, read] : readers) {
+  for (const auto& reader : readers) {
+    const auto& name = reader.first;  // not bindings: the lambda below captures them (clang 14)
+    const auto& read = reader.second;
     DYNAMIC_SECTION(name) {
       const auto p = scratch().file("unknown_" + std::to_string(name.size()) + ".yaml", "bogus_key: 1\n");
       CHECK_THAT(input_error([&] { read(p); }), Contains("unknown key 'bogus_key'"));
