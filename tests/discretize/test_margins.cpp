@@ -104,7 +104,10 @@ std::optional<double> reference_delay_margin(const GeneralizedPlant& p, const St
 // Im L on a fine grid and bisection.
 std::pair<double, std::optional<double>> nyquist_gain_margin(const GeneralizedPlant& p, const StateSpace& k,
                                                              bool delayed) {
-  const auto [Ad, Bd] = zoh_matrices(p.A, p.B2, k.Ts);
+  // Not a structured binding: the lambda captures them, which clang 14 (the sanitizer build) does not allow.
+  const auto zoh = zoh_matrices(p.A, p.B2, k.Ts);
+  const auto& Ad = zoh.Ad;
+  const auto& Bd = zoh.Bd;
   const int n = p.states();
   const auto L = [&](double w) {
     const std::complex<double> z = std::polar(1.0, w);
@@ -263,7 +266,8 @@ TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance
   CHECK(v.relative_covariance(0, 0) == Approx(0.01));
   CHECK(v.relative_covariance(1, 1) == Approx(0.0025));
   CHECK(v.relative_covariance(0, 1) == 0.0);
-  for (const char* bad : {"delta=10", "m=5%", "delta=10%,delta=5%", "delta=-1%", "delta=abc%", "", "Kf=200%"}) {
+  for (const char* bad : {"delta=10", "m=5%", "delta=10%,delta=5%", "delta=-1%", "delta=abc%", "", "Kf=200%",
+                          "delta=5%,", ",delta=5%", "delta=5%,,Kf=1%"}) {
     INFO(bad);
     CHECK_THROWS_AS(uncertainty_from_vary(bad), InputError);
   }
@@ -279,6 +283,25 @@ TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance
   const auto unidentifiable = dir.file("null.json", R"({"covariance": {"parameters": ["delta", "Kf"],
       "values": [20.0, 100.0], "matrix": [[4.0, null], [null, null]]}})");
   CHECK_THROWS_WITH(uncertainty_from_fit(unidentifiable), Catch::Contains("not identifiable"));
+  // One triangle would be read and the other dropped: an asymmetric matrix is refused, and so
+  // is a parameter listed twice (the second would replace the first).
+  const auto asymmetric = dir.file("asym.json", R"({"covariance": {"parameters": ["delta", "Kf"],
+      "values": [20.0, 100.0], "matrix": [[4.0, -10.0], [0.0, 100.0]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(asymmetric), Catch::Contains("not symmetric"));
+  const auto twice = dir.file("twice.json", R"({"covariance": {"parameters": ["delta", "delta"],
+      "values": [20.0, 10.0], "matrix": [[4.0, 0.0], [0.0, 1.0]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(twice), Catch::Contains("lists delta twice"));
+}
+
+TEST_CASE("fit.json with a number past the range of double is not JSON for sdtk", "[margins]") {
+  // The input fuzz/fuzz_fit.cpp crashed on (nlohmann's out_of_range.406 escaped the reader); it
+  // is also the seed fuzz/corpus/fit/number_overflow.json.
+  test::Scratch dir("sdtk_test_margins_overflow_");
+  const auto crash = dir.file("crash.json", "{\": [0]f#t\":6666666666666633333333333332e66666666666666666666666666elta\":");
+  CHECK_THROWS_AS(uncertainty_from_fit(crash), InputError);
+  CHECK_THROWS_WITH(uncertainty_from_fit(crash), Catch::Contains("crash.json: not JSON") && Catch::Contains("overflow"));
+  const auto big = dir.file("big.json", R"({"covariance": {"parameters": ["delta"], "values": [1e400], "matrix": [[1]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(big), Catch::Contains("big.json: not JSON"));
 }
 
 TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within their sampling error",
