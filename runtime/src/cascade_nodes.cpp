@@ -231,12 +231,12 @@ void drive(ArrivalDriver& driver, const Participant& participant, const Reader& 
 
 std::int64_t peer_timeout_ns(const CascadeNodeOptions& o) { return static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9); }
 
-// Real time: the node's step runs on arrivals in Cyclone's receive thread, so that thread gets
-// the node's priority (at the default policy a loaded machine delayed it past 3 periods: the
-// attitude node flew on its model's prediction, imu-lost, with fresh samples queued).
-Participant node_participant(const CascadeNodeOptions& o) {
-  return Participant(o.dds.domain, o.dds.cyclone_config, o.lockstep ? 0 : o.realtime.fifo_priority);
-}
+// Cyclone's receive thread, where the nodes' steps run, keeps the default policy: at SCHED_FIFO
+// (which needs Cyclone's single-receive-thread mode) a loaded machine delayed it less (the
+// attitude node's imu-lost time in a fault-free flight beside builds fell from 0.45 to 0.03 s),
+// but on an idle one the inner loop's sensor-to-command median rose by 80 us, from 0.84-0.92x to
+// 1.7-2.2x the ddsperf round trip (bench runtime, 500 and 1000 Hz): the latency target decides.
+Participant node_participant(const CascadeNodeOptions& o) { return Participant(o.dds.domain, o.dds.cyclone_config); }
 
 }  // namespace
 
