@@ -17,8 +17,10 @@ namespace sdtk::runtime {
 namespace {
 
 // Runs a node's step on arrivals and, in real time, on a watchdog; after a stall the arrivals of
-// the backlog that come faster than a quarter period are left in the reader (KEEP_LAST 1 keeps
-// the newest), so the node answers the newest sample instead of every queued one.
+// the backlog that come faster than a quarter period after an arrival's step are left in the
+// reader (KEEP_LAST 1 keeps the newest), so the node answers the newest sample instead of every
+// queued one. An arrival just after the watchdog's step is taken (as in controller_node.cpp: else
+// the watchdog, once ahead of a late sample, stays a period ahead of every arrival).
 class ArrivalDriver {
  public:
   using Step = std::function<void(const Measurement*, std::int64_t wake_ns, std::int64_t wake_error_ns)>;
@@ -37,7 +39,7 @@ class ArrivalDriver {
     std::lock_guard<std::mutex> lock(mutex_);
     if (finished_) return;
     const std::int64_t now = monotonic_ns();
-    if (now - last_step_ns_ < period_ns_ / 4) {
+    if (!watchdog_stepped_ && now - last_step_ns_ < period_ns_ / 4) {
       ++skipped_;
       return;
     }
@@ -50,6 +52,7 @@ class ArrivalDriver {
       return;
     }
     last_step_ns_ = now;
+    watchdog_stepped_ = false;
     ++steps_;
   }
 
@@ -72,6 +75,7 @@ class ArrivalDriver {
   std::atomic<const Reader*> reader_{nullptr};
   Measurement m_{};
   std::int64_t last_step_ns_ = 0;
+  bool watchdog_stepped_ = false;  // the last step was the watchdog's
   long steps_ = 0, skipped_ = 0;
   bool finished_ = false;
   std::exception_ptr failure_;
@@ -109,6 +113,7 @@ StopReason ArrivalDriver::run_realtime(const Reader& reader, double duration_s, 
     } else {
       step_(take(reader) > 0 ? &m_ : nullptr, wake, wake - deadline);
       last_step_ns_ = wake;
+      watchdog_stepped_ = true;
       ++steps_;
       deadline += period_ns_;
     }

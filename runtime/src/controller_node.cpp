@@ -192,7 +192,10 @@ ControllerSummary ControllerLoop::finish() {
 }
 
 // wake = arrival, the receive thread's step: after a stall, arrivals faster than a quarter
-// period are left for the newest. It may not throw; a failure ends the loop.
+// period after an arrival's step are left for the newest. An arrival just after the watchdog's
+// step is taken: else, once a late sample let the watchdog step first, its next deadline (one
+// period on) fell just before each arrival, which was then skipped every period and answered a
+// period old by the watchdog for the rest of the flight. It may not throw; a failure ends the loop.
 class ArrivalStep {
  public:
   explicit ArrivalStep(ControllerLoop& loop) : loop_(loop) {}
@@ -203,7 +206,7 @@ class ArrivalStep {
     std::lock_guard<std::mutex> lock(loop_.mutex);
     if (finished) return;
     const std::int64_t wake = monotonic_ns();
-    if (wake - last_step_ns < loop_.period_ns / 4) {
+    if (!watchdog_stepped && wake - last_step_ns < loop_.period_ns / 4) {
       ++loop_.s.skipped_backlog;
       return;
     }
@@ -218,12 +221,14 @@ class ArrivalStep {
       return;
     }
     last_step_ns = wake;
+    watchdog_stepped = false;
     loop_.count_overrun(monotonic_ns() - wake > loop_.period_ns);
   }
 
   bool finished = false;  // guarded by the loop's mutex, as the rest
   std::exception_ptr failure;
   std::int64_t last_step_ns = 0;
+  bool watchdog_stepped = false;  // the last step was the watchdog's
 
  private:
   ControllerLoop& loop_;
@@ -265,6 +270,7 @@ void run_arrival(ControllerLoop& loop, ArrivalStep& arrival, const Reader& reade
     } else {
       loop.run_step(reader.take_newest(loop.m), wake, wake - deadline);  // a sample left by the backlog rule, if any
       arrival.last_step_ns = wake;
+      arrival.watchdog_stepped = true;
       deadline += loop.period_ns;
     }
     steps_seen = loop.steps();
