@@ -161,6 +161,9 @@ TEST_CASE("faults: cascade, the attitude node stalled for 0.2 s, and both CPUs l
   // the node's commands take over again when it resumes.
   const Flight stalled = fly(f, "cascade", {"--stall-inner-at", fmt::format("{}:0.2", kFaultAt)});
   check_flight(stalled, kFaultAt + 0.2, {"vehicle-level"});
+  // On its return the node answered the newest sample, not the ~100 queued in the 0.2 s (about
+  // 200 left in the reader measured; the backlog rule).
+  CHECK(stalled.j["controller"]["attitude"]["skipped_backlog"].get<long>() >= 50);
   CHECK(stalled.j["plant"]["leveller_takeovers"].get<long>() >= 1);
   std::vector<std::unique_ptr<runtime::ChildProcess>> busy;
   for (int i = 0; i < 2; ++i)
@@ -230,8 +233,9 @@ TEST_CASE("faults: single, the controller killed: the plant's watchdog stops the
 
 TEST_CASE("faults: single, the controller stalled for 0.2 s, and both CPUs loaded", "[faults]") {
   test::NodeFixture f(15);
-  check_flight(fly(f, "single", {"--stall-inner-at", fmt::format("{}:0.2", kFaultAt)}), kFaultAt + 0.2, {},
-               kSingleAfterBound);
+  const Flight stalled = fly(f, "single", {"--stall-inner-at", fmt::format("{}:0.2", kFaultAt)});
+  check_flight(stalled, kFaultAt + 0.2, {}, kSingleAfterBound);
+  CHECK(stalled.j["controller"]["skipped_backlog"].get<long>() >= 50);  // the newest answered (110 measured)
   std::vector<std::unique_ptr<runtime::ChildProcess>> busy;
   for (int i = 0; i < 2; ++i)
     busy.push_back(std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
