@@ -11,25 +11,26 @@
 
 #include "sdtk/runtime/cascade.h"
 #include "sdtk/runtime/csv_log.h"
+#include "backlog_rule.h"
 #include "sdtk/runtime/peer_pin.h"
 
 namespace sdtk::runtime {
 namespace {
 
-// Runs a node's step on arrivals and, in real time, on a watchdog; after a stall the arrivals of
-// the backlog that come faster than a quarter period after an arrival's step are left in the
-// reader (KEEP_LAST 1 keeps the newest), so the node answers the newest sample instead of every
-// queued one. An arrival just after the watchdog's step is taken (as in controller_node.cpp: else
-// the watchdog, once ahead of a late sample, stays a period ahead of every arrival).
+// Runs a node's step on arrivals and, in real time, on a watchdog; which arrivals are stepped
+// after a stall: backlog_rule.h.
 class ArrivalDriver {
  public:
   using Step = std::function<void(const Measurement*, std::int64_t wake_ns, std::int64_t wake_error_ns)>;
 
   ArrivalDriver(double period_s, std::int64_t peer_timeout_ns, Step step)
-      : period_ns_(static_cast<std::int64_t>(std::llround(period_s * 1e9))), pin_(peer_timeout_ns), step_(std::move(step)) {}
+      : period_ns_(static_cast<std::int64_t>(std::llround(period_s * 1e9))),
+        backlog_(period_ns_),
+        pin_(peer_timeout_ns),
+        step_(std::move(step)) {}
 
   std::mutex& mutex() { return mutex_; }
-  long skipped() const { return skipped_; }
+  long skipped() const { return backlog_.skipped(); }
   const PeerPin& pin() const { return pin_; }
   void attach(const Reader* reader) { reader_.store(reader); }
 
@@ -39,10 +40,7 @@ class ArrivalDriver {
     std::lock_guard<std::mutex> lock(mutex_);
     if (finished_) return;
     const std::int64_t now = monotonic_ns();
-    if (!watchdog_stepped_ && now - last_step_ns_ < period_ns_ / 4) {
-      ++skipped_;
-      return;
-    }
+    if (!backlog_.admit(now)) return;
     try {
       if (take(*reader) == 0) return;
       step_(&m_, now, 0);
@@ -51,8 +49,7 @@ class ArrivalDriver {
       finished_ = true;
       return;
     }
-    last_step_ns_ = now;
-    watchdog_stepped_ = false;
+    backlog_.stepped(now, false);
     ++steps_;
   }
 
@@ -69,14 +66,13 @@ class ArrivalDriver {
   }
 
   const std::int64_t period_ns_;
+  BacklogRule backlog_;
   PeerPin pin_;
   Step step_;
   std::mutex mutex_;
   std::atomic<const Reader*> reader_{nullptr};
   Measurement m_{};
-  std::int64_t last_step_ns_ = 0;
-  bool watchdog_stepped_ = false;  // the last step was the watchdog's
-  long steps_ = 0, skipped_ = 0;
+  long steps_ = 0;
   bool finished_ = false;
   std::exception_ptr failure_;
 };
@@ -88,7 +84,7 @@ StopReason ArrivalDriver::run_realtime(const Reader& reader, double duration_s, 
   const std::int64_t end = duration_s > 0 ? start + static_cast<std::int64_t>(duration_s * 1e9) : INT64_MAX;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    last_step_ns_ = start;
+    backlog_.start(start);
   }
   attach(&reader);
   std::int64_t deadline = start + grace_ns;
@@ -109,11 +105,10 @@ StopReason ArrivalDriver::run_realtime(const Reader& reader, double duration_s, 
       break;
     }
     if (steps_ != seen) {
-      deadline = last_step_ns_ + grace_ns;
+      deadline = backlog_.last_step_ns() + grace_ns;
     } else {
       step_(take(reader) > 0 ? &m_ : nullptr, wake, wake - deadline);
-      last_step_ns_ = wake;
-      watchdog_stepped_ = true;
+      backlog_.stepped(wake, true);
       ++steps_;
       deadline += period_ns_;
     }
@@ -222,11 +217,9 @@ bool wait_for_setpoint(const Reader& reader, PeerPin& pin, WaitSet& ws, unsigned
 
 // Runs a node's loop on `reader` (lockstep, or real time with the node's scheduling) and fills
 // the summary's counters of the run: stop reason, backlog, the pinned plant writer's rivals.
-void drive(ArrivalDriver& driver, const Participant& participant, const Reader& reader, WaitSet& ws,
-           const CascadeNodeOptions& o, const std::atomic<bool>& stop, std::vector<double>& wake_error,
-           CascadeNodeSummary& s) {
+void drive(ArrivalDriver& driver, const Reader& reader, WaitSet& ws, const CascadeNodeOptions& o,
+           const std::atomic<bool>& stop, std::vector<double>& wake_error, CascadeNodeSummary& s) {
   s.realtime = apply_realtime(o.realtime);
-  if (!participant.warning().empty()) s.realtime.warnings.push_back(participant.warning());
   s.stop_reason = o.lockstep ? driver.run_lockstep(reader, ws, o.wait_s, stop)
                              : driver.run_realtime(reader, o.duration_s, stop, wake_error);
   s.skipped_backlog = driver.skipped();
@@ -236,12 +229,6 @@ void drive(ArrivalDriver& driver, const Participant& participant, const Reader& 
 
 std::int64_t peer_timeout_ns(const CascadeNodeOptions& o) { return static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9); }
 
-// Cyclone's receive thread, where the nodes' steps run, keeps the default policy: at SCHED_FIFO
-// (which needs Cyclone's single-receive-thread mode) a loaded machine delayed it less (the
-// attitude node's imu-lost time in a fault-free flight beside builds fell from 0.45 to 0.03 s),
-// but on an idle one the inner loop's sensor-to-command median rose by 80 us, from 0.84-0.92x to
-// 1.7-2.2x the ddsperf round trip (bench runtime, 500 and 1000 Hz): the latency target decides.
-Participant node_participant(const CascadeNodeOptions& o) { return Participant(o.dds.domain, o.dds.cyclone_config); }
 
 }  // namespace
 
@@ -322,7 +309,12 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   };
 
   ArrivalDriver driver(Ts, peer_timeout_ns(o), step);
-  Participant participant = node_participant(o);
+  // Cyclone's receive thread, where the nodes' steps run, keeps the default policy: at SCHED_FIFO
+  // (which needs Cyclone's single-receive-thread mode) a loaded machine delayed it less (the
+  // attitude node's imu-lost time in a fault-free flight beside builds fell from 0.45 to 0.03 s),
+  // but on an idle one the inner loop's sensor-to-command median rose by 80 us, from 0.84-0.92x to
+  // 1.7-2.2x the ddsperf round trip (bench runtime, 500 and 1000 Hz): the latency target decides.
+  Participant participant(o.dds.domain, o.dds.cyclone_config);
   Topic imu_topic(participant, &sdtk_msgs_Measurement_desc, kImuTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
   Topic cmd_topic(participant, &sdtk_msgs_Command_desc, kCommandTopic);
@@ -340,7 +332,7 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   imu_ws.attach(imu);
   if (o.lockstep && !wait_for_match(cmd_writer, imu, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
     throw Error(fmt::format("lockstep: no plant node matched within {} s", o.wait_s));
-  drive(driver, participant, imu, imu_ws, o, stop, wake_error, s);
+  drive(driver, imu, imu_ws, o, stop, wake_error, s);
   s.rejected_foreign += sp_pin.rejected_foreign();
   s.peer_switches += sp_pin.switches();
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
@@ -397,7 +389,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
   };
 
   ArrivalDriver driver(Ts, peer_timeout_ns(o), step);
-  Participant participant = node_participant(o);
+  Participant participant(o.dds.domain, o.dds.cyclone_config);  // default policy: see the attitude node
   Topic mocap_topic(participant, &sdtk_msgs_Measurement_desc, kMocapTopic);
   Topic sp_topic(participant, &sdtk_msgs_Command_desc, kSetpointTopic);
   Writer sp_writer(participant, sp_topic, o.dds.qos);
@@ -408,7 +400,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
   ws.attach(mocap);
   if (o.lockstep && !wait_for_match(sp_writer, mocap, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
     throw Error(fmt::format("lockstep: the plant and the attitude node did not match within {} s", o.wait_s));
-  drive(driver, participant, mocap, ws, o, stop, wake_error, s);
+  drive(driver, mocap, ws, o, stop, wake_error, s);
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));
   return s;
 }

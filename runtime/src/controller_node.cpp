@@ -5,6 +5,7 @@
 #include <memory>
 #include <mutex>
 
+#include "backlog_rule.h"
 #include "sdtk/runtime/controller_policy.h"
 #include "sdtk/runtime/csv_log.h"
 #include "sdtk/runtime/messages.h"
@@ -191,14 +192,11 @@ ControllerSummary ControllerLoop::finish() {
   return s;
 }
 
-// wake = arrival, the receive thread's step: after a stall, arrivals faster than a quarter
-// period after an arrival's step are left for the newest. An arrival just after the watchdog's
-// step is taken: else, once a late sample let the watchdog step first, its next deadline (one
-// period on) fell just before each arrival, which was then skipped every period and answered a
-// period old by the watchdog for the rest of the flight. It may not throw; a failure ends the loop.
+// wake = arrival, the receive thread's step, with the backlog rule of backlog_rule.h. It may not
+// throw; a failure ends the loop.
 class ArrivalStep {
  public:
-  explicit ArrivalStep(ControllerLoop& loop) : loop_(loop) {}
+  explicit ArrivalStep(ControllerLoop& loop) : backlog(loop.period_ns), loop_(loop) {}
   void attach(const Reader* reader) { reader_.store(reader); }
   void operator()() {
     const Reader* reader = reader_.load();
@@ -206,10 +204,7 @@ class ArrivalStep {
     std::lock_guard<std::mutex> lock(loop_.mutex);
     if (finished) return;
     const std::int64_t wake = monotonic_ns();
-    if (!watchdog_stepped && wake - last_step_ns < loop_.period_ns / 4) {
-      ++loop_.s.skipped_backlog;
-      return;
-    }
+    if (!backlog.admit(wake)) return;
     try {
       const int taken = reader->take_newest_if(
           loop_.m, [&](const Measurement&, const dds_sample_info_t& si) { return loop_.from_pinned_plant(si); });
@@ -220,15 +215,13 @@ class ArrivalStep {
       finished = true;
       return;
     }
-    last_step_ns = wake;
-    watchdog_stepped = false;
+    backlog.stepped(wake, false);
     loop_.count_overrun(monotonic_ns() - wake > loop_.period_ns);
   }
 
   bool finished = false;  // guarded by the loop's mutex, as the rest
   std::exception_ptr failure;
-  std::int64_t last_step_ns = 0;
-  bool watchdog_stepped = false;  // the last step was the watchdog's
+  BacklogRule backlog;
 
  private:
   ControllerLoop& loop_;
@@ -244,7 +237,7 @@ void run_arrival(ControllerLoop& loop, ArrivalStep& arrival, const Reader& reade
   long steps_seen = 0;
   {
     std::lock_guard<std::mutex> lock(loop.mutex);
-    arrival.last_step_ns = loop.start;
+    arrival.backlog.start(loop.start);
   }
   arrival.attach(&reader);
   for (;;) {
@@ -266,17 +259,17 @@ void run_arrival(ControllerLoop& loop, ArrivalStep& arrival, const Reader& reade
       break;
     }
     if (loop.steps() != steps_seen) {
-      deadline = arrival.last_step_ns + grace_ns;
+      deadline = arrival.backlog.last_step_ns() + grace_ns;
     } else {
       loop.run_step(reader.take_newest(loop.m), wake, wake - deadline);  // a sample left by the backlog rule, if any
-      arrival.last_step_ns = wake;
-      arrival.watchdog_stepped = true;
+      arrival.backlog.stepped(wake, true);
       deadline += loop.period_ns;
     }
     steps_seen = loop.steps();
   }
   std::lock_guard<std::mutex> lock(loop.mutex);
   arrival.finished = true;
+  loop.s.skipped_backlog = arrival.backlog.skipped();
   if (arrival.failure) std::rethrow_exception(arrival.failure);
 }
 
