@@ -5,8 +5,6 @@ project(sdtk VERSION 0.1.0 DESCRIPTION "Sampled-data control toolkit" LANGUAGES 
 # below turns a part on or off together with the dependencies only it needs (docs/package.md).
 option(SDTK_BUILD_IDENTIFY "identify (Ceres) and the identify/simulate-log commands" ON)
 option(SDTK_BUILD_RUNTIME "runtime (Cyclone DDS) and the run/bench commands" ON)
-# lab composes the runtime's flight files: it is built exactly when runtime is.
-set(SDTK_BUILD_LAB ${SDTK_BUILD_RUNTIME})
 option(SDTK_BUILD_APPS "the sdtk command-line program" ${PROJECT_IS_TOP_LEVEL})
 option(SDTK_BUILD_TESTS "Catch2 tests, SLICOT/Octave comparisons, package and doc tests" ${PROJECT_IS_TOP_LEVEL})
 option(SDTK_BUILD_BENCH "Google Benchmark programs in bench/" ${PROJECT_IS_TOP_LEVEL})

@@ -30,21 +30,4 @@ struct CascadeRun {
 /// it: refuses the cascade-only options and returns false.
 bool run_cascade_if_selected(const CLI::App& compare, const CascadeCli& options, const CascadeRun& run);
 
-#ifndef SDTK_HAVE_LAB
-// A build without lab (it is built with runtime) has no cascade_commands.cpp: --structure
-// stays, so that `--structure cascade` says which part is missing instead of "not expected".
-inline std::shared_ptr<CascadeCli> add_cascade_options(CLI::App* compare) {
-  auto c = std::make_shared<CascadeCli>();
-  compare->add_option("--structure", c->structure, "single (this build leaves out lab, which the cascade needs)")
-      ->check(CLI::IsMember({"single", "cascade"}));
-  return c;
-}
-inline bool run_cascade_if_selected(const CLI::App&, const CascadeCli& options, const CascadeRun&) {
-  if (options.structure == "cascade")
-    throw CLI::ValidationError("--structure", "cascade needs the part lab, which this build leaves out: configure "
-                                              "with -DSDTK_BUILD_RUNTIME=ON (lab is built with runtime)");
-  return false;
-}
-#endif
-
 }  // namespace sdtk::cli

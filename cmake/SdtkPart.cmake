@@ -3,10 +3,14 @@
 #   sdtk_part_packages(<part> "<find_package arguments>"...)
 #       finds what the part needs from outside (REQUIRED) and records it, so that
 #       find_package(sdtk COMPONENTS <part>) finds the same packages (find_dependency).
-#   sdtk_add_part(<part> DEPS <targets...> [PRIVATE_DEPS <targets...>])
+#   sdtk_add_part(<part> DEPS <targets...> [PRIVATE_DEPS <targets...>] [EXCLUDE <names...>])
 #       the static library of one part, built from <part>/src/*.cpp (and *.c) with public
 #       headers in <part>/include/sdtk/<part>/, as the target sdtk::<part> (installed and
 #       exported under that name). Parts it needs are named sdtk::<other part> in DEPS.
+#       EXCLUDE names sources and headers (file names, e.g. demo.cpp demo.h) this build leaves
+#       out: the pieces of a part that need an optional part below it. The headers a build has
+#       are listed in the global property SDTK_PART_HEADERS ("sdtk/<part>/<name>.h"), which
+#       the program's sources are checked against (apps/CMakeLists.txt).
 
 # -Wall -Wextra for sdtk's own targets only (never for a project that includes sdtk).
 add_library(sdtk_warnings INTERFACE)
@@ -49,9 +53,18 @@ function(sdtk_part_packages part)
 endfunction()
 
 function(sdtk_add_part name)
-  cmake_parse_arguments(PART "" "" "DEPS;PRIVATE_DEPS" ${ARGN})
+  cmake_parse_arguments(PART "" "" "DEPS;PRIVATE_DEPS;EXCLUDE" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS
        ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c)
+  file(GLOB headers CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/include
+       ${CMAKE_CURRENT_SOURCE_DIR}/include/sdtk/${name}/*.h)
+  set(exclude_patterns "")
+  foreach(file IN LISTS PART_EXCLUDE)
+    list(FILTER sources EXCLUDE REGEX "/${file}$")
+    list(FILTER headers EXCLUDE REGEX "/${file}$")
+    list(APPEND exclude_patterns PATTERN ${file} EXCLUDE)
+  endforeach()
+  set_property(GLOBAL APPEND PROPERTY SDTK_PART_HEADERS ${headers})
   add_library(sdtk_${name} STATIC ${sources})
   add_library(sdtk::${name} ALIAS sdtk_${name})
   set_target_properties(sdtk_${name} PROPERTIES EXPORT_NAME ${name} POSITION_INDEPENDENT_CODE ON)
@@ -73,7 +86,7 @@ function(sdtk_add_part name)
   set_property(GLOBAL PROPERTY SDTK_PART_DEPS_${name} ${part_deps})
   if(SDTK_INSTALL)
     install(TARGETS sdtk_${name} EXPORT sdtk_${name}Targets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-    install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+    install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${exclude_patterns})
   endif()
 endfunction()
 

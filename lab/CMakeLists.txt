@@ -1,5 +1,11 @@
 # The flight lab's QBall-X4 content beyond the model: the cascade of thesis section 5.6 and its
-# analysis, the demo's controller and flight-file composition, the benchmark's controllers.
-# Above model, synthesis, discretize and runtime (it composes the runtime's flight files), below
+# analysis (built with every sdtk: `sdtk compare --structure cascade` is part of the main job),
+# and, with runtime, the demo's controller and flight-file composition and the benchmark's
+# controllers (demo.h, demo_flight.h). Above model, synthesis, discretize and runtime, below
 # apps; the runtime does not depend on it (it flies files).
-sdtk_add_part(lab DEPS sdtk::model sdtk::synthesis sdtk::discretize sdtk::runtime Eigen3::Eigen fmt::fmt)
+if(TARGET sdtk::runtime)
+  sdtk_add_part(lab DEPS sdtk::model sdtk::synthesis sdtk::discretize sdtk::runtime Eigen3::Eigen fmt::fmt)
+else()
+  sdtk_add_part(lab DEPS sdtk::model sdtk::synthesis sdtk::discretize Eigen3::Eigen fmt::fmt
+                EXCLUDE demo.cpp demo.h demo_flight.cpp demo_flight.h)
+endif()
