@@ -29,23 +29,67 @@ AttitudeLoop::AttitudeLoop(const FlightFile& f, const qball::Parameters& p)
     : step_(f.attitude_controller(), Eigen::VectorXd::Zero(3)),
       compensator_(make_compensator(f.attitude_compensation, f.fallback.max_age_s, f.inner_rate_hz)),
       fallback_(f.fallback),
-      hover_(p.hover_command()) {
+      hover_(p.hover_command()),
+      g_(p.g),
+      Ts_(1.0 / f.inner_rate_hz),
+      tilt_limit_(f.tilt_limit_rad),
+      vehicle_(p),
+      collective_lag_(std::exp(-p.delta / f.inner_rate_hz)),
+      collective_(p.hover_command()) {
   setpoint_ << 0.0, 0.0, hover_;
   applied_setpoint_ = setpoint_;
 }
 
-void AttitudeLoop::set_setpoint(const double* sp, CommandStatus status, double now_s) {
+void AttitudeLoop::set_setpoint(const double* sp, int n, CommandStatus status, double now_s) {
   setpoint_ = Eigen::Map<const Eigen::Vector3d>(sp);
   setpoint_status_ = status;
+  if (n == kSetpointChannels) {
+    // The on-board integral of the attitude carries the fast part of the velocity, the position
+    // node's estimate (from motion capture) the slow part: a complementary filter.
+    const Eigen::Vector2d measured(sp[3], sp[4]);
+    const double w = velocity_known_ ? std::min(1.0, (now_s - setpoint_time_s_) / kVelocityBlend_s) : 1.0;
+    velocity_ += w * (measured - velocity_);
+    velocity_known_ = true;
+  } else {
+    velocity_known_ = false;
+  }
   setpoint_time_s_ = now_s;
 }
 
+// The position node is gone: brake the dead-reckoned velocity (X'' = g theta, Y'' = -g phi), then
+// hover level as the velocity estimate reaches zero.
+void AttitudeLoop::brake() {
+  applied_setpoint_ << 0.0, 0.0, hover_;
+  if (!velocity_known_) return;
+  const double k = fallback_.brake_gain_1_s / g_;
+  applied_setpoint_(0) = std::clamp(-k * velocity_(0), -tilt_limit_, tilt_limit_);
+  applied_setpoint_(1) = std::clamp(k * velocity_(1), -tilt_limit_, tilt_limit_);
+}
+
+// The velocity from the last set-point's by the vehicle's own equations [Thesis, (3.16)] on the
+// attitude the loop acts on (measured or predicted) and the collective thrust it commanded through
+// the rotor lag [Thesis, (3.26)] (thrust / m = g v_z / hover): X'' = (c_psi s_theta c_phi + s_psi
+// s_phi) F / m, Y'' = (s_psi s_theta c_phi - c_psi s_phi) F / m. The linear X'' = g theta
+// underestimated the demo's moves by 6 % (the altitude loop adds thrust as the vehicle tilts).
+void AttitudeLoop::dead_reckon(const double* y) {
+  const double theta = y[0], phi = y[3], psi = y[6];
+  const double f = g_ * collective_ / hover_;
+  const double sth = std::sin(theta), cph = std::cos(phi), sph = std::sin(phi), cps = std::cos(psi), sps = std::sin(psi);
+  velocity_ += Ts_ * f * Eigen::Vector2d(cps * sth * cph + sps * sph, sps * sth * cph - cps * sph);
+}
+
+// The collective rotor state the command drives (exact ZOH of the first-order lag, saturated as
+// the vehicle saturates it).
+void AttitudeLoop::track_collective(const double* command) {
+  const double target = qball::saturate(vehicle_, Eigen::Map<const qball::Input>(command))(2);
+  collective_ = target + collective_lag_ * (collective_ - target);
+}
+
 CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, double* u) {
-  // Without set-points for the hold time the position node is gone: level hover.
   CommandStatus sp_status = setpoint_status_;
   applied_setpoint_ = setpoint_;
   if (now_s - setpoint_time_s_ > fallback_.hold_s) {
-    applied_setpoint_ << 0.0, 0.0, hover_;
+    brake();
     sp_status = CommandStatus::kNoSetpoint;
   }
   double y[kImuChannels];
@@ -55,6 +99,7 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
     // A short gap (a late sample) holds the last command: the controller stays at its own period.
     std::copy(last_u_, last_u_ + 4, u);
     u[2] = applied_setpoint_(2);
+    track_collective(u);
     if (compensator_) compensator_->advance(last_c_);
     return worse(CommandStatus::kImuLost, sp_status);
   }
@@ -69,6 +114,7 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   } else {
     own = CommandStatus::kImuLost;
   }
+  if (velocity_known_) dead_reckon(y);
   const double r[kImuChannels] = {applied_setpoint_(0), 0, 0, applied_setpoint_(1), 0, 0, 0, 0};
   double c[3];
   step_.update_with(y, r, c);
@@ -77,6 +123,7 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   u[1] = c[1];
   u[2] = applied_setpoint_(2);
   u[3] = c[2];
+  track_collective(u);
   std::copy(u, u + 4, last_u_);
   std::copy(c, c + 3, last_c_);
   held_ = true;
@@ -88,11 +135,19 @@ PositionLoop::PositionLoop(const FlightFile& f, const qball::Parameters& p, std:
       compensator_(make_compensator(f.position_compensation, f.fallback.max_age_s, f.outer_rate_hz)),
       fallback_(f.fallback),
       hover_(p.hover_command()),
-      tilt_limit_(f.tilt_limit_rad) {}
+      tilt_limit_(f.tilt_limit_rad),
+      velocity_(1.0 / f.outer_rate_hz, kVelocityTimeConstant_s) {}
 
 void PositionLoop::recover(const Eigen::Vector3d& y, const Eigen::Vector3d& r) {
   const Eigen::Vector3d e = y - r;
   step_.align_output(e.data(), output_.data());
+}
+
+// The position the loop acted on (measured, compensated or dead-reckoned) into the velocity
+// tracker; none (never measured, or no model to dead-reckon with): it coasts.
+void PositionLoop::track_velocity(const Eigen::Vector3d* y) {
+  if (y) velocity_.update(y->head<2>());
+  else velocity_.coast();
 }
 
 CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double now_s, double* sp) {
@@ -102,6 +157,7 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   bool fresh = xyz != nullptr;
   if (fresh && compensator_) fresh = compensator_->compensate(xyz, age, y.data());
   else if (fresh) y = Eigen::Map<const Eigen::Vector3d>(xyz);
+  bool located = fresh;  // y is a position: measured, compensated or dead-reckoned
   if (fresh) {
     if (age > 0 && compensator_) status = CommandStatus::kCompensated;
     if (last_fresh_s_ == kNever) recover(y, reference_);  // a (re)started node takes over from level hover
@@ -116,7 +172,8 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
     // estimated position where the stage began (braking on the model instead of coasting).
     const double lost = now_s - last_fresh_s_;
     status = flight_stage(std::max(lost, 1e-12), fallback_);
-    if (!compensator_ || !compensator_->predict(y.data())) y = reference_;
+    located = compensator_ && compensator_->predict(y.data());
+    if (!located) y = reference_;
     if (previous_ == CommandStatus::kOk || previous_ == CommandStatus::kCompensated) loss_z_ref_ = reference_(2);
     if (status == CommandStatus::kHoldSetpoint) {
       Eigen::Vector3d ignored;
@@ -132,9 +189,12 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   output_(1) = std::clamp(output_(1), -tilt_limit_, tilt_limit_);
   output_(2) = std::clamp(output_(2), -hover_, hover_);  // total thrust between 0 and twice the hover thrust
   if (compensator_) compensator_->advance(output_.data());
+  track_velocity(located ? &y : nullptr);
   sp[0] = output_(0);
   sp[1] = output_(1);
   sp[2] = hover_ + output_(2);
+  sp[3] = velocity_.velocity()(0);
+  sp[4] = velocity_.velocity()(1);
   return status;
 }
 
@@ -162,10 +222,10 @@ std::vector<HybridSample> simulate_cascade(const qball::Parameters& p, const Fli
     const double t = k * Ts;
     HybridSample h{t, x, qball::Input::Zero()};
     if (k % ratio == 0) {
-      double xyz[kMocapChannels], sp[3];
+      double xyz[kMocapChannels], sp[kSetpointChannels];
       for (int i = 0; i < kMocapChannels; ++i) xyz[i] = x(kMocapStates[i]);
       const CommandStatus s = position.step(t, xyz, 0, t, sp);
-      attitude.set_setpoint(sp, s, t);
+      attitude.set_setpoint(sp, kSetpointChannels, s, t);
     }
     double imu[kImuChannels];
     for (int i = 0; i < kImuChannels; ++i) imu[i] = x(kImuStates[i]);

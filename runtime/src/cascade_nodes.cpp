@@ -227,6 +227,15 @@ void drive(ArrivalDriver& driver, const Reader& reader, WaitSet& ws, const Casca
   s.peer_switches += driver.pin().switches();
 }
 
+// A set-point the attitude loop can take: 3 entries or kSetpointChannels (with the velocity
+// estimate), all finite; others are counted and dropped (the loop keeps the last one, then brakes).
+bool usable_setpoint(const Command& sp, CascadeNodeSummary& s) {
+  if (sp.n_inputs != 3 && sp.n_inputs != static_cast<unsigned>(kSetpointChannels)) return ++s.rejected_dimension, false;
+  for (unsigned i = 0; i < sp.n_inputs; ++i)
+    if (!std::isfinite(sp.u[i])) return ++s.rejected_nonfinite, false;
+  return true;
+}
+
 std::int64_t peer_timeout_ns(const CascadeNodeOptions& o) { return static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9); }
 
 
@@ -280,9 +289,9 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
     const double now_s = o.lockstep && m ? m->sample_time_s : static_cast<double>(wake - start) * 1e-9;
     if (o.lockstep && m && m->seq % ratio == 0) {
       if (!wait_for_setpoint(*sp_reader, sp_pin, *sp_waitset, m->source, m->seq / ratio, o.wait_s, stop, sp)) return;
-      loop.set_setpoint(sp.u, static_cast<CommandStatus>(sp.status), now_s);
-    } else if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0) {
-      loop.set_setpoint(sp.u, static_cast<CommandStatus>(sp.status), now_s);  // taken: a new one
+      if (usable_setpoint(sp, s)) loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
+    } else if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0 && usable_setpoint(sp, s)) {
+      loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);  // a new one
     }
     double age_ns = std::nan("");
     const int age = m ? judge.judge(*m, s, age_ns) : -1;
@@ -350,7 +359,7 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
   std::vector<double> compute, ages, wake_error;
   SampleJudge judge{kMocapChannels, Ts, flight.fallback.max_age_s, o.lockstep};
   Command sp{};
-  sp.n_inputs = 3;
+  sp.n_inputs = kSetpointChannels;
   CommandStatus previous = CommandStatus::kOk;
   const Writer* writer = nullptr;
   double last_t = 0;
@@ -361,14 +370,18 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
     const double now_s = o.lockstep && m ? m->sample_time_s : static_cast<double>(wake - start) * 1e-9;
     double age_ns = std::nan("");
     const int age = m ? judge.judge(*m, s, age_ns) : -1;
-    // The plant time of this step: the sample's, or the last one's plus the time since.
-    const double t = age >= 0 ? m->sample_time_s + age * Ts : last_t + static_cast<double>(wake - last_t_wake) * 1e-9;
+    // The plant time of this step: the sample's, or the last one's plus the time since; before a
+    // (re)started node's first sample it is unknown (NaN in the log; the loop levels, at time 0).
+    const bool timed = age >= 0 || last_t_wake != 0;
+    const double t = age >= 0 ? m->sample_time_s + age * Ts
+                     : timed  ? last_t + static_cast<double>(wake - last_t_wake) * 1e-9
+                              : std::nan("");
     if (age >= 0) {
       last_t = t;
       last_t_wake = wake;
     }
     const std::int64_t t0 = monotonic_ns();
-    const CommandStatus status = loop.step(t, age >= 0 ? m->y : nullptr, std::max(age, 0), now_s, sp.u);
+    const CommandStatus status = loop.step(timed ? t : 0.0, age >= 0 ? m->y : nullptr, std::max(age, 0), now_s, sp.u);
     compute.push_back(static_cast<double>(monotonic_ns() - t0));
     if (age >= 0) ages.push_back(age_ns);
     publish_step(s, previous, sp, m, status, age, *writer);

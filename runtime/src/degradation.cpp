@@ -21,6 +21,42 @@ void FallbackSettings::validate() const {
                                  leveller_s, watchdog_s));
   if (!std::isfinite(descent_rate_m_s) || descent_rate_m_s < 0)
     throw InputError(fmt::format("fallback: descent_rate_m_s = {} must be finite and >= 0", descent_rate_m_s));
+  if (!std::isfinite(brake_gain_1_s) || brake_gain_1_s < 0 || brake_gain_1_s > kMaxBrakeGain)
+    throw InputError(fmt::format("fallback: brake_gain_1_s = {} must be within [0, {}] 1/s (the braking loop must "
+                                 "stay well below the attitude loop's bandwidth)",
+                                 brake_gain_1_s, kMaxBrakeGain));
+}
+
+VelocityTracker::VelocityTracker(double period_s, double time_constant_s) : T_(period_s) {
+  if (!std::isfinite(period_s) || period_s <= 0 || !std::isfinite(time_constant_s) || time_constant_s <= 0)
+    throw InputError(fmt::format("velocity tracker: period {} s and time constant {} s must be finite and positive",
+                                 period_s, time_constant_s));
+  const double theta = std::exp(-period_s / time_constant_s);
+  g_ = 1 - theta * theta * theta;
+  h_ = 1.5 * (1 - theta * theta) * (1 - theta);
+  k_ = 0.25 * (1 - theta) * (1 - theta) * (1 - theta);
+}
+
+void VelocityTracker::predict() {
+  x_ += T_ * v_ + 0.5 * T_ * T_ * a_;
+  v_ += T_ * a_;
+}
+
+void VelocityTracker::update(const Eigen::Vector2d& y) {
+  if (!started_) {
+    x_ = y;
+    started_ = true;
+    return;
+  }
+  predict();
+  const Eigen::Vector2d r = y - x_;
+  x_ += g_ * r;
+  v_ += (h_ / T_) * r;
+  a_ += (2 * k_ / (T_ * T_)) * r;
+}
+
+void VelocityTracker::coast() {
+  if (started_) predict();
 }
 
 CommandStatus flight_stage(double lost_s, const FallbackSettings& f) {

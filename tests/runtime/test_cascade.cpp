@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <random>
 
 #include "node_fixture.h"
 #include "sdtk/discretize/c2d.h"
@@ -45,7 +46,7 @@ double max_tilt_with_imu_outage(const FlightFile& f, double from_s, double for_s
   double tilt = 0;
   for (int k = 0; k < static_cast<int>(2.0 / Ts); ++k) {
     const double t = k * Ts;
-    loop.set_setpoint(sp, CommandStatus::kOk, t);
+    loop.set_setpoint(sp, 3, CommandStatus::kOk, t);
     double imu[kImuChannels];
     for (int i = 0; i < kImuChannels; ++i) imu[i] = x(kImuStates[i]);
     qball::Input u;
@@ -104,6 +105,41 @@ TEST_CASE("degradation: the stages of lost position data and the descent") {
   CHECK_THROWS_WITH(f.validate(), Catch::Contains("leveller_s") && Catch::Contains("below watchdog_s"));
   f.leveller_s = 0;
   CHECK_THROWS_WITH(f.validate(), Catch::Contains("leveller_s"));
+  f.leveller_s = 0.02;
+  for (double bad : {-0.1, 5.5, std::nan("")}) {
+    f.brake_gain_1_s = bad;
+    CHECK_THROWS_WITH(f.validate(), Catch::Contains("brake_gain_1_s"));
+  }
+  f.brake_gain_1_s = 0;  // levels without braking
+  CHECK_NOTHROW(f.validate());
+}
+
+TEST_CASE("degradation: the velocity tracker follows a constant acceleration without lag and averages noise") {
+  const double T = 0.01, tau = 0.05;  // the position node's at 100 Hz
+  VelocityTracker tracker(T, tau);
+  CHECK(tracker.velocity().isZero());
+  const Eigen::Vector2d a(2.0, -1.0), v0(0.5, 0.0);
+  for (int k = 0; k <= 300; ++k) {  // 3 s: 60 time constants
+    const double t = k * T;
+    tracker.update(v0 * t + 0.5 * a * t * t);
+  }
+  CHECK((tracker.velocity() - (v0 + a * 3.0)).norm() < 1e-6);
+  // Coasting carries the velocity on at the tracked acceleration.
+  tracker.coast();
+  CHECK((tracker.velocity() - (v0 + a * 3.01)).norm() < 1e-6);
+  // 1 mm of white position noise at rest: the velocity's spread stays well below what the
+  // attitude node's brake would notice (0.05 m/s is 0.008 rad of tilt at 1.5/s).
+  VelocityTracker still(T, tau);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  double worst = 0;
+  for (int k = 0; k < 2000; ++k) {
+    still.update(Eigen::Vector2d(noise(rng), noise(rng)));
+    if (k > 100) worst = std::max(worst, still.velocity().cwiseAbs().maxCoeff());
+  }
+  CHECK(worst < 0.05);
+  CHECK_THROWS_AS(VelocityTracker(0.0, 0.1), InputError);
+  CHECK_THROWS_AS(VelocityTracker(0.01, std::nan("")), InputError);
 }
 
 TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refused") {
@@ -139,7 +175,7 @@ TEST_CASE("cascade: position data lost: hold, level, descend in order, level hov
   const FlightFile f = load_flight(flight_path());
   const qball::Parameters p;
   PositionLoop loop(f, p, {{0.0, (Eigen::VectorXd(3) << 0.0, 0.0, 0.0).finished()}});
-  double sp[3], last[3] = {0, 0, 0};
+  double sp[kSetpointChannels], last[3] = {0, 0, 0};
   const double xyz[3] = {0.05, -0.02, 0.0};
   std::vector<CommandStatus> seen;
   for (int k = 0; k < 400; ++k) {  // 4 s at 100 Hz: data for 0.5 s, lost for 3 s, back for 0.5 s
@@ -155,6 +191,66 @@ TEST_CASE("cascade: position data lost: hold, level, descend in order, level hov
   }
   CHECK(seen == std::vector<CommandStatus>{CommandStatus::kOk, CommandStatus::kHoldSetpoint, CommandStatus::kLevel,
                                            CommandStatus::kDescend, CommandStatus::kOk});
+}
+
+// The cascade on the nonlinear model without DDS, at the origin for 2 s, then moving to X = 1 m
+// (the set-point ramped over 1 s), the position node silent from `silent_from_s` (as killed): the
+// attitude node alone for the rest of the 6 s. Returns what the vehicle did after the position node fell silent.
+struct SilentPositionNode {
+  double drift_m = 0, final_speed_m_s = 0, peak_tilt_rad = 0, speed_at_silence_m_s = 0, estimate_error_m_s = 0;
+};
+SilentPositionNode fly_with_silent_position_node(FlightFile f, double brake_gain_1_s, double silent_from_s) {
+  const qball::Parameters p;
+  f.fallback.brake_gain_1_s = brake_gain_1_s;
+  AttitudeLoop attitude(f, p);
+  PositionLoop position(f, p, position_schedule(p, {{0.0, 0.0}, {1.0, 0.0}}, 2.0, 1.0));
+  const double Ts = 1.0 / f.inner_rate_hz;
+  const int ratio = static_cast<int>(std::lround(f.inner_rate_hz / f.outer_rate_hz));
+  qball::State x = qball::hover(p).first;
+  SilentPositionNode out;
+  double X_at_silence = 0;
+  for (int k = 0; k * Ts < 6.0; ++k) {
+    const double t = k * Ts;
+    const bool silent = t >= silent_from_s;
+    if (k % ratio == 0 && !silent) {
+      double xyz[kMocapChannels], sp[kSetpointChannels];
+      for (int i = 0; i < kMocapChannels; ++i) xyz[i] = x(kMocapStates[i]);
+      attitude.set_setpoint(sp, kSetpointChannels, position.step(t, xyz, 0, t, sp), t);
+      X_at_silence = x(0);
+      out.speed_at_silence_m_s = std::hypot(x(1), x(6));
+    }
+    double imu[kImuChannels];
+    for (int i = 0; i < kImuChannels; ++i) imu[i] = x(kImuStates[i]);
+    qball::Input u;
+    const CommandStatus s = attitude.step(imu, 0, t, u.data());
+    REQUIRE(u.allFinite());
+    if (silent && t > silent_from_s + f.fallback.hold_s + 2 * Ts) REQUIRE(s == CommandStatus::kNoSetpoint);
+    x = qball::advance(p, x, u, Ts);
+    if (silent) out.peak_tilt_rad = std::max({out.peak_tilt_rad, std::abs(x(2)), std::abs(x(7))});
+  }
+  out.drift_m = std::hypot(x(0) - X_at_silence, x(5));
+  out.final_speed_m_s = std::hypot(x(1), x(6));
+  REQUIRE(attitude.velocity());
+  out.estimate_error_m_s = (*attitude.velocity() - Eigen::Vector2d(x(1), x(6))).norm();
+  return out;
+}
+
+TEST_CASE("cascade: the position node silent: the attitude node brakes its dead-reckoned velocity instead of coasting") {
+  const FlightFile f = load_flight(flight_path());
+  CHECK(f.fallback.brake_gain_1_s == 1.5);  // the demo's flight file carries the default
+  // Silent near the end of the set-point's ramp, at the move's fastest.
+  const SilentPositionNode coast = fly_with_silent_position_node(f, 0.0, 2.8);
+  const SilentPositionNode braked = fly_with_silent_position_node(f, f.fallback.brake_gain_1_s, 2.8);
+  INFO("coast: drift " << coast.drift_m << " m, final speed " << coast.final_speed_m_s << " m/s; braked: drift "
+                       << braked.drift_m << " m, final speed " << braked.final_speed_m_s << " m/s, peak tilt "
+                       << braked.peak_tilt_rad << " rad, estimate error " << braked.estimate_error_m_s << " m/s");
+  REQUIRE(coast.speed_at_silence_m_s > 0.3);   // the vehicle was moving when the node fell silent
+  CHECK(coast.final_speed_m_s > 0.25);         // levelled alone, it keeps the velocity it had
+  CHECK(coast.drift_m > 1.0);
+  CHECK(braked.final_speed_m_s < 0.05);        // braked on board to a hover
+  CHECK(braked.drift_m < 0.5 * coast.drift_m);
+  CHECK(braked.peak_tilt_rad < f.tilt_limit_rad);
+  CHECK(braked.estimate_error_m_s < 0.05);     // the dead reckoning on the measured attitude held
 }
 
 // The vehicle's own failsafe (plant_policy.h) on the nonlinear model, without DDS: the state a

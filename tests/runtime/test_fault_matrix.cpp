@@ -77,12 +77,29 @@ void check_flight(const Flight& r, double fault_end, const std::vector<std::stri
   }
 }
 
-// Plant time of the first step of the node's last incarnation (a restarted node's return: its
-// process start and discovery take 0.1-0.3 s after the restart, more on a loaded machine).
+// Plant time of the first timed step of the node's last incarnation (a restarted node's return:
+// its process start and discovery take 0.1-0.3 s after the restart, more on a loaded machine; its
+// steps before its first sample have no plant time, NaN).
 double returned_at(const Flight& r, const std::string& node) {
   const CsvTable log = read_csv_table(r.j["logs"][node].back().get<std::string>());
-  REQUIRE(!log.rows.empty());
-  return log.rows.front()[0];
+  for (const auto& row : log.rows)
+    if (std::isfinite(row[0])) return row[0];
+  FAIL("no timed step in the log of " << node);
+  return NAN;
+}
+
+// The largest horizontal distance (m) the vehicle moved from where it was at plant time `from_s`
+// until `to_s`.
+double drift_m(const Flight& r, double from_s, double to_s) {
+  const CsvTable log = read_csv_table(r.j["logs"]["plant"].get<std::string>());
+  const int t = log.column("t"), X = log.column("X"), Y = log.column("Y");
+  double X0 = NAN, Y0 = NAN, worst = 0;
+  for (const auto& row : log.rows) {
+    if (row[t] < from_s || row[t] > to_s) continue;
+    if (std::isnan(X0)) X0 = row[X], Y0 = row[Y];
+    worst = std::max(worst, std::hypot(row[X] - X0, row[Y] - Y0));
+  }
+  return worst;
 }
 
 }  // namespace
@@ -127,10 +144,12 @@ TEST_CASE("faults: cascade, NaN and Inf bursts in the motion capture", "[faults]
 
 TEST_CASE("faults: cascade, the position node killed for 1 s and restarted, stalled for 0.2 s", "[faults]") {
   test::NodeFixture f(5);
-  // Without the position node the vehicle levels but keeps the velocity it had (the attitude node
-  // has no position to brake on): 2 s after the restart it is back within 0.2 m.
+  // Without the position node the attitude node brakes the velocity it dead-reckons on board (the
+  // vehicle was moving at 0.8 m/s): it stops 0.48 m on (levelled without braking, it coasted
+  // 1.05 m to the restart); 2 s after the restart it is back within 0.2 m.
   const Flight killed = fly(f, "cascade", {"--kill-outer-at", fmt::format("{}:1", kFaultAt)});
   check_flight(killed, returned_at(killed, "position"), {"no-setpoint"}, 0.2);
+  CHECK(drift_m(killed, kFaultAt, returned_at(killed, "position")) < 0.7);
   CHECK(killed.j["logs"]["position"].size() == 2);
   const Flight stalled = fly(f, "cascade", {"--stall-outer-at", fmt::format("{}:0.2", kFaultAt)});
   check_flight(stalled, kFaultAt + 0.2, {});

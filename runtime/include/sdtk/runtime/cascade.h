@@ -3,7 +3,7 @@
 //
 //   plant --IMU [theta, theta', v_theta, phi, phi', v_phi, psi, psi'] at the inner rate--> attitude node
 //   plant --motion capture [X, Y, Z] at the outer rate (latency, drops, faults)---------> position node
-//   position node --set-point [theta_ref, phi_ref, u_z] (Command on sdtk_setpoint)-----> attitude node
+//   position node --set-point [theta_ref, phi_ref, u_z, X', Y'] (Command on sdtk_setpoint)--> attitude node
 //   attitude node --command [u_theta, u_phi, u_z, u_psi]------------------------------> plant
 //
 // AttitudeLoop and PositionLoop are one period of each node without DDS (the nodes and
@@ -14,8 +14,10 @@
 //   the vehicle brakes and hovers instead of coasting on (kLevel), then the altitude set-point
 //   descending (kDescend); the controller runs on the estimate throughout, so its state is current
 //   when data returns; a (re)started position node aligns its state to level hover (bumpless);
-// - no set-point at the attitude node for fallback.hold_s: level at the hover command
-//   (kNoSetpoint); no IMU sample: the last command for up to 3 periods (a late sample then finds
+// - no set-point at the attitude node for fallback.hold_s: it brakes the horizontal velocity it
+//   dead-reckons on board (from the position node's last estimate X', Y', the set-point's
+//   entries 3 and 4, by X'' = g theta, Y'' = -g phi on its attitude) at fallback.brake_gain_1_s,
+//   then hovers level, at the hover command (kNoSetpoint); no IMU sample: the last command for up to 3 periods (a late sample then finds
 //   the controller at its own period), then the attitude model's prediction (kImuLost).
 // The attitude node's status is the worse of its own and the set-point's.
 #include <Eigen/Dense>
@@ -36,6 +38,9 @@ namespace sdtk::runtime {
 
 inline constexpr int kImuChannels = 8;   ///< theta, theta', v_theta, phi, phi', v_phi, psi, psi'
 inline constexpr int kMocapChannels = 3;  ///< X, Y, Z
+/// The position node's set-point: [theta_ref (rad), phi_ref (rad), u_z (PWM), X', Y' (m/s, its
+/// velocity estimate, for the attitude node's brake)]; a 3-entry set-point has no velocity.
+inline constexpr int kSetpointChannels = 5;
 /// qball_x4.h state indices of the IMU channels and of the motion-capture channels.
 inline constexpr std::array<int, kImuChannels> kImuStates{2, 3, 4, 7, 8, 9, 13, 14};
 inline constexpr std::array<int, kMocapChannels> kMocapStates{0, 5, 10};
@@ -43,20 +48,34 @@ inline constexpr std::array<int, kMocapChannels> kMocapStates{0, 5, 10};
 class AttitudeLoop {
  public:
   AttitudeLoop(const FlightFile& flight, const qball::Parameters& p);
-  /// A set-point [theta_ref, phi_ref, u_z] from the position node, with its status, at node time now_s.
-  void set_setpoint(const double* setpoint, CommandStatus status, double now_s);
+  /// A set-point from the position node (`n` = 3 or kSetpointChannels entries, finite), with its
+  /// status, at node time now_s.
+  void set_setpoint(const double* setpoint, int n, CommandStatus status, double now_s);
   /// One period at node time now_s: `imu` (kImuChannels, finite) sampled age_steps periods ago,
   /// or nullptr when none came; writes the 4 plant commands to u. Returns the status.
   CommandStatus step(const double* imu, int age_steps, double now_s, double* u);
   /// The set-point in force at the last step [theta_ref, phi_ref, u_z].
   const Eigen::Vector3d& setpoint() const { return applied_setpoint_; }
+  /// The on-board horizontal velocity estimate [X', Y'] (m/s), if a set-point brought one.
+  std::optional<Eigen::Vector2d> velocity() const { return velocity_known_ ? std::optional(velocity_) : std::nullopt; }
 
  private:
+  void brake();
+  void dead_reckon(const double* y);
+  void track_collective(const double* command);
+
   ControllerStep step_;
   std::optional<DelayCompensator> compensator_;
   FallbackSettings fallback_;
-  double hover_;
+  double hover_, g_, Ts_, tilt_limit_;
+  qball::Parameters vehicle_;
+  double collective_lag_, collective_;  // exp(-delta Ts) and the modelled collective rotor state v_z (PWM)
   Eigen::Vector3d setpoint_, applied_setpoint_;
+  Eigen::Vector2d velocity_ = Eigen::Vector2d::Zero();
+  bool velocity_known_ = false;
+  // The complementary filter's time constant between the dead-reckoned velocity and the position
+  // node's: the tracker's transients (0.1 s) are averaged, the attitude's bias corrected.
+  static constexpr double kVelocityBlend_s = 0.5;
   CommandStatus setpoint_status_ = CommandStatus::kNoSetpoint;
   double setpoint_time_s_ = -1e300;
   static constexpr int kImuHoldSteps = 3;  // missing samples that hold the last command before dead reckoning
@@ -71,7 +90,8 @@ class PositionLoop {
   PositionLoop(const FlightFile& flight, const qball::Parameters& p, std::vector<Setpoint> schedule);
   /// One period at node time now_s with the plant time t_s of the sample (or, without one,
   /// the estimated plant time): `xyz` (finite) sampled age_steps periods ago, or nullptr.
-  /// Writes the set-point [theta_ref, phi_ref, u_z] (tilt limited, u_z within [0, 2 hover]).
+  /// Writes the set-point (kSetpointChannels: theta_ref, phi_ref tilt limited, u_z within
+  /// [0, 2 hover], the velocity estimate X', Y').
   /// Returns the stage (kLevel at the hover command before the first sample).
   CommandStatus step(double t_s, const double* xyz, int age_steps, double now_s, double* setpoint);
   /// The reference [X, Y, Z] used at the last step.
@@ -79,11 +99,18 @@ class PositionLoop {
 
  private:
   void recover(const Eigen::Vector3d& y, const Eigen::Vector3d& r);
+  void track_velocity(const Eigen::Vector3d* y);
+  // The velocity estimate's time constant: at 0.1 s the filter's transients during the demo's
+  // moves (jerks of the tilt set-point) were 0.2 m/s, which the attitude node's complementary
+  // filter carried into its estimate (0.07 m/s at the silence); at 0.05 s, 0.005 m/s. 1 mm of
+  // motion-capture noise still moves the estimate by well under 0.05 m/s (test_cascade.cpp).
+  static constexpr double kVelocityTimeConstant_s = 0.05;
 
   ControllerStep step_;
   std::optional<DelayCompensator> compensator_;
   FallbackSettings fallback_;
   double hover_, tilt_limit_;
+  VelocityTracker velocity_;
   Eigen::Vector3d output_ = Eigen::Vector3d::Zero();  // [theta_ref, phi_ref, u_z - hover] applied
   Eigen::Vector3d reference_ = Eigen::Vector3d::Zero();
   static constexpr double kNever = -1e300;

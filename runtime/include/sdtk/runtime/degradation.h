@@ -12,6 +12,8 @@
 //   model's Kalman gain. Without new data, predict() dead-reckons from the last measurement.
 // - flight_stage(): the stages of lost position data (hold the set-point, level and hover,
 //   descend) by the time since the last usable sample.
+// - VelocityTracker: the position node's horizontal velocity estimate, sent with each set-point
+//   so that the attitude node can brake on board when the position node falls silent.
 #include <Eigen/Dense>
 #include <vector>
 
@@ -33,9 +35,47 @@ struct FallbackSettings {
   /// tilted the vehicle 0.44-0.84 rad; 20 ms of it (10 periods at 500 Hz) moves it by about 1 %
   /// of that (the tilt grows with the square of the time), above the scheduling jitter seen here.
   double leveller_s = 0.02;
+  /// Attitude node without set-points (the position node silent for hold_s): the horizontal
+  /// velocity it dead-reckons on board (the position node's last estimate, then X'' = g theta,
+  /// Y'' = -g phi on the measured attitude) is braked at this rate, 1/s (tilt set-point
+  /// -brake_gain v / g, tilt limited), then it hovers level. With the level set-point alone the
+  /// vehicle kept the velocity it had: the demo's killed position node let it coast 1.05 m in
+  /// 1.2 s. 1.5/s brakes 1 m/s in about 2 s at 0.15 rad, a loop five or more times slower than
+  /// the attitude loop it commands; 0 levels without braking.
+  double brake_gain_1_s = 1.5;
   /// Throws InputError naming the field unless all are finite and hold_s, level_s, max_age_s,
-  /// watchdog_s, leveller_s > 0, leveller_s < watchdog_s and descent_rate_m_s >= 0.
+  /// watchdog_s, leveller_s > 0, leveller_s < watchdog_s, descent_rate_m_s >= 0 and
+  /// 0 <= brake_gain_1_s <= kMaxBrakeGain.
   void validate() const;
+  /// The braking loop must stay well below the attitude loop's bandwidth (a few rad/s at the
+  /// lab's rates) for the cascade to hold.
+  static constexpr double kMaxBrakeGain = 5.0;
+};
+
+/// A critically damped g-h-k (alpha-beta-gamma) filter per axis on positions sampled every
+/// `period_s` [Brookner1998, sec. 1.3]: with the prediction x- = x + T v + T^2 a / 2, v- = v + T a,
+/// and r = y - x-: x = x- + g r, v = v- + (h / T) r, a = a + (2 k / T^2) r, where
+/// g = 1 - theta^3, h = 1.5 (1 - theta^2)(1 - theta), k = (1 - theta)^3 / 4 place the three poles
+/// of its error dynamics at theta = exp(-T / time_constant_s). It follows a constant
+/// acceleration without lag in steady state (a g-h filter's velocity lagged the demo's moves by
+/// 0.2 m/s, which the attitude node then braked to as if it were zero).
+class VelocityTracker {
+ public:
+  /// period_s > 0, time_constant_s > 0 (finite); throws InputError otherwise.
+  VelocityTracker(double period_s, double time_constant_s);
+  /// A position [X, Y] (m), measured or dead-reckoned; the first one starts the filter at rest.
+  void update(const Eigen::Vector2d& y);
+  /// One period without a position: the estimate moves on at its velocity and acceleration.
+  void coast();
+  /// m/s; zero before the first position.
+  const Eigen::Vector2d& velocity() const { return v_; }
+
+ private:
+  void predict();
+
+  double T_, g_, h_, k_;
+  bool started_ = false;
+  Eigen::Vector2d x_ = Eigen::Vector2d::Zero(), v_ = Eigen::Vector2d::Zero(), a_ = Eigen::Vector2d::Zero();
 };
 
 /// The stage of the position node after `lost_s` seconds without usable position data:
