@@ -150,6 +150,12 @@ void PositionLoop::track_velocity(const Eigen::Vector3d* y) {
   else velocity_.coast();
 }
 
+// The reference of a (re)started node: from the first position it measured to the schedule.
+void PositionLoop::rejoin(double now_s) {
+  const double s = std::min(1.0, (now_s - rejoin_start_s_) / fallback_.rejoin_s);
+  reference_ = rejoin_from_ + s * (reference_ - rejoin_from_);
+}
+
 CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double now_s, double* sp) {
   reference_ = step_.setpoint_at(t_s);
   Eigen::Vector3d y;
@@ -160,7 +166,12 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   bool located = fresh;  // y is a position: measured, compensated or dead-reckoned
   if (fresh) {
     if (age > 0 && compensator_) status = CommandStatus::kCompensated;
-    if (last_fresh_s_ == kNever) recover(y, reference_);  // a (re)started node takes over from level hover
+    if (last_fresh_s_ == kNever) {  // a (re)started node takes over from level hover, where the vehicle is
+      rejoin_from_ = y;
+      rejoin_start_s_ = now_s;
+    }
+    rejoin(now_s);
+    if (last_fresh_s_ == kNever) recover(y, reference_);
     last_fresh_s_ = now_s;
     step_.update_with(y.data(), reference_.data(), output_.data());
   } else if (last_fresh_s_ == kNever) {
@@ -170,6 +181,7 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
     // The controller keeps running on the dead-reckoned position, so that its state is current
     // when the data returns: holding, it only keeps its state; levelled, it hovers at the
     // estimated position where the stage began (braking on the model instead of coasting).
+    rejoin(now_s);
     const double lost = now_s - last_fresh_s_;
     status = flight_stage(std::max(lost, 1e-12), fallback_);
     located = compensator_ && compensator_->predict(y.data());

@@ -11,7 +11,7 @@ namespace sdtk::runtime {
 void FallbackSettings::validate() const {
   const std::pair<const char*, double> positive[] = {
       {"hold_s", hold_s}, {"level_s", level_s}, {"max_age_s", max_age_s}, {"watchdog_s", watchdog_s},
-      {"leveller_s", leveller_s}};
+      {"leveller_s", leveller_s}, {"rejoin_s", rejoin_s}};
   for (const auto& [name, v] : positive)
     if (!std::isfinite(v) || v <= 0)
       throw InputError(fmt::format("fallback: {} = {} must be finite and positive", name, v));

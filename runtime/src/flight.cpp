@@ -54,13 +54,15 @@ CompensationSpec load_compensation(const YAML::Node& node, const std::string& fi
 }
 
 void load_fallback(const YAML::Node& node, const std::string& file, FallbackSettings& f) {
-  check_keys(node, {"hold_s", "level_s", "descent_rate_m_s", "max_age_s", "watchdog_s", "leveller_s", "brake_gain_1_s"},
+  check_keys(node, {"hold_s", "level_s", "descent_rate_m_s", "max_age_s", "watchdog_s", "leveller_s", "brake_gain_1_s",
+                    "rejoin_s"},
              file, "fallback");
   f.hold_s = positive(node, "hold_s", file, f.hold_s);
   f.level_s = positive(node, "level_s", file, f.level_s);
   f.max_age_s = positive(node, "max_age_s", file, f.max_age_s);
   f.watchdog_s = positive(node, "watchdog_s", file, f.watchdog_s);
   f.leveller_s = positive(node, "leveller_s", file, f.leveller_s);
+  f.rejoin_s = positive(node, "rejoin_s", file, f.rejoin_s);
   if (node["descent_rate_m_s"]) f.descent_rate_m_s = scalar_from_yaml(node, "descent_rate_m_s", file);
   if (node["brake_gain_1_s"]) f.brake_gain_1_s = scalar_from_yaml(node, "brake_gain_1_s", file);
 }
@@ -178,7 +180,7 @@ void save_flight(const std::string& path, const FlightFile& f) {
   for (const auto& [k, v] : {std::pair{"hold_s", b.hold_s}, std::pair{"level_s", b.level_s},
                              std::pair{"descent_rate_m_s", b.descent_rate_m_s}, std::pair{"max_age_s", b.max_age_s},
                              std::pair{"watchdog_s", b.watchdog_s}, std::pair{"leveller_s", b.leveller_s},
-                             std::pair{"brake_gain_1_s", b.brake_gain_1_s}})
+                             std::pair{"brake_gain_1_s", b.brake_gain_1_s}, std::pair{"rejoin_s", b.rejoin_s}})
     out << YAML::Key << k << YAML::Value << v;
   out << YAML::EndMap << YAML::EndMap;
   const fs::path dir = fs::path(path).parent_path();

@@ -112,6 +112,8 @@ TEST_CASE("degradation: the stages of lost position data and the descent") {
   }
   f.brake_gain_1_s = 0;  // levels without braking
   CHECK_NOTHROW(f.validate());
+  f.rejoin_s = 0;
+  CHECK_THROWS_WITH(f.validate(), Catch::Contains("rejoin_s"));
 }
 
 TEST_CASE("degradation: the velocity tracker follows a constant acceleration without lag and averages noise") {
@@ -191,6 +193,33 @@ TEST_CASE("cascade: position data lost: hold, level, descend in order, level hov
   }
   CHECK(seen == std::vector<CommandStatus>{CommandStatus::kOk, CommandStatus::kHoldSetpoint, CommandStatus::kLevel,
                                            CommandStatus::kDescend, CommandStatus::kOk});
+}
+
+// A position node (re)started with the vehicle 0.4 m from its schedule: the largest change of
+// the tilt set-point between two steps in its first second.
+double largest_setpoint_step(FlightFile f, double rejoin_s) {
+  const qball::Parameters p;
+  f.fallback.rejoin_s = rejoin_s;
+  PositionLoop loop(f, p, {{0.0, (Eigen::VectorXd(3) << 0.0, 0.0, 0.0).finished()}});
+  const double xyz[3] = {-0.4, 0.0, 0.0};
+  double sp[kSetpointChannels], last = 0, worst = 0;
+  for (int k = 0; k < 100; ++k) {
+    loop.step(4.0 + k * 0.01, xyz, 0, 4.0 + k * 0.01, sp);
+    if (k == 0) CHECK(sp[0] == Approx(0).margin(1e-9));  // it takes over from level hover
+    worst = std::max(worst, std::abs(sp[0] - last));
+    last = sp[0];
+  }
+  return worst;
+}
+
+TEST_CASE("cascade: a restarted position node ramps its reference from where the vehicle is") {
+  const FlightFile f = load_flight(flight_path());
+  CHECK(f.fallback.rejoin_s == 1.0);
+  const double ramped = largest_setpoint_step(f, f.fallback.rejoin_s);
+  const double stepped = largest_setpoint_step(f, 1e-3);
+  INFO("largest tilt set-point step: ramped " << ramped << " rad, without the ramp " << stepped << " rad");
+  CHECK(stepped > 0.2);  // the whole error at once: the tilt limit at its second step
+  CHECK(ramped < 0.25 * stepped);
 }
 
 // The cascade on the nonlinear model without DDS, at the origin for 2 s, then moving to X = 1 m

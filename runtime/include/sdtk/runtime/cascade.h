@@ -13,7 +13,8 @@
 //   dead-reckoned estimate with the set-point at the estimated position where the stage began, so
 //   the vehicle brakes and hovers instead of coasting on (kLevel), then the altitude set-point
 //   descending (kDescend); the controller runs on the estimate throughout, so its state is current
-//   when data returns; a (re)started position node aligns its state to level hover (bumpless);
+//   when data returns; a (re)started position node aligns its state to level hover (bumpless) and
+//   ramps its reference from the position it first measures to the schedule over fallback.rejoin_s;
 // - no set-point at the attitude node for fallback.hold_s: it brakes the horizontal velocity it
 //   dead-reckons on board (from the position node's last estimate X', Y', the set-point's
 //   entries 3 and 4, by X'' = g theta, Y'' = -g phi on its attitude) at fallback.brake_gain_1_s,
@@ -100,6 +101,7 @@ class PositionLoop {
  private:
   void recover(const Eigen::Vector3d& y, const Eigen::Vector3d& r);
   void track_velocity(const Eigen::Vector3d* y);
+  void rejoin(double now_s);
   // The velocity estimate's time constant: at 0.1 s the filter's transients during the demo's
   // moves (jerks of the tilt set-point) were 0.2 m/s, which the attitude node's complementary
   // filter carried into its estimate (0.07 m/s at the silence); at 0.05 s, 0.005 m/s. 1 mm of
@@ -117,6 +119,8 @@ class PositionLoop {
   double last_fresh_s_ = kNever;
   double loss_z_ref_ = 0;
   Eigen::Vector3d hover_at_ = Eigen::Vector3d::Zero();  // levelled: the estimated position it hovers at
+  Eigen::Vector3d rejoin_from_ = Eigen::Vector3d::Zero();  // (re)started: the first position measured
+  double rejoin_start_s_ = kNever;
   CommandStatus previous_ = CommandStatus::kLevel;
 };
 

@@ -43,8 +43,12 @@ struct FallbackSettings {
   /// 1.2 s. 1.5/s brakes 1 m/s in about 2 s at 0.15 rad, a loop five or more times slower than
   /// the attitude loop it commands; 0 levels without braking.
   double brake_gain_1_s = 1.5;
+  /// A (re)started position node's reference moves from the position it first measures to the
+  /// schedule over this time (s): it took over level and aligned, but then, facing the 0.4 m the
+  /// vehicle had drifted in the demo's kill, commanded 0.32 rad of tilt at its second step.
+  double rejoin_s = 1.0;
   /// Throws InputError naming the field unless all are finite and hold_s, level_s, max_age_s,
-  /// watchdog_s, leveller_s > 0, leveller_s < watchdog_s, descent_rate_m_s >= 0 and
+  /// watchdog_s, leveller_s, rejoin_s > 0, leveller_s < watchdog_s, descent_rate_m_s >= 0 and
   /// 0 <= brake_gain_1_s <= kMaxBrakeGain.
   void validate() const;
   /// The braking loop must stay well below the attitude loop's bandwidth (a few rad/s at the

@@ -17,7 +17,8 @@
 //   limits: {tilt_rad: 0.35}      # |theta_ref|, |phi_ref| at most this
 //   fallback: {hold_s: 0.1, level_s: 2, descent_rate_m_s: 0.2, max_age_s: 0.15, watchdog_s: 0.3,
 //              leveller_s: 0.02,   # watchdog_s, leveller_s: the plant's (run plant --flight)
-//              brake_gain_1_s: 1.5} # attitude node without set-points (degradation.h)
+//              brake_gain_1_s: 1.5, # attitude node without set-points (degradation.h)
+//              rejoin_s: 1}         # a (re)started position node's reference ramp
 //
 // Every controller must be discrete with Ts = 1 / its node's rate and have the sizes above.
 // Unknown and duplicate keys are refused (InputError naming the file, the key and the line).
