@@ -159,10 +159,13 @@ void register_bench(CLI::App& app) {
   r->add_option("--rounds", a->rounds, "rounds of loop, ddsperf, cyclictest per rate (ratios: their median)")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
-  r->add_option("--domain", a->domain, "DDS domain id")->capture_default_str();
+  r->add_option("--domain", a->domain, "DDS domain id")->capture_default_str()->check(CLI::Range(0, kMaxDomainId));
   r->add_option("--priority", a->priority, "SCHED_FIFO priority of the controller and cyclictest (0: none)")
-      ->capture_default_str();
-  r->add_option("--cpu", a->cpu, "CPU of the controller and cyclictest (-1: the last)")->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, 99));
+  r->add_option("--cpu", a->cpu, "CPU of the controller and cyclictest (-1: the last)")
+      ->capture_default_str()
+      ->check(CLI::Range(-1, 4095));
   auto* out = r->add_option("--out", a->out_dir, "folder of the logs and raw baseline output (default: a new temporary one)");
   deprecated_alias(r, "--out-dir", out, a->out_dir);
   r->add_flag("--json", a->json, "print one JSON object");

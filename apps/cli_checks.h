@@ -23,6 +23,10 @@ CLI::Validator non_negative_number();
 /// A finite number in [lo, hi].
 CLI::Validator number_between(double lo, double hi);
 
+/// The largest DDS domain id: DDSI's port mapping (7400 + 250 d + ...) leaves 0..232, the
+/// range the runtime configuration file takes too.
+inline constexpr int kMaxDomainId = 232;
+
 /// Rules about which options apply, checked before a command runs. Each refusal is a usage
 /// error naming the option and saying why.
 class OptionRules {

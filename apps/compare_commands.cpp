@@ -234,9 +234,11 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--max-saturated-fraction", args->max_saturated_fraction,
                   "a method with a motor at its limit for longer than this fraction of the waypoint task is not "
                   "recommended")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(number_between(0.0, 1.0));
   cmd->add_option("--max-tilt", args->max_tilt_rad, "flight envelope: largest |theta| in the waypoint task, rad")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(positive_number() & number_between(0.0, 1.5));
   cmd->add_option("--plant", args->plant, "plant file (LQR design) or generalized plant file (H2 design)");
   cmd->add_option("--controller", args->controller, "continuous controller file replacing the design's controller");
   cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")
@@ -267,6 +269,14 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--out", args->out, "write CSV, PNG figures and report.md into this directory");
   auto rules = std::make_shared<OptionRules>(cmd);
   rules->excludes("--duration", "--no-simulation", "it sets the nonlinear simulation");
+  rules->excludes("--model", "--plant", "the QBall-X4 model does not apply to --plant (its linear plant is simulated)");
+  rules->needs("--accept-unidentifiable", "--model", "it accepts the parameters of a --model FILE");
+  // The envelope and saturation checks judge the QBall-X4's waypoint task, which a linear
+  // --plant has no motors or tilt for and --no-simulation does not fly.
+  for (const char* vehicle : {"--max-tilt", "--max-saturated-fraction"}) {
+    rules->excludes(vehicle, "--plant", "it judges the QBall-X4's waypoint task; a linear plant has no tilt or motors");
+    rules->excludes(vehicle, "--no-simulation", "it judges the simulated waypoint task");
+  }
   // --seed seeds the disturbed simulation and the parameter draws: it needs one of them.
   rules->only_if("--seed", [args, uncertainty, vary] { return !args->no_simulation || uncertainty->count() > 0 || vary->count() > 0; },
                  "it seeds the nonlinear simulation and the parameter draws, and --no-simulation without "
@@ -288,10 +298,6 @@ void add_compare(CLI::App& app) {
       o.rates_hz.push_back(a.rate);
     o.computation_delay = a.delay;
     o.seed = a.seed;
-    if (!a.plant.empty() && !a.model.empty())
-      throw InputError("--model: the QBall-X4 model does not apply to --plant (its linear plant is simulated)");
-    if (a.accept_unidentifiable && a.model.empty())
-      throw InputError("--accept-unidentifiable applies only with --model FILE");
     const QballModel model = vehicle_model(a);
     o.parameters = model.parameters;
     if (a.plant.empty()) o.model = model;

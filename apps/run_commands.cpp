@@ -47,21 +47,6 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-// A CLI11 check for a positive, finite number (CLI::PositiveNumber lets NaN through).
-CLI::Validator positive_finite() {
-  return CLI::Validator(
-      [](std::string& text) {
-        try {
-          std::size_t used = 0;
-          const double v = std::stod(text, &used);
-          if (used == text.size() && std::isfinite(v) && v > 0) return std::string();
-        } catch (const std::exception&) {
-        }
-        return fmt::format("'{}' is not a positive, finite number", text);
-      },
-      "POSITIVE");
-}
-
 // Options both nodes take.
 struct DdsArgs {
   int domain = -1;
@@ -134,15 +119,19 @@ void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
   sub->add_option("--peer-timeout", a.peer_timeout_s,
                   "take a new measurement source / command writer only after the current one has been silent this "
                   "long, s (default 0.5)")
-      ->check(positive_finite());
-  sub->add_option("--domain", a.domain, "DDS domain id (default 0, or the --dds-config value)");
+      ->check(positive_number());
+  // Checked here: a negative id would silently mean the configuration's domain.
+  sub->add_option("--domain", a.domain, "DDS domain id (default 0, or the --dds-config value)")
+      ->check(CLI::Range(0, kMaxDomainId));
   sub->add_option("--partition", a.partition, "DDS partition (default sdtk)");
   sub->add_option("--dds-config", a.config, "runtime YAML: domain, partition, reliability, history_depth, "
                                             "max_blocking_s, cyclonedds (XML)");
   sub->add_option("--priority", a.priority,
-                  fmt::format("SCHED_FIFO priority, 0 = none (default {})", controller ? 80 : 0));
+                  fmt::format("SCHED_FIFO priority, 0 = none (default {})", controller ? 80 : 0))
+      ->check(CLI::Range(0, 99));
   sub->add_option("--cpu", a.cpu, fmt::format("pin to this CPU; -1 = the last one, -2 = none (default {})",
-                                              controller ? -1 : -2));
+                                              controller ? -1 : -2))
+      ->check(CLI::Range(-2, 4095));
   sub->add_flag("--no-mlock", a.no_mlock, "do not lock memory");
   sub->add_option("--wait", a.wait_s, "seconds to wait for the other node (lockstep: for each message)")
       ->capture_default_str()
@@ -319,22 +308,20 @@ struct PlantArgs {
 
 void cascade_plant_options(const PlantArgs& a, PlantNodeOptions& o) {
   o.structure = parse_enum(kPlantStructureNames, a.structure, "--structure");
-  const bool cascade = o.structure == PlantStructure::kCascade;
-  if (!cascade && (!a.imu_outage.empty() || a.mocap_latency_s != 0 || a.outer_rate_hz != 100))
-    throw CLI::ValidationError("--imu-outage, --mocap-latency, --outer-rate", "apply to --structure cascade only");
   o.outer_rate_hz = a.outer_rate_hz;
   o.mocap_latency_s = a.mocap_latency_s;
   o.watchdog_s = a.watchdog_s;
-  if (a.flight.empty()) return;
-  o.leveller_flight = load_flight(a.flight);
-  o.rate_hz = o.leveller_flight->inner_rate_hz;
-  o.outer_rate_hz = o.leveller_flight->outer_rate_hz;
-  o.watchdog_s = a.lockstep ? 0.0 : o.leveller_flight->fallback.watchdog_s;
+  // Before the flight file: an outage given without --flight was once dropped here.
   if (!a.imu_outage.empty()) {
     const auto w = parse_window(a.imu_outage, 2, "--imu-outage");
     o.imu_outage_from_s = w[0];
     o.imu_outage_for_s = w[1];
   }
+  if (a.flight.empty()) return;
+  o.leveller_flight = load_flight(a.flight);
+  o.rate_hz = o.leveller_flight->inner_rate_hz;
+  o.outer_rate_hz = o.leveller_flight->outer_rate_hz;
+  o.watchdog_s = a.lockstep ? 0.0 : o.leveller_flight->fallback.watchdog_s;
 }
 
 void run_plant_command(const PlantArgs& a) {
@@ -441,7 +428,6 @@ void run_cascade_node_command(const CascadeArgs& a, bool attitude) {
   o.realtime = realtime_options(a.dds, attitude ? RealtimeOptions{} : RealtimeOptions{70, -2, true});
   o.log_path = a.dds.log;
   if (!attitude) {
-    if (!(a.waypoint_hold_s > 0)) throw InputError("--waypoint-hold must be positive");
     o.schedule = a.waypoints.empty() ? position_schedule(p, {{0.0, 0.0}}, a.waypoint_hold_s, 0)
                                      : position_schedule(p, lab::parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                                          std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
@@ -886,7 +872,9 @@ void register_run(CLI::App& app) {
                 "late measurements are propagated by their age up to this, older ones are stale, s (default 0.15; "
                 "with --safe-output 3 periods)")
       ->check(positive_number());
-  c->add_option("--max-overruns", ca->max_overruns, "consecutive overruns that stop the loop")->capture_default_str();
+  c->add_option("--max-overruns", ca->max_overruns, "consecutive overruns that stop the loop")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
   c->add_option("--waypoints", ca->waypoints, "set-points 'x,y;x,y;...' in m, or 'square' (section 5.6)");
   c->add_option("--waypoint-hold", ca->waypoint_hold_s, "seconds per waypoint")
       ->capture_default_str()
@@ -928,20 +916,32 @@ void register_run(CLI::App& app) {
                  "positions at --outer-rate; the faults above act on the motion-capture stream)")
       ->check(CLI::IsMember(enum_name_strings(kPlantStructureNames)))
       ->capture_default_str();
-  pl->add_option("--outer-rate", pa->outer_rate_hz, "cascade: motion-capture rate, Hz")->capture_default_str();
+  pl->add_option("--outer-rate", pa->outer_rate_hz, "cascade: motion-capture rate, Hz")
+      ->capture_default_str()
+      ->check(positive_number());
   pl->add_option("--mocap-latency", pa->mocap_latency_s, "cascade: every motion-capture sample this much later, s")
-      ->check(CLI::Range(0.0, 1.0));
+      ->capture_default_str()
+      ->check(number_between(0.0, 1.0));
   pl->add_option("--imu-outage", pa->imu_outage, "cascade fault: no on-board measurements during FROM:FOR (s)");
   pl->add_option("--watchdog", pa->watchdog_s,
                  "real time: once commands came, none for S s stops the flight (stop_reason watchdog, exit 4); 0 = off")
-      ->check(CLI::Range(0.0, 60.0));
+      ->capture_default_str()
+      ->check(number_between(0.0, 60.0));
   pl->add_option("--flight", pa->flight,
                  "cascade: the flight file; its rates, its fallback.watchdog_s and, from fallback.leveller_s without a "
                  "command, its attitude loop as the vehicle's own leveller (status vehicle-level)")
 ;
   add_dds_options(pl, pa->dds, false);
   auto pl_rules = std::make_shared<OptionRules>(pl);
-  pl_rules->only_if("--flight", [pa] { return pa->structure == "cascade"; }, "it composes the cascade (--structure cascade)")
+  const auto cascade_plant = [pa] { return pa->structure == "cascade"; };
+  pl_rules->only_if("--flight", cascade_plant, "it composes the cascade (--structure cascade)")
+      .only_if("--outer-rate", cascade_plant, "it is the motion-capture rate of --structure cascade")
+      .only_if("--mocap-latency", cascade_plant, "it delays the motion-capture stream of --structure cascade")
+      .only_if("--imu-outage", cascade_plant, "it silences the on-board stream of --structure cascade")
+      .excludes("--watchdog", "--lockstep", "lockstep waits for each command, it never times out")
+      .excludes("--mocap-latency", "--lockstep", "lockstep publishes each sample when the last was answered")
+      .excludes("--delay", "--lockstep", "lockstep publishes each sample when the last was answered")
+      .excludes("--imu-outage", "--lockstep", "lockstep waits for each command, so the attitude node would wait for ever")
       .excludes("--rate", "--flight", "the flight file's inner_rate_hz is the plant's rate")
       .excludes("--outer-rate", "--flight", "the flight file's outer_rate_hz is the motion-capture rate")
       .excludes("--watchdog", "--flight", "the flight file's fallback.watchdog_s is the watchdog");
@@ -953,16 +953,25 @@ void register_run(CLI::App& app) {
                                   attitude ? "The cascade's attitude node (on the vehicle): inner loops on the on-board measurements"
                                            : "The cascade's position node (ground station): outer loops on motion capture");
     n->add_option("--flight", na->flight, "flight file (YAML: loops, rates, limits, fallback)")->required();
-    n->add_option("--duration", na->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)");
+    n->add_option("--duration", na->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)")
+        ->capture_default_str()
+        ->check(non_negative_number());
     n->add_flag("--lockstep", na->lockstep, "answer each sample as it arrives (deterministic tests)");
     if (!attitude) {
       n->add_option("--waypoints", na->waypoints, "set-points 'x,y;x,y;...' in m, or 'square' (default: hover at 0,0)");
-      n->add_option("--waypoint-hold", na->waypoint_hold_s, "seconds per waypoint")->capture_default_str();
+      n->add_option("--waypoint-hold", na->waypoint_hold_s, "seconds per waypoint")
+          ->capture_default_str()
+          ->check(positive_number());
       n->add_option("--waypoint-ramp", na->waypoint_ramp_s, "seconds to move to the next waypoint (at most half the hold)")
-          ->capture_default_str();
+          ->capture_default_str()
+          ->check(non_negative_number());
     }
     add_dds_options(n, na->dds, attitude);
-    n->callback([na, attitude] { run_cascade_node_command(*na, attitude); });
+    auto n_rules = std::make_shared<OptionRules>(n);
+    if (!attitude)
+      n_rules->needs("--waypoint-hold", "--waypoints", "it is the time per waypoint")
+          .needs("--waypoint-ramp", "--waypoints", "it is the move between waypoints");
+    n->callback(checked(n_rules, [na, attitude] { run_cascade_node_command(*na, attitude); }));
   }
 
   auto da = std::make_shared<DemoArgs>();
@@ -988,7 +997,7 @@ void register_run(CLI::App& app) {
       ->capture_default_str()
       ->check(positive_number());
   d->add_flag("--lockstep", da->lockstep, "lockstep instead of real time");
-  d->add_option("--domain", da->domain, "DDS domain id")->capture_default_str();
+  d->add_option("--domain", da->domain, "DDS domain id")->capture_default_str()->check(CLI::Range(0, kMaxDomainId));
   d->add_option("--partition", da->partition, "DDS partition (default sdtk)");
   auto* out = d->add_option("--out", da->out_dir,
                              "folder of the logs and the flight or controller file (default: a new temporary one)");
@@ -997,12 +1006,13 @@ void register_run(CLI::App& app) {
   d->add_option("--secure", da->secure, "DDS Security directory (sdtk security init): each node uses its identity");
   d->add_flag("--json", da->json, "print one JSON object");
   d->add_option("--drop-probability", da->drop_probability, "fault: drop each (motion-capture) sample with this probability")
-      ->check(CLI::Range(0.0, 1.0));
+      ->capture_default_str()
+      ->check(number_between(0.0, 1.0));
   d->add_option("--outage", da->outage, "fault: no (motion-capture) samples during FROM:FOR (s)");
   d->add_option("--delay", da->delay, "fault: (motion-capture) samples of FROM:FOR (s) DELAY s late (FROM:FOR:DELAY)");
   d->add_option("--nan-at", da->nan_at, "fault: these (motion-capture) sequence numbers carry NaN");
   d->add_option("--inf-at", da->inf_at, "fault: these (motion-capture) sequence numbers carry +Inf");
-  d->add_option("--mocap-latency", da->mocap_latency_s, "cascade: motion-capture latency, s (default 0)")->check(CLI::Range(0.0, 1.0));
+  d->add_option("--mocap-latency", da->mocap_latency_s, "cascade: motion-capture latency, s (default 0)")->check(number_between(0.0, 1.0));
   d->add_option("--imu-outage", da->imu_outage, "cascade fault: no on-board measurements during FROM:FOR (s)");
   d->add_option("--kill-outer-at", da->kill_outer, "cascade fault: SIGKILL the position node at T, restart it after FOR (T:FOR, s)");
   d->add_option("--kill-inner-at", da->kill_inner, "fault: SIGKILL the attitude node (single: the controller) at T:FOR");

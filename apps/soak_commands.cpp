@@ -110,7 +110,7 @@ void register_soak(CLI::App& app) {
   s->add_option("--window", o.window_s, "seconds per latency window (the first is the warm-up)")
       ->capture_default_str()
       ->check(positive_number());
-  s->add_option("--domain", o.domain, "DDS domain id")->capture_default_str()->check(CLI::Range(0, 232));
+  s->add_option("--domain", o.domain, "DDS domain id")->capture_default_str()->check(CLI::Range(0, kMaxDomainId));
   s->add_option("--partition", o.partition, "DDS partition (default: the nodes' default)");
   s->add_option("--priority", o.fifo_priority, "SCHED_FIFO priority of the controller (0: none)")
       ->capture_default_str()

@@ -598,8 +598,6 @@ struct KalmdCli {
 
 void run_kalmd(const KalmdCli& o) {
   NamedSystem p = continuous_plant(plant_or_default(o.plant, o.model), "kalmd", "dlqe");
-  if (!(std::isfinite(o.ts) && o.ts > 0.0))
-    throw InputError(fmt::format("kalmd: --Ts {} must be a positive, finite sample period in s", o.ts));
   std::string noise_text;
   const NoiseModel noise = noise_for(o.noise, p.sys, &noise_text);
   const KalmdDesign d = kalmd(p.sys.A, p.sys.C, noise, o.ts);
@@ -724,7 +722,7 @@ void add_synthesis_commands(CLI::App& app) {
     auto* sub = app.add_subcommand("kalmd", "Discrete Kalman filter of a continuous plant sampled at Ts (MATLAB kalmd)");
     sub->add_option("--plant", o->plant, "continuous state-space file (A, B, C, D)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
-    sub->add_option("--Ts", o->ts, "sample period, s")->required();
+    sub->add_option("--Ts", o->ts, "sample period, s")->required()->check(positive_number());
     add_noise_options(sub, o->noise);
     sub->add_flag("--json", o->json, "print one JSON object");
     auto rules = std::make_shared<OptionRules>(sub);

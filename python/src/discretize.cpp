@@ -134,16 +134,20 @@ std::vector<CompareDesign> designs_of(const py::object& plant, const py::object&
 }
 
 py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& rates_hz, bool delay, bool simulate,
-                    double duration_s, std::uint64_t seed, const py::object& model, double rho, const py::object& plant,
+                    const std::optional<double>& duration_s, const std::optional<std::uint64_t>& seed,
+                    const py::object& model, double rho, const py::object& plant,
                     const std::optional<std::vector<double>>& x0) {
+  // As `sdtk compare --no-simulation` refuses --duration and --seed: nothing would use them.
+  if (!simulate && duration_s) throw InputError("compare: duration_s sets the nonlinear simulation, which simulate=False skips");
+  if (!simulate && seed) throw InputError("compare: seed seeds the nonlinear simulation, which simulate=False skips");
   CompareOptions o;
   o.lab_rate_hz = rate_hz;
   o.rates_hz = rates_hz ? *rates_hz : default_rates_hz(rate_hz);
   if (std::find(o.rates_hz.begin(), o.rates_hz.end(), rate_hz) == o.rates_hz.end()) o.rates_hz.push_back(rate_hz);
   o.computation_delay = delay;
   o.simulate = simulate;
-  o.simulation_s = duration_s;
-  o.seed = seed;
+  o.simulation_s = duration_s.value_or(15.0);
+  o.seed = seed.value_or(1);
   const std::vector<CompareDesign> designs = designs_of(plant, model, rho, x0);
   if (plant.is_none()) {
     o.parameters = model.is_none() ? qball::Parameters{} : model.cast<qball::Parameters>();
@@ -163,7 +167,7 @@ void add_discretize(py::module_& m) {
   add_c2d(m);
   add_direct(m);
   m.def("compare", &compare_py, py::arg("rate_hz") = 500.0, py::arg("rates_hz") = py::none(),
-        py::arg("delay") = false, py::arg("simulate") = true, py::arg("duration_s") = 15.0, py::arg("seed") = 1,
+        py::arg("delay") = false, py::arg("simulate") = true, py::arg("duration_s") = py::none(), py::arg("seed") = py::none(),
         py::arg("model") = py::none(), py::arg("rho") = 1.0, py::arg("plant") = py::none(), py::arg("x0") = py::none(),
         R"(The method comparison of `sdtk compare --json` for the QBall-X4 designs of `model` (a
 qball.Parameters, default Table 3.1: the chapter 4 LQR with R = rho and the chapter 5 H2
@@ -173,7 +177,8 @@ the linear plant from x0 (default 0.5 on the first state): every discretization 
 prewarp) and direct design (dlqr, lqrd, dh2, dh2c) at each rate in rates_hz (default: 10 Hz to
 1 kHz, 4 per decade, plus rate_hz and 100 Hz; rate_hz is added when missing), with closed-loop
 poles, spectral radius, the largest stable period Ts_max, the exact sampled-data cost and its
-ratio to the continuous one, hybrid H2 norms, nonlinear simulations (simulate=False skips them),
+ratio to the continuous one, hybrid H2 norms, nonlinear simulations of duration_s (default 15 s)
+with the disturbance and noise of seed (default 1) (simulate=False skips them and refuses both),
 and the recommendation for rate_hz. delay=True puts one sample of computation delay in every
 loop. Returns the same structure as the JSON (docs/compare.md): dicts and lists, numbers as
 floats, poles as complex numpy arrays, missing values as None.)");

@@ -66,12 +66,14 @@ std::vector<MotorLog> logs_from(const py::object& logs, const std::string& kind,
 }
 
 py::dict identify_py(const py::object& logs, const std::string& kind, const std::optional<double>& delay_s,
-                     double max_delay_s, const std::string& loss, const std::optional<double>& max_relative_std,
-                     const py::kwargs& kw) {
+                     const std::optional<double>& max_delay_s, const std::string& loss,
+                     const std::optional<double>& max_relative_std, const py::kwargs& kw) {
+  // As `sdtk identify --delay S --max-delay S` is refused: the bound of a search not made.
+  if (delay_s && max_delay_s) throw InputError("identify: max_delay_s bounds the search of delay_s=None, not a fixed delay_s");
   const std::vector<MotorLog> l = logs_from(logs, kind, kw);
   FitOptions o;
   o.delay_s = delay_s;
-  o.max_delay_s = max_delay_s;
+  if (max_delay_s) o.max_delay_s = *max_delay_s;
   o.loss = loss_from_string(loss);
   if (max_relative_std) o.max_relative_std = *max_relative_std;
   FitResult r;
@@ -111,11 +113,12 @@ the output), from_s, to_s, input_unit, output_unit, step_command. InputError nam
         py::arg("rate_hz") = 100.0, py::arg("duration_s") = 5.0, py::arg("excitation") = "prbs", py::arg("seed") = 1,
         "A stand log of the rotor model Kf delta / (s + delta) (3.18) under steps, prbs or chirp, with white noise.");
   m.def("identify", &identify_py, py::arg("logs"), py::arg("kind") = "stand", py::arg("delay_s") = py::none(),
-        py::arg("max_delay_s") = 0.1, py::arg("loss") = "squared", py::arg("max_relative_std") = py::none(),
+        py::arg("max_delay_s") = py::none(), py::arg("loss") = "squared", py::arg("max_relative_std") = py::none(),
         R"(Fits the rotor model y = Kf * lag(u) + offset, lag' = delta (u(t - delay) - lag), to one or several
 logs (paths with the read_log keyword options, or MotorLog objects), delta and Kf shared, by Ceres
 (output error, bounds delta, Kf > 0), with the covariance and identifiability of each parameter.
-delay_s=None estimates the input delay in [0, max_delay_s]; loss 'squared', 'huber' or 'cauchy'.
+delay_s=None estimates the input delay in [0, max_delay_s] (default 0.1 s; refused beside a fixed
+delay_s); loss 'squared', 'huber' or 'cauchy'.
 Returns the structure of `sdtk identify --json` (docs/identify.md) as dicts and numpy arrays.)");
 }
 

@@ -124,8 +124,10 @@ M = P C' (C P C' + Rn)^-1 (current estimator), P from the dual DARE. Returns a D
 }
 
 // The plant h2() designs for: the seed plant by default, sampled by ZOH when Ts > 0.
-GeneralizedPlant h2_plant(const std::optional<GeneralizedPlant>& plant, double Ts, const qball::Parameters& p) {
-  GeneralizedPlant g = plant ? *plant : qball::h2_seed_plant(p);
+GeneralizedPlant h2_plant(const std::optional<GeneralizedPlant>& plant, double Ts,
+                          const std::optional<qball::Parameters>& p) {
+  if (plant && p) throw InputError("h2: model (the QBall-X4 parameters of the seed plant) does not apply to plant=");
+  GeneralizedPlant g = plant ? *plant : qball::h2_seed_plant(p.value_or(qball::Parameters{}));
   if (Ts < 0 || !std::isfinite(Ts)) throw InputError(fmt::format("h2: Ts = {} must be a finite period >= 0 s", Ts));
   if (Ts > 0 && g.is_discrete() && Ts != g.Ts)
     throw InputError(fmt::format("h2: the plant is discrete with Ts = {} s, but Ts = {} was given", g.Ts, Ts));
@@ -134,7 +136,7 @@ GeneralizedPlant h2_plant(const std::optional<GeneralizedPlant>& plant, double T
 }
 
 py::object h2_py(const std::optional<GeneralizedPlant>& plant, double Ts, const std::string& method,
-                 const std::optional<std::string>& form, const qball::Parameters& p) {
+                 const std::optional<std::string>& form, const std::optional<qball::Parameters>& p) {
   const GeneralizedPlant g = h2_plant(plant, Ts, p);
   if (form && *form != "predictor" && *form != "current")
     throw InputError(fmt::format("h2: form '{}' must be 'predictor' or 'current'", *form));
@@ -175,9 +177,9 @@ void add_h2(py::module_& m) {
       .def_readonly("W", &H2LmiDesign::W)
       .def_readonly("eig", &H2LmiDesign::closed_loop_eigenvalues);
   m.def("h2", &h2_py, py::arg("plant") = py::none(), py::arg("Ts") = 0.0, py::arg("method") = "riccati",
-        py::arg("form") = py::none(), py::arg("model") = qball::Parameters{},
+        py::arg("form") = py::none(), py::arg("model") = py::none(),
         R"(H2-optimal output feedback for the generalized plant (5.7) (default: the thesis seed plant
-(5.81)-(5.83) of `model`). method='riccati': the X and Y Riccati equations (5.59)-(5.60) with cross
+(5.81)-(5.83) of `model`, a qball.Parameters, default Table 3.1; model beside plant= is refused). method='riccati': the X and Y Riccati equations (5.59)-(5.60) with cross
 terms, observer form x_hat' = A x_hat + B2 u + L (C2 x_hat - y), u = F x_hat; gamma^2 =
 tr(B1'X B1) + tr(D12'D12 F Y F') (continuous). Ts > 0 samples a continuous plant by ZOH (w held
 too) and designs the discrete controller: form='predictor' (default, strictly proper) or

@@ -1,8 +1,10 @@
 """sdtk against scipy on random well-posed problems (seeded, many realizations, stated tolerances).
 
-c2d: scipy.signal.cont2discrete; the Riccati solvers: scipy.linalg.solve_continuous_are and
-solve_discrete_are (with cross term S and descriptor E). Realizations are drawn so that the
-problems are well conditioned (Q, R positive definite, random (A, B) controllable with
+c2d: scipy.signal.cont2discrete; care, dare, lqr, dlqr, lqe, dlqe, kalmd and lqrd:
+scipy.linalg.solve_continuous_are and solve_discrete_are (with cross term S and descriptor E),
+kalmd's and lqrd's sampled weights by Van Loan's exponential (scipy.linalg.expm); h2norm:
+scipy.linalg.solve_continuous_lyapunov / solve_discrete_lyapunov. Realizations are drawn so that
+the problems are well conditioned (Q, R positive definite, random (A, B) controllable with
 probability one); the tolerance is relative to the solution's norm.
 """
 import numpy as np
@@ -184,3 +186,78 @@ def test_lqrd_is_dlqr_of_the_van_loan_weights(seed):
         np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(ref).max()))
     Xs = sla.solve_discrete_are(Ad, Bd, Qd, Rd, s=Nd)
     assert np.linalg.norm(d.X - Xs) <= RICCATI_RTOL * np.linalg.norm(Xs)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_lqr_gain_from_the_scipy_solution(seed):
+    rng = np.random.default_rng(700 + seed)
+    A, B, _, _ = random_system(rng)
+    n, m = B.shape
+    Q, R = spd(rng, n), spd(rng, m)
+    N = 0.1 * rng.standard_normal((n, m))  # small: Q - N R^-1 N' stays positive definite
+    K, X, eig = sdtk.lqr(A, B, Q, R, N)
+    Xs = sla.solve_continuous_are(A, B, Q, R, s=N)
+    Ks = np.linalg.solve(R, B.T @ Xs + N.T)
+    assert np.linalg.norm(X - Xs) <= RICCATI_RTOL * np.linalg.norm(Xs)
+    np.testing.assert_allclose(K, Ks, rtol=1e-8, atol=1e-10 * np.abs(Ks).max())
+    np.testing.assert_allclose(np.sort_complex(eig), np.sort_complex(np.linalg.eigvals(A - B @ Ks)), atol=1e-8)
+
+
+def dual_dare_gains(A, G, C, Qn, Rn):
+    """P of the filter DARE (scipy, as the dual of the control DARE), M, L and Z from it."""
+    P = sla.solve_discrete_are(A.T, C.T, G @ Qn @ G.T, Rn)
+    S = C @ P @ C.T + Rn
+    M = P @ C.T @ np.linalg.inv(S)
+    return P, M, A @ P @ C.T @ np.linalg.inv(S), P - M @ C @ P
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_dlqe_is_the_dual_dare(seed):
+    rng = np.random.default_rng(800 + seed)
+    A, _, C, _ = random_system(rng)
+    A = sdtk.c2d((A + 1.0 * np.eye(A.shape[0]), np.zeros((A.shape[0], 1))), 0.05).A  # some modes unstable
+    n, p = A.shape[0], C.shape[0]
+    G = rng.standard_normal((n, 2))
+    Qn, Rn = spd(rng, 2), spd(rng, p)
+    k = sdtk.dlqe(A, G, C, Qn, Rn)
+    P, M, L, Z = dual_dare_gains(A, G, C, Qn, Rn)
+    assert np.linalg.norm(k.P - P) <= RICCATI_RTOL * np.linalg.norm(P)
+    for ours, ref in [(k.M, M), (k.L, L), (k.Z, Z)]:
+        np.testing.assert_allclose(ours, ref, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(ref).max()))
+    assert np.all(np.abs(k.eig) < 1)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_kalmd_is_dlqe_of_the_van_loan_noise(seed):
+    rng = np.random.default_rng(900 + seed)
+    A, _, C, _ = random_system(rng)
+    n, p = A.shape[0], C.shape[0]
+    G = rng.standard_normal((n, 2))
+    Qn, Rn = spd(rng, 2), spd(rng, p)
+    Ts = float(rng.uniform(0.005, 0.1))
+    k = sdtk.kalmd(A, C, Qn, Rn, Ts, G)
+    # Qd = int_0^Ts e^{As} G Qn G' e^{A's} ds: Van Loan's exponential of [-A GQnG'; 0 A'] Ts.
+    big = sla.expm(np.block([[-A, G @ Qn @ G.T], [np.zeros((n, n)), A.T]]) * Ts)
+    Ad = big[n:, n:].T
+    Qd = Ad @ big[:n, n:]
+    Qd = (Qd + Qd.T) / 2
+    np.testing.assert_allclose(k.Ad, Ad, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(k.Qd, Qd, rtol=1e-9, atol=1e-12 * np.abs(Qd).max())
+    np.testing.assert_allclose(k.Rd, Rn / Ts, rtol=1e-12)
+    P, M, L, Z = dual_dare_gains(Ad, np.eye(n), C, Qd, Rn / Ts)
+    assert np.linalg.norm(k.P - P) <= RICCATI_RTOL * np.linalg.norm(P)
+    np.testing.assert_allclose(k.M, M, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(M).max()))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_h2norm_from_the_scipy_gramian(seed):
+    rng = np.random.default_rng(1000 + seed)
+    A, B, C, D = random_system(rng)
+    W = sla.solve_continuous_lyapunov(A, -B @ B.T)
+    ours = sdtk.h2norm(sdtk.StateSpace(A, B, C, np.zeros_like(D)))
+    assert ours == pytest.approx(np.sqrt(np.trace(C @ W @ C.T)), rel=1e-9)
+    assert sdtk.h2norm(sdtk.StateSpace(A, B, C, D)) == np.inf  # continuous D != 0
+    d = sdtk.c2d((A, B, C, D), 0.02)
+    Wd = sla.solve_discrete_lyapunov(d.A, d.B @ d.B.T)
+    assert sdtk.h2norm(d) == pytest.approx(np.sqrt(np.trace(d.C @ Wd @ d.C.T + d.D @ d.D.T)), rel=1e-9)
+    assert sdtk.h2norm(sdtk.StateSpace(A + 3.0 * np.eye(A.shape[0]), B, C)) == np.inf  # unstable

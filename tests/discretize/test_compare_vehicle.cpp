@@ -78,8 +78,8 @@ TEST_CASE("compare --max-saturated-fraction 0 excludes every method that touches
     const json& at = *lab_entry(j, rec["design"], rec["method"]);
     CHECK(at["simulation_task"]["saturated_s"].get<double>() == 0.0);
   }
-  test::check_error("compare --max-saturated-fraction 1.5", 2, {"max_saturated_fraction"});
-  test::check_error("compare --max-tilt 0", 2, {"max_tilt_rad"});
+  test::check_error("compare --max-saturated-fraction 1.5", 1, {"--max-saturated-fraction"});
+  test::check_error("compare --max-tilt 0", 1, {"--max-tilt"});
 }
 
 TEST_CASE("compare names the model it used, with the source of each parameter", "[compare]") {
@@ -119,7 +119,7 @@ identified:
   CHECK_THAT(table.out, Catch::Contains(model));
   CHECK_THAT(table.out, Catch::Contains("NOT IDENTIFIABLE, accepted"));
   // The flag without a model is not silently ignored.
-  test::check_error("compare --accept-unidentifiable", 2, {"--accept-unidentifiable"});
+  test::check_error("compare --accept-unidentifiable", 1, {"--accept-unidentifiable"});
 }
 
 TEST_CASE("a model whose identified Kf is not in N per PWM unit is refused", "[compare]") {

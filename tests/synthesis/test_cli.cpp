@@ -262,7 +262,7 @@ TEST_CASE("sdtk kalmd samples the noise by Van Loan and prints the discrete Kalm
   CHECK(j["Rd"][0][0].get<double>() == Approx(1.0 / 0.005));  // Rn = 1 averaged over a sample
   for (const auto& e : j["eig"]) CHECK(std::hypot(e[0].get<double>(), e[1].get<double>()) < 1.0);
   check_error("kalmd --json", 1, {"--Ts"});
-  check_error("kalmd --Ts -1", 2, {"--Ts"});
+  check_error("kalmd --Ts -1", 1, {"--Ts", "out of range"});
   check_error("kalmd --Ts 0.01 --plant " + scratch().file("dk.yaml", "A: [[1]]\nB: [[1]]\nTs: 0.1\n"), 2,
               {"discrete"});
 }

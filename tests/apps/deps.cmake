@@ -1,0 +1,1 @@
+set(TEST_DEPS sdtk::model)
