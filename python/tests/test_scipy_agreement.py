@@ -253,6 +253,7 @@ def test_kalmd_is_dlqe_of_the_van_loan_noise(seed):
 def test_h2norm_from_the_scipy_gramian(seed):
     rng = np.random.default_rng(1000 + seed)
     A, B, C, D = random_system(rng)
+    A -= max(0.0, np.linalg.eigvals(A).real.max() + 0.5) * np.eye(A.shape[0])  # stable: a finite norm
     W = sla.solve_continuous_lyapunov(A, -B @ B.T)
     ours = sdtk.h2norm(sdtk.StateSpace(A, B, C, np.zeros_like(D)))
     assert ours == pytest.approx(np.sqrt(np.trace(C @ W @ C.T)), rel=1e-9)
