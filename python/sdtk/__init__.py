@@ -12,5 +12,26 @@ library's messages. docs/python.md has a worked example.
 """
 from ._sdtk import *  # noqa: F401,F403
 from ._sdtk import qball  # noqa: F401
+from . import _sdtk
+
+
+def _fields_repr(self):
+    """Every field of a result with its value, so that print(sdtk.dlqr(...)) shows the gain."""
+    import numpy as np
+
+    lines = [type(self).__name__ + "("]
+    for name, attr in vars(type(self)).items():
+        if not isinstance(attr, property) or name in ("gain",):  # KalmdDesign.gain repeats L, M, P, Z, eig
+            continue
+        value = getattr(self, name)
+        text = np.array2string(value, prefix="    " + name + "=") if isinstance(value, np.ndarray) else repr(value)
+        lines.append(f"    {name}={text},")
+    return "\n".join(lines) + "\n)"
+
+
+for _result in (_sdtk.RiccatiSolution, _sdtk.LqrdDesign, _sdtk.KalmanGain, _sdtk.DiscreteKalmanGain, _sdtk.KalmdDesign,
+                _sdtk.H2Design, _sdtk.H2LmiDesign, _sdtk.ControllerFile):
+    _result.__repr__ = _fields_repr
+del _result
 
 __version__ = "0.1.0"

@@ -221,3 +221,11 @@ def test_docstrings_state_the_math():
     assert "(R + B'XB)^-1 (B'XA + S')" in sdtk.dare.__doc__
     assert "s = (2/T)(z - 1)/(z + 1)" in sdtk.c2d.__doc__
     assert "Van Loan" in sdtk.lqrd.__doc__
+
+
+def test_printing_a_result_shows_its_fields():
+    # The issue's first line of Python: print(sdtk.dlqr(A, B, Q, R)) shows the gain, not an address.
+    text = repr(sdtk.dlqr([[1, 1], [0, 1]], [[0], [1]], np.eye(2), 1.0))
+    assert text.startswith("RiccatiSolution(") and "K=[[0.42208244 1.24392885]]" in text
+    assert "relative_residual=" in text and " at 0x" not in text
+    assert "gamma=" in repr(sdtk.h2()) and "controller=StateSpace(" in repr(sdtk.h2())
