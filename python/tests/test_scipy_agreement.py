@@ -34,6 +34,15 @@ def spd(rng, k):
     return M @ M.T + 0.5 * np.eye(k)
 
 
+def random_cross_weighted(rng):
+    """A random plant with Q, R positive definite and a cross weight small enough that
+    Q - S R^-1 S' stays positive definite."""
+    A, B, _, _ = random_system(rng)
+    n, m = B.shape
+    Q, R = spd(rng, n), spd(rng, m)
+    return A, B, Q, R, 0.1 * rng.standard_normal((n, m))
+
+
 def freq_response(A, B, C, D, z):
     return C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B) + D
 
@@ -103,11 +112,8 @@ def test_care_matches_solve_continuous_are(seed):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_care_with_cross_term_and_descriptor(seed):
     rng = np.random.default_rng(200 + seed)
-    A, B, _, _ = random_system(rng)
-    n, m = B.shape
-    Q, R = spd(rng, n), spd(rng, m)
-    # S small enough that Q - S R^-1 S' stays positive definite.
-    S = 0.1 * rng.standard_normal((n, m))
+    A, B, Q, R, S = random_cross_weighted(rng)
+    n = A.shape[0]
     E = np.eye(n) + 0.1 * rng.standard_normal((n, n))
     s = sdtk.care(A, B, Q, R, S=S, E=E)
     # scipy 1.10's default balancing with a descriptor E fails on 5 of these 20 realizations
@@ -190,11 +196,7 @@ def test_lqrd_is_dlqr_of_the_van_loan_weights(seed):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_lqr_gain_from_the_scipy_solution(seed):
-    rng = np.random.default_rng(700 + seed)
-    A, B, _, _ = random_system(rng)
-    n, m = B.shape
-    Q, R = spd(rng, n), spd(rng, m)
-    N = 0.1 * rng.standard_normal((n, m))  # small: Q - N R^-1 N' stays positive definite
+    A, B, Q, R, N = random_cross_weighted(np.random.default_rng(700 + seed))
     K, X, eig = sdtk.lqr(A, B, Q, R, N)
     Xs = sla.solve_continuous_are(A, B, Q, R, s=N)
     Ks = np.linalg.solve(R, B.T @ Xs + N.T)
