@@ -43,6 +43,12 @@ def random_cross_weighted(rng):
     return A, B, Q, R, 0.1 * rng.standard_normal((n, m))
 
 
+def random_noise_model(rng):
+    """A random plant with two noise inputs G and positive definite Qn, Rn."""
+    A, _, C, _ = random_system(rng)
+    return A, C, rng.standard_normal((A.shape[0], 2)), spd(rng, 2), spd(rng, C.shape[0])
+
+
 def freq_response(A, B, C, D, z):
     return C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B) + D
 
@@ -153,10 +159,7 @@ def test_dlqr_gain_from_the_scipy_solution(seed):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_lqe_is_the_dual_care(seed):
     rng = np.random.default_rng(500 + seed)
-    A, _, C, _ = random_system(rng)
-    n, p = A.shape[0], C.shape[0]
-    G = rng.standard_normal((n, 2))
-    Qn, Rn = spd(rng, 2), spd(rng, p)
+    A, C, G, Qn, Rn = random_noise_model(rng)
     L, P, eig = sdtk.lqe(A, G, C, Qn, Rn)
     Ps = sla.solve_continuous_are(A.T, C.T, G @ Qn @ G.T, Rn)
     assert np.linalg.norm(P - Ps) <= RICCATI_RTOL * np.linalg.norm(Ps)
@@ -232,10 +235,8 @@ def test_dlqe_is_the_dual_dare(seed):
 @pytest.mark.parametrize("seed", range(10))
 def test_kalmd_is_dlqe_of_the_van_loan_noise(seed):
     rng = np.random.default_rng(900 + seed)
-    A, _, C, _ = random_system(rng)
-    n, p = A.shape[0], C.shape[0]
-    G = rng.standard_normal((n, 2))
-    Qn, Rn = spd(rng, 2), spd(rng, p)
+    A, C, G, Qn, Rn = random_noise_model(rng)
+    n = A.shape[0]
     Ts = float(rng.uniform(0.005, 0.1))
     k = sdtk.kalmd(A, C, Qn, Rn, Ts, G)
     # Qd = int_0^Ts e^{As} G Qn G' e^{A's} ds: Van Loan's exponential of [-A GQnG'; 0 A'] Ts.
