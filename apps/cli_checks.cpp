@@ -38,6 +38,15 @@ CLI::Validator number_check(const std::string& description, std::function<bool(d
 CLI::Validator finite_number() { return number_check("a finite number", [](double) { return true; }); }
 CLI::Validator positive_number() { return number_check("a number > 0", [](double x) { return x > 0; }); }
 CLI::Validator non_negative_number() { return number_check("a number >= 0", [](double x) { return x >= 0; }); }
+CLI::Validator positive_or_infinite() {
+  const std::string description = "a number > 0 or inf";
+  return CLI::Validator(
+      [description](std::string& text) -> std::string {
+        if (text == "inf" || text == "+inf") return {};
+        return number_check(description, [](double x) { return x > 0; })(text);
+      },
+      description);
+}
 CLI::Validator number_between(double lo, double hi) {
   return number_check(fmt::format("a number in [{}, {}]", lo, hi), [lo, hi](double x) { return x >= lo && x <= hi; });
 }

@@ -20,6 +20,8 @@ CLI::Validator finite_number();
 CLI::Validator positive_number();
 /// A finite number >= 0.
 CLI::Validator non_negative_number();
+/// A number > 0 or +inf (Bryson's rule: an unweighted state); NaN refused.
+CLI::Validator positive_or_infinite();
 /// A finite number in [lo, hi].
 CLI::Validator number_between(double lo, double hi);
 

@@ -864,7 +864,7 @@ void register_run(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 1000000));
   c->add_option("--safe-output", ca->safe_output,
                 "a constant command after the hold, u_theta,u_phi,u_z,u_psi (default: no constant command, the controller "
                 "on the model's prediction with the set-point at the predicted position)");
@@ -941,7 +941,7 @@ void register_run(CLI::App& app) {
       .excludes("--watchdog", "--lockstep", "lockstep waits for each command, it never times out")
       .excludes("--mocap-latency", "--lockstep", "lockstep publishes each sample when the last was answered")
       .excludes("--delay", "--lockstep", "lockstep publishes each sample when the last was answered")
-      .excludes("--imu-outage", "--lockstep", "lockstep waits for each command, so the attitude node would wait for ever")
+      .excludes("--imu-outage", "--lockstep", "an outage is a span of real time, which lockstep does not keep")
       .excludes("--rate", "--flight", "the flight file's inner_rate_hz is the plant's rate")
       .excludes("--outer-rate", "--flight", "the flight file's outer_rate_hz is the motion-capture rate")
       .excludes("--watchdog", "--flight", "the flight file's fallback.watchdog_s is the watchdog");

@@ -165,10 +165,15 @@ void add_weight_options(CLI::App* sub, WeightOptions& o) {
   auto* file = sub->add_option("--weights", o.file, "YAML/JSON file with Q, R and optional N");
   auto* rho = sub->add_option("--rho", o.rho, "R = rho I with Q = C'C (default 1)")->check(positive_number());
   auto* x = sub->add_option("--x-max", o.x_max, "Bryson's rule: largest acceptable state values (inf: unweighted)")
-                ->delimiter(',');
-  auto* u = sub->add_option("--u-max", o.u_max, "Bryson's rule: largest acceptable inputs")->delimiter(',');
+                ->delimiter(',')
+                ->check(positive_or_infinite());
+  auto* u = sub->add_option("--u-max", o.u_max, "Bryson's rule: largest acceptable inputs")
+                ->delimiter(',')
+                ->check(positive_number());
   file->excludes(rho)->excludes(x)->excludes(u);
   rho->excludes(x)->excludes(u);
+  x->needs(u);
+  u->needs(x);
 }
 
 struct NoiseOptions {
@@ -555,11 +560,7 @@ void run_lyap(const LyapCli& o, bool discrete) {
   const char* name = discrete ? "dlyap" : "lyap";
   const YAML::Node root = load_yaml_file(o.problem);
   if (!root.IsMap()) throw InputError(fmt::format("{}: expected a map with keys A, Q and optional B or E", o.problem));
-  for (const auto& entry : root) {
-    const std::string key = entry.first.as<std::string>();
-    if (key != "A" && key != "Q" && key != "B" && key != "E")
-      throw InputError(fmt::format("{}: unknown key '{}' (known: A, Q, B, E)", o.problem, key));
-  }
+  check_keys(root, {"A", "Q", "B", "E"}, o.problem);
   const MatrixXd A = matrix_from_yaml(root, "A", o.problem), Q = matrix_from_yaml(root, "Q", o.problem);
   const MatrixXd B = optional_matrix_from_yaml(root, "B", o.problem).value_or(MatrixXd());
   const MatrixXd E = optional_matrix_from_yaml(root, "E", o.problem).value_or(MatrixXd());

@@ -61,6 +61,19 @@ TEST_CASE("compare refuses what its simulation or the QBall-X4 task would not us
   }, "--out");
 }
 
+TEST_CASE("lqr and dlqr check Bryson's limits as options") {
+  check_refusals(scratch(), {
+      {"lqr --x-max nan", "lqr --x-max nan,1,1,1,1 --u-max 1", 1, {"--x-max", "not finite"}},
+      {"lqr --x-max negative", "lqr --x-max -1,1,1,1,1 --u-max 1", 1, {"--x-max", "out of range"}},
+      {"lqr --u-max 0", "lqr --x-max 1,1,1,1,1 --u-max 0", 1, {"--u-max"}},
+      {"lqr --u-max inf", "lqr --x-max 1,1,1,1,1 --u-max inf", 1, {"--u-max"}},
+      {"lqr --x-max without --u-max", "lqr --x-max 1,1,1,1,1", 1, {"--x-max", "--u-max"}},
+      {"dlqr --u-max without --x-max", "dlqr --u-max 1", 1, {"--u-max", "--x-max"}},
+  }, "--out");
+  // inf leaves a state unweighted, as documented.
+  CHECK(sdtk::test::run_cli("lqr --x-max 0.5,inf,0.2,inf,inf --u-max 0.25 --json").exit_code == 0);
+}
+
 TEST_CASE("kalmd refuses a sample period out of range as every --Ts does") {
   check_refusals(scratch(), {
       {"kalmd --Ts -1", "kalmd --Ts -1", 1, {"--Ts", "out of range"}},
@@ -114,5 +127,30 @@ TEST_CASE("run plant refuses real-time faults in lockstep and cascade options wi
       {"--watchdog nan", plant + " --watchdog nan", 1, {"--watchdog", "not finite"}},
       {"--mocap-latency nan", plant + " --structure cascade --mocap-latency nan", 1, {"--mocap-latency", "not finite"}},
       {"--outer-rate 0", plant + " --structure cascade --outer-rate 0", 1, {"--outer-rate"}},
+  });
+}
+
+// Each kind of file the commands read refuses an unknown and a duplicate key with file:line
+// (exit 2); the part tests have the plant, problem, weights, noise, model and log-mapping files.
+TEST_CASE("Every kind of input file names an unknown or duplicate key with file and line") {
+  const auto gplant = scratch().file("gdup.yaml", "A: [[-1]]\nB1: [[1]]\nB2: [[1]]\nC1: [[1]]\nC2: [[1]]\nD12: [[1]]\n"
+                                                  "D21: [[1]]\nB1: [[2]]\n");
+  const auto controller = scratch().file("kunk.yaml", "Dk: [[1]]\nts: 0\n");
+  const auto controller_dup = scratch().file("kdup.yaml", "Dk: [[1]]\nTs: 0\nDk: [[2]]\n");
+  const auto lyap = scratch().file("lunk.yaml", "A: [[-1]]\nQ: [[1]]\nR: [[1]]\n");
+  const auto lyap_dup = scratch().file("ldup.yaml", "A: [[-1]]\nQ: [[1]]\nA: [[-2]]\n");
+  const auto dds = scratch().file("dunk.yaml", "domain: 3\ndomian: 4\n");
+  const auto dds_dup = scratch().file("ddup.yaml", "domain: 3\npartition: a\ndomain: 4\n");
+  const auto flight = scratch().file("funk.yaml", "inner_rate_hz: 500\nspeed: 3\n");
+  check_refusals(scratch(), {
+      {"generalized plant duplicate", "h2 --plant " + gplant, 2, {gplant + ":8: duplicate key 'B1' (first at line 2)"}},
+      {"controller unknown", "c2d --Ts 0.01 --controller " + controller, 2, {controller + ":2: unknown key 'ts'", "Ts"}},
+      {"controller duplicate", "c2d --Ts 0.01 --controller " + controller_dup, 2, {controller_dup + ":3: duplicate key 'Dk'"}},
+      {"lyap problem unknown", "lyap --problem " + lyap, 2, {lyap + ":3: unknown key 'R'", "A, Q, B, E"}},
+      {"lyap problem duplicate", "dlyap --problem " + lyap_dup, 2, {lyap_dup + ":3: duplicate key 'A'"}},
+      {"runtime config unknown", "run plant --duration 0.1 --wait 0.1 --dds-config " + dds, 2, {dds, "line 2", "unknown key 'domian'"}},
+      {"runtime config duplicate", "run plant --duration 0.1 --wait 0.1 --dds-config " + dds_dup, 2,
+       {dds_dup + ":3: duplicate key 'domain'"}},
+      {"flight file unknown", "run attitude --duration 0.1 --wait 0.1 --flight " + flight, 2, {flight, "line 2", "unknown key 'speed'"}},
   });
 }
