@@ -20,7 +20,7 @@ const char* kProblem = "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\nQ: [[1, 0], [0, 1]]\
 
 }  // namespace
 
-TEST_CASE("--model beside the file that replaces the built-in default is refused by every command") {
+TEST_CASE("A model file beside the file that replaces the built-in default is refused by every command") {
   const auto model = scratch().file("m.yaml", "parameters:\n  Kf: 100\n");
   const auto plant = scratch().file("p.yaml", "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\nC: [[1, 0]]\n");
   const auto problem = scratch().file("problem.yaml", kProblem);
