@@ -238,7 +238,7 @@ void add_compare(CLI::App& app) {
       ->check(number_between(0.0, 1.0));
   cmd->add_option("--max-tilt", args->max_tilt_rad, "flight envelope: largest |theta| in the waypoint task, rad")
       ->capture_default_str()
-      ->check(positive_number() & number_between(0.0, 1.5));
+      ->check((positive_number() & number_between(0.0, 1.5)).description("a number in (0, 1.5]"));
   cmd->add_option("--plant", args->plant, "plant file (LQR design) or generalized plant file (H2 design)");
   cmd->add_option("--controller", args->controller, "continuous controller file replacing the design's controller");
   cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")
