@@ -151,15 +151,17 @@ struct Kernel {
     for (int k = 0; k < kMaxDoublings; ++k) {
       a.doublings = k + 1;
       const Eigen::PartialPivLU<MatN> w_lu(I + Gk * Hk);
-      if (!(w_lu.rcond() > n * kEps)) {
-        a.why = fmt::format("I + G_k H_k is singular at doubling {} (rcond = {:.3g})", k, w_lu.rcond());
+      // The pivots' spread, not LAPACK-style rcond: the estimate costs as much as the solves at
+      // n = 10 and is asked every doubling. A W that is merely ill-conditioned passes; its loss
+      // shows in the residual and the closed loop, which decide (stage 5 and the caller).
+      const auto pivots = w_lu.matrixLU().diagonal().cwiseAbs();
+      if (!(pivots.minCoeff() > n * kEps * pivots.maxCoeff())) {
+        a.why = fmt::format("I + G_k H_k is singular at doubling {} (pivot ratio {:.3g})", k,
+                            pivots.minCoeff() / pivots.maxCoeff());
         return false;
       }
       const MatN V1 = w_lu.solve(Ak);  // W^-1 A_k
-      const MatN V2 = w_lu.solve(Gk);  // W^-1 G_k
       const MatN H_next = sym(Hk + V1.transpose() * Hk * Ak);
-      Gk = sym(Gk + Ak * V2 * Ak.transpose());
-      Ak = (Ak * V1).eval();
       // The norm, not only the entries: an iterate near 1e160 (an unstabilizable or boundary
       // mode) overflows the norm, and inf <= inf would pass the convergence test below.
       const double h_norm = H_next.norm();
@@ -169,10 +171,13 @@ struct Kernel {
       }
       const bool converged = (H_next - Hk).norm() <= kStepTolerance * h_norm;
       Hk = H_next;
-      if (converged) {
+      if (converged) {  // G_k and A_k are not needed any more: their update is skipped
         X = Hk;
         return true;
       }
+      const MatN V2 = w_lu.solve(Gk);  // W^-1 G_k
+      Gk = sym(Gk + Ak * V2 * Ak.transpose());
+      Ak = (Ak * V1).eval();
     }
     a.why = fmt::format("no convergence in {} doublings", kMaxDoublings);
     return false;

@@ -562,9 +562,12 @@ RiccatiSolution solve(const Problem& p, const RiccatiOptions& options) {
   diagnose(p, miss->boundary_seen, miss->why);
 }
 
-// The doubling result is returned without trying QZ when its relative residual is at most this
-// (SB02OD's level on well-conditioned problems); above it QZ runs and the better one is kept.
-constexpr double kDoublingAccept = 1e-14;
+// The doubling result is returned without trying QZ when its relative residual is at most
+// retry_residual(n), the level at which the QZ path accepts its own first variant (max(1e-14,
+// 10 n eps): SB02OD's level on well-conditioned problems, and that of a backward-stable solve of
+// order n). A flat 1e-14 sent the CARE at n >= 20 to QZ for nothing: its doubling result is at
+// 1.6e-14 (n = 20) ... 9.5e-14 (n = 100), QZ's at 2.1e-14 ... 9.2e-14, SB02OD's at 1.5e-13 ...
+// 1.3e-12 (bench_riccati). Above it QZ runs and the better one is kept.
 // A verified doubling solution (strictly stable closed loop) is still returned below this
 // residual when the QZ path refuses the problem.
 constexpr double kDoublingFallback = 1e-10;
@@ -585,7 +588,7 @@ RiccatiSolution solve_paths(const Problem& p, const RiccatiOptions& options) {
   if (!applies) return solve(p, options);
   const auto eq = p.kind == Kind::kContinuous ? doubling::Equation::kContinuous : doubling::Equation::kDiscrete;
   doubling::Attempt a = doubling::solve_any_size(eq, p.A, p.B, p.Q, p.R, p.S);
-  if (a.ok && a.solution.relative_residual <= kDoublingAccept) return std::move(a.solution);
+  if (a.ok && a.solution.relative_residual <= retry_residual(p.n)) return std::move(a.solution);
   if (options.method == RiccatiMethod::kDoubling) {
     if (a.ok && a.solution.relative_residual <= kDoublingFallback) return std::move(a.solution);
     fail(p.kind, a.ok ? RiccatiFailure::kNoStabilizingSolution : a.failure,

@@ -181,8 +181,12 @@ class Sb02od {
     const double tol = 0.0;
     Sb02odResult r;
     r.X.resize(n, n);
-    sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &n, &m, &p, A.data(), &n, B.data(), &n, Q.data(), &n,
-            R.data(), &m, cross ? S.data() : B.data(), &n, &r.rcond, r.X.data(), &n, alfar_.data(), alfai_.data(),
+    // SB02OD writes into Q and R (their scaling is undone only to rounding): copies, so that a
+    // caller's data, and the next solver's problem, stay as they were.
+    q_ = Q;
+    r_ = R;
+    sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &n, &m, &p, A.data(), &n, B.data(), &n, q_.data(), &n,
+            r_.data(), &m, cross ? S.data() : B.data(), &n, &r.rcond, r.X.data(), &n, alfar_.data(), alfai_.data(),
             beta_.data(), s_.data(), &lds, t_.data(), &lds, u_.data(), &n2, &tol, iwork_.data(), dwork_.data(),
             &ldwork, bwork_.data(), &r.info, 1, 1, 1, 1, 1, 1);
     return r;
@@ -203,6 +207,7 @@ class Sb02od {
   }
   std::vector<double> alfar_, alfai_, beta_, s_, t_, u_, dwork_;
   std::vector<int> iwork_, bwork_;
+  Eigen::MatrixXd q_, r_;
 };
 
 }  // namespace sdtk::slicot

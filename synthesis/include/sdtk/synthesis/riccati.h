@@ -3,7 +3,8 @@
 // descriptor matrix E, solved for the stabilizing solution. Default path (RiccatiMethod::kAuto):
 // for E = I and R > 0, structured doubling (riccati_doubling.h; fixed-size Eigen for the
 // QBall-X4 sizes (n, m) = (5, 1), (2, 1)) polished by Newton steps and accepted only with a
-// relative residual <= 1e-14 and a strictly stable closed loop; otherwise, and for every other problem, the ordered generalized
+// relative residual <= max(1e-14, 10 n eps) and a strictly stable closed loop; otherwise, and for
+// every other problem, the ordered generalized
 // Schur (QZ) decomposition of the extended Hamiltonian / symplectic pencil (LAPACK dgges;
 // [ArnoldLaub1984], [VanDooren1981]), with scaling, balancing variants and Newton refinement
 // ([Kleinman1968], [Hewer1971]; the better of the two is returned).
