@@ -151,13 +151,11 @@ struct Kernel {
     for (int k = 0; k < kMaxDoublings; ++k) {
       a.doublings = k + 1;
       const Eigen::PartialPivLU<MatN> w_lu(I + Gk * Hk);
-      // The pivots' spread, not LAPACK-style rcond: the estimate costs as much as the solves at
-      // n = 10 and is asked every doubling. A W that is merely ill-conditioned passes; its loss
-      // shows in the residual and the closed loop, which decide (stage 5 and the caller).
-      const auto pivots = w_lu.matrixLU().diagonal().cwiseAbs();
-      if (!(pivots.minCoeff() > n * kEps * pivots.maxCoeff())) {
-        a.why = fmt::format("I + G_k H_k is singular at doubling {} (pivot ratio {:.3g})", k,
-                            pivots.minCoeff() / pivots.maxCoeff());
+      // The rcond estimate, not the cheaper spread of the LU's pivots: with the pivots alone the
+      // doubling runs on through CAREX 2.7 at eps >= 1e8 (nearly uncontrollable, refused by QZ's
+      // PBH test and by SB02OD) and returns an X of rcond 1e-17 ... 1e-20.
+      if (!(w_lu.rcond() > n * kEps)) {
+        a.why = fmt::format("I + G_k H_k is singular at doubling {} (rcond = {:.3g})", k, w_lu.rcond());
         return false;
       }
       const MatN V1 = w_lu.solve(Ak);  // W^-1 A_k
