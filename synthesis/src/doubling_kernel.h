@@ -151,15 +151,15 @@ struct Kernel {
     for (int k = 0; k < kMaxDoublings; ++k) {
       a.doublings = k + 1;
       const Eigen::PartialPivLU<MatN> w_lu(I + Gk * Hk);
+      // The rcond estimate, not the cheaper spread of the LU's pivots: with the pivots alone the
+      // doubling runs on through CAREX 2.7 at eps >= 1e8 (nearly uncontrollable, refused by QZ's
+      // PBH test and by SB02OD) and returns an X of rcond 1e-17 ... 1e-20.
       if (!(w_lu.rcond() > n * kEps)) {
         a.why = fmt::format("I + G_k H_k is singular at doubling {} (rcond = {:.3g})", k, w_lu.rcond());
         return false;
       }
       const MatN V1 = w_lu.solve(Ak);  // W^-1 A_k
-      const MatN V2 = w_lu.solve(Gk);  // W^-1 G_k
       const MatN H_next = sym(Hk + V1.transpose() * Hk * Ak);
-      Gk = sym(Gk + Ak * V2 * Ak.transpose());
-      Ak = (Ak * V1).eval();
       // The norm, not only the entries: an iterate near 1e160 (an unstabilizable or boundary
       // mode) overflows the norm, and inf <= inf would pass the convergence test below.
       const double h_norm = H_next.norm();
@@ -169,10 +169,13 @@ struct Kernel {
       }
       const bool converged = (H_next - Hk).norm() <= kStepTolerance * h_norm;
       Hk = H_next;
-      if (converged) {
+      if (converged) {  // G_k and A_k are not needed any more: their update is skipped
         X = Hk;
         return true;
       }
+      const MatN V2 = w_lu.solve(Gk);  // W^-1 G_k
+      Gk = sym(Gk + Ak * V2 * Ak.transpose());
+      Ak = (Ak * V1).eval();
     }
     a.why = fmt::format("no convergence in {} doublings", kMaxDoublings);
     return false;
