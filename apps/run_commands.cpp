@@ -683,7 +683,7 @@ std::pair<nlohmann::json, nlohmann::json> flight_record(const std::string& plant
   bool flying = false;
   for (const auto& r : rows.rows) {
     const auto st = static_cast<unsigned>(r[cs]);
-    flying = flying || st == static_cast<unsigned>(CommandStatus::kOk);
+    flying = flying || (st < counts.size() && computed_on_sample(static_cast<CommandStatus>(st)));
     if (flying && st < counts.size()) ++counts[st];
   }
   nlohmann::json degraded = nlohmann::json::object();

@@ -110,8 +110,8 @@ class CommandMailbox {
     const std::int64_t now = monotonic_ns(), now_rt = realtime_ns();
     ++commands_;
     double latency = std::nan("");
-    if (c.measurement_source == source_ && c.status == static_cast<unsigned>(CommandStatus::kOk) &&
-        c.measurement_seq != answered_seq_) {
+    if (c.measurement_source == source_ && c.status < static_cast<unsigned>(kCommandStatuses) &&
+        computed_on_sample(static_cast<CommandStatus>(c.status)) && c.measurement_seq != answered_seq_) {
       answered_seq_ = c.measurement_seq;
       latency = static_cast<double>(now_rt - c.measurement_write_time_ns);
       if (latency_.size() < latency_.capacity()) latency_.push_back(latency);

@@ -50,4 +50,16 @@ inline constexpr EnumNames<CommandStatus, kCommandStatuses> kCommandStatusNames{
      {CommandStatus::kVehicleLevel, "vehicle-level"}}};
 inline const char* to_string(CommandStatus s) { return enum_name(kCommandStatusNames, s); }
 
+/// Whether a command with this status was computed on the measurement it echoes: fresh or
+/// compensated, in any stage of the position data (a set-point held, level, descending, none:
+/// the inner loop still answered its on-board sample). Not hold, safe, imu-lost (the model's
+/// prediction) or vehicle-level. The plant's sensor-to-command latency and the demo's start of
+/// the flight count these: with a constant motion-capture latency every inner command is
+/// `compensated` (its set-point was), and counting kOk alone left the summary with no latency
+/// and no degraded time at all.
+constexpr bool computed_on_sample(CommandStatus s) {
+  return s != CommandStatus::kHold && s != CommandStatus::kSafe && s != CommandStatus::kImuLost &&
+         s != CommandStatus::kVehicleLevel;
+}
+
 }  // namespace sdtk::runtime
