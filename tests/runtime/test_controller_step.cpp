@@ -16,13 +16,39 @@ namespace {
 std::atomic<bool> g_count_mallocs{false};
 std::atomic<long> g_mallocs{0};
 
+void count_malloc() {
+  if (g_count_mallocs.load(std::memory_order_relaxed)) g_mallocs.fetch_add(1);
+}
+
 }  // namespace
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define SDTK_SANITIZER_ALLOCATOR 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define SDTK_SANITIZER_ALLOCATOR 1
+#endif
+#endif
+
+#ifdef SDTK_SANITIZER_ALLOCATOR
+// Under ASan and TSan the sanitizer's allocator serves malloc and operator new: a malloc
+// defined here would replace its interceptor (TSan crashed at start-up in it, before its own
+// initialization), so the allocations are counted through the sanitizer's hook.
+#include <sanitizer/allocator_interface.h>
+namespace {
+[[maybe_unused]] const bool g_hooked = [] {
+  __sanitizer_install_malloc_and_free_hooks([](const volatile void*, std::size_t) { count_malloc(); },
+                                          [](const volatile void*) {});
+  return true;
+}();
+}  // namespace
+#else
 extern "C" void* __libc_malloc(std::size_t size);
 extern "C" void* malloc(std::size_t size) {
-  if (g_count_mallocs.load(std::memory_order_relaxed)) g_mallocs.fetch_add(1);
+  count_malloc();
   return __libc_malloc(size);
 }
+#endif
 
 using namespace sdtk;
 using namespace sdtk::runtime;
