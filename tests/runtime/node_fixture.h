@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -15,6 +16,23 @@
 #include "support.h"
 
 namespace sdtk::test {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define SDTK_TEST_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define SDTK_TEST_SANITIZED 1
+#endif
+#endif
+
+/// How long a test waits for `sdtk run demo`, whose first stage designs the controllers: 120 s,
+/// and 900 s in a sanitizer build (-O0 and instrumented, the design alone took 340 s under TSan
+/// on the loaded 2-core machine: docs/testing.md). A limit on a hang, not a timing check.
+#ifdef SDTK_TEST_SANITIZED
+inline constexpr std::chrono::seconds kDemoWait{900};
+#else
+inline constexpr std::chrono::seconds kDemoWait{120};
+#endif
 
 /// Cyclone on 127.0.0.1 only: no multicast on loopback, so unicast discovery with a peer
 /// and participant indices.

@@ -28,7 +28,7 @@ const std::string& flight_path() {
                              "--out-dir", dir},
                             dir + "/out.txt", dir + "/err.txt",
                             {"CYCLONEDDS_URI=" + test::loopback_cyclone_config()});
-    REQUIRE(p.wait(120s) == 0);
+    REQUIRE(p.wait(test::kDemoWait) == 0);
     return dir + "/flight.yaml";
   }();
   return path;
@@ -259,7 +259,7 @@ TEST_CASE("cascade: real time reaches every waypoint within 1 cm of the lockstep
     if (lockstep) cmd.push_back("--lockstep");
     auto demo = f.start(lockstep ? "lockstep" : "realtime", cmd);
     INFO(f.errors(lockstep ? "lockstep" : "realtime"));
-    REQUIRE(demo->wait(120s) == 0);
+    REQUIRE(demo->wait(test::kDemoWait) == 0);
     return f.summary(lockstep ? "lockstep" : "realtime");
   };
   const nlohmann::json lockstep = fly(true), realtime = fly(false);

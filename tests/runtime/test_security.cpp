@@ -186,7 +186,7 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
   for (const auto& c : intruders) probes.push_back(intrude(f.domain(), c.config, 1500ms));
   // The same window is enough for a participant with valid credentials to reach the pair.
   const Probe after = intrude(f.domain(), genuine, 1500ms, false);
-  const int rc = demo->wait(120s);
+  const int rc = demo->wait(test::kDemoWait);
   INFO(f.errors("demo"));
   REQUIRE(rc == 0);
   const auto j = f.summary("demo");
