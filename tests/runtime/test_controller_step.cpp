@@ -8,6 +8,7 @@
 #include "sdtk/lab/demo.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/stats.h"
+#include "node_fixture.h"
 #include "support.h"
 
 namespace {
@@ -22,15 +23,7 @@ void count_malloc() {
 
 }  // namespace
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define SDTK_SANITIZER_ALLOCATOR 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define SDTK_SANITIZER_ALLOCATOR 1
-#endif
-#endif
-
-#ifdef SDTK_SANITIZER_ALLOCATOR
+#ifdef SDTK_TEST_SANITIZED  // node_fixture.h
 // Under ASan and TSan the sanitizer's allocator serves malloc and operator new: a malloc
 // defined here would replace its interceptor (TSan crashed at start-up in it, before its own
 // initialization), so the allocations are counted through the sanitizer's hook.
