@@ -8,6 +8,7 @@
 #include "sdtk/lab/demo.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/stats.h"
+#include "node_fixture.h"
 #include "support.h"
 
 namespace {
@@ -16,13 +17,31 @@ namespace {
 std::atomic<bool> g_count_mallocs{false};
 std::atomic<long> g_mallocs{0};
 
+void count_malloc() {
+  if (g_count_mallocs.load(std::memory_order_relaxed)) g_mallocs.fetch_add(1);
+}
+
 }  // namespace
 
+#ifdef SDTK_TEST_SANITIZED  // node_fixture.h
+// Under ASan and TSan the sanitizer's allocator serves malloc and operator new: a malloc
+// defined here would replace its interceptor (TSan crashed at start-up in it, before its own
+// initialization), so the allocations are counted through the sanitizer's hook.
+#include <sanitizer/allocator_interface.h>
+namespace {
+[[maybe_unused]] const bool g_hooked = [] {
+  __sanitizer_install_malloc_and_free_hooks([](const volatile void*, std::size_t) { count_malloc(); },
+                                          [](const volatile void*) {});
+  return true;
+}();
+}  // namespace
+#else
 extern "C" void* __libc_malloc(std::size_t size);
 extern "C" void* malloc(std::size_t size) {
-  if (g_count_mallocs.load(std::memory_order_relaxed)) g_mallocs.fetch_add(1);
+  count_malloc();
   return __libc_malloc(size);
 }
+#endif
 
 using namespace sdtk;
 using namespace sdtk::runtime;
