@@ -262,3 +262,16 @@ TEST_CASE("faults: single, the controller stalled for 0.2 s, and both CPUs loade
   busy.clear();  // SIGKILL
   check_flight(loaded, 0.0, {}, kSingleAfterBound);
 }
+
+TEST_CASE("faults: cascade, a constant motion-capture latency of 20 ms: every inner command timed", "[faults]") {
+  test::NodeFixture f(16);
+  // The lab's motion capture always arrives late: every set-point is compensated, and so every
+  // inner command carries `compensated`; the plant still times each command that answered its
+  // IMU sample (counting `ok` alone it timed none and the demo reported no degraded time).
+  const Flight r = fly(f, "cascade", {"--mocap-latency", "0.02"});
+  check_flight(r, 0.0, {"compensated"});
+  const auto& plant = r.j["plant"];
+  CHECK(plant["answered"].get<double>() > 0.9 * plant["commands"].get<double>());
+  CHECK(plant["latency_ns"]["p50_ns"].get<double>() > 0);
+  CHECK(plant["latency_ns"]["p50_ns"].get<double>() < 2e6);  // the IMU sample's answer, not the 20 ms
+}
