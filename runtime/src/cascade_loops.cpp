@@ -30,7 +30,6 @@ AttitudeLoop::AttitudeLoop(const FlightFile& f, const qball::Parameters& p)
       compensator_(make_compensator(f.attitude_compensation, f.fallback.max_age_s, f.inner_rate_hz)),
       fallback_(f.fallback),
       hover_(p.hover_command()),
-      g_(p.g),
       Ts_(1.0 / f.inner_rate_hz),
       tilt_limit_(f.tilt_limit_rad),
       vehicle_(p),
@@ -61,7 +60,7 @@ void AttitudeLoop::set_setpoint(const double* sp, int n, CommandStatus status, d
 void AttitudeLoop::brake() {
   applied_setpoint_ << 0.0, 0.0, hover_;
   if (!velocity_known_) return;
-  const double k = fallback_.brake_gain_1_s / g_;
+  const double k = fallback_.brake_gain_1_s / vehicle_.g;
   applied_setpoint_(0) = std::clamp(-k * velocity_(0), -tilt_limit_, tilt_limit_);
   applied_setpoint_(1) = std::clamp(k * velocity_(1), -tilt_limit_, tilt_limit_);
 }
@@ -73,7 +72,7 @@ void AttitudeLoop::brake() {
 // underestimated the demo's moves by 6 % (the altitude loop adds thrust as the vehicle tilts).
 void AttitudeLoop::dead_reckon(const double* y) {
   const double theta = y[0], phi = y[3], psi = y[6];
-  const double f = g_ * collective_ / hover_;
+  const double f = vehicle_.g * collective_ / hover_;
   const double sth = std::sin(theta), cph = std::cos(phi), sph = std::sin(phi), cps = std::cos(psi), sps = std::sin(psi);
   velocity_ += Ts_ * f * Eigen::Vector2d(cps * sth * cph + sps * sph, sps * sth * cph - cps * sph);
 }
@@ -150,7 +149,8 @@ void PositionLoop::track_velocity(const Eigen::Vector3d* y) {
   else velocity_.coast();
 }
 
-// The reference of a (re)started node: from the first position it measured to the schedule.
+// The reference of a (re)started node: from the first position it measured to the schedule
+// (before any, and after rejoin_s, the schedule itself).
 void PositionLoop::rejoin(double now_s) {
   const double s = std::min(1.0, (now_s - rejoin_start_s_) / fallback_.rejoin_s);
   reference_ = rejoin_from_ + s * (reference_ - rejoin_from_);
@@ -164,14 +164,15 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   if (fresh && compensator_) fresh = compensator_->compensate(xyz, age, y.data());
   else if (fresh) y = Eigen::Map<const Eigen::Vector3d>(xyz);
   bool located = fresh;  // y is a position: measured, compensated or dead-reckoned
+  const bool first = fresh && last_fresh_s_ == kNever;  // a (re)started node takes over from level hover
+  if (first) {
+    rejoin_from_ = y;
+    rejoin_start_s_ = now_s;
+  }
+  rejoin(now_s);
   if (fresh) {
     if (age > 0 && compensator_) status = CommandStatus::kCompensated;
-    if (last_fresh_s_ == kNever) {  // a (re)started node takes over from level hover, where the vehicle is
-      rejoin_from_ = y;
-      rejoin_start_s_ = now_s;
-    }
-    rejoin(now_s);
-    if (last_fresh_s_ == kNever) recover(y, reference_);
+    if (first) recover(y, reference_);
     last_fresh_s_ = now_s;
     step_.update_with(y.data(), reference_.data(), output_.data());
   } else if (last_fresh_s_ == kNever) {
@@ -181,7 +182,6 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
     // The controller keeps running on the dead-reckoned position, so that its state is current
     // when the data returns: holding, it only keeps its state; levelled, it hovers at the
     // estimated position where the stage began (braking on the model instead of coasting).
-    rejoin(now_s);
     const double lost = now_s - last_fresh_s_;
     status = flight_stage(std::max(lost, 1e-12), fallback_);
     located = compensator_ && compensator_->predict(y.data());

@@ -68,7 +68,7 @@ class AttitudeLoop {
   ControllerStep step_;
   std::optional<DelayCompensator> compensator_;
   FallbackSettings fallback_;
-  double hover_, g_, Ts_, tilt_limit_;
+  double hover_, Ts_, tilt_limit_;
   qball::Parameters vehicle_;
   double collective_lag_, collective_;  // exp(-delta Ts) and the modelled collective rotor state v_z (PWM)
   Eigen::Vector3d setpoint_, applied_setpoint_;
