@@ -103,9 +103,14 @@ class ControllerLoop {
     for (int i = 0; i < nu_; ++i) cmd.u[i] = step.trim()[i];  // nothing computed yet: hover
   }
 
-  /// Measurements from one plant writer at a time (a rival's are counted and dropped).
-  bool from_pinned_plant(const dds_sample_info_t& si) {
-    return PeerPin::accepted(pin.admit(si.publication_handle, monotonic_ns()));
+  /// Takes the newest measurement of the pinned plant writer into `m` (a rival's are counted
+  /// and dropped); returns how many samples were taken. The loop's only way to read: an
+  /// unjudged take in the arrival watchdog once let a rival plant's sample through whenever
+  /// the genuine one was a period and a half late (a loaded machine).
+  int take_pinned(const Reader& reader) {
+    return reader.take_newest_if(m, [&](const Measurement&, const dds_sample_info_t& si) {
+      return PeerPin::accepted(pin.admit(si.publication_handle, monotonic_ns()));
+    });
   }
   /// One step on the measurement just taken (taken > 0) or none; publishes and logs the
   /// command. Returns "fresh".
@@ -206,8 +211,7 @@ class ArrivalStep {
     const std::int64_t wake = monotonic_ns();
     if (!backlog.admit(wake)) return;
     try {
-      const int taken = reader->take_newest_if(
-          loop_.m, [&](const Measurement&, const dds_sample_info_t& si) { return loop_.from_pinned_plant(si); });
+      const int taken = loop_.take_pinned(*reader);
       if (taken == 0) return;
       loop_.run_step(taken, wake, 0);
     } catch (...) {
@@ -261,7 +265,7 @@ void run_arrival(ControllerLoop& loop, ArrivalStep& arrival, const Reader& reade
     if (loop.steps() != steps_seen) {
       deadline = arrival.backlog.last_step_ns() + grace_ns;
     } else {
-      loop.run_step(reader.take_newest(loop.m), wake, wake - deadline);  // a sample left by the backlog rule, if any
+      loop.run_step(loop.take_pinned(reader), wake, wake - deadline);  // a sample left by the backlog rule, if any
       arrival.backlog.stepped(wake, true);
       deadline += loop.period_ns;
     }
@@ -289,8 +293,7 @@ void run_lockstep(ControllerLoop& loop, const Reader& reader, WaitSet& waitset, 
       loop.s.stop_reason = StopReason::kSignal;
       return;
     }
-    const int taken = reader.take_newest_if(
-        loop.m, [&](const Measurement&, const dds_sample_info_t& si) { return loop.from_pinned_plant(si); });
+    const int taken = loop.take_pinned(reader);
     loop.run_step(taken, wake, 0);
     if (taken > 0 && loop.m.last) {
       loop.s.stop_reason = StopReason::kPlantFinished;
@@ -338,8 +341,7 @@ void run_timed(ControllerLoop& loop, const Reader& reader, WaitSet& waitset, std
       loop.s.stop_reason = StopReason::kSignal;
       return;
     }
-    const int taken = reader.take_newest_if(
-        loop.m, [&](const Measurement&, const dds_sample_info_t& si) { return loop.from_pinned_plant(si); });
+    const int taken = loop.take_pinned(reader);
     loop.wake_error.push_back(static_cast<double>(wake - deadline));
     const bool fresh = loop.run_step(taken, wake, wake - deadline);
     deadline = phase_lock && taken > 0 && fresh ? lock.next(deadline, arrival, loop.period_ns) : deadline + loop.period_ns;

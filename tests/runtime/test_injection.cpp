@@ -200,3 +200,48 @@ TEST_CASE("injection: the cascade's nodes ignore a rival plant's IMU and motion 
     if (!std::isnan(r[px])) REQUIRE(std::hypot(r[px], r[py]) < 0.5);
   CHECK(f.summary("plant")["max_tilt_rad"].get<double>() < 0.1);
 }
+
+TEST_CASE("injection: a rival plant is ignored while the pinned plant pauses for less than the peer timeout") {
+  // The arrival watchdog steps when no accepted measurement came within 1.5 periods; it once
+  // took the newest sample unjudged, so whenever the genuine plant was late (a loaded machine, a
+  // stall) the rival's state was used: a controller log row at the rival's X = 3.09 m with no
+  // peer switch. Here the genuine plant is stopped for 0.3 s (under the 0.5 s peer timeout)
+  // while the rival publishes every period: each watchdog step must hold or fall back.
+  test::NodeFixture f(7);
+  const std::string controller = f.path("controller.yaml");
+  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
+  auto ctrl = f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"),
+                                                         "--json"}));
+  std::this_thread::sleep_for(1500ms);
+  auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
+                                                         "--log", f.path("rival.csv"), "--json"}));
+  std::this_thread::sleep_for(500ms);
+  plant->signal(SIGSTOP);
+  std::this_thread::sleep_for(300ms);
+  plant->signal(SIGCONT);
+  rival->wait(60s);
+  const int plant_rc = plant->wait(60s);
+  ctrl->signal(SIGINT);
+  const int ctrl_rc = ctrl->wait(30s);
+  INFO(f.errors("plant") << f.errors("rival") << f.errors("controller"));
+  INFO("controller counters: " << counters(f.path("controller.json")));
+  REQUIRE(plant_rc == 0);
+  REQUIRE(ctrl_rc == 0);
+  const auto cs = f.summary("controller");
+  CHECK(cs["peer_switches"] == 0);
+  // The pause was seen: steps without a fresh measurement (60 periods of 5 ms, held then safe).
+  CHECK(cs["held"].get<long>() + cs["safe"].get<long>() > 40);
+  CHECK(cs["rejected_foreign"].get<long>() > 100);
+  const CsvTable c = read_csv_table(f.path("c.csv"));
+  const int cx = c.column("X");
+  long fresh_rows = 0;
+  for (const auto& r : c.rows) {
+    if (std::isnan(r[cx])) continue;
+    ++fresh_rows;
+    REQUIRE(std::abs(r[cx]) < 0.5);
+  }
+  CHECK(fresh_rows > 400);
+  // And the genuine vehicle flew on level (the rival's state, taken, tilts it at once).
+  CHECK(f.summary("plant")["max_tilt_rad"].get<double>() < 0.1);
+}
