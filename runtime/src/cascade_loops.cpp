@@ -45,7 +45,7 @@ void AttitudeLoop::set_setpoint(const double* sp, int n, CommandStatus status, d
   if (n == kSetpointChannels) {
     // The on-board integral of the attitude carries the fast part of the velocity, the position
     // node's estimate (from motion capture) the slow part: a complementary filter.
-    const Eigen::Vector2d measured(sp[3], sp[4]);
+    const Eigen::Vector3d measured(sp[3], sp[4], sp[5]);
     const double w = velocity_known_ ? std::min(1.0, (now_s - setpoint_time_s_) / kVelocityBlend_s) : 1.0;
     velocity_ += w * (measured - velocity_);
     velocity_known_ = true;
@@ -55,38 +55,62 @@ void AttitudeLoop::set_setpoint(const double* sp, int n, CommandStatus status, d
   setpoint_time_s_ = now_s;
 }
 
-// The position node is gone: brake the dead-reckoned velocity (X'' = g theta, Y'' = -g phi), then
-// hover level as the velocity estimate reaches zero.
+// The position node is gone: brake the dead-reckoned horizontal velocity (X'' = g theta,
+// Y'' = -g phi), then hover level as the velocity estimate reaches zero; the vertical in
+// braked_collective.
 void AttitudeLoop::brake() {
   applied_setpoint_ << 0.0, 0.0, hover_;
+  braking_ = velocity_known_;
   if (!velocity_known_) return;
   const double k = fallback_.brake_gain_1_s / vehicle_.g;
   applied_setpoint_(0) = std::clamp(-k * velocity_(0), -tilt_limit_, tilt_limit_);
   applied_setpoint_(1) = std::clamp(k * velocity_(1), -tilt_limit_, tilt_limit_);
 }
 
+// The collective that brakes the dead-reckoned Z' at the brake gain: Z'' = g (c_theta c_phi u_z /
+// hover - 1) [Thesis, (3.16)] on the attitude `y` the loop acts on, so u_z = hover (1 - k Z' / g) /
+// (c_theta c_phi), within the position loop's range [0, 2 hover]. The hover command alone kept
+// the vertical velocity the vehicle had when the position node fell silent (a descent went on
+// into the floor), and lost lift at the braking tilt.
+double AttitudeLoop::braked_collective(const double* y) const {
+  if (!braking_) return applied_setpoint_(2);
+  const double lift = std::max(std::cos(y[0]) * std::cos(y[3]), 0.5);  // the tilt limit keeps it near 1
+  const double u = hover_ * (1.0 - fallback_.brake_gain_1_s * velocity_(2) / vehicle_.g) / lift;
+  return std::clamp(u, 0.0, 2.0 * hover_);
+}
+
 // The velocity from the last set-point's by the vehicle's own equations [Thesis, (3.16)] on the
 // attitude the loop acts on (measured or predicted) and the collective thrust it commanded through
 // the rotor lag [Thesis, (3.26)] (thrust / m = g v_z / hover): X'' = (c_psi s_theta c_phi + s_psi
-// s_phi) F / m, Y'' = (s_psi s_theta c_phi - c_psi s_phi) F / m. The linear X'' = g theta
-// underestimated the demo's moves by 6 % (the altitude loop adds thrust as the vehicle tilts).
+// s_phi) F / m, Y'' = (s_psi s_theta c_phi - c_psi s_phi) F / m, Z'' = c_theta c_phi F / m - g.
+// The linear X'' = g theta underestimated the demo's moves by 6 % (the altitude loop adds thrust
+// as the vehicle tilts).
 void AttitudeLoop::dead_reckon(const double* y) {
   const double theta = y[0], phi = y[3], psi = y[6];
   const double f = vehicle_.g * collective_ / hover_;
-  const double sth = std::sin(theta), cph = std::cos(phi), sph = std::sin(phi), cps = std::cos(psi), sps = std::sin(psi);
-  velocity_ += Ts_ * f * Eigen::Vector2d(cps * sth * cph + sps * sph, sps * sth * cph - cps * sph);
+  const double sth = std::sin(theta), cth = std::cos(theta), cph = std::cos(phi), sph = std::sin(phi);
+  const double cps = std::cos(psi), sps = std::sin(psi);
+  velocity_ += Ts_ * Eigen::Vector3d(f * (cps * sth * cph + sps * sph), f * (sps * sth * cph - cps * sph),
+                                     f * cth * cph - vehicle_.g);
 }
 
-// The collective rotor state the command drives (exact ZOH of the first-order lag, saturated as
-// the vehicle saturates it).
-void AttitudeLoop::track_collective(const double* command) {
-  const double target = qball::saturate(vehicle_, Eigen::Map<const qball::Input>(command))(2);
-  collective_ = target + collective_lag_ * (collective_ - target);
+// What the vehicle applies of the command `u` (its motors saturate, qball::saturate): the
+// collective rotor state it drives (exact ZOH of the first-order lag) and, into `c`, the attitude
+// channels [u_theta, u_phi, u_psi] the delay compensator propagates. Propagating the commanded
+// channels instead, a step that saturated the motors (a large tilt rate) put the prediction off
+// by what the motors could not give.
+void AttitudeLoop::track_applied(const double* u, double* c) {
+  const qball::Input applied = qball::saturate(vehicle_, Eigen::Map<const qball::Input>(u));
+  collective_ = applied(2) + collective_lag_ * (collective_ - applied(2));
+  c[0] = applied(0);
+  c[1] = applied(1);
+  c[2] = applied(3);
 }
 
 CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, double* u) {
   CommandStatus sp_status = setpoint_status_;
   applied_setpoint_ = setpoint_;
+  braking_ = false;
   if (now_s - setpoint_time_s_ > fallback_.hold_s) {
     brake();
     sp_status = CommandStatus::kNoSetpoint;
@@ -97,9 +121,10 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   if (!imu && missing_ <= kImuHoldSteps && held_) {
     // A short gap (a late sample) holds the last command: the controller stays at its own period.
     std::copy(last_u_, last_u_ + 4, u);
-    u[2] = applied_setpoint_(2);
-    track_collective(u);
-    if (compensator_) compensator_->advance(last_c_);
+    if (!braking_) u[2] = applied_setpoint_(2);  // braking, the last braked collective
+    double applied[3];
+    track_applied(u, applied);
+    if (compensator_) compensator_->advance(applied);
     return worse(CommandStatus::kImuLost, sp_status);
   }
   if (imu && compensator_) {
@@ -117,14 +142,14 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   const double r[kImuChannels] = {applied_setpoint_(0), 0, 0, applied_setpoint_(1), 0, 0, 0, 0};
   double c[3];
   step_.update_with(y, r, c);
-  if (compensator_) compensator_->advance(c);
   u[0] = c[0];
   u[1] = c[1];
-  u[2] = applied_setpoint_(2);
+  u[2] = braked_collective(y);
   u[3] = c[2];
-  track_collective(u);
+  double applied[3];
+  track_applied(u, applied);
+  if (compensator_) compensator_->advance(applied);
   std::copy(u, u + 4, last_u_);
-  std::copy(c, c + 3, last_c_);
   held_ = true;
   return worse(own, sp_status);
 }
@@ -145,7 +170,7 @@ void PositionLoop::recover(const Eigen::Vector3d& y, const Eigen::Vector3d& r) {
 // The position the loop acted on (measured, compensated or dead-reckoned) into the velocity
 // tracker; none (never measured, or no model to dead-reckon with): it coasts.
 void PositionLoop::track_velocity(const Eigen::Vector3d* y) {
-  if (y) velocity_.update(y->head<2>());
+  if (y) velocity_.update(*y);
   else velocity_.coast();
 }
 
@@ -205,8 +230,7 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   sp[0] = output_(0);
   sp[1] = output_(1);
   sp[2] = hover_ + output_(2);
-  sp[3] = velocity_.velocity()(0);
-  sp[4] = velocity_.velocity()(1);
+  for (int i = 0; i < 3; ++i) sp[3 + i] = velocity_.velocity()(i);
   return status;
 }
 

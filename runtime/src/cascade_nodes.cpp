@@ -13,6 +13,7 @@
 #include "sdtk/runtime/csv_log.h"
 #include "backlog_rule.h"
 #include "sdtk/runtime/peer_pin.h"
+#include "pinned_take.h"
 
 namespace sdtk::runtime {
 namespace {
@@ -59,11 +60,7 @@ class ArrivalDriver {
 
  private:
   // The newest sample of the pinned plant writer (a rival's are counted and dropped).
-  int take(const Reader& reader) {
-    return reader.take_newest_if(m_, [this](const Measurement&, const dds_sample_info_t& si) {
-      return PeerPin::accepted(pin_.admit(si.publication_handle, monotonic_ns()));
-    });
-  }
+  int take(const Reader& reader) { return take_newest_pinned(reader, m_, pin_); }
 
   const std::int64_t period_ns_;
   BacklogRule backlog_;
@@ -196,11 +193,7 @@ void finish(CascadeNodeSummary& s, std::unique_ptr<CsvLog>& log, std::vector<dou
 
 // Lockstep: waits for the set-point that answers motion-capture sample `seq` of `source`.
 // The newest set-point of the pinned position-node writer.
-int take_setpoint(const Reader& reader, PeerPin& pin, Command& sp) {
-  return reader.take_newest_if(sp, [&pin](const Command&, const dds_sample_info_t& si) {
-    return PeerPin::accepted(pin.admit(si.publication_handle, monotonic_ns()));
-  });
-}
+int take_setpoint(const Reader& reader, PeerPin& pin, Command& sp) { return take_newest_pinned(reader, sp, pin); }
 
 bool wait_for_setpoint(const Reader& reader, PeerPin& pin, WaitSet& ws, unsigned long long source,
                        unsigned long long seq, double wait_s, const std::atomic<bool>& stop, Command& sp) {

@@ -11,6 +11,7 @@
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/peer_pin.h"
+#include "pinned_take.h"
 
 namespace sdtk::runtime {
 
@@ -103,15 +104,9 @@ class ControllerLoop {
     for (int i = 0; i < nu_; ++i) cmd.u[i] = step.trim()[i];  // nothing computed yet: hover
   }
 
-  /// Takes the newest measurement of the pinned plant writer into `m` (a rival's are counted
-  /// and dropped); returns how many samples were taken. The loop's only way to read: an
-  /// unjudged take in the arrival watchdog once let a rival plant's sample through whenever
-  /// the genuine one was a period and a half late (a loaded machine).
-  int take_pinned(const Reader& reader) {
-    return reader.take_newest_if(m, [&](const Measurement&, const dds_sample_info_t& si) {
-      return PeerPin::accepted(pin.admit(si.publication_handle, monotonic_ns()));
-    });
-  }
+  /// The newest measurement of the pinned plant writer into `m` (pinned_take.h); the loop's
+  /// only way to read. Returns how many were accepted.
+  int take_pinned(const Reader& reader) { return take_newest_pinned(reader, m, pin); }
   /// One step on the measurement just taken (taken > 0) or none; publishes and logs the
   /// command. Returns "fresh".
   bool run_step(int taken, std::int64_t wake, std::int64_t wake_error_ns) {

@@ -42,14 +42,14 @@ void VelocityTracker::predict() {
   v_ += T_ * a_;
 }
 
-void VelocityTracker::update(const Eigen::Vector2d& y) {
+void VelocityTracker::update(const Eigen::Vector3d& y) {
   if (!started_) {
     x_ = y;
     started_ = true;
     return;
   }
   predict();
-  const Eigen::Vector2d r = y - x_;
+  const Eigen::Vector3d r = y - x_;
   x_ += g_ * r;
   v_ += (h_ / T_) * r;
   a_ += (2 * k_ / (T_ * T_)) * r;

@@ -17,6 +17,7 @@
 #include "sdtk/runtime/nodes.h"
 #include "sdtk/runtime/peer_pin.h"
 #include "sdtk/runtime/plant_policy.h"
+#include "pinned_take.h"
 
 namespace sdtk::runtime {
 
@@ -97,13 +98,10 @@ class CommandMailbox {
   // Called from the listener with the reader that has data. Commands come from one writer at
   // a time (PeerPin on its publication handle); a rival's are counted and dropped.
   void receive(const Reader& reader) noexcept {
-    Command c;
+    Command c{};
     std::lock_guard<std::mutex> lock(mutex_);
     try {
-      const auto from_pinned = [&](const Command&, const dds_sample_info_t& si) {
-        return PeerPin::accepted(pin_.admit(si.publication_handle, monotonic_ns()));
-      };
-      if (reader.take_newest_if(c, from_pinned) == 0) return;
+      if (take_newest_pinned(reader, c, pin_) == 0) return;
     } catch (const DdsError&) {
       return;  // the reader is being deleted at the end of the run
     }

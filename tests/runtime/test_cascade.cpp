@@ -120,7 +120,7 @@ TEST_CASE("degradation: the velocity tracker follows a constant acceleration wit
   const double T = 0.01, tau = 0.05;  // the position node's at 100 Hz
   VelocityTracker tracker(T, tau);
   CHECK(tracker.velocity().isZero());
-  const Eigen::Vector2d a(2.0, -1.0), v0(0.5, 0.0);
+  const Eigen::Vector3d a(2.0, -1.0, 0.5), v0(0.5, 0.0, -0.3);
   for (int k = 0; k <= 300; ++k) {  // 3 s: 60 time constants
     const double t = k * T;
     tracker.update(v0 * t + 0.5 * a * t * t);
@@ -136,7 +136,7 @@ TEST_CASE("degradation: the velocity tracker follows a constant acceleration wit
   std::normal_distribution<double> noise(0.0, 1e-3);
   double worst = 0;
   for (int k = 0; k < 2000; ++k) {
-    still.update(Eigen::Vector2d(noise(rng), noise(rng)));
+    still.update(Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
     if (k > 100) worst = std::max(worst, still.velocity().cwiseAbs().maxCoeff());
   }
   CHECK(worst < 0.05);
@@ -222,22 +222,24 @@ TEST_CASE("cascade: a restarted position node ramps its reference from where the
   CHECK(ramped < 0.25 * stepped);
 }
 
-// The cascade on the nonlinear model without DDS, at the origin for 2 s, then moving to X = 1 m
-// (the set-point ramped over 1 s), the position node silent from `silent_from_s` (as killed): the
-// attitude node alone for the rest of the 6 s. Returns what the vehicle did after the position node fell silent.
+// The cascade on the nonlinear model without DDS on `schedule`, the position node silent from
+// `silent_from_s` (as killed): the attitude node alone for the rest of the 6 s. Returns what the
+// vehicle did after the position node fell silent (horizontal and vertical apart).
 struct SilentPositionNode {
   double drift_m = 0, final_speed_m_s = 0, peak_tilt_rad = 0, speed_at_silence_m_s = 0, estimate_error_m_s = 0;
+  double vertical_drift_m = 0, final_vertical_speed_m_s = 0, vertical_speed_at_silence_m_s = 0;
 };
-SilentPositionNode fly_with_silent_position_node(FlightFile f, double brake_gain_1_s, double silent_from_s) {
+SilentPositionNode fly_with_silent_position_node(FlightFile f, double brake_gain_1_s, double silent_from_s,
+                                                 std::vector<Setpoint> schedule) {
   const qball::Parameters p;
   f.fallback.brake_gain_1_s = brake_gain_1_s;
   AttitudeLoop attitude(f, p);
-  PositionLoop position(f, p, position_schedule(p, {{0.0, 0.0}, {1.0, 0.0}}, 2.0, 1.0));
+  PositionLoop position(f, p, std::move(schedule));
   const double Ts = 1.0 / f.inner_rate_hz;
   const int ratio = static_cast<int>(std::lround(f.inner_rate_hz / f.outer_rate_hz));
   qball::State x = qball::hover(p).first;
   SilentPositionNode out;
-  double X_at_silence = 0;
+  double X_at_silence = 0, Z_at_silence = 0;
   for (int k = 0; k * Ts < 6.0; ++k) {
     const double t = k * Ts;
     const bool silent = t >= silent_from_s;
@@ -246,7 +248,9 @@ SilentPositionNode fly_with_silent_position_node(FlightFile f, double brake_gain
       for (int i = 0; i < kMocapChannels; ++i) xyz[i] = x(kMocapStates[i]);
       attitude.set_setpoint(sp, kSetpointChannels, position.step(t, xyz, 0, t, sp), t);
       X_at_silence = x(0);
+      Z_at_silence = x(10);
       out.speed_at_silence_m_s = std::hypot(x(1), x(6));
+      out.vertical_speed_at_silence_m_s = std::abs(x(11));
     }
     double imu[kImuChannels];
     for (int i = 0; i < kImuChannels; ++i) imu[i] = x(kImuStates[i]);
@@ -259,17 +263,22 @@ SilentPositionNode fly_with_silent_position_node(FlightFile f, double brake_gain
   }
   out.drift_m = std::hypot(x(0) - X_at_silence, x(5));
   out.final_speed_m_s = std::hypot(x(1), x(6));
+  out.vertical_drift_m = std::abs(x(10) - Z_at_silence);
+  out.final_vertical_speed_m_s = std::abs(x(11));
   REQUIRE(attitude.velocity());
-  out.estimate_error_m_s = (*attitude.velocity() - Eigen::Vector2d(x(1), x(6))).norm();
+  out.estimate_error_m_s = (*attitude.velocity() - Eigen::Vector3d(x(1), x(6), x(11))).norm();
   return out;
 }
 
 TEST_CASE("cascade: the position node silent: the attitude node brakes its dead-reckoned velocity instead of coasting") {
   const FlightFile f = load_flight(flight_path());
   CHECK(f.fallback.brake_gain_1_s == 1.5);  // the demo's flight file carries the default
-  // Silent near the end of the set-point's ramp, at the move's fastest.
-  const SilentPositionNode coast = fly_with_silent_position_node(f, 0.0, 2.8);
-  const SilentPositionNode braked = fly_with_silent_position_node(f, f.fallback.brake_gain_1_s, 2.8);
+  // At the origin for 2 s, then moving to X = 1 m (the set-point ramped over 1 s), silent near the
+  // end of the ramp, at the move's fastest.
+  const qball::Parameters p;
+  const auto move = position_schedule(p, {{0.0, 0.0}, {1.0, 0.0}}, 2.0, 1.0);
+  const SilentPositionNode coast = fly_with_silent_position_node(f, 0.0, 2.8, move);
+  const SilentPositionNode braked = fly_with_silent_position_node(f, f.fallback.brake_gain_1_s, 2.8, move);
   INFO("coast: drift " << coast.drift_m << " m, final speed " << coast.final_speed_m_s << " m/s; braked: drift "
                        << braked.drift_m << " m, final speed " << braked.final_speed_m_s << " m/s, peak tilt "
                        << braked.peak_tilt_rad << " rad, estimate error " << braked.estimate_error_m_s << " m/s");
@@ -280,6 +289,28 @@ TEST_CASE("cascade: the position node silent: the attitude node brakes its dead-
   CHECK(braked.drift_m < 0.5 * coast.drift_m);
   CHECK(braked.peak_tilt_rad < f.tilt_limit_rad);
   CHECK(braked.estimate_error_m_s < 0.05);     // the dead reckoning on the measured attitude held
+  CHECK(braked.vertical_drift_m < 0.05);       // the vertical brake leaves a level flight level
+}
+
+TEST_CASE("cascade: the position node silent during a descent: the attitude node brakes the vertical velocity") {
+  const FlightFile f = load_flight(flight_path());
+  const qball::Parameters p;
+  // Hovering at the origin, the altitude set-point steps 1 m down at 1 s; silent at 1.5 s, while
+  // the vehicle descends.
+  std::vector<Setpoint> descent{{0.0, Eigen::Vector3d(0, 0, 0)}, {1.0, Eigen::Vector3d(0, 0, -1.0)}};
+  const SilentPositionNode coast = fly_with_silent_position_node(f, 0.0, 1.5, descent);
+  const SilentPositionNode braked = fly_with_silent_position_node(f, f.fallback.brake_gain_1_s, 1.5, descent);
+  INFO("coast: vertical drift " << coast.vertical_drift_m << " m, final " << coast.final_vertical_speed_m_s
+                                << " m/s; braked: " << braked.vertical_drift_m << " m, "
+                                << braked.final_vertical_speed_m_s << " m/s, estimate error "
+                                << braked.estimate_error_m_s << " m/s; at the silence "
+                                << coast.vertical_speed_at_silence_m_s << " m/s");
+  REQUIRE(coast.vertical_speed_at_silence_m_s > 0.2);  // descending when the node fell silent
+  CHECK(coast.final_vertical_speed_m_s > 0.5 * coast.vertical_speed_at_silence_m_s);  // the hover command keeps it
+  CHECK(braked.final_vertical_speed_m_s < 0.05);  // as the horizontal: what the velocity estimate supports
+  CHECK(braked.vertical_drift_m < 0.5 * coast.vertical_drift_m);
+  CHECK(braked.estimate_error_m_s < 0.05);
+  CHECK(braked.drift_m < 0.05);  // and nothing horizontal from it
 }
 
 // The vehicle's own failsafe (plant_policy.h) on the nonlinear model, without DDS: the state a
@@ -333,6 +364,57 @@ TEST_CASE("vehicle leveller: the flight's attitude loop on board levels a vehicl
   CHECK(intake.silent_s(1'010'000'000) == Approx(0.01));
   REQUIRE(leveller.command(x, 2.0, 2 * f.fallback.leveller_s, intake.status()));
   CHECK(leveller.takeovers() == 2);
+}
+
+// The attitude loop on the nonlinear model without DDS from a tumbling start that saturates the
+// motors, on IMU samples `delay` periods old (compensated by their age) or fresh (delay 0).
+struct TumbleFlight {
+  std::vector<double> theta;
+  int saturated_steps = 0;
+};
+TumbleFlight fly_tumble(const FlightFile& f, int delay) {
+  const qball::Parameters p;
+  AttitudeLoop loop(f, p);
+  const double Ts = 1.0 / f.inner_rate_hz;
+  qball::State x = qball::hover(p).first;
+  x(3) = 4.0;  // theta', rad/s: the loop's answer saturates the motors for tens of milliseconds
+  const double sp[3] = {0.0, 0.0, p.hover_command()};
+  std::vector<qball::State> past;
+  TumbleFlight out;
+  for (int k = 0; k * Ts < 1.0; ++k) {
+    past.push_back(x);
+    loop.set_setpoint(sp, 3, CommandStatus::kOk, k * Ts);
+    const qball::State& seen = past[std::max(0, k - delay)];
+    double imu[kImuChannels];
+    for (int i = 0; i < kImuChannels; ++i) imu[i] = seen(kImuStates[i]);
+    qball::Input u;
+    loop.step(imu, std::min(k, delay), k * Ts, u.data());
+    bool clipped = false;
+    qball::saturate(p, u, &clipped);
+    out.saturated_steps += clipped;
+    x = qball::advance(p, x, u, Ts);
+    out.theta.push_back(x(2));
+  }
+  return out;
+}
+
+TEST_CASE("cascade: the attitude delay compensation propagates what the saturated motors applied") {
+  const FlightFile f = load_flight(flight_path());
+  REQUIRE(f.attitude_compensation);
+  const int delay = 3;  // 6 ms at 500 Hz, within the flight's max_age_s
+  REQUIRE(delay <= std::floor(f.fallback.max_age_s * f.inner_rate_hz));
+  const TumbleFlight fresh = fly_tumble(f, 0), late = fly_tumble(f, delay);
+  double gap = 0, peak = 0;
+  for (std::size_t k = 0; k < fresh.theta.size(); ++k) {
+    gap = std::max(gap, std::abs(fresh.theta[k] - late.theta[k]));
+    peak = std::max(peak, std::abs(fresh.theta[k]));
+  }
+  INFO("saturated steps " << fresh.saturated_steps << ", peak theta " << peak << " rad, largest gap " << gap << " rad");
+  REQUIRE(fresh.saturated_steps > 5);
+  // With the applied (saturated) commands the prediction is the fresh measurement to rounding
+  // (a pitch-only tumble is linear in the rotor states): the late loop flies the fresh loop's
+  // flight (measured 3e-15 rad; propagating the commanded channels instead: see docs/runtime.md).
+  CHECK(gap < 1e-9);
 }
 
 TEST_CASE("cascade: on-board measurements lost for 0.2 s: the attitude model's prediction keeps the vehicle level") {

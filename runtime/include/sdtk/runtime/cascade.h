@@ -3,7 +3,7 @@
 //
 //   plant --IMU [theta, theta', v_theta, phi, phi', v_phi, psi, psi'] at the inner rate--> attitude node
 //   plant --motion capture [X, Y, Z] at the outer rate (latency, drops, faults)---------> position node
-//   position node --set-point [theta_ref, phi_ref, u_z, X', Y'] (Command on sdtk_setpoint)--> attitude node
+//   position node --set-point [theta_ref, phi_ref, u_z, X', Y', Z'] (Command on sdtk_setpoint)--> attitude node
 //   attitude node --command [u_theta, u_phi, u_z, u_psi]------------------------------> plant
 //
 // AttitudeLoop and PositionLoop are one period of each node without DDS (the nodes and
@@ -15,11 +15,12 @@
 //   descending (kDescend); the controller runs on the estimate throughout, so its state is current
 //   when data returns; a (re)started position node aligns its state to level hover (bumpless) and
 //   ramps its reference from the position it first measures to the schedule over fallback.rejoin_s;
-// - no set-point at the attitude node for fallback.hold_s: it brakes the horizontal velocity it
-//   dead-reckons on board (from the position node's last estimate X', Y', the set-point's
-//   entries 3 and 4, by X'' = g theta, Y'' = -g phi on its attitude) at fallback.brake_gain_1_s,
-//   then hovers level, at the hover command (kNoSetpoint); no IMU sample: the last command for up to 3 periods (a late sample then finds
-//   the controller at its own period), then the attitude model's prediction (kImuLost).
+// - no set-point at the attitude node for fallback.hold_s: it brakes the velocity it dead-reckons
+//   on board (from the position node's last estimate X', Y', Z', the set-point's entries 3 to 5,
+//   by [Thesis, (3.16)] on its attitude and modelled collective thrust) at fallback.brake_gain_1_s, the
+//   horizontal by tilting, the vertical by the collective, then hovers level (kNoSetpoint); no
+//   IMU sample: the last command for up to 3 periods (a late sample then finds the controller at
+//   its own period), then the attitude model's prediction (kImuLost).
 // The attitude node's status is the worse of its own and the set-point's.
 #include <Eigen/Dense>
 #include <atomic>
@@ -39,9 +40,9 @@ namespace sdtk::runtime {
 
 inline constexpr int kImuChannels = 8;   ///< theta, theta', v_theta, phi, phi', v_phi, psi, psi'
 inline constexpr int kMocapChannels = 3;  ///< X, Y, Z
-/// The position node's set-point: [theta_ref (rad), phi_ref (rad), u_z (PWM), X', Y' (m/s, its
-/// velocity estimate, for the attitude node's brake)]; a 3-entry set-point has no velocity.
-inline constexpr int kSetpointChannels = 5;
+/// The position node's set-point: [theta_ref (rad), phi_ref (rad), u_z (PWM), X', Y', Z' (m/s,
+/// its velocity estimate, for the attitude node's brake)]; a 3-entry set-point has no velocity.
+inline constexpr int kSetpointChannels = 6;
 /// qball_x4.h state indices of the IMU channels and of the motion-capture channels.
 inline constexpr std::array<int, kImuChannels> kImuStates{2, 3, 4, 7, 8, 9, 13, 14};
 inline constexpr std::array<int, kMocapChannels> kMocapStates{0, 5, 10};
@@ -57,13 +58,14 @@ class AttitudeLoop {
   CommandStatus step(const double* imu, int age_steps, double now_s, double* u);
   /// The set-point in force at the last step [theta_ref, phi_ref, u_z].
   const Eigen::Vector3d& setpoint() const { return applied_setpoint_; }
-  /// The on-board horizontal velocity estimate [X', Y'] (m/s), if a set-point brought one.
-  std::optional<Eigen::Vector2d> velocity() const { return velocity_known_ ? std::optional(velocity_) : std::nullopt; }
+  /// The on-board velocity estimate [X', Y', Z'] (m/s), if a set-point brought one.
+  std::optional<Eigen::Vector3d> velocity() const { return velocity_known_ ? std::optional(velocity_) : std::nullopt; }
 
  private:
   void brake();
+  double braked_collective(const double* y) const;
   void dead_reckon(const double* y);
-  void track_collective(const double* command);
+  void track_applied(const double* u, double* c);
 
   ControllerStep step_;
   std::optional<DelayCompensator> compensator_;
@@ -72,8 +74,8 @@ class AttitudeLoop {
   qball::Parameters vehicle_;
   double collective_lag_, collective_;  // exp(-delta Ts) and the modelled collective rotor state v_z (PWM)
   Eigen::Vector3d setpoint_, applied_setpoint_;
-  Eigen::Vector2d velocity_ = Eigen::Vector2d::Zero();
-  bool velocity_known_ = false;
+  Eigen::Vector3d velocity_ = Eigen::Vector3d::Zero();
+  bool velocity_known_ = false, braking_ = false;
   // The complementary filter's time constant between the dead-reckoned velocity and the position
   // node's: the tracker's transients (0.1 s) are averaged, the attitude's bias corrected.
   static constexpr double kVelocityBlend_s = 0.5;
@@ -82,7 +84,7 @@ class AttitudeLoop {
   static constexpr int kImuHoldSteps = 3;  // missing samples that hold the last command before dead reckoning
   int missing_ = 0;
   bool held_ = false;
-  double last_u_[4] = {0, 0, 0, 0}, last_c_[3] = {0, 0, 0};
+  double last_u_[4] = {0, 0, 0, 0};
 };
 
 class PositionLoop {

@@ -67,19 +67,19 @@ class VelocityTracker {
  public:
   /// period_s > 0, time_constant_s > 0 (finite); throws InputError otherwise.
   VelocityTracker(double period_s, double time_constant_s);
-  /// A position [X, Y] (m), measured or dead-reckoned; the first one starts the filter at rest.
-  void update(const Eigen::Vector2d& y);
+  /// A position [X, Y, Z] (m), measured or dead-reckoned; the first one starts the filter at rest.
+  void update(const Eigen::Vector3d& y);
   /// One period without a position: the estimate moves on at its velocity and acceleration.
   void coast();
   /// m/s; zero before the first position.
-  const Eigen::Vector2d& velocity() const { return v_; }
+  const Eigen::Vector3d& velocity() const { return v_; }
 
  private:
   void predict();
 
   double T_, g_, h_, k_;
   bool started_ = false;
-  Eigen::Vector2d x_ = Eigen::Vector2d::Zero(), v_ = Eigen::Vector2d::Zero(), a_ = Eigen::Vector2d::Zero();
+  Eigen::Vector3d x_ = Eigen::Vector3d::Zero(), v_ = Eigen::Vector3d::Zero(), a_ = Eigen::Vector3d::Zero();
 };
 
 /// The stage of the position node after `lost_s` seconds without usable position data:
