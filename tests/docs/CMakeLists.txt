@@ -13,12 +13,21 @@ foreach(doc IN LISTS doc_files)
                    --shared ${SDTK_SHARED_DIR} --bin $<TARGET_FILE_DIR:sdtk> --build ${PROJECT_BINARY_DIR}
                    --python-path ${PROJECT_BINARY_DIR}/python --python ${Python3_EXECUTABLE}
                    --scratch ${CMAKE_CURRENT_BINARY_DIR}/scratch ${doc})
-  # The pages fly `sdtk run demo` on the default DDS domain and partition: two pages at once
-  # (or a page beside another flight) would answer each other's samples.
+  # The pages fly `sdtk run demo` and the nodes on the default DDS domain and partition; the
+  # runner gives each page's run a loopback port range of its own (by its process id), so
+  # neither another page nor another checkout's suite on this host is met. Serial all the same:
+  # their real-time flights (the demos, the security session, the short soak) were seen to miss
+  # their timing beside another flight or a CPU-heavy test on two cores (tests/runtime/labels.cmake).
   set_tests_properties("docs: ${name}" PROPERTIES LABELS docs TIMEOUT 900 RUN_SERIAL TRUE)
 endforeach()
 add_test(NAME "docs: marker parser" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --self-test)
 set_tests_properties("docs: marker parser" PROPERTIES LABELS docs)
+# No ```sh block of the pages escapes the test unmarked (run, written to a file or skipped with
+# its reason), but for the project's own scripts (scripts/test runs this suite).
+add_test(NAME "docs: every command block is marked"
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --check-marked
+                 --source ${PROJECT_SOURCE_DIR} ${doc_files})
+set_tests_properties("docs: every command block is marked" PROPERTIES LABELS docs)
 # The headers cite docs/references.md by key, thesis equations as [Thesis, (5.81)].
 add_test(NAME "docs: citations" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_citations.py
          --source ${PROJECT_SOURCE_DIR})
