@@ -32,3 +32,11 @@ set_tests_properties("docs: every command block is marked" PROPERTIES LABELS doc
 add_test(NAME "docs: citations" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_citations.py
          --source ${PROJECT_SOURCE_DIR})
 set_tests_properties("docs: citations" PROPERTIES LABELS docs)
+# examples/flight/ is what `sdtk run demo --save-flight` composes now (a short lockstep flight
+# on the runner's private DDS ports; serial as every flight of the suite).
+add_test(NAME "docs: examples/flight is what sdtk run demo --save-flight writes"
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_flight_example.py --sdtk $<TARGET_FILE:sdtk>
+                 --example ${PROJECT_SOURCE_DIR}/examples/flight/flight.yaml
+                 --scratch ${CMAKE_CURRENT_BINARY_DIR}/scratch/flight_example)
+set_tests_properties("docs: examples/flight is what sdtk run demo --save-flight writes"
+                     PROPERTIES LABELS docs TIMEOUT 300 RUN_SERIAL TRUE)
