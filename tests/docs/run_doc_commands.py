@@ -240,8 +240,10 @@ class BlockRunner:
         for job in jobs:
             proc = job["proc"]
             if failed:
-                stop_group(proc)
-                code = "killed: a command of its block failed"
+                code = proc.poll()
+                if code is None:
+                    stop_group(proc)
+                    code = "killed: a command of its block failed"
             else:
                 try:
                     code = proc.wait(timeout=TIMEOUT_S)
