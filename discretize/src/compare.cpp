@@ -14,6 +14,7 @@
 #include "sdtk/discretize/lqrd.h"
 #include "sdtk/model/io.h"
 #include "sdtk/synthesis/h2.h"
+#include "sdtk/synthesis/hinf_norm.h"
 #include "sdtk/synthesis/lqr.h"
 #include "sdtk/synthesis/lyapunov.h"
 
@@ -105,6 +106,7 @@ RateResult continuous_result(const CompareDesign& d, const DesignSummary& summar
   r.cost = summary.continuous_cost;
   r.cost_ratio = 1.0;
   r.h2_norm = summary.continuous_h2;
+  r.hinf_norm = summary.continuous_hinf;
   if (o.simulate && d.qball_measurement) {
     HybridSetup s = simulation_setup(d, o);
     s.record = true;
@@ -144,7 +146,10 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
   if (r.stable) {
     r.cost = sampled_data_cost(loop, d.cost, d.x0);
     r.cost_ratio = *r.cost / summary.continuous_cost;
-    if (d.report_h2) r.h2_norm = sampled_data_h2_norm(d.plant, k, o.computation_delay);
+    if (d.report_h2) {
+      r.h2_norm = sampled_data_h2_norm(d.plant, k, o.computation_delay);
+      r.hinf_norm = sampled_data_hinf_norm(d.plant, k, o.computation_delay).norm;
+    }
   }
   r.delay_margin = delay_margin(d.plant, k, o.computation_delay, o.delay_margin);
   r.gain_margin = gain_margin(d.plant, k, o.computation_delay, o.gain_margin);
@@ -434,7 +439,10 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
     s.continuous_cost = continuous_loop_cost(d.plant, d.controller, d.cost, d.x0);
     if (!std::isfinite(s.continuous_cost))
       throw NumericalError(fmt::format("compare: the continuous design '{}' does not stabilize its plant", d.name));
-    if (d.report_h2) s.continuous_h2 = h2_norm(closed_loop(d.plant, d.controller));
+    if (d.report_h2) {
+      s.continuous_h2 = h2_norm(closed_loop(d.plant, d.controller));
+      s.continuous_hinf = hinf_norm(closed_loop(d.plant, d.controller)).norm;
+    }
     if (std::find(d.methods.begin(), d.methods.end(), CompareMethod::kPrewarp) != d.methods.end())
       s.prewarp_rad_s = crossover_frequency(d.plant, d.controller);
     s.simulated_plant = !o.simulate ? "" : d.qball_measurement ? "nonlinear QBall-X4"
@@ -737,6 +745,7 @@ nlohmann::json to_json(const Comparison& c) {
     j["summaries"].push_back({{"design", s.design},
                               {"continuous_cost", s.continuous_cost},
                               {"continuous_h2_norm", to_json(s.continuous_h2)},
+                              {"continuous_hinf_norm", to_json(s.continuous_hinf)},
                               {"prewarp_rad_s", to_json(s.prewarp_rad_s)}});
   j["designs"] = nlohmann::json::array();
   for (const auto& r : c.results) {
@@ -750,6 +759,7 @@ nlohmann::json to_json(const Comparison& c) {
                        {"cost", to_json(x.cost)},
                        {"cost_ratio", to_json(x.cost_ratio)},
                        {"h2_norm", to_json(x.h2_norm)},
+                       {"hinf_norm", to_json(x.hinf_norm)},
                        {"simulation", to_json(x.simulation)},
                        {"simulation_disturbed", to_json(x.simulation_disturbed)},
                        {"delay_margin_s", delay_margin_json(x.delay_margin)},

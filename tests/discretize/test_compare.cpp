@@ -58,14 +58,16 @@ TEST_CASE("compare --json: one object with the documented keys", "[compare]") {
     CHECK((m == "zoh" || m == "tustin" || m == "prewarp") == d["Ts_max"].is_number());
     CHECK(d["rates"].size() == (m == "continuous" ? 1u : 2u));
     for (const auto& x : d["rates"]) {
-      for (const char* key : {"Ts", "stable", "spectral_radius", "cost", "cost_ratio", "h2_norm", "simulation",
-                              "simulation_disturbed", "simulation_task", "poles"})
+      for (const char* key : {"Ts", "stable", "spectral_radius", "cost", "cost_ratio", "h2_norm", "hinf_norm",
+                              "simulation", "simulation_disturbed", "simulation_task", "poles"})
         CHECK(x.contains(key));
       CHECK(x["simulation"].is_object());
       CHECK(x["simulation_task"].is_object());
       for (const char* key : {"diverged", "diverged_at_s", "saturated_s", "max_tilt_rad", "simulated_s"})
         CHECK(x["simulation_task"].contains(key));
       CHECK(x["h2_norm"].is_null() == (d["design"] == "lqr" || !x["stable"].get<bool>()));
+      CHECK(x["hinf_norm"].is_null() == x["h2_norm"].is_null());  // the H2 designs' stable loops
+      if (!x["hinf_norm"].is_null()) CHECK(x["hinf_norm"].get<double>() > 0.0);
       if (x["stable"].get<bool>() && m != "continuous") {
         CHECK(x["spectral_radius"].get<double>() < 1.0);
         CHECK(x["cost"].get<double>() > 0.0);
@@ -77,6 +79,11 @@ TEST_CASE("compare --json: one object with the documented keys", "[compare]") {
   const Eigen::MatrixXd P = test::matrix_from_json(ref["lqr_rho_1"]["P"]);
   CHECK(j["designs"][0]["rates"][0]["cost"].get<double>() == Approx(0.25 * P(0, 0)).epsilon(1e-9));
   CHECK(j["designs"][0]["rates"][0]["cost_ratio"].get<double>() == 1.0);
+  // The continuous rows carry the continuous closed loop's H-infinity norm of the summary.
+  for (const auto& s : j["summaries"]) CHECK(s.contains("continuous_hinf_norm"));
+  CHECK(j["summaries"][0]["continuous_hinf_norm"].is_null());
+  CHECK(j["designs"][4]["method"] == "continuous");
+  CHECK(j["designs"][4]["rates"][0]["hinf_norm"] == j["summaries"][1]["continuous_hinf_norm"]);
 }
 
 TEST_CASE("the recommendation follows from the JSON numbers", "[compare]") {

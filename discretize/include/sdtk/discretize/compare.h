@@ -3,8 +3,8 @@
 // sample rates, and for each way of getting a discrete controller (emulation by ZOH,
 // Tustin, prewarped Tustin; direct design by dlqr, lqrd, discrete H2) the numbers that
 // decide which one to fly: poles and spectral radius of the sampled loop, the largest
-// stable period, the exact sampled-data cost, the hybrid H2 norm (sampled_data.h) and the
-// hybrid simulation (hybrid.h) of the nonlinear QBall-X4, or of the linear plant for designs
+// stable period, the exact sampled-data cost, the hybrid H2 norm (sampled_data.h), for the
+// H2 designs the sampled-data L2-induced norm (sampled_hinf.h), and the hybrid simulation (hybrid.h) of the nonlinear QBall-X4, or of the linear plant for designs
 // without the QBall-X4 model.
 #include <Eigen/Dense>
 #include <cstdint>
@@ -17,6 +17,7 @@
 #include "sdtk/discretize/hybrid.h"
 #include "sdtk/discretize/margins.h"
 #include "sdtk/discretize/sampled_data.h"
+#include "sdtk/discretize/sampled_hinf.h"
 #include "sdtk/model/enum_names.h"
 #include "sdtk/model/io.h"
 #include "sdtk/model/qball_x4.h"
@@ -121,6 +122,9 @@ struct RateResult {
   std::optional<double> spectral_radius;  ///< nullopt for continuous or no discretization
   Eigen::VectorXcd poles;              ///< z-plane (s-plane for continuous)
   std::optional<double> cost, cost_ratio, h2_norm;
+  /// H2 designs, stable loops: the sampled-data L2-induced norm (upper end of the bracket
+  /// of sampled_data_hinf_norm, 1e-6 relative); the continuous loop's H-infinity norm for Ts 0.
+  std::optional<double> hinf_norm;
   /// simulation: the initial offset; simulation_task: the waypoint task (QBall-X4 only).
   std::optional<HybridMetrics> simulation, simulation_disturbed, simulation_task;
   std::optional<DelayMargin> delay_margin;  ///< sampled loops with a controller (margins.h)
@@ -147,6 +151,7 @@ struct DesignSummary {
   std::string design;
   double continuous_cost = 0;            ///< J of the continuous loop from x0 (x0'P x0 for LQR)
   std::optional<double> continuous_h2;   ///< H2 norm of the continuous loop
+  std::optional<double> continuous_hinf;  ///< H-infinity norm of the continuous loop (H2 designs)
   std::optional<double> prewarp_rad_s;   ///< the crossover used for prewarp
   /// What the simulation metrics are of: "nonlinear QBall-X4", "linear plant" or "" (none).
   std::string simulated_plant;
