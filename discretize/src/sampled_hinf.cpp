@@ -229,11 +229,12 @@ SampledHinfNorm sampled_data_hinf_norm(const GeneralizedPlant& plant, const Stat
     ++r.gamma_tests;
     return below(plant, s, L, k.Ts, gamma, r.doublings);
   };
-  // Bracket: the first gamma above the lower bound that passes, in growing steps.
-  double lo = start.norm, step = 1e-3, hi = lo * (1.0 + step);
+  // Bracket: the first gamma above the lower bound that passes, in steps growing from the
+  // tolerance (the bound of w held over a period is often that close already: one test).
+  double lo = start.norm, step = tol, hi = lo * (1.0 + step);
   while (!passes(hi)) {
     lo = hi;
-    step *= 4.0;
+    step *= 10.0;
     hi = lo * (1.0 + step);
     if (!std::isfinite(hi)) throw NumericalError("sampled_data_hinf_norm: no gamma passes (the bracket overflowed)");
   }
