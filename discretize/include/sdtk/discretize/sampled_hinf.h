@@ -11,9 +11,8 @@
 // over the previous period, y[k] = C2 x(t_k) + D21 (1/Ts) int_{t_k - Ts}^{t_k} w dt (an ideal
 // sampler of D21 w would not be bounded on L2); with D21 = 0 this is the ideal sampler.
 //
-// Method ([BamiehPearson1992]; [ChenFrancis1995, ch. 13]; [KabambaHara1993] for the Hamiltonian
-// exponential): lifted over one period, the
-// loop is xi[k+1] = Phi xi[k] + Bop w_k, z_k = Cop xi[k] + Dop w_k with xi finite-dimensional
+// Method ([BamiehPearson1992]; [ChenFrancis1995, ch. 13]; [KabambaHara1993] for the
+// Hamiltonian exponential): lifted over one period, the loop is xi[k+1] = Phi xi[k] + Bop w_k, z_k = Cop xi[k] + Dop w_k with xi finite-dimensional
 // and Dop the plant's own (A, B1, C1) response inside a period. For gamma > ||Dop||,
 // ||T_zw|| < gamma iff the finite-dimensional discrete system
 //   Phi_g = Phi + Bop Dop*(g^2 - Dop Dop*)^-1 Cop,  B_g B_g' = Bop (g^2 - Dop* Dop)^-1 Bop*,
@@ -23,12 +22,13 @@
 // [[F, G G'/g^2], [-H'H, -F']] over one period (F, G, H the plant with the held u and the
 // filter's integrator as extra states): its exponential over Ts / 2^k, then k doublings of the
 // scattering form (the structured doubling of [ChuFanLin2005]), each doubling also checking
-// that ||Dop|| < gamma on the longer interval. gamma is bisected between a rigorous lower bound
-// (fast_sampled_hinf_lower_bound with one substep) and the first gamma that passes.
+// that ||Dop|| < gamma on the longer interval. gamma is bracketed from a rigorous lower bound
+// (fast_sampled_hinf_lower_bound with one substep; first trial that bound times 1 + tolerance,
+// then steps growing tenfold) and bisected.
 //
 // fast_sampled_hinf_lower_bound is the fast-sampling approximation ([KellerAnderson1992],
-// [YamamotoMadievskiAnderson1999] for its convergence): the supremum over inputs w piecewise constant on a grid of Ts / N, with ||z||_L2 exact
-// (Van Loan over each substep). It is a lower bound of ||T_zw||, nondecreasing when N doubles,
+// [YamamotoMadievskiAnderson1999] for its convergence): the supremum over inputs w piecewise
+// constant on a grid of Ts / N, with ||z||_L2 exact (Van Loan over each substep). It is a lower bound of ||T_zw||, nondecreasing when N doubles,
 // converging to it as N grows.
 #include <string>
 
