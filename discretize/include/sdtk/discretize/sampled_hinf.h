@@ -12,8 +12,9 @@
 // sampler of D21 w would not be bounded on L2); with D21 = 0 this is the ideal sampler.
 //
 // Method ([BamiehPearson1992]; [ChenFrancis1995, ch. 13]; [KabambaHara1993] for the
-// Hamiltonian exponential): lifted over one period, the loop is xi[k+1] = Phi xi[k] + Bop w_k, z_k = Cop xi[k] + Dop w_k with xi finite-dimensional
-// and Dop the plant's own (A, B1, C1) response inside a period. For gamma > ||Dop||,
+// Hamiltonian exponential): lifted over one period, the loop is
+// xi[k+1] = Phi xi[k] + Bop w_k, z_k = Cop xi[k] + Dop w_k with xi finite-dimensional and Dop
+// the plant's own (A, B1, C1) response inside a period. For gamma > ||Dop||,
 // ||T_zw|| < gamma iff the finite-dimensional discrete system
 //   Phi_g = Phi + Bop Dop*(g^2 - Dop Dop*)^-1 Cop,  B_g B_g' = Bop (g^2 - Dop* Dop)^-1 Bop*,
 //   C_g' C_g = g^2 Cop* (g^2 - Dop Dop*)^-1 Cop
@@ -28,8 +29,8 @@
 //
 // fast_sampled_hinf_lower_bound is the fast-sampling approximation ([KellerAnderson1992],
 // [YamamotoMadievskiAnderson1999] for its convergence): the supremum over inputs w piecewise
-// constant on a grid of Ts / N, with ||z||_L2 exact (Van Loan over each substep). It is a lower bound of ||T_zw||, nondecreasing when N doubles,
-// converging to it as N grows.
+// constant on a grid of Ts / N, with ||z||_L2 exact (Van Loan over each substep). It is a
+// lower bound of ||T_zw||, nondecreasing when N doubles, converging to it as N grows.
 #include <string>
 
 #include "sdtk/model/state_space.h"
