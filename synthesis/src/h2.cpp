@@ -96,21 +96,6 @@ RiccatiSolution solve(bool discrete, const char* which, const Eigen::MatrixXd& A
 
 }  // namespace
 
-const char* to_string(H2Failure f) {
-  switch (f) {
-    case H2Failure::kD11NonZero: return "assumption 1: D11 != 0 (infinite continuous-time H2 norm)";
-    case H2Failure::kNotStabilizable: return "assumption 3: (A, B2) not stabilizable";
-    case H2Failure::kNotDetectable: return "assumption 3: (C2, A) not detectable";
-    case H2Failure::kD12RankDeficient: return "assumption 4: D12 does not have full column rank";
-    case H2Failure::kD21RankDeficient: return "assumption 4: D21 does not have full row rank";
-    case H2Failure::kControlZeroOnBoundary:
-      return "assumption 5: [A - sI, B2; C1, D12] loses column rank on the stability boundary";
-    case H2Failure::kSensorZeroOnBoundary:
-      return "assumption 5: [A - sI, B1; C2, D21] loses row rank on the stability boundary";
-  }
-  return "unknown H2 assumption";
-}
-
 int assumption_number(H2Failure f) {
   switch (f) {
     case H2Failure::kD11NonZero: return 1;

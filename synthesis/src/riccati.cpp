@@ -620,23 +620,6 @@ RiccatiSolution solve_auto(const Problem& p, const RiccatiOptions& options) {
 
 }  // namespace
 
-const char* to_string(RiccatiFailure f) {
-  switch (f) {
-    case RiccatiFailure::kDimensionMismatch: return "dimension mismatch";
-    case RiccatiFailure::kNonFinite: return "non-finite data";
-    case RiccatiFailure::kNotSymmetric: return "not symmetric";
-    case RiccatiFailure::kRNotPositiveDefinite: return "R not positive definite";
-    case RiccatiFailure::kSingularE: return "singular E";
-    case RiccatiFailure::kNotStabilizable: return "not stabilizable";
-    case RiccatiFailure::kNotDetectable: return "not detectable";
-    case RiccatiFailure::kBoundaryEigenvalues: return "eigenvalues on the stability boundary";
-    case RiccatiFailure::kNoStabilizingSolution: return "no stabilizing solution";
-    case RiccatiFailure::kSingularClosedLoopR: return "R + B'XB singular";
-    case RiccatiFailure::kIllConditioned: return "ill-conditioned";
-  }
-  return "unknown";
-}
-
 RiccatiSolution care(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                      const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                      const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,

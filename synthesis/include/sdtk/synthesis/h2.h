@@ -47,8 +47,21 @@ enum class H2Failure {
   kSensorZeroOnBoundary,    ///< 5) [A - jw I, B1; C2, D21] loses row rank
 };
 
-/// "assumption 3: (A, B2) not stabilizable", ...: the assumption's number and its condition.
-const char* to_string(H2Failure f);
+/// "assumption 3: (A, B2) not stabilizable", ...: the assumption's number and its condition
+/// (in H2AssumptionError's message and the Python module's NumericalError.failure: an interface).
+inline constexpr EnumNames<H2Failure, 7> kH2FailureNames{
+    {{H2Failure::kD11NonZero, "assumption 1: D11 != 0 (infinite continuous-time H2 norm)"},
+     {H2Failure::kNotStabilizable, "assumption 3: (A, B2) not stabilizable"},
+     {H2Failure::kNotDetectable, "assumption 3: (C2, A) not detectable"},
+     {H2Failure::kD12RankDeficient, "assumption 4: D12 does not have full column rank"},
+     {H2Failure::kD21RankDeficient, "assumption 4: D21 does not have full row rank"},
+     {H2Failure::kControlZeroOnBoundary,
+      "assumption 5: [A - sI, B2; C1, D12] loses column rank on the stability boundary"},
+     {H2Failure::kSensorZeroOnBoundary,
+      "assumption 5: [A - sI, B1; C2, D21] loses row rank on the stability boundary"}}};
+
+/// The assumption's name, from kH2FailureNames.
+inline const char* to_string(H2Failure f) { return enum_name(kH2FailureNames, f); }
 /// The number of the thesis assumption (1, 3, 4 or 5).
 int assumption_number(H2Failure f);
 

@@ -27,6 +27,7 @@
 #include <Eigen/Dense>
 #include <string>
 
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/error.h"
 
 namespace sdtk {
@@ -45,8 +46,23 @@ enum class RiccatiFailure {
   kIllConditioned,         ///< a stabilizing X was found but no path reaches a relative residual of 1e-10
 };
 
-/// Short name of a failure ("not stabilizable", ...), for messages and JSON.
-const char* to_string(RiccatiFailure f);
+/// The short name of each failure ("not stabilizable", ...), for messages, the Python
+/// module's NumericalError.failure and the SLICOT case table (an interface).
+inline constexpr EnumNames<RiccatiFailure, 11> kRiccatiFailureNames{
+    {{RiccatiFailure::kDimensionMismatch, "dimension mismatch"},
+     {RiccatiFailure::kNonFinite, "non-finite data"},
+     {RiccatiFailure::kNotSymmetric, "not symmetric"},
+     {RiccatiFailure::kRNotPositiveDefinite, "R not positive definite"},
+     {RiccatiFailure::kSingularE, "singular E"},
+     {RiccatiFailure::kNotStabilizable, "not stabilizable"},
+     {RiccatiFailure::kNotDetectable, "not detectable"},
+     {RiccatiFailure::kBoundaryEigenvalues, "eigenvalues on the stability boundary"},
+     {RiccatiFailure::kNoStabilizingSolution, "no stabilizing solution"},
+     {RiccatiFailure::kSingularClosedLoopR, "R + B'XB singular"},
+     {RiccatiFailure::kIllConditioned, "ill-conditioned"}}};
+
+/// Short name of a failure, from kRiccatiFailureNames.
+inline const char* to_string(RiccatiFailure f) { return enum_name(kRiccatiFailureNames, f); }
 
 class RiccatiError : public NumericalError {
  public:
