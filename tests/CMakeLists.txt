@@ -51,3 +51,15 @@ endforeach()
 
 add_subdirectory(package)
 add_subdirectory(docs)
+
+# No function in the libraries longer than about 120 lines (STANDARDS.md: stages with names),
+# counted as clang-tidy's readability-function-size counts them, without a compile database
+# (scripts/function_sizes.py, under a second); its self-test checks the scanner.
+find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter)
+add_test(NAME "style: function sizes"
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/function_sizes.py --max 120
+                 model synthesis discretize identify runtime lab
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+add_test(NAME "style: function sizes self-test"
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/function_sizes.py --self-test)
+set_tests_properties("style: function sizes" "style: function sizes self-test" PROPERTIES LABELS style)
