@@ -171,7 +171,7 @@ void print_table(const Comparison& c, const std::string& model_line) {
     fmt::print("  at {:g} Hz (offset: from X = x0; task: the waypoint square):\n  {:<11} {:>10} {:>6} {:>10} {:>10} "
                "{:>9} {:>9} {:>10} {:>8} {:>9} {:>15} {:>15} {:>9}\n",
                c.options.lab_rate_hz, "method", "Ts_max[s]", "stable", "radius", "cost_ratio", "h2_norm", "settle[s]",
-               "overshoot%", "peak|u|", s.simulated_plant == "linear plant" ? "intersample(x1)" : "intersample[m]", "offset", "task", "tilt[rad]");
+               "overshoot%", "peak|u|", s.simulated_plant == SimulatedPlant::kLinear ? "intersample(x1)" : "intersample[m]", "offset", "task", "tilt[rad]");
     for (const auto& r : c.results) {
       if (r.design != s.design) continue;
       const RateResult& x = r.method == CompareMethod::kContinuous ? r.rates[0] : r.rates[lab];

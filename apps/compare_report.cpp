@@ -292,7 +292,7 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
   }
   out << "nan nan nan nan 0\n";
   const DesignSummary* s = summary_of(c, d);
-  const bool linear = s && s->simulated_plant == "linear plant";
+  const bool linear = s && s->simulated_plant == SimulatedPlant::kLinear;
   const double lo = c.options.parameters.pwm_min() - c.options.parameters.hover_command();
   const double hi = c.options.parameters.pwm_max() - c.options.parameters.hover_command();
   // Axes from the median series, so that one run-away trace (marked, titled) does not flatten
@@ -463,7 +463,7 @@ Flight flight_of(const Comparison& c, const RateResult& x, bool task) {
 // offset and the waypoint task (the QBall-X4 designs).
 void flight_figure(const Comparison& c, const fs::path& dir, const std::string& d, std::string& script) {
   const DesignSummary* s = summary_of(c, d);
-  if (!s || s->simulated_plant != "nonlinear QBall-X4") return;
+  if (!s || s->simulated_plant != SimulatedPlant::kNonlinearQBall) return;
   std::vector<const MethodResult*> rows;
   for (const auto& r : c.results)
     if (r.design == d && r.method != CompareMethod::kContinuous) rows.push_back(&r);
@@ -602,12 +602,12 @@ void write_design_table(const Comparison& c, const DesignSummary& s, std::ofstre
   if (s.continuous_h2) out << fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2);
   if (s.prewarp_rad_s) out << fmt::format(", prewarp at the loop gain crossover {:.6g} rad/s", *s.prewarp_rad_s);
   out << fmt::format(".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference){}:\n\n", c.options.lab_rate_hz,
-                     s.simulated_plant.empty() ? "" : fmt::format("; simulation of the {}", s.simulated_plant));
+                     s.simulated_plant == SimulatedPlant::kNone ? "" : fmt::format("; simulation of the {}", to_string(s.simulated_plant)));
   // The linear plant's first state has the file's units, not metres.
   out << fmt::format("| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
                      "overshoot [%] | peak abs(u) | inter-sample error {} | offset | saturated [s] | task | task "
                      "saturated [s] | task max tilt [rad] |\n",
-                     s.simulated_plant == "linear plant" ? "(x_1)" : "[m]");
+                     s.simulated_plant == SimulatedPlant::kLinear ? "(x_1)" : "[m]");
   out << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::vector<std::string> notes;
   for (const auto& r : c.results) {
@@ -626,7 +626,7 @@ void write_design_table(const Comparison& c, const DesignSummary& s, std::ofstre
   }
   if (!notes.empty()) out << fmt::format("\nNotes:\n\n{}\n", fmt::join(notes, "\n"));
   write_margins_table(c, s, out);
-  if (s.simulated_plant == "nonlinear QBall-X4")
+  if (s.simulated_plant == SimulatedPlant::kNonlinearQBall)
     out << fmt::format("\n![flight](flight_{0}.png)\n\n![task](task_{0}.png)\n", s.design);
   out << fmt::format("\n![responses](response_{0}.png)\n\n![poles](poles_{0}.png)\n", s.design);
 }

@@ -437,8 +437,10 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
     if (d.report_h2) s.continuous_h2 = h2_norm(closed_loop(d.plant, d.controller));
     if (std::find(d.methods.begin(), d.methods.end(), CompareMethod::kPrewarp) != d.methods.end())
       s.prewarp_rad_s = crossover_frequency(d.plant, d.controller);
-    s.simulated_plant = !o.simulate ? "" : d.qball_measurement ? "nonlinear QBall-X4"
-                        : simulates_linear(d, o) ? "linear plant" : "";
+    s.simulated_plant = !o.simulate             ? SimulatedPlant::kNone
+                        : d.qball_measurement    ? SimulatedPlant::kNonlinearQBall
+                        : simulates_linear(d, o) ? SimulatedPlant::kLinear
+                                                 : SimulatedPlant::kNone;
     c.summaries.push_back(s);
     for (CompareMethod m : d.methods) {
       MethodResult r;
@@ -602,24 +604,24 @@ std::string vehicle_sentence(const Comparison& c, const DesignSummary& s, const 
     return fmt::format("flies the {:.3g} s waypoint task (max |theta| {:.3g} rad, a motor at its limit {:.3g} s)",
                        t->simulated_s, t->max_tilt_rad.value_or(0.0), t->saturated_s.value_or(0.0));
   if (!c.options.simulate) return "not checked on the vehicle (no simulation)";
-  return s.simulated_plant == "linear plant" ? "checked on the linear plant only (no vehicle task)" : "";
+  return s.simulated_plant == SimulatedPlant::kLinear ? "checked on the linear plant only (no vehicle task)" : "";
 }
 
-std::string offset_sentence(const RateResult& at, const std::string& plant) {
+std::string offset_sentence(const RateResult& at, SimulatedPlant plant) {
   if (!at.simulation) return "";
   if (at.simulation->diverged)
     return fmt::format(", but diverges from the initial offset at t = {:.3g} s",
                        at.simulation->diverged_at_s.value_or(at.simulation->simulated_s));
   if (at.simulation->settling_time_s)
     return fmt::format(", settles from the initial offset in {:.3g} s on the {}", *at.simulation->settling_time_s,
-                       plant == "linear plant" ? "linear plant" : "nonlinear plant");
+                       plant == SimulatedPlant::kLinear ? "linear plant" : "nonlinear plant");
   return "";
 }
 
 // What the design asks of the motors in the task against what they give: "the motors give
 // |u_theta| <= 0.0286 PWM at hover; the task runs ask up to 3.48 PWM (122 x)".
 std::string limits_sentence(const Comparison& c, const DesignSummary& s) {
-  if (s.simulated_plant != "nonlinear QBall-X4") return "";
+  if (s.simulated_plant != SimulatedPlant::kNonlinearQBall) return "";
   const qball::Parameters& p = c.options.parameters;
   const double available = std::min(p.hover_command() - p.pwm_min(), p.pwm_max() - p.hover_command());
   // The continuous loop's run is the design's own demand (a diverging sampled run's peak is
@@ -726,7 +728,7 @@ nlohmann::json to_json(const Comparison& c) {
   j["max_saturated_fraction"] = c.options.max_saturated_fraction;
   j["max_tilt_rad"] = c.options.max_tilt_rad;
   const bool vehicle = std::any_of(c.summaries.begin(), c.summaries.end(),
-                                   [](const DesignSummary& s) { return s.simulated_plant == "nonlinear QBall-X4"; });
+                                   [](const DesignSummary& s) { return s.simulated_plant == SimulatedPlant::kNonlinearQBall; });
   // The QBall-X4 model the designs and simulations were made with (the CLI sets it unless
   // --plant); a caller's QBall-X4 comparison without one used Table 3.1.
   j["model"] = c.options.model ? to_json(*c.options.model)

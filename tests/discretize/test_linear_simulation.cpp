@@ -132,7 +132,7 @@ TEST_CASE("compare of a design without the QBall-X4 model simulates its linear p
   o.lab_rate_hz = 500.0;
   o.simulation_s = 8.0;
   const Comparison c = compare({d}, o);
-  CHECK(c.summaries[0].simulated_plant == "linear plant");
+  CHECK(c.summaries[0].simulated_plant == SimulatedPlant::kLinear);
   for (const auto& r : c.results) {
     for (const auto& x : r.rates) {
       INFO(to_string(r.method) << " Ts " << x.Ts_s);

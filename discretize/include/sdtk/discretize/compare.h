@@ -143,13 +143,24 @@ struct MethodResult {
   std::vector<RateResult> rates;   ///< in CompareOptions::rates_hz order (one entry, Ts 0, for continuous)
 };
 
+/// What a design's simulation metrics are of. The names are the words of the recommendation's
+/// reason and the report ("simulation of the linear plant").
+enum class SimulatedPlant {
+  kNone,            ///< no simulation (--no-simulate, or a plant neither QBall-X4 nor linear-simulable)
+  kLinear,          ///< the design's linear plant from its initial offset
+  kNonlinearQBall,  ///< the nonlinear QBall-X4 with its motors, the waypoint task
+};
+inline constexpr EnumNames<SimulatedPlant, 3> kSimulatedPlantNames{{{SimulatedPlant::kNone, "none"},
+                                                                    {SimulatedPlant::kLinear, "linear plant"},
+                                                                    {SimulatedPlant::kNonlinearQBall, "nonlinear QBall-X4"}}};
+inline const char* to_string(SimulatedPlant p) { return enum_name(kSimulatedPlantNames, p); }
+
 struct DesignSummary {
   std::string design;
   double continuous_cost = 0;            ///< J of the continuous loop from x0 (x0'P x0 for LQR)
   std::optional<double> continuous_h2;   ///< H2 norm of the continuous loop
   std::optional<double> prewarp_rad_s;   ///< the crossover used for prewarp
-  /// What the simulation metrics are of: "nonlinear QBall-X4", "linear plant" or "" (none).
-  std::string simulated_plant;
+  SimulatedPlant simulated_plant = SimulatedPlant::kNone;  ///< what the simulation metrics are of
 };
 
 /// A sampled method that the recommendation does not consider, and why.
