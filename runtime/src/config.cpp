@@ -11,6 +11,11 @@ namespace sdtk::runtime {
 
 namespace {
 
+// The `reliability` key's values (QosSettings::reliable).
+enum class Reliability { kReliable, kBestEffort };
+constexpr EnumNames<Reliability, 2> kReliabilityNames{
+    {{Reliability::kReliable, "reliable"}, {Reliability::kBestEffort, "best-effort"}}};
+
 // security: {dir: DIR, identity: NAME}; dir relative to the configuration file's folder.
 SecurityConfig load_security_section(const YAML::Node& node, const std::string& path) {
   const int line = node.Mark().line + 1;
@@ -62,11 +67,9 @@ NodeConfig load_node_config(const std::string& path) {
   }
   if (root["partition"]) c.qos.partition = text_from_yaml(root, "partition", path);
   if (root["reliability"]) {
-    const auto r = text_from_yaml(root, "reliability", path);
-    if (r != "reliable" && r != "best-effort")
-      throw InputError(fmt::format("{}: line {}: reliability '{}' must be reliable or best-effort", path,
-                                   root["reliability"].Mark().line + 1, r));
-    c.qos.reliable = r == "reliable";
+    const auto r = parse_enum(kReliabilityNames, text_from_yaml(root, "reliability", path),
+                              fmt::format("{}: line {}: reliability", path, root["reliability"].Mark().line + 1));
+    c.qos.reliable = r == Reliability::kReliable;
   }
   if (root["cyclonedds"]) c.cyclone_config = text_from_yaml(root, "cyclonedds", path);
   if (root["peer_timeout_s"]) {

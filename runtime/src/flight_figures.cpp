@@ -285,7 +285,7 @@ std::vector<StatusRun> status_runs(const FlightLogs& logs) {
   std::vector<StatusRun> runs;
   for (const auto& n : logs.nodes) node_runs(n, end_s, runs);
   const auto& ps = logs.plant_summary;
-  if (plant && ps.is_object() && ps.value("stop_reason", "") == "watchdog") {
+  if (plant && ps.is_object() && ps.value("stop_reason", "") == enum_name(kStopReasonNames, StopReason::kWatchdog)) {
     const double at = ps.value("watchdog_at_s", plant->t_s.back());
     runs.push_back({FlightLogKind::kPlant, std::min(last_command_s(*plant), at), std::max(at, plant->t_s.back()), BandStatus::kFailsafe});
   }
