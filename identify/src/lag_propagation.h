@@ -16,8 +16,12 @@ double scalar_part(const ceres::Jet<T, N>& x) {
 /// x_out[k] = x(t[k]) for k = 0..n-1 with x(t[0]) = x0. The input is w_initial until the
 /// first breakpoint; breakpoint i (time break_time(i), increasing) switches it to
 /// break_value(i). Breakpoints at or before t[0] only set the input.
+// Always inlined: it is the whole body of the fit's residuals, and once their functors had
+// external linkage (stages::CommandLogResidual, declared in fit_stages.h) GCC 12 no longer
+// inlined this instantiation into Ceres' Evaluate: +27 % instructions in the residual, +7 %
+// per fit_motor (callgrind, bench_identify; docs/identify.md).
 template <typename T, typename BreakTime, typename BreakValue, typename Out>
-void propagate_lag(const double* t, int n, const T& delta, T x, const T& w_initial, int n_breaks,
+[[gnu::always_inline]] inline void propagate_lag(const double* t, int n, const T& delta, T x, const T& w_initial, int n_breaks,
                    BreakTime&& break_time, BreakValue&& break_value, Out&& x_out) {
   using std::exp;
   T w = w_initial;
