@@ -168,10 +168,12 @@ void print_table(const Comparison& c, const std::string& model_line) {
     fmt::print("\n{}: continuous cost {:.6g}{}{}\n", s.design, s.continuous_cost,
                s.continuous_h2 ? fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2) : "",
                s.prewarp_rad_s ? fmt::format(", prewarp at the gain crossover {:.4g} rad/s", *s.prewarp_rad_s) : "");
-    fmt::print("  at {:g} Hz (offset: from X = x0; task: the waypoint square):\n  {:<11} {:>10} {:>6} {:>10} {:>10} "
-               "{:>9} {:>9} {:>10} {:>8} {:>9} {:>15} {:>15} {:>9}\n",
-               c.options.lab_rate_hz, "method", "Ts_max[s]", "stable", "radius", "cost_ratio", "h2_norm", "settle[s]",
-               "overshoot%", "peak|u|", s.simulated_plant == SimulatedPlant::kLinear ? "intersample(x1)" : "intersample[m]", "offset", "task", "tilt[rad]");
+    fmt::print(
+        "  at {:g} Hz (offset: from X = x0; task: the waypoint square):\n  {:<11} {:>10} {:>6} {:>10} {:>10} "
+        "{:>9} {:>9} {:>10} {:>8} {:>9} {:>15} {:>15} {:>9}\n",
+        c.options.lab_rate_hz, "method", "Ts_max[s]", "stable", "radius", "cost_ratio", "h2_norm", "settle[s]",
+        "overshoot%", "peak|u|", s.simulated_plant == SimulatedPlant::kLinear ? "intersample(x1)" : "intersample[m]",
+        "offset", "task", "tilt[rad]");
     for (const auto& r : c.results) {
       if (r.design != s.design) continue;
       const RateResult& x = r.method == CompareMethod::kContinuous ? r.rates[0] : r.rates[lab];

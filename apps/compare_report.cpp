@@ -601,13 +601,16 @@ void write_design_table(const Comparison& c, const DesignSummary& s, std::ofstre
   out << fmt::format("\n## {} design\n\nContinuous cost {:.6g}", s.design, s.continuous_cost);
   if (s.continuous_h2) out << fmt::format(", continuous H2 norm {:.6g}", *s.continuous_h2);
   if (s.prewarp_rad_s) out << fmt::format(", prewarp at the loop gain crossover {:.6g} rad/s", *s.prewarp_rad_s);
-  out << fmt::format(".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference){}:\n\n", c.options.lab_rate_hz,
-                     s.simulated_plant == SimulatedPlant::kNone ? "" : fmt::format("; simulation of the {}", to_string(s.simulated_plant)));
+  out << fmt::format(
+      ".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference){}:\n\n", c.options.lab_rate_hz,
+      s.simulated_plant == SimulatedPlant::kNone ? ""
+                                                 : fmt::format("; simulation of the {}", to_string(s.simulated_plant)));
   // The linear plant's first state has the file's units, not metres.
-  out << fmt::format("| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
-                     "overshoot [%] | peak abs(u) | inter-sample error {} | offset | saturated [s] | task | task "
-                     "saturated [s] | task max tilt [rad] |\n",
-                     s.simulated_plant == SimulatedPlant::kLinear ? "(x_1)" : "[m]");
+  out << fmt::format(
+      "| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
+      "overshoot [%] | peak abs(u) | inter-sample error {} | offset | saturated [s] | task | task "
+      "saturated [s] | task max tilt [rad] |\n",
+      s.simulated_plant == SimulatedPlant::kLinear ? "(x_1)" : "[m]");
   out << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::vector<std::string> notes;
   for (const auto& r : c.results) {

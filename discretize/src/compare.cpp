@@ -437,7 +437,7 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
     if (d.report_h2) s.continuous_h2 = h2_norm(closed_loop(d.plant, d.controller));
     if (std::find(d.methods.begin(), d.methods.end(), CompareMethod::kPrewarp) != d.methods.end())
       s.prewarp_rad_s = crossover_frequency(d.plant, d.controller);
-    s.simulated_plant = !o.simulate             ? SimulatedPlant::kNone
+    s.simulated_plant = !o.simulate              ? SimulatedPlant::kNone
                         : d.qball_measurement    ? SimulatedPlant::kNonlinearQBall
                         : simulates_linear(d, o) ? SimulatedPlant::kLinear
                                                  : SimulatedPlant::kNone;
@@ -727,8 +727,9 @@ nlohmann::json to_json(const Comparison& c) {
                {"duration_s", c.options.task.duration_s()}};
   j["max_saturated_fraction"] = c.options.max_saturated_fraction;
   j["max_tilt_rad"] = c.options.max_tilt_rad;
-  const bool vehicle = std::any_of(c.summaries.begin(), c.summaries.end(),
-                                   [](const DesignSummary& s) { return s.simulated_plant == SimulatedPlant::kNonlinearQBall; });
+  const bool vehicle = std::any_of(c.summaries.begin(), c.summaries.end(), [](const DesignSummary& s) {
+    return s.simulated_plant == SimulatedPlant::kNonlinearQBall;
+  });
   // The QBall-X4 model the designs and simulations were made with (the CLI sets it unless
   // --plant); a caller's QBall-X4 comparison without one used Table 3.1.
   j["model"] = c.options.model ? to_json(*c.options.model)

@@ -21,8 +21,9 @@ double scalar_part(const ceres::Jet<T, N>& x) {
 // inlined this instantiation into Ceres' Evaluate: +27 % instructions in the residual, +7 %
 // per fit_motor (callgrind, bench_identify; docs/identify.md).
 template <typename T, typename BreakTime, typename BreakValue, typename Out>
-[[gnu::always_inline]] inline void propagate_lag(const double* t, int n, const T& delta, T x, const T& w_initial, int n_breaks,
-                   BreakTime&& break_time, BreakValue&& break_value, Out&& x_out) {
+[[gnu::always_inline]] inline void propagate_lag(const double* t, int n, const T& delta, T x, const T& w_initial,
+                                                 int n_breaks, BreakTime&& break_time, BreakValue&& break_value,
+                                                 Out&& x_out) {
   using std::exp;
   T w = w_initial;
   int i = 0;

@@ -197,6 +197,7 @@ TEST_CASE("runtime configuration file: keys read, unknown keys and bad values na
   std::ofstream(good) << "domian: 7\n";
   CHECK_THROWS_WITH(load_node_config(good), Catch::Contains("unknown key 'domian'") && Catch::Contains(good));
   std::ofstream(good) << "reliability: sometimes\n";
-  CHECK_THROWS_WITH(load_node_config(good), Catch::Contains("line 1: reliability 'sometimes' is not one of reliable, best-effort"));
+  CHECK_THROWS_WITH(load_node_config(good),
+                    Catch::Contains("line 1: reliability 'sometimes' is not one of reliable, best-effort"));
   std::remove(good.c_str());
 }

@@ -150,9 +150,10 @@ enum class SimulatedPlant {
   kLinear,          ///< the design's linear plant from its initial offset
   kNonlinearQBall,  ///< the nonlinear QBall-X4 with its motors, the waypoint task
 };
-inline constexpr EnumNames<SimulatedPlant, 3> kSimulatedPlantNames{{{SimulatedPlant::kNone, "none"},
-                                                                    {SimulatedPlant::kLinear, "linear plant"},
-                                                                    {SimulatedPlant::kNonlinearQBall, "nonlinear QBall-X4"}}};
+inline constexpr EnumNames<SimulatedPlant, 3> kSimulatedPlantNames{
+    {{SimulatedPlant::kNone, "none"},
+     {SimulatedPlant::kLinear, "linear plant"},
+     {SimulatedPlant::kNonlinearQBall, "nonlinear QBall-X4"}}};
 inline const char* to_string(SimulatedPlant p) { return enum_name(kSimulatedPlantNames, p); }
 
 struct DesignSummary {
