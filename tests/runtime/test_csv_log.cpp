@@ -50,9 +50,24 @@ TEST_CASE("csv log: SIGKILL leaves complete rows and loses at most the last writ
   auto* pushed = new (shared) std::atomic<long>(0);
 
   for (int trial = 0; trial < 5; ++trial) {
+    pushed->store(0, std::memory_order_release);
     const pid_t child = ::fork();
     REQUIRE(child >= 0);
     if (child == 0) log_until_killed(path, pushed);
+    // The kill must land while the child logs, so the 150 ms and more of logging are counted
+    // from its first row, not from the fork: opening the log value-initialises its 8 MiB
+    // queue, which takes 140-300 ms under ThreadSanitizer at -O0 (docs/testing.md), longer
+    // than the whole wait measured from the fork. The deadline only stops a child that never
+    // logs.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (pushed->load(std::memory_order_acquire) == 0 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    const bool logging = pushed->load(std::memory_order_acquire) > 0;
+    if (!logging) {
+      ::kill(child, SIGKILL);
+      ::waitpid(child, nullptr, 0);
+    }
+    REQUIRE(logging);
     std::this_thread::sleep_for(std::chrono::milliseconds(150 + 37 * trial));
     ::kill(child, SIGKILL);
     const long pushed_at_kill = pushed->load(std::memory_order_acquire);
