@@ -21,8 +21,8 @@ target_compile_options(sdtk_warnings INTERFACE -Wall -Wextra)
 # the flags nor the runtime reach a project that uses sdtk. Meant for clang 14 (scripts/test
 # --sanitize, docs/testing.md). UBSan stops at the first report (-fno-sanitize-recover); frame
 # pointers and line tables keep the reports' stacks whole. SDTK_SANITIZE_OPTIMIZE is the -O
-# level: 1 runs faster, 0 compiles about three times faster (synthesis/src/h2.cpp under
-# ASan+UBSan: 905 s at -O1, 311 s at -O0 on a loaded 2-core machine; the scripts use 0).
+# level: 1 runs faster, 0 compiles up to twice as fast (synthesis/src/h2.cpp under ASan+UBSan:
+# 103 s of CPU at -O1, 52 s at -O0, docs/testing.md; the scripts use 0).
 set(SDTK_SANITIZE "" CACHE STRING "Sanitizers for sdtk's own targets: address,undefined | thread | empty")
 set(SDTK_SANITIZE_OPTIMIZE 1 CACHE STRING "-O level of the sanitizer builds (0, 1 or 2)")
 if(SDTK_SANITIZE)
