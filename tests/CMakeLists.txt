@@ -62,4 +62,10 @@ add_test(NAME "style: function sizes"
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 add_test(NAME "style: function sizes self-test"
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/function_sizes.py --self-test)
-set_tests_properties("style: function sizes" "style: function sizes self-test" PROPERTIES LABELS style)
+# Every C and C++ source formatted by .clang-format (clang-format-14, one call over the tree).
+add_test(NAME "style: clang-format"
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_format.py
+                 model synthesis discretize identify runtime lab apps tests bench fuzz python
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties("style: function sizes" "style: function sizes self-test" "style: clang-format"
+                     PROPERTIES LABELS style)
