@@ -57,7 +57,8 @@ void print_cascade(const nlohmann::json& j) {
              r["cascade_wake_p99_over_cyclictest"].get<double>());
   fmt::print("{}\n", row("  attitude update", c["compute_ns"]));
   fmt::print("  {:<20} latency p50 {:+.1f} us, update p50 {:+.2f} us (cascade minus single, same round)\n",
-             "  extra cost", c["extra_latency_p50_ns"].get<double>() / 1e3, c["extra_compute_p50_ns"].get<double>() / 1e3);
+             "  extra cost", c["extra_latency_p50_ns"].get<double>() / 1e3,
+             c["extra_compute_p50_ns"].get<double>() / 1e3);
 }
 
 void run_bench_runtime(const BenchArgs& a) {
@@ -97,11 +98,12 @@ void run_bench_runtime(const BenchArgs& a) {
                    : std::string("default scheduling"));
     fmt::print("{}\n", row("controller update", j["compute_ns"]));
     const auto& fl = j["flops"];
-    fmt::print("  {:<20} {} flop -> {} at the scalar rate {:.2f} Gflop/s; 6-state H2 update {} flop: {:.1f} ns "
-               "measured, {} bound\n",
-               "  baseline", fl["update"].get<long>(), format_duration_ns(fl["update_bound_ns"]),
-               fl["scalar_flops_per_s"].get<double>() / 1e9, fl["h2_update"].get<long>(), fl["h2_update_ns"].get<double>(),
-               format_duration_ns(fl["h2_update_bound_ns"]));
+    fmt::print(
+        "  {:<20} {} flop -> {} at the scalar rate {:.2f} Gflop/s; 6-state H2 update {} flop: {:.1f} ns "
+        "measured, {} bound\n",
+        "  baseline", fl["update"].get<long>(), format_duration_ns(fl["update_bound_ns"]),
+        fl["scalar_flops_per_s"].get<double>() / 1e9, fl["h2_update"].get<long>(), fl["h2_update_ns"].get<double>(),
+        format_duration_ns(fl["h2_update_bound_ns"]));
     fmt::print("{}\n", row("sensor-to-command", j["latency_ns"]));
     const auto& dp = j["ddsperf"];
     if (dp["ran"].get<bool>())
@@ -109,18 +111,17 @@ void run_bench_runtime(const BenchArgs& a) {
                  "  baseline", format_duration_ns(dp["rtt_p50_ns"]), format_duration_ns(dp["half_rtt_p50_ns"]),
                  format_duration_ns(dp["half_rtt_p99_ns"]), format_duration_ns(dp["half_rtt_max_ns"]),
                  j["ratios"]["latency_p50_over_rtt"].get<double>());
-    else
-      fmt::print("  {:<20} ddsperf: {}\n", "  baseline", dp["error"].get<std::string>());
+    else fmt::print("  {:<20} ddsperf: {}\n", "  baseline", dp["error"].get<std::string>());
     if (j.contains("secure"))
-      fmt::print("{}; over plain p50 {:.2f} (median of the rounds)\n", row("  with DDS Security", j["secure"]["latency_ns"]),
+      fmt::print("{}; over plain p50 {:.2f} (median of the rounds)\n",
+                 row("  with DDS Security", j["secure"]["latency_ns"]),
                  j["ratios"]["secure_latency_p50_over_plain"].get<double>());
     fmt::print("{}\n", row("wake-up error", j["wake_error_ns"]));
     const auto& ct = j["cyclictest"];
     if (ct["ran"].get<bool>())
       fmt::print("{}; ratio p99 {:.2f}\n", row("  cyclictest", ct["latency_ns"]),
                  j["ratios"]["wake_p99_over_cyclictest"].get<double>());
-    else
-      fmt::print("  {:<20} cyclictest: {}\n", "  baseline", ct["error"].get<std::string>());
+    else fmt::print("  {:<20} cyclictest: {}\n", "  baseline", ct["error"].get<std::string>());
     fmt::print("{}\n", row("plant sample wake-up", j["plant_wake_error_ns"]));
     std::string per_round;
     for (const auto& r : j["rounds"])
@@ -139,8 +140,11 @@ void run_bench_runtime(const BenchArgs& a) {
   folder.keep();  // the measurements ran: their logs stay, also when a figure fails
   const std::vector<std::string> figures = write_bench_figures(results, machine, dir);
   if (a.json) print_json({{"machine", machine}, {"runs", runs}, {"out_dir", dir}, {"figures", figures}});
-  else fmt::print("\nlogs and raw baseline output: {}\nfigures: bench_histograms.png, bench_percentiles.png, "
-                  "bench_timeseries.png (data: their .csv)\n", dir);
+  else
+    fmt::print(
+        "\nlogs and raw baseline output: {}\nfigures: bench_histograms.png, bench_percentiles.png, "
+        "bench_timeseries.png (data: their .csv)\n",
+        dir);
 }
 
 void register_bench(CLI::App& app) {
@@ -148,7 +152,8 @@ void register_bench(CLI::App& app) {
   CLI::App* group = bench.empty() ? app.add_subcommand("bench", "Benchmarks") : bench.front();
   group->require_subcommand(1);
   auto a = std::make_shared<BenchArgs>();
-  auto* r = group->add_subcommand("runtime", "Per-step latency of the DDS loop with ddsperf, cyclictest and flop baselines");
+  auto* r =
+      group->add_subcommand("runtime", "Per-step latency of the DDS loop with ddsperf, cyclictest and flop baselines");
   auto* rates = r->add_option("--rates", a->rates, "loop rates, Hz (default 100,200,500,1000)")
                     ->delimiter(',')
                     ->check(positive_number());
@@ -166,7 +171,8 @@ void register_bench(CLI::App& app) {
   r->add_option("--cpu", a->cpu, "CPU of the controller and cyclictest (-1: the last)")
       ->capture_default_str()
       ->check(CLI::Range(-1, 4095));
-  auto* out = r->add_option("--out", a->out_dir, "folder of the logs and raw baseline output (default: a new temporary one)");
+  auto* out =
+      r->add_option("--out", a->out_dir, "folder of the logs and raw baseline output (default: a new temporary one)");
   deprecated_alias(r, "--out-dir", out, a->out_dir);
   r->add_flag("--json", a->json, "print one JSON object");
   r->add_option("--secure", a->secure,

@@ -32,16 +32,22 @@ std::string pair_text(const CascadePair& p) {
 }
 
 json to_json(const CascadePair& p) {
-  return {{"inner_method", method(p.inner)},   {"outer_method", method(p.outer)}, {"stable", p.stable},
-          {"spectral_radius", p.spectral_radius}, {"cost", number(p.cost)},      {"cost_ratio", number(p.cost_ratio)},
+  return {{"inner_method", method(p.inner)},
+          {"outer_method", method(p.outer)},
+          {"stable", p.stable},
+          {"spectral_radius", p.spectral_radius},
+          {"cost", number(p.cost)},
+          {"cost_ratio", number(p.cost_ratio)},
           {"note", p.note}};
 }
 
 json to_json(const LoopDelayMargin& m) { return {{"delay_s", number(m.delay_s)}, {"unbounded", m.unbounded}}; }
 
 json to_json(const QballCascadeResult& r) {
-  return {{"diverged", r.diverged},          {"settling_time_s", number(r.settling_time_s)},
-          {"peak_u", r.peak_u},              {"max_tilt_rad", r.max_tilt_rad},
+  return {{"diverged", r.diverged},
+          {"settling_time_s", number(r.settling_time_s)},
+          {"peak_u", r.peak_u},
+          {"max_tilt_rad", r.max_tilt_rad},
           {"waypoint_error_m", r.waypoint_error_m}};
 }
 
@@ -68,8 +74,8 @@ void write_csv(const CascadeAnalysis& a, const fs::path& dir) {
   for (const auto& p : a.sweep)
     sweep << fmt::format("{:g},{:g},{},{},{},{},{:.10g},{},{},{},\"{}\"\n", p.inner_hz, p.outer_hz, to_string(p.axis),
                          p.flown.inner ? to_string(*p.flown.inner) : "", p.flown.outer ? to_string(*p.flown.outer) : "",
-                         p.flown.stable, p.flown.spectral_radius, csv(p.flown.cost_ratio),
-                         csv(p.margins.inner.delay_s), csv(p.margins.outer.delay_s), p.note);
+                         p.flown.stable, p.flown.spectral_radius, csv(p.flown.cost_ratio), csv(p.margins.inner.delay_s),
+                         csv(p.margins.outer.delay_s), p.note);
   auto traj = open(dir / "cascade_trajectories.csv");
   traj << "scenario,methods,t_s,X_m,Y_m,Z_m,theta_rad,phi_rad,u_theta,u_phi\n";
   for (const auto& s : a.scenarios)
@@ -95,7 +101,8 @@ void write_figures(const CascadeAnalysis& a, const fs::path& dir) {
     for (double fi : a.options.sweep_inner_hz) {
       for (const auto& p : a.sweep)
         if (p.axis == axis && p.inner_hz == fi)
-          out << fmt::format("{:g} {} {:.10g} {} {}\n", p.outer_hz, p.flown.cost_ratio ? fmt::format("{:.10g}", *p.flown.cost_ratio) : "nan",
+          out << fmt::format("{:g} {} {:.10g} {} {}\n", p.outer_hz,
+                             p.flown.cost_ratio ? fmt::format("{:.10g}", *p.flown.cost_ratio) : "nan",
                              p.flown.spectral_radius, margin_ms(p.margins.inner), margin_ms(p.margins.outer));
       out << "\n\n";
     }
@@ -110,9 +117,10 @@ void write_figures(const CascadeAnalysis& a, const fs::path& dir) {
   for (const auto& [axis, column, title, ylabel] : panels) {
     std::vector<std::string> plots;
     for (std::size_t i = 0; i < a.options.sweep_inner_hz.size(); ++i)
-      plots.push_back(fmt::format("'cascade_sweep_{}.dat' index {} using 1:{} with linespoints lw 2 pt 7 lc rgb '{}' "
-                                  "title 'inner {:g} Hz'",
-                                  to_string(axis), i, column, colours[i % colours.size()], a.options.sweep_inner_hz[i]));
+      plots.push_back(
+          fmt::format("'cascade_sweep_{}.dat' index {} using 1:{} with linespoints lw 2 pt 7 lc rgb '{}' "
+                      "title 'inner {:g} Hz'",
+                      to_string(axis), i, column, colours[i % colours.size()], a.options.sweep_inner_hz[i]));
     script += fmt::format("set title '{}'\nset ylabel '{}'\nplot {}\n", title, ylabel, fmt::join(plots, ", \\\n  "));
   }
   script += "unset multiplot\n";
@@ -147,9 +155,9 @@ void write_markdown(const CascadeAnalysis& a, const fs::path& dir) {
   out << "\n## Nonlinear QBall-X4, both rates\n\n| scenario | methods | diverged | settling [s] | peak u | max tilt [rad] "
          "| waypoint errors [m] |\n|---|---|---|---|---|---|---|\n";
   for (const auto& s : a.scenarios)
-    out << fmt::format("| {} | {} | {} | {} | {:.4g} | {:.4g} | {} |\n", s.name, s.methods, s.result.diverged ? "yes" : "no",
-                       text(s.result.settling_time_s, "{:.3f}"), s.result.peak_u, s.result.max_tilt_rad,
-                       fmt::format("{:.4f}", fmt::join(s.result.waypoint_error_m, ", ")));
+    out << fmt::format("| {} | {} | {} | {} | {:.4g} | {:.4g} | {} |\n", s.name, s.methods,
+                       s.result.diverged ? "yes" : "no", text(s.result.settling_time_s, "{:.3f}"), s.result.peak_u,
+                       s.result.max_tilt_rad, fmt::format("{:.4f}", fmt::join(s.result.waypoint_error_m, ", ")));
   if (!a.sweep.empty()) out << "\n## Over rate pairs\n\n![sweep](cascade_sweep.png)\n\nData: cascade_sweep.csv.\n";
   out << "\nAll pairs: cascade_pairs.csv; trajectories: cascade_trajectories.csv.\n";
 }
@@ -169,22 +177,23 @@ nlohmann::json to_json(const CascadeAnalysis& a) {
   for (const auto& x : a.axes) {
     json pairs = json::array();
     for (const auto& p : x.pairs) pairs.push_back(to_json(p));
-    j["axes"].push_back({{"axis", to_string(x.axis)},
-                         {"inner_loop", x.inner_loop ? json(lab::to_string(*x.inner_loop)) : json(nullptr)},
-                         {"outer_loop", x.outer_loop ? json(lab::to_string(*x.outer_loop)) : json(nullptr)},
-                         {"continuous_cost", x.continuous_cost},
-                         {"flown", to_json(x.flown)},
-                         {"poles", eigenvalues_to_json(x.poles)},
-                         {"delay_margin", {{"inner", x.inner_loop ? to_json(x.margins.inner) : json(nullptr)},
-                                           {"outer", x.outer_loop ? to_json(x.margins.outer) : json(nullptr)}}},
-                         {"pairs", pairs},
-                         {"recommended", x.recommended.stable ? to_json(x.recommended) : json(nullptr)},
-                         {"recommended_delay_margin",
-                          x.recommended.stable
-                              ? json{{"inner", x.inner_loop ? to_json(x.recommended_margins.inner) : json(nullptr)},
-                                     {"outer", x.outer_loop ? to_json(x.recommended_margins.outer) : json(nullptr)}}
-                              : json(nullptr)},
-                         {"reason", x.reason}});
+    j["axes"].push_back(
+        {{"axis", to_string(x.axis)},
+         {"inner_loop", x.inner_loop ? json(lab::to_string(*x.inner_loop)) : json(nullptr)},
+         {"outer_loop", x.outer_loop ? json(lab::to_string(*x.outer_loop)) : json(nullptr)},
+         {"continuous_cost", x.continuous_cost},
+         {"flown", to_json(x.flown)},
+         {"poles", eigenvalues_to_json(x.poles)},
+         {"delay_margin",
+          {{"inner", x.inner_loop ? to_json(x.margins.inner) : json(nullptr)},
+           {"outer", x.outer_loop ? to_json(x.margins.outer) : json(nullptr)}}},
+         {"pairs", pairs},
+         {"recommended", x.recommended.stable ? to_json(x.recommended) : json(nullptr)},
+         {"recommended_delay_margin",
+          x.recommended.stable ? json{{"inner", x.inner_loop ? to_json(x.recommended_margins.inner) : json(nullptr)},
+                                      {"outer", x.outer_loop ? to_json(x.recommended_margins.outer) : json(nullptr)}}
+                               : json(nullptr)},
+         {"reason", x.reason}});
   }
   j["scenarios"] = json::array();
   for (const auto& s : a.scenarios) {
@@ -216,7 +225,10 @@ void print_cascade(const CascadeAnalysis& a) {
   fmt::print("  {:<9} {:<15} {:<11} {:>10} {:>11} {:>12} {:>12}  {}\n", "axis", "loops", "flown", "radius",
              "cost_ratio", "inner_dm[ms]", "outer_dm[ms]", "recommended (cost ratio)");
   const auto margin = [](bool has, const LoopDelayMargin& m) {
-    return !has ? std::string("-") : m.unbounded ? std::string(">max") : m.delay_s ? fmt::format("{:.2f}", 1e3 * *m.delay_s) : "-";
+    return !has          ? std::string("-")
+           : m.unbounded ? std::string(">max")
+           : m.delay_s   ? fmt::format("{:.2f}", 1e3 * *m.delay_s)
+                         : "-";
   };
   for (const auto& x : a.axes)
     fmt::print("  {:<9} {:<15} {:<11} {:>10.6f} {:>11} {:>12} {:>12}  {} ({})\n", to_string(x.axis),
@@ -231,9 +243,9 @@ void print_cascade(const CascadeAnalysis& a) {
     fmt::print("  {:<15} {:<12} diverged {:<3} settling {} s, peak u {:.4g}, max tilt {:.4g} rad{}\n", s.name,
                s.methods, s.result.diverged ? "yes" : "no", text(s.result.settling_time_s, "{:.3f}"), s.result.peak_u,
                s.result.max_tilt_rad,
-               s.result.waypoint_error_m.empty() ? ""
-                                                 : fmt::format(", waypoint errors {:.4f} m",
-                                                               fmt::join(s.result.waypoint_error_m, ", ")));
+               s.result.waypoint_error_m.empty()
+                   ? ""
+                   : fmt::format(", waypoint errors {:.4f} m", fmt::join(s.result.waypoint_error_m, ", ")));
   if (!a.sweep.empty()) {
     fmt::print("\nsweep (flown design redone at each pair), X/pitch cost ratio:\n  {:>8}", "inner\\outer");
     for (double fo : a.options.sweep_outer_hz) fmt::print(" {:>9}", fmt::format("{:g}Hz", fo));

@@ -35,9 +35,15 @@ CLI::Validator number_check(const std::string& description, std::function<bool(d
 
 }  // namespace
 
-CLI::Validator finite_number() { return number_check("a finite number", [](double) { return true; }); }
-CLI::Validator positive_number() { return number_check("a number > 0", [](double x) { return x > 0; }); }
-CLI::Validator non_negative_number() { return number_check("a number >= 0", [](double x) { return x >= 0; }); }
+CLI::Validator finite_number() {
+  return number_check("a finite number", [](double) { return true; });
+}
+CLI::Validator positive_number() {
+  return number_check("a number > 0", [](double x) { return x > 0; });
+}
+CLI::Validator non_negative_number() {
+  return number_check("a number >= 0", [](double x) { return x >= 0; });
+}
 CLI::Validator positive_or_infinite() {
   const std::string description = "a number > 0 or inf";
   return CLI::Validator(
@@ -59,14 +65,16 @@ OptionRules& OptionRules::only_if(const std::string& option, std::function<bool(
 
 OptionRules& OptionRules::excludes(const std::string& option, const std::string& other, const std::string& why) {
   command_->get_option(other);
-  return only_if(option, [this, other] { return !given(other); },
-                 fmt::format("it cannot be combined with {}{}", other, why.empty() ? "" : ": " + why));
+  return only_if(
+      option, [this, other] { return !given(other); },
+      fmt::format("it cannot be combined with {}{}", other, why.empty() ? "" : ": " + why));
 }
 
 OptionRules& OptionRules::needs(const std::string& option, const std::string& other, const std::string& why) {
   command_->get_option(other);
-  return only_if(option, [this, other] { return given(other); },
-                 fmt::format("it needs {}{}", other, why.empty() ? "" : ": " + why));
+  return only_if(
+      option, [this, other] { return given(other); },
+      fmt::format("it needs {}{}", other, why.empty() ? "" : ": " + why));
 }
 
 bool OptionRules::given(const std::string& option) const { return command_->get_option(option)->count() > 0; }
@@ -116,7 +124,8 @@ OutputFolder::OutputFolder(const std::string& dir, const std::string& prefix) {
   }
   // Remember the outermost folder this creates, so that a failure removes all of it.
   fs::path top = fs::absolute(dir, ec);
-  while (top.has_parent_path() && top.parent_path() != top && !fs::exists(top.parent_path(), ec)) top = top.parent_path();
+  while (top.has_parent_path() && top.parent_path() != top && !fs::exists(top.parent_path(), ec))
+    top = top.parent_path();
   if (!fs::create_directories(dir, ec) || ec)
     throw InputError(fmt::format("{}: cannot create the folder: {}", dir, ec ? ec.message() : "unknown error"));
   path_ = dir;

@@ -35,9 +35,10 @@ StateSpace load_continuous_controller(const std::string& path, const Generalized
   const StateSpace& k = file.controller;
   if (k.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (compare discretizes it)", path));
   if (k.inputs() != plant.measurements() || k.outputs() != plant.controls())
-    throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; the plant has {} measurements and "
-                                 "{} controls",
-                                 path, k.inputs(), k.outputs(), plant.measurements(), plant.controls()));
+    throw InputError(
+        fmt::format("{}: the controller has {} inputs and {} outputs; the plant has {} measurements and "
+                    "{} controls",
+                    path, k.inputs(), k.outputs(), plant.measurements(), plant.controls()));
   return k;
 }
 
@@ -50,12 +51,13 @@ QballModel vehicle_model(const CompareArgs& a) {
     // A fit the model does not use (identify keeps the base Kf when its unit differs) is no risk.
     const bool applied = e.value == (e.name == "Kf" ? m.parameters.Kf : m.parameters.delta);
     if (e.identifiable || !applied || a.accept_unidentifiable) continue;
-    throw InputError(fmt::format("{}: parameter '{}' = {:.6g} {} is marked NOT IDENTIFIABLE by sdtk identify from "
-                                 "the log(s) {} ({}); compare refuses advice built on it. Identify it from a log "
-                                 "that excites it, remove it from the file to use Table 3.1's value, or pass "
-                                 "--accept-unidentifiable",
-                                 a.model, e.name, e.value, e.unit, e.logs.empty() ? "(not named)" : e.logs,
-                                 e.reason.empty() ? "no reason recorded" : e.reason));
+    throw InputError(
+        fmt::format("{}: parameter '{}' = {:.6g} {} is marked NOT IDENTIFIABLE by sdtk identify from "
+                    "the log(s) {} ({}); compare refuses advice built on it. Identify it from a log "
+                    "that excites it, remove it from the file to use Table 3.1's value, or pass "
+                    "--accept-unidentifiable",
+                    a.model, e.name, e.value, e.unit, e.logs.empty() ? "(not named)" : e.logs,
+                    e.reason.empty() ? "no reason recorded" : e.reason));
   }
   return m;
 }
@@ -76,8 +78,8 @@ std::vector<CompareDesign> designs_from(const CompareArgs& a, const qball::Param
   for (auto& d : designs) {
     if (!a.x0.empty()) {
       if (static_cast<int>(a.x0.size()) > d.plant.states())
-        throw InputError(fmt::format("--x0 has {} entries, the {} plant {} states", a.x0.size(), d.name,
-                                     d.plant.states()));
+        throw InputError(
+            fmt::format("--x0 has {} entries, the {} plant {} states", a.x0.size(), d.name, d.plant.states()));
       d.x0.setZero();
       for (std::size_t i = 0; i < a.x0.size(); ++i) d.x0(i) = a.x0[i];
       if (d.qball_measurement && d.x0(0) == 0.0) throw InputError("--x0: the QBall-X4 simulation needs X(0) != 0");
@@ -86,8 +88,7 @@ std::vector<CompareDesign> designs_from(const CompareArgs& a, const qball::Param
   if (!a.controller.empty()) {
     // Without --plant: a dynamic controller replaces the H2 one, a static gain the LQR.
     const ControllerFile probe = load_controller(a.controller);
-    const std::string target = !a.plant.empty() ? designs.front().name
-                               : probe.controller.states() > 0 ? "h2" : "lqr";
+    const std::string target = !a.plant.empty() ? designs.front().name : probe.controller.states() > 0 ? "h2" : "lqr";
     for (auto& d : designs)
       if (d.name == target) d.controller = load_continuous_controller(a.controller, d.plant);
   }
@@ -98,16 +99,18 @@ std::vector<CompareDesign> designs_from(const CompareArgs& a, const qball::Param
 std::string model_summary(const QballModel& m) {
   const qball::Parameters& p = m.parameters;
   std::vector<std::string> parts;
-  const std::pair<const char*, double> values[] = {{"Kf", p.Kf}, {"Ky", p.Ky}, {"delta", p.delta}, {"m", p.m},
-                                                   {"l", p.l},   {"Ixx", p.Ixx}, {"Iyy", p.Iyy}, {"Izz", p.Izz},
-                                                   {"g", p.g}};
+  const std::pair<const char*, double> values[] = {{"Kf", p.Kf},   {"Ky", p.Ky},   {"delta", p.delta},
+                                                   {"m", p.m},     {"l", p.l},     {"Ixx", p.Ixx},
+                                                   {"Iyy", p.Iyy}, {"Izz", p.Izz}, {"g", p.g}};
   for (const auto& [name, v] : values) {
     const auto src = m.source.find(name);
-    parts.push_back(fmt::format("{} {:.6g}{}", name, v, src != m.source.end() && src->second == "file" ? " (file)" : ""));
+    parts.push_back(
+        fmt::format("{} {:.6g}{}", name, v, src != m.source.end() && src->second == "file" ? " (file)" : ""));
   }
   std::string identified;
   for (const auto& e : m.identified)
-    identified += fmt::format("; {} identified from {}{}", e.name, e.logs, e.identifiable ? "" : " (NOT IDENTIFIABLE, accepted)");
+    identified +=
+        fmt::format("; {} identified from {}{}", e.name, e.logs, e.identifiable ? "" : " (NOT IDENTIFIABLE, accepted)");
   return fmt::format("model: {} - {}; motor PWM [{:.4g}, {:.4g}] ({}), hover {:.4g}{}",
                      m.file.empty() ? "Table 3.1 (no --model)" : m.file, fmt::join(parts, ", "), p.pwm_min(),
                      p.pwm_max(), m.source.at("motor_pwm_max") == "file" ? "file" : "assumed", p.hover_command(),
@@ -148,7 +151,6 @@ void print_margins(const Comparison& c, const DesignSummary& s, std::size_t lab)
   }
 }
 
-
 // "diverged 0.41s", "sat 0.12s", or "flies" for a run; "-" without one.
 std::string flight_cell(const std::optional<HybridMetrics>& m) {
   if (!m) return "-";
@@ -160,9 +162,8 @@ void print_table(const Comparison& c, const std::string& model_line) {
   const auto& rates = c.options.rates_hz;
   const std::size_t lab =
       static_cast<std::size_t>(std::find(rates.begin(), rates.end(), c.options.lab_rate_hz) - rates.begin());
-  fmt::print("sdtk compare: {} designs, rates {} Hz, lab rate {:g} Hz{}\n", c.summaries.size(),
-             fmt::join(rates, ", "), c.options.lab_rate_hz,
-             c.options.computation_delay ? ", one-sample computation delay" : "");
+  fmt::print("sdtk compare: {} designs, rates {} Hz, lab rate {:g} Hz{}\n", c.summaries.size(), fmt::join(rates, ", "),
+             c.options.lab_rate_hz, c.options.computation_delay ? ", one-sample computation delay" : "");
   fmt::print("{}\n", model_line);
   for (const auto& s : c.summaries) {
     fmt::print("\n{}: continuous cost {:.6g}{}{}\n", s.design, s.continuous_cost,
@@ -180,9 +181,14 @@ void print_table(const Comparison& c, const std::string& model_line) {
       const auto sim = x.simulation;
       const auto task = x.simulation_task;
       fmt::print("  {:<11} {:>10} {:>6} {:>10} {:>10} {:>9} {:>9} {:>10} {:>8} {:>9} {:>15} {:>15} {:>9}\n",
-                 to_string(r.method), r.skipped ? "skipped" : r.Ts_max_unbounded ? "inf" : number(r.Ts_max_s),
-                 r.skipped ? "-" : x.stable ? "yes" : "NO", number(x.spectral_radius, "{:.6f}"),
-                 number(x.cost_ratio, "{:.6f}"), number(x.h2_norm, "{:.5g}"),
+                 to_string(r.method),
+                 r.skipped            ? "skipped"
+                 : r.Ts_max_unbounded ? "inf"
+                                      : number(r.Ts_max_s),
+                 r.skipped  ? "-"
+                 : x.stable ? "yes"
+                            : "NO",
+                 number(x.spectral_radius, "{:.6f}"), number(x.cost_ratio, "{:.6f}"), number(x.h2_norm, "{:.5g}"),
                  sim ? number(sim->settling_time_s, "{:.3f}") : "-",
                  sim ? fmt::format("{:.2f}", sim->overshoot_percent) : "-",
                  sim ? fmt::format("{:.4g}", sim->peak_u) : "-",
@@ -200,7 +206,9 @@ void print_table(const Comparison& c, const std::string& model_line) {
       if (r.design != s.design || r.method == CompareMethod::kContinuous) continue;
       fmt::print("  {:<11}", to_string(r.method));
       for (const auto& x : r.rates)
-        fmt::print(" {:>9}", r.skipped ? "skipped" : x.stable ? number(h2 ? x.h2_norm : x.cost_ratio, "{:.5g}") : "unstable");
+        fmt::print(" {:>9}", r.skipped  ? "skipped"
+                             : x.stable ? number(h2 ? x.h2_norm : x.cost_ratio, "{:.5g}")
+                                        : "unstable");
       fmt::print("\n");
     }
   }
@@ -227,9 +235,10 @@ class ProgressBar {
 
 void add_compare(CLI::App& app) {
   auto args = std::make_shared<CompareArgs>();
-  auto* cmd = app.add_subcommand(
-      "compare", "Compare discrete controllers (emulation by ZOH/Tustin/prewarp, dlqr, lqrd, discrete H2) "
-                 "over sample rates: poles, Ts_max, exact sampled-data cost, H2 norm, nonlinear simulation");
+  auto* cmd =
+      app.add_subcommand("compare",
+                         "Compare discrete controllers (emulation by ZOH/Tustin/prewarp, dlqr, lqrd, discrete H2) "
+                         "over sample rates: poles, Ts_max, exact sampled-data cost, H2 norm, nonlinear simulation");
   cmd->add_option("--model", args->model, "QBall-X4 parameter file (default: Table 3.1)");
   cmd->add_flag("--accept-unidentifiable", args->accept_unidentifiable,
                 "use a --model whose parameters identify marked not identifiable");
@@ -246,7 +255,8 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--rate", args->rate, "lab sample rate, Hz (the report recommends for it)")
       ->capture_default_str()
       ->check(positive_number());
-  cmd->add_option("--rates", args->rates, "sample rates in Hz, replacing the default sweep around --rate (e.g. 1000,500,100)")
+  cmd->add_option("--rates", args->rates,
+                  "sample rates in Hz, replacing the default sweep around --rate (e.g. 1000,500,100)")
       ->delimiter(',')
       ->check(positive_number());
   cmd->add_option("--rho", args->rho, "LQR input weight R = rho I")->capture_default_str()->check(positive_number());
@@ -280,9 +290,11 @@ void add_compare(CLI::App& app) {
     rules->excludes(vehicle, "--no-simulation", "it judges the simulated waypoint task");
   }
   // --seed seeds the disturbed simulation and the parameter draws: it needs one of them.
-  rules->only_if("--seed", [args, uncertainty, vary] { return !args->no_simulation || uncertainty->count() > 0 || vary->count() > 0; },
-                 "it seeds the nonlinear simulation and the parameter draws, and --no-simulation without "
-                 "--uncertainty / --vary leaves neither");
+  rules->only_if(
+      "--seed",
+      [args, uncertainty, vary] { return !args->no_simulation || uncertainty->count() > 0 || vary->count() > 0; },
+      "it seeds the nonlinear simulation and the parameter draws, and --no-simulation without "
+      "--uncertainty / --vary leaves neither");
   auto cascade = add_cascade_options(cmd);
   cmd->callback(checked(rules, [args, cascade, cmd, uncertainty, vary, samples] {
     const CompareArgs& a = *args;

@@ -20,9 +20,10 @@ namespace {
 
 // The lab rate in every rate figure: a labelled black dash-dot line, apart from the dotted grid.
 std::string lab_rate_marker(double lab_rate_hz) {
-  return fmt::format("set arrow 1 from {0:g}, graph 0 to {0:g}, graph 1 nohead dt 4 lw 2 lc 'black' front\n"
-                     "set label 1 'lab {0:g} Hz' at {0:g}, graph 0.97 right offset -0.5, 0 tc 'black' front\n",
-                     lab_rate_hz);
+  return fmt::format(
+      "set arrow 1 from {0:g}, graph 0 to {0:g}, graph 1 nohead dt 4 lw 2 lc 'black' front\n"
+      "set label 1 'lab {0:g} Hz' at {0:g}, graph 0.97 right offset -0.5, 0 tc 'black' front\n",
+      lab_rate_hz);
 }
 
 namespace fs = std::filesystem;
@@ -47,8 +48,8 @@ const RateResult& at_lab(const Comparison& c, const MethodResult& r) {
 }
 
 const DesignSummary* summary_of(const Comparison& c, const std::string& design) {
-  const auto s = std::find_if(c.summaries.begin(), c.summaries.end(),
-                              [&](const DesignSummary& x) { return x.design == design; });
+  const auto s =
+      std::find_if(c.summaries.begin(), c.summaries.end(), [&](const DesignSummary& x) { return x.design == design; });
   return s == c.summaries.end() ? nullptr : &*s;
 }
 
@@ -117,17 +118,18 @@ std::string margin_csv(const RateResult& x) {
   const bool has_gain = g && g->outcome != MarginOutcome::kUnstable;
   const auto& r = x.robust;
   return fmt::format("{},{},{},{},{},{},{},{},{},{}", csv(delay_margin_value(x)),
-                     x.delay_margin && x.delay_margin->outcome == MarginOutcome::kCapped,
-                     has_gain ? csv(g->lower) : "", has_gain ? csv(g->upper) : "", r ? std::to_string(r->samples) : "",
+                     x.delay_margin && x.delay_margin->outcome == MarginOutcome::kCapped, has_gain ? csv(g->lower) : "",
+                     has_gain ? csv(g->upper) : "", r ? std::to_string(r->samples) : "",
                      r ? csv(r->stable_fraction) : "", r ? csv(r->cost_p50) : "", r ? csv(r->cost_p95) : "",
                      r ? csv(r->h2_norm_p50) : "", r ? csv(r->h2_norm_p95) : "");
 }
 
 void write_csv(const Comparison& c, const fs::path& dir) {
   auto rates = open(dir / "rates.csv");
-  rates << fmt::format("design,method,rate_hz,Ts_s,stable,spectral_radius,cost,cost_ratio,h2_norm,{},{},"
-                       "disturbed_settling_time_s,disturbed_peak_u,disturbed_diverged,note,{}\n",
-                       kMetricColumns, prefixed(kMetricColumns, "task_"), margin_csv_header());
+  rates << fmt::format(
+      "design,method,rate_hz,Ts_s,stable,spectral_radius,cost,cost_ratio,h2_norm,{},{},"
+      "disturbed_settling_time_s,disturbed_peak_u,disturbed_diverged,note,{}\n",
+      kMetricColumns, prefixed(kMetricColumns, "task_"), margin_csv_header());
   auto poles = open(dir / "poles.csv");
   poles << "design,method,rate_hz,re,im\n";
   auto ts_max = open(dir / "ts_max.csv");
@@ -144,8 +146,8 @@ void write_csv(const Comparison& c, const fs::path& dir) {
       rates << fmt::format("{},{},{},{:.10g},{},{},{},{},{},{},{},{},{},{},\"{}\",{}\n", r.design, to_string(r.method),
                            rate, x.Ts_s, x.stable, csv(x.spectral_radius), csv(x.cost), csv(x.cost_ratio),
                            csv(x.h2_norm), metrics_csv(x.simulation), metrics_csv(x.simulation_task),
-                           d ? csv(d->settling_time_s) : "", d ? csv(d->peak_u) : "", d ? (d->diverged ? "true" : "false") : "",
-                           x.note, margin_csv(x));
+                           d ? csv(d->settling_time_s) : "", d ? csv(d->peak_u) : "",
+                           d ? (d->diverged ? "true" : "false") : "", x.note, margin_csv(x));
       for (const auto& p : x.poles)
         poles << fmt::format("{},{},{},{:.10g},{:.10g}\n", r.design, to_string(r.method), rate, p.real(), p.imag());
       for (const auto* scenario : {&x.response, &x.response_task})
@@ -217,14 +219,16 @@ std::string robustness_figure(const Comparison& c, const fs::path& dir, const st
     for (std::size_t i = 0; i < series.size(); ++i) {
       parts.push_back(fmt::format("'robustness.dat' index {0} using 1:4 with linespoints lw 2 {1} title '{2}'", i,
                                   series[i].style, series[i].title));
-      parts.push_back(fmt::format("'robustness.dat' index {0} using 1:5 with lines lw 1 {1} notitle", i, series[i].style));
+      parts.push_back(
+          fmt::format("'robustness.dat' index {0} using 1:5 with lines lw 1 {1} notitle", i, series[i].style));
     }
     script += fmt::format(
         "set ylabel 'over the continuous design'\nset title 'Draws: median (thick) and 95th percentile (thin) of "
         "the H2 norm (h2) or cost (lqr)'\nset yrange [*:*]\nplot {}\n",
         fmt::join(parts, ", \\\n  "));
   }
-  return script + "unset multiplot\nunset arrow 1\nunset label 1\nunset logscale\nset yrange [*:*]\nset terminal pngcairo size 1200,800 font 'Sans,11'\n";
+  return script +
+         "unset multiplot\nunset arrow 1\nunset label 1\nunset logscale\nset yrange [*:*]\nset terminal pngcairo size 1200,800 font 'Sans,11'\n";
 }
 
 double median(std::vector<double> v) {
@@ -236,8 +240,8 @@ double median(std::vector<double> v) {
 // Linear interpolation of X in a trajectory sorted by time; NaN outside it.
 double X_at(const std::vector<TrajectoryPoint>& trace, double t) {
   if (trace.empty() || t < trace.front().t_s || t > trace.back().t_s) return kNaN;
-  const auto hi = std::lower_bound(trace.begin(), trace.end(), t,
-                                   [](const TrajectoryPoint& p, double x) { return p.t_s < x; });
+  const auto hi =
+      std::lower_bound(trace.begin(), trace.end(), t, [](const TrajectoryPoint& p, double x) { return p.t_s < x; });
   if (hi == trace.begin()) return hi->X_m;
   const auto lo = hi - 1;
   const double f = hi->t_s > lo->t_s ? (t - lo->t_s) / (hi->t_s - lo->t_s) : 0.0;
@@ -288,7 +292,8 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
   // The last point of each diverged trace, marked with a cross in the method's colour.
   for (const auto& [t, r] : ends) {
     const auto& trace = task ? at_lab(c, *r).response_task : at_lab(c, *r).response;
-    out << fmt::format("{:.6g} {:.8g} {} {:.8g} {}\n", t, trace.back().X_m, "nan", trace.back().u, method_colour(r->method));
+    out << fmt::format("{:.6g} {:.8g} {} {:.8g} {}\n", t, trace.back().X_m, "nan", trace.back().u,
+                       method_colour(r->method));
   }
   out << "nan nan nan nan 0\n";
   const DesignSummary* s = summary_of(c, d);
@@ -299,8 +304,18 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
   // the others.
   const double u_max = 1.15 * std::max({median(u_late), linear ? 0.0 : 1.1 * std::max(-lo, hi), 1e-12});
   const double X_lim = 1.2 * std::max(median(X_max), 1e-12);
-  const std::string marks = ends.empty() ? "" : fmt::format(", \\\n  '{}' index {} using 1:{{}}:5 with points pt 2 ps 3 lw 3 lc rgb variable title 'diverged: run stopped'", file.filename().string(), series.size());
-  const std::string limits = linear ? "" : fmt::format(", \\\n  {} with lines dt 3 lw 1.5 lc 'black' title 'motor limit (u_theta at hover)' noenhanced, {} with lines dt 3 lw 1.5 lc 'black' notitle", hi, lo);
+  const std::string marks =
+      ends.empty()
+          ? ""
+          : fmt::format(
+                ", \\\n  '{}' index {} using 1:{{}}:5 with points pt 2 ps 3 lw 3 lc rgb variable title 'diverged: run stopped'",
+                file.filename().string(), series.size());
+  const std::string limits =
+      linear
+          ? ""
+          : fmt::format(
+                ", \\\n  {} with lines dt 3 lw 1.5 lc 'black' title 'motor limit (u_theta at hover)' noenhanced, {} with lines dt 3 lw 1.5 lc 'black' notitle",
+                hi, lo);
   script += fmt::format(
       "set output '{0}.png'\nset multiplot layout 3,1 title '{1}: {2}, each method at {3:g} Hz and the continuous "
       "loop' noenhanced\nunset title\nset xlabel 't [s]'\nset yrange [{17}:{18}]\nset ylabel '{4}' noenhanced\n"
@@ -308,9 +323,14 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
       "set ylabel '{4} minus continuous' noenhanced\nplot {8}\n"
       "set ylabel '{9}' noenhanced\nset yrange [{10}:{11}]\nset title 'u axis scaled to t >= {12} s; the largest |u| is {13:.3g}' noenhanced\n"
       "plot {14}{15}{16}\nset yrange [*:*]\nunset title\nunset multiplot\n",
-      stem, d, task ? "the waypoint task (X set-points of the square, ramps)" : linear ? "linear plant from x0" : "nonlinear QBall-X4 from X = 0.5 m",
+      stem, d,
+      task     ? "the waypoint task (X set-points of the square, ramps)"
+      : linear ? "linear plant from x0"
+               : "nonlinear QBall-X4 from X = 0.5 m",
       c.options.lab_rate_hz, linear ? "x_1" : "X [m]", plot_list(file, series, "1:2", "lines lw 2"),
-      task ? fmt::format(", \\\n  '{}' index 0 using 1:5 with lines dt 2 lw 1 lc 'gray' title 'set-point'", file.filename().string()) : "",
+      task ? fmt::format(", \\\n  '{}' index 0 using 1:5 with lines dt 2 lw 1 lc 'gray' title 'set-point'",
+                         file.filename().string())
+           : "",
       fmt::format(fmt::runtime(marks), 2), plot_list(file, series, "1:3", "lines lw 2"),
       linear ? "u_1" : "u_theta [PWM] (commanded)", -u_max, u_max, kSkip_s, u_all,
       plot_list(file, series, "1:4", "steps lw 1.5"), limits, fmt::format(fmt::runtime(marks), 4), -X_lim, X_lim);
@@ -320,7 +340,9 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
 // which decide the response) and z = 1 itself, squared, with a margin.
 struct Window {
   double x0, x1, y0, y1;
-  bool contains(std::complex<double> z) const { return z.real() >= x0 && z.real() <= x1 && z.imag() >= y0 && z.imag() <= y1; }
+  bool contains(std::complex<double> z) const {
+    return z.real() >= x0 && z.real() <= x1 && z.imag() >= y0 && z.imag() <= y1;
+  }
 };
 
 Window zoom_near_one(const std::vector<std::complex<double>>& poles) {
@@ -363,8 +385,8 @@ void poles_figure(const Comparison& c, const fs::path& dir, const std::string& d
   const auto outside = std::count_if(lab_poles.begin(), lab_poles.end(), [&](auto z) { return !w.contains(z); });
   std::vector<std::string> near, whole;
   for (std::size_t i = 0; i < lab.size(); ++i)
-    near.push_back(fmt::format("'{}' index {} using 1:2 with points pt 7 ps 1.4 {} title '{}'", file.filename().string(),
-                               i, lab[i].style, lab[i].title));
+    near.push_back(fmt::format("'{}' index {} using 1:2 with points pt 7 ps 1.4 {} title '{}'",
+                               file.filename().string(), i, lab[i].style, lab[i].title));
   whole = near;
   for (std::size_t i = 0; i < slow.size(); ++i)
     whole.push_back(fmt::format("'{}' index {} using 1:2 with points pt 6 ps 1 lw 1.5 {} title '{}'",
@@ -425,8 +447,8 @@ void sweep_figures(const Comparison& c, const fs::path& dir, std::string& script
       lab, plot_list(file, series, "1:2", "linespoints lw 2"));
   std::string marks;
   for (std::size_t i = 0; i < series.size(); ++i)
-    marks += fmt::format(", \\\n  '{}' index {} using 1:4 with points pt 2 ps 2 lw 2 {} notitle", file.filename().string(),
-                         i, colours[i]);
+    marks += fmt::format(", \\\n  '{}' index {} using 1:4 with points pt 2 ps 2 lw 2 {} notitle",
+                         file.filename().string(), i, colours[i]);
   script += fmt::format(
       "set output 'spectral_radius.png'\nset logscale y\nset format y '%.0e'\nset ylabel '1 - max |z| (log; 1e-2: "
       "radius 0.99, 1e-4: 0.9999)'\nset title 'Distance of the slowest sampled-loop pole from the unit circle "
@@ -435,8 +457,8 @@ void sweep_figures(const Comparison& c, const fs::path& dir, std::string& script
   if (!h2_series.empty()) {
     std::vector<std::string> parts;
     for (std::size_t i : h2_series)
-      parts.push_back(fmt::format("'{}' index {} using 1:5 with linespoints lw 2 {} title '{}'", file.filename().string(),
-                                  i, series[i].style, series[i].title));
+      parts.push_back(fmt::format("'{}' index {} using 1:5 with linespoints lw 2 {} title '{}'",
+                                  file.filename().string(), i, series[i].style, series[i].title));
     script += fmt::format(
         "set output 'h2_norm.png'\nset ylabel 'H2 sampled / H2 continuous'\nset title 'Hybrid H2 norm of the "
         "sampled loop over the continuous optimum (unstable: not drawn)'\nplot {}\n",
@@ -479,7 +501,8 @@ void flight_figure(const Comparison& c, const fs::path& dir, const std::string& 
       out << "nan nan 0\n\n\n";
     }
   std::vector<std::string> tics;
-  for (std::size_t i = 0; i < rows.size(); ++i) tics.push_back(fmt::format("'{}' {}", to_string(rows[i]->method), i + 1));
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    tics.push_back(fmt::format("'{}' {}", to_string(rows[i]->method), i + 1));
   const char* titles[kClasses] = {"flies", "saturated too long", "leaves the tilt envelope", "diverged", "unstable"};
   const char* styles[kClasses] = {"pt 7 ps 2.2", "pt 9 ps 2.4", "pt 11 ps 2.4", "pt 2 ps 2.6 lw 3", "pt 6 ps 2 lw 2"};
   std::string panels;
@@ -488,9 +511,10 @@ void flight_figure(const Comparison& c, const fs::path& dir, const std::string& 
     for (int k = 0; k < kClasses; ++k)
       parts.push_back(fmt::format("'{}' index {} using 1:2:3 with points {} lc rgb variable title '{}'",
                                   file.filename().string(), p * kClasses + k, styles[k], titles[k]));
-    panels += fmt::format("set title '{}' noenhanced\nplot {}\n",
-                          p == 0 ? "initial offset X(0) = 0.5 m" : fmt::format("waypoint task ({:g} s)", c.options.task.duration_s()),
-                          fmt::join(parts, ", \\\n  "));
+    panels += fmt::format(
+        "set title '{}' noenhanced\nplot {}\n",
+        p == 0 ? "initial offset X(0) = 0.5 m" : fmt::format("waypoint task ({:g} s)", c.options.task.duration_s()),
+        fmt::join(parts, ", \\\n  "));
   }
   script += fmt::format(
       "set output 'flight_{0}.png'\nset multiplot layout 2,1 title '{0}: where each method flies on the nonlinear "
@@ -514,7 +538,8 @@ void ts_max_figure(const Comparison& c, const fs::path& dir, std::string& script
       out << fmt::format("\"{}-{}\" {:.8g} {}\n", r.design, to_string(r.method), *r.Ts_max_s, method_colour(r.method));
       ++bars;
     } else {
-      unbounded.push_back(fmt::format("{}-{}{}", r.design, to_string(r.method), r.Ts_max_unbounded ? " unbounded" : " none"));
+      unbounded.push_back(
+          fmt::format("{}-{}{}", r.design, to_string(r.method), r.Ts_max_unbounded ? " unbounded" : " none"));
     }
   }
   if (bars == 0) return;
@@ -524,8 +549,8 @@ void ts_max_figure(const Comparison& c, const fs::path& dir, std::string& script
       "set boxwidth 0.6\nset yrange [0:*]\nunset key\nplot 'ts_max.dat' using 0:2:3:xtic(1) with boxes lc rgb "
       "variable, '' using 0:2:(sprintf('%.4g s', $2)) with labels offset 0,1, {:.8g} with lines dt 2 lc 'black'\n"
       "set key outside right\nset yrange [*:*]\nset xtics autofreq\n",
-      1.0 / c.options.lab_rate_hz,
-      unbounded.empty() ? "" : fmt::format("; {}", fmt::join(unbounded, ", ")), 1.0 / c.options.lab_rate_hz);
+      1.0 / c.options.lab_rate_hz, unbounded.empty() ? "" : fmt::format("; {}", fmt::join(unbounded, ", ")),
+      1.0 / c.options.lab_rate_hz);
 }
 
 void write_figures(const Comparison& c, const fs::path& dir) {
@@ -554,11 +579,11 @@ void write_figures(const Comparison& c, const fs::path& dir) {
 void write_margins_table(const Comparison& c, const DesignSummary& s, std::ofstream& out) {
   const bool robust = !c.options.uncertainty.empty(), h2 = s.continuous_h2.has_value();
   const char* what = h2 ? "H2 norm" : "cost";
-  out << fmt::format("\nMargins at {:g} Hz (delay margin: extra input delay between hold and plant the loop "
-                     "survives, capped at {:g} periods; gain margin: factors on the plant input){}:\n\n",
-                     c.options.lab_rate_hz, c.options.delay_margin.max_delay_samples,
-                     robust ? fmt::format("; {} parameter draws of {}", c.options.robust_samples, c.options.uncertainty.source)
-                            : "");
+  out << fmt::format(
+      "\nMargins at {:g} Hz (delay margin: extra input delay between hold and plant the loop "
+      "survives, capped at {:g} periods; gain margin: factors on the plant input){}:\n\n",
+      c.options.lab_rate_hz, c.options.delay_margin.max_delay_samples,
+      robust ? fmt::format("; {} parameter draws of {}", c.options.robust_samples, c.options.uncertainty.source) : "");
   out << "| method | delay margin [ms] | delay margin [periods] | gain margin |";
   if (robust) out << fmt::format(" stable fraction | {0} p50 | {0} p95 |", what);
   out << (robust ? "\n|---|---|---|---|---|---|---|\n" : "\n|---|---|---|---|\n");
@@ -586,7 +611,8 @@ void write_margins_table(const Comparison& c, const DesignSummary& s, std::ofstr
 void write_recommendations(const Comparison& c, std::ofstream& out) {
   out << "## Recommendation\n\n";
   for (const auto& rec : c.recommendations) {
-    out << fmt::format("- **{}: fly {}** - {}.\n", rec.design, rec.method ? to_string(*rec.method) : "nothing", rec.reason);
+    out << fmt::format("- **{}: fly {}** - {}.\n", rec.design, rec.method ? to_string(*rec.method) : "nothing",
+                       rec.reason);
     for (const auto& e : rec.excluded)
       out << fmt::format("  - not {} ({}): {}\n", to_string(e.method), e.check, e.reason);
   }
@@ -618,13 +644,18 @@ void write_design_table(const Comparison& c, const DesignSummary& s, std::ofstre
     const RateResult& x = at_lab(c, r);
     const auto& sim = x.simulation;
     const auto& task = x.simulation_task;
-    out << fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                       to_string(r.method), r.skipped ? "skipped" : r.Ts_max_unbounded ? "inf" : md(r.Ts_max_s),
-                       r.skipped ? "skipped" : x.stable ? "yes" : "no", md(x.spectral_radius), md(x.cost),
-                       md(x.cost_ratio), md(x.h2_norm), sim ? md(sim->settling_time_s) : "-",
-                       sim ? md(sim->overshoot_percent) : "-", sim ? md(sim->peak_u) : "-",
-                       sim ? md(sim->intersample_error_m) : "-", outcome(sim), sim ? md(sim->saturated_s) : "-",
-                       outcome(task), task ? md(task->saturated_s) : "-", task ? md(task->max_tilt_rad) : "-");
+    out << fmt::format(
+        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", to_string(r.method),
+        r.skipped            ? "skipped"
+        : r.Ts_max_unbounded ? "inf"
+                             : md(r.Ts_max_s),
+        r.skipped  ? "skipped"
+        : x.stable ? "yes"
+                   : "no",
+        md(x.spectral_radius), md(x.cost), md(x.cost_ratio), md(x.h2_norm), sim ? md(sim->settling_time_s) : "-",
+        sim ? md(sim->overshoot_percent) : "-", sim ? md(sim->peak_u) : "-", sim ? md(sim->intersample_error_m) : "-",
+        outcome(sim), sim ? md(sim->saturated_s) : "-", outcome(task), task ? md(task->saturated_s) : "-",
+        task ? md(task->max_tilt_rad) : "-");
     if (!r.note.empty()) notes.push_back(fmt::format("- {}: {}", to_string(r.method), r.note));
   }
   if (!notes.empty()) out << fmt::format("\nNotes:\n\n{}\n", fmt::join(notes, "\n"));

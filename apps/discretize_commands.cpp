@@ -50,7 +50,8 @@ void save_plant(const std::string& path, const StateSpace& s, const std::map<std
   YAML::Emitter out;
   out.SetDoublePrecision(17);
   out << YAML::BeginMap << YAML::Key << "Ts" << YAML::Value << s.Ts << YAML::Comment("s");
-  for (const auto& [key, m] : {std::pair{"A", &s.A}, std::pair{"B", &s.B}, std::pair{"C", &s.C}, std::pair{"D", &s.D}}) {
+  for (const auto& [key, m] :
+       {std::pair{"A", &s.A}, std::pair{"B", &s.B}, std::pair{"C", &s.C}, std::pair{"D", &s.D}}) {
     out << YAML::Key << key << YAML::Value;
     emit_matrix(out, *m);
   }
@@ -62,9 +63,14 @@ void save_plant(const std::string& path, const StateSpace& s, const std::map<std
 
 json system_json(const StateSpace& s, const std::string& method) {
   const auto dc = dc_gain(s);
-  return {{"A", matrix_to_json(s.A)}, {"B", matrix_to_json(s.B)}, {"C", matrix_to_json(s.C)},
-          {"D", matrix_to_json(s.D)}, {"Ts", s.Ts},    {"method", method},
-          {"poles", eigenvalues_to_json(poles(s))}, {"dc_gain", dc ? matrix_to_json(*dc) : json(nullptr)}};
+  return {{"A", matrix_to_json(s.A)},
+          {"B", matrix_to_json(s.B)},
+          {"C", matrix_to_json(s.C)},
+          {"D", matrix_to_json(s.D)},
+          {"Ts", s.Ts},
+          {"method", method},
+          {"poles", eigenvalues_to_json(poles(s))},
+          {"dc_gain", dc ? matrix_to_json(*dc) : json(nullptr)}};
 }
 
 void print_system(const StateSpace& s, const std::string& heading) {
@@ -97,13 +103,15 @@ void run_c2d(const C2dArgs& a) {
     } else {
       const double samples = a.delay / a.Ts;
       if (samples > static_cast<double>(input_limits().max_matrix_dim))  // before the int below
-        throw InputError(fmt::format("--delay {} s is {:.6g} samples of {} s, more than the matrix dimension limit {} "
-                                     "(SDTK_MAX_MATRIX_DIM)",
-                                     a.delay, samples, a.Ts, input_limits().max_matrix_dim));
+        throw InputError(
+            fmt::format("--delay {} s is {:.6g} samples of {} s, more than the matrix dimension limit {} "
+                        "(SDTK_MAX_MATRIX_DIM)",
+                        a.delay, samples, a.Ts, input_limits().max_matrix_dim));
       if (std::abs(samples - std::round(samples)) > 1e-9 * std::max(1.0, samples))
-        throw InputError(fmt::format("--delay {} s is not a whole number of samples of {} s; a fractional delay "
-                                     "is exact only with --method zoh",
-                                     a.delay, a.Ts));
+        throw InputError(
+            fmt::format("--delay {} s is not a whole number of samples of {} s; a fractional delay "
+                        "is exact only with --method zoh",
+                        a.delay, a.Ts));
       d = delay_input_samples(c2d(plant, a.Ts, method, options), static_cast<int>(std::round(samples)));
     }
     json j = system_json(d, a.method);
@@ -111,8 +119,10 @@ void run_c2d(const C2dArgs& a) {
     j["delay_s"] = a.delay;
     if (method == C2dMethod::kPrewarp) j["prewarp_rad_s"] = a.prewarp;
     if (!a.out.empty())
-      save_plant(a.out, d, {{"c2d", a.method}, {"source", a.plant.empty() ? "QBall-X4 X subsystem (3.32)" : a.plant},
-                            {"delay_s", fmt::format("{}", a.delay)}});
+      save_plant(a.out, d,
+                 {{"c2d", a.method},
+                  {"source", a.plant.empty() ? "QBall-X4 X subsystem (3.32)" : a.plant},
+                  {"delay_s", fmt::format("{}", a.delay)}});
     if (a.json) return print_json(j);
     print_system(d, fmt::format("{} equivalent, Ts = {} s{}", a.method, a.Ts,
                                 a.delay > 0.0 ? fmt::format(", input delay {} s", a.delay) : ""));
@@ -139,8 +149,8 @@ void register_c2d(CLI::App& app) {
   c->add_option("--model", args->model, "QBall-X4 parameter file for the default plant");
   c->add_option("--controller", args->controller, "Continuous controller file to emulate");
   c->add_option("--Ts", args->Ts, "Sample period, s")->required()->check(positive_number());
-  c->add_option("--method", args->method,
-                "zoh | foh | tustin | prewarp | matched | impulse | euler | backward-euler")->capture_default_str();
+  c->add_option("--method", args->method, "zoh | foh | tustin | prewarp | matched | impulse | euler | backward-euler")
+      ->capture_default_str();
   c->add_option("--prewarp", args->prewarp, "Prewarp frequency, rad/s (required by --method prewarp, below pi/Ts)")
       ->check(positive_number());
   c->add_option("--delay", args->delay, "Input delay, s (fractional samples with zoh)")
@@ -149,10 +159,12 @@ void register_c2d(CLI::App& app) {
   c->add_option("--out", args->out, "Write the discrete plant (or controller) file");
   c->add_flag("--json", args->json, "Print one JSON object");
   auto rules = std::make_shared<OptionRules>(c);
-  rules->only_if("--prewarp", [args] { return args->method == "prewarp"; },
-                 "it is the frequency of --method prewarp")
-      .only_if("--prewarp", [args] { return args->prewarp * args->Ts / 2.0 < std::numbers::pi / 2.0; },
-               "it must be below the Nyquist frequency pi/Ts")
+  rules
+      ->only_if(
+          "--prewarp", [args] { return args->method == "prewarp"; }, "it is the frequency of --method prewarp")
+      .only_if(
+          "--prewarp", [args] { return args->prewarp * args->Ts / 2.0 < std::numbers::pi / 2.0; },
+          "it must be below the Nyquist frequency pi/Ts")
       .excludes("--controller", "--plant", "c2d discretizes either a plant or a controller")
       .excludes("--model", "--plant", "--model sets the default QBall-X4 plant, which --plant replaces")
       .excludes("--model", "--controller", "--model sets the default QBall-X4 plant, which is not used")
@@ -169,8 +181,8 @@ struct D2cArgs {
 void run_d2c(const D2cArgs& a) {
   const C2dMethod method = c2d_method_from_string(a.method);
   // Without a plant: the ZOH QBall-X4 X subsystem at 5 ms, which d2c takes back to (3.32).
-  const StateSpace d = a.plant.empty() ? c2d(qball::x_position(qball::Parameters{}), 0.005, C2dMethod::kZoh)
-                                       : load_state_space(a.plant);
+  const StateSpace d =
+      a.plant.empty() ? c2d(qball::x_position(qball::Parameters{}), 0.005, C2dMethod::kZoh) : load_state_space(a.plant);
   if (!d.is_discrete())
     throw InputError(fmt::format("{}: Ts is 0 (continuous); d2c needs a discrete plant with Ts > 0", a.plant));
   const StateSpace c = d2c(d, method, {a.prewarp});
@@ -195,7 +207,8 @@ void register_d2c(CLI::App& app) {
   c->add_option("--out", args->out, "Write the continuous plant file");
   c->add_flag("--json", args->json, "Print one JSON object");
   auto rules = std::make_shared<OptionRules>(c);
-  rules->only_if("--prewarp", [args] { return args->method == "prewarp"; }, "it is the frequency of --method prewarp");
+  rules->only_if(
+      "--prewarp", [args] { return args->method == "prewarp"; }, "it is the frequency of --method prewarp");
   c->callback(checked(rules, [args] { run_d2c(*args); }));
 }
 
@@ -222,23 +235,30 @@ void run_lqrd(const LqrdArgs& a) {
   if (!a.out.empty()) {
     const auto n = plant.states(), m = plant.inputs();
     save_controller(a.out, {{MatrixXd::Zero(0, 0), MatrixXd::Zero(0, n), MatrixXd::Zero(m, 0), -r.K, a.Ts},
-                            {{"design", "lqrd"}, {"Ts", fmt::format("{}", a.Ts)},
+                            {{"design", "lqrd"},
+                             {"Ts", fmt::format("{}", a.Ts)},
                              {"plant", a.plant.empty() ? "QBall-X4 X subsystem (3.32)" : a.plant},
                              {"weights", a.Q.empty() ? fmt::format("Q = C'C, R = {} I", a.rho) : a.Q}}});
   }
   if (a.json) {
-    return print_json({{"K", matrix_to_json(r.K)}, {"X", matrix_to_json(r.X)},
-                       {"eig", eigenvalues_to_json(r.closed_loop_eigenvalues)}, {"Qd", matrix_to_json(s.Qd)},
-                       {"Rd", matrix_to_json(s.Rd)}, {"Nd", matrix_to_json(s.Nd)}, {"Ad", matrix_to_json(s.Ad)},
-                       {"Bd", matrix_to_json(s.Bd)}, {"residual", r.relative_residual}, {"rcond", r.rcond},
+    return print_json({{"K", matrix_to_json(r.K)},
+                       {"X", matrix_to_json(r.X)},
+                       {"eig", eigenvalues_to_json(r.closed_loop_eigenvalues)},
+                       {"Qd", matrix_to_json(s.Qd)},
+                       {"Rd", matrix_to_json(s.Rd)},
+                       {"Nd", matrix_to_json(s.Nd)},
+                       {"Ad", matrix_to_json(s.Ad)},
+                       {"Bd", matrix_to_json(s.Bd)},
+                       {"residual", r.relative_residual},
+                       {"rcond", r.rcond},
                        {"Ts", a.Ts}});
   }
   fmt::print("lqrd: continuous cost sampled by Van Loan, Ts = {} s; u[k] = -K x[k]\n", a.Ts);
   print_matrix("K", r.K);
   print_matrix("X (cost matrix: J = x0' X x0)", r.X);
   print_poles("closed-loop eigenvalues (z)", r.closed_loop_eigenvalues);
-  fmt::print("spectral radius {:.9g}, relative DARE residual {:.3g}\n",
-             r.closed_loop_eigenvalues.cwiseAbs().maxCoeff(), r.relative_residual);
+  fmt::print("spectral radius {:.9g}, relative DARE residual {:.3g}\n", r.closed_loop_eigenvalues.cwiseAbs().maxCoeff(),
+             r.relative_residual);
   print_matrix("Qd", s.Qd);
   print_matrix("Rd", s.Rd);
   print_matrix("Nd", s.Nd);
@@ -259,8 +279,8 @@ void register_lqrd(CLI::App& app) {
   c->add_flag("--json", args->json, "Print one JSON object");
   auto rules = std::make_shared<OptionRules>(c);
   rules->excludes("--model", "--plant", "--model sets the default QBall-X4 plant, which --plant replaces")
-      .only_if("--rho", [args] { return args->Q.empty() || !load_yaml_file(args->Q)["R"]; },
-               "the weights file sets R");
+      .only_if(
+          "--rho", [args] { return args->Q.empty() || !load_yaml_file(args->Q)["R"]; }, "the weights file sets R");
   c->callback(checked(rules, [args] { run_lqrd(*args); }));
 }
 

@@ -76,8 +76,7 @@ void write_model(const std::string& path, const IdentifyArgs& a, const std::vect
   // (naming these logs) and a Kf in other units than the model's.
   std::vector<IdentifiedParameter> identified{
       {"delta", r.delta.value, r.delta.std, "rad/s", r.delta.identifiable, r.delta.reason, files}};
-  if (kf_fitted)
-    identified.push_back({"Kf", r.Kf.value, r.Kf.std, r.Kf.unit, r.Kf.identifiable, r.Kf.reason, files});
+  if (kf_fitted) identified.push_back({"Kf", r.Kf.value, r.Kf.std, r.Kf.unit, r.Kf.identifiable, r.Kf.reason, files});
   save_qball_parameters(path, p, prov, identified);
 }
 
@@ -196,7 +195,8 @@ void add_identify_commands(CLI::App& app) {
   CLI::App* id = app.add_subcommand("identify", "Fit the rotor model Kf delta/(s + delta) to logs (Ceres)");
   id->add_option("logs", ia->logs, "CSV logs (fitted together: delta and Kf shared)")->required();
   id->add_option("--config", ia->config, "YAML file with the column mapping (keys as the flags, with _)");
-  id->add_option("--kind", ia->kind, "stand (command, thrust), step (no command column), flight (command, specific force)")
+  id->add_option("--kind", ia->kind,
+                 "stand (command, thrust), step (no command column), flight (command, specific force)")
       ->capture_default_str();
   id->add_option("--time", ia->time, "time column: header name or 1-based number (default 1)");
   id->add_option("--input", ia->input, "command column (default 2; not for --kind step)");
@@ -207,7 +207,9 @@ void add_identify_commands(CLI::App& app) {
   id->add_option("--input-scale", ia->input_scale, "command = input_scale * column + input_offset")
       ->capture_default_str()
       ->check(finite_number());
-  id->add_option("--input-offset", ia->input_offset, "see --input-scale")->capture_default_str()->check(finite_number());
+  id->add_option("--input-offset", ia->input_offset, "see --input-scale")
+      ->capture_default_str()
+      ->check(finite_number());
   id->add_option("--output-scale", ia->output_scale, "output = output_scale * column + output_offset")
       ->capture_default_str()
       ->check(finite_number());
@@ -222,14 +224,17 @@ void add_identify_commands(CLI::App& app) {
   id->add_option("--step-command", ia->step_command,
                  "step logs: the command change of the first step (one value, or one per log); then Kf is fitted")
       ->check(finite_number());
-  id->add_option("--delay", ia->delay, "input delay in s, or auto (grid over samples, then continuous)")->capture_default_str();
+  id->add_option("--delay", ia->delay, "input delay in s, or auto (grid over samples, then continuous)")
+      ->capture_default_str();
   id->add_option("--max-delay", ia->max_delay, "search range of the estimated delay, s")
       ->capture_default_str()
       ->check(positive_number());
   id->add_option("--loss", ia->loss, "squared, huber or cauchy (robust against spikes)")->capture_default_str();
   id->add_option("--max-relative-std", ia->max_relative_std,
                  "delta, Kf or a step amplitude with std/value above this is not identifiable (default: the "
-                 "95 % interval's lower end at half the value)")->capture_default_str()->check(positive_number());
+                 "95 % interval's lower end at half the value)")
+      ->capture_default_str()
+      ->check(positive_number());
   id->add_option("--model", ia->model, "QBall-X4 parameter file the written model starts from (default Table 3.1)");
   id->add_option("--out", ia->out, "write figures, fit.json and identified_model.yaml into this folder");
   id->add_flag("--json", ia->json, "print one JSON object");
@@ -240,12 +245,17 @@ void add_identify_commands(CLI::App& app) {
     return load_log_spec(ia->config).kind;
   };
   for (const char* input_option : {"--input", "--input-scale", "--input-offset"})
-    id_rules->only_if(input_option, [kind] { return kind() != LogKind::kStep; }, "a step log has no command column");
-  id_rules->only_if("--step-command", [kind] { return kind() == LogKind::kStep; },
-                   "it is the command change of a step log (--kind step)")
-      .only_if("--max-delay", [ia] { return ia->delay == "auto"; }, "it bounds the search of --delay auto")
-      .only_if("--to", [ia, id] { return id->get_option("--from")->count() == 0 || ia->to > ia->from; },
-               "it must be after --from (the window would be empty)");
+    id_rules->only_if(
+        input_option, [kind] { return kind() != LogKind::kStep; }, "a step log has no command column");
+  id_rules
+      ->only_if(
+          "--step-command", [kind] { return kind() == LogKind::kStep; },
+          "it is the command change of a step log (--kind step)")
+      .only_if(
+          "--max-delay", [ia] { return ia->delay == "auto"; }, "it bounds the search of --delay auto")
+      .only_if(
+          "--to", [ia, id] { return id->get_option("--from")->count() == 0 || ia->to > ia->from; },
+          "it must be after --from (the window would be empty)");
   id->callback(checked(id_rules, [ia, id]() { run_identify(*ia, *id); }));
 
   auto sa = std::make_shared<SimulateArgs>();
@@ -267,20 +277,28 @@ void add_identify_commands(CLI::App& app) {
       ->capture_default_str()
       ->check(number_between(0.0, 0.4999));
   sim->add_option("--level", sa->spec.level, "mean command, PWM")->capture_default_str()->check(finite_number());
-  sim->add_option("--amplitude", sa->spec.amplitude, "command swing, PWM")->capture_default_str()->check(finite_number());
+  sim->add_option("--amplitude", sa->spec.amplitude, "command swing, PWM")
+      ->capture_default_str()
+      ->check(finite_number());
   sim->add_option("--period", sa->spec.period_s, "steps: dwell; prbs: clock period, s")
       ->capture_default_str()
       ->check(positive_number());
-  sim->add_option("--f0", sa->spec.chirp_f0_hz, "chirp start frequency, Hz")->capture_default_str()->check(positive_number());
-  sim->add_option("--f1", sa->spec.chirp_f1_hz, "chirp end frequency, Hz")->capture_default_str()->check(positive_number());
+  sim->add_option("--f0", sa->spec.chirp_f0_hz, "chirp start frequency, Hz")
+      ->capture_default_str()
+      ->check(positive_number());
+  sim->add_option("--f1", sa->spec.chirp_f1_hz, "chirp end frequency, Hz")
+      ->capture_default_str()
+      ->check(positive_number());
   sim->add_option("--seed", sa->spec.seed, "noise and PRBS seed")->capture_default_str();
   sim->add_option("--model", sa->model, "QBall-X4 parameter file (delta, Kf; default Table 3.1)");
   sim->add_flag("--json", sa->json, "print one JSON object");
   auto sim_rules = std::make_shared<OptionRules>(sim);
   for (const char* chirp_option : {"--f0", "--f1"})
-    sim_rules->only_if(chirp_option, [sa] { return sa->excitation == "chirp"; }, "it is a frequency of --excitation chirp");
-  sim_rules->only_if("--period", [sa] { return sa->excitation != "chirp"; },
-                     "a chirp has no period (its frequencies are --f0 and --f1)");
+    sim_rules->only_if(
+        chirp_option, [sa] { return sa->excitation == "chirp"; }, "it is a frequency of --excitation chirp");
+  sim_rules->only_if(
+      "--period", [sa] { return sa->excitation != "chirp"; },
+      "a chirp has no period (its frequencies are --f0 and --f1)");
   sim->callback(checked(sim_rules, [sa, sim]() { run_simulate(*sa, *sim); }));
 }
 

@@ -17,12 +17,16 @@ namespace sdtk::cli {
 
 using namespace sdtk::runtime;
 
-nlohmann::json write_flight_figures(const FlightLogs& logs, const FlightPictureOptions& options, const std::string& dir) {
+nlohmann::json write_flight_figures(const FlightLogs& logs, const FlightPictureOptions& options,
+                                    const std::string& dir) {
   const FlightPictures p = write_flight_pictures(logs, options, dir);
   nlohmann::json waypoints = nlohmann::json::array();
   for (const auto& w : p.waypoints)
     waypoints.push_back({{"waypoint", {w.X_m, w.Y_m}}, {"t_s", w.t_s}, {"error_m", w.error_m}});
-  return {{"dir", dir}, {"files", p.files}, {"missing", p.missing}, {"waypoints", waypoints},
+  return {{"dir", dir},
+          {"files", p.files},
+          {"missing", p.missing},
+          {"waypoints", waypoints},
           {"max_tilt_rad", p.max_tilt_rad}};
 }
 
@@ -84,14 +88,15 @@ void run_plot_flight(const PlotArgs& a) {
 
 void register_plot(CLI::App& app) {
   auto a = std::make_shared<PlotArgs>();
-  auto* p = app.add_subcommand("plot-flight",
-                               "Pictures of a flight from its step logs (run plant|controller|attitude|position --log)");
+  auto* p = app.add_subcommand(
+      "plot-flight", "Pictures of a flight from its step logs (run plant|controller|attitude|position --log)");
   p->add_option("logs", a->logs,
                 "the nodes' CSV step logs (any subset; a restarted node's logs are merged) and optionally the plant's "
                 "summary (run plant --json > FILE.json)")
       ->required();
   p->add_option("--out", a->out_dir, "folder of the figures, their data and report.md")->required();
-  p->add_option("--waypoints", a->waypoints, "the waypoints flown, 'x,y;x,y;...' in m, or 'square'")->capture_default_str();
+  p->add_option("--waypoints", a->waypoints, "the waypoints flown, 'x,y;x,y;...' in m, or 'square'")
+      ->capture_default_str();
   p->add_option("--waypoint-hold", a->hold_s, "seconds per waypoint (default: the flight time over the waypoints)")
       ->check(positive_number());
   p->add_option("--waypoint-ramp", a->ramp_s, "set-point ramp between waypoints, s (set-points without a position log)")

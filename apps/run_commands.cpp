@@ -59,10 +59,10 @@ struct DdsArgs {
   std::string log;
   bool json = false;
   std::string model;
-  std::string secure;      ///< DDS Security directory (sdtk security init)
+  std::string secure;         ///< DDS Security directory (sdtk security init)
   double peer_timeout_s = 0;  ///< 0: the configuration's (default 0.5 s)
-  std::string role;        ///< the node's identity in the security directory: its command name
-  std::string out_dir;     ///< --out: pictures of the flight from --log
+  std::string role;           ///< the node's identity in the security directory: its command name
+  std::string out_dir;        ///< --out: pictures of the flight from --log
 };
 
 // --out DIR of a node: the folder is made before the flight, so that a flight is never flown
@@ -113,9 +113,9 @@ void report_node(const DdsArgs& a, const Summary& s, const char* file_key, const
 
 void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
   a.role = sub->get_name();
-  sub->add_option("--secure", a.secure,
-                  fmt::format("DDS Security directory made by 'sdtk security init'; this node uses its '{}' identity",
-                              a.role));
+  sub->add_option(
+      "--secure", a.secure,
+      fmt::format("DDS Security directory made by 'sdtk security init'; this node uses its '{}' identity", a.role));
   sub->add_option("--peer-timeout", a.peer_timeout_s,
                   "take a new measurement source / command writer only after the current one has been silent this "
                   "long, s (default 0.5)")
@@ -124,20 +124,22 @@ void add_dds_options(CLI::App* sub, DdsArgs& a, bool controller) {
   sub->add_option("--domain", a.domain, "DDS domain id (default 0, or the --dds-config value)")
       ->check(CLI::Range(0, kMaxDomainId));
   sub->add_option("--partition", a.partition, "DDS partition (default sdtk)");
-  sub->add_option("--dds-config", a.config, "runtime YAML: domain, partition, reliability, history_depth, "
-                                            "max_blocking_s, cyclonedds (XML)");
+  sub->add_option("--dds-config", a.config,
+                  "runtime YAML: domain, partition, reliability, history_depth, "
+                  "max_blocking_s, cyclonedds (XML)");
   sub->add_option("--priority", a.priority,
                   fmt::format("SCHED_FIFO priority, 0 = none (default {})", controller ? 80 : 0))
       ->check(CLI::Range(0, 99));
-  sub->add_option("--cpu", a.cpu, fmt::format("pin to this CPU; -1 = the last one, -2 = none (default {})",
-                                              controller ? -1 : -2))
+  sub->add_option("--cpu", a.cpu,
+                  fmt::format("pin to this CPU; -1 = the last one, -2 = none (default {})", controller ? -1 : -2))
       ->check(CLI::Range(-2, 4095));
   sub->add_flag("--no-mlock", a.no_mlock, "do not lock memory");
   sub->add_option("--wait", a.wait_s, "seconds to wait for the other node (lockstep: for each message)")
       ->capture_default_str()
       ->check(positive_number());
   sub->add_option("--log", a.log, "CSV log of every step (time, sequence, y, u, status, latencies)");
-  sub->add_option("--out", a.out_dir, "with --log: pictures of the flight from the log into this folder (as plot-flight)");
+  sub->add_option("--out", a.out_dir,
+                  "with --log: pictures of the flight from the log into this folder (as plot-flight)");
   sub->add_flag("--json", a.json, "print one JSON object (the summary)");
   sub->add_option("--model", a.model, "QBall-X4 parameter YAML (default Table 3.1)");
 }
@@ -187,7 +189,8 @@ std::vector<double> parse_window(const std::string& text, std::size_t fields, co
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ':')) v.push_back(parse_vector(item, option)(0));
-  if (v.size() != fields) throw InputError(fmt::format("{}: '{}' needs {} numbers separated by ':'", option, text, fields));
+  if (v.size() != fields)
+    throw InputError(fmt::format("{}: '{}' needs {} numbers separated by ':'", option, text, fields));
   return v;
 }
 
@@ -224,18 +227,21 @@ struct ControllerArgs {
 void print_controller_summary(const ControllerSummary& s, const std::string& file) {
   fmt::print("controller {} at {} Hz: {} steps ({}), stopped by {}\n", file, s.rate_hz, s.steps,
              fmt::format("{} fresh, {} held, {} safe", s.fresh, s.held, s.safe), to_string(s.stop_reason));
-  fmt::print("  rejected measurements: {} non-finite, {} stale, {} wrong size, {} from another plant; {} recoveries, "
-             "{} plant restarts taken\n",
-             s.rejected_nonfinite, s.rejected_stale, s.rejected_dimension, s.rejected_foreign, s.recoveries,
-             s.peer_switches);
+  fmt::print(
+      "  rejected measurements: {} non-finite, {} stale, {} wrong size, {} from another plant; {} recoveries, "
+      "{} plant restarts taken\n",
+      s.rejected_nonfinite, s.rejected_stale, s.rejected_dimension, s.rejected_foreign, s.recoveries, s.peer_switches);
   fmt::print("  overruns {} (at most {} in a row), missed periods {}, log rows dropped {}\n", s.overruns,
              s.max_consecutive_overruns, s.missed_periods, s.log_dropped);
-  fmt::print("  scheduling: {}, memory {}, cpu {}\n", s.realtime.fifo ? fmt::format("SCHED_FIFO {}", s.realtime.priority) : "default",
-             s.realtime.memory_locked ? "locked" : "not locked", s.realtime.cpu >= 0 ? std::to_string(s.realtime.cpu) : "any");
+  fmt::print("  scheduling: {}, memory {}, cpu {}\n",
+             s.realtime.fifo ? fmt::format("SCHED_FIFO {}", s.realtime.priority) : "default",
+             s.realtime.memory_locked ? "locked" : "not locked",
+             s.realtime.cpu >= 0 ? std::to_string(s.realtime.cpu) : "any");
   fmt::print("  controller update : {}\n", format_percentiles(s.compute_ns));
   fmt::print("  wake-up error     : {}\n", format_percentiles(s.wake_error_ns));
   fmt::print("  measurement age   : {}\n", format_percentiles(s.age_ns));
-  if (s.wake == ControllerWake::kPhaseLock) fmt::print("  wait for arrival  : {}\n", format_percentiles(s.arrival_wait_ns));
+  if (s.wake == ControllerWake::kPhaseLock)
+    fmt::print("  wait for arrival  : {}\n", format_percentiles(s.arrival_wait_ns));
 }
 
 void run_controller_command(const ControllerArgs& a) {
@@ -244,14 +250,15 @@ void run_controller_command(const ControllerArgs& a) {
   lab::require_qball_controller(file.controller, a.controller);
   if (!(a.rate_hz > 0)) throw InputError(fmt::format("--rate {} Hz must be positive", a.rate_hz));
   if (std::abs(file.controller.Ts * a.rate_hz - 1.0) > 1e-9)
-    throw InputError(fmt::format("{}: Ts = {} s, but --rate {} Hz runs it every {} s; discretize the continuous "
-                                 "design for this rate (sdtk c2d --controller CONTINUOUS.yaml --Ts {} --out FILE) "
-                                 "or pass --rate {}",
-                                 a.controller, file.controller.Ts, a.rate_hz, 1.0 / a.rate_hz, 1.0 / a.rate_hz,
-                                 1.0 / file.controller.Ts));
+    throw InputError(fmt::format(
+        "{}: Ts = {} s, but --rate {} Hz runs it every {} s; discretize the continuous "
+        "design for this rate (sdtk c2d --controller CONTINUOUS.yaml --Ts {} --out FILE) "
+        "or pass --rate {}",
+        a.controller, file.controller.Ts, a.rate_hz, 1.0 / a.rate_hz, 1.0 / a.rate_hz, 1.0 / file.controller.Ts));
   const qball::Parameters p = model_or_default(a.dds.model);
   std::vector<Setpoint> schedule;
-  if (!a.waypoints.empty()) schedule = waypoint_schedule(p, lab::parse_waypoints(a.waypoints), a.waypoint_hold_s,
+  if (!a.waypoints.empty())
+    schedule = waypoint_schedule(p, lab::parse_waypoints(a.waypoints), a.waypoint_hold_s,
                                  std::min(a.waypoint_ramp_s, a.waypoint_hold_s / 2));
   else schedule = {{0.0, qball::hover(p).first}};
   ControllerStep step(file.controller, qball::hover(p).second, schedule);
@@ -366,9 +373,10 @@ void run_plant_command(const PlantArgs& a) {
   // The watchdog ends the flight with the summary printed and exit status 4.
   const auto watchdog = [&] {
     if (s.stop_reason == StopReason::kWatchdog)
-      throw Error(fmt::format("plant: command watchdog: no command for {} s, the last one no longer applied; "
-                              "flight stopped at t = {:.3f} s",
-                              o.watchdog_s, s.watchdog_at_s));
+      throw Error(
+          fmt::format("plant: command watchdog: no command for {} s, the last one no longer applied; "
+                      "flight stopped at t = {:.3f} s",
+                      o.watchdog_s, s.watchdog_at_s));
   };
   if (a.dds.json) {
     auto j = s.to_json();
@@ -380,10 +388,12 @@ void run_plant_command(const PlantArgs& a) {
   fmt::print("plant at {} Hz{}: {} samples, {} published, {} dropped, {} delayed, {} corrupted; stopped by {}\n",
              o.rate_hz, a.lockstep ? " (lockstep)" : "", s.samples, s.published, s.dropped, s.delayed, s.corrupted,
              to_string(s.stop_reason));
-  fmt::print("  commands received {}, samples answered {}, rejected from another writer {}, controller restarts "
-             "taken {}\n",
-             s.commands, s.answered, s.rejected_foreign, s.peer_switches);
-  fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5), s.final_state(10));
+  fmt::print(
+      "  commands received {}, samples answered {}, rejected from another writer {}, controller restarts "
+      "taken {}\n",
+      s.commands, s.answered, s.rejected_foreign, s.peer_switches);
+  fmt::print("  final position X {:.4f} m, Y {:.4f} m, Z {:.4f} m\n", s.final_state(0), s.final_state(5),
+             s.final_state(10));
   fmt::print("  sensor-to-command : {}\n", format_percentiles(s.latency_ns));
   fmt::print("  largest tilt {:.4f} rad\n", s.max_tilt_rad);
   if (o.leveller_flight)
@@ -410,7 +420,8 @@ void print_cascade_summary(const CascadeNodeSummary& s, const std::string& fligh
              s.rejected_nonfinite, s.rejected_stale, s.rejected_dimension, s.skipped_backlog, s.recoveries);
   std::string statuses;
   for (int i = 0; i < kCommandStatuses; ++i)
-    if (s.status_steps[i] > 0) statuses += fmt::format(" {} {}", to_string(static_cast<CommandStatus>(i)), s.status_steps[i]);
+    if (s.status_steps[i] > 0)
+      statuses += fmt::format(" {} {}", to_string(static_cast<CommandStatus>(i)), s.status_steps[i]);
   fmt::print("  steps by status:{}\n", statuses);
   fmt::print("  update            : {}\n", format_percentiles(s.compute_ns));
   fmt::print("  sample age        : {}\n", format_percentiles(s.age_ns));
@@ -483,7 +494,9 @@ struct DemoNode {
   std::vector<std::string> logs;
 
   std::string file(const std::string& ext) const {
-    return (std::filesystem::path(dir) / (incarnation ? fmt::format("{}.{}.{}", name, incarnation, ext) : name + "." + ext)).string();
+    return (std::filesystem::path(dir) /
+            (incarnation ? fmt::format("{}.{}.{}", name, incarnation, ext) : name + "." + ext))
+        .string();
   }
   void start() {
     std::vector<std::string> cmd = command;
@@ -536,11 +549,12 @@ void check_demo_options(const DemoArgs& a, const std::set<std::string>& given) {
   if (a.structure != "cascade" && a.structure != "single")
     throw CLI::ValidationError("--structure", "cascade or single");
   const bool cascade = a.structure == "cascade";
-  const std::vector<std::string> cascade_only{"--flight", "--save-flight", "--inner-design", "--outer-rate",
+  const std::vector<std::string> cascade_only{"--flight",     "--save-flight",   "--inner-design",   "--outer-rate",
                                               "--imu-outage", "--kill-outer-at", "--stall-outer-at", "--mocap-latency"};
   const std::vector<std::string> single_only{"--controller", "--design", "--save-controller"};
-  const std::vector<std::string> realtime_only{"--delay", "--imu-outage", "--kill-outer-at", "--kill-inner-at", "--stall-outer-at",
-                                               "--stall-inner-at", "--mocap-latency"};
+  const std::vector<std::string> realtime_only{"--delay",         "--imu-outage",     "--kill-outer-at",
+                                               "--kill-inner-at", "--stall-outer-at", "--stall-inner-at",
+                                               "--mocap-latency"};
   for (const auto& o : cascade ? single_only : cascade_only)
     if (given.count(o)) throw CLI::ValidationError(o, fmt::format("does not apply to --structure {}", a.structure));
   if (a.lockstep)
@@ -553,9 +567,9 @@ void check_demo_options(const DemoArgs& a, const std::set<std::string>& given) {
 std::vector<std::string> demo_fault_args(const DemoArgs& a) {
   std::vector<std::string> f;
   if (a.drop_probability > 0) f.insert(f.end(), {"--drop-probability", fmt::format("{}", a.drop_probability)});
-  for (const auto& [flag, v] : {std::pair{"--outage", &a.outage}, std::pair{"--delay", &a.delay},
-                                std::pair{"--nan-at", &a.nan_at}, std::pair{"--inf-at", &a.inf_at},
-                                std::pair{"--imu-outage", &a.imu_outage}})
+  for (const auto& [flag, v] :
+       {std::pair{"--outage", &a.outage}, std::pair{"--delay", &a.delay}, std::pair{"--nan-at", &a.nan_at},
+        std::pair{"--inf-at", &a.inf_at}, std::pair{"--imu-outage", &a.imu_outage}})
     if (!v->empty()) f.insert(f.end(), {flag, *v});
   if (a.mocap_latency_s > 0) f.insert(f.end(), {"--mocap-latency", fmt::format("{}", a.mocap_latency_s)});
   return f;
@@ -565,14 +579,16 @@ std::vector<std::string> demo_fault_args(const DemoArgs& a) {
 std::string demo_fault_text(const DemoArgs& a) {
   std::string text;
   for (const auto& f : demo_fault_args(a)) text += " " + f;
-  for (const auto& [flag, v] : {std::pair{"--kill-outer-at", &a.kill_outer}, std::pair{"--kill-inner-at", &a.kill_inner},
-                                std::pair{"--stall-outer-at", &a.stall_outer}, std::pair{"--stall-inner-at", &a.stall_inner}})
+  for (const auto& [flag, v] :
+       {std::pair{"--kill-outer-at", &a.kill_outer}, std::pair{"--kill-inner-at", &a.kill_inner},
+        std::pair{"--stall-outer-at", &a.stall_outer}, std::pair{"--stall-inner-at", &a.stall_inner}})
     if (!v->empty()) text += fmt::format(" {} {}", flag, *v);
   return text;
 }
 
 // The demo's nodes: plant first, then the controller, or the attitude and position nodes.
-std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, const std::string& file, double watchdog_s) {
+std::vector<DemoNode> demo_nodes(const DemoArgs& a, const std::string& dir, const std::string& file,
+                                 double watchdog_s) {
   const std::string exe = self_executable(), domain = std::to_string(a.domain), rate = fmt::format("{}", a.rate_hz);
   const double hold_s = a.duration_s / static_cast<double>(waypoint_square().size());
   std::vector<std::string> common{"--domain", domain, "--json"};
@@ -651,7 +667,8 @@ int fly(std::vector<DemoNode>& nodes, const DemoArgs& a, double hold_s) {
   nodes[0].start();
   const bool live = isatty(STDERR_FILENO) != 0;
   const auto waypoints = waypoint_square();
-  const auto budget = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long>((a.duration_s * 3 + 30) * 1000));
+  const auto budget =
+      std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long>((a.duration_s * 3 + 30) * 1000));
   PlantClock clock(a.lockstep);
   while (nodes[0].process->running() && std::chrono::steady_clock::now() < budget) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -706,7 +723,8 @@ void print_demo(const DemoArgs& a, const std::string& file, const nlohmann::json
   fmt::print("  degraded:{}\n", degraded.empty() ? " none" : degraded);
   for (const auto& [name, c] : j["controller"].items()) {
     if (!c.is_object() || !c.contains("steps")) continue;
-    fmt::print("  {}: {} steps, update {}\n", name, c["steps"].get<long>(), format_duration_ns(c["compute_ns"]["p50_ns"]));
+    fmt::print("  {}: {} steps, update {}\n", name, c["steps"].get<long>(),
+               format_duration_ns(c["compute_ns"]["p50_ns"]));
   }
   fmt::print("  sensor-to-command : p50 {}  p99 {}\n", format_duration_ns(pj["latency_ns"]["p50_ns"]),
              format_duration_ns(pj["latency_ns"]["p99_ns"]));
@@ -732,7 +750,8 @@ std::string demo_file(const DemoArgs& a, const qball::Parameters& p, const std::
     lab::require_qball_controller(load_controller(a.controller).controller, a.controller);
     return a.controller;
   }
-  const ControllerFile f = lab::demo_controller(p, parse_enum(lab::kDemoDesignNames, a.design, "--design"), 1.0 / a.rate_hz);
+  const ControllerFile f =
+      lab::demo_controller(p, parse_enum(lab::kDemoDesignNames, a.design, "--design"), 1.0 / a.rate_hz);
   const std::string path = a.save_controller.empty() ? (fs::path(dir) / "controller.yaml").string() : a.save_controller;
   save_controller(path, f);
   return path;
@@ -798,8 +817,9 @@ void run_demo_command(const DemoArgs& args, const std::set<std::string>& given) 
   bool failed = plant_rc != 0 && !watchdog;
   std::string errors;
   for (std::size_t i = 0; i < nodes.size(); ++i) {
-    if (rcs[i] != 0) errors += fmt::format("{} exited with {} ({}):\n{}", nodes[i].name, rcs[i], nodes[i].file("err"),
-                                           read_text_file(nodes[i].file("err")));
+    if (rcs[i] != 0)
+      errors += fmt::format("{} exited with {} ({}):\n{}", nodes[i].name, rcs[i], nodes[i].file("err"),
+                            read_text_file(nodes[i].file("err")));
     failed = failed || (i > 0 && rcs[i] != 0 && !watchdog);
   }
   if (failed) {
@@ -815,8 +835,11 @@ void run_demo_command(const DemoArgs& args, const std::set<std::string>& given) 
     throw Error(fmt::format("demo: a node failed; logs in {}{}\n{}", dir, pictures, errors));
   }
 
-  nlohmann::json j{{"structure", a.structure}, {"rate_hz", a.rate_hz}, {"duration_s", a.duration_s},
-                   {"lockstep", a.lockstep}, {"out_dir", dir}};
+  nlohmann::json j{{"structure", a.structure},
+                   {"rate_hz", a.rate_hz},
+                   {"duration_s", a.duration_s},
+                   {"lockstep", a.lockstep},
+                   {"out_dir", dir}};
   j[a.structure == "cascade" ? "flight_file" : "controller_file"] = file;
   if (a.structure == "cascade") j["outer_rate_hz"] = a.outer_rate_hz;
   j["plant"] = nlohmann::json::parse(plant_json);
@@ -834,9 +857,10 @@ void run_demo_command(const DemoArgs& args, const std::set<std::string>& given) 
   else print_demo(a, file, j, hold_s);
   if (!a.json && j.contains("figures")) print_flight_figures(j["figures"]);
   if (watchdog)
-    throw Error(fmt::format("demo: the plant's command watchdog stopped the flight at t = {:.3f} s ({} s without a "
-                            "command); logs in {}",
-                            j["plant"]["watchdog_at_s"].get<double>(), watchdog_s, dir));
+    throw Error(
+        fmt::format("demo: the plant's command watchdog stopped the flight at t = {:.3f} s ({} s without a "
+                    "command); logs in {}",
+                    j["plant"]["watchdog_at_s"].get<double>(), watchdog_s, dir));
 }
 
 void register_run(CLI::App& app) {
@@ -858,16 +882,18 @@ void register_run(CLI::App& app) {
                 "arrivals) or clock (free-running)")
       ->check(CLI::IsMember(enum_name_strings(kControllerWakeNames)))
       ->capture_default_str();
-  c->add_option("--receive-priority", ca->receive_priority,
-                "--wake arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step (0: default policy)")
+  c->add_option(
+       "--receive-priority", ca->receive_priority,
+       "--wake arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step (0: default policy)")
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
   c->add_option("--hold-periods", ca->hold_periods, "periods to hold the last command without fresh data")
       ->capture_default_str()
       ->check(CLI::Range(0, 1000000));
-  c->add_option("--safe-output", ca->safe_output,
-                "a constant command after the hold, u_theta,u_phi,u_z,u_psi (default: no constant command, the controller "
-                "on the model's prediction with the set-point at the predicted position)");
+  c->add_option(
+      "--safe-output", ca->safe_output,
+      "a constant command after the hold, u_theta,u_phi,u_z,u_psi (default: no constant command, the controller "
+      "on the model's prediction with the set-point at the predicted position)");
   c->add_option("--max-age", ca->max_age_s,
                 "late measurements are propagated by their age up to this, older ones are stale, s (default 0.15; "
                 "with --safe-output 3 periods)")
@@ -887,8 +913,9 @@ void register_run(CLI::App& app) {
   auto c_rules = std::make_shared<OptionRules>(c);
   c_rules->excludes("--wake", "--lockstep", "lockstep answers each measurement as it arrives")
       .excludes("--max-age", "--lockstep", "lockstep waits for each measurement, which is never stale")
-      .only_if("--receive-priority", [ca] { return ca->wake == "arrival" && !ca->lockstep; },
-               "it is the priority of the receive thread that runs the step with --wake arrival")
+      .only_if(
+          "--receive-priority", [ca] { return ca->wake == "arrival" && !ca->lockstep; },
+          "it is the priority of the receive thread that runs the step with --wake arrival")
       .needs("--waypoint-hold", "--waypoints", "it is the time per waypoint")
       .needs("--waypoint-ramp", "--waypoints", "it is the move between waypoints");
   c->callback(checked(c_rules, [ca] { run_controller_command(*ca); }));
@@ -908,7 +935,8 @@ void register_run(CLI::App& app) {
       ->capture_default_str()
       ->check(number_between(0.0, 1.0));
   pl->add_option("--outage", pa->outage, "fault: publish nothing during FROM:FOR (s)");
-  pl->add_option("--delay", pa->delay, "fault: measurements sampled in FROM:FOR (s) are published DELAY s late (FROM:FOR:DELAY)");
+  pl->add_option("--delay", pa->delay,
+                 "fault: measurements sampled in FROM:FOR (s) are published DELAY s late (FROM:FOR:DELAY)");
   pl->add_option("--nan-at", pa->nan_at, "fault: these sequence numbers (comma-separated) carry NaN");
   pl->add_option("--inf-at", pa->inf_at, "fault: these sequence numbers carry +Inf");
   pl->add_option("--structure", pa->structure,
@@ -929,8 +957,7 @@ void register_run(CLI::App& app) {
       ->check(number_between(0.0, 60.0));
   pl->add_option("--flight", pa->flight,
                  "cascade: the flight file; its rates, its fallback.watchdog_s and, from fallback.leveller_s without a "
-                 "command, its attitude loop as the vehicle's own leveller (status vehicle-level)")
-;
+                 "command, its attitude loop as the vehicle's own leveller (status vehicle-level)");
   add_dds_options(pl, pa->dds, false);
   auto pl_rules = std::make_shared<OptionRules>(pl);
   const auto cascade_plant = [pa] { return pa->structure == "cascade"; };
@@ -949,9 +976,10 @@ void register_run(CLI::App& app) {
 
   for (const bool attitude : {true, false}) {
     auto na = std::make_shared<CascadeArgs>();
-    auto* n = run->add_subcommand(attitude ? "attitude" : "position",
-                                  attitude ? "The cascade's attitude node (on the vehicle): inner loops on the on-board measurements"
-                                           : "The cascade's position node (ground station): outer loops on motion capture");
+    auto* n = run->add_subcommand(
+        attitude ? "attitude" : "position",
+        attitude ? "The cascade's attitude node (on the vehicle): inner loops on the on-board measurements"
+                 : "The cascade's position node (ground station): outer loops on motion capture");
     n->add_option("--flight", na->flight, "flight file (YAML: loops, rates, limits, fallback)")->required();
     n->add_option("--duration", na->duration_s, "stop after S seconds (0: at SIGINT/SIGTERM, lockstep: plant's end)")
         ->capture_default_str()
@@ -962,7 +990,8 @@ void register_run(CLI::App& app) {
       n->add_option("--waypoint-hold", na->waypoint_hold_s, "seconds per waypoint")
           ->capture_default_str()
           ->check(positive_number());
-      n->add_option("--waypoint-ramp", na->waypoint_ramp_s, "seconds to move to the next waypoint (at most half the hold)")
+      n->add_option("--waypoint-ramp", na->waypoint_ramp_s,
+                    "seconds to move to the next waypoint (at most half the hold)")
           ->capture_default_str()
           ->check(non_negative_number());
     }
@@ -976,7 +1005,8 @@ void register_run(CLI::App& app) {
 
   auto da = std::make_shared<DemoArgs>();
   auto* d = run->add_subcommand("demo", "The nodes as processes flying the waypoint square of section 5.6");
-  d->add_option("--structure", da->structure, "cascade (attitude + position nodes, Fig. 5.6) or single (one controller)")
+  d->add_option("--structure", da->structure,
+                "cascade (attitude + position nodes, Fig. 5.6) or single (one controller)")
       ->check(CLI::IsMember({"cascade", "single"}))
       ->capture_default_str();
   d->add_option("--flight", da->flight, "cascade: a flight file (default: composed by sdtk::lab)");
@@ -987,7 +1017,8 @@ void register_run(CLI::App& app) {
   d->add_option("--outer-rate", da->outer_rate_hz, "cascade: motion-capture (outer loop) rate, Hz")
       ->capture_default_str()
       ->check(positive_number());
-  d->add_option("--controller", da->controller, "single: a full QBall-X4 controller file (default: composed, see --design)");
+  d->add_option("--controller", da->controller,
+                "single: a full QBall-X4 controller file (default: composed, see --design)");
   d->add_option("--design", da->design, "single: h2 or lqr for X and Y (altitude and yaw: LQR)")
       ->capture_default_str()
       ->check(CLI::IsMember(enum_name_strings(lab::kDemoDesignNames)));
@@ -1000,24 +1031,30 @@ void register_run(CLI::App& app) {
   d->add_option("--domain", da->domain, "DDS domain id")->capture_default_str()->check(CLI::Range(0, kMaxDomainId));
   d->add_option("--partition", da->partition, "DDS partition (default sdtk)");
   auto* out = d->add_option("--out", da->out_dir,
-                             "folder of the logs and the flight or controller file (default: a new temporary one)");
+                            "folder of the logs and the flight or controller file (default: a new temporary one)");
   deprecated_alias(d, "--out-dir", out, da->out_dir);
   d->add_option("--model", da->model, "QBall-X4 parameter YAML (default Table 3.1)");
   d->add_option("--secure", da->secure, "DDS Security directory (sdtk security init): each node uses its identity");
   d->add_flag("--json", da->json, "print one JSON object");
-  d->add_option("--drop-probability", da->drop_probability, "fault: drop each (motion-capture) sample with this probability")
+  d->add_option("--drop-probability", da->drop_probability,
+                "fault: drop each (motion-capture) sample with this probability")
       ->capture_default_str()
       ->check(number_between(0.0, 1.0));
   d->add_option("--outage", da->outage, "fault: no (motion-capture) samples during FROM:FOR (s)");
   d->add_option("--delay", da->delay, "fault: (motion-capture) samples of FROM:FOR (s) DELAY s late (FROM:FOR:DELAY)");
   d->add_option("--nan-at", da->nan_at, "fault: these (motion-capture) sequence numbers carry NaN");
   d->add_option("--inf-at", da->inf_at, "fault: these (motion-capture) sequence numbers carry +Inf");
-  d->add_option("--mocap-latency", da->mocap_latency_s, "cascade: motion-capture latency, s (default 0)")->check(number_between(0.0, 1.0));
+  d->add_option("--mocap-latency", da->mocap_latency_s, "cascade: motion-capture latency, s (default 0)")
+      ->check(number_between(0.0, 1.0));
   d->add_option("--imu-outage", da->imu_outage, "cascade fault: no on-board measurements during FROM:FOR (s)");
-  d->add_option("--kill-outer-at", da->kill_outer, "cascade fault: SIGKILL the position node at T, restart it after FOR (T:FOR, s)");
-  d->add_option("--kill-inner-at", da->kill_inner, "fault: SIGKILL the attitude node (single: the controller) at T:FOR");
-  d->add_option("--stall-outer-at", da->stall_outer, "cascade fault: SIGSTOP the position node at T, SIGCONT after FOR");
-  d->add_option("--stall-inner-at", da->stall_inner, "fault: SIGSTOP the attitude node (single: the controller) at T:FOR");
+  d->add_option("--kill-outer-at", da->kill_outer,
+                "cascade fault: SIGKILL the position node at T, restart it after FOR (T:FOR, s)");
+  d->add_option("--kill-inner-at", da->kill_inner,
+                "fault: SIGKILL the attitude node (single: the controller) at T:FOR");
+  d->add_option("--stall-outer-at", da->stall_outer,
+                "cascade fault: SIGSTOP the position node at T, SIGCONT after FOR");
+  d->add_option("--stall-inner-at", da->stall_inner,
+                "fault: SIGSTOP the attitude node (single: the controller) at T:FOR");
   auto d_rules = std::make_shared<OptionRules>(d);
   d_rules->excludes("--design", "--controller", "the controller file replaces the composed design")
       .excludes("--save-controller", "--controller", "only a composed controller is saved")

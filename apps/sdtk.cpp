@@ -27,7 +27,8 @@ void note_model_provenance(const std::string& path, const std::vector<std::strin
   static const char* const kTable31[] = {"Kf", "Ky", "delta", "m", "l", "Ixx", "Iyy", "Izz", "g"};
   std::string defaults;
   for (const char* k : kTable31)
-    if (std::find(from_file.begin(), from_file.end(), k) == from_file.end()) defaults += (defaults.empty() ? "" : ", ") + std::string(k);
+    if (std::find(from_file.begin(), from_file.end(), k) == from_file.end())
+      defaults += (defaults.empty() ? "" : ", ") + std::string(k);
   if (defaults.empty()) return;
   std::string given;
   for (const auto& k : from_file) given += (given.empty() ? "" : ", ") + k;
@@ -66,8 +67,10 @@ int main(int argc, char** argv) {
     // CLI11 prints the message (or the help); its own codes (105, 106, ...) all mean usage here.
     if (app.exit(e) == 0) return 0;
     if (std::string_view(SDTK_MISSING_PARTS) != "" && app.get_subcommands().empty())
-      fmt::print(stderr, "sdtk: this build leaves out the part(s) {} and their commands; configure with "
-                         "-DSDTK_BUILD_<PART>=ON (scripts/test builds everything)\n", SDTK_MISSING_PARTS);
+      fmt::print(stderr,
+                 "sdtk: this build leaves out the part(s) {} and their commands; configure with "
+                 "-DSDTK_BUILD_<PART>=ON (scripts/test builds everything)\n",
+                 SDTK_MISSING_PARTS);
     return 1;
   } catch (const sdtk::InputError& e) {
     fmt::print(stderr, "sdtk: error: {}\n", e.what());

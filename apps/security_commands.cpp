@@ -57,8 +57,9 @@ void run_security_init(const InitArgs& a) {
   }
   fmt::print("DDS Security directory {} (valid {} to {} UTC)\n", s.dir, s.not_before, s.not_after);
   fmt::print("  CA: ca_cert.pem (identities and documents), ca_key.pem (keep it off the vehicles)\n");
-  fmt::print("  governance.p7s: authentication and join access control, discovery and liveliness encrypted,\n"
-             "    every topic read/write access-controlled, payload encrypted, submessages signed\n");
+  fmt::print(
+      "  governance.p7s: authentication and join access control, discovery and liveliness encrypted,\n"
+      "    every topic read/write access-controlled, payload encrypted, submessages signed\n");
   for (const auto& n : nodes)
     fmt::print("  {}/: cert.pem, key.pem, permissions.p7s: publishes {}\n", n["node"].get<std::string>(),
                fmt::join(n["publish"].get<std::vector<std::string>>(), ", "));
@@ -67,15 +68,17 @@ void run_security_init(const InitArgs& a) {
 }
 
 void register_security(CLI::App& app) {
-  auto* security = app.add_subcommand("security", "DDS Security for the runtime (certificates, governance, permissions)");
+  auto* security =
+      app.add_subcommand("security", "DDS Security for the runtime (certificates, governance, permissions)");
   security->require_subcommand(1);
   auto a = std::make_shared<InitArgs>();
   auto* init = security->add_subcommand(
       "init", "Create a CA, one identity per node and the signed governance and permissions (openssl)");
   init->add_option("DIR", a->dir, "directory to create (refused if it exists and is not empty, unless --force)")
       ->required();
-  init->add_option("--nodes", a->nodes, "nodes to create identities for, comma-separated: plant, controller, attitude, "
-                                         "position")
+  init->add_option("--nodes", a->nodes,
+                   "nodes to create identities for, comma-separated: plant, controller, attitude, "
+                   "position")
       ->capture_default_str();
   init->add_flag("--force", a->force, "replace an existing non-empty DIR (only once the new one is complete)");
   init->add_option("--days", a->days, "validity of the certificates and permissions, days")

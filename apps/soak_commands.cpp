@@ -28,11 +28,12 @@ std::string mib(long kib) { return fmt::format("{:.1f} MiB", static_cast<double>
 void print_node(const char* name, const nlohmann::json& n) {
   const auto& rss = n["rss_kib"];
   if (rss.empty()) return;
-  fmt::print("  {:<10} RSS {} -> {} after the warm-up -> {} at the end (growth {}, max {}); descriptors {} -> {} -> "
-             "{}; threads {} -> {}\n",
-             name, mib(rss["first"]), mib(rss["after_warmup"]), mib(rss["last"]), mib(rss["growth_after_warmup"]),
-             mib(rss["max"]), n["fds"]["first"].get<long>(), n["fds"]["after_warmup"].get<long>(),
-             n["fds"]["last"].get<long>(), n["threads"]["after_warmup"].get<long>(), n["threads"]["last"].get<long>());
+  fmt::print(
+      "  {:<10} RSS {} -> {} after the warm-up -> {} at the end (growth {}, max {}); descriptors {} -> {} -> "
+      "{}; threads {} -> {}\n",
+      name, mib(rss["first"]), mib(rss["after_warmup"]), mib(rss["last"]), mib(rss["growth_after_warmup"]),
+      mib(rss["max"]), n["fds"]["first"].get<long>(), n["fds"]["after_warmup"].get<long>(),
+      n["fds"]["last"].get<long>(), n["threads"]["after_warmup"].get<long>(), n["threads"]["last"].get<long>());
 }
 
 void print_log(const char* name, const nlohmann::json& l) {
@@ -48,26 +49,29 @@ void print_report(const nlohmann::json& j, const std::string& dir) {
   fmt::print("step logs:\n");
   print_log("plant", j["logs"]["plant"]);
   print_log("controller", j["logs"]["controller"]);
-  fmt::print("windows of {} s (sensor-to-command latency of the plant log; wake-up error and update of the "
-             "controller log):\n", j["window_s"].get<double>());
+  fmt::print(
+      "windows of {} s (sensor-to-command latency of the plant log; wake-up error and update of the "
+      "controller log):\n",
+      j["window_s"].get<double>());
   for (const auto& w : j["windows"])
     fmt::print("  {:>6.0f}-{:<6.0f} s  latency p50 {:>9} p99 {:>9} max {:>9}  wake p99 {:>9}  update p50 {:>9}\n",
                w["from_s"].get<double>(), w["to_s"].get<double>(), format_duration_ns(w["latency_ns"]["p50_ns"]),
                format_duration_ns(w["latency_ns"]["p99_ns"]), format_duration_ns(w["latency_ns"]["max_ns"]),
                format_duration_ns(w["wake_error_ns"]["p99_ns"]), format_duration_ns(w["compute_ns"]["p50_ns"]));
   const auto& d = j["drift"];
-  fmt::print("drift (last window minus the first after the warm-up): latency p50 {:+.1f} us, p99 {:+.1f} us; wake p99 "
-             "{:+.1f} us; update p50 {:+.2f} us; latency p50 slope {:+.2f} us/h\n",
-             d["latency_p50_ns"].get<double>() / 1e3, d["latency_p99_ns"].get<double>() / 1e3,
-             d["wake_error_p99_ns"].get<double>() / 1e3, d["compute_p50_ns"].get<double>() / 1e3,
-             d["latency_p50_ns_per_h"].get<double>() / 1e3);
+  fmt::print(
+      "drift (last window minus the first after the warm-up): latency p50 {:+.1f} us, p99 {:+.1f} us; wake p99 "
+      "{:+.1f} us; update p50 {:+.2f} us; latency p50 slope {:+.2f} us/h\n",
+      d["latency_p50_ns"].get<double>() / 1e3, d["latency_p99_ns"].get<double>() / 1e3,
+      d["wake_error_p99_ns"].get<double>() / 1e3, d["compute_p50_ns"].get<double>() / 1e3,
+      d["latency_p50_ns_per_h"].get<double>() / 1e3);
   fmt::print("logs, summaries and series (soak_resources.csv, soak_windows.csv): {}\n", dir);
 }
 
 void run_bench_soak(SoakArgs& a) {
   SoakOptions& o = a.options;
   o.sdtk = self_executable();
-  o.work_dir = "-";      // validated below with the real folder; checked before anything is written
+  o.work_dir = "-";  // validated below with the real folder; checked before anything is written
   o.controller = "-";
   o.validate();
   OutputFolder folder(a.out_dir, "sdtk-soak-");
@@ -100,8 +104,9 @@ void register_soak(CLI::App& app) {
   group->require_subcommand(1);
   auto a = std::make_shared<SoakArgs>();
   SoakOptions& o = a->options;
-  auto* s = group->add_subcommand("soak", "The DDS loop flown for a long time: memory, descriptors, lost log rows, "
-                                          "latency drift");
+  auto* s = group->add_subcommand("soak",
+                                  "The DDS loop flown for a long time: memory, descriptors, lost log rows, "
+                                  "latency drift");
   s->add_option("--duration", o.duration_s, "seconds of flight")->capture_default_str()->check(positive_number());
   s->add_option("--rate", o.rate_hz, "loop rate, Hz")->capture_default_str()->check(positive_number());
   s->add_option("--sample-every", o.sample_every_s, "seconds between the /proc samples of both nodes")

@@ -99,14 +99,15 @@ NamedSystem plant_or_default(const std::string& path, const std::string& model) 
 NamedSystem discrete_plant(NamedSystem p, double ts, const std::string& command) {
   if (p.sys.is_discrete()) {
     if (ts > 0.0 && ts != p.sys.Ts)
-      throw InputError(fmt::format("{}: {} is discrete with Ts = {} s, but --Ts {} was given", command, p.name,
-                                   p.sys.Ts, ts));
+      throw InputError(
+          fmt::format("{}: {} is discrete with Ts = {} s, but --Ts {} was given", command, p.name, p.sys.Ts, ts));
     return p;
   }
   if (!(ts > 0.0))
-    throw InputError(fmt::format("{}: {} is continuous (no Ts key); give a discrete plant file (Ts > 0) or --Ts "
-                                 "to discretize it with a zero-order hold",
-                                 command, p.name));
+    throw InputError(
+        fmt::format("{}: {} is continuous (no Ts key); give a discrete plant file (Ts > 0) or --Ts "
+                    "to discretize it with a zero-order hold",
+                    command, p.name));
   p.sys = c2d(p.sys, ts, C2dMethod::kZoh);
   p.name += fmt::format(", ZOH at Ts = {} s", ts);
   return p;
@@ -114,8 +115,8 @@ NamedSystem discrete_plant(NamedSystem p, double ts, const std::string& command)
 
 NamedSystem continuous_plant(NamedSystem p, const std::string& command, const std::string& discrete_command) {
   if (p.sys.is_discrete())
-    throw InputError(fmt::format("{}: {} is discrete (Ts = {} s); use `sdtk {}`", command, p.name, p.sys.Ts,
-                                 discrete_command));
+    throw InputError(
+        fmt::format("{}: {} is discrete (Ts = {} s); use `sdtk {}`", command, p.name, p.sys.Ts, discrete_command));
   return p;
 }
 
@@ -151,8 +152,8 @@ LqrWeights weights_for(const WeightOptions& o, const StateSpace& sys, std::strin
   }
   if (!o.x_max.empty() || !o.u_max.empty()) {
     if (static_cast<int>(o.x_max.size()) != n || static_cast<int>(o.u_max.size()) != m)
-      throw InputError(fmt::format("Bryson's rule needs {} values for --x-max and {} for --u-max (got {} and {})", n,
-                                   m, o.x_max.size(), o.u_max.size()));
+      throw InputError(fmt::format("Bryson's rule needs {} values for --x-max and {} for --u-max (got {} and {})", n, m,
+                                   o.x_max.size(), o.u_max.size()));
     *description = "Bryson's rule";
     return bryson_weights(Eigen::Map<const Eigen::VectorXd>(o.x_max.data(), n),
                           Eigen::Map<const Eigen::VectorXd>(o.u_max.data(), m));
@@ -189,7 +190,8 @@ NoiseModel noise_for(const NoiseOptions& o, const StateSpace& sys, std::string* 
     NoiseModel noise;
     noise.G = optional_matrix_from_yaml(root, "G", o.file).value_or(MatrixXd::Identity(n, n));
     if (noise.G.rows() != n)
-      throw InputError(fmt::format("{}: key 'G' has {} rows, expected {} (the plant's states)", o.file, noise.G.rows(), n));
+      throw InputError(
+          fmt::format("{}: key 'G' has {} rows, expected {} (the plant's states)", o.file, noise.G.rows(), n));
     noise.Qn = symmetric_from_yaml(root, "Qn", o.file, noise.G.cols());
     noise.Rn = symmetric_from_yaml(root, "Rn", o.file, p);
     noise.Nn = optional_matrix_from_yaml(root, "Nn", o.file).value_or(MatrixXd::Zero(noise.G.cols(), p));
@@ -199,8 +201,7 @@ NoiseModel noise_for(const NoiseOptions& o, const StateSpace& sys, std::string* 
     *description = "from " + o.file;
     return noise;
   }
-  if (!(o.qn > 0.0) || !(o.rn > 0.0))
-    throw InputError(fmt::format("--qn {} and --rn {} must be > 0", o.qn, o.rn));
+  if (!(o.qn > 0.0) || !(o.rn > 0.0)) throw InputError(fmt::format("--qn {} and --rn {} must be > 0", o.qn, o.rn));
   *description = fmt::format("G = I, Qn = {} I, Rn = {} I", o.qn, o.rn);
   return {MatrixXd::Identity(n, n), o.qn * MatrixXd::Identity(n, n), o.rn * MatrixXd::Identity(p, p), {}};
 }
@@ -269,10 +270,8 @@ struct LqrCli {
 void run_lqr(const CLI::App& sub, const LqrCli& o, bool discrete) {
   const std::string name = discrete ? "dlqr" : "lqr";
   NamedSystem p = plant_or_default(o.plant, o.model);
-  if (discrete)
-    p = discrete_plant(p, o.plant.empty() && o.ts == 0.0 ? kDefaultTs : o.ts, name);
-  else
-    p = continuous_plant(p, name, "dlqr");
+  if (discrete) p = discrete_plant(p, o.plant.empty() && o.ts == 0.0 ? kDefaultTs : o.ts, name);
+  else p = continuous_plant(p, name, "dlqr");
   std::string weights_text;
   const LqrWeights w = weights_for(o.weights, p.sys, &weights_text);
   const RiccatiSolution s = discrete ? dlqr(p.sys.A, p.sys.B, w) : lqr(p.sys.A, p.sys.B, w);
@@ -280,8 +279,12 @@ void run_lqr(const CLI::App& sub, const LqrCli& o, bool discrete) {
   StateSpace k{MatrixXd(0, 0), MatrixXd(0, p.sys.states()), MatrixXd(p.sys.inputs(), 0), -s.K, p.sys.Ts};
   if (!o.out.empty())
     write_controller(o.out, k,
-                     {{"command", command_line(sub)}, {"design", name}, {"method", "riccati"}, {"plant", p.name},
-                      {"weights", weights_text}, {"input", "plant state x (u = -K x)"}});
+                     {{"command", command_line(sub)},
+                      {"design", name},
+                      {"method", "riccati"},
+                      {"plant", p.name},
+                      {"weights", weights_text},
+                      {"input", "plant state x (u = -K x)"}});
   if (o.json) {
     json j = riccati_json(s);
     j["command"] = name;
@@ -313,18 +316,20 @@ struct LqeCli {
 void run_lqe(const LqeCli& o, bool discrete) {
   const std::string name = discrete ? "dlqe" : "lqe";
   NamedSystem p = plant_or_default(o.plant, o.model);
-  if (discrete)
-    p = discrete_plant(p, o.plant.empty() && o.ts == 0.0 ? kDefaultTs : o.ts, name);
-  else
-    p = continuous_plant(p, name, "dlqe");
+  if (discrete) p = discrete_plant(p, o.plant.empty() && o.ts == 0.0 ? kDefaultTs : o.ts, name);
+  else p = continuous_plant(p, name, "dlqe");
   std::string noise_text;
   const NoiseModel noise = noise_for(o.noise, p.sys, &noise_text);
   json j{{"command", name}, {"plant", p.name}, {"noise", noise_text}, {"Ts", p.sys.Ts}};
   if (discrete) {
     const DiscreteKalmanGain k = dlqe(p.sys.A, p.sys.C, noise);
-    j.update({{"L", matrix_to_json(k.L)}, {"M", matrix_to_json(k.M)}, {"P", matrix_to_json(k.P)},
-              {"Z", matrix_to_json(k.Z)}, {"eig", eigenvalues_to_json(k.estimator_eigenvalues)},
-              {"residual", k.relative_residual}, {"rcond", k.rcond}});
+    j.update({{"L", matrix_to_json(k.L)},
+              {"M", matrix_to_json(k.M)},
+              {"P", matrix_to_json(k.P)},
+              {"Z", matrix_to_json(k.Z)},
+              {"eig", eigenvalues_to_json(k.estimator_eigenvalues)},
+              {"residual", k.relative_residual},
+              {"rcond", k.rcond}});
     if (o.json) return print_json(j);
     fmt::print("Discrete Kalman filter for {}\nnoise: {}\n", p.name, noise_text);
     print_block("L (predictor gain, x[k+1|k] = A x[k|k-1] + B u + L (y - C x[k|k-1] - D u)) =", k.L);
@@ -336,8 +341,10 @@ void run_lqe(const LqeCli& o, bool discrete) {
     return;
   }
   const KalmanGain k = lqe(p.sys.A, p.sys.C, noise);
-  j.update({{"L", matrix_to_json(k.L)}, {"P", matrix_to_json(k.P)},
-            {"eig", eigenvalues_to_json(k.estimator_eigenvalues)}, {"residual", k.relative_residual},
+  j.update({{"L", matrix_to_json(k.L)},
+            {"P", matrix_to_json(k.P)},
+            {"eig", eigenvalues_to_json(k.estimator_eigenvalues)},
+            {"residual", k.relative_residual},
             {"rcond", k.rcond}});
   if (o.json) return print_json(j);
   fmt::print("Kalman filter for {}\nnoise: {}\n", p.name, noise_text);
@@ -370,7 +377,8 @@ NamedPlant generalized_plant_or_default(const std::string& path, const std::stri
   if (ts > 0.0) {
     if (p.plant.is_discrete()) {
       if (ts != p.plant.Ts)
-        throw InputError(fmt::format("h2: {} is discrete with Ts = {} s, but --Ts {} was given", p.name, p.plant.Ts, ts));
+        throw InputError(
+            fmt::format("h2: {} is discrete with Ts = {} s, but --Ts {} was given", p.name, p.plant.Ts, ts));
     } else {
       p.plant = GeneralizedPlant::from_state_space(c2d(p.plant.as_state_space(), ts, C2dMethod::kZoh),
                                                    p.plant.disturbances(), p.plant.performance_outputs());
@@ -381,8 +389,11 @@ NamedPlant generalized_plant_or_default(const std::string& path, const std::stri
 }
 
 json controller_json(const StateSpace& k) {
-  return {{"Ak", matrix_to_json(k.A)}, {"Bk", matrix_to_json(k.B)}, {"Ck", matrix_to_json(k.C)},
-          {"Dk", matrix_to_json(k.D)}, {"Ts", k.Ts}};
+  return {{"Ak", matrix_to_json(k.A)},
+          {"Bk", matrix_to_json(k.B)},
+          {"Ck", matrix_to_json(k.C)},
+          {"Dk", matrix_to_json(k.D)},
+          {"Ts", k.Ts}};
 }
 
 void run_h2(const CLI::App& sub, const H2Cli& o) {
@@ -391,7 +402,7 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
   const DiscreteH2Form discrete_form = parse_enum(kDiscreteH2FormNames, o.form, "--form");
   if (discrete_form == DiscreteH2Form::kCurrent && !p.is_discrete())
     throw InputError("h2: --form current is for discrete plants (give --Ts or a plant file with Ts > 0)");
-  const std::string form = !p.is_discrete()                         ? "continuous"
+  const std::string form = !p.is_discrete()                            ? "continuous"
                            : discrete_form == DiscreteH2Form::kCurrent ? "discrete, current-estimator form"
                                                                        : "discrete, predictor form";
   json j{{"command", "h2"}, {"method", o.method}, {"plant", np.name}, {"form", form}};
@@ -405,7 +416,9 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
     const H2LmiDesign d = h2_lmi(p);
     controller = d.controller;
     j.update(controller_json(d.controller));
-    j.update({{"gamma", d.gamma}, {"gamma_bound", d.bound}, {"csdp_status", d.csdp_status},
+    j.update({{"gamma", d.gamma},
+              {"gamma_bound", d.bound},
+              {"csdp_status", d.csdp_status},
               {"csdp_status_text", csdp_status_text(d.csdp_status)},
               {"eig", eigenvalues_to_json(d.closed_loop_eigenvalues)}});
     summary += fmt::format("H2-optimal controller by the LMIs (5.77) (CSDP: {})\nplant: {}\n",
@@ -431,17 +444,26 @@ void run_h2(const CLI::App& sub, const H2Cli& o) {
     controller = d.controller;
     const double rel = std::abs(d.gamma - d.gamma_riccati) / d.gamma;
     j.update(controller_json(d.controller));
-    j.update({{"gamma", d.gamma}, {"gamma_riccati", d.gamma_riccati}, {"relative_difference", rel},
-              {"F", matrix_to_json(d.F)}, {"L", matrix_to_json(d.L)}, {"X", matrix_to_json(d.x.X)},
-              {"Y", matrix_to_json(d.y.X)}, {"eig", eigenvalues_to_json(d.closed_loop_eigenvalues)},
-              {"residual_X", d.x.relative_residual}, {"residual_Y", d.y.relative_residual},
-              {"rcond_X", d.x.rcond}, {"rcond_Y", d.y.rcond}, {"loop_shifted", d.loop_shifted}});
+    j.update({{"gamma", d.gamma},
+              {"gamma_riccati", d.gamma_riccati},
+              {"relative_difference", rel},
+              {"F", matrix_to_json(d.F)},
+              {"L", matrix_to_json(d.L)},
+              {"X", matrix_to_json(d.x.X)},
+              {"Y", matrix_to_json(d.y.X)},
+              {"eig", eigenvalues_to_json(d.closed_loop_eigenvalues)},
+              {"residual_X", d.x.relative_residual},
+              {"residual_Y", d.y.relative_residual},
+              {"rcond_X", d.x.rcond},
+              {"rcond_Y", d.y.rcond},
+              {"loop_shifted", d.loop_shifted}});
     if (d.L0.size() > 0) j["L0"] = matrix_to_json(d.L0);
     summary += fmt::format("H2-optimal controller by the Riccati equations (5.59)-(5.60), DGKF (5.58), {}\n", form);
-    summary += fmt::format("plant: {}: {} states, {} disturbances, {} controls, {} performance outputs, {} "
-                           "measurements{}\n",
-                           np.name, p.states(), p.disturbances(), p.controls(), p.performance_outputs(),
-                           p.measurements(), d.loop_shifted ? " (D22 != 0: loop shifted)" : "");
+    summary += fmt::format(
+        "plant: {}: {} states, {} disturbances, {} controls, {} performance outputs, {} "
+        "measurements{}\n",
+        np.name, p.states(), p.disturbances(), p.controls(), p.performance_outputs(), p.measurements(),
+        d.loop_shifted ? " (D22 != 0: loop shifted)" : "");
     summary += fmt::format("gamma = ||T_zw||_2 = {:.12g} (closed-loop Gramian)\n", d.gamma);
     summary += fmt::format("        {:.12g} (Riccati formula), relative difference {:.2g}\n", d.gamma_riccati, rel);
     summary += fmt::format("X equation: relative residual {:.3g}, rcond {:.3g}\n", d.x.relative_residual, d.x.rcond);
@@ -473,8 +495,8 @@ StateSpace system_for_norm(const NormCli& o, const std::string& command, std::st
   const bool generalized = o.plant.empty() || is_generalized_plant_file(o.plant);
   if (!generalized) {
     if (!o.controller.empty())
-      throw InputError(fmt::format("{}: --controller needs a generalized plant file, {} has no B1/B2", command,
-                                   o.plant));
+      throw InputError(
+          fmt::format("{}: --controller needs a generalized plant file, {} has no B1/B2", command, o.plant));
     *what = o.plant;
     return load_state_space(o.plant);
   }
@@ -487,8 +509,8 @@ StateSpace system_for_norm(const NormCli& o, const std::string& command, std::st
     k = h2_synthesis(np.plant).controller;
     *what = fmt::format("closed loop (5.61) of the {} with its H2 controller", np.name);
   } else {
-    throw InputError(fmt::format("{}: {} is a generalized plant; give --controller FILE to close the loop", command,
-                                 o.plant));
+    throw InputError(
+        fmt::format("{}: {} is a generalized plant; give --controller FILE to close the loop", command, o.plant));
   }
   if (np.plant.D22.size() > 0 && np.plant.D22.cwiseAbs().maxCoeff() != 0.0) *what += " (D22 != 0: loop shifted)";
   return closed_loop_with_d22(np.plant, k);
@@ -515,10 +537,8 @@ void run_h2norm(const NormCli& o) {
     return;
   }
   fmt::print("H2 norm of {} ({} states, {}):\n", what, sys.states(), time_domain(sys));
-  if (finite)
-    fmt::print("  ||G||_2 = {:.12g}\n", gamma);
-  else
-    fmt::print("  infinite: {}\n", reason);
+  if (finite) fmt::print("  ||G||_2 = {:.12g}\n", gamma);
+  else fmt::print("  infinite: {}\n", reason);
 }
 
 void run_hinfnorm(const NormCli& o) {
@@ -543,10 +563,8 @@ void run_hinfnorm(const NormCli& o) {
   fmt::print("H-infinity norm of {} ({} states, {}):\n", what, sys.states(), time_domain(sys));
   if (!finite) return fmt::print("  infinite: {}\n", h.reason);
   fmt::print("  ||G||_inf = {:.12g} (to 1e-10 relative, {} Hamiltonian iterations)\n", h.norm, h.iterations);
-  if (peak_finite)
-    fmt::print("  peak at {:.12g} rad/s\n", h.peak_frequency_rad_s);
-  else
-    fmt::print("  peak as the frequency goes to infinity (sigma_max(D))\n");
+  if (peak_finite) fmt::print("  peak at {:.12g} rad/s\n", h.peak_frequency_rad_s);
+  else fmt::print("  peak as the frequency goes to infinity (sigma_max(D))\n");
 }
 
 // ---- lyap / dlyap ----------------------------------------------------------------------------
@@ -579,8 +597,12 @@ void run_lyap(const LyapCli& o, bool discrete) {
     throw InputError(fmt::format("{}: {}", o.problem, e.what()));
   }
   if (o.json) {
-    print_json({{"command", name}, {"problem", o.problem}, {"equation", equation}, {"X", matrix_to_json(s.X)},
-                {"residual", s.relative_residual}, {"rcond", s.rcond}});
+    print_json({{"command", name},
+                {"problem", o.problem},
+                {"equation", equation},
+                {"X", matrix_to_json(s.X)},
+                {"residual", s.relative_residual},
+                {"rcond", s.rcond}});
     return;
   }
   fmt::print("{} ({}): {}\n", name, o.problem, equation);
@@ -603,14 +625,23 @@ void run_kalmd(const KalmdCli& o) {
   const NoiseModel noise = noise_for(o.noise, p.sys, &noise_text);
   const KalmdDesign d = kalmd(p.sys.A, p.sys.C, noise, o.ts);
   const DiscreteKalmanGain& k = d.gain;
-  json j{{"command", "kalmd"}, {"plant", p.name}, {"noise", noise_text}, {"Ts", o.ts},
-         {"Ad", matrix_to_json(d.Ad)}, {"Qd", matrix_to_json(d.Qd)}, {"Rd", matrix_to_json(d.Rd)},
-         {"L", matrix_to_json(k.L)}, {"M", matrix_to_json(k.M)}, {"P", matrix_to_json(k.P)},
-         {"Z", matrix_to_json(k.Z)}, {"eig", eigenvalues_to_json(k.estimator_eigenvalues)},
-         {"residual", k.relative_residual}, {"rcond", k.rcond}};
+  json j{{"command", "kalmd"},
+         {"plant", p.name},
+         {"noise", noise_text},
+         {"Ts", o.ts},
+         {"Ad", matrix_to_json(d.Ad)},
+         {"Qd", matrix_to_json(d.Qd)},
+         {"Rd", matrix_to_json(d.Rd)},
+         {"L", matrix_to_json(k.L)},
+         {"M", matrix_to_json(k.M)},
+         {"P", matrix_to_json(k.P)},
+         {"Z", matrix_to_json(k.Z)},
+         {"eig", eigenvalues_to_json(k.estimator_eigenvalues)},
+         {"residual", k.relative_residual},
+         {"rcond", k.rcond}};
   if (o.json) return print_json(j);
-  fmt::print("Discrete Kalman filter of the sampled continuous plant {} (kalmd), Ts = {} s\nnoise: {}\n", p.name,
-             o.ts, noise_text);
+  fmt::print("Discrete Kalman filter of the sampled continuous plant {} (kalmd), Ts = {} s\nnoise: {}\n", p.name, o.ts,
+             noise_text);
   print_block("Qd (process noise covariance, Van Loan) =", d.Qd);
   print_block("Rd = Rn / Ts =", d.Rd);
   print_block("L (predictor gain) =", k.L);
@@ -645,8 +676,9 @@ void add_synthesis_commands(CLI::App& app) {
     sub->add_option("--plant", o->plant, "state-space file (A, B, C, D, Ts)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
     if (discrete)
-      sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s (default 0.005 "
-                                     "for the built-in plant)")
+      sub->add_option("--Ts", o->ts,
+                      "discretize a continuous plant by ZOH with this period, s (default 0.005 "
+                      "for the built-in plant)")
           ->check(positive_number());
     add_weight_options(sub, o->weights);
     sub->add_option("--out", o->out, "write the gain as a controller file (Dk = -K)");
@@ -657,14 +689,15 @@ void add_synthesis_commands(CLI::App& app) {
   }
   for (bool discrete : {false, true}) {
     auto o = std::make_shared<LqeCli>();
-    auto* sub = app.add_subcommand(discrete ? "dlqe" : "lqe",
-                                   discrete ? "Discrete Kalman filter (predictor L and current-estimator M)"
-                                            : "Continuous Kalman filter gain");
+    auto* sub = app.add_subcommand(
+        discrete ? "dlqe" : "lqe",
+        discrete ? "Discrete Kalman filter (predictor L and current-estimator M)" : "Continuous Kalman filter gain");
     sub->add_option("--plant", o->plant, "state-space file (A, B, C, D, Ts)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
     if (discrete)
-      sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s (default 0.005 "
-                                     "for the built-in plant)")
+      sub->add_option("--Ts", o->ts,
+                      "discretize a continuous plant by ZOH with this period, s (default 0.005 "
+                      "for the built-in plant)")
           ->check(positive_number());
     add_noise_options(sub, o->noise);
     sub->add_flag("--json", o->json, "print one JSON object");
@@ -677,8 +710,9 @@ void add_synthesis_commands(CLI::App& app) {
     auto* sub = app.add_subcommand("h2", "H2-optimal output feedback (DGKF controller or LMIs)");
     sub->add_option("--plant", o->plant, "generalized plant file (A, B1, B2, C1, C2, D11, D12, D21, D22, Ts)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in seed plant");
-    sub->add_option("--Ts", o->ts, "discretize a continuous plant by ZOH with this period, s (default: none, "
-                                   "the plant as given)")
+    sub->add_option("--Ts", o->ts,
+                    "discretize a continuous plant by ZOH with this period, s (default: none, "
+                    "the plant as given)")
         ->check(positive_number());
     sub->add_option("--method", o->method, "riccati (default) or lmi")->check(CLI::IsMember({"riccati", "lmi"}));
     sub->add_option("--form", o->form,
@@ -688,18 +722,20 @@ void add_synthesis_commands(CLI::App& app) {
     sub->add_flag("--json", o->json, "print one JSON object");
     auto rules = std::make_shared<OptionRules>(sub);
     rules->excludes("--model", "--plant", "--model sets the built-in seed plant, which --plant replaces")
-        .only_if("--form",
-                 [o, sub] {
-                   return sub->get_option("--Ts")->count() > 0 ||
-                          (!o->plant.empty() && load_generalized_plant(o->plant).is_discrete());
-                 },
-                 "the plant is continuous; --form chooses between discrete designs (give --Ts or a discrete plant)");
+        .only_if(
+            "--form",
+            [o, sub] {
+              return sub->get_option("--Ts")->count() > 0 ||
+                     (!o->plant.empty() && load_generalized_plant(o->plant).is_discrete());
+            },
+            "the plant is continuous; --form chooses between discrete designs (give --Ts or a discrete plant)");
     sub->callback(checked(rules, [sub, o] { run_h2(*sub, *o); }));
   }
   for (bool hinf : {false, true}) {
     auto o = std::make_shared<NormCli>();
-    auto* sub = app.add_subcommand(hinf ? "hinfnorm" : "h2norm", hinf ? "H-infinity norm of a system, or of a closed loop"
-                                                                     : "H2 norm of a system, or of a closed loop");
+    auto* sub =
+        app.add_subcommand(hinf ? "hinfnorm" : "h2norm", hinf ? "H-infinity norm of a system, or of a closed loop"
+                                                              : "H2 norm of a system, or of a closed loop");
     sub->add_option("--plant", o->plant, "state-space file, or generalized plant file with --controller");
     sub->add_option("--controller", o->controller, "controller file to close the loop with a generalized plant");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in seed plant");
@@ -720,7 +756,8 @@ void add_synthesis_commands(CLI::App& app) {
   }
   {
     auto o = std::make_shared<KalmdCli>();
-    auto* sub = app.add_subcommand("kalmd", "Discrete Kalman filter of a continuous plant sampled at Ts (MATLAB kalmd)");
+    auto* sub =
+        app.add_subcommand("kalmd", "Discrete Kalman filter of a continuous plant sampled at Ts (MATLAB kalmd)");
     sub->add_option("--plant", o->plant, "continuous state-space file (A, B, C, D)");
     sub->add_option("--model", o->model, "QBall-X4 parameter file for the built-in default");
     sub->add_option("--Ts", o->ts, "sample period, s")->required()->check(positive_number());

@@ -25,9 +25,7 @@ void c2d_method(benchmark::State& state, const sdtk::StateSpace& plant) {
 }
 
 void BM_c2d_qball_x(benchmark::State& state) { c2d_method(state, x_subsystem_siso()); }
-void BM_c2d_15_states(benchmark::State& state) {
-  c2d_method(state, sdtk::qball::decoupled(sdtk::qball::Parameters{}));
-}
+void BM_c2d_15_states(benchmark::State& state) { c2d_method(state, sdtk::qball::decoupled(sdtk::qball::Parameters{})); }
 void BM_lqrd_qball_x(benchmark::State& state) {
   const auto p = sdtk::qball::x_position(sdtk::qball::Parameters{});
   const auto w = sdtk::output_weights(p.C, 1, 1.0);

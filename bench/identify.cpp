@@ -119,8 +119,8 @@ void bench_read(long rows) {
 int main(int argc, char** argv) {
   const long max_samples = argc > 1 ? std::atol(argv[1]) : 1000000;
   const long read_rows = argc > 2 ? std::atol(argv[2]) : 1800001;
-  fmt::print("{:>9} {:>9} {:>6} {:>12} {:>12} {:>6} {:>11} {:>12} {:>10}\n", "samples", "log [s]", "runs",
-             "median [s]", "max [s]", "iter", "delta", "std(delta)", "us/sample");
+  fmt::print("{:>9} {:>9} {:>6} {:>12} {:>12} {:>6} {:>11} {:>12} {:>10}\n", "samples", "log [s]", "runs", "median [s]",
+             "max [s]", "iter", "delta", "std(delta)", "us/sample");
   double budget_case_s = -1;
   for (long n : {1000L, 10000L, 30001L, 100000L, 1000000L}) {
     if (n > max_samples) break;
@@ -154,8 +154,8 @@ int main(int argc, char** argv) {
                budget_case_s < 1.0 ? "within" : "OVER");
 
   fmt::print("\nread_log (streamed CSV, a child process per run, median of 3):\n");
-  fmt::print("{:>9} {:>8} {:>12} {:>12} {:>14} {:>10}  {}\n", "rows", "MB", "read [s]", "peak [MB]",
-             "raw read [s]", "ratio", "outcome");
+  fmt::print("{:>9} {:>8} {:>12} {:>12} {:>14} {:>10}  {}\n", "rows", "MB", "read [s]", "peak [MB]", "raw read [s]",
+             "ratio", "outcome");
   for (long rows : {30001L, 1800001L, 10000000L})
     if (rows <= read_rows) bench_read(rows);
   return 0;

@@ -80,18 +80,27 @@ Row measure(const Problem& p, bool discrete, int repetitions, sdtk::slicot::Sb02
   sdtk::slicot::Sb02odResult theirs;
   std::vector<double> t_ours, t_qz, t_slicot;
   for (int k = 0; k < repetitions; ++k) {
-    t_ours.push_back(seconds([&] { ours = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R) : sdtk::care(p.A, p.B, p.Q, p.R); }));
+    t_ours.push_back(
+        seconds([&] { ours = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R) : sdtk::care(p.A, p.B, p.Q, p.R); }));
     t_slicot.push_back(seconds([&] { theirs = sb02od(discrete ? 'D' : 'C', p.A, p.B, p.Q, p.R, p.S); }));
     t_qz.push_back(seconds([&] {
-      qz = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R, none, none, qz_only) : sdtk::care(p.A, p.B, p.Q, p.R, none, none, qz_only);
+      qz = discrete ? sdtk::dare(p.A, p.B, p.Q, p.R, none, none, qz_only)
+                    : sdtk::care(p.A, p.B, p.Q, p.R, none, none, qz_only);
     }));
   }
-  const double res_slicot =
-      theirs.info != 0 ? std::numeric_limits<double>::quiet_NaN()
-      : discrete       ? sdtk::dare_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X)
-                       : sdtk::care_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X);
-  return {discrete, n, static_cast<int>(p.B.cols()), median(t_ours), median(t_slicot), median(t_qz),
-          ours.relative_residual, res_slicot, qz.relative_residual, ours.method};
+  const double res_slicot = theirs.info != 0 ? std::numeric_limits<double>::quiet_NaN()
+                            : discrete       ? sdtk::dare_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X)
+                                             : sdtk::care_relative_residual(p.A, p.B, p.Q, p.R, p.S, I, theirs.X);
+  return {discrete,
+          n,
+          static_cast<int>(p.B.cols()),
+          median(t_ours),
+          median(t_slicot),
+          median(t_qz),
+          ours.relative_residual,
+          res_slicot,
+          qz.relative_residual,
+          ours.method};
 }
 
 }  // namespace
@@ -121,21 +130,28 @@ int main(int argc, char** argv) {
   if (json) {
     nlohmann::json cases = nlohmann::json::array();
     for (const Row& r : rows)
-      cases.push_back({{"eq", r.discrete ? "DARE" : "CARE"}, {"n", r.n}, {"m", r.m}, {"sdtk_median_s", r.sdtk_s},
-                       {"sb02od_median_s", r.sb02od_s}, {"sdtk_residual", r.sdtk_residual},
+      cases.push_back({{"eq", r.discrete ? "DARE" : "CARE"},
+                       {"n", r.n},
+                       {"m", r.m},
+                       {"sdtk_median_s", r.sdtk_s},
+                       {"sb02od_median_s", r.sb02od_s},
+                       {"sdtk_residual", r.sdtk_residual},
                        {"sb02od_residual", r.sb02od_residual},
                        {"sdtk_method", r.method == sdtk::RiccatiMethod::kDoubling ? "doubling" : "qz"},
-                       {"qz_median_s", r.qz_s}, {"qz_residual", r.qz_residual}});
+                       {"qz_median_s", r.qz_s},
+                       {"qz_residual", r.qz_residual}});
     fmt::print("{}\n", nlohmann::json{{"cases", cases}}.dump(2));
     return 0;
   }
-  fmt::print("| eq. | n | m | sdtk (default) | path | SB02OD | SB02OD / sdtk | sdtk residual | SB02OD residual "
-             "| sdtk QZ only | SB02OD / QZ | QZ residual |\n");
+  fmt::print(
+      "| eq. | n | m | sdtk (default) | path | SB02OD | SB02OD / sdtk | sdtk residual | SB02OD residual "
+      "| sdtk QZ only | SB02OD / QZ | QZ residual |\n");
   fmt::print("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Row& r : rows)
-    fmt::print("| {} | {} | {} | {:.1f} us | {} | {:.1f} us | {:.2f} | {:.1e} | {:.1e} | {:.1f} us | {:.2f} | {:.1e} |\n",
-               r.discrete ? "DARE" : "CARE", r.n, r.m, r.sdtk_s * 1e6,
-               r.method == sdtk::RiccatiMethod::kDoubling ? "SDA" : "QZ", r.sb02od_s * 1e6, r.sb02od_s / r.sdtk_s,
-               r.sdtk_residual, r.sb02od_residual, r.qz_s * 1e6, r.sb02od_s / r.qz_s, r.qz_residual);
+    fmt::print(
+        "| {} | {} | {} | {:.1f} us | {} | {:.1f} us | {:.2f} | {:.1e} | {:.1e} | {:.1f} us | {:.2f} | {:.1e} |\n",
+        r.discrete ? "DARE" : "CARE", r.n, r.m, r.sdtk_s * 1e6,
+        r.method == sdtk::RiccatiMethod::kDoubling ? "SDA" : "QZ", r.sb02od_s * 1e6, r.sb02od_s / r.sdtk_s,
+        r.sdtk_residual, r.sb02od_residual, r.qz_s * 1e6, r.sb02od_s / r.qz_s, r.qz_residual);
   return 0;
 }

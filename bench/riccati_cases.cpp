@@ -14,9 +14,7 @@ std::string cell(const sdtk::slicot::Outcome& o) {
   return o.residual ? fmt::format("{:.1e}", *o.residual) : fmt::format("({})", o.note);
 }
 
-const char* method_name(sdtk::RiccatiMethod m) {
-  return m == sdtk::RiccatiMethod::kDoubling ? "SDA" : "QZ";
-}
+const char* method_name(sdtk::RiccatiMethod m) { return m == sdtk::RiccatiMethod::kDoubling ? "SDA" : "QZ"; }
 
 }  // namespace
 
@@ -45,8 +43,9 @@ int main(int argc, char** argv) {
                cell(r.ours), r.ours.residual ? method_name(r.method) : "-", cell(r.sb02od), cell(r.second), rcond,
                outcome);
   }
-  fmt::print("\n{} cases: {} solved, {} refused with a typed error, {} parameter values the generator refuses, "
-             "{} breaking the rule.\n",
-             solved + refused + skipped, solved, refused, skipped, broken);
+  fmt::print(
+      "\n{} cases: {} solved, {} refused with a typed error, {} parameter values the generator refuses, "
+      "{} breaking the rule.\n",
+      solved + refused + skipped, solved, refused, skipped, broken);
   return broken == 0 ? 0 : 1;
 }

@@ -8,7 +8,8 @@ namespace {
 const std::string& stand_log() {
   static const std::string path = [] {
     std::string text = "t,u,y\n";
-    for (int k = 0; k < 20; ++k) text += std::to_string(0.01 * k) + "," + std::to_string(k % 3) + "," + std::to_string(0.5 * k) + "\n";
+    for (int k = 0; k < 20; ++k)
+      text += std::to_string(0.01 * k) + "," + std::to_string(k % 3) + "," + std::to_string(0.5 * k) + "\n";
     return sdtk::fuzz::write_input(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), "stand.csv");
   }();
   return path;

@@ -21,7 +21,8 @@ inline const std::filesystem::path& scratch_dir() {
   static const struct Dir {
     std::filesystem::path path;
     Dir() {
-      const std::filesystem::path base = std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
+      const std::filesystem::path base =
+          std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
       path = base / ("sdtk_fuzz_" + std::to_string(getpid()));
       std::filesystem::create_directories(path);
     }
@@ -36,8 +37,8 @@ inline const std::filesystem::path& scratch_dir() {
 /// Writes the input to `name` in scratch_dir() and returns its path.
 inline std::string write_input(const std::uint8_t* data, std::size_t size, const std::string& name) {
   const std::string path = (scratch_dir() / name).string();
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data),
-                                                                 static_cast<std::streamsize>(size));
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;
 }
 

@@ -12,12 +12,8 @@
 
 namespace sdtk::test {
 
-inline std::string shared_path(const std::string& relative) {
-  return std::string(SDTK_SHARED_DIR) + "/" + relative;
-}
-inline std::string source_path(const std::string& relative) {
-  return std::string(SDTK_SOURCE_DIR) + "/" + relative;
-}
+inline std::string shared_path(const std::string& relative) { return std::string(SDTK_SHARED_DIR) + "/" + relative; }
+inline std::string source_path(const std::string& relative) { return std::string(SDTK_SOURCE_DIR) + "/" + relative; }
 
 /// ../shared/reference/qball_x4.json
 inline nlohmann::json qball_reference() {

@@ -27,9 +27,9 @@ double bilinear_alpha(double Ts, C2dMethod method, const C2dOptions& options) {
   if (method != C2dMethod::kPrewarp) return 2.0 / Ts;
   const double w = options.prewarp_rad_s;
   if (!std::isfinite(w) || w <= 0.0 || w * Ts / 2.0 >= std::numbers::pi / 2.0)
-    throw InputError(fmt::format(
-        "prewarp frequency {} rad/s must be positive and below the Nyquist frequency pi/Ts = {} rad/s", w,
-        std::numbers::pi / Ts));
+    throw InputError(
+        fmt::format("prewarp frequency {} rad/s must be positive and below the Nyquist frequency pi/Ts = {} rad/s", w,
+                    std::numbers::pi / Ts));
   return w / std::tan(w * Ts / 2.0);
 }
 
@@ -49,8 +49,8 @@ Eigen::PartialPivLU<MatrixXd> invertible(const MatrixXd& M, const std::string& w
 StateSpace bilinear(const StateSpace& sys, double alpha, double Ts) {
   const auto n = sys.states();
   const MatrixXd I = MatrixXd::Identity(n, n);
-  const auto lu = invertible(alpha * I - sys.A,
-                             fmt::format("bilinear map: alpha I - A is singular (A has an eigenvalue at {} 1/s)", alpha));
+  const auto lu = invertible(
+      alpha * I - sys.A, fmt::format("bilinear map: alpha I - A is singular (A has an eigenvalue at {} 1/s)", alpha));
   const MatrixXd M = lu.solve(I);
   const MatrixXd MB = M * sys.B;
   const double root = std::sqrt(2.0 * alpha);
@@ -91,12 +91,12 @@ StateSpace impulse_invariant(const StateSpace& sys, double Ts) {
 StateSpace backward_euler(const StateSpace& sys, double Ts) {
   const auto n = sys.states();
   const MatrixXd I = MatrixXd::Identity(n, n);
-  const auto lu = invertible(I - Ts * sys.A,
-                             fmt::format("backward Euler: I - A Ts is singular (A has an eigenvalue at 1/Ts = {} 1/s)", 1.0 / Ts));
+  const auto lu =
+      invertible(I - Ts * sys.A,
+                 fmt::format("backward Euler: I - A Ts is singular (A has an eigenvalue at 1/Ts = {} 1/s)", 1.0 / Ts));
   const MatrixXd M = lu.solve(I);
   return {M, Ts * M * sys.B, sys.C * M, sys.D + Ts * sys.C * M * sys.B, Ts};
 }
-
 
 /// Relative degree of a SISO system: 0 when D != 0, else the first k with C A^(k-1) B
 /// nonzero relative to |C| |A|^(k-1) |B|; n + 1 when every Markov parameter vanishes.
@@ -225,8 +225,9 @@ StateSpace cascade(const std::vector<std::complex<double>>& pole_list,
 
 StateSpace matched_zero_pole(const StateSpace& sys, double Ts) {
   if (sys.inputs() != 1 || sys.outputs() != 1)
-    throw InputError(fmt::format("c2d matched: pole-zero matching is SISO only; the system has {} inputs and {} outputs",
-                                 sys.inputs(), sys.outputs()));
+    throw InputError(
+        fmt::format("c2d matched: pole-zero matching is SISO only; the system has {} inputs and {} outputs",
+                    sys.inputs(), sys.outputs()));
   const auto n = sys.states();
   const Eigen::VectorXcd p = poles(sys), z = siso_zeros(sys);
   const int r = static_cast<int>(n - z.size());
@@ -305,9 +306,10 @@ ZohMatrices zoh_matrices(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<c
   M.topRightCorner(n, m) = B * Ts;
   const MatrixXd E = matrix_exponential(M);
   if (!E.allFinite())
-    throw DiscretizeError(fmt::format("zoh: the matrix exponential exp([A B; 0 0] Ts) at Ts = {} s overflowed "
-                                      "(largest |A| entry {:.3g}): no finite discrete system",
-                                      Ts, A.size() ? A.cwiseAbs().maxCoeff() : 0.0));
+    throw DiscretizeError(
+        fmt::format("zoh: the matrix exponential exp([A B; 0 0] Ts) at Ts = {} s overflowed "
+                    "(largest |A| entry {:.3g}): no finite discrete system",
+                    Ts, A.size() ? A.cwiseAbs().maxCoeff() : 0.0));
   return {E.topLeftCorner(n, n), E.topRightCorner(n, m)};
 }
 
@@ -375,14 +377,17 @@ StateSpace d2c_any(const StateSpace& sys, C2dMethod method, const C2dOptions& op
       E.topRightCorner(n, m) = sys.B;
       const MatrixXd L = matrix_logarithm(E) / Ts;
       if (!L.allFinite())
-        throw DiscretizeError(fmt::format("d2c zoh: the matrix logarithm log([Ad Bd; 0 I]) / Ts at Ts = {} s is "
-                                          "not finite (it overflowed)", Ts));
+        throw DiscretizeError(
+            fmt::format("d2c zoh: the matrix logarithm log([Ad Bd; 0 I]) / Ts at Ts = {} s is "
+                        "not finite (it overflowed)",
+                        Ts));
       return {L.topLeftCorner(n, n), L.topRightCorner(n, m), sys.C, sys.D, 0.0};
     }
     case C2dMethod::kTustin:
     case C2dMethod::kPrewarp: return inverse_bilinear(sys, bilinear_alpha(Ts, method, options));
     default:
-      throw InputError(fmt::format("d2c: method '{}' is not invertible; use zoh, tustin or prewarp", to_string(method)));
+      throw InputError(
+          fmt::format("d2c: method '{}' is not invertible; use zoh, tustin or prewarp", to_string(method)));
   }
 }
 
@@ -395,8 +400,8 @@ Eigen::MatrixXcd transfer_at(const StateSpace& sys, std::complex<double> p) {
   // Near a multiple pole (the QBall's four integrators) rcond is tiny while the solve is
   // still accurate, so only an exactly singular M is refused.
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
-  const Eigen::MatrixXcd H =
-      sys.C.cast<std::complex<double>>() * lu.solve(sys.B.cast<std::complex<double>>()) + sys.D.cast<std::complex<double>>();
+  const Eigen::MatrixXcd H = sys.C.cast<std::complex<double>>() * lu.solve(sys.B.cast<std::complex<double>>()) +
+                             sys.D.cast<std::complex<double>>();
   if (!(lu.rcond() > 0.0) || !H.allFinite())
     throw DiscretizeError(fmt::format("transfer_at: {:.6g}{:+.6g}i is a pole of the system", p.real(), p.imag()));
   return H;
@@ -422,8 +427,8 @@ Eigen::VectorXcd poles(const StateSpace& sys) {
 
 Eigen::VectorXcd siso_zeros(const StateSpace& sys) {
   if (sys.inputs() != 1 || sys.outputs() != 1)
-    throw InputError(fmt::format("zeros: SISO only; the system has {} inputs and {} outputs", sys.inputs(),
-                                 sys.outputs()));
+    throw InputError(
+        fmt::format("zeros: SISO only; the system has {} inputs and {} outputs", sys.inputs(), sys.outputs()));
   const auto n = sys.states();
   const int finite = std::max(0, static_cast<int>(n) - relative_degree(sys));
   if (finite == 0) return Eigen::VectorXcd(0);
@@ -443,8 +448,7 @@ Eigen::VectorXcd siso_zeros(const StateSpace& sys) {
   return z;
 }
 
-StateSpace discretize_controller(const StateSpace& controller, double Ts, C2dMethod method,
-                                 const C2dOptions& options) {
+StateSpace discretize_controller(const StateSpace& controller, double Ts, C2dMethod method, const C2dOptions& options) {
   require_continuous(controller, Ts, "controller");
   if (controller.states() == 0) {
     StateSpace gain = controller;

@@ -21,8 +21,8 @@ const qball::IntegrationTolerance kTolerance{1e-10, 1e-8};
 void check(const QballCascadeSetup& s) {
   s.parameters.validate();
   if (!(s.Ti_s > 0.0) || !std::isfinite(s.Ti_s) || s.ratio < 1)
-    throw InputError(fmt::format("simulate_qball_cascade: Ti = {} s must be positive and the ratio {} >= 1", s.Ti_s,
-                                 s.ratio));
+    throw InputError(
+        fmt::format("simulate_qball_cascade: Ti = {} s must be positive and the ratio {} >= 1", s.Ti_s, s.ratio));
   if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s) || !s.initial_offset.allFinite())
     throw InputError(fmt::format("simulate_qball_cascade: duration {} s must be positive", s.duration_s));
   for (std::size_t i = 0; i < s.loops.size(); ++i) {
@@ -33,10 +33,12 @@ void check(const QballCascadeSetup& s) {
     if (std::abs(l.controller.Ts - Ts) > 1e-9 * Ts)
       throw InputError(fmt::format("{}: controller Ts = {} s, expected {} s", what, l.controller.Ts, Ts));
     if (l.controller.inputs() != static_cast<int>(l.measured.size()) || l.controller.outputs() != 1)
-      throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; it measures {} states and has one "
-                                   "output",
-                                   what, l.controller.inputs(), l.controller.outputs(), l.measured.size()));
-    if (!(l.output_limit > 0.0)) throw InputError(fmt::format("{}: output limit {} must be positive", what, l.output_limit));
+      throw InputError(
+          fmt::format("{}: the controller has {} inputs and {} outputs; it measures {} states and has one "
+                      "output",
+                      what, l.controller.inputs(), l.controller.outputs(), l.measured.size()));
+    if (!(l.output_limit > 0.0))
+      throw InputError(fmt::format("{}: output limit {} must be positive", what, l.output_limit));
     for (int m : l.measured)
       if (m < 0 || m >= qball::kStates) throw InputError(fmt::format("{}: state index {} out of range", what, m));
     const bool to_input = l.input >= 0 && l.input < qball::kInputs;
@@ -44,9 +46,10 @@ void check(const QballCascadeSetup& s) {
     for (const auto& other : s.loops)
       for (int m : other.measured) target_measured = target_measured || (other.inner && m == l.set_point_of);
     if (to_input == (l.set_point_of >= 0) || (!to_input && !target_measured))
-      throw InputError(fmt::format("{}: the output must go to one QBall-X4 input (0..3) or to the set-point of a state "
-                                   "an inner loop measures",
-                                   what));
+      throw InputError(
+          fmt::format("{}: the output must go to one QBall-X4 input (0..3) or to the set-point of a state "
+                      "an inner loop measures",
+                      what));
   }
 }
 
@@ -99,7 +102,8 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
       if (l.inner != inner) continue;
       VectorXd e(l.measured.size());
       for (std::size_t j = 0; j < l.measured.size(); ++j) e(j) = x(l.measured[j]) - set_point(l.measured[j]);
-      state[i].output = std::clamp((l.controller.C * state[i].x + l.controller.D * e)(0), -l.output_limit, l.output_limit);
+      state[i].output =
+          std::clamp((l.controller.C * state[i].x + l.controller.D * e)(0), -l.output_limit, l.output_limit);
       state[i].x = l.controller.A * state[i].x + l.controller.B * e;
       if (l.set_point_of >= 0) set_point(l.set_point_of) = state[i].output;
     }

@@ -32,9 +32,10 @@ LqrWeights weights_of(const QuadraticCost& c) { return {c.Q, c.R, c.N}; }
 void require_state_feedback(const CompareDesign& d, CompareMethod m) {
   const auto n = d.plant.states();
   if (d.plant.C2.rows() != n || !d.plant.C2.isIdentity())
-    throw InputError(fmt::format("compare: {} is a state feedback design; design '{}' does not measure the full state "
-                                 "(C2 != I)",
-                                 to_string(m), d.name));
+    throw InputError(
+        fmt::format("compare: {} is a state feedback design; design '{}' does not measure the full state "
+                    "(C2 != I)",
+                    to_string(m), d.name));
 }
 
 // The discrete controller of method m at period Ts.
@@ -94,8 +95,7 @@ LinearSimulationSetup linear_setup(const CompareDesign& d, const CompareOptions&
   return s;
 }
 
-constexpr const char* kNoDisturbedLinear =
-    "simulation_disturbed and simulation_task: only for the nonlinear QBall-X4";
+constexpr const char* kNoDisturbedLinear = "simulation_disturbed and simulation_task: only for the nonlinear QBall-X4";
 
 RateResult continuous_result(const CompareDesign& d, const DesignSummary& summary, const CompareOptions& o) {
   RateResult r;
@@ -295,9 +295,10 @@ std::string saturation_failure(const EligibilityContext& x) {
   if (!t || !t->saturated_s || !(t->simulated_s > 0)) return "";
   const double share = *t->saturated_s / t->simulated_s;
   if (share <= fraction) return "";
-  return fmt::format("a motor is at its limit for {:.3g} s of the {:.3g} s waypoint task ({:.3g} %, limit {:.3g} %; "
-                     "peak |u| {:.3g} PWM)",
-                     *t->saturated_s, t->simulated_s, 100.0 * share, 100.0 * fraction, t->peak_u);
+  return fmt::format(
+      "a motor is at its limit for {:.3g} s of the {:.3g} s waypoint task ({:.3g} %, limit {:.3g} %; "
+      "peak |u| {:.3g} PWM)",
+      *t->saturated_s, t->simulated_s, 100.0 * share, 100.0 * fraction, t->peak_u);
 }
 
 nlohmann::json delay_margin_json(const std::optional<DelayMargin>& m) {
@@ -312,9 +313,12 @@ nlohmann::json gain_margin_json(const std::optional<GainMargin>& g) {
 
 nlohmann::json to_json(const std::optional<RobustStatistics>& r) {
   if (!r) return nullptr;
-  return {{"samples", r->samples},           {"stable_fraction", r->stable_fraction},
-          {"cost_p50", to_json(r->cost_p50)}, {"cost_p95", to_json(r->cost_p95)},
-          {"h2_norm_p50", to_json(r->h2_norm_p50)}, {"h2_norm_p95", to_json(r->h2_norm_p95)}};
+  return {{"samples", r->samples},
+          {"stable_fraction", r->stable_fraction},
+          {"cost_p50", to_json(r->cost_p50)},
+          {"cost_p95", to_json(r->cost_p95)},
+          {"h2_norm_p50", to_json(r->h2_norm_p50)},
+          {"h2_norm_p95", to_json(r->h2_norm_p95)}};
 }
 
 }  // namespace
@@ -369,7 +373,7 @@ CompareDesign h2_design(const GeneralizedPlant& plant) {
   d.cost = {plant.C1.transpose() * plant.C1, plant.D12.transpose() * plant.D12, plant.C1.transpose() * plant.D12};
   d.x0 = Eigen::VectorXd::Zero(plant.states());
   d.x0(0) = 0.5;
-  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh,  CompareMethod::kTustin,
+  d.methods = {CompareMethod::kContinuous, CompareMethod::kZoh, CompareMethod::kTustin,
                CompareMethod::kPrewarp,    CompareMethod::kDh2, CompareMethod::kDh2Current};
   d.report_h2 = true;
   return d;
@@ -457,8 +461,9 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
       r.rates.resize(m == CompareMethod::kContinuous ? 1 : o.rates_hz.size());
       if (m == CompareMethod::kPrewarp && !s.prewarp_rad_s) {
         r.skipped = true;
-        r.note = "skipped: the loop gain sigma_max(K(jw) P22(jw)) never falls through 1 on 0.1 .. 1e5 rad/s, so "
-                 "there is no gain crossover to prewarp at";
+        r.note =
+            "skipped: the loop gain sigma_max(K(jw) P22(jw)) never falls through 1 on 0.1 .. 1e5 rad/s, so "
+            "there is no gain crossover to prewarp at";
         for (std::size_t i = 0; i < r.rates.size(); ++i) {
           r.rates[i].Ts_s = 1.0 / o.rates_hz[i];
           r.rates[i].note = r.note;
@@ -500,8 +505,8 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
       for (std::size_t i = 0; i < o.rates_hz.size(); ++i) {
         const double f = o.rates_hz[i];
         tasks.push_back([&, m, f, i, di, label] {
-          r.rates[i] = sampled_result(d, m, 1.0 / f, s, o, f == o.lab_rate_hz,
-                                      o.uncertainty.empty() ? nullptr : &draws[di][i]);
+          r.rates[i] =
+              sampled_result(d, m, 1.0 / f, s, o, f == o.lab_rate_hz, o.uncertainty.empty() ? nullptr : &draws[di][i]);
           report(fmt::format("{} at {:g} Hz", label, f));
         });
       }
@@ -509,8 +514,9 @@ Comparison compare(const std::vector<CompareDesign>& designs, const CompareOptio
         tasks.push_back([&, m, label] {
           try {
             r.Ts_max_s = largest_stable_period(
-                [&](double Ts) { return sample_loop(d.plant, discrete_controller(d, m, Ts, s.prewarp_rad_s),
-                                                    o.computation_delay); },
+                [&](double Ts) {
+                  return sample_loop(d.plant, discrete_controller(d, m, Ts, s.prewarp_rad_s), o.computation_delay);
+                },
                 o.stability_search);
             r.Ts_max_unbounded = !r.Ts_max_s;
           } catch (const NumericalError& e) {
@@ -550,8 +556,8 @@ std::string margins_phrase(const RateResult& at) {
   std::string out;
   if (const auto& dm = at.delay_margin; dm && dm->outcome != MarginOutcome::kUnstable) {
     const double tau = dm->outcome == MarginOutcome::kCapped ? dm->cap_s : *dm->delay_s;
-    out += fmt::format(", delay margin {}{:.4g} ms ({:.3g} periods)", dm->outcome == MarginOutcome::kCapped ? ">= " : "",
-                       1e3 * tau, tau / at.Ts_s);
+    out += fmt::format(", delay margin {}{:.4g} ms ({:.3g} periods)",
+                       dm->outcome == MarginOutcome::kCapped ? ">= " : "", 1e3 * tau, tau / at.Ts_s);
   }
   if (const auto& g = at.gain_margin; g && g->outcome != MarginOutcome::kUnstable)
     out += fmt::format(", gain margin [{:.4g}, {}]", g->lower, g->upper ? fmt::format("{:.4g}", *g->upper) : "inf");
@@ -639,9 +645,10 @@ std::string limits_sentence(const Comparison& c, const DesignSummary& s) {
     if (r.design == s.design && r.method == CompareMethod::kContinuous && r.rates[0].simulation_task)
       asked = r.rates[0].simulation_task->peak_u;
   if (!(asked > available)) return "";
-  return fmt::format(". The motors give |u_theta| <= {:.3g} PWM about hover; in the task the continuous design "
-                     "asks up to {:.3g} PWM ({:.3g} x): it needs more than the actuator limits",
-                     available, asked, asked / available);
+  return fmt::format(
+      ". The motors give |u_theta| <= {:.3g} PWM about hover; in the task the continuous design "
+      "asks up to {:.3g} PWM ({:.3g} x): it needs more than the actuator limits",
+      available, asked, asked / available);
 }
 
 }  // namespace
@@ -677,8 +684,8 @@ std::vector<Recommendation> recommend(const Comparison& c, const std::vector<Eli
       if (!smallest || *criterion(at) < *criterion(smallest->rates[li])) smallest = &r;
     }
     if (!best) {
-      rec.reason = fmt::format("no sampled {} controller is fit to fly at {:g} Hz: {}", s.design,
-                               c.options.lab_rate_hz, fmt::join(others, "; "));
+      rec.reason = fmt::format("no sampled {} controller is fit to fly at {:g} Hz: {}", s.design, c.options.lab_rate_hz,
+                               fmt::join(others, "; "));
       rec.reason += limits_sentence(c, s);
     } else {
       const RateResult& at = best->rates[li];
@@ -688,10 +695,11 @@ std::vector<Recommendation> recommend(const Comparison& c, const std::vector<Eli
               ? fmt::format("has the smallest {}, {:.6g}", rec.criterion, *criterion(at))
               : fmt::format("has {} {:.6g}, within 0.1 % of the smallest ({} {:.6g}) and simpler", rec.criterion,
                             *criterion(at), to_string(smallest->method), *criterion(smallest->rates[li]));
-      rec.reason = fmt::format("at {:g} Hz {} {} among the methods fit to fly (all: {}; continuous {:.6g}), "
-                               "spectral radius {:.6g}",
-                               c.options.lab_rate_hz, to_string(best->method), standing, fmt::join(others, "; "),
-                               s.continuous_h2 ? *s.continuous_h2 : 1.0, at.spectral_radius.value_or(0.0));
+      rec.reason = fmt::format(
+          "at {:g} Hz {} {} among the methods fit to fly (all: {}; continuous {:.6g}), "
+          "spectral radius {:.6g}",
+          c.options.lab_rate_hz, to_string(best->method), standing, fmt::join(others, "; "),
+          s.continuous_h2 ? *s.continuous_h2 : 1.0, at.spectral_radius.value_or(0.0));
       if (const std::string v = vehicle_sentence(c, s, at); !v.empty()) rec.reason += ", " + v;
       rec.reason += offset_sentence(at, s.simulated_plant);
       if (best->Ts_max_s)
@@ -708,7 +716,8 @@ namespace {
 
 nlohmann::json excluded_json(const std::vector<Exclusion>& excluded) {
   nlohmann::json out = nlohmann::json::array();
-  for (const auto& e : excluded) out.push_back({{"method", to_string(e.method)}, {"check", e.check}, {"reason", e.reason}});
+  for (const auto& e : excluded)
+    out.push_back({{"method", to_string(e.method)}, {"check", e.check}, {"reason", e.reason}});
   return out;
 }
 
@@ -782,11 +791,12 @@ nlohmann::json to_json(const Comparison& c) {
   }
   j["recommendations"] = nlohmann::json::array();
   for (const auto& rec : c.recommendations)
-    j["recommendations"].push_back({{"design", rec.design},
-                                    {"method", rec.method ? nlohmann::json(to_string(*rec.method)) : nlohmann::json(nullptr)},
-                                    {"criterion", rec.criterion},
-                                    {"reason", rec.reason},
-                                    {"excluded", excluded_json(rec.excluded)}});
+    j["recommendations"].push_back(
+        {{"design", rec.design},
+         {"method", rec.method ? nlohmann::json(to_string(*rec.method)) : nlohmann::json(nullptr)},
+         {"criterion", rec.criterion},
+         {"reason", rec.reason},
+         {"excluded", excluded_json(rec.excluded)}});
   return j;
 }
 

@@ -47,9 +47,10 @@ void require_delay_fits(double samples, Eigen::Index states, Eigen::Index inputs
   const double order = static_cast<double>(states) + (std::ceil(samples) + 1.0) * static_cast<double>(inputs);
   const long limit = input_limits().max_matrix_dim;
   if (order > static_cast<double>(limit))
-    throw InputError(fmt::format("input delay: {:.6g} samples make a system of {:.6g} states, more than the matrix "
-                                 "dimension limit {} (SDTK_MAX_MATRIX_DIM)",
-                                 samples, order, limit));
+    throw InputError(
+        fmt::format("input delay: {:.6g} samples make a system of {:.6g} states, more than the matrix "
+                    "dimension limit {} (SDTK_MAX_MATRIX_DIM)",
+                    samples, order, limit));
 }
 
 }  // namespace

@@ -32,8 +32,8 @@ void check(const StateSpace& k, const HybridSetup& s, const char* what) {
   if (s.measurement.cols() != kAxisStates)
     throw InputError(fmt::format("{}: the measurement matrix has {} columns, expected 5", what, s.measurement.cols()));
   if (k.inputs() != s.measurement.rows() || k.outputs() != 1)
-    throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; expected {} and 1", what,
-                                 k.inputs(), k.outputs(), s.measurement.rows()));
+    throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; expected {} and 1", what, k.inputs(),
+                                 k.outputs(), s.measurement.rows()));
   if (s.task) {
     if (s.task->xy.empty()) throw InputError(fmt::format("{}: the waypoint task has no waypoint", what));
     return;
@@ -100,7 +100,8 @@ class MetricsTracker {
     while (segment_ + 1 < r_.segments.size() && r_.segments[segment_ + 1].from_s <= t) ++segment_;
     const Segment& g = r_.segments[segment_];
     if (g.step != 0.0)
-      m_.overshoot_percent = std::max(m_.overshoot_percent, (g.step > 0 ? X - g.target : g.target - X) / std::abs(g.step) * 100.0);
+      m_.overshoot_percent =
+          std::max(m_.overshoot_percent, (g.step > 0 ? X - g.target : g.target - X) / std::abs(g.step) * 100.0);
     return true;
   }
   void add_command(double u) { m_.peak_u = std::max(m_.peak_u, std::abs(u)); }
@@ -270,13 +271,15 @@ void check_linear(const GeneralizedPlant& plant, const StateSpace& k, const Line
     throw InputError(fmt::format("{}: D22 must be 0", what));
   k.validate(fmt::format("{}: controller", what));
   if (k.inputs() != plant.measurements() || k.outputs() != plant.controls())
-    throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; the plant has {} measurements "
-                                 "and {} controls",
-                                 what, k.inputs(), k.outputs(), plant.measurements(), plant.controls()));
+    throw InputError(
+        fmt::format("{}: the controller has {} inputs and {} outputs; the plant has {} measurements "
+                    "and {} controls",
+                    what, k.inputs(), k.outputs(), plant.measurements(), plant.controls()));
   if (s.x0.size() != plant.states() || !all_finite(s.x0) || s.x0(0) == 0.0)
-    throw InputError(fmt::format("{}: x0 has {} entries for {} states and must be finite with x0(0) != 0 (the "
-                                 "metrics are relative to it)",
-                                 what, s.x0.size(), plant.states()));
+    throw InputError(
+        fmt::format("{}: x0 has {} entries for {} states and must be finite with x0(0) != 0 (the "
+                    "metrics are relative to it)",
+                    what, s.x0.size(), plant.states()));
   if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s))
     throw InputError(fmt::format("{}: duration {} s must be positive", what, s.duration_s));
   if (s.cost) {
@@ -344,7 +347,8 @@ HybridResult simulate_linear(const GeneralizedPlant& plant, const StateSpace& k,
       odeint::integrate_adaptive(odeint::make_controlled<Stepper>(kLinearAbsolute, kLinearRelative), rhs, z, 0.0, Ts,
                                  Ts, [&](const Vector& v, double t) {
                                    inside.emplace_back(t, v[0]);
-                                   if (s.record) result.trajectory.push_back({t0 + t, v[0], nan, u.size() ? u(0) : 0.0});
+                                   if (s.record)
+                                     result.trajectory.push_back({t0 + t, v[0], nan, u.size() ? u(0) : 0.0});
                                  });
       const double X_end = z[0];
       for (const auto& [t, X] : inside) {

@@ -38,8 +38,8 @@ KalmdDesign kalmd(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<c
 
 GeneralizedPlant zoh_generalized_plant(const GeneralizedPlant& plant, double Ts) {
   plant.validate("generalized plant");
-  return GeneralizedPlant::from_state_space(c2d(plant.as_state_space(), Ts, C2dMethod::kZoh),
-                                            plant.disturbances(), plant.performance_outputs());
+  return GeneralizedPlant::from_state_space(c2d(plant.as_state_space(), Ts, C2dMethod::kZoh), plant.disturbances(),
+                                            plant.performance_outputs());
 }
 
 H2Design discrete_h2(const GeneralizedPlant& plant, double Ts) {

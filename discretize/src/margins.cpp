@@ -104,7 +104,8 @@ void GainMarginOptions::validate() const {
   require_finite(min_gain, "gain margin: min_gain");
   require_finite(max_gain, "gain margin: max_gain");
   require_finite(scan_ratio, "gain margin: scan_ratio");
-  if (!(min_gain > 0.0 && min_gain < 1.0)) throw InputError(fmt::format("gain margin: min_gain = {} must be in (0, 1)", min_gain));
+  if (!(min_gain > 0.0 && min_gain < 1.0))
+    throw InputError(fmt::format("gain margin: min_gain = {} must be in (0, 1)", min_gain));
   if (!(max_gain > 1.0)) throw InputError(fmt::format("gain margin: max_gain = {} must be > 1", max_gain));
   if (!(scan_ratio > 1.0)) throw InputError(fmt::format("gain margin: scan_ratio = {} must be > 1", scan_ratio));
   if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
@@ -221,10 +222,12 @@ ParameterUncertainty uncertainty_from_fit(const std::string& path) {
     const std::string n = names[i].is_string() ? names[i].get<std::string>() : "";
     const int which = n == "delta" ? 0 : n == "Kf" ? 1 : -1;
     if (which >= 0 && index[which] >= 0)
-      throw InputError(fmt::format("{}: covariance.parameters lists {} twice (entries {} and {})", where, n,
-                                   index[which], i));
+      throw InputError(
+          fmt::format("{}: covariance.parameters lists {} twice (entries {} and {})", where, n, index[which], i));
     if (which >= 0) index[which] = static_cast<int>(i);
-    else throw InputError(fmt::format("{}: covariance.parameters[{}] = {} is neither delta nor Kf", where, i, names[i].dump()));
+    else
+      throw InputError(
+          fmt::format("{}: covariance.parameters[{}] = {} is neither delta nor Kf", where, i, names[i].dump()));
   }
   ParameterUncertainty u;
   u.source = path;
@@ -235,13 +238,15 @@ ParameterUncertainty uncertainty_from_fit(const std::string& path) {
       const auto& row = matrix[index[a]];
       const auto& entry = row.is_array() && row.size() == names.size() ? row[index[b]] : nlohmann::json();
       if (!entry.is_number())
-        throw InputError(fmt::format("{}: covariance.matrix[{}][{}] (of {} and {}) is {}: no standard error (not "
-                                     "identifiable); give the uncertainty with --vary instead",
-                                     where, index[a], index[b], label[a], label[b], entry.dump()));
+        throw InputError(
+            fmt::format("{}: covariance.matrix[{}][{}] (of {} and {}) is {}: no standard error (not "
+                        "identifiable); give the uncertainty with --vary instead",
+                        where, index[a], index[b], label[a], label[b], entry.dump()));
       const double va = values[index[a]].is_number() ? values[index[a]].get<double>() : 0.0;
       const double vb = values[index[b]].is_number() ? values[index[b]].get<double>() : 0.0;
       if (!(va > 0.0) || !(vb > 0.0) || !std::isfinite(va) || !std::isfinite(vb))
-        throw InputError(fmt::format("{}: covariance.values: {} and {} must be positive and finite", where, label[a], label[b]));
+        throw InputError(
+            fmt::format("{}: covariance.values: {} and {} must be positive and finite", where, label[a], label[b]));
       u.relative_covariance(a, b) = entry.get<double>() / (va * vb);
     }
   }
@@ -250,11 +255,13 @@ ParameterUncertainty uncertainty_from_fit(const std::string& path) {
   // would lose its other off-diagonal entry silently.
   const Eigen::Matrix2d& c = u.relative_covariance;
   if (std::abs(c(0, 1) - c(1, 0)) > 1e-9 * c.cwiseAbs().maxCoeff())
-    throw InputError(fmt::format("{}: covariance.matrix is not symmetric (the delta-Kf entries differ: {} and {})", where,
-                                 matrix[index[0]][index[1]].dump(), matrix[index[1]][index[0]].dump()));
+    throw InputError(fmt::format("{}: covariance.matrix is not symmetric (the delta-Kf entries differ: {} and {})",
+                                 where, matrix[index[0]][index[1]].dump(), matrix[index[1]][index[0]].dump()));
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(u.relative_covariance);
-  if (!u.relative_covariance.allFinite() || eig.eigenvalues().minCoeff() < -1e-12 * eig.eigenvalues().cwiseAbs().maxCoeff())
-    throw InputError(fmt::format("{}: covariance.matrix is not a covariance (not symmetric positive semidefinite)", where));
+  if (!u.relative_covariance.allFinite() ||
+      eig.eigenvalues().minCoeff() < -1e-12 * eig.eigenvalues().cwiseAbs().maxCoeff())
+    throw InputError(
+        fmt::format("{}: covariance.matrix is not a covariance (not symmetric positive semidefinite)", where));
   return u;
 }
 
@@ -275,7 +282,8 @@ ParameterUncertainty uncertainty_from_vary(const std::string& spec) {
     if (seen[i]) throw InputError(fmt::format("--vary: {} is given twice", name));
     seen[i] = true;
     std::string value = item.substr(eq + 1);
-    if (value.empty() || value.back() != '%') throw InputError(fmt::format("--vary: '{}' must end in % (1 sigma)", item));
+    if (value.empty() || value.back() != '%')
+      throw InputError(fmt::format("--vary: '{}' must end in % (1 sigma)", item));
     value.pop_back();
     std::size_t used = 0;
     double percent = std::numeric_limits<double>::quiet_NaN();
@@ -307,9 +315,10 @@ std::vector<qball::Parameters> draw_parameters(const qball::Parameters& nominal,
   for (int s = 0; s < samples; ++s) {
     for (int attempt = 0;; ++attempt) {
       if (attempt == 10000)
-        throw InputError(fmt::format("robustness ({}): the uncertainty is so large that almost no draw has delta and "
-                                     "Kf positive",
-                                     u.source));
+        throw InputError(
+            fmt::format("robustness ({}): the uncertainty is so large that almost no draw has delta and "
+                        "Kf positive",
+                        u.source));
       const Eigen::Vector2d z(normal(rng), normal(rng));
       const Eigen::Vector2d e = root * z;
       qball::Parameters p = nominal;
@@ -324,8 +333,8 @@ std::vector<qball::Parameters> draw_parameters(const qball::Parameters& nominal,
   return out;
 }
 
-RobustStatistics robust_statistics(const std::vector<SampledPlant>& plants, const StateSpace& k,
-                                   bool computation_delay, const Eigen::Ref<const Eigen::VectorXd>& x0) {
+RobustStatistics robust_statistics(const std::vector<SampledPlant>& plants, const StateSpace& k, bool computation_delay,
+                                   const Eigen::Ref<const Eigen::VectorXd>& x0) {
   if (plants.empty()) throw InputError("robust_statistics: no plants");
   RobustStatistics s;
   s.samples = static_cast<int>(plants.size());

@@ -36,8 +36,8 @@ void require_cost(const QuadraticCost& c, int n, int m, const char* what) {
 
 void require_delays(const LoopDelays& d, const char* what) {
   if (!std::isfinite(d.inner_s) || d.inner_s < 0.0 || !std::isfinite(d.outer_s) || d.outer_s < 0.0)
-    throw InputError(fmt::format("{}: delays (inner {} s, outer {} s) must be finite and >= 0", what, d.inner_s,
-                                 d.outer_s));
+    throw InputError(
+        fmt::format("{}: delays (inner {} s, outer {} s) must be finite and >= 0", what, d.inner_s, d.outer_s));
 }
 
 void require_discrete(const MultirateLoop& loop, const char* what) {
@@ -108,9 +108,13 @@ enum class Event { kInputArrives, kOuterStep, kOuterMeasurement, kInnerStep };
 class Lifter {
  public:
   Lifter(const MultirateLoop& loop, const Layout& l, const QuadraticCost& cost)
-      : loop_(loop), l_(l), cost_weights_(cost),
-        T_(MatrixXd::Identity(l.size, l.size)), cost_(MatrixXd::Zero(l.size, l.size)),
-        uq_count_(l.uq_live), yq_count_(l.yq_live) {}
+      : loop_(loop),
+        l_(l),
+        cost_weights_(cost),
+        T_(MatrixXd::Identity(l.size, l.size)),
+        cost_(MatrixXd::Zero(l.size, l.size)),
+        uq_count_(l.uq_live),
+        yq_count_(l.yq_live) {}
 
   void apply(Event e) {
     switch (e) {
@@ -158,14 +162,13 @@ class Lifter {
     const MatrixXd u_new = loop_.inner.C * rows(l_.xi, l_.ni) + loop_.inner.D * in;
     const MatrixXd xi_next = loop_.inner.A * rows(l_.xi, l_.ni) + loop_.inner.B * in;
     rows(l_.xi, l_.ni) = xi_next;
-    if (l_.uq_capacity == 0)
-      rows(l_.u, l_.m) = u_new;
-    else
-      push(l_.uq, l_.m, uq_count_, u_new);
+    if (l_.uq_capacity == 0) rows(l_.u, l_.m) = u_new;
+    else push(l_.uq, l_.m, uq_count_, u_new);
   }
 
   void outer_step() {
-    const MatrixXd y = l_.yq_capacity == 0 ? MatrixXd(loop_.C_outer * rows(l_.x, l_.n)) : pop_block(l_.yq, l_.nyo, yq_count_);
+    const MatrixXd y =
+        l_.yq_capacity == 0 ? MatrixXd(loop_.C_outer * rows(l_.x, l_.n)) : pop_block(l_.yq, l_.nyo, yq_count_);
     const MatrixXd v = loop_.outer.C * rows(l_.xo, l_.no) + loop_.outer.D * y;
     const MatrixXd xo_next = loop_.outer.A * rows(l_.xo, l_.no) + loop_.outer.B * y;
     rows(l_.v, l_.nv) = v;
@@ -248,9 +251,10 @@ void MultirateLoop::validate(const char* what) const {
   outer.validate(fmt::format("{}: outer controller", what));
   require_size(reference, reference.rows(), outer.outputs(), what, "reference (M)");
   if (inner.inputs() != C_inner.rows() + reference.rows() || inner.outputs() != m)
-    throw InputError(fmt::format("{}: the inner controller has {} inputs and {} outputs; expected {} (C_inner rows) + "
-                                 "{} (M rows) and {} (plant inputs)",
-                                 what, inner.inputs(), inner.outputs(), C_inner.rows(), reference.rows(), m));
+    throw InputError(
+        fmt::format("{}: the inner controller has {} inputs and {} outputs; expected {} (C_inner rows) + "
+                    "{} (M rows) and {} (plant inputs)",
+                    what, inner.inputs(), inner.outputs(), C_inner.rows(), reference.rows(), m));
   if (outer.inputs() != C_outer.rows())
     throw InputError(fmt::format("{}: the outer controller has {} inputs; C_outer has {} rows", what, outer.inputs(),
                                  C_outer.rows()));
@@ -262,9 +266,10 @@ int MultirateLoop::ratio() const {
     throw RateRatioError(fmt::format("multirate loop: periods Ti = {} s, To = {} s must be positive", Ti, To));
   const double N = To / Ti;
   if (N < 1.0 - 1e-9 || std::abs(N - std::round(N)) > 1e-9 * N)
-    throw RateRatioError(fmt::format("multirate loop: the outer period {} s is not an integer multiple of the inner "
-                                     "period {} s (ratio {:.9g}); the lifting needs To = N Ti",
-                                     To, Ti, N));
+    throw RateRatioError(
+        fmt::format("multirate loop: the outer period {} s is not an integer multiple of the inner "
+                    "period {} s (ratio {:.9g}); the lifting needs To = N Ti",
+                    To, Ti, N));
   return static_cast<int>(std::round(N));
 }
 
@@ -305,8 +310,8 @@ double spectral_radius(const MultirateLifting& lifting) {
 namespace {
 VectorXd initial_lifted_state(const MultirateLifting& lifting, const Eigen::Ref<const VectorXd>& x0) {
   if (x0.size() != lifting.plant_states)
-    throw InputError(fmt::format("multirate_cost: x0 has {} entries, the plant {} states", x0.size(),
-                                 lifting.plant_states));
+    throw InputError(
+        fmt::format("multirate_cost: x0 has {} entries, the plant {} states", x0.size(), lifting.plant_states));
   VectorXd s = VectorXd::Zero(lifting.lifted_states());
   s.head(lifting.plant_states) = x0;
   return s;
@@ -451,9 +456,9 @@ MultirateSimulation simulate_multirate_linear(const MultirateLoop& loop, const M
     const double t_next = std::min({t_inner, t_measure, t_command});
     if (t_next > s.duration_s) {
       if (s.duration_s > t)
-        odeint::integrate_adaptive(odeint::make_controlled<odeint::runge_kutta_dopri5<Vector>>(
-                                       s.absolute_tolerance, s.relative_tolerance),
-                                   rhs, z, t, s.duration_s, std::min(Ti, s.duration_s - t));
+        odeint::integrate_adaptive(
+            odeint::make_controlled<odeint::runge_kutta_dopri5<Vector>>(s.absolute_tolerance, s.relative_tolerance),
+            rhs, z, t, s.duration_s, std::min(Ti, s.duration_s - t));
       break;
     }
     if (t_next > t + eps) {

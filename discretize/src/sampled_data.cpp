@@ -37,8 +37,8 @@ MatrixXd cost_weight(const QuadraticCost& c, Eigen::Index n, Eigen::Index m) {
 // The Van Loan cost of [x; held u] over one period as one (n + m) square matrix.
 MatrixXd period_cost(const SampledLoop& loop, const MatrixXd& W) {
   const auto n = loop.A.rows(), m = loop.B.cols();
-  const SampledCost c = van_loan_cost(loop.A, loop.B, W.topLeftCorner(n, n), W.bottomRightCorner(m, m),
-                                      W.topRightCorner(n, m), loop.Ts);
+  const SampledCost c =
+      van_loan_cost(loop.A, loop.B, W.topLeftCorner(n, n), W.bottomRightCorner(m, m), W.topRightCorner(n, m), loop.Ts);
   MatrixXd Wd(n + m, n + m);
   Wd << c.Qd, c.Nd, c.Nd.transpose(), c.Rd;
   return Wd;
@@ -54,9 +54,10 @@ void require_continuous_plant(const GeneralizedPlant& plant, const char* what) {
 void require_controller(const GeneralizedPlant& plant, const StateSpace& k, const char* what) {
   k.validate(fmt::format("{}: controller", what));
   if (k.inputs() != plant.measurements() || k.outputs() != plant.controls())
-    throw InputError(fmt::format("{}: the controller has {} inputs and {} outputs; the plant has {} measurements "
-                                 "and {} controls",
-                                 what, k.inputs(), k.outputs(), plant.measurements(), plant.controls()));
+    throw InputError(
+        fmt::format("{}: the controller has {} inputs and {} outputs; the plant has {} measurements "
+                    "and {} controls",
+                    what, k.inputs(), k.outputs(), plant.measurements(), plant.controls()));
 }
 
 bool is_zero(const MatrixXd& M) { return M.size() == 0 || M.cwiseAbs().maxCoeff() == 0.0; }
@@ -68,7 +69,8 @@ void require_independent_noise(const GeneralizedPlant& plant, const char* what) 
 
 void require_same_plant(const SampledPlant& p, const SampledLoop& loop, const char* what) {
   if (loop.Ts != p.Ts || loop.A.rows() != p.plant.states() || loop.B.cols() != p.plant.controls())
-    throw InputError(fmt::format("{}: the loop (Ts = {} s) is not of the sampled plant (Ts = {} s)", what, loop.Ts, p.Ts));
+    throw InputError(
+        fmt::format("{}: the loop (Ts = {} s) is not of the sampled plant (Ts = {} s)", what, loop.Ts, p.Ts));
 }
 
 // [C1 D12]'[C1 D12]: the weight of [x; u] in z'z.
@@ -156,7 +158,8 @@ SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& k, bool
 SampledLoop sample_loop(const SampledPlant& p, const StateSpace& k, bool computation_delay) {
   require_controller(p.plant, k, "sample_loop");
   if (k.Ts != p.Ts)
-    throw InputError(fmt::format("sample_loop: the controller's Ts = {} s is not the sampled plant's {} s", k.Ts, p.Ts));
+    throw InputError(
+        fmt::format("sample_loop: the controller's Ts = {} s is not the sampled plant's {} s", k.Ts, p.Ts));
   return loop_of(p.plant, p.Ad, p.Bd, k, computation_delay);
 }
 
@@ -178,9 +181,11 @@ double sampled_data_cost(const SampledLoop& loop, const QuadraticCost& cost,
 
 double sampled_data_cost(const SampledPlant& p, const SampledLoop& loop, const Eigen::Ref<const Eigen::VectorXd>& x0) {
   require_same_plant(p, loop, "sampled_data_cost");
-  if (p.cost_per_period.size() == 0) throw InputError("sampled_data_cost: the sampled plant was prepared without a cost");
+  if (p.cost_per_period.size() == 0)
+    throw InputError("sampled_data_cost: the sampled plant was prepared without a cost");
   if (x0.size() != p.plant.states())
-    throw InputError(fmt::format("sampled_data_cost: x0 has {} entries, the plant {} states", x0.size(), p.plant.states()));
+    throw InputError(
+        fmt::format("sampled_data_cost: x0 has {} entries, the plant {} states", x0.size(), p.plant.states()));
   if (spectral_radius(loop) >= 1.0) return kInf;
   return lyapunov_sum(loop, p.cost_per_period, x0);
 }

@@ -13,15 +13,16 @@ namespace sdtk {
 
 namespace {
 
-void require_shape(const Eigen::Ref<const Eigen::MatrixXd>& M, Eigen::Index rows, Eigen::Index cols,
-                   const char* fn, const char* name) {
+void require_shape(const Eigen::Ref<const Eigen::MatrixXd>& M, Eigen::Index rows, Eigen::Index cols, const char* fn,
+                   const char* name) {
   if (M.rows() != rows || M.cols() != cols)
     throw InputError(fmt::format("{}: {} is {}x{}, expected {}x{}", fn, name, M.rows(), M.cols(), rows, cols));
   if (!all_finite(M)) throw InputError(fmt::format("{}: {} has a non-finite entry", fn, name));
 }
 
 void require_period(double Ts, const char* fn) {
-  if (!std::isfinite(Ts) || Ts <= 0.0) throw InputError(fmt::format("{}: Ts = {} s must be positive and finite", fn, Ts));
+  if (!std::isfinite(Ts) || Ts <= 0.0)
+    throw InputError(fmt::format("{}: Ts = {} s must be positive and finite", fn, Ts));
 }
 
 Eigen::MatrixXd symmetric_part(const Eigen::MatrixXd& M) { return 0.5 * (M + M.transpose()); }

@@ -31,7 +31,8 @@ std::vector<std::string> write_fit_figures(const std::string& dir, const std::ve
          << "set output " << gnuplot_quoted(stems[i] + ".png") << "\n"
          << "set multiplot layout 2,1 title " << gnuplot_quoted(title) << "\n"
          << "set grid\nset ylabel " << gnuplot_quoted("output [" + log.spec.output_unit + "]") << "\n"
-         << "plot " << gnuplot_quoted(stems[i] + ".dat") << " using 1:2 with points pt 7 ps 0.4 lc rgb '#777777' title 'measured', \\\n"
+         << "plot " << gnuplot_quoted(stems[i] + ".dat")
+         << " using 1:2 with points pt 7 ps 0.4 lc rgb '#777777' title 'measured', \\\n"
          << "     '' using 1:3 with lines lw 2 lc rgb '#cc3311' title 'simulated (fitted model)'\n"
          << "set xlabel 'time [s]'\nset ylabel " << gnuplot_quoted("residual [" + log.spec.output_unit + "]") << "\n"
          << "plot " << gnuplot_quoted(stems[i] + ".dat") << " using 1:4 with lines lc rgb '#0077bb' notitle\n"

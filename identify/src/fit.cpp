@@ -41,8 +41,7 @@ void FitOptions::validate() const {
     throw InputError(fmt::format("identify: delay_s {} s must be finite and >= 0", *delay_s));
   if (!(std::isfinite(max_delay_s) && max_delay_s > 0.0))
     throw InputError(fmt::format("identify: max_delay_s {} s must be finite and > 0", max_delay_s));
-  if (max_iterations < 1)
-    throw InputError(fmt::format("identify: max_iterations {} must be >= 1", max_iterations));
+  if (max_iterations < 1) throw InputError(fmt::format("identify: max_iterations {} must be >= 1", max_iterations));
   if (!(std::isfinite(max_relative_std) && max_relative_std > 0.0))
     throw InputError(fmt::format("identify: max_relative_std {} must be finite and > 0", max_relative_std));
   if (!(rank_tolerance > 0.0 && rank_tolerance < 1.0))
@@ -94,7 +93,8 @@ nlohmann::json residuals_json(const ResidualStatistics& s) {
   return {{"samples", s.samples},
           {"rms", s.rms},
           {"fit_percent", s.fit_percent},
-          {"autocorrelation", std::vector<double>(s.autocorrelation.data(), s.autocorrelation.data() + s.autocorrelation.size())},
+          {"autocorrelation",
+           std::vector<double>(s.autocorrelation.data(), s.autocorrelation.data() + s.autocorrelation.size())},
           {"autocorrelation_band95", s.band95},
           {"autocorrelation_outside_band", s.outside_band},
           {"white", s.outside_band <= std::max<int>(1, static_cast<int>(0.05 * s.autocorrelation.size()))}};
@@ -162,16 +162,18 @@ nlohmann::json to_json(const FitResult& r) {
 }
 
 std::string summary(const FitResult& r) {
-  std::string s = fmt::format("Rotor model f(s) = Kf delta/(s + delta) u, fitted to {} log(s), {} samples, {} parameters\n",
-                              r.logs.size(), r.samples, r.parameters);
-  s += fmt::format("Start (equation error; a grid for step logs): delta {:.6g} rad/s, Kf {:.6g}\n", r.start_delta, r.start_Kf);
+  std::string s =
+      fmt::format("Rotor model f(s) = Kf delta/(s + delta) u, fitted to {} log(s), {} samples, {} parameters\n",
+                  r.logs.size(), r.samples, r.parameters);
+  s += fmt::format("Start (equation error; a grid for step logs): delta {:.6g} rad/s, Kf {:.6g}\n", r.start_delta,
+                   r.start_Kf);
   s += "Shared:\n" + estimate_line(r.delta) + estimate_line(r.Kf);
   for (const auto& lf : r.logs) {
     s += fmt::format("{} ({} log):\n", lf.name, to_string(lf.kind));
     for (const auto& e : lf.parameters) s += estimate_line(e);
     const auto& res = lf.residuals;
-    s += fmt::format("  RMS {:.4g}, fit {:.2f} %, residual autocorrelation: {} of {} lags outside +-{:.3f}{}\n", res.rms,
-                     res.fit_percent, res.outside_band, res.autocorrelation.size(), res.band95,
+    s += fmt::format("  RMS {:.4g}, fit {:.2f} %, residual autocorrelation: {} of {} lags outside +-{:.3f}{}\n",
+                     res.rms, res.fit_percent, res.outside_band, res.autocorrelation.size(), res.band95,
                      res.outside_band > 1 ? " (not white: the intervals are optimistic)" : "");
   }
   s += fmt::format("Fit: RMS {:.4g}, {:.2f} %, sigma {:.4g} (weighted), {} iterations, {:.3f} s, {} ({})\n", r.rms,

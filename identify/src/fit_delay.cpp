@@ -68,8 +68,8 @@ class DelayProfile {
 /// The end of the interval in direction dir, walking the piecewise-linear residual model
 /// from tau_hat over the kinks until the projected change reaches `target`; +-infinity
 /// when nothing bounds it.
-double interval_end(const MotorLog& log, const DelayProfile& profile, double tau_hat, double first_kink,
-                    double target, int dir) {
+double interval_end(const MotorLog& log, const DelayProfile& profile, double tau_hat, double first_kink, double target,
+                    int dir) {
   const double eps = 1e-6 * detail::mean_step(log);
   double tau = tau_hat, dist = first_kink;
   Eigen::VectorXd j = profile.at_estimate();

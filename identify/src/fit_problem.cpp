@@ -18,8 +18,8 @@ namespace sdtk::identify::stages {
 /// Simulation-error residuals of a command log: blocks delta, Kf, offset, x0, delay.
 struct CommandLogResidual {
   const MotorLog* log;
-  double inv_scale;                 ///< 1 / the log's noise scale
-  std::array<double, 5> scale;      ///< of the blocks
+  double inv_scale;             ///< 1 / the log's noise scale
+  std::array<double, 5> scale;  ///< of the blocks
   template <typename T>
   bool operator()(T const* const* p, T* r) const {
     const T delta = p[0][0] * scale[0];
@@ -32,8 +32,8 @@ struct CommandLogResidual {
     const double* y = log->y.data();
     const int n = static_cast<int>(log->size());
     detail::propagate_lag(
-        t, n, delta, x0, T(u[0]), n - 1, [&](int i) { return delay + t[i + 1]; },
-        [&](int i) { return T(u[i + 1]); }, [&](int k, const T& x) { r[k] = (Kf * x + offset - y[k]) * inv_scale; });
+        t, n, delta, x0, T(u[0]), n - 1, [&](int i) { return delay + t[i + 1]; }, [&](int i) { return T(u[i + 1]); },
+        [&](int k, const T& x) { r[k] = (Kf * x + offset - y[k]) * inv_scale; });
     return true;
   }
 };
@@ -107,7 +107,8 @@ FitProblem::FitProblem(const std::vector<MotorLog>& logs, const FitStart& start,
   Kf_ = add(report_.Kf.value, report_.Kf.value, &report_.Kf, true, 1e-12 * std::abs(report_.Kf.value), std::nullopt);
   for (std::size_t i = 0; i < logs.size(); ++i) {
     log_params_[i] = {delta_, Kf_};
-    ceres::CostFunction* cost = logs[i].spec.has_input() ? add_command_log(i, start.logs[i]) : add_step_log(i, start.logs[i]);
+    ceres::CostFunction* cost =
+        logs[i].spec.has_input() ? add_command_log(i, start.logs[i]) : add_step_log(i, start.logs[i]);
     losses_.push_back(std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP));
     std::vector<double*> blocks;
     for (const auto& q : log_params_[i]) blocks.push_back(q.block);

@@ -71,8 +71,8 @@ std::vector<double> detect_steps(const MotorLog& log) {
 
 LogStart command_log_start(const MotorLog& log, const FitOptions& o) {
   const double dt = mean_step(log);
-  const int d_max = o.delay_s ? static_cast<int>(std::lround(*o.delay_s / dt))
-                              : static_cast<int>(std::floor(o.max_delay_s / dt));
+  const int d_max =
+      o.delay_s ? static_cast<int>(std::lround(*o.delay_s / dt)) : static_cast<int>(std::floor(o.max_delay_s / dt));
   const int d_min = o.delay_s ? d_max : 0;
   Eigen::Vector4d best = arx_fit(log.y, log.u, d_min);
   int best_d = d_min;
@@ -129,10 +129,8 @@ FitStart fit_start(const std::vector<MotorLog>& logs, const FitOptions& options)
   for (const auto& log : logs) {
     start.logs.push_back(log.spec.has_input() ? command_log_start(log, options) : step_log_start(log));
     deltas.push_back(start.logs.back().delta);
-    if (log.spec.has_input())
-      gains.push_back(start.logs.back().gain);
-    else if (log.spec.step_command)
-      gains.push_back(start.logs.back().gain / *log.spec.step_command);
+    if (log.spec.has_input()) gains.push_back(start.logs.back().gain);
+    else if (log.spec.step_command) gains.push_back(start.logs.back().gain / *log.spec.step_command);
     start.min_step_s = std::min(start.min_step_s, (log.t.tail(log.size() - 1) - log.t.head(log.size() - 1)).minCoeff());
   }
   start.delta = detail::median(deltas);

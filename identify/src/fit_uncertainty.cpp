@@ -89,8 +89,7 @@ void to_block_units(Eigen::MatrixXd& C, const Uncertainty& u) {
 }
 
 /// The white and colored covariances over the kept (not rank-deficient) free parameters.
-void covariances(FitProblem& problem, Uncertainty& u, const std::vector<double>& residuals,
-                 const ResidualSummary& rs) {
+void covariances(FitProblem& problem, Uncertainty& u, const std::vector<double>& residuals, const ResidualSummary& rs) {
   const double sigma = problem.report().sigma;
   std::vector<const double*> blocks;
   for (Eigen::Index q = 0; q < static_cast<Eigen::Index>(u.free.size()); ++q) {

@@ -31,13 +31,15 @@ Column resolve(const std::string& what, const std::string& column, const std::ve
     std::size_t n = 0;
     const auto [end, ec] = std::from_chars(column.data(), column.data() + column.size(), n);
     if (ec != std::errc() || n < 1 || n > fields)
-      throw InputError(fmt::format("{}:1: {} column number {} is out of range (the file has {} columns)",
-                                   path, what, column, fields));
+      throw InputError(fmt::format("{}:1: {} column number {} is out of range (the file has {} columns)", path, what,
+                                   column, fields));
     return {column, static_cast<int>(n - 1)};
   }
   if (header.empty())
-    throw InputError(fmt::format("{}:1: {} column '{}' named, but the file has no header row (use a column "
-                                 "number)", path, what, column));
+    throw InputError(
+        fmt::format("{}:1: {} column '{}' named, but the file has no header row (use a column "
+                    "number)",
+                    path, what, column));
   for (std::size_t i = 0; i < header.size(); ++i)
     if (header[i] == column) return {column, static_cast<int>(i)};
   std::string names;
@@ -55,8 +57,7 @@ LogKind log_kind_from_string(const std::string& s, const std::string& context) {
 
 void MotorLog::validate(int min_samples) const {
   if (size() < min_samples)
-    throw InputError(fmt::format("{}: {} samples in the fitted window, at least {} needed", name, size(),
-                                 min_samples));
+    throw InputError(fmt::format("{}: {} samples in the fitted window, at least {} needed", name, size(), min_samples));
   if (spec.has_input() && u.size() != t.size())
     throw InputError(fmt::format("{}: {} commands for {} time stamps", name, u.size(), t.size()));
   if (y.size() != t.size())
@@ -65,12 +66,14 @@ void MotorLog::validate(int min_samples) const {
     if (!std::isfinite(t[k]) || !std::isfinite(y[k]) || (spec.has_input() && !std::isfinite(u[k])))
       throw InputError(fmt::format("{}: sample {} is not finite", name, k + 1));
     if (k > 0 && !(t[k] > t[k - 1]))
-      throw InputError(fmt::format("{}: sample {}: time {} s does not increase (previous {} s)", name, k + 1,
-                                   t[k], t[k - 1]));
+      throw InputError(
+          fmt::format("{}: sample {}: time {} s does not increase (previous {} s)", name, k + 1, t[k], t[k - 1]));
   }
   if (spec.has_input() && u.maxCoeff() == u.minCoeff())
-    throw InputError(fmt::format("{}: the command is constant ({}) over the fitted window: it cannot "
-                                 "excite the motor", name, u[0]));
+    throw InputError(
+        fmt::format("{}: the command is constant ({}) over the fitted window: it cannot "
+                    "excite the motor",
+                    name, u[0]));
 }
 
 MotorLog read_log(const std::string& path, const LogSpec& spec) {
@@ -106,9 +109,10 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
       if (!all_numbers) continue;
     }
     if (++rows > max_rows)
-      throw InputError(fmt::format("{}:{}: more than {} data rows (limit SDTK_MAX_LOG_ROWS; at 500 Hz that is "
-                                   "{:.1f} h of log)",
-                                   path, line_no, max_rows, static_cast<double>(max_rows) / 500.0 / 3600.0));
+      throw InputError(
+          fmt::format("{}:{}: more than {} data rows (limit SDTK_MAX_LOG_ROWS; at 500 Hz that is "
+                      "{:.1f} h of log)",
+                      path, line_no, max_rows, static_cast<double>(max_rows) / 500.0 / 3600.0));
     auto value = [&](const Column& c, const char* what) {
       if (static_cast<std::size_t>(c.index) >= cells.size())
         throw InputError(fmt::format("{}:{}:{}: missing cell: {} fields, the {} column '{}' is column {}", path,
@@ -116,11 +120,11 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
       const std::string_view cell = cells[c.index];
       double x;
       if (!parse_csv_number(cell, x))
-        throw InputError(fmt::format("{}:{}:{}: '{}' in the {} column '{}' is not a number", path, line_no,
-                                     c.index + 1, cell, what, c.label));
+        throw InputError(fmt::format("{}:{}:{}: '{}' in the {} column '{}' is not a number", path, line_no, c.index + 1,
+                                     cell, what, c.label));
       if (!std::isfinite(x))
-        throw InputError(fmt::format("{}:{}:{}: '{}' in the {} column '{}' is not finite", path, line_no,
-                                     c.index + 1, cell, what, c.label));
+        throw InputError(fmt::format("{}:{}:{}: '{}' in the {} column '{}' is not finite", path, line_no, c.index + 1,
+                                     cell, what, c.label));
       return x;
     };
     const double tk = spec.time_scale * value(time_col, "time");
@@ -131,9 +135,10 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
         throw InputError(fmt::format("{}:{}:{}: duplicate time stamp {} s (the same as line {})", path, line_no,
                                      time_col.index + 1, tk, previous_line));
       if (tk < previous_t)
-        throw InputError(fmt::format("{}:{}:{}: time {} s is before the previous stamp {} s (line {}): time "
-                                     "must increase", path, line_no, time_col.index + 1, tk, previous_t,
-                                     previous_line));
+        throw InputError(
+            fmt::format("{}:{}:{}: time {} s is before the previous stamp {} s (line {}): time "
+                        "must increase",
+                        path, line_no, time_col.index + 1, tk, previous_t, previous_line));
     }
     previous_t = tk;
     previous_line = line_no;
@@ -157,17 +162,19 @@ MotorLog read_log(const std::string& path, const LogSpec& spec) {
   log.first_line = first_kept;
   log.last_line = last_kept;
   if (spec.has_input() && log.u.maxCoeff() == log.u.minCoeff())
-    throw InputError(fmt::format("{}:{}-{}:{}: the input column '{}' is constant ({}) over the fitted window: "
-                                 "it cannot excite the motor", path, log.first_line, log.last_line,
-                                 input_col.index + 1, input_col.label, log.u[0]));
+    throw InputError(
+        fmt::format("{}:{}-{}:{}: the input column '{}' is constant ({}) over the fitted window: "
+                    "it cannot excite the motor",
+                    path, log.first_line, log.last_line, input_col.index + 1, input_col.label, log.u[0]));
   log.validate();
   return log;
 }
 
 LogSpec load_log_spec(const std::string& path, LogSpec base) {
   const YAML::Node root = load_yaml_file(path);
-  check_keys(root, {"kind", "time", "input", "output", "time_scale", "input_scale", "input_offset", "output_scale",
-                    "output_offset", "from", "to", "input_unit", "output_unit", "step_command"},
+  check_keys(root,
+             {"kind", "time", "input", "output", "time_scale", "input_scale", "input_offset", "output_scale",
+              "output_offset", "from", "to", "input_unit", "output_unit", "step_command"},
              path);
   auto text = [&](const char* key, std::string& field) {
     if (root[key]) field = text_from_yaml(root, key, path);
@@ -199,10 +206,8 @@ void write_log_csv(const std::string& path, const MotorLog& log) {
   if (with_input) require_finite(log.u, path + ": command");
   std::string text = with_input ? "t,u,y\n" : "t,y\n";
   for (Eigen::Index k = 0; k < log.size(); ++k) {
-    if (with_input)
-      fmt::format_to(std::back_inserter(text), "{:.17g},{:.17g},{:.17g}\n", log.t[k], log.u[k], log.y[k]);
-    else
-      fmt::format_to(std::back_inserter(text), "{:.17g},{:.17g}\n", log.t[k], log.y[k]);
+    if (with_input) fmt::format_to(std::back_inserter(text), "{:.17g},{:.17g},{:.17g}\n", log.t[k], log.u[k], log.y[k]);
+    else fmt::format_to(std::back_inserter(text), "{:.17g},{:.17g}\n", log.t[k], log.y[k]);
   }
   write_output_file(path, text);
 }

@@ -18,14 +18,13 @@ Eigen::VectorXd simulate_lag(const Eigen::Ref<const Eigen::VectorXd>& t, const E
   Eigen::VectorXd x(n);
   if (n == 0) return x;
   detail::propagate_lag(
-      t.data(), n, delta, x0, u[0], n - 1, [&](int i) { return t[i + 1] + delay_s; },
-      [&](int i) { return u[i + 1]; }, [&](int k, double v) { x[k] = v; });
+      t.data(), n, delta, x0, u[0], n - 1, [&](int i) { return t[i + 1] + delay_s; }, [&](int i) { return u[i + 1]; },
+      [&](int k, double v) { x[k] = v; });
   return x;
 }
 
 Eigen::VectorXd simulate_output(const MotorLog& log, double delta, double Kf, const LogParameters& p) {
-  if (log.spec.has_input())
-    return (Kf * simulate_lag(log.t, log.u, delta, p.x0, p.delay_s)).array() + p.offset;
+  if (log.spec.has_input()) return (Kf * simulate_lag(log.t, log.u, delta, p.x0, p.delay_s)).array() + p.offset;
   if (!(delta > 0.0)) throw InputError(fmt::format("motor model: bandwidth delta = {} rad/s must be positive", delta));
   const int n = static_cast<int>(log.size());
   const auto& steps = p.step_times_s;

@@ -177,8 +177,9 @@ LoopDesign inner_loop(const qball::Parameters& p, CascadeLoop loop, const Cascad
   const CompareDesign d =
       o.inner_design == InnerDesign::kH2
           ? output_feedback_design(name, attitude_h2_plant(chain, o), 0.1)
-          : state_feedback_design(name, state_feedback_plant(chain, Eigen::Vector3d(o.attitude_weight, o.rate_weight, 0.0),
-                                                             o.attitude_control_weight),
+          : state_feedback_design(name,
+                                  state_feedback_plant(chain, Eigen::Vector3d(o.attitude_weight, o.rate_weight, 0.0),
+                                                       o.attitude_control_weight),
                                   0.1);
   LoopDesign l = finish_loop(loop, d, o.inner_rate_hz, p);
   l.measured_states = loop == CascadeLoop::kPitch ? std::vector<int>{2, 3, 4} : std::vector<int>{7, 8, 9};
@@ -187,15 +188,17 @@ LoopDesign inner_loop(const qball::Parameters& p, CascadeLoop loop, const Cascad
 }
 
 LoopDesign yaw_loop(const qball::Parameters& p, const CascadeOptions& o) {
-  LoopDesign l = finish_loop(CascadeLoop::kYaw,
-                             state_feedback_design("yaw", state_feedback_plant(qball::yaw(p), Eigen::Vector2d(1, 1), 1.0), 0.1),
-                             o.inner_rate_hz, p);
+  LoopDesign l =
+      finish_loop(CascadeLoop::kYaw,
+                  state_feedback_design("yaw", state_feedback_plant(qball::yaw(p), Eigen::Vector2d(1, 1), 1.0), 0.1),
+                  o.inner_rate_hz, p);
   l.measured_states = {13, 14};
   l.command = "u_psi";
   return l;
 }
 
-LoopDesign position_loop(const qball::Parameters& p, CascadeLoop loop, const LoopDesign& inner, const CascadeOptions& o) {
+LoopDesign position_loop(const qball::Parameters& p, CascadeLoop loop, const LoopDesign& inner,
+                         const CascadeOptions& o) {
   const StateSpace chain = loop == CascadeLoop::kX ? qball::x_position(p) : qball::y_position(p);
   const GeneralizedPlant g = outer_plant(close_inner(chain, inner.controller), o, o.tilt_command_weight);
   LoopDesign l = finish_loop(loop, output_feedback_design(to_string(loop), g, 0.3), o.outer_rate_hz, p);
@@ -219,15 +222,19 @@ bool is_inner(CascadeLoop loop) {
 }
 
 void CascadeOptions::validate() const {
-  const std::pair<const char*, double> fields[] = {
-      {"inner_rate_hz", inner_rate_hz},         {"outer_rate_hz", outer_rate_hz},
-      {"attitude_weight", attitude_weight},     {"attitude_control_weight", attitude_control_weight},
-      {"attitude_disturbance_weight", attitude_disturbance_weight},
-      {"attitude_state_noise", attitude_state_noise},
-      {"rate_weight", rate_weight},             {"position_weight", position_weight},
-      {"velocity_weight", velocity_weight},     {"tilt_command_weight", tilt_command_weight},
-      {"thrust_command_weight", thrust_command_weight}, {"acceleration_noise", acceleration_noise},
-      {"position_noise", position_noise}};
+  const std::pair<const char*, double> fields[] = {{"inner_rate_hz", inner_rate_hz},
+                                                   {"outer_rate_hz", outer_rate_hz},
+                                                   {"attitude_weight", attitude_weight},
+                                                   {"attitude_control_weight", attitude_control_weight},
+                                                   {"attitude_disturbance_weight", attitude_disturbance_weight},
+                                                   {"attitude_state_noise", attitude_state_noise},
+                                                   {"rate_weight", rate_weight},
+                                                   {"position_weight", position_weight},
+                                                   {"velocity_weight", velocity_weight},
+                                                   {"tilt_command_weight", tilt_command_weight},
+                                                   {"thrust_command_weight", thrust_command_weight},
+                                                   {"acceleration_noise", acceleration_noise},
+                                                   {"position_noise", position_noise}};
   for (const auto& [name, v] : fields)
     if (!std::isfinite(v) || v <= 0.0)
       throw InputError(fmt::format("cascade options: {} = {} must be finite and positive", name, v));
@@ -237,8 +244,7 @@ void CascadeOptions::validate() const {
 }
 
 StateSpace attitude_chain(const qball::Parameters& p, CascadeLoop loop) {
-  if (loop != CascadeLoop::kPitch && loop != CascadeLoop::kRoll)
-    throw InputError("attitude_chain: pitch or roll only");
+  if (loop != CascadeLoop::kPitch && loop != CascadeLoop::kRoll) throw InputError("attitude_chain: pitch or roll only");
   const StateSpace s = loop == CascadeLoop::kPitch ? qball::x_position(p) : qball::y_position(p);
   return {s.A.bottomRightCorner(3, 3), s.B.bottomRows(3), MatrixXd::Identity(3, 3), MatrixXd::Zero(3, 1), 0.0};
 }
@@ -317,13 +323,13 @@ CompensationModel position_compensation_model(const CascadeDesign& d) {
 }
 
 StateSpace CascadeDesign::attitude_controller() const {
-  return block_diagonal({loop(CascadeLoop::kPitch).discrete, loop(CascadeLoop::kRoll).discrete,
-                         loop(CascadeLoop::kYaw).discrete});
+  return block_diagonal(
+      {loop(CascadeLoop::kPitch).discrete, loop(CascadeLoop::kRoll).discrete, loop(CascadeLoop::kYaw).discrete});
 }
 
 StateSpace CascadeDesign::position_controller() const {
-  return block_diagonal({loop(CascadeLoop::kX).discrete, loop(CascadeLoop::kY).discrete,
-                         loop(CascadeLoop::kAltitude).discrete});
+  return block_diagonal(
+      {loop(CascadeLoop::kX).discrete, loop(CascadeLoop::kY).discrete, loop(CascadeLoop::kAltitude).discrete});
 }
 
 }  // namespace sdtk::lab

@@ -19,8 +19,8 @@ namespace {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-constexpr double kOffset = 0.5;        // m (rad for yaw) on the axis' first state, as compare's x0
-constexpr double kBetterBy = 1e-3;     // a less simple pair must be better by more than 0.1 %
+constexpr double kOffset = 0.5;     // m (rad for yaw) on the axis' first state, as compare's x0
+constexpr double kBetterBy = 1e-3;  // a less simple pair must be better by more than 0.1 %
 // The largest motion-capture delay of the runtime's fault matrix (10, 20, 50, 100 ms late):
 // a recommended outer loop must stay stable with it.
 constexpr double kRequiredLatency_s = 0.1;
@@ -71,12 +71,11 @@ MultirateLoop axis_loop(const AxisSpec& s, const StateSpace* inner, const StateS
   l.C_inner = rows_of_identity(n, s.inner_rows);
   l.C_outer = rows_of_identity(n, s.outer_rows);
   l.reference = outer ? MatrixXd(MatrixXd::Identity(1, 1)) : MatrixXd(0, 0);
-  if (inner)
-    l.inner = outer ? with_reference_input(*inner) : *inner;
-  else
-    l.inner = {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 1), MatrixXd::Zero(1, 0), MatrixXd::Identity(1, 1), Ti};
-  l.outer = outer ? *outer : StateSpace{MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 0),
-                                        MatrixXd::Zero(0, 0), To};
+  if (inner) l.inner = outer ? with_reference_input(*inner) : *inner;
+  else l.inner = {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 1), MatrixXd::Zero(1, 0), MatrixXd::Identity(1, 1), Ti};
+  l.outer =
+      outer ? *outer
+            : StateSpace{MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 0), To};
   return l;
 }
 
@@ -167,8 +166,10 @@ std::vector<QballCascadeLoop> vehicle_loops(const qball::Parameters& p, const st
   const auto loop = [&](CascadeLoop l, std::vector<int> measured, bool inner, int input, int set_point, double limit) {
     return QballCascadeLoop{k.at(l), std::move(measured), inner, input, set_point, limit};
   };
-  return {loop(CascadeLoop::kPitch, {2, 3, 4}, true, 0, -1, inf), loop(CascadeLoop::kRoll, {7, 8, 9}, true, 1, -1, inf),
-          loop(CascadeLoop::kYaw, {13, 14}, true, 3, -1, inf),    loop(CascadeLoop::kX, {0}, false, -1, 2, tilt),
+  return {loop(CascadeLoop::kPitch, {2, 3, 4}, true, 0, -1, inf),
+          loop(CascadeLoop::kRoll, {7, 8, 9}, true, 1, -1, inf),
+          loop(CascadeLoop::kYaw, {13, 14}, true, 3, -1, inf),
+          loop(CascadeLoop::kX, {0}, false, -1, 2, tilt),
           loop(CascadeLoop::kY, {5}, false, -1, 7, tilt),
           loop(CascadeLoop::kAltitude, {10}, false, 2, -1, p.hover_command())};
 }
@@ -263,15 +264,19 @@ void recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w, const st
     rejected.push_back(fmt::format("{} ({})", pair_name(*best), why));
     excluded[i] = true;
   }
-  const auto ratio = [](const CascadePair& p) { return p.cost_ratio ? fmt::format("{:.6g}", *p.cost_ratio) : "unstable"; };
+  const auto ratio = [](const CascadePair& p) {
+    return p.cost_ratio ? fmt::format("{:.6g}", *p.cost_ratio) : "unstable";
+  };
   const std::string rates = fmt::format("{:g}/{:g} Hz", o.design.inner_rate_hz, o.design.outer_rate_hz);
   if (!r.recommended.stable)
-    r.reason = fmt::format("no pair of methods gives a stable {} cascade at {} that passes the checks", to_string(w.spec.axis), rates);
+    r.reason = fmt::format("no pair of methods gives a stable {} cascade at {} that passes the checks",
+                           to_string(w.spec.axis), rates);
   else
-    r.reason = fmt::format("at {} {} has cost ratio {} on the two-rate loop (spectral radius {:.6g}); the flown pair {} "
-                           "(compare's per-loop picks) {}",
-                           rates, pair_name(r.recommended), ratio(r.recommended), r.recommended.spectral_radius,
-                           pair_name(r.flown), ratio(r.flown)) +
+    r.reason = fmt::format(
+                   "at {} {} has cost ratio {} on the two-rate loop (spectral radius {:.6g}); the flown pair {} "
+                   "(compare's per-loop picks) {}",
+                   rates, pair_name(r.recommended), ratio(r.recommended), r.recommended.spectral_radius,
+                   pair_name(r.flown), ratio(r.flown)) +
                fmt::format("; its delay margins: {} at the rotors, {} of motion-capture latency",
                            margin_text(w.spec.inner.has_value(), r.recommended_margins.inner),
                            margin_text(w.spec.outer.has_value(), r.recommended_margins.outer));
@@ -280,7 +285,8 @@ void recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w, const st
 
 CascadeAxisResult analyze_axis(const CascadeDesign& d, const CascadeAnalysisOptions& o, CascadeAxis a,
                                std::map<CascadeLoop, StateSpace>& recommended) {
-  const double Ti = 1.0 / o.design.inner_rate_hz, To = Ti * std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz);
+  const double Ti = 1.0 / o.design.inner_rate_hz,
+               To = Ti * std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz);
   AxisWork w{axis_spec(o.parameters, a), {}, {}, {}, {}};
   CascadeAxisResult r;
   r.axis = a;
@@ -308,9 +314,8 @@ CascadeAxisResult analyze_axis(const CascadeDesign& d, const CascadeAnalysisOpti
       order.push_back(order.size());
     }
   // Simplest first: by the sum of the two method positions, then the inner one.
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
-    return x / no + x % no < y / no + y % no;
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t x, std::size_t y) { return x / no + x % no < y / no + y % no; });
   const Candidate* flown_inner = nullptr;
   const Candidate* flown_outer = nullptr;
   for (std::size_t i = 0; i < r.pairs.size(); ++i)
@@ -387,9 +392,10 @@ void validate(const CascadeAnalysisOptions& o) {
   o.parameters.validate();
   const double N = o.design.inner_rate_hz / o.design.outer_rate_hz;
   if (std::abs(N - std::round(N)) > 1e-9 * N)
-    throw RateRatioError(fmt::format("cascade: the inner rate {:g} Hz is not an integer multiple of the outer rate "
-                                     "{:g} Hz (ratio {:.6g}); the two-rate loop needs To = N Ti",
-                                     o.design.inner_rate_hz, o.design.outer_rate_hz, N));
+    throw RateRatioError(
+        fmt::format("cascade: the inner rate {:g} Hz is not an integer multiple of the outer rate "
+                    "{:g} Hz (ratio {:.6g}); the two-rate loop needs To = N Ti",
+                    o.design.inner_rate_hz, o.design.outer_rate_hz, N));
   if (!(o.simulation_s > 0.0) || !std::isfinite(o.simulation_s))
     throw InputError(fmt::format("cascade: duration {} s must be positive", o.simulation_s));
   if (!(o.waypoint_hold_s > 0.0) || !std::isfinite(o.waypoint_hold_s))

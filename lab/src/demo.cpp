@@ -64,7 +64,9 @@ ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, do
   blocks.push_back(lqr_loop(qball::altitude(p), Ts));
   blocks.push_back(lqr_loop(qball::yaw(p), Ts));
   f.controller = block_diagonal(blocks);
-  const char* xy = design == DemoDesign::kH2 ? "h2 (5.81)-(5.83), discrete H2 on the sampled plant, current-estimator form" : "lqr Q = I5, R = 1";
+  const char* xy = design == DemoDesign::kH2
+                       ? "h2 (5.81)-(5.83), discrete H2 on the sampled plant, current-estimator form"
+                       : "lqr Q = I5, R = 1";
   f.provenance = {{"design", to_string(design)},
                   {"X", xy},
                   {"Y", xy},
@@ -79,18 +81,21 @@ ControllerFile demo_controller(const qball::Parameters& p, DemoDesign design, do
 void require_qball_controller(const StateSpace& k, const std::string& file) {
   k.validate(file);
   if (!k.is_discrete())
-    throw InputError(fmt::format("{}: Ts = 0, a continuous controller; discretize it for the lab rate first, e.g. "
-                                 "sdtk c2d --controller {} --Ts 0.002 --method tustin --out discrete.yaml",
-                                 file, file));
+    throw InputError(
+        fmt::format("{}: Ts = 0, a continuous controller; discretize it for the lab rate first, e.g. "
+                    "sdtk c2d --controller {} --Ts 0.002 --method tustin --out discrete.yaml",
+                    file, file));
   if (k.inputs() != qball::kStates || k.outputs() != qball::kInputs)
-    throw InputError(fmt::format("{}: the controller reads {} measurements and writes {} commands; the QBall-X4 plant "
-                                 "publishes its {} states and takes {} commands (a full controller, e.g. "
-                                 "sdtk run demo --save-controller FILE)",
-                                 file, k.inputs(), k.outputs(), qball::kStates, qball::kInputs));
+    throw InputError(
+        fmt::format("{}: the controller reads {} measurements and writes {} commands; the QBall-X4 plant "
+                    "publishes its {} states and takes {} commands (a full controller, e.g. "
+                    "sdtk run demo --save-controller FILE)",
+                    file, k.inputs(), k.outputs(), qball::kStates, qball::kInputs));
 }
 
 runtime::BenchControllers bench_controllers(const qball::Parameters& p, double rate_hz) {
-  if (!std::isfinite(rate_hz) || !(rate_hz > 0)) throw InputError(fmt::format("bench: the rate {} Hz must be positive and finite", rate_hz));
+  if (!std::isfinite(rate_hz) || !(rate_hz > 0))
+    throw InputError(fmt::format("bench: the rate {} Hz must be positive and finite", rate_hz));
   const double Ts = 1.0 / rate_hz;
   runtime::BenchControllers c;
   c.loop = demo_controller(p, DemoDesign::kH2, Ts);

@@ -26,7 +26,7 @@ runtime::FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz
                              {"command", l.command},
                              {"reason", l.reason},
                              {"design", is_inner(l.loop) ? fmt::format("{} (sdtk::lab)", inner_design)
-                                                    : "lqr output feedback, inner loop closed (sdtk::lab)"}};
+                                                         : "lqr output feedback, inner loop closed (sdtk::lab)"}};
   }
   const CompensationModel am = attitude_compensation_model(d), pm = position_compensation_model(d);
   f.attitude_compensation = runtime::CompensationSpec{am.model, am.L};

@@ -44,8 +44,8 @@ bool CsvLineReader::next(std::string& line) {
     const void* nl = std::memchr(start, '\n', end_ - begin_);
     const std::size_t take = nl ? static_cast<const char*>(nl) - start : end_ - begin_;
     if (static_cast<long>(line.size() + take) > limit_)
-      throw InputError(fmt::format("{}:{}: line longer than {} bytes (limit SDTK_MAX_LINE_BYTES)", path_,
-                                   number_ + 1, limit_));
+      throw InputError(
+          fmt::format("{}:{}: line longer than {} bytes (limit SDTK_MAX_LINE_BYTES)", path_, number_ + 1, limit_));
     line.append(start, take);
     begin_ += take;
     if (nl) {
@@ -94,8 +94,8 @@ void CsvReader::split_quoted(std::vector<std::string_view>& cells) {
       if (!quoted) break;
       text_.push_back('\n');  // a line break inside quotes belongs to the cell
       if (!lines_.next(line_))
-        throw InputError(fmt::format("{}:{}: a quoted cell is not closed before the end of the file", path_,
-                                     first_line_));
+        throw InputError(
+            fmt::format("{}:{}: a quoted cell is not closed before the end of the file", path_, first_line_));
       i = 0;
       continue;
     }
@@ -107,8 +107,8 @@ void CsvReader::split_quoted(std::vector<std::string_view>& cells) {
     } else if (c == '"') {
       quoted = was_quoted = true;
       if (!trim(std::string_view(text_).substr(cell_start)).empty())
-        throw InputError(fmt::format("{}:{}: a quote inside an unquoted cell (RFC 4180: quote the whole cell)",
-                                     path_, lines_.number()));
+        throw InputError(fmt::format("{}:{}: a quote inside an unquoted cell (RFC 4180: quote the whole cell)", path_,
+                                     lines_.number()));
       text_.resize(cell_start);
     } else if (c == ',') {
       spans.emplace_back(cell_start, text_.size() - cell_start);

@@ -23,7 +23,8 @@ std::string shell_quoted(const std::string& text) {
 }  // namespace
 
 void run_gnuplot(const std::string& dir, const std::string& script, const std::string& log) {
-  const std::string cmd = fmt::format("cd {} && gnuplot {} 2> {}", shell_quoted(dir), shell_quoted(script), shell_quoted(log));
+  const std::string cmd =
+      fmt::format("cd {} && gnuplot {} 2> {}", shell_quoted(dir), shell_quoted(script), shell_quoted(log));
   if (std::system(cmd.c_str()) == 0) return;
   // gnuplot's message ends the log: its last lines say what failed.
   const std::string path = (std::filesystem::path(dir) / log).string();
@@ -46,7 +47,8 @@ std::string gnuplot_quoted(const std::string& text) {
 
 std::string gnuplot_text(const std::string& text) {
   std::string q = "\"";
-  for (char c : text) q += c == '\n' ? std::string("\\n") : c == '"' || c == '\\' ? std::string("\\") + c : std::string(1, c);
+  for (char c : text)
+    q += c == '\n' ? std::string("\\n") : c == '"' || c == '\\' ? std::string("\\") + c : std::string(1, c);
   return q + "\"";
 }
 

@@ -42,11 +42,11 @@ void check_symmetric(const Eigen::MatrixXd& m, const std::string& file, const st
     throw InputError(fmt::format("{}: key '{}' is not symmetric", file, key));
 }
 
-void require_shape(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols,
-                   const std::string& file, const std::string& key, const std::string& why) {
+void require_shape(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols, const std::string& file,
+                   const std::string& key, const std::string& why) {
   if (m.rows() != rows || m.cols() != cols)
-    throw InputError(fmt::format("{}: key '{}' is {}x{}, expected {}x{} ({})", file, key, m.rows(),
-                                 m.cols(), rows, cols, why));
+    throw InputError(
+        fmt::format("{}: key '{}' is {}x{}, expected {}x{} ({})", file, key, m.rows(), m.cols(), rows, cols, why));
 }
 
 double optional_ts(const YAML::Node& root, const std::string& file) {
@@ -128,12 +128,13 @@ class DocumentCheck {
   void visit(const YAML::Node& node, int depth = 0) {
     // yaml-cpp builds a cycle for a recursive alias (A: &a [*a]); nothing sdtk reads nests deeper.
     if (depth > kMaxDepth)
-      throw InputError(fmt::format("{}: nested deeper than {} levels (a recursive alias?)",
-                                   line_of(file_, node.Mark()), kMaxDepth));
+      throw InputError(
+          fmt::format("{}: nested deeper than {} levels (a recursive alias?)", line_of(file_, node.Mark()), kMaxDepth));
     if (++nodes_ > budget_)
-      throw InputError(fmt::format("{}: more than {} YAML nodes once aliases are expanded (limit "
-                                   "SDTK_MAX_YAML_NODES; raise it for a larger model)",
-                                   file_, budget_));
+      throw InputError(
+          fmt::format("{}: more than {} YAML nodes once aliases are expanded (limit "
+                      "SDTK_MAX_YAML_NODES; raise it for a larger model)",
+                      file_, budget_));
     if (node.IsScalar()) {
       check_text(node);
     } else if (node.IsSequence()) {
@@ -142,7 +143,8 @@ class DocumentCheck {
       std::map<std::string, int> lines;
       for (const auto& kv : node) {
         if (!kv.first.IsScalar())
-          throw InputError(fmt::format("{}: a key must be a name, not a list or a map", line_of(file_, kv.first.Mark())));
+          throw InputError(
+              fmt::format("{}: a key must be a name, not a list or a map", line_of(file_, kv.first.Mark())));
         check_text(kv.first);
         const std::string& key = kv.first.Scalar();
         const int line = kv.first.Mark().line + 1;
@@ -240,8 +242,8 @@ void require_finite(const Eigen::Ref<const Eigen::MatrixXd>& m, const std::strin
   for (Eigen::Index i = 0; i < m.rows(); ++i)
     for (Eigen::Index j = 0; j < m.cols(); ++j)
       if (!std::isfinite(m(i, j)))
-        throw NumericalError(fmt::format("{}: entry ({}, {}) is {} (the result overflowed; nothing was written)",
-                                         what, i + 1, j + 1, m(i, j)));
+        throw NumericalError(fmt::format("{}: entry ({}, {}) is {} (the result overflowed; nothing was written)", what,
+                                         i + 1, j + 1, m(i, j)));
 }
 
 void require_finite(const StateSpace& s, const std::string& what) {
@@ -284,7 +286,8 @@ void check_keys(const YAML::Node& node, std::initializer_list<const char*> known
 std::string text_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file) {
   const YAML::Node v = node[key];
   if (!v) throw InputError(fmt::format("{}: missing key '{}'", file, key));
-  if (!v.IsScalar()) throw InputError(fmt::format("{}: expected a single value (text), not a list or a map", where(file, key, v)));
+  if (!v.IsScalar())
+    throw InputError(fmt::format("{}: expected a single value (text), not a list or a map", where(file, key, v)));
   return v.Scalar();
 }
 
@@ -299,9 +302,10 @@ std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node,
   const long limit = input_limits().max_matrix_dim;
   const std::size_t width = v[0].IsSequence() ? v[0].size() : v.size();
   if ((v[0].IsSequence() && static_cast<long>(v.size()) > limit) || static_cast<long>(width) > limit)
-    throw InputError(fmt::format("{}: {} rows of {} entries, more than the matrix dimension limit {} "
-                                 "(SDTK_MAX_MATRIX_DIM)",
-                                 ctx, v[0].IsSequence() ? v.size() : 1, width, limit));
+    throw InputError(
+        fmt::format("{}: {} rows of {} entries, more than the matrix dimension limit {} "
+                    "(SDTK_MAX_MATRIX_DIM)",
+                    ctx, v[0].IsSequence() ? v.size() : 1, width, limit));
   if (v[0].IsScalar()) {  // a flat list is a row vector
     Eigen::MatrixXd m(1, v.size());
     for (std::size_t j = 0; j < v.size(); ++j) m(0, j) = number(v[j], fmt::format("{} entry {}", ctx, j + 1));
@@ -392,8 +396,7 @@ IdentifiedParameter identified_entry(const std::string& name, const YAML::Node& 
     else if (k == "identifiable") e.identifiable = bool_at(kv.second, ctx);
     else if (k == "reason") e.reason = string_at(kv.second, ctx);
     else if (k == "logs") e.logs = string_at(kv.second, ctx);
-    else
-      throw InputError(fmt::format("{}: unknown key (known: value, std, unit, identifiable, reason, logs)", ctx));
+    else throw InputError(fmt::format("{}: unknown key (known: value, std, unit, identifiable, reason, logs)", ctx));
   }
   if (!n["value"] || !n["unit"] || !n["identifiable"])
     throw InputError(fmt::format("{}: needs value, unit and identifiable", where(path, key, n)));
@@ -485,7 +488,8 @@ QballModel load_qball_model(const std::string& path) {
     for (const auto& kv : id) {
       const auto name = kv.first.as<std::string>();
       if (name != "delta" && name != "Kf")
-        throw InputError(fmt::format("{}: unknown key (known: delta, Kf)", where(path, "identified." + name, kv.first)));
+        throw InputError(
+            fmt::format("{}: unknown key (known: delta, Kf)", where(path, "identified." + name, kv.first)));
       m.identified.push_back(identified_entry(name, kv.second, path));
       check_kf_unit(m.identified.back(), p, where(path, "identified.Kf.unit", kv.second["unit"]));
     }
@@ -557,13 +561,27 @@ nlohmann::json to_json(const QballModel& m) {
   const qball::Parameters& p = m.parameters;
   nlohmann::json identified = nlohmann::json::array();
   for (const auto& e : m.identified)
-    identified.push_back({{"parameter", e.name}, {"value", e.value}, {"std", e.std}, {"unit", e.unit},
-                          {"identifiable", e.identifiable}, {"reason", e.reason}, {"logs", e.logs},
+    identified.push_back({{"parameter", e.name},
+                          {"value", e.value},
+                          {"std", e.std},
+                          {"unit", e.unit},
+                          {"identifiable", e.identifiable},
+                          {"reason", e.reason},
+                          {"logs", e.logs},
                           {"applied", applied(e, p)}});
   return {{"file", m.file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.file)},
           {"parameters",
-           {{"Kf", p.Kf}, {"Ky", p.Ky}, {"delta", p.delta}, {"m", p.m}, {"l", p.l}, {"Ixx", p.Ixx}, {"Iyy", p.Iyy},
-            {"Izz", p.Izz}, {"g", p.g}, {"motor_pwm_min", p.pwm_min()}, {"motor_pwm_max", p.pwm_max()},
+           {{"Kf", p.Kf},
+            {"Ky", p.Ky},
+            {"delta", p.delta},
+            {"m", p.m},
+            {"l", p.l},
+            {"Ixx", p.Ixx},
+            {"Iyy", p.Iyy},
+            {"Izz", p.Izz},
+            {"g", p.g},
+            {"motor_pwm_min", p.pwm_min()},
+            {"motor_pwm_max", p.pwm_max()},
             {"hover_command", p.hover_command()}}},
           {"source", m.source},
           {"identified", identified}};

@@ -34,18 +34,18 @@ StateSpace position_chain(double gravity_gain, double torque_gain, double delta)
 }  // namespace
 
 void Parameters::validate(const std::string& what) const {
-  const std::pair<const char*, double> fields[] = {{"Kf", Kf},   {"Ky", Ky},   {"delta", delta},
-                                                   {"m", m},     {"l", l},     {"Ixx", Ixx},
-                                                   {"Iyy", Iyy}, {"Izz", Izz}, {"g", g}};
+  const std::pair<const char*, double> fields[] = {{"Kf", Kf},   {"Ky", Ky},   {"delta", delta}, {"m", m}, {"l", l},
+                                                   {"Ixx", Ixx}, {"Iyy", Iyy}, {"Izz", Izz},     {"g", g}};
   for (const auto& [name, value] : fields) {
     if (!std::isfinite(value) || value <= 0.0)
       throw InputError(fmt::format("{}: {} = {} must be finite and positive", what, name, value));
   }
   const double lo = pwm_min(), hi = pwm_max(), hover = hover_command();
   if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hover) || !(hover < hi))
-    throw InputError(fmt::format("{}: the motor PWM range [{}, {}] must be finite and contain the hover command {:.6g} "
-                                 "(m g / (4 Kf)) strictly inside",
-                                 what, lo, hi, hover));
+    throw InputError(
+        fmt::format("{}: the motor PWM range [{}, {}] must be finite and contain the hover command {:.6g} "
+                    "(m g / (4 Kf)) strictly inside",
+                    what, lo, hi, hover));
 }
 
 Eigen::Vector4d motor_commands(const Input& u) {
@@ -70,13 +70,9 @@ Input saturate(const Parameters& p, const Input& u, bool* clipped) {
   return at_limit ? channel_commands(limited) : u;
 }
 
-StateSpace x_position(const Parameters& p) {
-  return position_chain(p.g, 2.0 * p.Kf * p.l / p.Iyy, p.delta);
-}
+StateSpace x_position(const Parameters& p) { return position_chain(p.g, 2.0 * p.Kf * p.l / p.Iyy, p.delta); }
 
-StateSpace y_position(const Parameters& p) {
-  return position_chain(-p.g, 2.0 * p.Kf * p.l / p.Ixx, p.delta);
-}
+StateSpace y_position(const Parameters& p) { return position_chain(-p.g, 2.0 * p.Kf * p.l / p.Ixx, p.delta); }
 
 StateSpace altitude(const Parameters& p) {
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3, 3);
@@ -163,8 +159,6 @@ GeneralizedPlant h2_position_plant(const StateSpace& sub, const H2Weights& w) {
   return g;
 }
 
-GeneralizedPlant h2_seed_plant(const Parameters& p, const H2Weights& w) {
-  return h2_position_plant(x_position(p), w);
-}
+GeneralizedPlant h2_seed_plant(const Parameters& p, const H2Weights& w) { return h2_position_plant(x_position(p), w); }
 
 }  // namespace sdtk::qball

@@ -8,9 +8,8 @@
 
 namespace sdtk::qball {
 
-State advance(const Parameters& p, const State& x0, const Input& u, double duration_s,
-              const State& disturbance, const IntegrationTolerance& tol,
-              const StepObserver& observer) {
+State advance(const Parameters& p, const State& x0, const Input& u, double duration_s, const State& disturbance,
+              const IntegrationTolerance& tol, const StepObserver& observer) {
   namespace odeint = boost::numeric::odeint;
   if (!(duration_s > 0.0) || !std::isfinite(duration_s))
     throw InputError(fmt::format("advance: duration {} s must be finite and positive", duration_s));

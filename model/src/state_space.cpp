@@ -7,11 +7,10 @@
 namespace sdtk {
 namespace {
 
-void require_shape(const std::string& what, const char* name, const Eigen::MatrixXd& m,
-                   Eigen::Index rows, Eigen::Index cols) {
+void require_shape(const std::string& what, const char* name, const Eigen::MatrixXd& m, Eigen::Index rows,
+                   Eigen::Index cols) {
   if (m.rows() != rows || m.cols() != cols) {
-    throw InputError(fmt::format("{}: {} is {}x{}, expected {}x{}", what, name, m.rows(),
-                                 m.cols(), rows, cols));
+    throw InputError(fmt::format("{}: {} is {}x{}, expected {}x{}", what, name, m.rows(), m.cols(), rows, cols));
   }
   if (!all_finite(m)) throw InputError(fmt::format("{}: {} has a non-finite entry", what, name));
 }
@@ -79,14 +78,12 @@ StateSpace closed_loop(const GeneralizedPlant& p, const StateSpace& k) {
   p.validate();
   k.validate("controller");
   if (k.inputs() != p.measurements() || k.outputs() != p.controls()) {
-    throw InputError(fmt::format(
-        "controller has {} inputs and {} outputs; the plant has {} measurements and {} controls",
-        k.inputs(), k.outputs(), p.measurements(), p.controls()));
+    throw InputError(
+        fmt::format("controller has {} inputs and {} outputs; the plant has {} measurements and {} controls",
+                    k.inputs(), k.outputs(), p.measurements(), p.controls()));
   }
-  if (p.D22.size() > 0 && p.D22.cwiseAbs().maxCoeff() != 0.0)
-    throw InputError("closed loop (5.62) requires D22 = 0");
-  if (p.Ts != k.Ts)
-    throw InputError(fmt::format("plant Ts = {} s and controller Ts = {} s differ", p.Ts, k.Ts));
+  if (p.D22.size() > 0 && p.D22.cwiseAbs().maxCoeff() != 0.0) throw InputError("closed loop (5.62) requires D22 = 0");
+  if (p.Ts != k.Ts) throw InputError(fmt::format("plant Ts = {} s and controller Ts = {} s differ", p.Ts, k.Ts));
   const int n = p.states(), nk = k.states();
   StateSpace cl;
   cl.A.resize(n + nk, n + nk);
@@ -103,8 +100,7 @@ StateSpace closed_loop(const GeneralizedPlant& p, const StateSpace& k) {
 StateSpace block_diagonal(const std::vector<StateSpace>& systems) {
   int n = 0, m = 0, q = 0;
   for (const auto& s : systems) {
-    if (s.Ts != systems.front().Ts)
-      throw InputError("block_diagonal: systems have different sample periods");
+    if (s.Ts != systems.front().Ts) throw InputError("block_diagonal: systems have different sample periods");
     n += s.states();
     m += s.inputs();
     q += s.outputs();

@@ -19,8 +19,9 @@ Eigen::MatrixXd as_matrix(const py::handle& value, const std::string& what) {
   if (!a) throw InputError(fmt::format("{}: not convertible to an array of floats", what));
   if (a.ndim() == 0 || (a.ndim() == 1 && a.shape(0) == 1)) return Eigen::MatrixXd::Constant(1, 1, *a.data());
   if (a.ndim() != 2)
-    throw InputError(fmt::format("{}: a 2-D array is required, got {} dimension(s){}", what, a.ndim(),
-                                 a.ndim() == 1 ? " (for a column use x.reshape(-1, 1), for a row x.reshape(1, -1))" : ""));
+    throw InputError(
+        fmt::format("{}: a 2-D array is required, got {} dimension(s){}", what, a.ndim(),
+                    a.ndim() == 1 ? " (for a column use x.reshape(-1, 1), for a row x.reshape(1, -1))" : ""));
   Eigen::MatrixXd m(a.shape(0), a.shape(1));
   for (Eigen::Index i = 0; i < m.rows(); ++i)
     for (Eigen::Index j = 0; j < m.cols(); ++j) m(i, j) = a.at(i, j);

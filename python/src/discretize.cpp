@@ -56,8 +56,9 @@ logarithm; NumericalError for an eigenvalue at 0 or on the negative real axis), 
 }
 
 void add_direct(py::module_& m) {
-  py::class_<LqrdDesign>(m, "LqrdDesign", "K (u[k] = -K x[k]), X (x0' X x0 is the optimal continuous cost), eig (of\n"
-                                          "Ad - Bd K), the sampled plant and weights Ad, Bd, Qd, Rd, Nd, relative_residual.")
+  py::class_<LqrdDesign>(m, "LqrdDesign",
+                         "K (u[k] = -K x[k]), X (x0' X x0 is the optimal continuous cost), eig (of\n"
+                         "Ad - Bd K), the sampled plant and weights Ad, Bd, Qd, Rd, Nd, relative_residual.")
       .def_property_readonly("K", [](const LqrdDesign& d) { return d.riccati.K; })
       .def_property_readonly("X", [](const LqrdDesign& d) { return d.riccati.X; })
       .def_property_readonly("eig", [](const LqrdDesign& d) { return d.riccati.closed_loop_eigenvalues; })
@@ -67,8 +68,9 @@ void add_direct(py::module_& m) {
       .def_property_readonly("Qd", [](const LqrdDesign& d) { return d.sampled.Qd; })
       .def_property_readonly("Rd", [](const LqrdDesign& d) { return d.sampled.Rd; })
       .def_property_readonly("Nd", [](const LqrdDesign& d) { return d.sampled.Nd; });
-  py::class_<KalmdDesign>(m, "KalmdDesign", "Ad, Qd, Rd (the sampled noise model) and the DiscreteKalmanGain fields\n"
-                                            "L, M, P, Z, eig of dlqe(Ad, C, Qd, Rd).")
+  py::class_<KalmdDesign>(m, "KalmdDesign",
+                          "Ad, Qd, Rd (the sampled noise model) and the DiscreteKalmanGain fields\n"
+                          "L, M, P, Z, eig of dlqe(Ad, C, Qd, Rd).")
       .def_readonly("Ad", &KalmdDesign::Ad)
       .def_readonly("Qd", &KalmdDesign::Qd)
       .def_readonly("Rd", &KalmdDesign::Rd)
@@ -78,21 +80,28 @@ void add_direct(py::module_& m) {
       .def_property_readonly("P", [](const KalmdDesign& d) { return d.gain.P; })
       .def_property_readonly("Z", [](const KalmdDesign& d) { return d.gain.Z; })
       .def_property_readonly("eig", [](const KalmdDesign& d) { return d.gain.estimator_eigenvalues; });
-  m.def("lqrd", [](const py::object& A, const py::object& B, const py::object& Q, const py::object& R, double Ts,
-                   const py::object& N) {
-        return lqrd(as_matrix(A, "A"), as_matrix(B, "B"), {as_matrix(Q, "Q"), as_matrix(R, "R"), as_optional_matrix(N, "N")}, Ts);
-      }, py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("Ts"), py::arg("N") = py::none(),
-        R"(MATLAB's lqrd: the gain u[k] = -K x[k] that minimizes the continuous cost
+  m.def(
+      "lqrd",
+      [](const py::object& A, const py::object& B, const py::object& Q, const py::object& R, double Ts,
+         const py::object& N) {
+        return lqrd(as_matrix(A, "A"), as_matrix(B, "B"),
+                    {as_matrix(Q, "Q"), as_matrix(R, "R"), as_optional_matrix(N, "N")}, Ts);
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("Ts"), py::arg("N") = py::none(),
+      R"(MATLAB's lqrd: the gain u[k] = -K x[k] that minimizes the continuous cost
 int_0^inf (x'Q x + u'R u + 2 x'N u) dt over inputs held for Ts s (ZOH): dlqr(Ad, Bd, Qd, Rd, Nd) with
 the weights sampled by Van Loan's method, [Qd Nd; Nd' Rd] = int_0^Ts e^{F's} [Q N; N' R] e^{Fs} ds,
 F = [[A, B], [0, 0]]. Returns an LqrdDesign.)");
-  m.def("kalmd", [](const py::object& A, const py::object& C, const py::object& Qn, const py::object& Rn, double Ts,
-                    const py::object& G) {
+  m.def(
+      "kalmd",
+      [](const py::object& A, const py::object& C, const py::object& Qn, const py::object& Rn, double Ts,
+         const py::object& G) {
         const MatrixXd a = as_matrix(A, "A");
         const MatrixXd g = G.is_none() ? MatrixXd::Identity(a.rows(), a.rows()) : as_matrix(G, "G");
         return kalmd(a, as_matrix(C, "C"), NoiseModel{g, as_matrix(Qn, "Qn"), as_matrix(Rn, "Rn"), {}}, Ts);
-      }, py::arg("A"), py::arg("C"), py::arg("Qn"), py::arg("Rn"), py::arg("Ts"), py::arg("G") = py::none(),
-        R"(MATLAB's kalmd: discrete Kalman gains for x' = A x + B u + G w, y = C x + v sampled every Ts s,
+      },
+      py::arg("A"), py::arg("C"), py::arg("Qn"), py::arg("Rn"), py::arg("Ts"), py::arg("G") = py::none(),
+      R"(MATLAB's kalmd: discrete Kalman gains for x' = A x + B u + G w, y = C x + v sampled every Ts s,
 with Qd = int_0^Ts e^{As} G Qn G' e^{A's} ds (Van Loan) and Rd = Rn / Ts. G defaults to I.
 Returns a KalmdDesign.)");
 }
@@ -102,11 +111,17 @@ Returns a KalmdDesign.)");
 QballModel argument_model(const qball::Parameters& p) {
   QballModel m = default_qball_model();
   const qball::Parameters d;
-  const std::pair<const char*, bool> changed[] = {
-      {"Kf", p.Kf != d.Kf},       {"Ky", p.Ky != d.Ky},    {"delta", p.delta != d.delta},
-      {"m", p.m != d.m},          {"l", p.l != d.l},       {"Ixx", p.Ixx != d.Ixx},
-      {"Iyy", p.Iyy != d.Iyy},    {"Izz", p.Izz != d.Izz}, {"g", p.g != d.g},
-      {"motor_pwm_min", p.motor_pwm_min.has_value()},     {"motor_pwm_max", p.motor_pwm_max.has_value()}};
+  const std::pair<const char*, bool> changed[] = {{"Kf", p.Kf != d.Kf},
+                                                  {"Ky", p.Ky != d.Ky},
+                                                  {"delta", p.delta != d.delta},
+                                                  {"m", p.m != d.m},
+                                                  {"l", p.l != d.l},
+                                                  {"Ixx", p.Ixx != d.Ixx},
+                                                  {"Iyy", p.Iyy != d.Iyy},
+                                                  {"Izz", p.Izz != d.Izz},
+                                                  {"g", p.g != d.g},
+                                                  {"motor_pwm_min", p.motor_pwm_min.has_value()},
+                                                  {"motor_pwm_max", p.motor_pwm_max.has_value()}};
   for (const auto& [key, is_changed] : changed)
     if (is_changed) m.source[key] = "Python argument";
   m.parameters = p;
@@ -138,7 +153,8 @@ py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& ra
                     const py::object& model, double rho, const py::object& plant,
                     const std::optional<std::vector<double>>& x0) {
   // As `sdtk compare --no-simulation` refuses --duration and --seed: nothing would use them.
-  if (!simulate && duration_s) throw InputError("compare: duration_s sets the nonlinear simulation, which simulate=False skips");
+  if (!simulate && duration_s)
+    throw InputError("compare: duration_s sets the nonlinear simulation, which simulate=False skips");
   if (!simulate && seed) throw InputError("compare: seed seeds the nonlinear simulation, which simulate=False skips");
   CompareOptions o;
   o.lab_rate_hz = rate_hz;
@@ -166,8 +182,8 @@ py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& ra
 void add_discretize(py::module_& m) {
   add_c2d(m);
   add_direct(m);
-  m.def("compare", &compare_py, py::arg("rate_hz") = 500.0, py::arg("rates_hz") = py::none(),
-        py::arg("delay") = false, py::arg("simulate") = true, py::arg("duration_s") = py::none(), py::arg("seed") = py::none(),
+  m.def("compare", &compare_py, py::arg("rate_hz") = 500.0, py::arg("rates_hz") = py::none(), py::arg("delay") = false,
+        py::arg("simulate") = true, py::arg("duration_s") = py::none(), py::arg("seed") = py::none(),
         py::arg("model") = py::none(), py::arg("rho") = 1.0, py::arg("plant") = py::none(), py::arg("x0") = py::none(),
         R"(The method comparison of `sdtk compare --json` for the QBall-X4 designs of `model` (a
 qball.Parameters, default Table 3.1: the chapter 4 LQR with R = rho and the chapter 5 H2

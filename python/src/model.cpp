@@ -105,15 +105,17 @@ void add_state_space(py::module_& m) {
                            g.disturbances(), g.controls(), g.performance_outputs(), g.measurements(), g.Ts);
       });
 
-  m.def("closed_loop", &closed_loop, py::arg("plant"), py::arg("controller"),
-        "The closed loop (5.61)-(5.62) of a GeneralizedPlant with the controller xk' = Ak xk + Bk y, u = Ck xk + Dk y:\n"
-        "state [x; xk], input w, output z. Requires D22 = 0 and equal sample periods (InputError).");
+  m.def(
+      "closed_loop", &closed_loop, py::arg("plant"), py::arg("controller"),
+      "The closed loop (5.61)-(5.62) of a GeneralizedPlant with the controller xk' = Ak xk + Bk y, u = Ck xk + Dk y:\n"
+      "state [x; xk], input w, output z. Requires D22 = 0 and equal sample periods (InputError).");
 }
 
 void add_qball(py::module_& m) {
-  py::module_ q = m.def_submodule("qball", "The Quanser QBall-X4 of the thesis (chapter 3), SI units.\n"
-                                           "States [X, X', theta, theta', v_theta, Y, Y', phi, phi', v_phi, Z, Z', "
-                                           "v_z, psi, psi'], inputs [u_theta, u_phi, u_z, u_psi] (PWM).");
+  py::module_ q = m.def_submodule("qball",
+                                  "The Quanser QBall-X4 of the thesis (chapter 3), SI units.\n"
+                                  "States [X, X', theta, theta', v_theta, Y, Y', phi, phi', v_phi, Z, Z', "
+                                  "v_z, psi, psi'], inputs [u_theta, u_phi, u_z, u_psi] (PWM).");
   py::class_<qball::Parameters>(q, "Parameters", "Table 3.1 (SI units); every field defaults to the thesis value.")
       .def(py::init<>())
       .def_readwrite("Kf", &qball::Parameters::Kf, "thrust gain, N per PWM unit")
@@ -126,7 +128,8 @@ void add_qball(py::module_& m) {
       .def_readwrite("Izz", &qball::Parameters::Izz, "kg m^2")
       .def_readwrite("g", &qball::Parameters::g, "m/s^2")
       .def("hover_command", &qball::Parameters::hover_command, "per-rotor command that holds hover, m g / (4 Kf)")
-      .def("validate", [](const qball::Parameters& p) { p.validate(); }, "InputError unless all finite and > 0")
+      .def(
+          "validate", [](const qball::Parameters& p) { p.validate(); }, "InputError unless all finite and > 0")
       .def("__repr__", [](const qball::Parameters& p) {
         return fmt::format("Parameters(Kf={}, Ky={}, delta={}, m={}, l={}, Ixx={}, Iyy={}, Izz={}, g={})", p.Kf, p.Ky,
                            p.delta, p.m, p.l, p.Ixx, p.Iyy, p.Izz, p.g);
@@ -138,9 +141,10 @@ void add_qball(py::module_& m) {
   q.def("altitude", &qball::altitude, py::arg("p") = p0, "Altitude (3.31) about hover: [Z, Z', v_z], u_z.");
   q.def("yaw", &qball::yaw, py::arg("p") = p0, "Yaw (3.30): [psi, psi'], u_psi.");
   q.def("decoupled", &qball::decoupled, py::arg("p") = p0, "The four subsystems block diagonal (15 states, 4 inputs).");
-  q.def("h2_seed_plant", [](const qball::Parameters& p) { return qball::h2_seed_plant(p); }, py::arg("p") = p0,
-        "The generalized plant (5.81)-(5.83) of the thesis H2 design on the X subsystem (wind filter, W1, W2 = 0.01 I5,\n"
-        "U2 = 0.01, X and theta measured).");
+  q.def(
+      "h2_seed_plant", [](const qball::Parameters& p) { return qball::h2_seed_plant(p); }, py::arg("p") = p0,
+      "The generalized plant (5.81)-(5.83) of the thesis H2 design on the X subsystem (wind filter, W1, W2 = 0.01 I5,\n"
+      "U2 = 0.01, X and theta measured).");
   q.def("nonlinear_rhs", &qball::nonlinear_rhs, py::arg("p"), py::arg("x"), py::arg("u"),
         "dx/dt of the nonlinear model (3.16) with the actuator lag (3.26), absolute commands u (15 states, 4 inputs).");
   q.def("hover", &qball::hover, py::arg("p") = p0, py::arg("X") = 0.0, py::arg("Y") = 0.0, py::arg("Z") = 0.0,
@@ -154,32 +158,40 @@ void add_files(py::module_& m) {
   m.def("load_generalized_plant", &load_generalized_plant, py::arg("path"),
         "A generalized plant file: A, B1, B2, C1, C2 required; D11, D12, D21, D22 default to 0; Ts.");
   m.def("is_generalized_plant_file", &is_generalized_plant_file, py::arg("path"));
-  m.def("load_riccati_problem", [](const std::string& path) {
+  m.def(
+      "load_riccati_problem",
+      [](const std::string& path) {
         const RiccatiProblem p = load_riccati_problem(path);
         py::dict d;
         d["A"] = p.A, d["B"] = p.B, d["Q"] = p.Q, d["R"] = p.R, d["S"] = p.S, d["E"] = p.E;
         return d;
-      }, py::arg("path"),
-        "A Riccati problem file as a dict of A, B, Q, R, S (default 0), E (default I): care(**problem) solves it.");
+      },
+      py::arg("path"),
+      "A Riccati problem file as a dict of A, B, Q, R, S (default 0), E (default I): care(**problem) solves it.");
   py::class_<ControllerFile>(m, "ControllerFile", "A controller (StateSpace of Ak, Bk, Ck, Dk, Ts) and its provenance.")
       .def(py::init<>())
       .def_readwrite("controller", &ControllerFile::controller)
       .def_readwrite("provenance", &ControllerFile::provenance);
   m.def("load_controller", &load_controller, py::arg("path"),
         "A controller file (sdtk lqr/h2 --out): xk' = Ak xk + Bk y, u = Ck xk + Dk y, Ts (0: continuous), provenance.");
-  m.def("save_controller", [](const std::string& path, const StateSpace& k, const std::map<std::string, std::string>& prov) {
+  m.def(
+      "save_controller",
+      [](const std::string& path, const StateSpace& k, const std::map<std::string, std::string>& prov) {
         save_controller(path, ControllerFile{k, prov});
-      }, py::arg("path"), py::arg("controller"), py::arg("provenance") = std::map<std::string, std::string>{},
-        "Writes a controller file that load_controller and the sdtk commands read (17 significant digits).");
-  m.def("load_model", [](const std::string& path) { return load_qball_parameters(path); }, py::arg("path"),
-        "A QBall-X4 model file (examples/qball_x4.yaml, sdtk identify --out): `parameters` with any of Kf, Ky, delta, m,\n"
-        "l, Ixx, Iyy, Izz, g; absent ones keep Table 3.1.");
-  m.def("save_model",
-        [](const std::string& path, const qball::Parameters& p, const std::map<std::string, std::string>& prov) {
-          save_qball_parameters(path, p, prov);
-        },
-        py::arg("path"), py::arg("parameters"), py::arg("provenance") = std::map<std::string, std::string>{},
-        "Writes a model file that load_model reads.");
+      },
+      py::arg("path"), py::arg("controller"), py::arg("provenance") = std::map<std::string, std::string>{},
+      "Writes a controller file that load_controller and the sdtk commands read (17 significant digits).");
+  m.def(
+      "load_model", [](const std::string& path) { return load_qball_parameters(path); }, py::arg("path"),
+      "A QBall-X4 model file (examples/qball_x4.yaml, sdtk identify --out): `parameters` with any of Kf, Ky, delta, m,\n"
+      "l, Ixx, Iyy, Izz, g; absent ones keep Table 3.1.");
+  m.def(
+      "save_model",
+      [](const std::string& path, const qball::Parameters& p, const std::map<std::string, std::string>& prov) {
+        save_qball_parameters(path, p, prov);
+      },
+      py::arg("path"), py::arg("parameters"), py::arg("provenance") = std::map<std::string, std::string>{},
+      "Writes a model file that load_model reads.");
 }
 
 }  // namespace

@@ -69,27 +69,35 @@ void add_riccati(py::module_& m) {
       .def_readonly("relative_residual", &RiccatiSolution::relative_residual,
                     "||F(X)||_F over the sum of the Frobenius norms of F's terms (~1e-15: full accuracy)")
       .def_readonly("rcond", &RiccatiSolution::rcond, "reciprocal condition estimate of the stable subspace basis U11")
-      .def("__iter__", [](const RiccatiSolution& s) { return py::iter(py::make_tuple(s.K, s.X, s.closed_loop_eigenvalues)); });
+      .def("__iter__",
+           [](const RiccatiSolution& s) { return py::iter(py::make_tuple(s.K, s.X, s.closed_loop_eigenvalues)); });
   const auto none = py::none();
   m.def("care", &care_py, py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("S") = none,
         py::arg("E") = none, kCareDoc);
   m.def("dare", &dare_py, py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("S") = none,
         py::arg("E") = none, kDareDoc);
-  m.def("lqr", [](const py::object& A, const py::object& B, const py::object& Q, const py::object& R,
-                  const py::object& N) { return lqr(as_matrix(A, "A"), as_matrix(B, "B"), weights(Q, R, N)); },
-        py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("N") = none,
-        R"(Continuous LQR: u = -K x minimizing J = int_0^inf (x'Q x + u'R u + 2 x'N u) dt (thesis ch. 4),
+  m.def(
+      "lqr",
+      [](const py::object& A, const py::object& B, const py::object& Q, const py::object& R, const py::object& N) {
+        return lqr(as_matrix(A, "A"), as_matrix(B, "B"), weights(Q, R, N));
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("N") = none,
+      R"(Continuous LQR: u = -K x minimizing J = int_0^inf (x'Q x + u'R u + 2 x'N u) dt (thesis ch. 4),
 through care(A, B, Q, R, S=N). Q - N R^-1 N' >= 0, R > 0. Returns a RiccatiSolution: K, X, eig = lqr(...).)");
-  m.def("dlqr", [](const py::object& A, const py::object& B, const py::object& Q, const py::object& R,
-                   const py::object& N) { return dlqr(as_matrix(A, "A"), as_matrix(B, "B"), weights(Q, R, N)); },
-        py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("N") = none,
-        R"(Discrete LQR: u[k] = -K x[k] minimizing J = sum_k (x'Q x + u'R u + 2 x'N u), through
+  m.def(
+      "dlqr",
+      [](const py::object& A, const py::object& B, const py::object& Q, const py::object& R, const py::object& N) {
+        return dlqr(as_matrix(A, "A"), as_matrix(B, "B"), weights(Q, R, N));
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("N") = none,
+      R"(Discrete LQR: u[k] = -K x[k] minimizing J = sum_k (x'Q x + u'R u + 2 x'N u), through
 dare(A, B, Q, R, S=N): K = (R + B'XB)^-1 (B'XA + N'). R may be singular if R + B'XB is not.)");
 }
 
 void add_kalman(py::module_& m) {
-  py::class_<KalmanGain>(m, "KalmanGain", "L (x_hat' = A x_hat + B u + L (y - C x_hat - D u)), P (error covariance),\n"
-                                          "eig (of A - L C), relative_residual, rcond. Unpacks as L, P, eig.")
+  py::class_<KalmanGain>(m, "KalmanGain",
+                         "L (x_hat' = A x_hat + B u + L (y - C x_hat - D u)), P (error covariance),\n"
+                         "eig (of A - L C), relative_residual, rcond. Unpacks as L, P, eig.")
       .def_readonly("L", &KalmanGain::L)
       .def_readonly("P", &KalmanGain::P)
       .def_readonly("eig", &KalmanGain::estimator_eigenvalues)
@@ -109,17 +117,21 @@ void add_kalman(py::module_& m) {
       .def_readonly("relative_residual", &DiscreteKalmanGain::relative_residual)
       .def_readonly("rcond", &DiscreteKalmanGain::rcond);
   const auto none = py::none();
-  m.def("lqe", [](const py::object& A, const py::object& G, const py::object& C, const py::object& Qn,
-                  const py::object& Rn, const py::object& Nn) { return lqe(as_matrix(A, "A"), as_matrix(C, "C"), noise(G, Qn, Rn, Nn)); },
-        py::arg("A"), py::arg("G"), py::arg("C"), py::arg("Qn"), py::arg("Rn"), py::arg("Nn") = none,
-        R"(Continuous steady-state Kalman gain (MATLAB/python-control lqe argument order) for
+  m.def(
+      "lqe",
+      [](const py::object& A, const py::object& G, const py::object& C, const py::object& Qn, const py::object& Rn,
+         const py::object& Nn) { return lqe(as_matrix(A, "A"), as_matrix(C, "C"), noise(G, Qn, Rn, Nn)); },
+      py::arg("A"), py::arg("G"), py::arg("C"), py::arg("Qn"), py::arg("Rn"), py::arg("Nn") = none,
+      R"(Continuous steady-state Kalman gain (MATLAB/python-control lqe argument order) for
 x' = A x + B u + G w, y = C x + D u + v, E[ww'] = Qn, E[vv'] = Rn, E[wv'] = Nn:
 L = (P C' + G Nn) Rn^-1 with P the stabilizing solution of the dual CARE. Rn > 0, (C, A)
 detectable. Returns a KalmanGain: L, P, eig = lqe(...).)");
-  m.def("dlqe", [](const py::object& A, const py::object& G, const py::object& C, const py::object& Qn,
-                   const py::object& Rn, const py::object& Nn) { return dlqe(as_matrix(A, "A"), as_matrix(C, "C"), noise(G, Qn, Rn, Nn)); },
-        py::arg("A"), py::arg("G"), py::arg("C"), py::arg("Qn"), py::arg("Rn"), py::arg("Nn") = none,
-        R"(Discrete steady-state Kalman gains: L = (A P C' + G Nn)(C P C' + Rn)^-1 (predictor) and
+  m.def(
+      "dlqe",
+      [](const py::object& A, const py::object& G, const py::object& C, const py::object& Qn, const py::object& Rn,
+         const py::object& Nn) { return dlqe(as_matrix(A, "A"), as_matrix(C, "C"), noise(G, Qn, Rn, Nn)); },
+      py::arg("A"), py::arg("G"), py::arg("C"), py::arg("Qn"), py::arg("Rn"), py::arg("Nn") = none,
+      R"(Discrete steady-state Kalman gains: L = (A P C' + G Nn)(C P C' + Rn)^-1 (predictor) and
 M = P C' (C P C' + Rn)^-1 (current estimator), P from the dual DARE. Returns a DiscreteKalmanGain.)");
 }
 
@@ -167,7 +179,8 @@ void add_h2(py::module_& m) {
       .def_property_readonly("residual_Y", [](const H2Design& d) { return d.y.relative_residual; })
       .def_readonly("eig", &H2Design::closed_loop_eigenvalues)
       .def_readonly("loop_shifted", &H2Design::loop_shifted);
-  py::class_<H2LmiDesign>(m, "H2LmiDesign", "controller, gamma (Gramian), bound (sqrt(trace W_L)), csdp_status, Q, P, W, eig.")
+  py::class_<H2LmiDesign>(m, "H2LmiDesign",
+                          "controller, gamma (Gramian), bound (sqrt(trace W_L)), csdp_status, Q, P, W, eig.")
       .def_readonly("controller", &H2LmiDesign::controller)
       .def_readonly("gamma", &H2LmiDesign::gamma)
       .def_readonly("bound", &H2LmiDesign::bound)
@@ -185,14 +198,18 @@ tr(B1'X B1) + tr(D12'D12 F Y F') (continuous). Ts > 0 samples a continuous plant
 too) and designs the discrete controller: form='predictor' (default, strictly proper) or
 'current' (u[k] uses y[k], Dk = L0). method='lmi': the LMIs (5.77) solved by CSDP (continuous only),
 an H2LmiDesign. Raises NumericalError naming the H2 assumption that fails.)");
-  m.def("h2norm", [](const py::object& system, const std::optional<StateSpace>& controller) {
+  m.def(
+      "h2norm",
+      [](const py::object& system, const std::optional<StateSpace>& controller) {
         StateSpace s;
         if (controller) s = closed_loop(py::cast<GeneralizedPlant>(system), *controller);
-        else s = py::isinstance<GeneralizedPlant>(system) ? py::cast<GeneralizedPlant>(system).as_state_space()
-                                                          : py::cast<StateSpace>(system);
+        else
+          s = py::isinstance<GeneralizedPlant>(system) ? py::cast<GeneralizedPlant>(system).as_state_space()
+                                                       : py::cast<StateSpace>(system);
         return h2_norm(s);
-      }, py::arg("system"), py::arg("controller") = py::none(),
-        R"(H2 norm of a StateSpace (or of the closed loop of a GeneralizedPlant with a controller) from the
+      },
+      py::arg("system"), py::arg("controller") = py::none(),
+      R"(H2 norm of a StateSpace (or of the closed loop of a GeneralizedPlant with a controller) from the
 controllability Gramian: continuous ||G||_2^2 = tr(C W C'), A W + W A' + B B' = 0; discrete
 tr(C W C' + D D'), A W A' - W + B B' = 0. inf when unstable or (continuous) D != 0.)");
 }

@@ -37,8 +37,7 @@ std::string round_tag(const BenchOptions& o, int round) { return fmt::format("{}
 // "... size 168 mean 108.582us min 37.515us 50% 61.412us 90% 119.141us 99% 1414.211us max 1414.211us cnt 99"
 DdsperfBaseline parse_ddsperf(const std::string& text) {
   DdsperfBaseline b;
-  static const std::regex line(
-      R"(50% ([0-9.]+)us 90% ([0-9.]+)us 99% ([0-9.]+)us max ([0-9.]+)us cnt ([0-9]+))");
+  static const std::regex line(R"(50% ([0-9.]+)us 90% ([0-9.]+)us 99% ([0-9.]+)us max ([0-9.]+)us cnt ([0-9]+))");
   double w50 = 0, w90 = 0;
   for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator(); ++it) {
     const auto& m = *it;
@@ -64,10 +63,11 @@ DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, int roun
   const std::string domain = std::to_string(o.domain), secs = fmt::format("{}", std::ceil(o.duration_s) + 2);
   try {
     ChildProcess pong({"ddsperf", "-i", domain, "-D", fmt::format("{}", std::ceil(o.duration_s) + 4), "pong"},
-                      file_in(o.work_dir, "ddsperf_pong_" + tag + ".txt"), file_in(o.work_dir, "ddsperf_pong_" + tag + ".err"));
-    ChildProcess ping({"ddsperf", "-i", domain, "-D", secs, "ping", fmt::format("{}Hz", o.rate_hz), "size",
-                       std::to_string(payload)},
-                      file_in(o.work_dir, "ddsperf_ping_" + tag + ".txt"), file_in(o.work_dir, "ddsperf_ping_" + tag + ".err"));
+                      file_in(o.work_dir, "ddsperf_pong_" + tag + ".txt"),
+                      file_in(o.work_dir, "ddsperf_pong_" + tag + ".err"));
+    ChildProcess ping(
+        {"ddsperf", "-i", domain, "-D", secs, "ping", fmt::format("{}Hz", o.rate_hz), "size", std::to_string(payload)},
+        file_in(o.work_dir, "ddsperf_ping_" + tag + ".txt"), file_in(o.work_dir, "ddsperf_ping_" + tag + ".err"));
     ping.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000)));
     pong.signal(SIGTERM);
     pong.wait(5s);
@@ -83,13 +83,14 @@ DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, int roun
 // p99 come in bursts, and only a baseline taken at the same time sees the same ones. Both have
 // the same interval, priority and CPU, at an arbitrary phase to each other, so they rarely
 // wake together.
-CyclictestBaseline run_cyclictest(const BenchOptions& o, const std::string& tag, const std::function<void()>& alongside) {
+CyclictestBaseline run_cyclictest(const BenchOptions& o, const std::string& tag,
+                                  const std::function<void()>& alongside) {
   CyclictestBaseline b;
   const long interval_us = std::lround(1e6 / o.rate_hz);
   const long loops = std::max(1L, std::lround(o.duration_s * o.rate_hz));
   const int cpu = o.cpu >= 0 ? o.cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1;
-  std::vector<std::string> cmd{"cyclictest", "-q", "-m", "-i", std::to_string(interval_us), "-l", std::to_string(loops),
-                               "-h", "100000", "-a", std::to_string(cpu)};
+  std::vector<std::string> cmd{"cyclictest",          "-q", "-m",     "-i", std::to_string(interval_us), "-l",
+                               std::to_string(loops), "-h", "100000", "-a", std::to_string(cpu)};
   if (o.fifo_priority > 0) cmd.insert(cmd.end(), {"-p", std::to_string(o.fifo_priority), "--policy=fifo"});
   else cmd.insert(cmd.end(), {"--policy=other"});
   const std::string out = file_in(o.work_dir, "cyclictest_" + tag + ".txt");
@@ -138,7 +139,8 @@ double time_h2_update(const StateSpace& k) {
       step.update(0.0, y.data(), u.data());
       if (!y.empty() && !u.empty()) y[0] = u[0] * 1e-9;  // a dependency, so that the calls are not hoisted
     }
-    per_update.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() / kBatch);
+    per_update.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
+                         kBatch);
   }
   std::nth_element(per_update.begin(), per_update.begin() + per_update.size() / 2, per_update.end());
   return per_update[per_update.size() / 2];
@@ -149,18 +151,40 @@ double time_h2_update(const StateSpace& k) {
 std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const std::string& controller,
                                                    const std::string& tag, const std::string& secure) {
   const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
-  std::vector<std::string> ctrl_cmd{o.sdtk, "run", "controller", "--controller", controller, "--rate", rate,
-                                    "--domain", domain, "--priority", std::to_string(o.fifo_priority), "--cpu",
-                                    std::to_string(o.cpu), "--json", "--log",
+  std::vector<std::string> ctrl_cmd{o.sdtk,
+                                    "run",
+                                    "controller",
+                                    "--controller",
+                                    controller,
+                                    "--rate",
+                                    rate,
+                                    "--domain",
+                                    domain,
+                                    "--priority",
+                                    std::to_string(o.fifo_priority),
+                                    "--cpu",
+                                    std::to_string(o.cpu),
+                                    "--json",
+                                    "--log",
                                     file_in(o.work_dir, "controller_" + tag + ".csv")};
-  std::vector<std::string> plant_cmd{o.sdtk, "run", "plant", "--rate", rate, "--duration",
-                                     fmt::format("{}", o.duration_s), "--domain", domain, "--json", "--log",
+  std::vector<std::string> plant_cmd{o.sdtk,
+                                     "run",
+                                     "plant",
+                                     "--rate",
+                                     rate,
+                                     "--duration",
+                                     fmt::format("{}", o.duration_s),
+                                     "--domain",
+                                     domain,
+                                     "--json",
+                                     "--log",
                                      file_in(o.work_dir, "plant_" + tag + ".csv")};
   if (!secure.empty())
     for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--secure", secure});
   ChildProcess ctrl(ctrl_cmd, file_in(o.work_dir, "controller_" + tag + ".json"),
                     file_in(o.work_dir, "controller_" + tag + ".err"));
-  ChildProcess plant(plant_cmd, file_in(o.work_dir, "plant_" + tag + ".json"), file_in(o.work_dir, "plant_" + tag + ".err"));
+  ChildProcess plant(plant_cmd, file_in(o.work_dir, "plant_" + tag + ".json"),
+                     file_in(o.work_dir, "plant_" + tag + ".err"));
   const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
   ctrl.signal(SIGINT);
   const int crc = ctrl.wait(15s);
@@ -175,17 +199,44 @@ std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const 
 // The cascade of the flight file: the plant (IMU at the inner rate, motion capture at the
 // outer), the attitude node with the requested scheduling (the loop on the vehicle, the one
 // cyclictest runs beside) and the position node; returns {attitude, position, plant}.
-std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(const BenchOptions& o, const std::string& tag) {
+std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(const BenchOptions& o,
+                                                                            const std::string& tag) {
   const std::string domain = std::to_string(o.domain);
-  const auto named = [&](const std::string& node, const char* ext) { return file_in(o.work_dir, node + "_" + tag + ext); };
-  std::vector<std::string> attitude_cmd{o.sdtk, "run", "attitude", "--flight", o.flight_file, "--domain", domain,
-                                        "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu),
-                                        "--json", "--log", named("attitude", ".csv")};
-  std::vector<std::string> position_cmd{o.sdtk, "run", "position", "--flight", o.flight_file, "--domain", domain,
-                                        "--cpu", "-2", "--priority", "0", "--json", "--log", named("position", ".csv")};
-  std::vector<std::string> plant_cmd{o.sdtk, "run", "plant", "--structure", "cascade", "--rate", fmt::format("{}", o.rate_hz),
-                                     "--outer-rate", fmt::format("{}", o.outer_rate_hz), "--duration",
-                                     fmt::format("{}", o.duration_s), "--domain", domain, "--json", "--log",
+  const auto named = [&](const std::string& node, const char* ext) {
+    return file_in(o.work_dir, node + "_" + tag + ext);
+  };
+  std::vector<std::string> attitude_cmd{o.sdtk,
+                                        "run",
+                                        "attitude",
+                                        "--flight",
+                                        o.flight_file,
+                                        "--domain",
+                                        domain,
+                                        "--priority",
+                                        std::to_string(o.fifo_priority),
+                                        "--cpu",
+                                        std::to_string(o.cpu),
+                                        "--json",
+                                        "--log",
+                                        named("attitude", ".csv")};
+  std::vector<std::string> position_cmd{
+      o.sdtk,  "run", "position",   "--flight", o.flight_file, "--domain", domain,
+      "--cpu", "-2",  "--priority", "0",        "--json",      "--log",    named("position", ".csv")};
+  std::vector<std::string> plant_cmd{o.sdtk,
+                                     "run",
+                                     "plant",
+                                     "--structure",
+                                     "cascade",
+                                     "--rate",
+                                     fmt::format("{}", o.rate_hz),
+                                     "--outer-rate",
+                                     fmt::format("{}", o.outer_rate_hz),
+                                     "--duration",
+                                     fmt::format("{}", o.duration_s),
+                                     "--domain",
+                                     domain,
+                                     "--json",
+                                     "--log",
                                      named("plant", ".csv")};
   ChildProcess attitude(attitude_cmd, named("attitude", ".json"), named("attitude", ".err"));
   ChildProcess position(position_cmd, named("position", ".json"), named("position", ".err"));
@@ -194,8 +245,8 @@ std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(cons
   for (ChildProcess* c : {&attitude, &position}) c->signal(SIGINT);
   const int arc = attitude.wait(15s), qrc = position.wait(15s);
   if (prc != 0 || arc != 0 || qrc != 0)
-    throw Error(fmt::format("bench: cascade plant exited with {}, attitude with {}, position with {}: {}{}{}", prc, arc, qrc,
-                            read_text_file(named("plant", ".err")), read_text_file(named("attitude", ".err")),
+    throw Error(fmt::format("bench: cascade plant exited with {}, attitude with {}, position with {}: {}{}{}", prc, arc,
+                            qrc, read_text_file(named("plant", ".err")), read_text_file(named("attitude", ".err")),
                             read_text_file(named("position", ".err"))));
   return {nlohmann::json::parse(read_text_file(named("attitude", ".json"))),
           nlohmann::json::parse(read_text_file(named("position", ".json"))),
@@ -288,8 +339,9 @@ double BenchRound::secure_latency_p50_over_plain() const {
 
 double BenchRound::cascade_latency_p50_over_rtt() const {
   const double rtt50 = 2 * ddsperf.half_rtt_p50_ns;
-  return !cascade_plant.is_null() && ddsperf.ran && rtt50 > 0 ? cascade_plant["latency_ns"]["p50_ns"].get<double>() / rtt50
-                                                              : 0.0;
+  return !cascade_plant.is_null() && ddsperf.ran && rtt50 > 0
+             ? cascade_plant["latency_ns"]["p50_ns"].get<double>() / rtt50
+             : 0.0;
 }
 
 double BenchRound::cascade_wake_p99_over_cyclictest() const {
@@ -361,9 +413,10 @@ void add_cascade_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
   j["cascade"] = {{"latency_ns", t.cascade_plant["latency_ns"]},
                   {"compute_ns", t.cascade_attitude["compute_ns"]},
                   {"wake_error_ns", t.cascade_attitude["wake_error_ns"]},
-                  {"cyclictest", {{"ran", t.cascade_cyclictest.ran},
-                                  {"error", t.cascade_cyclictest.error},
-                                  {"latency_ns", to_json(t.cascade_cyclictest.latency_ns)}}},
+                  {"cyclictest",
+                   {{"ran", t.cascade_cyclictest.ran},
+                    {"error", t.cascade_cyclictest.error},
+                    {"latency_ns", to_json(t.cascade_cyclictest.latency_ns)}}},
                   {"extra_latency_p50_ns", p50(t.cascade_plant["latency_ns"]) - p50(t.plant["latency_ns"])},
                   {"extra_compute_p50_ns", p50(t.cascade_attitude["compute_ns"]) - p50(t.controller["compute_ns"])},
                   {"attitude", t.cascade_attitude},
@@ -389,34 +442,37 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
   }
   const double median_latency_ratio = median_of(latency_ratios);
   const BenchRound& t = b.rounds.at(median_round(latency_ratios));
-  nlohmann::json j = {{"rate_hz", b.rate_hz},
-          {"duration_s", b.duration_s},
-          {"payload_bytes", b.payload_bytes},
-          {"compute_ns", t.controller["compute_ns"]},
-          {"latency_ns", t.plant["latency_ns"]},
-          {"wake_error_ns", t.controller["wake_error_ns"]},
-          {"plant_wake_error_ns", t.plant["wake_error_ns"]},
-          {"ddsperf",
-           {{"ran", t.ddsperf.ran},
-            {"error", t.ddsperf.error},
-            {"count", t.ddsperf.count},
-            {"half_rtt_p50_ns", t.ddsperf.half_rtt_p50_ns},
-            {"half_rtt_p90_ns", t.ddsperf.half_rtt_p90_ns},
-            {"half_rtt_p99_ns", t.ddsperf.half_rtt_p99_ns},
-            {"half_rtt_max_ns", t.ddsperf.half_rtt_max_ns},
-            {"rtt_p50_ns", 2 * t.ddsperf.half_rtt_p50_ns}}},
-          {"cyclictest", {{"ran", t.cyclictest.ran}, {"error", t.cyclictest.error}, {"latency_ns", to_json(t.cyclictest.latency_ns)}}},
-          {"flops",
-           {{"update", b.update_flops},
-            {"h2_update", b.h2_update_flops},
-            {"h2_update_ns", b.h2_update_ns},
-            {"scalar_flops_per_s", b.scalar_flops_per_s},
-            {"update_bound_ns", 1e9 * static_cast<double>(b.update_flops) / b.scalar_flops_per_s},
-            {"h2_update_bound_ns", 1e9 * static_cast<double>(b.h2_update_flops) / b.scalar_flops_per_s}}},
-          {"ratios", {{"latency_p50_over_rtt", median_latency_ratio}, {"wake_p99_over_cyclictest", median_of(wake_ratios)}}},
-          {"rounds", rounds},
-          {"controller", t.controller},
-          {"plant", t.plant}};
+  nlohmann::json j = {
+      {"rate_hz", b.rate_hz},
+      {"duration_s", b.duration_s},
+      {"payload_bytes", b.payload_bytes},
+      {"compute_ns", t.controller["compute_ns"]},
+      {"latency_ns", t.plant["latency_ns"]},
+      {"wake_error_ns", t.controller["wake_error_ns"]},
+      {"plant_wake_error_ns", t.plant["wake_error_ns"]},
+      {"ddsperf",
+       {{"ran", t.ddsperf.ran},
+        {"error", t.ddsperf.error},
+        {"count", t.ddsperf.count},
+        {"half_rtt_p50_ns", t.ddsperf.half_rtt_p50_ns},
+        {"half_rtt_p90_ns", t.ddsperf.half_rtt_p90_ns},
+        {"half_rtt_p99_ns", t.ddsperf.half_rtt_p99_ns},
+        {"half_rtt_max_ns", t.ddsperf.half_rtt_max_ns},
+        {"rtt_p50_ns", 2 * t.ddsperf.half_rtt_p50_ns}}},
+      {"cyclictest",
+       {{"ran", t.cyclictest.ran}, {"error", t.cyclictest.error}, {"latency_ns", to_json(t.cyclictest.latency_ns)}}},
+      {"flops",
+       {{"update", b.update_flops},
+        {"h2_update", b.h2_update_flops},
+        {"h2_update_ns", b.h2_update_ns},
+        {"scalar_flops_per_s", b.scalar_flops_per_s},
+        {"update_bound_ns", 1e9 * static_cast<double>(b.update_flops) / b.scalar_flops_per_s},
+        {"h2_update_bound_ns", 1e9 * static_cast<double>(b.h2_update_flops) / b.scalar_flops_per_s}}},
+      {"ratios",
+       {{"latency_p50_over_rtt", median_latency_ratio}, {"wake_p99_over_cyclictest", median_of(wake_ratios)}}},
+      {"rounds", rounds},
+      {"controller", t.controller},
+      {"plant", t.plant}};
   if (!b.rounds.front().secure_plant.is_null()) add_secure_loop(j, b);
   if (!b.rounds.front().cascade_plant.is_null()) add_cascade_loop(j, b);
   return j;

@@ -37,9 +37,8 @@ constexpr SeriesStyle kCyclictest{"cyclictest", "cyclictest wake-up", "#d62728"}
 constexpr SeriesStyle kCascadeLatency{"cascade_latency", "cascade inner loop sensor-to-command", "#17becf"};
 constexpr SeriesStyle kCascadeWake{"cascade_wake", "attitude node wake-up error", "#8c564b"};
 constexpr SeriesStyle kCascadeCyclictest{"cascade_cyclictest", "cyclictest beside the attitude node", "#e377c2"};
-constexpr std::array<const SeriesStyle*, 7> kPercentileSeries{&kLatency,        &kDdsperf,     &kWake,
-                                                              &kCyclictest,     &kCascadeLatency, &kCascadeWake,
-                                                              &kCascadeCyclictest};
+constexpr std::array<const SeriesStyle*, 7> kPercentileSeries{
+    &kLatency, &kDdsperf, &kWake, &kCyclictest, &kCascadeLatency, &kCascadeWake, &kCascadeCyclictest};
 
 // Log-spaced bins, 10 per decade from 100 ns to 1 s.
 constexpr double kFirstEdgeNs = 100;
@@ -201,21 +200,22 @@ void write_data(const std::vector<RuntimeBenchmark>& runs, const BenchData& b, c
     }
     const auto& dp = j["ddsperf"];
     // ddsperf: the printed half round trips, doubled; it prints no p99.9.
-    const std::string ddsperf = dp["ran"].get<bool>()
-                                    ? fmt::format("{:.6g},{:.6g},{:.6g},nan,{:.6g}", 2 * dp["half_rtt_p50_ns"].get<double>(),
-                                                  2 * dp["half_rtt_p90_ns"].get<double>(),
-                                                  2 * dp["half_rtt_p99_ns"].get<double>(),
-                                                  2 * dp["half_rtt_max_ns"].get<double>())
-                                    : kNoPercentiles;
+    const std::string ddsperf =
+        dp["ran"].get<bool>()
+            ? fmt::format("{:.6g},{:.6g},{:.6g},nan,{:.6g}", 2 * dp["half_rtt_p50_ns"].get<double>(),
+                          2 * dp["half_rtt_p90_ns"].get<double>(), 2 * dp["half_rtt_p99_ns"].get<double>(),
+                          2 * dp["half_rtt_max_ns"].get<double>())
+            : kNoPercentiles;
     const bool cascade = j.contains("cascade");
-    pct << fmt::format("{:g},{},{},{},{},{},{},{}\n", rate, percentile_cells(j["latency_ns"]), ddsperf,
-                       percentile_cells(j["wake_error_ns"]),
-                       j["cyclictest"]["ran"].get<bool>() ? percentile_cells(j["cyclictest"]["latency_ns"]) : kNoPercentiles,
-                       cascade ? percentile_cells(j["cascade"]["latency_ns"]) : kNoPercentiles,
-                       cascade ? percentile_cells(j["cascade"]["wake_error_ns"]) : kNoPercentiles,
-                       cascade && j["cascade"]["cyclictest"]["ran"].get<bool>()
-                           ? percentile_cells(j["cascade"]["cyclictest"]["latency_ns"])
-                           : kNoPercentiles);
+    pct << fmt::format(
+        "{:g},{},{},{},{},{},{},{}\n", rate, percentile_cells(j["latency_ns"]), ddsperf,
+        percentile_cells(j["wake_error_ns"]),
+        j["cyclictest"]["ran"].get<bool>() ? percentile_cells(j["cyclictest"]["latency_ns"]) : kNoPercentiles,
+        cascade ? percentile_cells(j["cascade"]["latency_ns"]) : kNoPercentiles,
+        cascade ? percentile_cells(j["cascade"]["wake_error_ns"]) : kNoPercentiles,
+        cascade && j["cascade"]["cyclictest"]["ran"].get<bool>()
+            ? percentile_cells(j["cascade"]["cyclictest"]["latency_ns"])
+            : kNoPercentiles);
     for (std::size_t i = 0; i < lat.ns.size(); ++i)
       ts << fmt::format("{:g},{},{},{:.9g},{:.6g}\n", rate, round, kLatency.key, lat.t_s[i], lat.ns[i]);
     for (std::size_t i = 0; i < compute.ns.size(); ++i)
@@ -239,14 +239,17 @@ std::string histogram_panel(double rate, const std::vector<const SeriesStyle*>& 
                             const nlohmann::json& j) {
   std::vector<std::string> plots;
   for (const SeriesStyle* s : series)
-    plots.push_back(fmt::format("'bench_histograms.csv' using (sqrt($3*$4)/1e3):{} with histeps lw 2 lc rgb '{}' title '{}'",
-                                filtered("($7 > 0 ? $7 : 1e-9)", rate, *s), s->colour, s->title));
+    plots.push_back(
+        fmt::format("'bench_histograms.csv' using (sqrt($3*$4)/1e3):{} with histeps lw 2 lc rgb '{}' title '{}'",
+                    filtered("($7 > 0 ? $7 : 1e-9)", rate, *s), s->colour, s->title));
   std::string arrows;
   if (latency && j["ddsperf"]["ran"].get<bool>()) {
-    const double p50 = 2 * j["ddsperf"]["half_rtt_p50_ns"].get<double>(), p99 = 2 * j["ddsperf"]["half_rtt_p99_ns"].get<double>();
-    arrows = fmt::format("set arrow 1 from {0:g},graph 0 to {0:g},graph 1 nohead lw 2 dt 2 lc rgb '{2}'\n"
-                         "set arrow 2 from {1:g},graph 0 to {1:g},graph 1 nohead lw 2 dt 3 lc rgb '{2}'\n",
-                         p50 / 1e3, p99 / 1e3, kDdsperf.colour);
+    const double p50 = 2 * j["ddsperf"]["half_rtt_p50_ns"].get<double>(),
+                 p99 = 2 * j["ddsperf"]["half_rtt_p99_ns"].get<double>();
+    arrows = fmt::format(
+        "set arrow 1 from {0:g},graph 0 to {0:g},graph 1 nohead lw 2 dt 2 lc rgb '{2}'\n"
+        "set arrow 2 from {1:g},graph 0 to {1:g},graph 1 nohead lw 2 dt 3 lc rgb '{2}'\n",
+        p50 / 1e3, p99 / 1e3, kDdsperf.colour);
     plots.push_back(fmt::format("NaN with lines lw 2 dt 2 lc rgb '{}' title 'ddsperf round trip p50 (dotted: p99)'",
                                 kDdsperf.colour));
   }
@@ -257,17 +260,20 @@ std::string histogram_panel(double rate, const std::vector<const SeriesStyle*>& 
 // The start of a figure: the PNG `file`, width x height px, one multiplot of rows x cols panels.
 std::string multiplot(const char* file, int width, std::size_t height, std::size_t rows, int cols,
                       const std::string& title) {
-  return fmt::format("set terminal pngcairo size {},{} font 'Sans,11'\nset output '{}'\n"
-                     "set multiplot layout {},{} title {} noenhanced\n",
-                     width, height, file, rows, cols, gnuplot_text(title));
+  return fmt::format(
+      "set terminal pngcairo size {},{} font 'Sans,11'\nset output '{}'\n"
+      "set multiplot layout {},{} title {} noenhanced\n",
+      width, height, file, rows, cols, gnuplot_text(title));
 }
 
 std::string histogram_figure(const BenchData& b, const std::string& cap) {
   const std::size_t n = b.rates.size();
   std::string s =
-      multiplot("bench_histograms.png", 1600, 300 * n + 80, n, 2,
-                fmt::format("Latency and wake-up of the loop beside its baselines (same run; the loop: its summaries' 12 "
-                            "log bins, cyclictest: 10 bins per decade)\n{}", cap)) +
+      multiplot(
+          "bench_histograms.png", 1600, 300 * n + 80, n, 2,
+          fmt::format("Latency and wake-up of the loop beside its baselines (same run; the loop: its summaries' 12 "
+                      "log bins, cyclictest: 10 bins per decade)\n{}",
+                      cap)) +
       "set logscale xy\nset xrange [0.1:1e5]\nset yrange [1e-4:100]\n"
       "set format x '%g'\nset format y '10^{%T}'\nset xlabel 'latency [us] (log scale)'\n"
       "set ylabel 'fraction of samples per decade'\nset key top left Left reverse\n";
@@ -280,22 +286,24 @@ std::string histogram_figure(const BenchData& b, const std::string& cap) {
     s += histogram_panel(b.rates[r], latency, true, b.json[r]);
     s += histogram_panel(b.rates[r], wake, false, b.json[r]);
   }
-  return s + "unset multiplot\nunset logscale\nset format x '%g'\nset format y '%g'\nset xrange [*:*]\nset yrange [*:*]\n";
+  return s +
+         "unset multiplot\nunset logscale\nset format x '%g'\nset format y '%g'\nset xrange [*:*]\nset yrange [*:*]\n";
 }
 
 // p50 (solid), p99 (dashed) and max (dotted) of each series against the rate, log-log.
 std::string percentile_figure(const BenchData& b, const std::string& cap) {
   std::vector<std::string> tics;
   for (double r : b.rates) tics.push_back(fmt::format("{:g}", r));
-  std::string s =
-      multiplot("bench_percentiles.png", 1400, b.cascade ? 800 : 700, 1, 2,
-                fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)) +
-      fmt::format("set logscale xy\nset xlabel 'loop (inner) rate [Hz]'\n"
-                  "set format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
-                  "set xtics ({})\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n",
-                  fmt::join(tics, ", "));
+  std::string s = multiplot("bench_percentiles.png", 1400, b.cascade ? 800 : 700, 1, 2,
+                            fmt::format("Percentiles against the rate (solid p50, dashed p99, dotted max)\n{}", cap)) +
+                  fmt::format(
+                      "set logscale xy\nset xlabel 'loop (inner) rate [Hz]'\n"
+                      "set format y '%g'\nset key outside bottom center horizontal maxcols 3\n"
+                      "set xtics ({})\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n",
+                      fmt::join(tics, ", "));
   using Panel = std::pair<const char*, std::vector<const SeriesStyle*>>;
-  std::vector<Panel> panels{{"sensor-to-command latency", {&kLatency, &kDdsperf}}, {"wake-up error", {&kWake, &kCyclictest}}};
+  std::vector<Panel> panels{{"sensor-to-command latency", {&kLatency, &kDdsperf}},
+                            {"wake-up error", {&kWake, &kCyclictest}}};
   if (b.cascade) {
     panels[0].second.push_back(&kCascadeLatency);
     panels[1].second.insert(panels[1].second.end(), {&kCascadeWake, &kCascadeCyclictest});
@@ -306,25 +314,29 @@ std::string percentile_figure(const BenchData& b, const std::string& cap) {
       const auto first = 2 + kPercentiles * (std::find(kPercentileSeries.begin(), kPercentileSeries.end(), st) -
                                              kPercentileSeries.begin());
       for (const auto& [offset, dash, what] : {std::tuple{0, 1, "p50"}, {2, 2, "p99"}, {4, 3, "max"}})
-        plots.push_back(fmt::format("'bench_percentiles.csv' using 1:(${}/1e3) with linespoints lw 2 pt 7 dt {} lc rgb "
-                                    "'{}' title '{} {}'",  // ns in the CSV, us on the axis
-                                    first + offset, dash, st->colour, st->title, what));
+        plots.push_back(
+            fmt::format("'bench_percentiles.csv' using 1:(${}/1e3) with linespoints lw 2 pt 7 dt {} lc rgb "
+                        "'{}' title '{} {}'",  // ns in the CSV, us on the axis
+                        first + offset, dash, st->colour, st->title, what));
     }
     s += fmt::format("set title '{0}'\nset ylabel '{0} [us]'\nplot {1}\n", title, fmt::join(plots, ", \\\n  "));
   }
-  return s + "unset multiplot\nunset logscale\nset offsets 0,0,0,0\nset format y '%g'\nset key default\nset xtics autofreq\n";
+  return s +
+         "unset multiplot\nunset logscale\nset offsets 0,0,0,0\nset format y '%g'\nset key default\nset xtics autofreq\n";
 }
 
 // Per rate: the typical round's latency and controller update time over the run, log y.
 std::string timeseries_figure(const BenchData& b, const std::string& cap) {
   const std::size_t n = b.rates.size();
   std::string s =
-      multiplot("bench_timeseries.png", 1600, 260 * n + 100, n, 1,
-                fmt::format("Each step of one run (the round with the median latency ratio): a stall is a spike\n{}", cap)) +
-      fmt::format("set logscale y\nset xlabel 'plant time in the run [s]'\nset ylabel 'per step [us]'\n"
-                  "set key outside right top\nset yrange [0.1:*]\nset format y '%g'\nset xrange [0:{:g}]\n"
-                  "set offsets 0, 0, graph 0.08, 0\n",
-                  b.duration_s);
+      multiplot(
+          "bench_timeseries.png", 1600, 260 * n + 100, n, 1,
+          fmt::format("Each step of one run (the round with the median latency ratio): a stall is a spike\n{}", cap)) +
+      fmt::format(
+          "set logscale y\nset xlabel 'plant time in the run [s]'\nset ylabel 'per step [us]'\n"
+          "set key outside right top\nset yrange [0.1:*]\nset format y '%g'\nset xrange [0:{:g}]\n"
+          "set offsets 0, 0, graph 0.08, 0\n",
+          b.duration_s);
   for (std::size_t r = 0; r < n; ++r) {
     const double rate = b.rates[r];
     const auto& j = b.json[r];
@@ -335,7 +347,8 @@ std::string timeseries_figure(const BenchData& b, const std::string& cap) {
     plots.push_back(fmt::format("{:g} with lines dt 2 lw 2 lc rgb '#000000' title 'period'", 1e6 / rate));
     s += fmt::format("set title '{:g} Hz, round {}'\nplot {}\n", rate, typical_round(j), fmt::join(plots, ", \\\n  "));
   }
-  return s + "unset multiplot\nunset logscale\nset format y '%g'\nset yrange [*:*]\nset xrange [*:*]\nset offsets 0,0,0,0\n";
+  return s +
+         "unset multiplot\nunset logscale\nset format y '%g'\nset yrange [*:*]\nset xrange [*:*]\nset offsets 0,0,0,0\n";
 }
 
 }  // namespace
@@ -347,7 +360,8 @@ std::vector<std::string> write_bench_figures(const std::vector<RuntimeBenchmark>
   BenchData b;
   b.duration_s = runs.front().duration_s;
   b.cascade = std::all_of(runs.begin(), runs.end(), [](const RuntimeBenchmark& r) {
-    return std::all_of(r.rounds.begin(), r.rounds.end(), [](const BenchRound& x) { return !x.cascade_plant.is_null(); });
+    return std::all_of(r.rounds.begin(), r.rounds.end(),
+                       [](const BenchRound& x) { return !x.cascade_plant.is_null(); });
   });
   for (const auto& r : runs) {
     b.rates.push_back(r.rate_hz);
@@ -362,7 +376,8 @@ std::vector<std::string> write_bench_figures(const std::vector<RuntimeBenchmark>
         << histogram_figure(b, cap) << percentile_figure(b, cap) << timeseries_figure(b, cap);
   }
   run_gnuplot(folder, "bench_figures.gp", "bench_gnuplot.log");
-  for (const char* png : {"bench_histograms.png", "bench_percentiles.png", "bench_timeseries.png"}) files.push_back(png);
+  for (const char* png : {"bench_histograms.png", "bench_percentiles.png", "bench_timeseries.png"})
+    files.push_back(png);
   return files;
 }
 

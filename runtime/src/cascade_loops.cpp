@@ -188,7 +188,7 @@ CommandStatus PositionLoop::step(double t_s, const double* xyz, int age, double 
   bool fresh = xyz != nullptr;
   if (fresh && compensator_) fresh = compensator_->compensate(xyz, age, y.data());
   else if (fresh) y = Eigen::Map<const Eigen::Vector3d>(xyz);
-  bool located = fresh;  // y is a position: measured, compensated or dead-reckoned
+  bool located = fresh;                                 // y is a position: measured, compensated or dead-reckoned
   const bool first = fresh && last_fresh_s_ == kNever;  // a (re)started node takes over from level hover
   if (first) {
     rejoin_from_ = y;
@@ -273,14 +273,13 @@ std::vector<HybridSample> simulate_cascade(const qball::Parameters& p, const Fli
 }
 
 std::vector<std::string> attitude_log_header() {
-  return {"t",        "step",    "seq",     "theta",  "dtheta", "v_theta", "phi",    "dphi",
-          "v_phi",    "psi",     "dpsi",    "theta_ref", "phi_ref", "u_theta", "u_phi", "u_z",
-          "u_psi",    "status",  "compute_ns", "age_ns"};
+  return {"t",    "step",      "seq",     "theta",   "dtheta", "v_theta", "phi",   "dphi",   "v_phi",      "psi",
+          "dpsi", "theta_ref", "phi_ref", "u_theta", "u_phi",  "u_z",     "u_psi", "status", "compute_ns", "age_ns"};
 }
 
 std::vector<std::string> position_log_header() {
-  return {"t",        "step",     "seq",  "X",       "Y",      "Z",    "X_ref",      "Y_ref",
-          "Z_ref",    "theta_ref", "phi_ref", "u_z", "status", "compute_ns", "age_ns"};
+  return {"t",     "step",      "seq",     "X",   "Y",      "Z",          "X_ref", "Y_ref",
+          "Z_ref", "theta_ref", "phi_ref", "u_z", "status", "compute_ns", "age_ns"};
 }
 
 }  // namespace sdtk::runtime

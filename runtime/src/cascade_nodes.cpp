@@ -166,8 +166,8 @@ void count(CascadeNodeSummary& s, CommandStatus status, int age, bool usable, Co
 }
 
 // Counts the step and publishes `c` (answering m, if any) with its status.
-void publish_step(CascadeNodeSummary& s, CommandStatus& previous, Command& c, const Measurement* m, CommandStatus status,
-                  int age, const Writer& writer) {
+void publish_step(CascadeNodeSummary& s, CommandStatus& previous, Command& c, const Measurement* m,
+                  CommandStatus status, int age, const Writer& writer) {
   count(s, status, age, age >= 0, previous);
   if (m) {
     c.measurement_source = m->source;
@@ -203,7 +203,8 @@ bool wait_for_setpoint(const Reader& reader, PeerPin& pin, WaitSet& ws, unsigned
     if (take_setpoint(reader, pin, c) > 0) sp = c;
     if (sp.measurement_source == source && sp.measurement_seq >= seq) return true;
     if (stop.load()) return false;
-    if (monotonic_ns() > give_up) throw Error(fmt::format("lockstep: no set-point for motion-capture sample {} within {} s", seq, wait_s));
+    if (monotonic_ns() > give_up)
+      throw Error(fmt::format("lockstep: no set-point for motion-capture sample {} within {} s", seq, wait_s));
     ws.wait(std::chrono::milliseconds(100));
   }
 }
@@ -229,8 +230,9 @@ bool usable_setpoint(const Command& sp, CascadeNodeSummary& s) {
   return true;
 }
 
-std::int64_t peer_timeout_ns(const CascadeNodeOptions& o) { return static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9); }
-
+std::int64_t peer_timeout_ns(const CascadeNodeOptions& o) {
+  return static_cast<std::int64_t>(o.dds.peer_timeout_s * 1e9);
+}
 
 }  // namespace
 
@@ -282,9 +284,11 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
     const double now_s = o.lockstep && m ? m->sample_time_s : static_cast<double>(wake - start) * 1e-9;
     if (o.lockstep && m && m->seq % ratio == 0) {
       if (!wait_for_setpoint(*sp_reader, sp_pin, *sp_waitset, m->source, m->seq / ratio, o.wait_s, stop, sp)) return;
-      if (usable_setpoint(sp, s)) loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
+      if (usable_setpoint(sp, s))
+        loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
     } else if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0 && usable_setpoint(sp, s)) {
-      loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);  // a new one
+      loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status),
+                        now_s);  // a new one
     }
     double age_ns = std::nan("");
     const int age = m ? judge.judge(*m, s, age_ns) : -1;
@@ -332,7 +336,9 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
              o.lockstep ? std::function<void()>{} : std::function<void()>([&] { driver.on_data(); }));
   WaitSet imu_ws(participant);
   imu_ws.attach(imu);
-  if (o.lockstep && !wait_for_match(cmd_writer, imu, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
+  if (o.lockstep &&
+      !wait_for_match(cmd_writer, imu, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) &&
+      !stop.load())
     throw Error(fmt::format("lockstep: no plant node matched within {} s", o.wait_s));
   drive(driver, imu, imu_ws, o, stop, wake_error, s);
   s.rejected_foreign += sp_pin.rejected_foreign();
@@ -404,7 +410,9 @@ CascadeNodeSummary run_position_node(const FlightFile& flight, const CascadeNode
                o.lockstep ? std::function<void()>{} : std::function<void()>([&] { driver.on_data(); }));
   WaitSet ws(participant);
   ws.attach(mocap);
-  if (o.lockstep && !wait_for_match(sp_writer, mocap, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) && !stop.load())
+  if (o.lockstep &&
+      !wait_for_match(sp_writer, mocap, std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9)), stop) &&
+      !stop.load())
     throw Error(fmt::format("lockstep: the plant and the attitude node did not match within {} s", o.wait_s));
   drive(driver, mocap, ws, o, stop, wake_error, s);
   finish(s, log, std::move(compute), std::move(ages), std::move(wake_error));

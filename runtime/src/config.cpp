@@ -20,8 +20,8 @@ constexpr EnumNames<Reliability, 2> kReliabilityNames{
 SecurityConfig load_security_section(const YAML::Node& node, const std::string& path) {
   const int line = node.Mark().line + 1;
   if (!node.IsMap() || !node["dir"])
-    throw InputError(fmt::format("{}: line {}: security must be a map with the key dir (and optionally identity)",
-                                 path, line));
+    throw InputError(
+        fmt::format("{}: line {}: security must be a map with the key dir (and optionally identity)", path, line));
   SecurityConfig s;
   for (const auto& kv : node) {
     const auto key = kv.first.as<std::string>();
@@ -29,8 +29,8 @@ SecurityConfig load_security_section(const YAML::Node& node, const std::string& 
       throw InputError(fmt::format("{}: line {}: unknown key 'security.{}' (known: dir, identity)", path,
                                    kv.first.Mark().line + 1, key));
     if (!kv.second.IsScalar() || kv.second.as<std::string>().empty())
-      throw InputError(fmt::format("{}: line {}: security.{} must be a non-empty text", path,
-                                   kv.second.Mark().line + 1, key));
+      throw InputError(
+          fmt::format("{}: line {}: security.{} must be a non-empty text", path, kv.second.Mark().line + 1, key));
   }
   const std::filesystem::path dir = node["dir"].as<std::string>();
   s.dir = (dir.is_absolute() ? dir : std::filesystem::path(path).parent_path() / dir).string();
@@ -43,14 +43,15 @@ SecurityConfig load_security_section(const YAML::Node& node, const std::string& 
 NodeConfig load_node_config(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
   if (!root.IsMap()) throw InputError(fmt::format("{}: a runtime configuration is a map of keys", path));
-  static const std::set<std::string> known{"domain", "partition", "reliability", "history_depth",
+  static const std::set<std::string> known{"domain",         "partition",  "reliability",    "history_depth",
                                            "max_blocking_s", "cyclonedds", "peer_timeout_s", "security"};
   for (const auto& kv : root) {
     const auto key = kv.first.as<std::string>();
     if (!known.count(key))
-      throw InputError(fmt::format("{}: line {}: unknown key '{}' (known: domain, partition, reliability, "
-                                   "history_depth, max_blocking_s, cyclonedds, peer_timeout_s, security)",
-                                   path, kv.first.Mark().line + 1, key));
+      throw InputError(
+          fmt::format("{}: line {}: unknown key '{}' (known: domain, partition, reliability, "
+                      "history_depth, max_blocking_s, cyclonedds, peer_timeout_s, security)",
+                      path, kv.first.Mark().line + 1, key));
   }
   NodeConfig c;
   const auto integer = [&](const char* key, double lo, double hi) {

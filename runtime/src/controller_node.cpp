@@ -17,8 +17,8 @@ namespace sdtk::runtime {
 
 namespace {
 
-constexpr const char* kStateNames[] = {"X",   "dX",   "theta", "dtheta", "v_theta", "Y",  "dY",  "phi",
-                                       "dphi", "v_phi", "Z",    "dZ",     "v_z",     "psi", "dpsi"};
+constexpr const char* kStateNames[] = {"X",    "dX",    "theta", "dtheta", "v_theta", "Y",   "dY",  "phi",
+                                       "dphi", "v_phi", "Z",     "dZ",     "v_z",     "psi", "dpsi"};
 constexpr const char* kInputNames[] = {"u_theta", "u_phi", "u_z", "u_psi"};
 
 }  // namespace
@@ -40,7 +40,10 @@ std::vector<std::string> plant_log_header() {
 }
 
 nlohmann::json to_json(const RealtimeState& r) {
-  return {{"fifo", r.fifo}, {"priority", r.priority}, {"cpu", r.cpu}, {"memory_locked", r.memory_locked},
+  return {{"fifo", r.fifo},
+          {"priority", r.priority},
+          {"cpu", r.cpu},
+          {"memory_locked", r.memory_locked},
           {"warnings", r.warnings}};
 }
 
@@ -73,7 +76,9 @@ nlohmann::json ControllerSummary::to_json() const {
 
 std::string to_string(ControllerWake wake) { return enum_name(kControllerWakeNames, wake); }
 
-ControllerWake parse_controller_wake(const std::string& text) { return parse_enum(kControllerWakeNames, text, "--wake"); }
+ControllerWake parse_controller_wake(const std::string& text) {
+  return parse_enum(kControllerWakeNames, text, "--wake");
+}
 
 namespace {
 
@@ -339,7 +344,8 @@ void run_timed(ControllerLoop& loop, const Reader& reader, WaitSet& waitset, std
     const int taken = loop.take_pinned(reader);
     loop.wake_error.push_back(static_cast<double>(wake - deadline));
     const bool fresh = loop.run_step(taken, wake, wake - deadline);
-    deadline = phase_lock && taken > 0 && fresh ? lock.next(deadline, arrival, loop.period_ns) : deadline + loop.period_ns;
+    deadline =
+        phase_lock && taken > 0 && fresh ? lock.next(deadline, arrival, loop.period_ns) : deadline + loop.period_ns;
     const std::int64_t done = monotonic_ns();
     const bool overran = done > deadline;
     if (overran) {
@@ -378,19 +384,18 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
   if (!on_arrival) waitset.attach(reader);
   const auto wait = std::chrono::nanoseconds(static_cast<std::int64_t>(o.wait_s * 1e9));
   if (o.lockstep && !wait_for_match(writer, reader, wait, stop) && !stop.load())
-    throw Error(fmt::format("lockstep: no plant node matched within {} s (domain, partition and network "
-                            "settings must agree)", o.wait_s));
+    throw Error(
+        fmt::format("lockstep: no plant node matched within {} s (domain, partition and network "
+                    "settings must agree)",
+                    o.wait_s));
 
   loop.s.realtime = apply_realtime(o.realtime);
   if (!participant.warning().empty()) loop.s.realtime.warnings.push_back(participant.warning());
   loop.start = monotonic_ns();
   const std::int64_t end = o.duration_s > 0 ? loop.start + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
-  if (o.lockstep)
-    run_lockstep(loop, reader, waitset, stop);
-  else if (on_arrival)
-    run_arrival(loop, arrival, reader, end, stop);
-  else
-    run_timed(loop, reader, waitset, end, o.wake == ControllerWake::kPhaseLock, stop);
+  if (o.lockstep) run_lockstep(loop, reader, waitset, stop);
+  else if (on_arrival) run_arrival(loop, arrival, reader, end, stop);
+  else run_timed(loop, reader, waitset, end, o.wake == ControllerWake::kPhaseLock, stop);
   return loop.finish();
 }
 

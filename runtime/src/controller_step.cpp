@@ -13,9 +13,8 @@ ControllerStep::ControllerStep(const StateSpace& k, const Eigen::Ref<const Eigen
   if (!k.is_discrete())
     throw InputError("controller: Ts = 0 (continuous); discretize it first with `sdtk c2d --controller FILE --Ts T`");
   if (n_ > kMaxControllerStates || ny_ > kMaxOutputs || nu_ > kMaxInputs)
-    throw InputError(fmt::format(
-        "controller: {} states, {} measurements, {} commands exceed the runtime's {}, {}, {}", n_, ny_, nu_,
-        kMaxControllerStates, kMaxOutputs, kMaxInputs));
+    throw InputError(fmt::format("controller: {} states, {} measurements, {} commands exceed the runtime's {}, {}, {}",
+                                 n_, ny_, nu_, kMaxControllerStates, kMaxOutputs, kMaxInputs));
   if (trim.size() != nu_)
     throw InputError(fmt::format("controller: trim has {} entries, the controller {} commands", trim.size(), nu_));
   M_.resize(n_ + nu_, n_ + ny_);
@@ -27,8 +26,8 @@ ControllerStep::ControllerStep(const StateSpace& k, const Eigen::Ref<const Eigen
   for (std::size_t i = 0; i < schedule.size(); ++i) {
     const auto& s = schedule[i];
     if (s.setpoint.size() != ny_)
-      throw InputError(fmt::format("set-point {} has {} entries, the controller reads {} measurements", i,
-                                   s.setpoint.size(), ny_));
+      throw InputError(
+          fmt::format("set-point {} has {} entries, the controller reads {} measurements", i, s.setpoint.size(), ny_));
     if (!std::isfinite(s.from_s) || (i > 0 && s.from_s <= schedule[i - 1].from_s))
       throw InputError(fmt::format("set-point {}: start time {} s must be finite and increasing", i, s.from_s));
     from_s_.push_back(s.from_s);
@@ -62,8 +61,8 @@ void ControllerStep::update_with(const double* y, const double* r, double* u) no
 void ControllerStep::align_output(const double* e, const double* u) {
   if (n_ == 0) return;
   const Eigen::MatrixXd Ck = M_.block(n_, 0, nu_, n_), Dk = M_.block(n_, n_, nu_, ny_);
-  const Eigen::VectorXd target = Eigen::Map<const Eigen::VectorXd>(u, nu_) - trim_ -
-                                 Dk * Eigen::Map<const Eigen::VectorXd>(e, ny_);
+  const Eigen::VectorXd target =
+      Eigen::Map<const Eigen::VectorXd>(u, nu_) - trim_ - Dk * Eigen::Map<const Eigen::VectorXd>(e, ny_);
   z_.head(n_) = Ck.completeOrthogonalDecomposition().solve(target);
 }
 

@@ -112,19 +112,19 @@ CsvTable read_csv_table(const std::string& path) {
   const long max_rows = input_limits().max_log_rows;
   while (records.next(cells)) {
     if (static_cast<long>(t.rows.size()) >= max_rows)
-      throw InputError(fmt::format("{}:{}: more than {} data rows (limit SDTK_MAX_LOG_ROWS)", path, records.line(),
-                                   max_rows));
+      throw InputError(
+          fmt::format("{}:{}: more than {} data rows (limit SDTK_MAX_LOG_ROWS)", path, records.line(), max_rows));
     // Every row as wide as the header: callers index rows by column().
     if (cells.size() != t.header.size())
-      throw InputError(fmt::format("{}:{}: {} cells, the header has {}", path, records.line(), cells.size(),
-                                   t.header.size()));
+      throw InputError(
+          fmt::format("{}:{}: {} cells, the header has {}", path, records.line(), cells.size(), t.header.size()));
     std::vector<double> row;
     row.reserve(cells.size());
     for (std::size_t col = 0; col < cells.size(); ++col) {
       double v = std::nan("");
       if (!cells[col].empty() && !parse_csv_number(cells[col], v))
-        throw InputError(fmt::format("{}: line {}, column {}: '{}' is not a number", path, records.line(), col + 1,
-                                     cells[col]));
+        throw InputError(
+            fmt::format("{}: line {}, column {}: '{}' is not a number", path, records.line(), col + 1, cells[col]));
       row.push_back(v);
     }
     t.rows.push_back(std::move(row));

@@ -57,9 +57,10 @@ Entity::~Entity() {
 Participant::Participant(dds_domainid_t domain, const std::string& cyclone_config, int receive_fifo_priority) {
   if (receive_fifo_priority > 0 && !fifo_thread_permitted(receive_fifo_priority)) {
     // Cyclone aborts when it cannot create a configured thread, so ask first.
-    warning_ = fmt::format("Cyclone's receive thread may not have SCHED_FIFO priority {}; it runs with the default "
-                           "policy",
-                           receive_fifo_priority);
+    warning_ = fmt::format(
+        "Cyclone's receive thread may not have SCHED_FIFO priority {}; it runs with the default "
+        "policy",
+        receive_fifo_priority);
     receive_fifo_priority = 0;
   }
   if (receive_fifo_priority > 0) {
@@ -80,14 +81,13 @@ Participant::Participant(dds_domainid_t domain, const std::string& cyclone_confi
   participant_ = Entity(check(dds_create_participant(domain, nullptr, nullptr), "dds_create_participant"));
 }
 
-Topic::Topic(const Participant& participant, const dds_topic_descriptor_t* descriptor,
-             const std::string& name)
+Topic::Topic(const Participant& participant, const dds_topic_descriptor_t* descriptor, const std::string& name)
     : topic_(check(dds_create_topic(participant.handle(), descriptor, name.c_str(), nullptr, nullptr),
                    "dds_create_topic")) {}
 
 Writer::Writer(const Participant& participant, const Topic& topic, const QosSettings& qos) {
-  publisher_ = Entity(check(dds_create_publisher(participant.handle(), partition_qos(qos).get(), nullptr),
-                            "dds_create_publisher"));
+  publisher_ = Entity(
+      check(dds_create_publisher(participant.handle(), partition_qos(qos).get(), nullptr), "dds_create_publisher"));
   writer_ = Entity(check(dds_create_writer(publisher_.handle(), topic.handle(), endpoint_qos(qos).get(), nullptr),
                          "dds_create_writer"));
 }
@@ -102,20 +102,19 @@ int Writer::matched_readers() const {
 
 Reader::Reader(const Participant& participant, const Topic& topic, const QosSettings& qos,
                std::function<void()> on_data) {
-  subscriber_ = Entity(check(dds_create_subscriber(participant.handle(), partition_qos(qos).get(), nullptr),
-                             "dds_create_subscriber"));
+  subscriber_ = Entity(
+      check(dds_create_subscriber(participant.handle(), partition_qos(qos).get(), nullptr), "dds_create_subscriber"));
   std::unique_ptr<dds_listener_t, decltype(&dds_delete_listener)> listener(nullptr, &dds_delete_listener);
   if (on_data) {
     on_data_ = std::make_unique<std::function<void()>>(std::move(on_data));
     listener.reset(dds_create_listener(on_data_.get()));
     if (!listener) throw DdsError("dds_create_listener: out of memory");
-    dds_lset_data_available(listener.get(), [](dds_entity_t, void* arg) noexcept {
-      (*static_cast<std::function<void()>*>(arg))();
-    });
+    dds_lset_data_available(listener.get(),
+                            [](dds_entity_t, void* arg) noexcept { (*static_cast<std::function<void()>*>(arg))(); });
   }
-  reader_ = Entity(check(dds_create_reader(subscriber_.handle(), topic.handle(), endpoint_qos(qos).get(),
-                                           listener.get()),
-                         "dds_create_reader"));
+  reader_ =
+      Entity(check(dds_create_reader(subscriber_.handle(), topic.handle(), endpoint_qos(qos).get(), listener.get()),
+                   "dds_create_reader"));
 }
 
 bool Reader::take_one(void* sample, dds_sample_info_t* info) const {
@@ -133,8 +132,8 @@ WaitSet::WaitSet(const Participant& participant)
     : waitset_(check(dds_create_waitset(participant.handle()), "dds_create_waitset")) {}
 
 void WaitSet::attach(const Reader& reader) {
-  Entity condition(check(dds_create_readcondition(reader.handle(), DDS_NOT_READ_SAMPLE_STATE),
-                         "dds_create_readcondition"));
+  Entity condition(
+      check(dds_create_readcondition(reader.handle(), DDS_NOT_READ_SAMPLE_STATE), "dds_create_readcondition"));
   check(dds_waitset_attach(waitset_.handle(), condition.handle(), condition.handle()), "dds_waitset_attach");
   conditions_.push_back(std::move(condition));
 }

@@ -9,22 +9,24 @@
 namespace sdtk::runtime {
 
 void FallbackSettings::validate() const {
-  const std::pair<const char*, double> positive[] = {
-      {"hold_s", hold_s}, {"level_s", level_s}, {"max_age_s", max_age_s}, {"watchdog_s", watchdog_s},
-      {"leveller_s", leveller_s}, {"rejoin_s", rejoin_s}};
+  const std::pair<const char*, double> positive[] = {{"hold_s", hold_s},         {"level_s", level_s},
+                                                     {"max_age_s", max_age_s},   {"watchdog_s", watchdog_s},
+                                                     {"leveller_s", leveller_s}, {"rejoin_s", rejoin_s}};
   for (const auto& [name, v] : positive)
     if (!std::isfinite(v) || v <= 0)
       throw InputError(fmt::format("fallback: {} = {} must be finite and positive", name, v));
   if (leveller_s >= watchdog_s)
-    throw InputError(fmt::format("fallback: leveller_s = {} s must be below watchdog_s = {} s (the leveller flies "
-                                 "between the two)",
-                                 leveller_s, watchdog_s));
+    throw InputError(
+        fmt::format("fallback: leveller_s = {} s must be below watchdog_s = {} s (the leveller flies "
+                    "between the two)",
+                    leveller_s, watchdog_s));
   if (!std::isfinite(descent_rate_m_s) || descent_rate_m_s < 0)
     throw InputError(fmt::format("fallback: descent_rate_m_s = {} must be finite and >= 0", descent_rate_m_s));
   if (!std::isfinite(brake_gain_1_s) || brake_gain_1_s < 0 || brake_gain_1_s > kMaxBrakeGain)
-    throw InputError(fmt::format("fallback: brake_gain_1_s = {} must be within [0, {}] 1/s (the braking loop must "
-                                 "stay well below the attitude loop's bandwidth)",
-                                 brake_gain_1_s, kMaxBrakeGain));
+    throw InputError(
+        fmt::format("fallback: brake_gain_1_s = {} must be within [0, {}] 1/s (the braking loop must "
+                    "stay well below the attitude loop's bandwidth)",
+                    brake_gain_1_s, kMaxBrakeGain));
 }
 
 VelocityTracker::VelocityTracker(double period_s, double time_constant_s) : T_(period_s) {

@@ -35,7 +35,8 @@ void check_keys(const YAML::Node& node, const std::set<std::string>& known, cons
 double positive(const YAML::Node& node, const std::string& key, const std::string& file, double fallback) {
   if (!node[key]) return fallback;
   const double v = scalar_from_yaml(node, key, file);
-  if (!(v > 0)) throw InputError(fmt::format("{}: line {}: {} = {} must be positive", file, node[key].Mark().line + 1, key, v));
+  if (!(v > 0))
+    throw InputError(fmt::format("{}: line {}: {} = {} must be positive", file, node[key].Mark().line + 1, key, v));
   return v;
 }
 
@@ -54,9 +55,10 @@ CompensationSpec load_compensation(const YAML::Node& node, const std::string& fi
 }
 
 void load_fallback(const YAML::Node& node, const std::string& file, FallbackSettings& f) {
-  check_keys(node, {"hold_s", "level_s", "descent_rate_m_s", "max_age_s", "watchdog_s", "leveller_s", "brake_gain_1_s",
-                    "rejoin_s"},
-             file, "fallback");
+  check_keys(
+      node,
+      {"hold_s", "level_s", "descent_rate_m_s", "max_age_s", "watchdog_s", "leveller_s", "brake_gain_1_s", "rejoin_s"},
+      file, "fallback");
   f.hold_s = positive(node, "hold_s", file, f.hold_s);
   f.level_s = positive(node, "level_s", file, f.level_s);
   f.max_age_s = positive(node, "max_age_s", file, f.max_age_s);
@@ -92,8 +94,9 @@ StateSpace FlightFile::position_controller() const {
 
 void FlightFile::validate(const std::string& what) const {
   if (!(inner_rate_hz > 0) || !(outer_rate_hz > 0) || !std::isfinite(inner_rate_hz) || outer_rate_hz > inner_rate_hz)
-    throw InputError(fmt::format("{}: rates {} Hz (inner) and {} Hz (outer) must be positive, the outer at most the inner",
-                                 what, inner_rate_hz, outer_rate_hz));
+    throw InputError(
+        fmt::format("{}: rates {} Hz (inner) and {} Hz (outer) must be positive, the outer at most the inner", what,
+                    inner_rate_hz, outer_rate_hz));
   const double ratio = inner_rate_hz / outer_rate_hz;
   if (std::abs(ratio - std::round(ratio)) > 1e-9)
     throw InputError(fmt::format("{}: the inner rate {} Hz must be a whole multiple of the outer rate {} Hz", what,
@@ -107,8 +110,8 @@ void FlightFile::validate(const std::string& what) const {
       throw InputError(fmt::format("{}: Ts = {} s, the {} node runs at {} Hz (Ts = {} s); discretize it for that rate",
                                    name, k.Ts, i < 3 ? "attitude" : "position", rate, 1.0 / rate));
     if (k.inputs() != kFlightLoopInputs[i] || k.outputs() != 1)
-      throw InputError(fmt::format("{}: reads {} and writes {} signals; the loop reads {} and writes 1", name, k.inputs(),
-                                   k.outputs(), kFlightLoopInputs[i]));
+      throw InputError(fmt::format("{}: reads {} and writes {} signals; the loop reads {} and writes 1", name,
+                                   k.inputs(), k.outputs(), kFlightLoopInputs[i]));
   }
   if (!(tilt_limit_rad > 0) || !(tilt_limit_rad < M_PI / 2))
     throw InputError(fmt::format("{}: limits.tilt_rad = {} must be in (0, pi/2)", what, tilt_limit_rad));
@@ -128,7 +131,8 @@ void FlightFile::validate(const std::string& what) const {
 
 FlightFile load_flight(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
-  check_keys(root, {"inner_rate_hz", "outer_rate_hz", "loops", "compensation", "limits", "fallback"}, path, "the flight file");
+  check_keys(root, {"inner_rate_hz", "outer_rate_hz", "loops", "compensation", "limits", "fallback"}, path,
+             "the flight file");
   FlightFile f;
   f.inner_rate_hz = positive(root, "inner_rate_hz", path, f.inner_rate_hz);
   f.outer_rate_hz = positive(root, "outer_rate_hz", path, f.outer_rate_hz);
@@ -165,7 +169,8 @@ void save_flight(const std::string& path, const FlightFile& f) {
   out << YAML::Key << "inner_rate_hz" << YAML::Value << f.inner_rate_hz;
   out << YAML::Key << "outer_rate_hz" << YAML::Value << f.outer_rate_hz;
   out << YAML::Key << "loops" << YAML::Value << YAML::BeginMap;
-  for (std::size_t i = 0; i < kFlightLoops.size(); ++i) out << YAML::Key << kFlightLoops[i] << YAML::Value << f.loop_files[i];
+  for (std::size_t i = 0; i < kFlightLoops.size(); ++i)
+    out << YAML::Key << kFlightLoops[i] << YAML::Value << f.loop_files[i];
   out << YAML::EndMap;
   if (f.attitude_compensation || f.position_compensation) {
     out << YAML::Key << "compensation" << YAML::Value << YAML::BeginMap;

@@ -51,10 +51,10 @@ static_assert(kCommandStatuses == static_cast<int>(BandStatus::kDown), "BandStat
 // Legend order and colours: fresh first, then the milder degradations, the failsafe last.
 const std::vector<std::pair<BandStatus, unsigned>>& status_palette() {
   static const std::vector<std::pair<BandStatus, unsigned>> p{
-      {BandStatus::kFresh, 0x98df8a},      {BandStatus::kCompensated, 0x17becf},  {BandStatus::kHold, 0xffdd57},
-      {BandStatus::kSafe, 0xff9f40},       {BandStatus::kHoldSetpoint, 0xbcbd22}, {BandStatus::kLevel, 0xc5b0d5},
-      {BandStatus::kDescend, 0x8c564b},    {BandStatus::kNoSetpoint, 0xf7b6d2},   {BandStatus::kImuLost, 0x7f7f7f},
-      {BandStatus::kVehicleLevel, 0x1f3a93}, {BandStatus::kDown, 0x000000},       {BandStatus::kFailsafe, 0xd62728}};
+      {BandStatus::kFresh, 0x98df8a},        {BandStatus::kCompensated, 0x17becf},  {BandStatus::kHold, 0xffdd57},
+      {BandStatus::kSafe, 0xff9f40},         {BandStatus::kHoldSetpoint, 0xbcbd22}, {BandStatus::kLevel, 0xc5b0d5},
+      {BandStatus::kDescend, 0x8c564b},      {BandStatus::kNoSetpoint, 0xf7b6d2},   {BandStatus::kImuLost, 0x7f7f7f},
+      {BandStatus::kVehicleLevel, 0x1f3a93}, {BandStatus::kDown, 0x000000},         {BandStatus::kFailsafe, 0xd62728}};
   return p;
 }
 
@@ -142,8 +142,9 @@ FlightLogKind flight_log_kind(const CsvTable& table, const std::string& file) {
   if (table.header == controller_log_header()) return FlightLogKind::kController;
   if (table.header == attitude_log_header()) return FlightLogKind::kAttitude;
   if (table.header == position_log_header()) return FlightLogKind::kPosition;
-  throw InputError(fmt::format("{}: not a node's step log (sdtk run plant|controller|attitude|position --log); columns: {}",
-                               file, fmt::join(table.header, ",")));
+  throw InputError(
+      fmt::format("{}: not a node's step log (sdtk run plant|controller|attitude|position --log); columns: {}", file,
+                  fmt::join(table.header, ",")));
 }
 
 const NodeLog* FlightLogs::find(FlightLogKind kind) const {
@@ -204,7 +205,8 @@ FlightLogs read_flight_logs(const std::vector<std::string>& paths) {
         throw InputError(fmt::format("{}: not JSON: {}", path, e.what()));
       }
       if (!j.is_object() || !j.contains("stop_reason") || !j.contains("watchdog_at_s"))
-        throw InputError(fmt::format("{}: not a plant summary (sdtk run plant --json: stop_reason, watchdog_at_s)", path));
+        throw InputError(
+            fmt::format("{}: not a plant summary (sdtk run plant --json: stop_reason, watchdog_at_s)", path));
       logs.plant_summary = j;
       continue;
     }
@@ -240,8 +242,8 @@ std::vector<WaypointError> waypoint_errors(const CsvTable& plant, const std::vec
     for (const auto& r : plant.rows)
       if (r[ct] <= end + 1e-9) last = &r;
     if (!last || (*last)[ct] < end - hold_s / 2) continue;  // the flight ended before this waypoint's hold
-    out.push_back({xy[i].first, xy[i].second, (*last)[ct],
-                   std::hypot((*last)[cx] - xy[i].first, (*last)[cy] - xy[i].second)});
+    out.push_back(
+        {xy[i].first, xy[i].second, (*last)[ct], std::hypot((*last)[cx] - xy[i].first, (*last)[cy] - xy[i].second)});
   }
   return out;
 }
@@ -269,8 +271,7 @@ void node_runs(const NodeLog& n, double end_s, std::vector<StatusRun>& runs) {
     const double to = next - t > gap ? t + n.period_s : next;
     if (!runs.empty() && runs.back().node == n.kind && runs.back().status == s && std::abs(runs.back().to_s - t) < 1e-9)
       runs.back().to_s = to;
-    else
-      runs.push_back({n.kind, t, to, s});
+    else runs.push_back({n.kind, t, to, s});
     if (next - t > gap) runs.push_back({n.kind, to, next, BandStatus::kDown});
   }
 }
@@ -287,7 +288,8 @@ std::vector<StatusRun> status_runs(const FlightLogs& logs) {
   const auto& ps = logs.plant_summary;
   if (plant && ps.is_object() && ps.value("stop_reason", "") == enum_name(kStopReasonNames, StopReason::kWatchdog)) {
     const double at = ps.value("watchdog_at_s", plant->t_s.back());
-    runs.push_back({FlightLogKind::kPlant, std::min(last_command_s(*plant), at), std::max(at, plant->t_s.back()), BandStatus::kFailsafe});
+    runs.push_back({FlightLogKind::kPlant, std::min(last_command_s(*plant), at), std::max(at, plant->t_s.back()),
+                    BandStatus::kFailsafe});
   }
   return runs;
 }
@@ -333,8 +335,8 @@ FlightData gather(const FlightLogs& logs, const FlightPictureOptions& o, std::ve
   d.t_end = d.t.back();
   d.xy = o.waypoints.empty() ? waypoint_square() : o.waypoints;
   d.hold_s = o.hold_s > 0 ? o.hold_s : d.t_end / static_cast<double>(d.xy.size());
-  for (const char* c : {"X", "Y", "Z", "psi", "theta", "phi", "X_ref", "Y_ref", "Z_ref", "theta_ref", "phi_ref", "u_theta",
-                        "u_phi", "u_z", "u_psi"})
+  for (const char* c : {"X", "Y", "Z", "psi", "theta", "phi", "X_ref", "Y_ref", "Z_ref", "theta_ref", "phi_ref",
+                        "u_theta", "u_phi", "u_z", "u_psi"})
     d.v[c] = series(logs, c, d.t);
   d.setpoint_source = has(d, "X_ref") ? "the position node's log" : "the waypoint schedule (no position log: assumed)";
   if (d.hold_s > 0) schedule_setpoints(o, d);
@@ -349,7 +351,8 @@ FlightData gather(const FlightLogs& logs, const FlightPictureOptions& o, std::ve
   else if (logs.plant_summary.is_null())
     missing.push_back("the plant's stop reason and watchdog failsafe: no plant summary (.json) given");
   d.runs = status_runs(logs);
-  for (FlightLogKind k : {FlightLogKind::kPosition, FlightLogKind::kController, FlightLogKind::kAttitude, FlightLogKind::kPlant})
+  for (FlightLogKind k :
+       {FlightLogKind::kPosition, FlightLogKind::kController, FlightLogKind::kAttitude, FlightLogKind::kPlant})
     if (logs.find(k)) d.band_rows.push_back(k);
   d.max_age_ms = 1e3 * o.max_age_s;
   return d;
@@ -361,10 +364,12 @@ std::string age_and_status_panels(const FlightData& d, const FlightLogs& logs) {
   std::vector<std::string> ages;
   for (FlightLogKind k : {FlightLogKind::kController, FlightLogKind::kAttitude, FlightLogKind::kPosition})
     if (logs.find(k))
-      ages.push_back(fmt::format("'flight_age.csv' using 2:(strcol(1) eq '{0}' ? ($3 < 0.01 ? 0.01 : $3) : NaN) with "
-                                 "points pt 7 ps 0.4 lc rgb '{1}' title '{0} node'",
-                                 to_string(k), node_colour(k)));
-  ages.push_back(fmt::format("{:g} with lines dt 2 lw 2 lc rgb '{}' title 'stale beyond (max age)'", d.max_age_ms, kLimit));
+      ages.push_back(
+          fmt::format("'flight_age.csv' using 2:(strcol(1) eq '{0}' ? ($3 < 0.01 ? 0.01 : $3) : NaN) with "
+                      "points pt 7 ps 0.4 lc rgb '{1}' title '{0} node'",
+                      to_string(k), node_colour(k)));
+  ages.push_back(
+      fmt::format("{:g} with lines dt 2 lw 2 lc rgb '{}' title 'stale beyond (max age)'", d.max_age_ms, kLimit));
   std::string s = fmt::format(
       "set ylabel 'measurement age [ms]'\nset logscale y\nset yrange [0.005:{:g}]\nset format y '%g'\n"
       "set title 'measurement age at each node (0 drawn at 0.01 ms)' offset 0,-0.6\nplot {}\nunset logscale y\n",
@@ -376,7 +381,8 @@ std::string age_and_status_panels(const FlightData& d, const FlightLogs& logs) {
   for (const auto& entry : status_palette()) {  // not a binding: clang 14 cannot capture one
     const auto status = entry.first;
     if (std::any_of(d.runs.begin(), d.runs.end(), [&](const StatusRun& r) { return r.status == status; }))
-      legend.push_back(fmt::format("NaN with boxes fs solid 1.0 lc rgb '#{:06x}' title '{}'", entry.second, to_string(status)));
+      legend.push_back(
+          fmt::format("NaN with boxes fs solid 1.0 lc rgb '#{:06x}' title '{}'", entry.second, to_string(status)));
   }
   s += fmt::format(
       "set ylabel 'status'\nset yrange [-0.6:{}]\nset ytics ({})\nset format x '%g'\nset xlabel 'plant time [s]'\n"
@@ -411,7 +417,8 @@ std::string min_span_range(const FlightData& d, const std::vector<std::string>& 
 
 std::string trace_panel(const std::string& file, int column, int ref_column, const std::string& label,
                         const std::string& what, const std::string& extra = "") {
-  std::string plot = fmt::format("'{}' using 1:{} with lines lw 2 lc rgb '{}' title '{}'", file, column, kVehicle, what);
+  std::string plot =
+      fmt::format("'{}' using 1:{} with lines lw 2 lc rgb '{}' title '{}'", file, column, kVehicle, what);
   if (ref_column > 0)
     plot += fmt::format(", '' using 1:{} with lines dt 2 lw 2 lc rgb '{}' title 'set-point'", ref_column, kSetpoint);
   return fmt::format("set ylabel '{}'\nset title ''\nplot {}{}\n", label, plot, extra);
@@ -449,13 +456,15 @@ void write_columns(const FlightData& d, const fs::path& path, const std::vector<
   }
 }
 
-std::string path_figure(const FlightData& d, const fs::path& dir, const std::string& title, std::vector<std::string>& files) {
+std::string path_figure(const FlightData& d, const fs::path& dir, const std::string& title,
+                        std::vector<std::string>& files) {
   write_columns(d, dir / "flight_path.csv", {"t", "X", "Y", "X_ref", "Y_ref"}, "t_s,X_m,Y_m,X_ref_m,Y_ref_m", files);
   auto wp = open(dir / "flight_waypoints.csv", files);
   wp << "waypoint,X_m,Y_m,t_s,error_m\n";
   for (std::size_t i = 0; i < d.xy.size(); ++i) {
-    const auto e = std::find_if(d.errors.begin(), d.errors.end(),
-                                [&](const WaypointError& w) { return w.X_m == d.xy[i].first && w.Y_m == d.xy[i].second; });
+    const auto e = std::find_if(d.errors.begin(), d.errors.end(), [&](const WaypointError& w) {
+      return w.X_m == d.xy[i].first && w.Y_m == d.xy[i].second;
+    });
     wp << fmt::format("{},{:.9g},{:.9g},{},{}\n", i + 1, d.xy[i].first, d.xy[i].second,
                       e != d.errors.end() ? num(e->t_s) : "", e != d.errors.end() ? num(e->error_m) : "");
   }
@@ -469,8 +478,8 @@ std::string path_figure(const FlightData& d, const fs::path& dir, const std::str
       "  '' using 2:3:5 with circles lw 2 lc rgb '{}' title 'error circle', \\\n"
       "  '' using 2:3:(sprintf('%d: %.1f cm', $1, 100*$5)) with labels offset 2.5,1.2 notitle\n"
       "set size noratio\nset offsets 0,0,0,0\nset key outside right top vertical\nunset xlabel\n",
-      gnuplot_text(title + "\nXY path (circles: each waypoint's error at the end of its hold)"), kVehicle, kSetpoint, kSetpoint,
-      kLimit);
+      gnuplot_text(title + "\nXY path (circles: each waypoint's error at the end of its hold)"), kVehicle, kSetpoint,
+      kSetpoint, kLimit);
 }
 
 std::string position_figure(const FlightData& d, const FlightLogs& logs, const fs::path& dir, const std::string& title,
@@ -495,9 +504,10 @@ std::string attitude_figure(const FlightData& d, const FlightLogs& logs, const F
       d, "flight_attitude.png", 2,
       fmt::format("{}\npitch and roll against their set-points; tilt limit +-{:.3g} rad (the plant's envelope: +-pi/2)",
                   title, o.tilt_limit_rad));
-  const std::string limits = fmt::format(", {0:g} with lines dt 4 lw 2 lc rgb '{1}' title 'tilt limit', -{0:g} with "
-                                         "lines dt 4 lw 2 lc rgb '{1}' notitle",
-                                         o.tilt_limit_rad, kLimit);
+  const std::string limits = fmt::format(
+      ", {0:g} with lines dt 4 lw 2 lc rgb '{1}' title 'tilt limit', -{0:g} with "
+      "lines dt 4 lw 2 lc rgb '{1}' notitle",
+      o.tilt_limit_rad, kLimit);
   s += trace_panel("flight_attitude.csv", 2, 4, "pitch theta [rad]", "pitch", limits);
   s += trace_panel("flight_attitude.csv", 3, 5, "roll phi [rad]", "roll", limits);
   return s + age_and_status_panels(d, logs) + "unset multiplot\n";
@@ -533,7 +543,8 @@ std::string motors_figure(const FlightData& d, const FlightLogs& logs, const Fli
   for (int m = 0; m < 4; ++m)
     plots.push_back(fmt::format("'flight_motors.csv' using 1:{} with lines lw 1 lc rgb '{}' title 'motor {}'", m + 2,
                                 kMotorColours[m], m + 1));
-  plots.push_back(fmt::format("{:g} with lines dt 4 lw 2 lc rgb '{}' title 'actuator limits'", o.parameters.pwm_max(), kLimit));
+  plots.push_back(
+      fmt::format("{:g} with lines dt 4 lw 2 lc rgb '{}' title 'actuator limits'", o.parameters.pwm_max(), kLimit));
   plots.push_back(fmt::format("{:g} with lines dt 4 lw 2 lc rgb '{}' notitle", o.parameters.pwm_min(), kLimit));
   s += fmt::format("set ylabel 'PWM command [PWM units]'\nset title ''\nplot {}\nset yrange [*:*]\n",
                    fmt::join(plots, ", \\\n  "));
@@ -553,8 +564,7 @@ void write_flight_report(const FlightData& d, const FlightLogs& logs, const Flig
                          const FlightPictureOptions& o, const fs::path& dir, std::vector<std::string>& files) {
   auto out = open(dir / "report.md", files);
   out << fmt::format("# {}\n\nLogs:", o.title.empty() ? "Flight" : o.title);
-  for (const auto& n : logs.nodes)
-    out << fmt::format(" {} ({})", to_string(n.kind), fmt::join(n.files, ", "));
+  for (const auto& n : logs.nodes) out << fmt::format(" {} ({})", to_string(n.kind), fmt::join(n.files, ", "));
   out << fmt::format(". Flight {:.3f} s of plant time; set-points from {}.\n\n", d.t_end, d.setpoint_source);
   if (!p.missing.empty()) out << fmt::format("Not drawn (missing logs):\n\n- {}\n\n", fmt::join(p.missing, "\n- "));
   const auto& ps = logs.plant_summary;
@@ -563,13 +573,12 @@ void write_flight_report(const FlightData& d, const FlightLogs& logs, const Flig
                        ps["watchdog_at_s"].get<double>() >= 0
                            ? fmt::format(" (its command watchdog at t = {:.3f} s)", ps["watchdog_at_s"].get<double>())
                            : "");
-  out << fmt::format("Largest tilt: {:.4f} rad (tilt limit drawn: {:.3g} rad).\n\n", p.max_tilt_rad,
-                     o.tilt_limit_rad);
+  out << fmt::format("Largest tilt: {:.4f} rad (tilt limit drawn: {:.3g} rad).\n\n", p.max_tilt_rad, o.tilt_limit_rad);
   if (!p.waypoints.empty()) {
     out << fmt::format("| waypoint | X [m] | Y [m] | t [s] | error [m] |\n|---|---|---|---|---|\n");
     for (std::size_t i = 0; i < p.waypoints.size(); ++i)
-      out << fmt::format("| {} | {:+.3f} | {:+.3f} | {:.3f} | {:.4f} |\n", i + 1, p.waypoints[i].X_m, p.waypoints[i].Y_m,
-                         p.waypoints[i].t_s, p.waypoints[i].error_m);
+      out << fmt::format("| {} | {:+.3f} | {:+.3f} | {:.3f} | {:.4f} |\n", i + 1, p.waypoints[i].X_m,
+                         p.waypoints[i].Y_m, p.waypoints[i].t_s, p.waypoints[i].error_m);
     out << fmt::format("\n(the error at the end of each waypoint's hold of {:.3f} s)\n\n", d.hold_s);
   }
   out << "Time in each status [s] (plant time; `down`: the node logged nothing, `failsafe`: the plant's watchdog):\n\n"

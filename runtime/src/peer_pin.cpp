@@ -8,8 +8,8 @@ namespace sdtk::runtime {
 
 PeerPin::PeerPin(std::int64_t silence_ns) : silence_ns_(silence_ns) {
   if (silence_ns <= 0)
-    throw InputError(fmt::format("peer pin: the silence before another source is taken must be positive, not {} ns",
-                                 silence_ns));
+    throw InputError(
+        fmt::format("peer pin: the silence before another source is taken must be positive, not {} ns", silence_ns));
 }
 
 PeerPin::Verdict PeerPin::admit(std::uint64_t source, std::int64_t now_ns) {

@@ -56,9 +56,10 @@ class Wind {
 void require_in_envelope(const qball::State& x, double t_s) {
   const double tilt = std::max(std::abs(x(2)), std::abs(x(7)));
   if (!x.allFinite() || tilt > M_PI / 2)
-    throw Error(fmt::format("plant: the vehicle left its flight envelope at t = {:.3f} s (pitch {:.3g} rad, roll "
-                            "{:.3g} rad): the closed loop is unstable",
-                            t_s, x(2), x(7)));
+    throw Error(
+        fmt::format("plant: the vehicle left its flight envelope at t = {:.3f} s (pitch {:.3g} rad, roll "
+                    "{:.3g} rad): the closed loop is unstable",
+                    t_s, x(2), x(7)));
 }
 
 bool in_window(double t, double from, double length) { return from >= 0 && t >= from && t < from + length; }
@@ -67,14 +68,25 @@ bool in_window(double t, double from, double length) { return from >= 0 && t >= 
 
 nlohmann::json PlantSummary::to_json() const {
   std::vector<double> x(final_state.data(), final_state.data() + final_state.size());
-  return {{"samples", samples},   {"published", published}, {"dropped", dropped},
-          {"delayed", delayed},   {"corrupted", corrupted}, {"commands", commands},
-          {"answered", answered}, {"rejected_foreign", rejected_foreign}, {"peer_switches", peer_switches},
-          {"stop_reason", to_string(stop_reason)}, {"final_state", x},
-          {"watchdog_at_s", watchdog_at_s}, {"max_tilt_rad", max_tilt_rad},
-          {"leveller_steps", leveller_steps}, {"leveller_takeovers", leveller_takeovers},
-          {"imu_published", imu_published}, {"mocap_published", mocap_published},
-          {"latency_ns", runtime::to_json(latency_ns)}, {"wake_error_ns", runtime::to_json(wake_error_ns)}};
+  return {{"samples", samples},
+          {"published", published},
+          {"dropped", dropped},
+          {"delayed", delayed},
+          {"corrupted", corrupted},
+          {"commands", commands},
+          {"answered", answered},
+          {"rejected_foreign", rejected_foreign},
+          {"peer_switches", peer_switches},
+          {"stop_reason", to_string(stop_reason)},
+          {"final_state", x},
+          {"watchdog_at_s", watchdog_at_s},
+          {"max_tilt_rad", max_tilt_rad},
+          {"leveller_steps", leveller_steps},
+          {"leveller_takeovers", leveller_takeovers},
+          {"imu_published", imu_published},
+          {"mocap_published", mocap_published},
+          {"latency_ns", runtime::to_json(latency_ns)},
+          {"wake_error_ns", runtime::to_json(wake_error_ns)}};
 }
 
 namespace {
@@ -85,8 +97,8 @@ namespace {
 class CommandMailbox {
  public:
   struct Arrival {
-    std::int64_t at_ns;   ///< CLOCK_MONOTONIC
-    double latency_ns;    ///< measurement written to this command received; NaN if it answers none of ours
+    std::int64_t at_ns;  ///< CLOCK_MONOTONIC
+    double latency_ns;   ///< measurement written to this command received; NaN if it answers none of ours
     Command command;
   };
 
@@ -331,7 +343,8 @@ double integrate_period(const PlantNodeOptions& o, qball::State& x, CommandIntak
     }
     intake.apply(arrivals[i].command, arrivals[i].at_ns, arrivals[i].latency_ns, k);
   }
-  if (t + Ts > integrated_s + 1e-9) x = qball::advance(o.parameters, x, intake.input(), t + Ts - integrated_s, disturbance);
+  if (t + Ts > integrated_s + 1e-9)
+    x = qball::advance(o.parameters, x, intake.input(), t + Ts - integrated_s, disturbance);
   return t + Ts;
 }
 
@@ -344,7 +357,8 @@ bool wait_for_answer(const PlantNodeOptions& o, CommandMailbox& mailbox, Command
     const std::size_t n = mailbox.wait_and_drain(arrivals, std::chrono::milliseconds(100));
     for (std::size_t i = 0; i < n; ++i)
       answered = intake.apply(arrivals[i].command, arrivals[i].at_ns, arrivals[i].latency_ns,
-                              static_cast<unsigned long long>(k)) || answered;
+                              static_cast<unsigned long long>(k)) ||
+                 answered;
     if (!answered && monotonic_ns() > give_up)
       throw Error(fmt::format("lockstep: no command answering sample {} within {} s", k, o.wait_s));
   }
@@ -382,11 +396,13 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     if (const Reader* r = command_reader.load()) mailbox.receive(*r);
   });
   command_reader.store(&reader);
-  const bool matched = wait_for_match(publisher.any_writer(), reader, wait, stop) && wait_until([&] { return publisher.matched(); }, wait, stop);
+  const bool matched = wait_for_match(publisher.any_writer(), reader, wait, stop) &&
+                       wait_until([&] { return publisher.matched(); }, wait, stop);
   if (!matched && !stop.load())
-    throw Error(fmt::format("no controller node matched within {} s (domain, partition and network settings "
-                            "must agree)",
-                            o.wait_s));
+    throw Error(
+        fmt::format("no controller node matched within {} s (domain, partition and network settings "
+                    "must agree)",
+                    o.wait_s));
   s.stop_reason = StopReason::kDuration;
   const RealtimeState rt = apply_realtime(o.realtime);
   for (const auto& w : rt.warnings) fmt::print(stderr, "sdtk: warning: {}\n", w);
@@ -433,7 +449,8 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
     }
     // The attitude node silent: the vehicle's own leveller commands from this sample on.
     if (leveller)
-      if (const auto level = leveller->command(x, t, intake.silent_s(monotonic_ns()), intake.status())) intake.take_over(*level);
+      if (const auto level = leveller->command(x, t, intake.silent_s(monotonic_ns()), intake.status()))
+        intake.take_over(*level);
     // Real time: sleep to the next sample instant, then apply the commands of this period,
     // each from its arrival on.
     const std::int64_t next_ns = start + (k + 1) * period_ns;
@@ -467,8 +484,8 @@ PlantSummary run_plant_node(const PlantNodeOptions& o, const std::atomic<bool>& 
   return s;
 }
 
-std::vector<HybridSample> simulate_hybrid(const qball::Parameters& p, ControllerStep& step,
-                                          const qball::State& x0, int samples) {
+std::vector<HybridSample> simulate_hybrid(const qball::Parameters& p, ControllerStep& step, const qball::State& x0,
+                                          int samples) {
   if (step.outputs() != qball::kStates || step.inputs() != qball::kInputs)
     throw InputError(fmt::format("simulate_hybrid: the controller must read {} outputs and write {} commands",
                                  qball::kStates, qball::kInputs));

@@ -30,20 +30,18 @@ RealtimeState apply_realtime(const RealtimeOptions& o) {
     }
   }
   if (o.lock_memory) {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0)
-      s.memory_locked = true;
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) s.memory_locked = true;
     else
-      s.warnings.push_back(fmt::format("mlockall not permitted ({}); pages may fault in the loop", std::strerror(errno)));
+      s.warnings.push_back(
+          fmt::format("mlockall not permitted ({}); pages may fault in the loop", std::strerror(errno)));
   }
   if (o.cpu != -2) {
     const int cpu = o.cpu >= 0 ? o.cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1;
     cpu_set_t set;
     CPU_ZERO(&set);
     CPU_SET(cpu, &set);
-    if (const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); rc == 0)
-      s.cpu = cpu;
-    else
-      s.warnings.push_back(fmt::format("pinning to CPU {} not permitted ({})", cpu, std::strerror(rc)));
+    if (const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); rc == 0) s.cpu = cpu;
+    else s.warnings.push_back(fmt::format("pinning to CPU {} not permitted ({})", cpu, std::strerror(rc)));
   }
   return s;
 }
@@ -56,7 +54,8 @@ bool fifo_thread_permitted(int priority) {
   bool ok = pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED) == 0 &&
             pthread_attr_setschedpolicy(&attr, SCHED_FIFO) == 0 && pthread_attr_setschedparam(&attr, &sp) == 0;
   pthread_t probe;
-  ok = ok && pthread_create(&probe, &attr, [](void*) -> void* { return nullptr; }, nullptr) == 0;
+  ok = ok && pthread_create(
+                 &probe, &attr, [](void*) -> void* { return nullptr; }, nullptr) == 0;
   if (ok) pthread_join(probe, nullptr);
   pthread_attr_destroy(&attr);
   return ok;

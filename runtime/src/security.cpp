@@ -81,14 +81,14 @@ SecurityFiles security_files(const std::string& dir, const std::string& identity
   if (!fs::is_directory(d))
     throw InputError(fmt::format("security: {} is not a directory (create it with sdtk security init {})", dir, dir));
   const fs::path node = d / identity;
-  SecurityFiles f{(d / "ca_cert.pem").string(),      (node / "cert.pem").string(),
-                  (node / "key.pem").string(),       (d / "ca_cert.pem").string(),
-                  (d / "governance.p7s").string(),   (node / "permissions.p7s").string()};
+  SecurityFiles f{(d / "ca_cert.pem").string(), (node / "cert.pem").string(),    (node / "key.pem").string(),
+                  (d / "ca_cert.pem").string(), (d / "governance.p7s").string(), (node / "permissions.p7s").string()};
   for (const std::string* p : {&f.identity_ca, &f.governance, &f.certificate, &f.private_key, &f.permissions}) {
     if (!fs::is_regular_file(*p))
-      throw InputError(fmt::format("security: {} is missing: {} has no identity '{}' (create it with sdtk security "
-                                   "init {} --nodes ...,{})",
-                                   *p, dir, identity, dir, identity));
+      throw InputError(
+          fmt::format("security: {} is missing: {} has no identity '{}' (create it with sdtk security "
+                      "init {} --nodes ...,{})",
+                      *p, dir, identity, dir, identity));
   }
   return f;
 }
@@ -102,16 +102,18 @@ std::string security_plugin_dir() {
     if (fs::exists(dir / "libdds_security_auth.so") && fs::exists(dir / "libdds_security_ac.so") &&
         fs::exists(dir / "libdds_security_crypto.so"))
       return dir.string();
-  throw Error(fmt::format("security: Cyclone DDS's security plugins (libdds_security_auth.so, _ac, _crypto) are not "
-                          "in {} nor {}/libddsc0debian (Debian package libddsc0debian)",
-                          lib.string(), lib.string()));
+  throw Error(
+      fmt::format("security: Cyclone DDS's security plugins (libdds_security_auth.so, _ac, _crypto) are not "
+                  "in {} nor {}/libddsc0debian (Debian package libddsc0debian)",
+                  lib.string(), lib.string()));
 }
 
 std::string cyclone_security_xml(const SecurityFiles& f) {
   const std::string lib = security_plugin_dir();
   const auto library = [&](const char* name, const char* plugin) {
     return fmt::format(R"(<Library path="{}" initFunction="init_{}" finalizeFunction="finalize_{}"/>)",
-                       xml_escape((fs::path(lib) / fmt::format("libdds_security_{}.so", name)).string()), plugin, plugin);
+                       xml_escape((fs::path(lib) / fmt::format("libdds_security_{}.so", name)).string()), plugin,
+                       plugin);
   };
   const auto file = [](const std::string& p) { return xml_escape("file:" + p); };
   return fmt::format(
@@ -127,13 +129,14 @@ std::string cyclone_security_xml(const SecurityFiles& f) {
       library("crypto", "crypto"));
 }
 
-std::string secure_cyclone_config(const std::string& base, const SecurityConfig& security,
-                                  const std::string& identity, int domain) {
+std::string secure_cyclone_config(const std::string& base, const SecurityConfig& security, const std::string& identity,
+                                  int domain) {
   if (!security.enabled()) return base;
   if (domain < 0 || domain > kMaxSecureDomain)
-    throw InputError(fmt::format("security: domain {} is outside 0-{}, the domains DDS Security documents can name in "
-                                 "Cyclone DDS 0.10",
-                                 domain, kMaxSecureDomain));
+    throw InputError(
+        fmt::format("security: domain {} is outside 0-{}, the domains DDS Security documents can name in "
+                    "Cyclone DDS 0.10",
+                    domain, kMaxSecureDomain));
   const std::string id = security.identity.empty() ? identity : security.identity;
   if (id.empty()) throw InputError("security: no identity given for the node");
   const std::string fragment = cyclone_security_xml(security_files(security.dir, id));
@@ -177,8 +180,8 @@ std::string governance_xml() {
 
 std::string permissions_xml(const std::string& name, const RoleGrant& grant, const std::string& not_before,
                             const std::string& not_after) {
-  const std::string scope = fmt::format("<domains><id_range><min>0</min><max>{}</max></id_range></domains>",
-                                        kMaxSecureDomain);
+  const std::string scope =
+      fmt::format("<domains><id_range><min>0</min><max>{}</max></id_range></domains>", kMaxSecureDomain);
   const std::string any_partition = "<partitions><partition>*</partition></partitions>";
   return fmt::format(
       R"(<?xml version="1.0" encoding="UTF-8"?>
@@ -254,8 +257,8 @@ std::string random_serial() {
 
 void sign(const OpenSsl& openssl, const fs::path& xml, const fs::path& p7s, const fs::path& ca_cert,
           const fs::path& ca_key) {
-  openssl({"smime", "-sign", "-text", "-in", xml.string(), "-out", p7s.string(), "-signer", ca_cert.string(),
-           "-inkey", ca_key.string()});
+  openssl({"smime", "-sign", "-text", "-in", xml.string(), "-out", p7s.string(), "-signer", ca_cert.string(), "-inkey",
+           ca_key.string()});
   openssl({"smime", "-verify", "-in", p7s.string(), "-CAfile", ca_cert.string(), "-out", "/dev/null"});
 }
 
@@ -268,7 +271,8 @@ void make_node(const OpenSsl& openssl, const fs::path& work, const std::string& 
   openssl({"req", "-new", "-key", (dir / "key.pem").string(), "-subj", fmt::format("/O=sdtk/CN={}", name), "-out",
            (dir / "cert.csr").string()});
   openssl({"x509", "-req", "-in", (dir / "cert.csr").string(), "-CA", ca_cert.string(), "-CAkey", ca_key.string(),
-           "-set_serial", random_serial(), "-days", std::to_string(days), "-sha256", "-out", (dir / "cert.pem").string()});
+           "-set_serial", random_serial(), "-days", std::to_string(days), "-sha256", "-out",
+           (dir / "cert.pem").string()});
   fs::remove(dir / "cert.csr");
   openssl({"verify", "-CAfile", ca_cert.string(), (dir / "cert.pem").string()});
   write_file(dir / "permissions.xml", permissions_xml(name, security_role(name), s.not_before, s.not_after));
@@ -277,7 +281,8 @@ void make_node(const OpenSsl& openssl, const fs::path& work, const std::string& 
 
 void check_init_options(const SecurityInitOptions& o) {
   if (o.dir.empty()) throw InputError("security init: no directory given");
-  if (o.days < 1 || o.days > 36500) throw InputError(fmt::format("security init: --days {} is outside [1, 36500]", o.days));
+  if (o.days < 1 || o.days > 36500)
+    throw InputError(fmt::format("security init: --days {} is outside [1, 36500]", o.days));
   if (o.nodes.empty()) throw InputError("security init: --nodes is empty");
   std::set<std::string> seen;
   for (const auto& n : o.nodes) {

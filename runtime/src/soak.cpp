@@ -85,7 +85,8 @@ LogColumns columns_of(const std::string& path, const std::vector<std::string>& h
 // The finite cells of one window, summarized into it when the rows move on to the next.
 class WindowAccumulator {
  public:
-  WindowAccumulator(std::vector<SoakWindow>& windows, const LogColumns& c) : windows_(windows), columns_(c), values_(c.windowed.size()) {}
+  WindowAccumulator(std::vector<SoakWindow>& windows, const LogColumns& c)
+      : windows_(windows), columns_(c), values_(c.windowed.size()) {}
   void add(long window, const std::vector<double>& row) {
     if (window < 0 || window >= static_cast<long>(windows_.size())) return;  // after the plant's flight
     if (window != current_) flush();
@@ -118,9 +119,13 @@ nlohmann::json series(const std::vector<ResourceSample>& samples, long ResourceS
   if (samples.empty()) return nlohmann::json::object();
   long max = 0;
   for (const auto& s : samples) max = std::max(max, s.*field);
-  const auto after = std::find_if(samples.begin(), samples.end(), [&](const ResourceSample& s) { return s.t_s >= warmup_s; });
+  const auto after =
+      std::find_if(samples.begin(), samples.end(), [&](const ResourceSample& s) { return s.t_s >= warmup_s; });
   const long base = after == samples.end() ? samples.back().*field : (*after).*field;
-  return {{"first", samples.front().*field}, {"after_warmup", base}, {"last", samples.back().*field}, {"max", max},
+  return {{"first", samples.front().*field},
+          {"after_warmup", base},
+          {"last", samples.back().*field},
+          {"max", max},
           {"growth_after_warmup", samples.back().*field - base}};
 }
 
@@ -163,17 +168,21 @@ void write_series(const SoakResult& r, const std::string& dir) {
 
 void SoakOptions::validate() const {
   const auto positive = [](double v, const char* name) {
-    if (!std::isfinite(v) || v <= 0) throw InputError(fmt::format("soak: {} must be a positive number, not {}", name, v));
+    if (!std::isfinite(v) || v <= 0)
+      throw InputError(fmt::format("soak: {} must be a positive number, not {}", name, v));
   };
   positive(rate_hz, "the rate (--rate)");
   positive(duration_s, "the duration (--duration)");
   positive(sample_every_s, "the sampling interval (--sample-every)");
   positive(window_s, "the window (--window)");
   if (sample_every_s > duration_s)
-    throw InputError(fmt::format("soak: --sample-every {} s is longer than --duration {} s", sample_every_s, duration_s));
+    throw InputError(
+        fmt::format("soak: --sample-every {} s is longer than --duration {} s", sample_every_s, duration_s));
   if (2 * window_s > duration_s)
-    throw InputError(fmt::format("soak: --window {} s leaves fewer than two windows in --duration {} s (the first is "
-                                 "the warm-up)", window_s, duration_s));
+    throw InputError(
+        fmt::format("soak: --window {} s leaves fewer than two windows in --duration {} s (the first is "
+                    "the warm-up)",
+                    window_s, duration_s));
   if (window_s * rate_hz < 1)
     throw InputError(fmt::format("soak: --window {} s holds no step at {} Hz", window_s, rate_hz));
   if (work_dir.empty() || sdtk.empty() || controller.empty())
@@ -216,16 +225,32 @@ SoakResult run_soak(const SoakOptions& o) {
   r.duration_s = o.duration_s;
   r.window_s = o.window_s;
   const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
-  const std::string plant_log = file_in(o.work_dir, "plant.csv"), controller_log = file_in(o.work_dir, "controller.csv");
+  const std::string plant_log = file_in(o.work_dir, "plant.csv"),
+                    controller_log = file_in(o.work_dir, "controller.csv");
   // The controller gets a duration a minute past the plant's, so that its statistics buffers
   // are sized for the flight before it starts (without one it reserves 2^20 steps and grows
   // past them in the loop, docs/testing.md); the plant's end still stops it (SIGINT below).
-  std::vector<std::string> ctrl_cmd{o.sdtk, "run", "controller", "--controller", o.controller, "--rate", rate,
-                                    "--duration", fmt::format("{}", o.duration_s + 60), "--domain", domain,
-                                    "--priority", std::to_string(o.fifo_priority), "--cpu", std::to_string(o.cpu),
-                                    "--json", "--log", controller_log};
-  std::vector<std::string> plant_cmd{o.sdtk, "run", "plant", "--rate", rate, "--duration", fmt::format("{}", o.duration_s),
-                                     "--domain", domain, "--json", "--log", plant_log};
+  std::vector<std::string> ctrl_cmd{o.sdtk,
+                                    "run",
+                                    "controller",
+                                    "--controller",
+                                    o.controller,
+                                    "--rate",
+                                    rate,
+                                    "--duration",
+                                    fmt::format("{}", o.duration_s + 60),
+                                    "--domain",
+                                    domain,
+                                    "--priority",
+                                    std::to_string(o.fifo_priority),
+                                    "--cpu",
+                                    std::to_string(o.cpu),
+                                    "--json",
+                                    "--log",
+                                    controller_log};
+  std::vector<std::string> plant_cmd{
+      o.sdtk,     "run",  "plant",  "--rate", rate,     "--duration", fmt::format("{}", o.duration_s),
+      "--domain", domain, "--json", "--log",  plant_log};
   if (!o.partition.empty())
     for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--partition", o.partition});
   r.nodes = {{"plant", {}}, {"controller", {}}};
@@ -237,11 +262,13 @@ SoakResult run_soak(const SoakOptions& o) {
   for (long i = 1; plant.running() && std::chrono::steady_clock::now() < deadline;) {
     const auto next = start + std::chrono::milliseconds(static_cast<long>(i * o.sample_every_s * 1000));
     if (std::chrono::steady_clock::now() < next) {
-      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(100ms, next - std::chrono::steady_clock::now()));
+      std::this_thread::sleep_for(
+          std::min<std::chrono::steady_clock::duration>(100ms, next - std::chrono::steady_clock::now()));
       continue;
     }
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const ResourceSample p = sample_process(plant.pid(), t, plant_log), c = sample_process(ctrl.pid(), t, controller_log);
+    const ResourceSample p = sample_process(plant.pid(), t, plant_log),
+                         c = sample_process(ctrl.pid(), t, controller_log);
     if (p.rss_kib == 0 || c.rss_kib == 0) break;  // a node is exiting
     r.nodes[0].samples.push_back(p);
     r.nodes[1].samples.push_back(c);
@@ -279,27 +306,38 @@ nlohmann::json to_json(const SoakResult& r) {
   for (const auto& n : r.nodes) {
     nlohmann::json samples = nlohmann::json::array();
     for (const auto& s : n.samples)
-      samples.push_back({{"t_s", s.t_s}, {"rss_kib", s.rss_kib}, {"fds", s.fds}, {"threads", s.threads},
-                         {"log_bytes", s.log_bytes}});
+      samples.push_back(
+          {{"t_s", s.t_s}, {"rss_kib", s.rss_kib}, {"fds", s.fds}, {"threads", s.threads}, {"log_bytes", s.log_bytes}});
     nodes[n.node] = {{"rss_kib", series(n.samples, &ResourceSample::rss_kib, r.window_s)},
                      {"fds", series(n.samples, &ResourceSample::fds, r.window_s)},
                      {"threads", series(n.samples, &ResourceSample::threads, r.window_s)},
                      {"samples", samples}};
   }
   const auto log = [](const LogCheck& c) {
-    return nlohmann::json{{"path", c.path}, {"rows", c.rows}, {"expected", c.expected}, {"lost", c.lost()},
-                          {"gaps", c.gaps}, {"incomplete", c.incomplete}, {"queue_dropped", c.queue_dropped}};
+    return nlohmann::json{{"path", c.path},
+                          {"rows", c.rows},
+                          {"expected", c.expected},
+                          {"lost", c.lost()},
+                          {"gaps", c.gaps},
+                          {"incomplete", c.incomplete},
+                          {"queue_dropped", c.queue_dropped}};
   };
   nlohmann::json windows = nlohmann::json::array();
   std::vector<const SoakWindow*> steady;  // after the warm-up window, with latency samples
   for (std::size_t i = 0; i < r.windows.size(); ++i) {
     const auto& w = r.windows[i];
-    windows.push_back({{"from_s", w.from_s}, {"to_s", w.to_s}, {"latency_ns", to_json_brief(w.latency_ns)},
-                       {"wake_error_ns", to_json_brief(w.wake_error_ns)}, {"compute_ns", to_json_brief(w.compute_ns)}});
+    windows.push_back({{"from_s", w.from_s},
+                       {"to_s", w.to_s},
+                       {"latency_ns", to_json_brief(w.latency_ns)},
+                       {"wake_error_ns", to_json_brief(w.wake_error_ns)},
+                       {"compute_ns", to_json_brief(w.compute_ns)}});
     if (i > 0 && w.latency_ns.count > 0) steady.push_back(&w);
   }
-  nlohmann::json drift = {{"latency_p50_ns", 0.0}, {"latency_p99_ns", 0.0}, {"wake_error_p99_ns", 0.0},
-                          {"compute_p50_ns", 0.0}, {"latency_p50_ns_per_h", slope_per_hour(steady)}};
+  nlohmann::json drift = {{"latency_p50_ns", 0.0},
+                          {"latency_p99_ns", 0.0},
+                          {"wake_error_p99_ns", 0.0},
+                          {"compute_p50_ns", 0.0},
+                          {"latency_p50_ns_per_h", slope_per_hour(steady)}};
   if (steady.size() >= 2) {
     const SoakWindow &a = *steady.front(), &b = *steady.back();
     drift["latency_p50_ns"] = b.latency_ns.p50_ns - a.latency_ns.p50_ns;
@@ -307,16 +345,11 @@ nlohmann::json to_json(const SoakResult& r) {
     drift["wake_error_p99_ns"] = b.wake_error_ns.p99_ns - a.wake_error_ns.p99_ns;
     drift["compute_p50_ns"] = b.compute_ns.p50_ns - a.compute_ns.p50_ns;
   }
-  return {{"rate_hz", r.rate_hz},
-          {"duration_s", r.duration_s},
-          {"window_s", r.window_s},
-          {"load_average", r.load_average},
-          {"nodes", nodes},
-          {"logs", {{"plant", log(r.plant_log)}, {"controller", log(r.controller_log)}}},
-          {"windows", windows},
-          {"drift", drift},
-          {"plant", r.plant},
-          {"controller", r.controller}};
+  return {{"rate_hz", r.rate_hz},   {"duration_s", r.duration_s},
+          {"window_s", r.window_s}, {"load_average", r.load_average},
+          {"nodes", nodes},         {"logs", {{"plant", log(r.plant_log)}, {"controller", log(r.controller_log)}}},
+          {"windows", windows},     {"drift", drift},
+          {"plant", r.plant},       {"controller", r.controller}};
 }
 
 }  // namespace sdtk::runtime

@@ -45,9 +45,9 @@ Distribution summarize(std::vector<double> s, int bins) {
 nlohmann::json to_json(const Distribution& d) {
   nlohmann::json h = nlohmann::json::array();
   for (const auto& b : d.histogram) h.push_back({{"from_ns", b.from_ns}, {"to_ns", b.to_ns}, {"count", b.count}});
-  return {{"count", d.count},   {"min_ns", d.min_ns}, {"mean_ns", d.mean_ns}, {"p50_ns", d.p50_ns},
-          {"p90_ns", d.p90_ns}, {"p99_ns", d.p99_ns}, {"p99_9_ns", d.p999_ns}, {"max_ns", d.max_ns},
-          {"histogram", h}};
+  return {{"count", d.count},      {"min_ns", d.min_ns}, {"mean_ns", d.mean_ns},
+          {"p50_ns", d.p50_ns},    {"p90_ns", d.p90_ns}, {"p99_ns", d.p99_ns},
+          {"p99_9_ns", d.p999_ns}, {"max_ns", d.max_ns}, {"histogram", h}};
 }
 
 std::string format_duration_ns(double ns) {
@@ -68,9 +68,10 @@ std::string format_histogram(const Distribution& d, const std::string& indent) {
   for (const auto& b : d.histogram) most = std::max(most, b.count);
   std::string out;
   for (const auto& b : d.histogram) {
-    const auto bar = static_cast<std::size_t>(std::round(40.0 * static_cast<double>(b.count) / static_cast<double>(most)));
-    out += fmt::format("{}{:>9} - {:<9} {:>8} {}\n", indent, format_duration_ns(b.from_ns),
-                       format_duration_ns(b.to_ns), b.count, std::string(bar, '#'));
+    const auto bar =
+        static_cast<std::size_t>(std::round(40.0 * static_cast<double>(b.count) / static_cast<double>(most)));
+    out += fmt::format("{}{:>9} - {:<9} {:>8} {}\n", indent, format_duration_ns(b.from_ns), format_duration_ns(b.to_ns),
+                       b.count, std::string(bar, '#'));
   }
   return out;
 }

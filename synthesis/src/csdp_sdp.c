@@ -54,8 +54,8 @@ static struct sparseblock* make_block(int var, int block, int block_size, const 
 }
 
 int sdtk_csdp_solve(int num_blocks, const int* block_sizes, int num_vars, const double* objective,
-                    const struct sdtk_sdp_entry* entries, int num_entries, double* y_out,
-                    double* primal_objective, double* dual_objective) {
+                    const struct sdtk_sdp_entry* entries, int num_entries, double* y_out, double* primal_objective,
+                    double* dual_objective) {
   if (num_blocks < 1 || num_vars < 1) return -1;
   int n = 0;
   for (int b = 0; b < num_blocks; ++b) {

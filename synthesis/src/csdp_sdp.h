@@ -28,8 +28,8 @@ struct sdtk_sdp_entry {
    infeasible, 2 dual infeasible, 3 partial success, 4 iteration limit, 5-9 numerical
    trouble) or -1 for inconsistent input or a failed allocation. */
 int sdtk_csdp_solve(int num_blocks, const int* block_sizes, int num_vars, const double* objective,
-                    const struct sdtk_sdp_entry* entries, int num_entries, double* y,
-                    double* primal_objective, double* dual_objective);
+                    const struct sdtk_sdp_entry* entries, int num_entries, double* y, double* primal_objective,
+                    double* dual_objective);
 
 #ifdef __cplusplus
 }

@@ -211,8 +211,8 @@ struct Kernel {
     const double margin = std::sqrt(kEps);
     for (Eigen::Index i = 0; i < eig.size(); ++i) {
       const std::complex<double> l = eig(i);
-      const bool stable = eq == Equation::kDiscrete ? std::abs(l) < 1.0 - margin
-                                                    : l.real() < -margin * std::max(1.0, std::abs(l));
+      const bool stable =
+          eq == Equation::kDiscrete ? std::abs(l) < 1.0 - margin : l.real() < -margin * std::max(1.0, std::abs(l));
       if (!stable) {
         a.why = fmt::format("closed-loop eigenvalue {:.6g}{:+.6g}i is not strictly stable", l.real(), l.imag());
         return a;

@@ -12,9 +12,7 @@ constexpr double kRankTolerance = 1e-10;
 constexpr double kBoundaryTolerance = 1e-8;
 constexpr double kGammaAgreement = 1e-6;  // relative
 
-double norm_scale(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  return std::max({1.0, a.norm(), b.norm()});
-}
+double norm_scale(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { return std::max({1.0, a.norm(), b.norm()}); }
 
 // A restricted to the uncontrollable subspace of (A, B) (its eigenvalues are the
 // uncontrollable modes), from the orthogonal controllability staircase: each step splits off the
@@ -138,8 +136,8 @@ void check_h2_assumptions(const GeneralizedPlant& p) {
   const Eigen::MatrixXd Ax = p.A - p.B2 * gain_x;
   const Eigen::MatrixXd Cx = p.C1 - p.D12 * gain_x;
   const double x_scale = norm_scale(Ax, Cx);
-  if (auto m = boundary_mode(uncontrollable_block(Ax.transpose(), Cx.transpose(), kRankTolerance * x_scale),
-                             discrete, x_scale);
+  if (auto m = boundary_mode(uncontrollable_block(Ax.transpose(), Cx.transpose(), kRankTolerance * x_scale), discrete,
+                             x_scale);
       !m.empty())
     fail(H2Failure::kControlZeroOnBoundary, fmt::format(" (invariant zero {})", m));
 
@@ -167,7 +165,7 @@ H2Design h2_synthesis(const GeneralizedPlant& p, DiscreteH2Form form) {
   const Eigen::MatrixXd& Y = d.y.X;
   const bool current = discrete && form == DiscreteH2Form::kCurrent;
   const Eigen::MatrixXd Rx = p.D12.transpose() * p.D12 + (discrete ? Eigen::MatrixXd(p.B2.transpose() * X * p.B2)
-                                                                    : Eigen::MatrixXd::Zero(p.controls(), p.controls()));
+                                                                   : Eigen::MatrixXd::Zero(p.controls(), p.controls()));
   Eigen::MatrixXd F0;
   if (current) {
     // R_x and C2 Y C2' + D21 D21' are positive definite when the DAREs were solvable.
@@ -213,10 +211,11 @@ H2Design h2_synthesis(const GeneralizedPlant& p, DiscreteH2Form form) {
   d.gamma_riccati = std::sqrt(std::max(gamma2, 0.0));
   // The two routes to gamma share only X and Y; a disagreement means one of them is inaccurate.
   if (std::abs(d.gamma - d.gamma_riccati) > kGammaAgreement * d.gamma)
-    throw NumericalError(fmt::format("H2 synthesis: gamma from the closed-loop Gramian ({:.12g}) and from the "
-                                     "Riccati formula ({:.12g}) disagree; X or Y is inaccurate (residuals {:.3g}, "
-                                     "{:.3g})",
-                                     d.gamma, d.gamma_riccati, d.x.relative_residual, d.y.relative_residual));
+    throw NumericalError(
+        fmt::format("H2 synthesis: gamma from the closed-loop Gramian ({:.12g}) and from the "
+                    "Riccati formula ({:.12g}) disagree; X or Y is inaccurate (residuals {:.3g}, "
+                    "{:.3g})",
+                    d.gamma, d.gamma_riccati, d.x.relative_residual, d.y.relative_residual));
 
   if (p.D22.size() > 0 && p.D22.cwiseAbs().maxCoeff() != 0.0) {
     // u = Ck xk + Dk (y - D22 u)  =>  u = S (Ck xk + Dk y) with S = (I + Dk D22)^-1.
@@ -242,9 +241,10 @@ StateSpace closed_loop_with_d22(const GeneralizedPlant& plant, const StateSpace&
   const Eigen::Index m = plant.controls();
   const Eigen::PartialPivLU<Eigen::MatrixXd> lu(Eigen::MatrixXd::Identity(m, m) - controller.D * plant.D22);
   if (!(lu.rcond() > 1e-12))
-    throw NumericalError(fmt::format("closed loop: I - Dk D22 is singular (rcond {:.3g}); the loop of the "
-                                     "controller and the plant is not well posed",
-                                     lu.rcond()));
+    throw NumericalError(
+        fmt::format("closed loop: I - Dk D22 is singular (rcond {:.3g}); the loop of the "
+                    "controller and the plant is not well posed",
+                    lu.rcond()));
   StateSpace k = controller;
   const Eigen::MatrixXd Cs = lu.solve(controller.C), Ds = lu.solve(controller.D);
   k.A = controller.A + controller.B * plant.D22 * Cs;

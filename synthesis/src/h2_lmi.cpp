@@ -49,7 +49,7 @@ void add(Variables& v, const Coordinate& c, double value) {
 
 Variables zero_variables(const GeneralizedPlant& p) {
   const int n = p.states(), nz = p.performance_outputs(), nu = p.controls(), ny = p.measurements();
-  return {MatrixXd::Zero(n, n), MatrixXd::Zero(n, n), MatrixXd::Zero(nz, nz),
+  return {MatrixXd::Zero(n, n), MatrixXd::Zero(n, n),  MatrixXd::Zero(nz, nz),
           MatrixXd::Zero(n, n), MatrixXd::Zero(nu, n), MatrixXd::Zero(n, ny)};
 }
 
@@ -123,14 +123,13 @@ std::string csdp_status_text(int status) {
 H2LmiDesign h2_lmi(const GeneralizedPlant& plant, const H2LmiOptions& options) {
   plant.validate();
   if (plant.is_discrete())
-    throw InputError(fmt::format("h2 LMI route: the LMIs (5.77) are for continuous plants; this one has Ts = {} s "
-                                 "(use the Riccati route)",
-                                 plant.Ts));
+    throw InputError(
+        fmt::format("h2 LMI route: the LMIs (5.77) are for continuous plants; this one has Ts = {} s "
+                    "(use the Riccati route)",
+                    plant.Ts));
   if (plant.D11.size() > 0 && plant.D11.cwiseAbs().maxCoeff() != 0.0)
-    throw H2AssumptionError(H2Failure::kD11NonZero,
-                            fmt::format("h2 LMI route: {}", to_string(H2Failure::kD11NonZero)));
-  if (!(options.margin > 0.0))
-    throw InputError(fmt::format("h2 LMI route: margin = {} must be > 0", options.margin));
+    throw H2AssumptionError(H2Failure::kD11NonZero, fmt::format("h2 LMI route: {}", to_string(H2Failure::kD11NonZero)));
+  if (!(options.margin > 0.0)) throw InputError(fmt::format("h2 LMI route: margin = {} must be > 0", options.margin));
 
   GeneralizedPlant p = plant;
   p.D22.setZero();  // loop shift, see h2.h

@@ -110,8 +110,8 @@ Peak continuous_peak(const StateSpace& sys, const Eigen::VectorXcd& poles, doubl
     // No progress: the remaining "imaginary" eigenvalues are stable ones close to the axis.
     if (!(best.gamma > (1.0 + tolerance) * before)) return best;
   }
-  throw NumericalError(fmt::format("hinf_norm: no convergence in {} iterations (tolerance {:.1e})", kMaxIterations,
-                                   tolerance));
+  throw NumericalError(
+      fmt::format("hinf_norm: no convergence in {} iterations (tolerance {:.1e})", kMaxIterations, tolerance));
 }
 
 /// The continuous system with the same H-infinity norm (z = (1 + s) / (1 - s)).

@@ -21,8 +21,7 @@ LqrWeights output_weights(const Eigen::Ref<const Eigen::MatrixXd>& C, int inputs
 LqrWeights bryson_weights(const Eigen::Ref<const Eigen::VectorXd>& x_max,
                           const Eigen::Ref<const Eigen::VectorXd>& u_max) {
   for (Eigen::Index i = 0; i < x_max.size(); ++i) {
-    if (!(x_max(i) > 0.0))
-      throw InputError(fmt::format("Bryson's rule: x_max[{}] = {} must be > 0", i + 1, x_max(i)));
+    if (!(x_max(i) > 0.0)) throw InputError(fmt::format("Bryson's rule: x_max[{}] = {} must be > 0", i + 1, x_max(i)));
   }
   for (Eigen::Index i = 0; i < u_max.size(); ++i) {
     if (!(u_max(i) > 0.0) || !std::isfinite(u_max(i)))

@@ -20,15 +20,13 @@ using Eigen::MatrixXd;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-void check_input(const char* what, const Eigen::Ref<const MatrixXd>& A,
-                 const Eigen::Ref<const MatrixXd>& Q) {
+void check_input(const char* what, const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& Q) {
   if (A.rows() != A.cols() || A.rows() == 0)
     throw InputError(fmt::format("{}: A is {}x{}, expected square and non-empty", what, A.rows(), A.cols()));
   if (Q.rows() != A.rows() || Q.cols() != A.rows())
-    throw InputError(fmt::format("{}: Q is {}x{}, expected {}x{} like A", what, Q.rows(), Q.cols(),
-                                 A.rows(), A.rows()));
-  if (!A.allFinite() || !Q.allFinite())
-    throw InputError(fmt::format("{}: A or Q has a non-finite entry", what));
+    throw InputError(
+        fmt::format("{}: Q is {}x{}, expected {}x{} like A", what, Q.rows(), Q.cols(), A.rows(), A.rows()));
+  if (!A.allFinite() || !Q.allFinite()) throw InputError(fmt::format("{}: A or Q has a non-finite entry", what));
   const double q = Q.cwiseAbs().maxCoeff();
   if ((Q - Q.transpose()).cwiseAbs().maxCoeff() > 1e-12 * q)
     throw InputError(fmt::format("{}: Q is not symmetric", what));
@@ -65,8 +63,7 @@ MatrixXd symmetrized(const MatrixXd& X) { return 0.5 * (X + X.transpose()); }
 
 }  // namespace
 
-Eigen::MatrixXd lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Q) {
+Eigen::MatrixXd lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& Q) {
   check_input("lyapunov", A, Q);
   const Index n = A.rows();
   Eigen::RealSchur<MatrixXd> schur(A);
@@ -80,15 +77,15 @@ Eigen::MatrixXd lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A,
   for (Index i = 0; i < n; ++i)
     for (Index j = i; j < n; ++j)
       if (std::abs(lambda(i) + lambda(j)) <= tol)
-        throw NumericalError(fmt::format(
-            "lyapunov: A has eigenvalues {:.6g}{:+.6g}i and {:.6g}{:+.6g}i that sum to zero, so "
-            "A X + X A' + Q = 0 has no unique solution",
-            lambda(i).real(), lambda(i).imag(), lambda(j).real(), lambda(j).imag()));
+        throw NumericalError(
+            fmt::format("lyapunov: A has eigenvalues {:.6g}{:+.6g}i and {:.6g}{:+.6g}i that sum to zero, so "
+                        "A X + X A' + Q = 0 has no unique solution",
+                        lambda(i).real(), lambda(i).imag(), lambda(j).real(), lambda(j).imag()));
 
   MatrixXd C = -(U.transpose() * Q * U);
   double scale = 1.0;
-  const lapack_int info = LAPACKE_dtrsyl(LAPACK_COL_MAJOR, 'N', 'T', 1, n, n, T.data(), n, T.data(), n,
-                                         C.data(), n, &scale);
+  const lapack_int info =
+      LAPACKE_dtrsyl(LAPACK_COL_MAJOR, 'N', 'T', 1, n, n, T.data(), n, T.data(), n, C.data(), n, &scale);
   if (info < 0) throw NumericalError(fmt::format("lyapunov: dtrsyl argument {} invalid", -info));
   if (info == 1)
     throw NumericalError("lyapunov: A has eigenvalues close to lambda_i + lambda_j = 0 (dtrsyl had to perturb)");
@@ -100,8 +97,7 @@ Eigen::MatrixXd discrete_lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A,
   check_input("discrete_lyapunov", A, Q);
   const Index n = A.rows();
   Eigen::RealSchur<MatrixXd> schur(A);
-  if (schur.info() != Eigen::Success)
-    throw NumericalError("discrete_lyapunov: Schur decomposition of A failed");
+  if (schur.info() != Eigen::Success) throw NumericalError("discrete_lyapunov: Schur decomposition of A failed");
   const MatrixXd& T = schur.matrixT();
   const MatrixXd& U = schur.matrixU();
 
@@ -110,10 +106,10 @@ Eigen::MatrixXd discrete_lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A,
   for (Index i = 0; i < n; ++i)
     for (Index j = i; j < n; ++j)
       if (std::abs(lambda(i) * lambda(j) - 1.0) <= tol)
-        throw NumericalError(fmt::format(
-            "discrete_lyapunov: A has eigenvalues {:.6g}{:+.6g}i and {:.6g}{:+.6g}i with product 1, "
-            "so A X A' - X + Q = 0 has no unique solution",
-            lambda(i).real(), lambda(i).imag(), lambda(j).real(), lambda(j).imag()));
+        throw NumericalError(
+            fmt::format("discrete_lyapunov: A has eigenvalues {:.6g}{:+.6g}i and {:.6g}{:+.6g}i with product 1, "
+                        "so A X A' - X + Q = 0 has no unique solution",
+                        lambda(i).real(), lambda(i).imag(), lambda(j).real(), lambda(j).imag()));
 
   // T Y T' - Y = -C with C = U'QU, solved block column by block column from the last one
   // (Barraud's recursion): column block j only involves the blocks of Y right of and below it.
@@ -167,16 +163,14 @@ double h2_norm(const StateSpace& sys, std::string* reason) {
   const Eigen::VectorXcd poles = Eigen::EigenSolver<MatrixXd>(sys.A, false).eigenvalues();
   if (!sys.is_discrete()) {
     const double abscissa = poles.real().maxCoeff();
-    if (abscissa >= 0.0)
-      return infinite(fmt::format("unstable: a pole has real part {:.6g} >= 0", abscissa));
+    if (abscissa >= 0.0) return infinite(fmt::format("unstable: a pole has real part {:.6g} >= 0", abscissa));
     if (sys.D.size() > 0 && sys.D.cwiseAbs().maxCoeff() > 0.0)
       return infinite("continuous system with D != 0 is not strictly proper");
     const MatrixXd Wc = lyapunov(sys.A, sys.B * sys.B.transpose());
     return std::sqrt(std::max(0.0, (sys.C * Wc * sys.C.transpose()).trace()));
   }
   const double radius = poles.cwiseAbs().maxCoeff();
-  if (radius >= 1.0)
-    return infinite(fmt::format("unstable: a pole has magnitude {:.6g} >= 1", radius));
+  if (radius >= 1.0) return infinite(fmt::format("unstable: a pole has magnitude {:.6g} >= 1", radius));
   const MatrixXd Wc = discrete_lyapunov(sys.A, sys.B * sys.B.transpose());
   return std::sqrt(std::max(0.0, (sys.C * Wc * sys.C.transpose() + sys.D * sys.D.transpose()).trace()));
 }

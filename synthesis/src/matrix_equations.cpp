@@ -31,9 +31,8 @@ ComplexQz complex_qz(const char* fn, const MatrixXd& P, const MatrixXd& R) {
   ComplexQz qz{P.cast<Complex>(), R.cast<Complex>(), MatrixXcd(n, n), MatrixXcd(n, n)};
   Eigen::VectorXcd alpha(n), beta(n);
   lapack_int sdim = 0;
-  const lapack_int info =
-      LAPACKE_zgges(LAPACK_COL_MAJOR, 'V', 'V', 'N', nullptr, n, qz.S.data(), n, qz.T.data(), n, &sdim, alpha.data(),
-                    beta.data(), qz.left.data(), n, qz.right.data(), n);
+  const lapack_int info = LAPACKE_zgges(LAPACK_COL_MAJOR, 'V', 'V', 'N', nullptr, n, qz.S.data(), n, qz.T.data(), n,
+                                        &sdim, alpha.data(), beta.data(), qz.left.data(), n, qz.right.data(), n);
   if (info != 0)
     throw LyapunovError(LyapunovFailure::kSchurFailed,
                         fmt::format("{}: the QZ iteration (zgges) failed, info {}", fn, info));
@@ -126,8 +125,7 @@ MatrixEquationSolution lyap(const Eigen::Ref<const Eigen::MatrixXd>& A, const Ei
                             const Eigen::Ref<const Eigen::MatrixXd>& B, const Eigen::Ref<const Eigen::MatrixXd>& E) {
   const Index n = A.rows(), m = validate("lyap", A, Q, B, E);
   const MatrixXd In = MatrixXd::Identity(n, n), Im = MatrixXd::Identity(m, m);
-  if (B.size() > 0)
-    return solve({"lyap", A, Im, In, B, "an eigenvalue of A plus one of B is zero"}, Q, false);
+  if (B.size() > 0) return solve({"lyap", A, Im, In, B, "an eigenvalue of A plus one of B is zero"}, Q, false);
   const bool symmetric = is_symmetric(Q);
   if (E.size() > 0)
     return solve({"lyap", A, E.transpose(), E, A.transpose(), "two eigenvalues of (A, E) sum to zero"}, Q, symmetric);
@@ -138,8 +136,7 @@ MatrixEquationSolution dlyap(const Eigen::Ref<const Eigen::MatrixXd>& A, const E
                              const Eigen::Ref<const Eigen::MatrixXd>& B, const Eigen::Ref<const Eigen::MatrixXd>& E) {
   const Index n = A.rows(), m = validate("dlyap", A, Q, B, E);
   const MatrixXd In = MatrixXd::Identity(n, n), Im = MatrixXd::Identity(m, m);
-  if (B.size() > 0)
-    return solve({"dlyap", A, B, -In, Im, "an eigenvalue of A times one of B is 1"}, Q, false);
+  if (B.size() > 0) return solve({"dlyap", A, B, -In, Im, "an eigenvalue of A times one of B is 1"}, Q, false);
   const bool symmetric = is_symmetric(Q);
   if (E.size() > 0)
     return solve({"dlyap", A, A.transpose(), -E, E.transpose(), "two eigenvalues of (A, E) have product 1"}, Q,

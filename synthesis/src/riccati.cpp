@@ -70,9 +70,16 @@ Problem validate(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eigen::Re
   if (S.size() > 0) riccati_preconditions::require_shape(solver, "S", S, n, m);
   if (E.size() > 0) riccati_preconditions::require_shape(solver, "E", E, n, n);
 
-  Problem p{kind, n, m, A, B, Q, R,
+  Problem p{kind,
+            n,
+            m,
+            A,
+            B,
+            Q,
+            R,
             S.size() > 0 ? MatrixXd(S) : MatrixXd::Zero(n, m),
-            E.size() > 0 ? MatrixXd(E) : MatrixXd::Identity(n, n), false};
+            E.size() > 0 ? MatrixXd(E) : MatrixXd::Identity(n, n),
+            false};
   riccati_preconditions::require_symmetric(solver, "Q", p.Q);
   riccati_preconditions::require_symmetric(solver, "R", p.R);
   p.Q = symmetric_part(p.Q);
@@ -206,8 +213,7 @@ double pbh_margin(const MatrixXd& A, const MatrixXd& E, const MatrixXd& BorC, st
 
 /// Eigenvalues of the pencil (A, E), E nonsingular.
 VectorXcd pencil_eigenvalues(const MatrixXd& A, const MatrixXd& E, bool descriptor) {
-  return Eigen::EigenSolver<MatrixXd>(descriptor ? MatrixXd(E.partialPivLu().solve(A)) : A, false)
-      .eigenvalues();
+  return Eigen::EigenSolver<MatrixXd>(descriptor ? MatrixXd(E.partialPivLu().solve(A)) : A, false).eigenvalues();
 }
 
 /// A - B R^-1 S' and Q - S R^-1 S' when R is invertible and the latter is positive
@@ -332,7 +338,8 @@ Pencil compressed_pencil(const Problem& p, double sigma) {
   const double wmax = W.cwiseAbs().maxCoeff();
   for (Index k = 0; k < m; ++k) {
     if (!(std::abs(qr.matrixQR()(k, k)) > N * kEps * wmax)) {
-      if (p.kind == Kind::kContinuous) fail(p.kind, RiccatiFailure::kRNotPositiveDefinite, "[B; S; R] is rank deficient");
+      if (p.kind == Kind::kContinuous)
+        fail(p.kind, RiccatiFailure::kRNotPositiveDefinite, "[B; S; R] is rank deficient");
       fail(p.kind, RiccatiFailure::kSingularClosedLoopR,
            "[B; -S; R] is rank deficient, so R + B'XB is singular for every X");
     }
@@ -383,7 +390,8 @@ Outcome<StableSubspace> stable_subspace(const Problem& p, Pencil pencil, bool ba
   const lapack_int info = LAPACKE_dgges(
       LAPACK_COL_MAJOR, 'N', 'V', 'S', p.kind == Kind::kContinuous ? select_stable_continuous : select_stable_discrete,
       n2, Lr.data(), n2, Mr.data(), n2, &sdim, alphar.data(), alphai.data(), beta.data(), nullptr, 1, Z.data(), n2);
-  if (info < 0 || (info > 0 && info <= n2)) return Miss{false, fmt::format("the QZ algorithm failed (dgges info {})", info)};
+  if (info < 0 || (info > 0 && info <= n2))
+    return Miss{false, fmt::format("the QZ algorithm failed (dgges info {})", info)};
 
   // A singular pencil (det(L - lambda M) = 0 for all lambda) shows as alpha = beta = 0.
   for (Index k = 0; k < n2; ++k)
@@ -397,7 +405,8 @@ Outcome<StableSubspace> stable_subspace(const Problem& p, Pencil pencil, bool ba
                : "";
   if (info > 0)  // n2 + 2: reordering failed; n2 + 3: roundoff moved eigenvalues across the boundary
     return Miss{boundary, note + fmt::format("reordering the generalized Schur form failed (dgges info {})", info)};
-  if (sdim != n) return Miss{boundary, note + fmt::format("the pencil has {} stable eigenvalues, expected n = {}", sdim, n)};
+  if (sdim != n)
+    return Miss{boundary, note + fmt::format("the pencil has {} stable eigenvalues, expected n = {}", sdim, n)};
 
   MatrixXd U = Z.leftCols(n);
   if (balance) LAPACKE_dggbak(LAPACK_COL_MAJOR, job, 'R', n2, ilo, ihi, lscale.data(), rscale.data(), n, U.data(), n2);
@@ -416,7 +425,8 @@ Outcome<Graph> graph_solution(const Problem& p, const MatrixXd& U, double sigma)
   const Eigen::PartialPivLU<MatrixXd> luU1(U1);
   const double rcond = luU1.rcond();
   if (!(rcond > kEps))
-    return Miss{false, fmt::format("the stable deflating subspace is not a graph: U11 is singular (rcond = {:.3g})", rcond)};
+    return Miss{false,
+                fmt::format("the stable deflating subspace is not a graph: U11 is singular (rcond = {:.3g})", rcond)};
   const MatrixXd X = p.descriptor ? MatrixXd((p.E * U1).transpose().partialPivLu().solve(U2.transpose()))
                                   : MatrixXd(luU1.transpose().solve(U2.transpose()));
   return Graph{symmetric_part(X) * sigma, rcond};
@@ -456,13 +466,14 @@ ClosedLoop closed_loop(const Problem& p, const MatrixXd& K) {
   lapack_int ilo = 0, ihi = 0;
   double abnrm = 0;
   const double ac_norm = Ac.norm();
-  const lapack_int info = LAPACKE_dgeevx(LAPACK_COL_MAJOR, 'N', 'V', 'V', 'E', n, Ac.data(), n, wr.data(), wi.data(),
-                                         vl.data(), n, vr.data(), n, &ilo, &ihi, scale.data(), &abnrm, rconde.data(),
-                                         rcondv.data());
+  const lapack_int info =
+      LAPACKE_dgeevx(LAPACK_COL_MAJOR, 'N', 'V', 'V', 'E', n, Ac.data(), n, wr.data(), wi.data(), vl.data(), n,
+                     vr.data(), n, &ilo, &ihi, scale.data(), &abnrm, rconde.data(), rcondv.data());
   ClosedLoop c{VectorXcd(n), Eigen::VectorXd(n)};
   for (Index k = 0; k < n; ++k) {
     c.eigenvalues(k) = {wr(k), wi(k)};
-    c.error_bound(k) = info == 0 && rconde(k) > 0.0 ? kEps * ac_norm / rconde(k) : std::numeric_limits<double>::infinity();
+    c.error_bound(k) =
+        info == 0 && rconde(k) > 0.0 ? kEps * ac_norm / rconde(k) : std::numeric_limits<double>::infinity();
   }
   return c;
 }
@@ -592,8 +603,7 @@ RiccatiSolution solve_paths(const Problem& p, const RiccatiOptions& options) {
   if (options.method == RiccatiMethod::kDoubling) {
     if (a.ok && a.solution.relative_residual <= kDoublingFallback) return std::move(a.solution);
     fail(p.kind, a.ok ? RiccatiFailure::kNoStabilizingSolution : a.failure,
-         a.ok ? fmt::format("doubling: relative residual {:.3g}", a.solution.relative_residual)
-              : "doubling: " + a.why);
+         a.ok ? fmt::format("doubling: relative residual {:.3g}", a.solution.relative_residual) : "doubling: " + a.why);
   }
   try {
     RiccatiSolution q = solve(p, options);
@@ -647,42 +657,30 @@ Residual residual_for(Kind kind, const Eigen::Ref<const MatrixXd>& A, const Eige
 }
 }  // namespace
 
-Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X) {
   return residual_for(Kind::kContinuous, A, B, Q, R, S, E, X).F;
 }
 
-Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X) {
   return residual_for(Kind::kDiscrete, A, B, Q, R, S, E, X).F;
 }
 
-double care_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+double care_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X) {
   return residual_for(Kind::kContinuous, A, B, Q, R, S, E, X).relative();
 }
 
-double dare_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+double dare_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X) {
   return residual_for(Kind::kDiscrete, A, B, Q, R, S, E, X).relative();
 }

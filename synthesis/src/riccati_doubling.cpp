@@ -12,8 +12,8 @@
 namespace sdtk {
 namespace {
 
-using Eigen::Index;
 using doubling::Equation;
+using Eigen::Index;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kMaxRelativeResidual = 1e-10;
@@ -92,15 +92,13 @@ RiccatiSolution care_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const 
   return fixed<N, M>(Equation::kContinuous, A, B, Q, R, S);
 }
 
-#define SDTK_DOUBLING_SIZE(N, M)                                                                          \
-  template RiccatiSolution dare_doubling_fixed<N, M>(                                                          \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
-      const Eigen::Matrix<double, N, M>&);                                                               \
-  template RiccatiSolution care_doubling_fixed<N, M>(                                                          \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
-      const Eigen::Matrix<double, N, M>&);
+#define SDTK_DOUBLING_SIZE(N, M)                                                                                  \
+  template RiccatiSolution dare_doubling_fixed<N, M>(                                                             \
+      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&, const Eigen::Matrix<double, N, N>&, \
+      const Eigen::Matrix<double, M, M>&, const Eigen::Matrix<double, N, M>&);                                    \
+  template RiccatiSolution care_doubling_fixed<N, M>(                                                             \
+      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&, const Eigen::Matrix<double, N, N>&, \
+      const Eigen::Matrix<double, M, M>&, const Eigen::Matrix<double, N, M>&);
 SDTK_DOUBLING_SIZE(2, 1)
 SDTK_DOUBLING_SIZE(5, 1)
 #undef SDTK_DOUBLING_SIZE

@@ -15,8 +15,8 @@ using Eigen::MatrixXd;
 template <int N, int M>
 Attempt fixed(Equation eq, const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
               const MatrixXd& S) {
-  return solve<N, M>(eq, Eigen::Matrix<double, N, N>(A), Eigen::Matrix<double, N, M>(B),
-                     Eigen::Matrix<double, N, N>(Q), Eigen::Matrix<double, M, M>(R), Eigen::Matrix<double, N, M>(S));
+  return solve<N, M>(eq, Eigen::Matrix<double, N, N>(A), Eigen::Matrix<double, N, M>(B), Eigen::Matrix<double, N, N>(Q),
+                     Eigen::Matrix<double, M, M>(R), Eigen::Matrix<double, N, M>(S));
 }
 
 }  // namespace

@@ -17,7 +17,7 @@ namespace sdtk::test {
 struct NamedPlant {
   std::string name;
   StateSpace sys;
-  bool simple_poles;  ///< no repeated eigenvalue, so computed poles are well conditioned
+  bool simple_poles;             ///< no repeated eigenvalue, so computed poles are well conditioned
   Eigen::VectorXcd exact_poles;  ///< eigenvalues of A, known in closed form
 };
 
@@ -36,14 +36,25 @@ inline std::vector<NamedPlant> discretize_plants() {
   qx.D = M::Zero(1, 1);
   return {
       {"qball_x", qx, false, complex_vector({0, 0, 0, 0, -15})},
-      {"singular", {(M(3, 3) << -1, 1, 0, 0, 0, 1, 0, 0, -4).finished(), (M(3, 1) << 0, 0, 1).finished(),
-                    (M(1, 3) << 1, 0.5, 0).finished(), M::Zero(1, 1)}, true, complex_vector({-1, 0, -4})},
-      {"triple_integrator", {(M(3, 3) << 0, 1, 0, 0, 0, 1, 0, 0, 0).finished(), (M(3, 1) << 0, 0, 1).finished(),
-                             (M(1, 3) << 1, 0, 0).finished(), M::Zero(1, 1)}, false, complex_vector({0, 0, 0})},
-      {"stiff", {(M(2, 2) << -1, 1, 0, -1e4).finished(), (M(2, 1) << 0, 1e4).finished(),
-                 (M(1, 2) << 1, 1e-3).finished(), M::Zero(1, 1)}, true, complex_vector({-1, -1e4})},
-      {"resonant_biproper", {(M(2, 2) << 0, 1, -100, -2).finished(), (M(2, 1) << 0, 1).finished(),
-                             (M(1, 2) << 50, 1).finished(), M::Constant(1, 1, 0.5)}, true,
+      {"singular",
+       {(M(3, 3) << -1, 1, 0, 0, 0, 1, 0, 0, -4).finished(), (M(3, 1) << 0, 0, 1).finished(),
+        (M(1, 3) << 1, 0.5, 0).finished(), M::Zero(1, 1)},
+       true,
+       complex_vector({-1, 0, -4})},
+      {"triple_integrator",
+       {(M(3, 3) << 0, 1, 0, 0, 0, 1, 0, 0, 0).finished(), (M(3, 1) << 0, 0, 1).finished(),
+        (M(1, 3) << 1, 0, 0).finished(), M::Zero(1, 1)},
+       false,
+       complex_vector({0, 0, 0})},
+      {"stiff",
+       {(M(2, 2) << -1, 1, 0, -1e4).finished(), (M(2, 1) << 0, 1e4).finished(), (M(1, 2) << 1, 1e-3).finished(),
+        M::Zero(1, 1)},
+       true,
+       complex_vector({-1, -1e4})},
+      {"resonant_biproper",
+       {(M(2, 2) << 0, 1, -100, -2).finished(), (M(2, 1) << 0, 1).finished(), (M(1, 2) << 50, 1).finished(),
+        M::Constant(1, 1, 0.5)},
+       true,
        complex_vector({{-1, std::sqrt(99.0)}, {-1, -std::sqrt(99.0)}})},
   };
 }

@@ -15,9 +15,9 @@
 #include "sdtk/model/qball_x4.h"
 #include "support.h"
 
-extern "C" void mb05nd_(const int* n, const double* delta, const double* a, const int* lda, double* ex,
-                        const int* ldex, double* exint, const int* ldexin, const double* tol, int* iwork,
-                        double* dwork, const int* ldwork, int* info);
+extern "C" void mb05nd_(const int* n, const double* delta, const double* a, const int* lda, double* ex, const int* ldex,
+                        double* exint, const int* ldexin, const double* tol, int* iwork, double* dwork,
+                        const int* ldwork, int* info);
 
 using namespace sdtk;
 using cd = std::complex<double>;
@@ -127,9 +127,8 @@ TEST_CASE("bilinear and Euler maps satisfy their frequency-response identities u
     for (double T : test_periods()) {
       INFO(plant.name << " Ts = " << T);
       const auto& c = plant.sys;
-      CHECK(worst_relative_response(c2d(c, T, C2dMethod::kTustin), [&](double w) {
-              return siso(c, cd(0, 2.0 / T * std::tan(w * T / 2.0)));
-            }) < 1e-9);
+      CHECK(worst_relative_response(c2d(c, T, C2dMethod::kTustin),
+                                    [&](double w) { return siso(c, cd(0, 2.0 / T * std::tan(w * T / 2.0))); }) < 1e-9);
       const double alpha = kPrewarp / std::tan(kPrewarp * T / 2.0);
       const auto pw = c2d(c, T, C2dMethod::kPrewarp, {kPrewarp});
       CHECK(worst_relative_response(pw, [&](double w) { return siso(c, cd(0, alpha * std::tan(w * T / 2.0))); }) <
@@ -137,9 +136,8 @@ TEST_CASE("bilinear and Euler maps satisfy their frequency-response identities u
       // The point of prewarping: exact at the prewarp frequency.
       const cd at_w = siso(c, cd(0, kPrewarp));
       CHECK(std::abs(siso(pw, std::exp(cd(0, kPrewarp * T))) - at_w) / std::abs(at_w) < 1e-9);
-      CHECK(worst_relative_response(c2d(c, T, C2dMethod::kEuler), [&](double w) {
-              return siso(c, (std::exp(cd(0, w * T)) - 1.0) / T);
-            }) < 1e-9);
+      CHECK(worst_relative_response(c2d(c, T, C2dMethod::kEuler),
+                                    [&](double w) { return siso(c, (std::exp(cd(0, w * T)) - 1.0) / T); }) < 1e-9);
       CHECK(worst_relative_response(c2d(c, T, C2dMethod::kBackwardEuler), [&](double w) {
               const cd z = std::exp(cd(0, w * T));
               return siso(c, (z - 1.0) / (T * z));
@@ -226,7 +224,7 @@ TEST_CASE("matched maps finite zeros by exp(sT), r - 1 zeros to -1, and matches 
       for (Eigen::Index i = 0; i < zc.size(); ++i) want(i) = std::exp(zc(i) * T);
       for (Eigen::Index i = zc.size(); i < want.size(); ++i) want(i) = -1.0;
       CHECK(test::pole_set_distance(siso_zeros(d), want) < 1e-7);  // zeros: QZ, less accurate
-      CHECK((d.D(0, 0) == 0.0) == (plant.sys.D(0, 0) == 0.0));       // strictly proper stays so
+      CHECK((d.D(0, 0) == 0.0) == (plant.sys.D(0, 0) == 0.0));     // strictly proper stays so
       // Low-frequency asymptote: s^k H(s) ~ ((z - 1)/T)^k H_d(z) near s = 0, z = 1.
       const int k = static_cast<int>((plant.exact_poles.array().abs() == 0.0).count());
       const double eps = 1e-4;  // rad/s; both sides are O(eps / |nearest nonzero pole|) off
@@ -309,9 +307,9 @@ TEST_CASE("c2d rejects bad input with InputError and singular maps with Discreti
   CHECK_THROWS_AS(c2d(c, 0.0, C2dMethod::kZoh), InputError);
   CHECK_THROWS_AS(c2d(c, std::nan(""), C2dMethod::kZoh), InputError);
   CHECK_THROWS_AS(c2d(c2d(c, 0.01, C2dMethod::kZoh), 0.01, C2dMethod::kZoh), InputError);
-  CHECK_THROWS_AS(c2d(c, 0.01, C2dMethod::kPrewarp), InputError);                    // no frequency
-  CHECK_THROWS_AS(c2d(c, 0.01, C2dMethod::kPrewarp, {M_PI / 0.01}), InputError);     // at Nyquist
-  CHECK_THROWS_AS(c2d(plants[4].sys, 0.01, C2dMethod::kImpulse), InputError);        // D != 0
+  CHECK_THROWS_AS(c2d(c, 0.01, C2dMethod::kPrewarp), InputError);                                       // no frequency
+  CHECK_THROWS_AS(c2d(c, 0.01, C2dMethod::kPrewarp, {M_PI / 0.01}), InputError);                        // at Nyquist
+  CHECK_THROWS_AS(c2d(plants[4].sys, 0.01, C2dMethod::kImpulse), InputError);                           // D != 0
   CHECK_THROWS_AS(c2d(qball::x_position(qball::Parameters{}), 0.01, C2dMethod::kMatched), InputError);  // MIMO
   const StateSpace at_two_over_T{Eigen::MatrixXd::Constant(1, 1, 200.0), Eigen::MatrixXd::Ones(1, 1),
                                  Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Zero(1, 1)};

@@ -82,9 +82,7 @@ const test::NamedPlant& plant_named(const std::string& name) {
   throw std::logic_error("unreachable");
 }
 
-int poles_at_zero(const test::NamedPlant& p) {
-  return static_cast<int>((p.exact_poles.array().abs() == 0.0).count());
-}
+int poles_at_zero(const test::NamedPlant& p) { return static_cast<int>((p.exact_poles.array().abs() == 0.0).count()); }
 
 // The sdtk discretization of one case.
 StateSpace sdtk_c2d(const json& c) {
@@ -150,7 +148,8 @@ using cld = std::complex<long double>;
 
 }  // namespace
 
-TEST_CASE("the Octave file: plants equal the test plants, every plant x Ts x method present (Octave has no Euler)", "[octave]") {
+TEST_CASE("the Octave file: plants equal the test plants, every plant x Ts x method present (Octave has no Euler)",
+          "[octave]") {
   const json& o = octave();
   CHECK_THAT(o["about"].get<std::string>(), Catch::Contains("control 3.4"));
   const std::set<std::string> octave_methods{"zoh", "foh", "tustin", "prewarp", "matched", "impulse"};
@@ -188,8 +187,7 @@ TEST_CASE("the Octave file: plants equal the test plants, every plant x Ts x met
   CHECK(o["cases"].size() == 116);
 }
 
-TEST_CASE("c2d frequency response equals Octave's to 1e-9 (zoh, foh, tustin, prewarp, matched, impulse)",
-          "[octave]") {
+TEST_CASE("c2d frequency response equals Octave's to 1e-9 (zoh, foh, tustin, prewarp, matched, impulse)", "[octave]") {
   std::map<std::string, int> per_method;
   int compared = 0;
   for (const auto& c : octave()["cases"]) {
@@ -226,8 +224,7 @@ TEST_CASE("matched with a pole at s = 0: Octave's gain rule, poles and zeros to 
   }
 }
 
-TEST_CASE("matched of the QBall X subsystem: Octave within its root accuracy, sdtk exact in closed form",
-          "[octave]") {
+TEST_CASE("matched of the QBall X subsystem: Octave within its root accuracy, sdtk exact in closed form", "[octave]") {
   // Octave computes the 4-fold pole at s = 0 of K/(s^4 (s + a)) as roots of the
   // denominator polynomial, which only eps^(1/4) accuracy allows: the roots come out split
   // by delta around 0, and a split pole turns s^4 into s^4 - delta^4, a relative change of
@@ -292,7 +289,8 @@ TEST_CASE("impulse of the integrator chains: sdtk against the closed-form z-tran
       if (chain3) {
         want = LT * LT * z * (z + 1.0L) / (2.0L * q * q * q);
       } else {
-        const cld E[4] = {z / q, z / (q * q), z * (z + 1.0L) / (q * q * q), z * (z * z + 4.0L * z + 1.0L) / (q * q * q * q)};
+        const cld E[4] = {z / q, z / (q * q), z * (z + 1.0L) / (q * q * q),
+                          z * (z * z + 4.0L * z + 1.0L) / (q * q * q * q)};
         want = z / (z - std::exp(-a * LT)) / std::pow(a, 4);
         long double factorial = 1;
         for (int j = 1; j <= 4; ++j) {

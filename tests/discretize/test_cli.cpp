@@ -24,7 +24,10 @@ using cd = std::complex<double>;
 namespace {
 
 // Input and output files of this process (created on first use), removed at exit.
-const Scratch& scratch() { static const Scratch s("sdtk_discretize_cli_"); return s; }
+const Scratch& scratch() {
+  static const Scratch s("sdtk_discretize_cli_");
+  return s;
+}
 
 Eigen::VectorXcd poles_from_json(const json& j) {
   Eigen::VectorXcd p(j.size());
@@ -148,10 +151,12 @@ TEST_CASE("sdtk c2d --delay: the augmented plant of the library, one state per p
 TEST_CASE("sdtk d2c --json: documented keys and the round trip d2c(c2d(P)) = P") {
   const std::string file = scratch().file("stable.yaml", kStablePlant);
   const StateSpace plant = load_state_space(file);
-  for (const auto& [method, extra] : {std::pair{"zoh", ""}, std::pair{"tustin", ""}, std::pair{"prewarp", " --prewarp 7"}}) {
+  for (const auto& [method, extra] :
+       {std::pair{"zoh", ""}, std::pair{"tustin", ""}, std::pair{"prewarp", " --prewarp 7"}}) {
     INFO(method);
     const std::string sampled = scratch().path(fmt::format("sampled_{}.yaml", method));
-    const auto r = run_cli(fmt::format("c2d --plant {} --Ts 0.01 --method {}{} --out {}", file, method, extra, sampled));
+    const auto r =
+        run_cli(fmt::format("c2d --plant {} --Ts 0.01 --method {}{} --out {}", file, method, extra, sampled));
     REQUIRE(r.exit_code == 0);
     const json j = run_json(fmt::format("d2c --plant {} --method {}{} --json", sampled, method, extra));
     require_keys(j, {"A", "B", "C", "D", "Ts", "method", "poles", "dc_gain", "from_Ts"});

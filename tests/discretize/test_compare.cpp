@@ -112,14 +112,15 @@ TEST_CASE("compare --out: report numbers match the JSON, figures and CSV exist",
   const auto r = test::run_cli("compare --rates 500,100,20 --duration 4 --json --out " + dir.string());
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* png : {"response_lqr.png", "response_h2.png", "cost_ratio.png", "spectral_radius.png",
-                          "ts_max.png", "poles_lqr.png", "poles_h2.png", "h2_norm.png"}) {
+  for (const char* png : {"response_lqr.png", "response_h2.png", "cost_ratio.png", "spectral_radius.png", "ts_max.png",
+                          "poles_lqr.png", "poles_h2.png", "h2_norm.png"}) {
     INFO(png);
     const std::string bytes = read(dir / png);
     REQUIRE(bytes.size() > 10000);
     CHECK(bytes.substr(1, 3) == "PNG");
   }
-  for (const char* file : {"rates.csv", "ts_max.csv", "poles.csv", "responses.csv"}) CHECK(fs::file_size(dir / file) > 100);
+  for (const char* file : {"rates.csv", "ts_max.csv", "poles.csv", "responses.csv"})
+    CHECK(fs::file_size(dir / file) > 100);
 
   // Each table row of report.md is (method, Ts_max, stable, radius, cost, ratio, h2, settling,
   // overshoot, peak u, inter-sample error, offset outcome, saturated, task outcome, task

@@ -19,8 +19,7 @@ const json* lab_entry(const json& j, const std::string& design, const std::strin
   for (const auto& d : j["designs"]) {
     if (d["design"] != design || d["method"] != method) continue;
     for (const auto& x : d["rates"])
-      if (x["rate_hz"].is_number() && x["rate_hz"].get<double>() == Approx(j["lab_rate_hz"].get<double>()))
-        return &x;
+      if (x["rate_hz"].is_number() && x["rate_hz"].get<double>() == Approx(j["lab_rate_hz"].get<double>())) return &x;
   }
   return nullptr;
 }
@@ -141,7 +140,8 @@ TEST_CASE("identify on the real flight log writes a model compare refuses, namin
   const auto fit = test::run_cli("identify " + log +
                                  " --kind flight --time tick --time-scale 0.001 --input controller.cmd_thrust "
                                  "--output controller.accelz --output-scale 9.81 --input-unit 'cmd_thrust unit' "
-                                 "--output-unit m/s^2 --from 6 --to 41 --out " + scratch.path("fit") + " --json");
+                                 "--output-unit m/s^2 --from 6 --to 41 --out " +
+                                 scratch.path("fit") + " --json");
   REQUIRE(fit.exit_code == 0);
   const std::string model = scratch.path("fit") + "/identified_model.yaml";
   // delta is not identifiable from this log (README); Kf, specific force per command unit, is
@@ -234,9 +234,9 @@ TEST_CASE("compare --plant on user generalized plants exits 0 and notes the skip
   // The QBall-X4 seed plant as a user file: prewarp applies there.
   const GeneralizedPlant g = qball::h2_seed_plant({});
   auto rows = [](const Eigen::MatrixXd& m) { return matrix_to_json(m).dump(); };
-  const std::string file = scratch.file(
-      "qball.yaml", fmt::format("A: {}\nB1: {}\nB2: {}\nC1: {}\nD12: {}\nC2: {}\nD21: {}\n", rows(g.A), rows(g.B1),
-                                rows(g.B2), rows(g.C1), rows(g.D12), rows(g.C2), rows(g.D21)));
+  const std::string file =
+      scratch.file("qball.yaml", fmt::format("A: {}\nB1: {}\nB2: {}\nC1: {}\nD12: {}\nC2: {}\nD21: {}\n", rows(g.A),
+                                             rows(g.B1), rows(g.B2), rows(g.C1), rows(g.D12), rows(g.C2), rows(g.D21)));
   const json j = test::run_json("compare --plant " + file + " --rates 500,100 --json");
   for (const auto& d : j["designs"]) CHECK_FALSE(d["skipped"].get<bool>());
   CHECK(j["recommendations"][0]["method"].is_string());

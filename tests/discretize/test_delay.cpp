@@ -38,12 +38,13 @@ std::vector<double> simulate_delayed(const StateSpace& sys, double Ts, double de
     stops.push_back(t + Ts);
     for (const double stop : stops) {
       const double u_now = applied(0.5 * (t + stop));
-      ode::integrate_adaptive(stepper,
-                              [&](const State& xs, State& dx, double) {
-                                const Eigen::Map<const Eigen::VectorXd> xe(xs.data(), n);
-                                Eigen::Map<Eigen::VectorXd>(dx.data(), n) = sys.A * xe + sys.B.col(0) * u_now;
-                              },
-                              x, t, stop, 1e-4);
+      ode::integrate_adaptive(
+          stepper,
+          [&](const State& xs, State& dx, double) {
+            const Eigen::Map<const Eigen::VectorXd> xe(xs.data(), n);
+            Eigen::Map<Eigen::VectorXd>(dx.data(), n) = sys.A * xe + sys.B.col(0) * u_now;
+          },
+          x, t, stop, 1e-4);
       t = stop;
     }
   }

@@ -38,8 +38,8 @@ TEST_CASE("the inter-sample error grows with the sample period", "[hybrid]") {
   const CompareDesign d = qball_lqr_design({});
   double previous = 0.0;
   for (double Ts : {1e-3, 3e-3, 8e-3}) {  // all below the zoh Ts_max of 9.4 ms
-    const double e =
-        simulate_hybrid(discretize_controller(d.controller, Ts, C2dMethod::kZoh), lqr_setup()).metrics.intersample_error_m;
+    const double e = simulate_hybrid(discretize_controller(d.controller, Ts, C2dMethod::kZoh), lqr_setup())
+                         .metrics.intersample_error_m;
     INFO("Ts = " << Ts << " s: inter-sample error " << e << " m");
     CHECK(e > previous);
     previous = e;
@@ -107,7 +107,8 @@ TEST_CASE("the waypoint task feeds the X set-points of the runtime's schedule to
     // At the end of each hold the vehicle is at its waypoint (2 cm).
     for (std::size_t i = 0; i < s.task->xy.size(); ++i) {
       const double end = (i + 1) * s.task->hold_s - 1e-6;
-      const auto last = std::find_if(r.trajectory.rbegin(), r.trajectory.rend(), [&](const TrajectoryPoint& p) { return p.t_s <= end; });
+      const auto last = std::find_if(r.trajectory.rbegin(), r.trajectory.rend(),
+                                     [&](const TrajectoryPoint& p) { return p.t_s <= end; });
       INFO("waypoint " << i << " at t = " << last->t_s);
       CHECK(last->X_m == Approx(s.task->xy[i].first).margin(0.02));
     }

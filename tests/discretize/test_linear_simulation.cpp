@@ -86,7 +86,7 @@ TEST_CASE("linear hybrid simulation: exact stops, the samples follow the ZOH rec
     ++next;
     ++checked;
   }
-  CHECK(checked >= 500);  // 1 s of samples (plus the end point when t0 + Ts rounds to it)
+  CHECK(checked >= 500);                    // 1 s of samples (plus the end point when t0 + Ts rounds to it)
   CHECK(worst < 1e-9 * std::abs(d.x0(0)));  // integrator tolerance 1e-10 relative per step
   // The chord error is what the samples cannot see: positive, and far below the motion.
   CHECK(sim.metrics.intersample_error_m > 0.0);
@@ -102,8 +102,8 @@ TEST_CASE("linear simulation of a continuous controller: cost equals the Lyapuno
   CHECK(sim.metrics.intersample_error_m == 0.0);
   CHECK(sim.metrics.peak_u == Approx(0.5).epsilon(1e-6));  // u(0) = -K x0 with K(0) = 1.000
   // Sampling at 1 kHz changes the settling time by a fraction of a percent (delay ~ Ts/2).
-  const HybridResult fast = simulate_linear(d.plant, discretize_controller(d.controller, 1e-3, C2dMethod::kZoh),
-                                            setup_for(d, 8.0, false));
+  const HybridResult fast =
+      simulate_linear(d.plant, discretize_controller(d.controller, 1e-3, C2dMethod::kZoh), setup_for(d, 8.0, false));
   REQUIRE(fast.metrics.settling_time_s);
   REQUIRE(sim.metrics.settling_time_s);
   CHECK(*fast.metrics.settling_time_s == Approx(*sim.metrics.settling_time_s).epsilon(0.01));
@@ -157,8 +157,8 @@ TEST_CASE("sdtk compare --plant FILE reports the linear simulation metrics", "[l
       (std::filesystem::temp_directory_path() / ("sdtk_linear_sim_" + std::to_string(getpid()) + ".yaml")).string();
   {
     std::ofstream f(path);
-    f << "A: " << matrix_to_json(x.A).dump() << "\nB: " << matrix_to_json(x.B).dump() << "\nC: "
-      << matrix_to_json(x.C).dump() << "\n";
+    f << "A: " << matrix_to_json(x.A).dump() << "\nB: " << matrix_to_json(x.B).dump()
+      << "\nC: " << matrix_to_json(x.C).dump() << "\n";
   }
   const auto r = test::run_cli("compare --plant " + path + " --rates 500,50 --duration 8 --json");
   std::filesystem::remove(path);

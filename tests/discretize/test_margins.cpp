@@ -66,7 +66,7 @@ MatrixXd reference_loop(const GeneralizedPlant& p, const StateSpace& k, double s
     const Eigen::VectorXd s = Eigen::VectorXd::Unit(size, c);
     const Eigen::VectorXd x = s.head(n), xk = s.segment(n, nk);
     const auto stored = [&](int age) { return Eigen::VectorXd(s.segment(n + nk + (age - 1) * m, m)); };  // u[k-age]
-    const Eigen::VectorXd u = k.C * xk + k.D * p.C2 * x;  // u[k]
+    const Eigen::VectorXd u = k.C * xk + k.D * p.C2 * x;                                                 // u[k]
     const Eigen::VectorXd first = stored(d + 1), second = d == 0 ? u : stored(d);
     Eigen::VectorXd next(size);
     next.head(n) = propagate(f > 0 ? propagate(x, first, f * Ts) : x, second, (1.0 - f) * Ts);
@@ -151,8 +151,7 @@ std::pair<double, std::optional<double>> nyquist_gain_margin(const GeneralizedPl
 
 }  // namespace
 
-TEST_CASE("delayed_loop_matrix: no extra delay is sample_loop, a whole period is the computation delay",
-          "[margins]") {
+TEST_CASE("delayed_loop_matrix: no extra delay is sample_loop, a whole period is the computation delay", "[margins]") {
   const CompareDesign d = qball_lqr_design({});
   for (const auto& c : lqr_cases(d, 0.002)) {
     INFO(c.name);
@@ -211,9 +210,11 @@ TEST_CASE("delay margins of the X subsystem LQR and dlqr at 500 and 100 Hz agree
 
 TEST_CASE("delay margin: capped for a loop that tolerates any delay, validated options", "[margins]") {
   // x' = -x + u with u = -0.1 x: |loop gain| < 1 at every frequency, stable for every delay.
-  GeneralizedPlant p{MatrixXd::Constant(1, 1, -1.0), MatrixXd::Zero(1, 0), MatrixXd::Ones(1, 1),
-                     MatrixXd::Zero(0, 1),           MatrixXd::Ones(1, 1), MatrixXd::Zero(0, 0),
-                     MatrixXd::Zero(0, 1),           MatrixXd::Zero(1, 0), MatrixXd::Zero(1, 1), 0.0};
+  GeneralizedPlant p{MatrixXd::Constant(1, 1, -1.0), MatrixXd::Zero(1, 0),
+                     MatrixXd::Ones(1, 1),           MatrixXd::Zero(0, 1),
+                     MatrixXd::Ones(1, 1),           MatrixXd::Zero(0, 0),
+                     MatrixXd::Zero(0, 1),           MatrixXd::Zero(1, 0),
+                     MatrixXd::Zero(1, 1),           0.0};
   DelayMarginOptions o;
   o.max_delay_samples = 10;
   const DelayMargin m = delay_margin(p, static_gain(MatrixXd::Constant(1, 1, -0.1), 0.01), false, o);
@@ -241,9 +242,10 @@ TEST_CASE("gain margins agree with the Nyquist crossings of the discrete loop", 
   for (double rate : {500.0, 100.0})
     for (const auto& c : lqr_cases(lqr, 1.0 / rate))
       for (bool delayed : {false, true})
-        cases.push_back({fmt::format("{} {} Hz{}", c.name, rate, delayed ? " delayed" : ""), &lqr.plant, c.controller,
-                         delayed});
-  cases.push_back({"h2 tustin 500 Hz", &h2.plant, discretize_controller(h2.controller, 0.002, C2dMethod::kTustin), false});
+        cases.push_back(
+            {fmt::format("{} {} Hz{}", c.name, rate, delayed ? " delayed" : ""), &lqr.plant, c.controller, delayed});
+  cases.push_back(
+      {"h2 tustin 500 Hz", &h2.plant, discretize_controller(h2.controller, 0.002, C2dMethod::kTustin), false});
   for (const auto& c : cases) {
     INFO(c.name);
     const GainMargin g = gain_margin(*c.plant, c.k, c.delayed);
@@ -297,15 +299,17 @@ TEST_CASE("fit.json with a number past the range of double is not JSON for sdtk"
   // The input fuzz/fuzz_fit.cpp crashed on (nlohmann's out_of_range.406 escaped the reader); it
   // is also the seed fuzz/corpus/fit/number_overflow.json.
   test::Scratch dir("sdtk_test_margins_overflow_");
-  const auto crash = dir.file("crash.json", "{\": [0]f#t\":6666666666666633333333333332e66666666666666666666666666elta\":");
+  const auto crash =
+      dir.file("crash.json", "{\": [0]f#t\":6666666666666633333333333332e66666666666666666666666666elta\":");
   CHECK_THROWS_AS(uncertainty_from_fit(crash), InputError);
-  CHECK_THROWS_WITH(uncertainty_from_fit(crash), Catch::Contains("crash.json: not JSON") && Catch::Contains("overflow"));
-  const auto big = dir.file("big.json", R"({"covariance": {"parameters": ["delta"], "values": [1e400], "matrix": [[1]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(crash),
+                    Catch::Contains("crash.json: not JSON") && Catch::Contains("overflow"));
+  const auto big =
+      dir.file("big.json", R"({"covariance": {"parameters": ["delta"], "values": [1e400], "matrix": [[1]]}})");
   CHECK_THROWS_WITH(uncertainty_from_fit(big), Catch::Contains("big.json: not JSON"));
 }
 
-TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within their sampling error",
-          "[margins]") {
+TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within their sampling error", "[margins]") {
   // The sampled LQR gain at 130 Hz, close to its Ts_max of 9.434 ms: a part of the draws is unstable.
   const qball::Parameters nominal;
   const CompareDesign d = qball_lqr_design(nominal);
@@ -314,7 +318,8 @@ TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within t
   const ParameterUncertainty u = uncertainty_from_vary("delta=20%,Kf=20%");
   const auto plants = [&](int n, std::uint64_t seed) {
     std::vector<SampledPlant> out;
-    for (const auto& p : draw_parameters(nominal, u, n, seed)) out.push_back(sample_plant(d.plant_of(p), Ts, &d.cost, false));
+    for (const auto& p : draw_parameters(nominal, u, n, seed))
+      out.push_back(sample_plant(d.plant_of(p), Ts, &d.cost, false));
     return out;
   };
   const auto few = plants(500, 7), again = plants(500, 7), other = plants(500, 8), many = plants(5000, 7);
@@ -358,8 +363,9 @@ TEST_CASE("intersample noise power equals a quadrature of the state covariance o
     for (int i = 0; i <= N; ++i) {
       const double t = Ts * i / N;
       const double w = (i == 0 || i == N) ? 1.0 : (i % 2 ? 4.0 : 2.0);
-      const MatrixXd W = t == 0.0 ? MatrixXd::Zero(p.states(), p.states())
-                                  : van_loan_noise(p.A, p.B1, MatrixXd::Identity(p.disturbances(), p.disturbances()), t).Qd;
+      const MatrixXd W = t == 0.0
+                             ? MatrixXd::Zero(p.states(), p.states())
+                             : van_loan_noise(p.A, p.B1, MatrixXd::Identity(p.disturbances(), p.disturbances()), t).Qd;
       sum += w * (p.C1 * W * p.C1.transpose()).trace();
     }
     CHECK(intersample_noise_power(p, Ts) == Approx(sum * Ts / (3.0 * N) / Ts).epsilon(1e-8));
@@ -369,8 +375,8 @@ TEST_CASE("intersample noise power equals a quadrature of the state covariance o
 TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins, refused options", "[margins]") {
   test::Scratch dir("sdtk_test_margins_cli_");
   const auto out = dir.path("report");
-  const auto j = test::run_json("compare --rates 500,100 --no-simulation --vary delta=10%,Kf=5% --samples 50 --json --out " +
-                                out);
+  const auto j =
+      test::run_json("compare --rates 500,100 --no-simulation --vary delta=10%,Kf=5% --samples 50 --json --out " + out);
   REQUIRE(j["uncertainty"].is_object());
   CHECK(j["uncertainty"]["samples"] == 50);
   for (const auto& d : j["designs"]) {
@@ -383,7 +389,8 @@ TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins,
         continue;
       }
       REQUIRE(x["robust"].is_object());
-      test::require_keys(x["robust"], {"samples", "stable_fraction", "cost_p50", "cost_p95", "h2_norm_p50", "h2_norm_p95"});
+      test::require_keys(x["robust"],
+                         {"samples", "stable_fraction", "cost_p50", "cost_p95", "h2_norm_p50", "h2_norm_p95"});
       if (d["design"] == "lqr") CHECK(x["robust"]["h2_norm_p50"].is_null());
       CHECK(x["delay_margin_s"].is_null() == !x["stable"].get<bool>());
       if (x["stable"].get<bool>()) {
@@ -400,8 +407,8 @@ TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins,
       CHECK(at["delay_margin_s"].get<double>() >= at["Ts"].get<double>());
       CHECK(at["robust"]["stable_fraction"].get<double>() >= 0.99);
     }
-    CHECK_THAT(rec["reason"].get<std::string>(), Catch::Contains("delay margin") && Catch::Contains("gain margin") &&
-                                                     Catch::Contains("parameter draws"));
+    CHECK_THAT(rec["reason"].get<std::string>(),
+               Catch::Contains("delay margin") && Catch::Contains("gain margin") && Catch::Contains("parameter draws"));
   }
   // report.md: one margins row per sampled method at the lab rate, the JSON's numbers.
   std::ifstream md_file(out + "/report.md");
@@ -410,9 +417,10 @@ TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins,
     if (d["method"] == "continuous") continue;
     const auto& at = d["rates"][0];
     const double tau = at["delay_margin_s"];
-    const std::string row = fmt::format("| {} | {:.6g} | {:.6g} | [{:.6g}, {:.6g}] | {:.6g} |", d["method"].get<std::string>(),
-                                        1e3 * tau, tau / at["Ts"].get<double>(), at["gain_margin"][0].get<double>(),
-                                        at["gain_margin"][1].get<double>(), at["robust"]["stable_fraction"].get<double>());
+    const std::string row =
+        fmt::format("| {} | {:.6g} | {:.6g} | [{:.6g}, {:.6g}] | {:.6g} |", d["method"].get<std::string>(), 1e3 * tau,
+                    tau / at["Ts"].get<double>(), at["gain_margin"][0].get<double>(),
+                    at["gain_margin"][1].get<double>(), at["robust"]["stable_fraction"].get<double>());
     INFO(row);
     CHECK(md.find(row) != std::string::npos);
   }
@@ -424,8 +432,10 @@ TEST_CASE("compare with --vary: JSON keys, the recommendation meets the margins,
   test::check_error("compare --samples 100 --no-simulation", 1, {"--samples"});
   test::check_error("compare --vary delta=10 --no-simulation", 1, {"--vary", "%"});
   test::check_error("compare --vary delta=10% --samples 0 --no-simulation", 1, {"--samples"});
-  const auto fit = dir.file("fit.json", R"({"covariance": {"parameters": ["delta"], "values": [15.0], "matrix": [[1.0]]}})");
-  test::check_error("compare --vary delta=10% --uncertainty " + fit + " --no-simulation", 1, {"--uncertainty", "--vary"});
+  const auto fit =
+      dir.file("fit.json", R"({"covariance": {"parameters": ["delta"], "values": [15.0], "matrix": [[1.0]]}})");
+  test::check_error("compare --vary delta=10% --uncertainty " + fit + " --no-simulation", 1,
+                    {"--uncertainty", "--vary"});
   test::check_error("compare --uncertainty " + plant + " --no-simulation", 2, {plant});
   // File problems are bad input (exit 2, the path named), as for every other file option.
   const std::string missing = dir.path("no_fit.json");
@@ -453,7 +463,8 @@ TEST_CASE("identify --out writes the delta-Kf covariance that compare --uncertai
   const double c01 = cov["matrix"][0][1], c10 = cov["matrix"][1][0];
   CHECK(c01 == c10);
   CHECK(std::abs(c01) < std::sqrt(cov["matrix"][0][0].get<double>() * cov["matrix"][1][1].get<double>()));
-  const auto r = test::run_json("compare --rates 500 --no-simulation --uncertainty " + out + "/fit.json --samples 20 --json");
+  const auto r =
+      test::run_json("compare --rates 500 --no-simulation --uncertainty " + out + "/fit.json --samples 20 --json");
   CHECK(r["uncertainty"]["source"] == out + "/fit.json");
   CHECK(r["designs"][1]["rates"][0]["robust"]["samples"] == 20);
 }

@@ -112,9 +112,9 @@ std::vector<Case> cases() {
   std::vector<Case> out;
   for (const auto& [Ti, N] : std::vector<std::pair<double, int>>{{0.002, 5}, {0.001, 10}, {0.005, 2}, {0.01, 1}})
     for (C2dMethod method : {C2dMethod::kZoh, C2dMethod::kTustin})
-      for (const LoopDelays& d : {LoopDelays{0.0, 0.0}, LoopDelays{1.37 * Ti, 0.0}, LoopDelays{2.0 * Ti, 0.0},
-                                  LoopDelays{0.0, 0.43 * N * Ti}, LoopDelays{0.0, 1.0 * N * Ti},
-                                  LoopDelays{0.6 * Ti, 1.7 * N * Ti}})
+      for (const LoopDelays& d :
+           {LoopDelays{0.0, 0.0}, LoopDelays{1.37 * Ti, 0.0}, LoopDelays{2.0 * Ti, 0.0}, LoopDelays{0.0, 0.43 * N * Ti},
+            LoopDelays{0.0, 1.0 * N * Ti}, LoopDelays{0.6 * Ti, 1.7 * N * Ti}})
         out.push_back({Ti, N, method, d});
   return out;
 }
@@ -141,8 +141,8 @@ void check_against_simulation(const MultirateLoop& continuous, const char* name)
     s.delays = c.delays;
     s.cost = cost;
     const MultirateSimulation sim = simulate_multirate_linear(loop, s);
-    INFO(name << ": Ti " << c.Ti << " N " << c.N << " " << to_string(c.method) << " delays " << c.delays.inner_s
-              << ", " << c.delays.outer_s << " s; rho " << spectral_radius(lifting));
+    INFO(name << ": Ti " << c.Ti << " N " << c.N << " " << to_string(c.method) << " delays " << c.delays.inner_s << ", "
+              << c.delays.outer_s << " s; rho " << spectral_radius(lifting));
     REQUIRE_FALSE(sim.diverged);
     const VectorXd x_lift = lifted_state(lifting, x0, periods);
     CHECK((sim.x_end - x_lift).cwiseAbs().maxCoeff() <= 1e-9 * std::max(1.0, x_lift.cwiseAbs().maxCoeff()));
@@ -207,8 +207,16 @@ TEST_CASE("multirate lifting: equal rates give the single-rate sampled loop (pol
   k.B.bottomLeftCorner(no, 2) = ko.B;
   k.C << ki.C, Di_r * ko.C;
   k.D << Di_r * ko.D, Di_y;
-  GeneralizedPlant plant{loop.A, MatrixXd::Zero(5, 0), loop.B, MatrixXd::Zero(0, 5), MatrixXd::Identity(5, 5),
-                         MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 1), MatrixXd::Zero(5, 0), MatrixXd::Zero(5, 1), 0.0};
+  GeneralizedPlant plant{loop.A,
+                         MatrixXd::Zero(5, 0),
+                         loop.B,
+                         MatrixXd::Zero(0, 5),
+                         MatrixXd::Identity(5, 5),
+                         MatrixXd::Zero(0, 0),
+                         MatrixXd::Zero(0, 1),
+                         MatrixXd::Zero(5, 0),
+                         MatrixXd::Zero(5, 1),
+                         0.0};
   const QuadraticCost cost = unit_cost(5, 1);
   const VectorXd x0 = offset(5);
   for (bool delay : {false, true}) {
@@ -230,7 +238,8 @@ TEST_CASE("multirate lifting: tends to the continuous cascade cost as both perio
   // two smallest periods must vanish (measured -2.3e-4).
   std::vector<double> gaps;
   for (double Ti : {0.004, 0.001, 0.00025}) {
-    gaps.push_back(multirate_cost(lift_multirate(sampled(qball_x(), Ti, 2, C2dMethod::kTustin), {}, cost), x0) / J - 1.0);
+    gaps.push_back(multirate_cost(lift_multirate(sampled(qball_x(), Ti, 2, C2dMethod::kTustin), {}, cost), x0) / J -
+                   1.0);
     INFO("Ti " << Ti << " relative gap " << gaps.back());
     CHECK(gaps.back() > 0.0);
   }

@@ -140,8 +140,8 @@ TEST_CASE("Ts_max by scan and bisection matches a fine grid scan of the spectral
         // Grid in steps of 1e-5 s from 1e-4 s: the first unstable grid point lies just above.
         double Ts = 1e-4;
         while (spectral_radius(loop_at(Ts)) < 1.0) Ts += 1e-5;
-        INFO(d.name << " " << to_string(method) << " delay " << delay << ": bisection " << *Ts_max << " s, grid "
-                    << Ts << " s");
+        INFO(d.name << " " << to_string(method) << " delay " << delay << ": bisection " << *Ts_max << " s, grid " << Ts
+                    << " s");
         CHECK(*Ts_max < Ts);
         CHECK(*Ts_max >= Ts - 1e-5);
         // The bisection itself is converged to 1e-6 relative: just above it, unstable.
@@ -165,16 +165,16 @@ TEST_CASE("largest_stable_period on x' = -x + u, u = g x: analytic limit, unboun
   p.D22 = MatrixXd::Zero(1, 1);
   const auto gain = [&](double g) {
     return [&, g](double Ts) {
-      return sample_loop(p, {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 1), MatrixXd::Zero(1, 0),
-                             MatrixXd::Constant(1, 1, g), Ts});
+      return sample_loop(
+          p, {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 1), MatrixXd::Zero(1, 0), MatrixXd::Constant(1, 1, g), Ts});
     };
   };
   // Pole e^-T - 10 (1 - e^-T) reaches -1 at T = ln(11/9).
   const auto limit = largest_stable_period(gain(-10.0));
   REQUIRE(limit.has_value());
   CHECK(*limit == Approx(std::log(11.0 / 9.0)).epsilon(2e-6));
-  CHECK_FALSE(largest_stable_period(gain(0.0)).has_value());            // open loop stable at any T
-  CHECK_THROWS_AS(largest_stable_period(gain(2.0)), NumericalError);    // pole 2 - e^-T > 1 always
+  CHECK_FALSE(largest_stable_period(gain(0.0)).has_value());          // open loop stable at any T
+  CHECK_THROWS_AS(largest_stable_period(gain(2.0)), NumericalError);  // pole 2 - e^-T > 1 always
 }
 
 TEST_CASE("lqrd's sampled-data cost is its Riccati value and beats dlqr and emulation", "[sampled_data]") {

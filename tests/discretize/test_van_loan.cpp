@@ -54,10 +54,12 @@ TEST_CASE("Van Loan Qd, Rd, Nd equal the integral of the continuous cost over on
     F.topLeftCorner(n, n) = plant.A;
     F.topRightCorner(n, 1) = plant.B;
     W << Q, N, N.transpose(), R;
-    const MatrixXd I = simpson([&](double t) {
-      const MatrixXd E = matrix_exponential(F * t);
-      return MatrixXd(E.transpose() * W * E);
-    }, T);
+    const MatrixXd I = simpson(
+        [&](double t) {
+          const MatrixXd E = matrix_exponential(F * t);
+          return MatrixXd(E.transpose() * W * E);
+        },
+        T);
     CHECK(test::relative_difference(s.Qd, I.topLeftCorner(n, n)) < 1e-10);
     CHECK(test::relative_difference(s.Nd, I.topRightCorner(n, 1)) < 1e-10);
     CHECK(test::relative_difference(s.Rd, I.bottomRightCorner(1, 1)) < 1e-10);
@@ -76,10 +78,12 @@ TEST_CASE("Van Loan process noise covariance equals its integral, and kalmd uses
     const MatrixXd G = MatrixXd::Identity(n, n), Qn = MatrixXd::Identity(n, n) * 0.3;
     for (double T : {0.001, 0.02}) {
       const auto s = van_loan_noise(A, G, Qn, T);
-      const MatrixXd I = simpson([&](double t) {
-        const MatrixXd E = matrix_exponential(A * t);
-        return MatrixXd(E * G * Qn * G.transpose() * E.transpose());
-      }, T, n == 2 ? 20000 : 2000);  // the stiff mode decays in 1e-4 s: a finer grid
+      const MatrixXd I = simpson(
+          [&](double t) {
+            const MatrixXd E = matrix_exponential(A * t);
+            return MatrixXd(E * G * Qn * G.transpose() * E.transpose());
+          },
+          T, n == 2 ? 20000 : 2000);  // the stiff mode decays in 1e-4 s: a finer grid
       CHECK(test::relative_difference(s.Qd, I) < 1e-10);
       CHECK(test::relative_difference(s.Ad, matrix_exponential(A * T)) < 1e-12);
     }
@@ -97,8 +101,9 @@ TEST_CASE("Van Loan process noise covariance equals its integral, and kalmd uses
   CHECK(k.gain.relative_residual < 1e-12);
   // The predictor gain is A times the innovation gain (no cross term).
   CHECK(test::relative_difference(k.gain.L, k.Ad * k.gain.M) < 1e-10);
-  CHECK_THROWS_AS(kalmd(plant.A, C, {hw.W1, MatrixXd::Identity(1, 1), MatrixXd::Identity(2, 2), MatrixXd::Ones(1, 2)}, T),
-                  InputError);
+  CHECK_THROWS_AS(
+      kalmd(plant.A, C, {hw.W1, MatrixXd::Identity(1, 1), MatrixXd::Identity(2, 2), MatrixXd::Ones(1, 2)}, T),
+      InputError);
 }
 
 TEST_CASE("lqrd equals dlqr of the transformed problem without cross term, and is optimal") {
@@ -181,7 +186,6 @@ TEST_CASE("emulation: static gains pass unchanged, the H2 controller stays stabi
     CHECK(d.controller.Ts == 0.002);
     CHECK(poles(closed_loop(sampled, d.controller)).cwiseAbs().maxCoeff() < 1.0);
   }
-  CHECK_THROWS_AS(discretize_controller_file({c2d(h2.controller, 0.002, C2dMethod::kZoh), {}}, 0.002,
-                                             C2dMethod::kZoh),
+  CHECK_THROWS_AS(discretize_controller_file({c2d(h2.controller, 0.002, C2dMethod::kZoh), {}}, 0.002, C2dMethod::kZoh),
                   InputError);
 }

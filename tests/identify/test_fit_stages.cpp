@@ -267,7 +267,7 @@ TEST_CASE("distance_to_kink measures to the next delay at which an edge crosses 
   CHECK(distance_to_kink(log, 0.013, 1) == Approx(0.007).margin(1e-9));
   CHECK(distance_to_kink(log, 0.013, -1) == Approx(0.003).margin(1e-9));
   CHECK(distance_to_kink(log, 0.02, 1) == Approx(0.01).margin(1e-9));  // on a kink: the next one
-  CHECK(std::isinf(distance_to_kink(log, 0.0, -1)));                    // nothing below zero
+  CHECK(std::isinf(distance_to_kink(log, 0.0, -1)));                   // nothing below zero
 }
 
 TEST_CASE("delay_intervals continues the interval across a kink and leaves others alone") {

@@ -109,15 +109,17 @@ TEST_CASE("identify: a column number beyond a headerless file") {
 TEST_CASE("simulate-log then identify --json --out: the documented keys and a model --model accepts") {
   const auto dir = scratch("roundtrip");
   const fs::path log = dir / "sim.csv", out = dir / "fit";
-  const auto sim = run_cli(fmt::format("simulate-log -o {} --excitation chirp --duration 4 --noise 0.05 "
-                                       "--delay 0.02 --offset 0.5 --f1 6 --seed 3 --json", log.string()));
+  const auto sim =
+      run_cli(fmt::format("simulate-log -o {} --excitation chirp --duration 4 --noise 0.05 "
+                          "--delay 0.02 --offset 0.5 --f1 6 --seed 3 --json",
+                          log.string()));
   REQUIRE(sim.exit_code == 0);
   const auto s = nlohmann::json::parse(sim.out);
   CHECK(s["samples"] == 401);
   CHECK(s["truth"]["delta"] == 15.0);  // Table 3.1 default
 
-  const auto r = run_cli(fmt::format("identify {} --time t --input u --output y --json --out {}", log.string(),
-                                     out.string()));
+  const auto r =
+      run_cli(fmt::format("identify {} --time t --input u --output y --json --out {}", log.string(), out.string()));
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);  // exactly one JSON object on stdout
   for (const char* name : {"delta", "Kf"}) {

@@ -52,7 +52,7 @@ TEST_CASE("thrust stand pulse tests converge from the default start") {
   CHECK(1.0 / r.delta.value > 0.01);
   CHECK(1.0 / r.delta.value < 0.1);
   const auto& p = r.logs[0].parameters;
-  REQUIRE(p.size() == 4);  // amplitude, offset, step up, step down
+  REQUIRE(p.size() == 4);   // amplitude, offset, step up, step down
   CHECK(p[0].value > 0.5);  // N of thrust
   CHECK(p[2].value == Approx(on).margin(0.05));
   CHECK(p[3].value == Approx(off).margin(0.05));
@@ -68,8 +68,8 @@ TEST_CASE("the three thrust stand logs fitted together share one bandwidth") {
   for (const auto& single : {"0500", "1200", "1500"}) {
     // each single-log estimate is compatible with the shared one
     const FitResult s = fit_motor({thrust_stand(single)});
-    CHECK(std::abs(s.delta.value - r.delta.value) < 3.0 * std::hypot(s.delta.ci95_high - s.delta.value,
-                                                                      r.delta.ci95_high - r.delta.value));
+    CHECK(std::abs(s.delta.value - r.delta.value) <
+          3.0 * std::hypot(s.delta.ci95_high - s.delta.value, r.delta.ci95_high - r.delta.value));
   }
 }
 

@@ -81,9 +81,9 @@ TEST_CASE("A CSV log with a byte-order mark keeps its header and first row") {
 }
 
 TEST_CASE("RFC 4180 quoting: commas, doubled quotes and line breaks inside quoted cells") {
-  const auto p = scratch().file("quoted.csv",
-                                "\"time, s\",\"cmd \"\"PWM\"\"\",\"thrust\nN\"\n" +
-                                    std::string("\"0\",\"0.07\",1\n") + rows(12).substr(rows(12).find('\n') + 1));
+  const auto p =
+      scratch().file("quoted.csv", "\"time, s\",\"cmd \"\"PWM\"\"\",\"thrust\nN\"\n" +
+                                       std::string("\"0\",\"0.07\",1\n") + rows(12).substr(rows(12).find('\n') + 1));
   LogSpec s;
   s.time = "time, s";
   s.input = "cmd \"PWM\"";
@@ -168,7 +168,8 @@ TEST_CASE("identify and simulate-log refuse options that do not apply, and value
   for (const auto& row : std::vector<Row>{
            {"--input with --kind step", "identify " + log + " --kind step --input 2", "--input"},
            {"--input-scale with --kind step", "identify " + log + " --kind step --input-scale 2", "--input-scale"},
-           {"--input-scale with a step config", "identify " + log + " --config " + step_cfg + " --input-scale 2", "--input-scale"},
+           {"--input-scale with a step config", "identify " + log + " --config " + step_cfg + " --input-scale 2",
+            "--input-scale"},
            {"--step-command with --kind stand", "identify " + log + " --step-command 0.1", "--step-command"},
            {"--max-delay with a fixed --delay", "identify " + log + " --delay 0.01 --max-delay 0.2", "--max-delay"},
            {"--to before --from", "identify " + log + " --from 0.1 --to 0.05", "--to"},
@@ -204,8 +205,10 @@ TEST_CASE("A column number too large for an int is out of range like any other")
   const std::string log = scratch().file("huge_column.csv", "t,u,y\n" + rows(20));
   LogSpec spec = tuy();
   spec.output = "99999999999999999999";
-  CHECK_THROWS_WITH(read_log(log, spec), Contains("huge_column.csv:1") && Contains("output column number 99999999999999999999 is out of range"));
+  CHECK_THROWS_WITH(read_log(log, spec), Contains("huge_column.csv:1") &&
+                                             Contains("output column number 99999999999999999999 is out of range"));
   spec.output = "4294967299";  // 2^32 + 3: no wrap-around to column 3
   CHECK_THROWS_WITH(read_log(log, spec), Contains("out of range (the file has 3 columns)"));
-  test::check_error("identify " + log + " --time t --input u --output 99999999999", 2, {"huge_column.csv", "out of range"});
+  test::check_error("identify " + log + " --time t --input u --output 99999999999", 2,
+                    {"huge_column.csv", "out of range"});
 }

@@ -74,12 +74,14 @@ TEST_CASE("lab cascade X axis: the lifting equals the fine-step simulation of th
     VectorXd state = VectorXd::Zero(lifting.lifted_states());
     state.head(5) = x0();
     for (int j = 0; j < 200; ++j) state = lifting.Phi * state;
-    CHECK((sim.x_end - state.head(5)).cwiseAbs().maxCoeff() <= 1e-9 * std::max(1.0, state.head(5).cwiseAbs().maxCoeff()));
+    CHECK((sim.x_end - state.head(5)).cwiseAbs().maxCoeff() <=
+          1e-9 * std::max(1.0, state.head(5).cwiseAbs().maxCoeff()));
     CHECK(sim.cost == Approx(multirate_cost(lifting, x0(), 200)).epsilon(1e-9));
   }
 }
 
-TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal to the library lifting", "[lab][multirate]") {
+TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal to the library lifting",
+          "[lab][multirate]") {
   const nlohmann::json j = test::run_json("compare --structure cascade --no-sweep --json");
   test::require_keys(j, {"structure", "inner_rate_hz", "outer_rate_hz", "ratio", "inner_design", "simulation_s", "axes",
                          "scenarios", "sweep"});
@@ -135,7 +137,8 @@ TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal 
   }
 }
 
-TEST_CASE("compare --structure cascade: inapplicable and out-of-range options are refused with exit 1", "[lab][multirate]") {
+TEST_CASE("compare --structure cascade: inapplicable and out-of-range options are refused with exit 1",
+          "[lab][multirate]") {
   test::check_error("compare --inner-rate 250", 1, {"--inner-rate", "--structure cascade"});
   test::check_error("compare --no-sweep", 1, {"--no-sweep"});
   test::check_error("compare --structure cascade --rates 100", 1, {"--rates", "does not apply"});
@@ -159,6 +162,7 @@ TEST_CASE("compare --structure cascade --out: report, CSV and the rate-pair swee
     CHECK(std::fmod(p["inner_hz"].get<double>(), p["outer_hz"].get<double>()) == 0.0);
     CHECK(p["stable"] == true);
   }
-  for (const char* f : {"report.md", "cascade_pairs.csv", "cascade_sweep.csv", "cascade_sweep.png", "cascade_figures.gp"})
+  for (const char* f :
+       {"report.md", "cascade_pairs.csv", "cascade_sweep.csv", "cascade_sweep.png", "cascade_figures.gp"})
     CHECK(std::filesystem::exists(std::filesystem::path(dir) / f));
 }

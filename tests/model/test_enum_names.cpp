@@ -6,8 +6,8 @@
 namespace {
 
 enum class Fruit { kApple, kPear, kQuince };
-constexpr sdtk::EnumNames<Fruit, 3> kFruitNames{{{Fruit::kApple, "apple"}, {Fruit::kPear, "pear"},
-                                                 {Fruit::kQuince, "quince"}}};
+constexpr sdtk::EnumNames<Fruit, 3> kFruitNames{
+    {{Fruit::kApple, "apple"}, {Fruit::kPear, "pear"}, {Fruit::kQuince, "quince"}}};
 
 }  // namespace
 
@@ -17,7 +17,6 @@ TEST_CASE("enum names: both directions agree for every entry and the error lists
   CHECK(std::string(sdtk::enum_name(kFruitNames, static_cast<Fruit>(7))) == "?");
   CHECK(sdtk::enum_name_list(kFruitNames) == "apple, pear, quince");
   CHECK_THROWS_AS(sdtk::parse_enum(kFruitNames, "Apple", "--fruit"), sdtk::InputError);  // exact spelling only
-  CHECK_THROWS_WITH(sdtk::parse_enum(kFruitNames, "fig", "--fruit"),
-                    "--fruit 'fig' is not one of apple, pear, quince");
+  CHECK_THROWS_WITH(sdtk::parse_enum(kFruitNames, "fig", "--fruit"), "--fruit 'fig' is not one of apple, pear, quince");
   CHECK_THROWS_AS(sdtk::parse_enum(kFruitNames, "", "--fruit"), sdtk::InputError);
 }

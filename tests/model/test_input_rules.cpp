@@ -76,7 +76,8 @@ TEST_CASE("Every reader refuses an unknown key") {
     }
   }
   const auto nested = scratch().file("model_nested.yaml", "parameters:\n  Kf: 100\n  mass: 2\n");
-  CHECK_THAT(input_error([&] { load_qball_parameters(nested); }), Contains(nested + ":3: unknown key 'parameters.mass'"));
+  CHECK_THAT(input_error([&] { load_qball_parameters(nested); }),
+             Contains(nested + ":3: unknown key 'parameters.mass'"));
 }
 
 TEST_CASE("A duplicate key is refused with both lines, at any depth") {
@@ -218,8 +219,9 @@ TEST_CASE("Output files are written whole or not at all, and their problems name
 // 316 (exit 4, no file named). Text in every file is refused unless it is UTF-8; UTF-8 text
 // (escapes included) passes.
 TEST_CASE("Text that is not UTF-8 is refused with file and line") {
-  const std::string latin1 = scratch().file(
-      "latin1.yaml", "parameters: {Kf: 120, delta: 15}\nidentified:\n  Kf: {value: 121, std: 0, unit: N per PWM unit, "
+  const std::string latin1 =
+      scratch().file("latin1.yaml",
+                     "parameters: {Kf: 120, delta: 15}\nidentified:\n  Kf: {value: 121, std: 0, unit: N per PWM unit, "
                      "identifiable: false, reason: constant comma\xE6nd}\n");
   CHECK_THAT(input_error([&] { load_qball_model(latin1); }),
              Contains(latin1 + ":3") && Contains("not UTF-8 text (byte 0xE6"));
@@ -228,8 +230,9 @@ TEST_CASE("Text that is not UTF-8 is refused with file and line") {
   CHECK_THAT(input_error([&] { load_yaml_file(surrogate); }), Contains(surrogate + ":3"));
   const std::string key = scratch().file("key.yaml", "A: [[1]]\nB\xC0\xAF: [[1]]\n");  // an overlong '/'
   CHECK_THAT(input_error([&] { load_state_space(key); }), Contains(key + ":2") && Contains("byte 0xC0"));
-  const std::string utf8 = scratch().file(
-      "utf8.yaml", "parameters: {Kf: 120}\nprovenance: {note: \"Schub \xC3\xBC" "ber 1 N, \xE2\x88\x86t = 2 ms, \\u00e9 \xF0\x9F\x9A\x81\"}\n");
+  const std::string utf8 = scratch().file("utf8.yaml",
+                                          "parameters: {Kf: 120}\nprovenance: {note: \"Schub \xC3\xBC"
+                                          "ber 1 N, \xE2\x88\x86t = 2 ms, \\u00e9 \xF0\x9F\x9A\x81\"}\n");
   const QballModel m = load_qball_model(utf8);
   REQUIRE(m.provenance.count("note") == 1);
   CHECK(m.provenance.at("note").find("\xE2\x88\x86t = 2 ms, \xC3\xA9") != std::string::npos);

@@ -81,9 +81,9 @@ TEST_CASE("advance integrates the linear subsystem exactly where the model is li
 TEST_CASE("motor mixing: four motor commands and back, pitch on the pair 1-3, roll on 2-4") {
   const qball::Input u(0.01, -0.02, 0.03, 0.004);
   const Eigen::Vector4d m = qball::motor_commands(u);
-  CHECK(m(0) - m(2) == Approx(2 * u(0)));  // tau_theta = (f1 - f3) l = 2 Kf l u_theta
-  CHECK(m(1) - m(3) == Approx(2 * u(1)));  // tau_phi = (f2 - f4) l
-  CHECK(m.sum() == Approx(4 * u(2)));      // F_z = 4 Kf u_z
+  CHECK(m(0) - m(2) == Approx(2 * u(0)));                // tau_theta = (f1 - f3) l = 2 Kf l u_theta
+  CHECK(m(1) - m(3) == Approx(2 * u(1)));                // tau_phi = (f2 - f4) l
+  CHECK(m.sum() == Approx(4 * u(2)));                    // F_z = 4 Kf u_z
   CHECK(m(0) + m(2) - m(1) - m(3) == Approx(4 * u(3)));  // tau_psi = tau1 + tau3 - tau2 - tau4
   CHECK((qball::channel_commands(m) - u).cwiseAbs().maxCoeff() < 1e-15);
 }
@@ -115,18 +115,21 @@ TEST_CASE("saturation limits each motor to its PWM range and leaves commands ins
 
 TEST_CASE("the motor range is read from the model file and checked against hover") {
   test::Scratch scratch("sdtk_model_limits_");
-  const auto p = load_qball_parameters(scratch.file("m.yaml", "parameters: {Kf: 120}\n"
-                                                              "actuator_limits: {motor_pwm_min: 0.01, motor_pwm_max: 0.05}\n"));
+  const auto p = load_qball_parameters(scratch.file("m.yaml",
+                                                    "parameters: {Kf: 120}\n"
+                                                    "actuator_limits: {motor_pwm_min: 0.01, motor_pwm_max: 0.05}\n"));
   CHECK(p.pwm_min() == 0.01);
   CHECK(p.pwm_max() == 0.05);
-  const auto m = load_qball_model(scratch.file("m2.yaml", "parameters: {Kf: 120}\n"
-                                                           "actuator_limits: {motor_pwm_max: 0.05}\n"));
+  const auto m = load_qball_model(scratch.file("m2.yaml",
+                                               "parameters: {Kf: 120}\n"
+                                               "actuator_limits: {motor_pwm_max: 0.05}\n"));
   CHECK(m.source.at("motor_pwm_max") == "file");
   CHECK(m.source.at("Kf") == "file");
   CHECK(m.source.at("delta") == "Table 3.1 default");
   // The hover command 0.0286 must lie strictly inside the range.
-  CHECK_THROWS_AS(load_qball_parameters(scratch.file("m3.yaml", "parameters: {}\nactuator_limits: {motor_pwm_max: 0.02}\n")),
-                  InputError);
+  CHECK_THROWS_AS(
+      load_qball_parameters(scratch.file("m3.yaml", "parameters: {}\nactuator_limits: {motor_pwm_max: 0.02}\n")),
+      InputError);
   CHECK_THROWS_AS(load_qball_parameters(scratch.file("m4.yaml", "parameters: {}\nactuator_limits: {pwm_max: 0.1}\n")),
                   InputError);
   CHECK_THROWS_AS(load_qball_parameters(scratch.file("m5.yaml", "parameters: {}\nlimits: {}\n")), InputError);
@@ -149,17 +152,19 @@ TEST_CASE("identified parameters round-trip, and older files' provenance text is
   CHECK_FALSE(m.identified[0].identifiable);
   CHECK(m.identified[0].logs == "a.csv (flight)");
   // The file identify wrote before the `identified` map existed.
-  const QballModel legacy = load_qball_model(scratch.file(
-      "old.yaml", "model: qball_x4\nparameters: {delta: 17.55}\nprovenance:\n  delta: \"fitted: 17.5518 rad/s, std "
-                  "2.47, 95% [-2.03, 37.13]; NOT IDENTIFIABLE: relative standard error 0.569 exceeds 0.255\"\n"
-                  "  logs: flight.csv (flight)\n"));
+  const QballModel legacy = load_qball_model(
+      scratch.file("old.yaml",
+                   "model: qball_x4\nparameters: {delta: 17.55}\nprovenance:\n  delta: \"fitted: 17.5518 rad/s, std "
+                   "2.47, 95% [-2.03, 37.13]; NOT IDENTIFIABLE: relative standard error 0.569 exceeds 0.255\"\n"
+                   "  logs: flight.csv (flight)\n"));
   REQUIRE(legacy.identified.size() == 1);
   CHECK(legacy.identified[0].unit == "rad/s");
   CHECK_FALSE(legacy.identified[0].identifiable);
   CHECK(legacy.identified[0].logs == "flight.csv (flight)");
   // A legacy Kf in specific force per command unit is refused at load.
-  CHECK_THROWS_AS(load_qball_model(scratch.file(
-                      "oldkf.yaml", "parameters: {Kf: 0.000164}\nprovenance:\n  Kf: \"fitted: 0.00016409 m/s^2 per "
+  CHECK_THROWS_AS(
+      load_qball_model(scratch.file("oldkf.yaml",
+                                    "parameters: {Kf: 0.000164}\nprovenance:\n  Kf: \"fitted: 0.00016409 m/s^2 per "
                                     "cmd_thrust unit (std 3.26e-06)\"\n")),
-                  InputError);
+      InputError);
 }

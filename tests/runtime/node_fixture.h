@@ -49,8 +49,8 @@ class NodeFixture {
   explicit NodeFixture(int slot)
       : domain_(static_cast<int>(getpid() % 20) * 10 + slot),
         partition_("sdtk-test-" + std::to_string(getpid())),
-        dir_(std::filesystem::temp_directory_path() / ("sdtk-runtime-test-" + std::to_string(getpid()) + "-" +
-                                                       std::to_string(slot))) {
+        dir_(std::filesystem::temp_directory_path() /
+             ("sdtk-runtime-test-" + std::to_string(getpid()) + "-" + std::to_string(slot))) {
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
   }
@@ -69,8 +69,9 @@ class NodeFixture {
 
   /// Starts a node with stdout to <name>.json and stderr to <name>.err in the scratch dir.
   std::unique_ptr<runtime::ChildProcess> start(const std::string& name, const std::vector<std::string>& cmd) const {
-    return std::make_unique<runtime::ChildProcess>(cmd, path(name + ".json"), path(name + ".err"),
-                                                   std::vector<std::string>{"CYCLONEDDS_URI=" + loopback_cyclone_config()});
+    return std::make_unique<runtime::ChildProcess>(
+        cmd, path(name + ".json"), path(name + ".err"),
+        std::vector<std::string>{"CYCLONEDDS_URI=" + loopback_cyclone_config()});
   }
 
   nlohmann::json summary(const std::string& name) const {

@@ -22,9 +22,9 @@ TEST_CASE("bench runtime: one short round per rate, every documented key, baseli
   for (const char* k : {"machine", "runs", "out_dir"}) CHECK(j.contains(k));
   REQUIRE(j["runs"].size() == 1);
   const auto& run = j["runs"][0];
-  for (const char* k : {"rate_hz", "duration_s", "payload_bytes", "compute_ns", "latency_ns", "wake_error_ns",
-                        "plant_wake_error_ns", "ddsperf", "cyclictest", "flops", "ratios", "rounds", "controller",
-                        "plant", "cascade"})
+  for (const char* k :
+       {"rate_hz", "duration_s", "payload_bytes", "compute_ns", "latency_ns", "wake_error_ns", "plant_wake_error_ns",
+        "ddsperf", "cyclictest", "flops", "ratios", "rounds", "controller", "plant", "cascade"})
     CHECK(run.contains(k));
   CHECK(run["rate_hz"] == 200.0);
   REQUIRE(run["rounds"].size() == 1);

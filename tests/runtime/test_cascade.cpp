@@ -22,13 +22,13 @@ namespace {
 // The demo's flight file (sdtk::lab's cascade design), written once by the CLI for all tests here.
 const std::string& flight_path() {
   static const std::string path = [] {
-    const std::string dir = (std::filesystem::temp_directory_path() / ("sdtk-flight-" + std::to_string(getpid()))).string();
+    const std::string dir =
+        (std::filesystem::temp_directory_path() / ("sdtk-flight-" + std::to_string(getpid()))).string();
     std::filesystem::create_directories(dir);
-    runtime::ChildProcess p({SDTK_CLI, "run", "demo", "--lockstep", "--duration", "0.2", "--domain", "231", "--partition",
-                             "sdtk-flight-" + std::to_string(getpid()), "--save-flight", dir + "/flight.yaml",
-                             "--out-dir", dir},
-                            dir + "/out.txt", dir + "/err.txt",
-                            {"CYCLONEDDS_URI=" + test::loopback_cyclone_config()});
+    runtime::ChildProcess p(
+        {SDTK_CLI, "run", "demo", "--lockstep", "--duration", "0.2", "--domain", "231", "--partition",
+         "sdtk-flight-" + std::to_string(getpid()), "--save-flight", dir + "/flight.yaml", "--out-dir", dir},
+        dir + "/out.txt", dir + "/err.txt", {"CYCLONEDDS_URI=" + test::loopback_cyclone_config()});
     REQUIRE(p.wait(test::kDemoWait) == 0);
     return dir + "/flight.yaml";
   }();
@@ -159,7 +159,8 @@ TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refus
     return p;
   };
   CHECK_THROWS_WITH(load_flight(write("unknown.yaml", text + "\nspeed: 3\n")), Catch::Contains("unknown key 'speed'"));
-  CHECK_THROWS_WITH(load_flight(write("dup.yaml", text + "\ninner_rate_hz: 500\n")), Catch::Contains("duplicate key 'inner_rate_hz'"));
+  CHECK_THROWS_WITH(load_flight(write("dup.yaml", text + "\ninner_rate_hz: 500\n")),
+                    Catch::Contains("duplicate key 'inner_rate_hz'"));
   std::string wrong_rate = text;
   wrong_rate.replace(wrong_rate.find("inner_rate_hz: 500"), 18, "inner_rate_hz: 200");
   CHECK_THROWS_WITH(load_flight(write("rate.yaml", wrong_rate)), Catch::Contains("Ts = 0.002"));
@@ -170,10 +171,12 @@ TEST_CASE("flight file: the demo's loops load back, bad keys and sizes are refus
   // conversion; fuzz/corpus/flight/loop_list.yaml replays it through the fuzz harness).
   std::string listed = text;
   listed.replace(listed.find("pitch: pitch.yaml"), 17, "pitch: [pitch.yaml]");
-  CHECK_THROWS_WITH(load_flight(write("listed.yaml", listed)), Catch::Contains("'pitch'") && Catch::Contains("not a list"));
+  CHECK_THROWS_WITH(load_flight(write("listed.yaml", listed)),
+                    Catch::Contains("'pitch'") && Catch::Contains("not a list"));
 }
 
-TEST_CASE("cascade: position data lost: hold, level, descend in order, level hover at the estimate, no jump on return") {
+TEST_CASE(
+    "cascade: position data lost: hold, level, descend in order, level hover at the estimate, no jump on return") {
   const FlightFile f = load_flight(flight_path());
   const qball::Parameters p;
   PositionLoop loop(f, p, {{0.0, (Eigen::VectorXd(3) << 0.0, 0.0, 0.0).finished()}});
@@ -270,7 +273,8 @@ SilentPositionNode fly_with_silent_position_node(FlightFile f, double brake_gain
   return out;
 }
 
-TEST_CASE("cascade: the position node silent: the attitude node brakes its dead-reckoned velocity instead of coasting") {
+TEST_CASE(
+    "cascade: the position node silent: the attitude node brakes its dead-reckoned velocity instead of coasting") {
   const FlightFile f = load_flight(flight_path());
   CHECK(f.fallback.brake_gain_1_s == 1.5);  // the demo's flight file carries the default
   // At the origin for 2 s, then moving to X = 1 m (the set-point ramped over 1 s), silent near the
@@ -282,14 +286,14 @@ TEST_CASE("cascade: the position node silent: the attitude node brakes its dead-
   INFO("coast: drift " << coast.drift_m << " m, final speed " << coast.final_speed_m_s << " m/s; braked: drift "
                        << braked.drift_m << " m, final speed " << braked.final_speed_m_s << " m/s, peak tilt "
                        << braked.peak_tilt_rad << " rad, estimate error " << braked.estimate_error_m_s << " m/s");
-  REQUIRE(coast.speed_at_silence_m_s > 0.3);   // the vehicle was moving when the node fell silent
-  CHECK(coast.final_speed_m_s > 0.25);         // levelled alone, it keeps the velocity it had
+  REQUIRE(coast.speed_at_silence_m_s > 0.3);  // the vehicle was moving when the node fell silent
+  CHECK(coast.final_speed_m_s > 0.25);        // levelled alone, it keeps the velocity it had
   CHECK(coast.drift_m > 1.0);
-  CHECK(braked.final_speed_m_s < 0.05);        // braked on board to a hover
+  CHECK(braked.final_speed_m_s < 0.05);  // braked on board to a hover
   CHECK(braked.drift_m < 0.5 * coast.drift_m);
   CHECK(braked.peak_tilt_rad < f.tilt_limit_rad);
-  CHECK(braked.estimate_error_m_s < 0.05);     // the dead reckoning on the measured attitude held
-  CHECK(braked.vertical_drift_m < 0.05);       // the vertical brake leaves a level flight level
+  CHECK(braked.estimate_error_m_s < 0.05);  // the dead reckoning on the measured attitude held
+  CHECK(braked.vertical_drift_m < 0.05);    // the vertical brake leaves a level flight level
 }
 
 TEST_CASE("cascade: the position node silent during a descent: the attitude node brakes the vertical velocity") {
@@ -320,11 +324,11 @@ TEST_CASE("vehicle leveller: the flight's attitude loop on board levels a vehicl
   const qball::Parameters p;
   const double Ts = 1.0 / f.inner_rate_hz;
   qball::State tilted = qball::hover(p).first;
-  tilted(2) = 0.3;    // theta, rad
-  tilted(3) = 1.5;    // theta', rad/s
-  tilted(7) = -0.2;   // phi
-  tilted(8) = -1.0;   // phi'
-  tilted(13) = 0.1;   // psi
+  tilted(2) = 0.3;   // theta, rad
+  tilted(3) = 1.5;   // theta', rad/s
+  tilted(7) = -0.2;  // phi
+  tilted(8) = -1.0;  // phi'
+  tilted(13) = 0.1;  // psi
   const auto tilt = [](const qball::State& x) { return std::max(std::abs(x(2)), std::abs(x(7))); };
   SECTION("the hover trim (no differential thrust) leaves the attitude turning: not a failsafe") {
     qball::State x = tilted;
@@ -427,13 +431,15 @@ TEST_CASE("cascade: the lockstep nodes equal the in-process multi-rate simulatio
   const FlightFile flight = load_flight(flight_path());
   const qball::Parameters p;
   const double hold = 1.5;
-  auto position = f.start("position", f.node_command("position", {"--flight", flight_path(), "--lockstep", "--waypoints",
-                                                                    "square", "--waypoint-hold", fmt::format("{}", hold),
-                                                                    "--log", f.path("pos.csv"), "--json"}));
+  auto position = f.start(
+      "position",
+      f.node_command("position", {"--flight", flight_path(), "--lockstep", "--waypoints", "square", "--waypoint-hold",
+                                  fmt::format("{}", hold), "--log", f.path("pos.csv"), "--json"}));
   auto attitude = f.start("attitude", f.node_command("attitude", {"--flight", flight_path(), "--lockstep", "--log",
-                                                                    f.path("att.csv"), "--json"}));
-  auto plant = f.start("plant", f.node_command("plant", {"--structure", "cascade", "--lockstep", "--duration",
-                                                         fmt::format("{}", 5 * hold), "--log", f.path("plant.csv"), "--json"}));
+                                                                  f.path("att.csv"), "--json"}));
+  auto plant =
+      f.start("plant", f.node_command("plant", {"--structure", "cascade", "--lockstep", "--duration",
+                                                fmt::format("{}", 5 * hold), "--log", f.path("plant.csv"), "--json"}));
   const int prc = plant->wait(120s), arc = attitude->wait(30s), qrc = position->wait(30s);
   INFO(f.errors("plant") << f.errors("attitude") << f.errors("position"));
   REQUIRE(prc == 0);
@@ -461,8 +467,8 @@ TEST_CASE("cascade: the lockstep nodes equal the in-process multi-rate simulatio
 TEST_CASE("cascade: real time reaches every waypoint within 1 cm of the lockstep flight") {
   test::NodeFixture f(8);
   const auto fly = [&](bool lockstep) {
-    std::vector<std::string> cmd = f.node_command("demo", {"--duration", "10", "--json", "--out",
-                                                           f.path(lockstep ? "lockstep" : "realtime")});
+    std::vector<std::string> cmd =
+        f.node_command("demo", {"--duration", "10", "--json", "--out", f.path(lockstep ? "lockstep" : "realtime")});
     if (lockstep) cmd.push_back("--lockstep");
     auto demo = f.start(lockstep ? "lockstep" : "realtime", cmd);
     INFO(f.errors(lockstep ? "lockstep" : "realtime"));

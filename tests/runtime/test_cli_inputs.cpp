@@ -49,16 +49,23 @@ TEST_CASE("run controller, plant and demo refuse options that do not apply") {
     std::vector<std::string> words;
   };
   for (const auto& row : std::vector<Row>{
-           {"--receive-priority with --wake clock", "run controller --controller " + k + " --wake clock --receive-priority 10",
+           {"--receive-priority with --wake clock",
+            "run controller --controller " + k + " --wake clock --receive-priority 10",
             {"--receive-priority", "--wake arrival"}},
-           {"--receive-priority with --lockstep", "run controller --controller " + k + " --lockstep --receive-priority 10",
+           {"--receive-priority with --lockstep",
+            "run controller --controller " + k + " --lockstep --receive-priority 10",
             {"--receive-priority"}},
-           {"--wake with --lockstep", "run controller --controller " + k + " --lockstep --wake clock", {"--wake", "--lockstep"}},
-           {"--max-age with --lockstep", "run controller --controller " + k + " --lockstep --max-age 0.01",
+           {"--wake with --lockstep",
+            "run controller --controller " + k + " --lockstep --wake clock",
+            {"--wake", "--lockstep"}},
+           {"--max-age with --lockstep",
+            "run controller --controller " + k + " --lockstep --max-age 0.01",
             {"--max-age", "--lockstep"}},
-           {"--waypoint-hold without --waypoints", "run controller --controller " + k + " --waypoint-hold 3",
+           {"--waypoint-hold without --waypoints",
+            "run controller --controller " + k + " --waypoint-hold 3",
             {"--waypoint-hold", "--waypoints"}},
-           {"--waypoint-ramp without --waypoints", "run controller --controller " + k + " --waypoint-ramp 1",
+           {"--waypoint-ramp without --waypoints",
+            "run controller --controller " + k + " --waypoint-ramp 1",
             {"--waypoint-ramp"}},
            {"--max-age -1", "run controller --controller " + k + " --max-age -1", {"--max-age"}},
            {"--rate nan", "run controller --controller " + k + " --rate nan", {"--rate"}},
@@ -67,9 +74,12 @@ TEST_CASE("run controller, plant and demo refuse options that do not apply") {
            {"plant --noise negative", "run plant --noise -0.1", {"--noise"}},
            {"plant --duration 0", "run plant --duration 0", {"--duration"}},
            {"plant --wait nan", "run plant --wait nan", {"--wait"}},
-           {"demo --design with --controller", "run demo --structure single --controller " + other + " --design lqr", {"--design", "--controller"}},
+           {"demo --design with --controller",
+            "run demo --structure single --controller " + other + " --design lqr",
+            {"--design", "--controller"}},
            {"demo --save-controller with --controller",
-            "run demo --structure single --controller " + other + " --save-controller " + scratch().path("s.yaml"), {"--save-controller"}},
+            "run demo --structure single --controller " + other + " --save-controller " + scratch().path("s.yaml"),
+            {"--save-controller"}},
            {"demo --design bogus", "run demo --structure single --design bogus", {"--design"}},
        }) {
     DYNAMIC_SECTION(row.name) {
@@ -115,25 +125,31 @@ TEST_CASE("run demo and bench runtime leave no folder behind when they fail") {
   CHECK(r.left.empty());
   // A failure after the temporary folder was made (the composed controller cannot be saved):
   // the folder goes again.
-  r = run_with_tmpdir("run demo --structure single --save-controller " + scratch().path("no/such/folder/c.yaml"), "demo_save");
+  r = run_with_tmpdir("run demo --structure single --save-controller " + scratch().path("no/such/folder/c.yaml"),
+                      "demo_save");
   INFO(r.result.out);
   CHECK(r.result.exit_code == 2);
   CHECK_THAT(r.result.out, Contains("no/such/folder/c.yaml: cannot write file"));
   CHECK(r.left.empty());
   // With --out: the folders it created are removed, a folder that existed is kept.
   const auto made = scratch().path("made");
-  r = run_with_tmpdir("run demo --structure single --out " + made + "/demo --save-controller " + scratch().path("no/c.yaml"), "demo_out");
+  r = run_with_tmpdir(
+      "run demo --structure single --out " + made + "/demo --save-controller " + scratch().path("no/c.yaml"),
+      "demo_out");
   CHECK(r.result.exit_code == 2);
   CHECK_FALSE(fs::exists(made));
   const auto existing = scratch().path("existing");
   fs::create_directories(existing);
-  r = run_with_tmpdir("run demo --structure single --out " + existing + " --save-controller " + scratch().path("no/c.yaml"), "demo_existing");
+  r = run_with_tmpdir(
+      "run demo --structure single --out " + existing + " --save-controller " + scratch().path("no/c.yaml"),
+      "demo_existing");
   CHECK(r.result.exit_code == 2);
   CHECK(fs::exists(existing));
 }
 
 TEST_CASE("run demo and bench runtime keep --out-dir as a deprecated spelling of --out") {
-  const auto r = run_cli("run demo --structure single --out-dir " + scratch().path("x") + " --out " + scratch().path("y"), true);
+  const auto r =
+      run_cli("run demo --structure single --out-dir " + scratch().path("x") + " --out " + scratch().path("y"), true);
   CHECK(r.exit_code == 1);  // both spellings at once
   const auto help = run_cli("run demo --structure single --help");
   CHECK_THAT(help.out, Contains("--out"));

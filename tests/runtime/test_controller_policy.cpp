@@ -178,7 +178,8 @@ TEST_CASE("controller policy: with a loop model late samples are compensated and
   // the model carried y0 by 0.1 * (u - trim) per period over the two periods since the sample
   // (the held command: u - trim = 0.1 + 2 * 0.2)
   CHECK(policy.used()(0) == Approx(0.1 + 2 * 0.1 * (0.1 + 2 * 0.2)));
-  for (int k = 0; k < f.options.hold_periods; ++k) CHECK(policy.step(nullptr, f.now, f.cmd).status == CommandStatus::kHold);
+  for (int k = 0; k < f.options.hold_periods; ++k)
+    CHECK(policy.step(nullptr, f.now, f.cmd).status == CommandStatus::kHold);
   // then the controller on the prediction, on its set-point schedule: a command
   // that is computed (not the constant safe output)
   CHECK(policy.step(nullptr, f.now, f.cmd).status == CommandStatus::kSafe);

@@ -31,7 +31,7 @@ void count_malloc() {
 namespace {
 [[maybe_unused]] const bool g_hooked = [] {
   __sanitizer_install_malloc_and_free_hooks([](const volatile void*, std::size_t) { count_malloc(); },
-                                          [](const volatile void*) {});
+                                            [](const volatile void*) {});
   return true;
 }();
 }  // namespace
@@ -99,7 +99,8 @@ TEST_CASE("controller step: continuous, oversized or mismatched controllers are 
   StateSpace k = random_discrete(2, 3, 1, 1);
   k.Ts = 0;
   CHECK_THROWS_AS(ControllerStep(k, Eigen::VectorXd::Zero(1)), InputError);
-  CHECK_THROWS_WITH(lab::require_qball_controller(k, "k.yaml"), Catch::Contains("continuous") && Catch::Contains("c2d"));
+  CHECK_THROWS_WITH(lab::require_qball_controller(k, "k.yaml"),
+                    Catch::Contains("continuous") && Catch::Contains("c2d"));
   k.Ts = 0.002;
   CHECK_THROWS_WITH(lab::require_qball_controller(k, "k.yaml"), Catch::Contains("reads 3 measurements"));
   CHECK_THROWS_AS(ControllerStep(k, Eigen::VectorXd::Zero(2)), InputError);
@@ -133,7 +134,8 @@ namespace {
 
 /// The H2 demo controller at 200 Hz flown through the waypoint square on the nonlinear model
 /// with the given motor range; the state at the end of each waypoint's hold.
-std::vector<sdtk::runtime::HybridSample> h2_square_ends(const qball::Parameters& p, std::vector<double>* tilt = nullptr) {
+std::vector<sdtk::runtime::HybridSample> h2_square_ends(const qball::Parameters& p,
+                                                        std::vector<double>* tilt = nullptr) {
   const double Ts = 0.005, hold = 6.0;
   const auto wps = waypoint_square();
   ControllerStep step(lab::demo_controller(p, lab::DemoDesign::kH2, Ts).controller, qball::hover(p).second,

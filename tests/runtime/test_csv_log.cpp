@@ -114,7 +114,8 @@ TEST_CASE("read_csv_table reads as identify does: byte-order mark quotes comment
     return p;
   };
   // A byte-order mark, CRLF, a quoted header cell with a comma and doubled quotes, a comment.
-  const auto t = read_csv_table(write("bom.csv", "\xEF\xBB\xBFt,\"u, PWM\",\"y \"\"N\"\"\"\r\n# note\r\n0,\"1.5\",\r\n0.01,2,nan\r\n"));
+  const auto t = read_csv_table(
+      write("bom.csv", "\xEF\xBB\xBFt,\"u, PWM\",\"y \"\"N\"\"\"\r\n# note\r\n0,\"1.5\",\r\n0.01,2,nan\r\n"));
   REQUIRE(t.header == std::vector<std::string>{"t", "u, PWM", "y \"N\""});
   REQUIRE(t.rows.size() == 2);
   CHECK(t.rows[0][0] == 0.0);
@@ -123,10 +124,12 @@ TEST_CASE("read_csv_table reads as identify does: byte-order mark quotes comment
   CHECK(t.column("t") == 0);
   CHECK(std::isnan(t.rows[1][2]));
   // A row narrower than the header (callers index rows by column) and a cell that is no number.
-  CHECK_THROWS_WITH(read_csv_table(write("short.csv", "t,X\n0,1\n0.1\n")), Catch::Contains("short.csv:3") && Catch::Contains("1 cells"));
+  CHECK_THROWS_WITH(read_csv_table(write("short.csv", "t,X\n0,1\n0.1\n")),
+                    Catch::Contains("short.csv:3") && Catch::Contains("1 cells"));
   CHECK_THROWS_WITH(read_csv_table(write("text.csv", "t,X\n0,abc\n")), Catch::Contains("'abc' is not a number"));
   CHECK_THROWS_WITH(read_csv_table(write("open.csv", "t,X\n0,\"1\n")), Catch::Contains("not closed"));
-  CHECK_THROWS_WITH(read_csv_table((dir / "missing.csv").string()), Catch::Contains("missing.csv") && Catch::Contains("no such file"));
+  CHECK_THROWS_WITH(read_csv_table((dir / "missing.csv").string()),
+                    Catch::Contains("missing.csv") && Catch::Contains("no such file"));
   CHECK_THROWS_WITH(read_csv_table(dir.string()), Catch::Contains("directory"));
   std::filesystem::remove_all(dir);
 }

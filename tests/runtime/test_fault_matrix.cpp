@@ -21,8 +21,8 @@ using namespace std::chrono_literals;
 namespace {
 
 constexpr double kFaultAt = 3.0;
-constexpr double kTiltLimit = 0.5;   // rad: well inside the 90-degree envelope, about 1.4 x the set-point limit
-constexpr double kAfterBound = 0.12; // m: waypoints 2 s or more after the fault
+constexpr double kTiltLimit = 0.5;    // rad: well inside the 90-degree envelope, about 1.4 x the set-point limit
+constexpr double kAfterBound = 0.12;  // m: waypoints 2 s or more after the fault
 
 struct Flight {
   int rc = -1;
@@ -31,8 +31,12 @@ struct Flight {
 };
 
 Flight fly(test::NodeFixture& f, const std::string& structure, std::vector<std::string> faults) {
-  std::vector<std::string> cmd{SDTK_CLI, "run", "demo", "--structure", structure, "--duration", "10", "--json",
-                               "--out", f.path("out"), "--domain", std::to_string(150 + getpid() % 50),
+  std::vector<std::string> cmd{SDTK_CLI,      "run",
+                               "demo",        "--structure",
+                               structure,     "--duration",
+                               "10",          "--json",
+                               "--out",       f.path("out"),
+                               "--domain",    std::to_string(150 + getpid() % 50),
                                "--partition", "sdtk-faults-" + std::to_string(getpid())};
   cmd.insert(cmd.end(), faults.begin(), faults.end());
   runtime::ChildProcess p(cmd, f.path("demo.json"), f.path("demo.err"),
@@ -106,7 +110,8 @@ double drift_m(const Flight& r, double from_s, double to_s) {
 
 TEST_CASE("faults: cascade, motion capture late by 10, 20, 50 and 100 ms", "[faults]") {
   test::NodeFixture f(1);
-  for (const auto& [delay, length] : {std::pair{0.01, 0.5}, std::pair{0.02, 1.0}, std::pair{0.05, 1.0}, std::pair{0.1, 2.0}}) {
+  for (const auto& [delay, length] :
+       {std::pair{0.01, 0.5}, std::pair{0.02, 1.0}, std::pair{0.05, 1.0}, std::pair{0.1, 2.0}}) {
     INFO("delay " << delay << " s for " << length << " s");
     const Flight r = fly(f, "cascade", {"--delay", fmt::format("{}:{}:{}", kFaultAt, length, delay)});
     check_flight(r, kFaultAt + length, {"compensated"});
@@ -186,7 +191,8 @@ TEST_CASE("faults: cascade, the attitude node stalled for 0.2 s, and both CPUs l
   CHECK(stalled.j["plant"]["leveller_takeovers"].get<long>() >= 1);
   std::vector<std::unique_ptr<runtime::ChildProcess>> busy;
   for (int i = 0; i < 2; ++i)
-    busy.push_back(std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
+    busy.push_back(
+        std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
   const Flight loaded = fly(f, "cascade", {});
   busy.clear();  // SIGKILL
   // With both CPUs busy the samples come late all flight (about 1 s of compensated steps) and a
@@ -203,7 +209,8 @@ constexpr double kSingleAfterBound = 0.3;  // m
 
 TEST_CASE("faults: single, measurements late by 10, 20, 50 and 100 ms", "[faults]") {
   test::NodeFixture f(11);
-  for (const auto& [delay, length] : {std::pair{0.01, 0.5}, std::pair{0.02, 1.0}, std::pair{0.05, 1.0}, std::pair{0.1, 2.0}}) {
+  for (const auto& [delay, length] :
+       {std::pair{0.01, 0.5}, std::pair{0.02, 1.0}, std::pair{0.05, 1.0}, std::pair{0.1, 2.0}}) {
     INFO("delay " << delay << " s for " << length << " s");
     const Flight r = fly(f, "single", {"--delay", fmt::format("{}:{}:{}", kFaultAt, length, delay)});
     check_flight(r, kFaultAt + length, {"compensated"}, kSingleAfterBound);
@@ -257,7 +264,8 @@ TEST_CASE("faults: single, the controller stalled for 0.2 s, and both CPUs loade
   CHECK(stalled.j["controller"]["skipped_backlog"].get<long>() >= 50);  // the newest answered (110 measured)
   std::vector<std::unique_ptr<runtime::ChildProcess>> busy;
   for (int i = 0; i < 2; ++i)
-    busy.push_back(std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
+    busy.push_back(
+        std::make_unique<runtime::ChildProcess>(std::vector<std::string>{"sh", "-c", "while :; do :; done"}, ""));
   const Flight loaded = fly(f, "single", {});
   busy.clear();  // SIGKILL
   check_flight(loaded, 0.0, {}, kSingleAfterBound);

@@ -83,7 +83,7 @@ TEST_CASE("run demo --out writes the flight figures with the data of its logs") 
   std::size_t age_rows = 0;
   for (std::string line; std::getline(age_file, line);) ++age_rows;
   CHECK(age_rows - 1 == finite_rows(read_csv_table((d / "attitude.csv").string()), "age_ns") +
-                               finite_rows(read_csv_table((d / "position.csv").string()), "age_ns"));
+                            finite_rows(read_csv_table((d / "position.csv").string()), "age_ns"));
   // The status bands of each node cover the flight once, without overlap.
   std::ifstream status(d / "flight_status.csv");
   std::string line;
@@ -126,8 +126,8 @@ TEST_CASE("plot-flight draws a partial set of logs and names what is missing") {
   }
   SECTION("the plant's log and summary") {
     const auto out = scratch().path("plant_only");
-    const auto j = sdtk::test::run_json("plot-flight " + (d / "plant.csv").string() + " " + (d / "plant.json").string() +
-                                        " --out " + out + " --json");
+    const auto j = sdtk::test::run_json("plot-flight " + (d / "plant.csv").string() + " " +
+                                        (d / "plant.json").string() + " --out " + out + " --json");
     for (const char* png : {"flight_path.png", "flight_position.png", "flight_attitude.png", "flight_motors.png"})
       require_png(fs::path(out) / png);
     CHECK(j["waypoints"].size() == 5);  // 2 s of flight: each waypoint held 0.4 s
@@ -157,8 +157,10 @@ TEST_CASE("plot-flight writes nothing for a bad log or option") {
        {"given twice", "plot-flight " + log + " " + log, 2, {"given twice"}},
        {"not a plant summary", "plot-flight " + log + " " + (d / "attitude.json").string(), 2, {"not a plant summary"}},
        {"tilt limit out of range", "plot-flight " + log + " --tilt-limit 3", 1, {"--tilt-limit"}},
-       {"tilt limit with a flight file", "plot-flight " + log + " --tilt-limit 0.3 --flight " + (d / "flight.yaml").string(),
-        1, {"--tilt-limit"}},
+       {"tilt limit with a flight file",
+        "plot-flight " + log + " --tilt-limit 0.3 --flight " + (d / "flight.yaml").string(),
+        1,
+        {"--tilt-limit"}},
        {"bad waypoints", "plot-flight " + log + " --waypoints 1,x", 2, {"--waypoints"}},
        {"negative hold", "plot-flight " + log + " --waypoint-hold -1", 1, {"--waypoint-hold"}},
        {"a node's --out without --log", "run plant --duration 1", 1, {"--out", "needs --log"}}},
@@ -194,8 +196,15 @@ sdtk::runtime::RuntimeBenchmark synthetic_bench(const fs::path& dir, double rate
     std::ofstream cyc(dir / ("cyclictest_" + tag + ".txt"));
     cyc << "# Histogram\n000040 000090\n000300 000010\n# Histogram Overflow at cycle number:\n";
   }
-  const json dist = {{"count", steps}, {"min_ns", 1e5},  {"mean_ns", 1e5}, {"p50_ns", 1e5}, {"p90_ns", 1e5},
-                     {"p99_ns", 1e5},  {"p99_9_ns", 2e7}, {"max_ns", 2e7}, {"histogram", json::array({{{"from_ns", 4e4}, {"to_ns", 6e4}, {"count", steps}}})}};
+  const json dist = {{"count", steps},
+                     {"min_ns", 1e5},
+                     {"mean_ns", 1e5},
+                     {"p50_ns", 1e5},
+                     {"p90_ns", 1e5},
+                     {"p99_ns", 1e5},
+                     {"p99_9_ns", 2e7},
+                     {"max_ns", 2e7},
+                     {"histogram", json::array({{{"from_ns", 4e4}, {"to_ns", 6e4}, {"count", steps}}})}};
   sdtk::runtime::RuntimeBenchmark b;
   b.rate_hz = rate;
   b.duration_s = steps / rate;
@@ -231,7 +240,8 @@ TEST_CASE("bench runtime figures hold the samples of its logs and baselines") {
   const bool cascade = GENERATE(false, true);
   const std::vector<sdtk::runtime::RuntimeBenchmark> runs{synthetic_bench(dir, 200, 400, cascade),
                                                           synthetic_bench(dir, 500, 1000, cascade)};
-  const nlohmann::json machine = {{"cpu", "test CPU"}, {"online_cpus", 2}, {"kernel", "Linux"}, {"kernel_version", "#1"}};
+  const nlohmann::json machine = {
+      {"cpu", "test CPU"}, {"online_cpus", 2}, {"kernel", "Linux"}, {"kernel_version", "#1"}};
   const auto files = sdtk::runtime::write_bench_figures(runs, machine, dir.string());
   for (const char* png : {"bench_histograms.png", "bench_percentiles.png", "bench_timeseries.png"}) {
     CHECK(std::find(files.begin(), files.end(), png) != files.end());

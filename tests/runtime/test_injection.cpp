@@ -33,17 +33,23 @@ constexpr double kRampS = 1.0;
 
 std::vector<std::string> controller_args(const std::string& controller, const std::string& waypoint,
                                          const std::string& log) {
-  return {"--controller", controller, "--rate", kRate, "--priority", "0", "--cpu", "-2", "--waypoints", waypoint,
-          "--waypoint-hold", "100", "--waypoint-ramp", fmt::format("{}", kRampS), "--log", log, "--json"};
+  return {"--controller",    controller,
+          "--rate",          kRate,
+          "--priority",      "0",
+          "--cpu",           "-2",
+          "--waypoints",     waypoint,
+          "--waypoint-hold", "100",
+          "--waypoint-ramp", fmt::format("{}", kRampS),
+          "--log",           log,
+          "--json"};
 }
 
 // The genuine controller's flight: hover, then a ramp to `waypoint`, compared with the hybrid
 // simulation up to plant time until_s.
 double worst_deviation(const std::string& controller, const std::string& waypoint, const CsvTable& plant,
                        double until_s) {
-  return test::worst_deviation(controller,
-                               waypoint_schedule(qball::Parameters{}, lab::parse_waypoints(waypoint), 100, kRampS), plant,
-                               until_s);
+  return test::worst_deviation(
+      controller, waypoint_schedule(qball::Parameters{}, lab::parse_waypoints(waypoint), 100, kRampS), plant, until_s);
 }
 
 // A node's JSON summary without its distributions, for the message of a failed check.
@@ -63,22 +69,24 @@ TEST_CASE("injection: a rival controller is ignored while the pinned one is aliv
   test::NodeFixture f(7);
   const std::string controller = f.path("controller.yaml");
   save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
-  auto first = f.start("controller1", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c1.csv"))));
-  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "60", "--log", f.path("plant.csv"),
-                                                         "--json"}));
+  auto first =
+      f.start("controller1", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c1.csv"))));
+  auto plant = f.start(
+      "plant", f.node_command("plant", {"--rate", kRate, "--duration", "60", "--log", f.path("plant.csv"), "--json"}));
   std::this_thread::sleep_for(1500ms);
   // The injection of the issue: every measurement stale, no hold, 0.3 PWM on every channel.
-  auto rival = f.start("rival", f.node_command("controller", {"--controller", controller, "--rate", kRate, "--priority",
-                                                              "0", "--cpu", "-2", "--safe-output", "0.3,0.3,0.3,0.3",
-                                                              "--max-age", "1e-9", "--hold-periods", "0", "--duration",
-                                                              "2", "--json"}));
+  auto rival =
+      f.start("rival", f.node_command("controller", {"--controller", controller, "--rate", kRate, "--priority", "0",
+                                                     "--cpu", "-2", "--safe-output", "0.3,0.3,0.3,0.3", "--max-age",
+                                                     "1e-9", "--hold-periods", "0", "--duration", "2", "--json"}));
   const int rival_rc = rival->wait(60s);
   // A real restart: the pinned controller dies, a new one (flying to X = 0.3 m) takes over
   // once the old one has been silent for the peer timeout (0.5 s).
   first->signal(SIGKILL);
   first->wait(10s);
   std::this_thread::sleep_for(700ms);
-  auto second = f.start("controller2", f.node_command("controller", controller_args(controller, "0.3,0", f.path("c2.csv"))));
+  auto second =
+      f.start("controller2", f.node_command("controller", controller_args(controller, "0.3,0", f.path("c2.csv"))));
   std::this_thread::sleep_for(4500ms);
   plant->signal(SIGINT);
   const int plant_rc = plant->wait(30s);
@@ -114,9 +122,10 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
   test::NodeFixture f(7);
   const std::string controller = f.path("controller.yaml");
   save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
-  auto ctrl = f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
-  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"),
-                                                         "--json"}));
+  auto ctrl =
+      f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
+  auto plant = f.start(
+      "plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"), "--json"}));
   std::this_thread::sleep_for(1500ms);
   // The injection of the issue: a second plant, 3 m away, publishing fresh measurements at the
   // same rate. (With a one-sample reader history its sample, arriving just after each genuine
@@ -152,21 +161,23 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
   CHECK(worst_deviation(controller, "0.1,0", log, 5.0) < kFlightTolerance);
 }
 
-TEST_CASE("injection: the cascade's nodes ignore a rival plant's IMU and motion capture while the pinned plant is alive") {
+TEST_CASE(
+    "injection: the cascade's nodes ignore a rival plant's IMU and motion capture while the pinned plant is alive") {
   test::NodeFixture f(8);
   // The demo's flight file, composed and flown briefly in lockstep to write it.
   const std::string flight = f.path("flight.yaml");
   setenv("CYCLONEDDS_URI", test::loopback_cyclone_config().c_str(), 1);
-  const auto composed = test::run_cli(fmt::format("run demo --lockstep --duration 0.5 --domain {} --partition {}-compose "
-                                                  "--save-flight {}",
-                                                  f.domain(), f.partition(), flight));
+  const auto composed =
+      test::run_cli(fmt::format("run demo --lockstep --duration 0.5 --domain {} --partition {}-compose "
+                                "--save-flight {}",
+                                f.domain(), f.partition(), flight));
   unsetenv("CYCLONEDDS_URI");
   REQUIRE(composed.exit_code == 0);
   auto attitude = f.start("attitude", f.node_command("attitude", {"--flight", flight, "--priority", "0", "--cpu", "-2",
                                                                   "--json", "--log", f.path("attitude.csv")}));
-  auto position = f.start("position", f.node_command("position", {"--flight", flight, "--waypoints", "0.1,0",
-                                                                  "--waypoint-hold", "100", "--json", "--log",
-                                                                  f.path("position.csv")}));
+  auto position =
+      f.start("position", f.node_command("position", {"--flight", flight, "--waypoints", "0.1,0", "--waypoint-hold",
+                                                      "100", "--json", "--log", f.path("position.csv")}));
   auto plant = f.start("plant", f.node_command("plant", {"--structure", "cascade", "--duration", "5", "--log",
                                                          f.path("plant.csv"), "--json"}));
   std::this_thread::sleep_for(1500ms);
@@ -210,9 +221,10 @@ TEST_CASE("injection: a rival plant is ignored while the pinned plant pauses for
   test::NodeFixture f(7);
   const std::string controller = f.path("controller.yaml");
   save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
-  auto ctrl = f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
-  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"),
-                                                         "--json"}));
+  auto ctrl =
+      f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
+  auto plant = f.start(
+      "plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"), "--json"}));
   std::this_thread::sleep_for(1500ms);
   auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
                                                          "--log", f.path("rival.csv"), "--json"}));

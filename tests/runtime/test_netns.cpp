@@ -27,11 +27,13 @@ class VethPair {
     address_b_ = fmt::format("10.231.7.{}", net + 2);
     ok_ = sh("ip netns add " + a_) && sh("ip netns add " + b_) &&
           sh(fmt::format("ip link add va{} type veth peer name vb{}", tag_, tag_)) &&
-          sh(fmt::format("ip link set va{} netns {}", tag_, a_)) && sh(fmt::format("ip link set vb{} netns {}", tag_, b_)) &&
+          sh(fmt::format("ip link set va{} netns {}", tag_, a_)) &&
+          sh(fmt::format("ip link set vb{} netns {}", tag_, b_)) &&
           sh(fmt::format("ip -n {} addr add {}/30 dev va{}", a_, address_a_, tag_)) &&
           sh(fmt::format("ip -n {} addr add {}/30 dev vb{}", b_, address_b_, tag_)) &&
-          sh(fmt::format("ip -n {} link set va{} up", a_, tag_)) && sh(fmt::format("ip -n {} link set vb{} up", b_, tag_)) &&
-          sh("ip -n " + a_ + " link set lo up") && sh("ip -n " + b_ + " link set lo up");
+          sh(fmt::format("ip -n {} link set va{} up", a_, tag_)) &&
+          sh(fmt::format("ip -n {} link set vb{} up", b_, tag_)) && sh("ip -n " + a_ + " link set lo up") &&
+          sh("ip -n " + b_ + " link set lo up");
   }
   ~VethPair() {
     sh("ip netns del " + a_);

@@ -27,8 +27,8 @@ std::string write_demo_controller(const test::NodeFixture& f, lab::DemoDesign de
 // Real-time controller options for tests: no SCHED_FIFO or pinning (other suites share the CPUs).
 std::vector<std::string> realtime_controller_args(const std::string& controller, const std::string& log,
                                                   const std::string& duration) {
-  return {"--controller", controller, "--rate", kRate, "--duration", duration, "--log", log,
-          "--json", "--priority", "0", "--cpu", "-2", "--waypoints", "0.1,0", "--waypoint-hold", "100"};
+  return {"--controller", controller, "--rate", kRate, "--duration",  duration, "--log",           log,  "--json",
+          "--priority",   "0",        "--cpu",  "-2",  "--waypoints", "0.1,0",  "--waypoint-hold", "100"};
 }
 
 std::vector<int> statuses(const CsvTable& log) {
@@ -54,12 +54,13 @@ TEST_CASE("lockstep: the DDS closed loop equals the in-process hybrid simulation
   const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   const double hold = 6.0;
   const std::string duration = fmt::format("{}", hold * 5);
-  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
-                                                                  "--lockstep", "--waypoints", "square",
-                                                                  "--waypoint-hold", fmt::format("{}", hold), "--waypoint-ramp", "2",
-                                                                  "--log", f.path("controller.csv"), "--json"}));
-  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", duration, "--lockstep",
-                                                         "--log", f.path("plant.csv"), "--json"}));
+  auto ctrl =
+      f.start("controller",
+              f.node_command("controller", {"--controller", controller, "--rate", kRate, "--lockstep", "--waypoints",
+                                            "square", "--waypoint-hold", fmt::format("{}", hold), "--waypoint-ramp",
+                                            "2", "--log", f.path("controller.csv"), "--json"}));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", duration, "--lockstep", "--log",
+                                                         f.path("plant.csv"), "--json"}));
   REQUIRE(plant->wait(120s) == 0);
   REQUIRE(ctrl->wait(30s) == 0);
   INFO(f.errors("controller") << f.errors("plant"));
@@ -96,11 +97,11 @@ TEST_CASE("real time: the loop reaches the waypoints and follows the in-process 
   const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   const double hold = 4.0, ramp = 1.0;
   const std::string waypoints = "0.3,0.3;0,0";
-  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
-                                                                  "--duration", "8.5", "--waypoints", waypoints,
-                                                                  "--waypoint-hold", fmt::format("{}", hold),
-                                                                  "--waypoint-ramp", fmt::format("{}", ramp),
-                                                                  "--priority", "0", "--cpu", "-2", "--json"}));
+  auto ctrl = f.start(
+      "controller",
+      f.node_command("controller", {"--controller", controller, "--rate", kRate, "--duration", "8.5", "--waypoints",
+                                    waypoints, "--waypoint-hold", fmt::format("{}", hold), "--waypoint-ramp",
+                                    fmt::format("{}", ramp), "--priority", "0", "--cpu", "-2", "--json"}));
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", fmt::format("{}", 2 * hold),
                                                          "--log", f.path("plant.csv"), "--json"}));
   REQUIRE(plant->wait(60s) == 0);
@@ -164,7 +165,8 @@ TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, 
   test::NodeFixture f(3);
   const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
   // The controller runs until told (duration 0), so a slow restart on a loaded machine cannot end it first.
-  auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "0")));
+  auto ctrl =
+      f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "0")));
   {
     auto first = f.start("plant1", f.node_command("plant", {"--rate", kRate, "--duration", "30"}));
     std::this_thread::sleep_for(1500ms);
@@ -211,7 +213,8 @@ TEST_CASE("faults: the plant killed and restarted: hold, safe output, recovery, 
 TEST_CASE("faults: delayed measurements are compensated, dropped ones held, counted and recovered from") {
   test::NodeFixture f(4);
   const std::string controller = write_demo_controller(f, lab::DemoDesign::kLqr);
-  auto ctrl = f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "3.5")));
+  auto ctrl =
+      f.start("controller", f.node_command("controller", realtime_controller_args(controller, f.path("c.csv"), "3.5")));
   // 0.1 s late during [1, 1.5) s: within the compensation limit (0.15 s), propagated by their age; 30 % dropped.
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "3", "--json", "--delay",
                                                          "1:0.5:0.1", "--drop-probability", "0.3", "--seed", "5"}));
@@ -231,9 +234,9 @@ TEST_CASE("faults: delayed measurements are compensated, dropped ones held, coun
 TEST_CASE("faults: NaN and Inf measurements are rejected and never reach the controller state") {
   test::NodeFixture f(5);
   const std::string controller = write_demo_controller(f);
-  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
-                                                                  "--lockstep", "--waypoints", "0.2,0",
-                                                                  "--log", f.path("c.csv"), "--json"}));
+  auto ctrl =
+      f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate, "--lockstep",
+                                                          "--waypoints", "0.2,0", "--log", f.path("c.csv"), "--json"}));
   auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--lockstep", "--json",
                                                          "--nan-at", "50,51", "--inf-at", "120"}));
   const int plant_rc = plant->wait(60s), ctrl_rc = ctrl->wait(30s);
@@ -276,8 +279,11 @@ TEST_CASE("bad controller files are refused before any DDS entity is created") {
          "</General></Domain></CycloneDDS>",
          1);
   const auto run = [&](const std::string& file, const std::string& extra = "--rate 200") {
-    return test::run_cli("run controller --controller " + f.path(file) + " --duration 1 --priority 0 "
-                         "--cpu -2 --domain 3 " + extra, true);
+    return test::run_cli("run controller --controller " + f.path(file) +
+                             " --duration 1 --priority 0 "
+                             "--cpu -2 --domain 3 " +
+                             extra,
+                         true);
   };
   const auto wrong = run("x_only.yaml");
   CHECK(wrong.exit_code == 2);
@@ -300,10 +306,11 @@ TEST_CASE("an unstable closed loop stops the plant with a clear message instead 
   destabilizing.controller.D *= -1.0;  // positive feedback
   const std::string controller = f.path("positive_feedback.yaml");
   save_controller(controller, destabilizing);
-  auto ctrl = f.start("controller", f.node_command("controller", {"--controller", controller, "--rate", kRate,
-                                                                  "--lockstep", "--json"}));
-  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "30", "--lockstep",
-                                                         "--initial", "0.1,0,0", "--json"}));
+  auto ctrl =
+      f.start("controller",
+              f.node_command("controller", {"--controller", controller, "--rate", kRate, "--lockstep", "--json"}));
+  auto plant = f.start("plant", f.node_command("plant", {"--rate", kRate, "--duration", "30", "--lockstep", "--initial",
+                                                         "0.1,0,0", "--json"}));
   const int rc = plant->wait(60s);
   INFO(f.errors("plant"));
   CHECK(rc != 0);

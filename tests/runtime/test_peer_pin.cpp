@@ -50,8 +50,8 @@ TEST_CASE("peer pin: another source is taken only after the current one was sile
 TEST_CASE("peer pin: a source that pauses and comes back within the silence keeps its place") {
   PeerPin pin(1000 * kMs);
   pin.admit(3, 0);
-  CHECK(pin.admit(3, 900 * kMs) == V::kAccepted);  // an outage shorter than the silence
-  CHECK(pin.admit(4, 1800 * kMs) == V::kForeign);  // 900 ms after the last: still alive
+  CHECK(pin.admit(3, 900 * kMs) == V::kAccepted);   // an outage shorter than the silence
+  CHECK(pin.admit(4, 1800 * kMs) == V::kForeign);   // 900 ms after the last: still alive
   CHECK(pin.admit(3, 5000 * kMs) == V::kAccepted);  // the current source is always accepted
   CHECK(pin.switches() == 0);
 }

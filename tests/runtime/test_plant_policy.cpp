@@ -23,7 +23,7 @@ TEST_CASE("fault schedule: listed samples are corrupted and windows drop or dela
   CHECK(schedule.fate(5, 0.0, rng).corrupt_with == INFINITY);
   CHECK_FALSE(schedule.fate(4, 0.0, rng).corrupted());
   CHECK(schedule.fate(4, 0.999, rng).dropped == false);
-  CHECK(schedule.fate(4, 1.0, rng).dropped);   // the window is [from, from + for)
+  CHECK(schedule.fate(4, 1.0, rng).dropped);  // the window is [from, from + for)
   CHECK_FALSE(schedule.fate(4, 1.5, rng).dropped);
   const SampleFate late = schedule.fate(4, 2.5, rng);
   CHECK(late.delayed);
@@ -77,7 +77,7 @@ TEST_CASE("command intake: only well-formed finite commands apply and the watchd
   CHECK(intake.input()(0) == 0.06);
   CHECK(intake.last_latency_ns() == 1.5e6);
   CHECK_FALSE(intake.apply(c, 1'000'000'000, std::nan(""), 10));  // applied, but answers another
-  CHECK(intake.last_latency_ns() == 1.5e6);  // NaN: keeps the last latency
+  CHECK(intake.last_latency_ns() == 1.5e6);                       // NaN: keeps the last latency
   Command other = c;
   other.measurement_source = 78;
   CHECK_FALSE(intake.apply(other, 1'000'000'000, std::nan(""), 9));

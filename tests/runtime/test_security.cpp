@@ -40,7 +40,7 @@ struct Probe {
   std::vector<std::string> refused;  // entities its own (local) security refused to create
   int matched = 0;                   // the most endpoints of others matched to any of its endpoints
   long written = 0;
-  long read = 0;                     // valid samples of others taken, both topics
+  long read = 0;  // valid samples of others taken, both topics
 };
 
 // The endpoint's instance handle (the publication handle its samples carry); 0 for none.
@@ -55,7 +55,8 @@ dds_instance_handle_t instance_handle(const Endpoint* e) {
 // (its writer matches its reader of the same topic).
 int foreign_matches(dds_entity_t entity, bool writer, dds_instance_handle_t own) {
   dds_instance_handle_t h[16];
-  const dds_return_t n = writer ? dds_get_matched_subscriptions(entity, h, 16) : dds_get_matched_publications(entity, h, 16);
+  const dds_return_t n =
+      writer ? dds_get_matched_subscriptions(entity, h, 16) : dds_get_matched_publications(entity, h, 16);
   int foreign = 0;
   for (dds_return_t i = 0; i < std::min<dds_return_t>(n, 16); ++i) foreign += h[i] != own;
   return foreign;
@@ -149,8 +150,24 @@ SecurityFiles permit_all(const test::NodeFixture& f, const std::string& identity
 }
 
 std::vector<std::string> demo_args(const test::NodeFixture& f, const std::string& secure, double duration) {
-  return {SDTK_CLI, "run", "demo", "--structure", "single", "--design", "lqr", "--rate", "200", "--duration", fmt::format("{}", duration),
-          "--domain", std::to_string(f.domain()), "--out-dir", f.path("demo"), "--secure", secure, "--json"};
+  return {SDTK_CLI,
+          "run",
+          "demo",
+          "--structure",
+          "single",
+          "--design",
+          "lqr",
+          "--rate",
+          "200",
+          "--duration",
+          fmt::format("{}", duration),
+          "--domain",
+          std::to_string(f.domain()),
+          "--out-dir",
+          f.path("demo"),
+          "--secure",
+          secure,
+          "--json"};
 }
 
 }  // namespace
@@ -171,11 +188,13 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
       // Its own CA signed its identity and its permission to write everything.
       {"identity of another CA", with_security(permit_all(f, rogue, "controller", rogue))},
       // The genuine position identity and permissions: it may write set-points only.
-      {"no write permission", secure_cyclone_config(test::loopback_cyclone_config(), {dir, ""}, "position", f.domain())},
+      {"no write permission",
+       secure_cyclone_config(test::loopback_cyclone_config(), {dir, ""}, "position", f.domain())},
       // The genuine position identity with permissions to write everything, signed by another CA.
       {"forged permissions", with_security(permit_all(f, dir, "position", rogue))},
   };
-  const std::string genuine = secure_cyclone_config(test::loopback_cyclone_config(), {dir, ""}, "controller", f.domain());
+  const std::string genuine =
+      secure_cyclone_config(test::loopback_cyclone_config(), {dir, ""}, "controller", f.domain());
   // A genuine reader (the controller's identity) sees the flight: wait until it has begun.
   Probe before;
   for (int i = 0; i < 30 && before.read == 0; ++i) {
@@ -198,8 +217,9 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
       // Its own access control refuses it the writers (and the command topic altogether); it
       // may read the measurements, as its permissions say...
       CHECK(p.written == 0);
-      CHECK(std::find_if(p.refused.begin(), p.refused.end(),
-                         [](const std::string& r) { return r.rfind("measurement writer", 0) == 0; }) != p.refused.end());
+      CHECK(std::find_if(p.refused.begin(), p.refused.end(), [](const std::string& r) {
+              return r.rfind("measurement writer", 0) == 0;
+            }) != p.refused.end());
       CHECK(std::find_if(p.refused.begin(), p.refused.end(),
                          [](const std::string& r) { return r.rfind("command topic", 0) == 0; }) != p.refused.end());
     } else {
@@ -226,15 +246,17 @@ TEST_CASE("security: intruders get nothing through to a secure pair, which flies
   const qball::Parameters p;
   const double hold = duration / 5;
   const CsvTable log = read_csv_table(f.path("demo/plant.csv"));
-  CHECK(test::worst_deviation(f.path("demo/controller.yaml"), waypoint_schedule(p, waypoint_square(), hold, std::min(2.0, hold / 2)),
-                              log, duration) < 0.03);
+  CHECK(test::worst_deviation(f.path("demo/controller.yaml"),
+                              waypoint_schedule(p, waypoint_square(), hold, std::min(2.0, hold / 2)), log,
+                              duration) < 0.03);
   REQUIRE(j["waypoints"].size() == 5);
   // The LQR 4 s after each corner's set-point moved: 5.1 cm off in the hybrid simulation and
   // in flight alike (the deviation above); a vehicle pushed by an intruder would be metres off.
   for (const auto& w : j["waypoints"]) CHECK(w["error_m"].get<double>() < 0.07);
 }
 
-TEST_CASE("security: init writes signed documents, private keys 0600, refuses what it must and leaves nothing on failure") {
+TEST_CASE(
+    "security: init writes signed documents, private keys 0600, refuses what it must and leaves nothing on failure") {
   test::NodeFixture f(6);
   const std::string dir = init_dir(f, "sec", "plant,controller");
   for (const char* doc : {"governance.p7s", "plant/permissions.p7s", "controller/permissions.p7s"}) {
@@ -276,7 +298,8 @@ TEST_CASE("security: init writes signed documents, private keys 0600, refuses wh
   CHECK(read_text_file(dir + "/plant/cert.pem") == cert);
   std::vector<std::string> left;
   for (const auto& e : fs::directory_iterator(f.path(""))) left.push_back(e.path().filename().string());
-  CHECK(std::count_if(left.begin(), left.end(), [](const std::string& n) { return n.find("tmp-") != std::string::npos; }) == 0);
+  CHECK(std::count_if(left.begin(), left.end(),
+                      [](const std::string& n) { return n.find("tmp-") != std::string::npos; }) == 0);
   CHECK_FALSE(fs::exists(f.path("fresh")));
   // --force replaces a complete folder by a complete one (a new CA).
   REQUIRE(test::run_cli("security init " + dir + " --force --nodes plant", true).exit_code == 0);
@@ -288,7 +311,8 @@ TEST_CASE("security: --secure and the security section are checked before any DD
   test::NodeFixture f(6);
   const std::string dir = init_dir(f, "sec", "plant");
   save_controller(f.path("c.yaml"), lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, 0.005));
-  const std::string ctrl = "run controller --controller " + f.path("c.yaml") + " --rate 200 --duration 1 --priority 0 --cpu -2 ";
+  const std::string ctrl =
+      "run controller --controller " + f.path("c.yaml") + " --rate 200 --duration 1 --priority 0 --cpu -2 ";
   // No controller identity in the folder: exit 2 naming the missing file.
   const auto missing = test::run_cli(ctrl + "--secure " + dir, true);
   CHECK(missing.exit_code == 2);
@@ -313,8 +337,8 @@ TEST_CASE("security: --secure and the security section are checked before any DD
   CHECK_THAT(xml, Catch::StartsWith("<CycloneDDS/>,") && Catch::Contains(dir + "/plant/cert.pem") &&
                       Catch::Contains("libdds_security_crypto.so"));
   std::ofstream(f.path("bad.yaml")) << "security:\n  dir: sec\n  idenity: plant\n";
-  CHECK_THROWS_WITH(load_node_config(f.path("bad.yaml")), Catch::Contains("bad.yaml: line 3") &&
-                                                               Catch::Contains("security.idenity"));
+  CHECK_THROWS_WITH(load_node_config(f.path("bad.yaml")),
+                    Catch::Contains("bad.yaml: line 3") && Catch::Contains("security.idenity"));
   std::ofstream(f.path("bad2.yaml")) << "security: sec\n";
   CHECK_THROWS_WITH(load_node_config(f.path("bad2.yaml")), Catch::Contains("security must be a map"));
 }

@@ -36,7 +36,7 @@ TEST_CASE("soak log check: gaps in the counter and a row cut by SIGKILL are coun
   std::vector<long> seqs;
   for (long s = 0; s < 400; ++s)
     if (s < 150 || s > 152) seqs.push_back(s);  // seq 150, 151, 152 missing
-  write_plant_log(path, seqs, "4.00,400,0,0");   // the last line ends mid-row
+  write_plant_log(path, seqs, "4.00,400,0,0");  // the last line ends mid-row
   std::vector<runtime::SoakWindow> windows(2);
   runtime::LogCheck check;
   check.expected = 401;
@@ -60,14 +60,15 @@ TEST_CASE("soak log check: gaps in the counter and a row cut by SIGKILL are coun
 TEST_CASE("bench soak: a short flight keeps every log row and its descriptors and threads") {
   test::NodeFixture f(8);
   setenv("CYCLONEDDS_URI", test::loopback_cyclone_config().c_str(), 1);
-  const auto r = test::run_cli("bench soak --duration 6 --rate 200 --sample-every 0.5 --window 2 --priority 0 --json "
-                               "--domain " + std::to_string(f.domain()) + " --partition " + f.partition() +
-                               " --out " + f.path("soak"));
+  const auto r = test::run_cli(
+      "bench soak --duration 6 --rate 200 --sample-every 0.5 --window 2 --priority 0 --json "
+      "--domain " +
+      std::to_string(f.domain()) + " --partition " + f.partition() + " --out " + f.path("soak"));
   unsetenv("CYCLONEDDS_URI");
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* k : {"rate_hz", "duration_s", "window_s", "load_average", "nodes", "logs", "windows", "drift", "plant",
-                        "controller"})
+  for (const char* k : {"rate_hz", "duration_s", "window_s", "load_average", "nodes", "logs", "windows", "drift",
+                        "plant", "controller"})
     CHECK(j.contains(k));
   for (const char* node : {"plant", "controller"}) {
     INFO(node);
@@ -94,10 +95,11 @@ TEST_CASE("bench soak: a short flight keeps every log row and its descriptors an
     // Only the timer's wake-ups have a wake-up error (phase-lock: most steps start on arrival).
     CHECK(w["wake_error_ns"]["count"].get<long>() < w["compute_ns"]["count"].get<long>() + 100);
   }
-  for (const char* k : {"latency_p50_ns", "latency_p99_ns", "wake_error_p99_ns", "compute_p50_ns", "latency_p50_ns_per_h"})
+  for (const char* k :
+       {"latency_p50_ns", "latency_p99_ns", "wake_error_p99_ns", "compute_p50_ns", "latency_p50_ns_per_h"})
     CHECK(j["drift"].contains(k));
-  CHECK(j["drift"]["latency_p50_ns"].get<double>() ==
-        Approx(j["windows"][2]["latency_ns"]["p50_ns"].get<double>() - j["windows"][1]["latency_ns"]["p50_ns"].get<double>()));
+  CHECK(j["drift"]["latency_p50_ns"].get<double>() == Approx(j["windows"][2]["latency_ns"]["p50_ns"].get<double>() -
+                                                             j["windows"][1]["latency_ns"]["p50_ns"].get<double>()));
 }
 
 TEST_CASE("bench soak refuses windows and intervals that do not fit the flight") {

@@ -46,8 +46,8 @@ inline std::vector<double> decades(int lo, int hi) {
 inline std::vector<Case> all_cases(const std::string& data_dir) {
   std::vector<Case> cases;
   auto add = [&](bool continuous, int group, int number, std::string parameters, Parameters par) {
-    const std::string name = std::string(continuous ? "CAREX " : "DAREX ") + std::to_string(group) + "." +
-                             std::to_string(number);
+    const std::string name =
+        std::string(continuous ? "CAREX " : "DAREX ") + std::to_string(group) + "." + std::to_string(number);
     cases.push_back({name, std::move(parameters), continuous, [=] {
                        return in_directory(data_dir, [&] {
                          return continuous ? carex(group, number, par) : darex(group, number, par);

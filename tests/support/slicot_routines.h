@@ -14,44 +14,43 @@
 #include <vector>
 
 extern "C" {
-void bb01ad_(const char* def, int* nr, double* dpar, int* ipar, int* bpar, char* chpar, int* vec, int* n,
-             int* m, int* p, double* a, const int* lda, double* b, const int* ldb, double* c, const int* ldc,
-             double* g, const int* ldg, double* q, const int* ldq, double* x, const int* ldx, double* dwork,
-             const int* ldwork, int* info, std::size_t def_len, std::size_t chpar_len);
-void bb02ad_(const char* def, int* nr, double* dpar, int* ipar, int* bpar, char* chpar, int* vec, int* n,
-             int* m, int* p, double* a, const int* lda, double* b, const int* ldb, double* c, const int* ldc,
-             double* q, const int* ldq, double* r, const int* ldr, double* s, const int* lds, double* x,
-             const int* ldx, double* dwork, const int* ldwork, int* info, std::size_t def_len,
-             std::size_t chpar_len);
-void sb02od_(const char* dico, const char* jobb, const char* fact, const char* uplo, const char* jobl,
-             const char* sort, const int* n, const int* m, const int* p, const double* a, const int* lda,
-             const double* b, const int* ldb, const double* q, const int* ldq, const double* r, const int* ldr,
-             const double* l, const int* ldl, double* rcond, double* x, const int* ldx, double* alfar,
-             double* alfai, double* beta, double* s, const int* lds, double* t, const int* ldt, double* u,
-             const int* ldu, const double* tol, int* iwork, double* dwork, const int* ldwork, int* bwork,
-             int* info, std::size_t, std::size_t, std::size_t, std::size_t, std::size_t, std::size_t);
+void bb01ad_(const char* def, int* nr, double* dpar, int* ipar, int* bpar, char* chpar, int* vec, int* n, int* m,
+             int* p, double* a, const int* lda, double* b, const int* ldb, double* c, const int* ldc, double* g,
+             const int* ldg, double* q, const int* ldq, double* x, const int* ldx, double* dwork, const int* ldwork,
+             int* info, std::size_t def_len, std::size_t chpar_len);
+void bb02ad_(const char* def, int* nr, double* dpar, int* ipar, int* bpar, char* chpar, int* vec, int* n, int* m,
+             int* p, double* a, const int* lda, double* b, const int* ldb, double* c, const int* ldc, double* q,
+             const int* ldq, double* r, const int* ldr, double* s, const int* lds, double* x, const int* ldx,
+             double* dwork, const int* ldwork, int* info, std::size_t def_len, std::size_t chpar_len);
+void sb02od_(const char* dico, const char* jobb, const char* fact, const char* uplo, const char* jobl, const char* sort,
+             const int* n, const int* m, const int* p, const double* a, const int* lda, const double* b, const int* ldb,
+             const double* q, const int* ldq, const double* r, const int* ldr, const double* l, const int* ldl,
+             double* rcond, double* x, const int* ldx, double* alfar, double* alfai, double* beta, double* s,
+             const int* lds, double* t, const int* ldt, double* u, const int* ldu, const double* tol, int* iwork,
+             double* dwork, const int* ldwork, int* bwork, int* info, std::size_t, std::size_t, std::size_t,
+             std::size_t, std::size_t, std::size_t);
 // op(A)' X + X op(A) = scale C (DICO 'C') or op(A)' X op(A) - X = scale C ('D'); C is overwritten by X.
 void sb03md_(const char* dico, const char* job, const char* fact, const char* trana, const int* n, double* a,
              const int* lda, double* u, const int* ldu, double* c, const int* ldc, double* scale, double* sep,
-             double* ferr, double* wr, double* wi, int* iwork, double* dwork, const int* ldwork, int* info,
-             std::size_t, std::size_t, std::size_t, std::size_t);
+             double* ferr, double* wr, double* wi, int* iwork, double* dwork, const int* ldwork, int* info, std::size_t,
+             std::size_t, std::size_t, std::size_t);
 // A X + X B = C (SB04MD) and X + A X B = C (SB04QD); C is overwritten by X.
 void sb04md_(const int* n, const int* m, double* a, const int* lda, double* b, const int* ldb, double* c,
              const int* ldc, double* z, const int* ldz, int* iwork, double* dwork, const int* ldwork, int* info);
 void sb04qd_(const int* n, const int* m, double* a, const int* lda, double* b, const int* ldb, double* c,
              const int* ldc, double* z, const int* ldz, int* iwork, double* dwork, const int* ldwork, int* info);
 // TRANS 'T': A X E' + E X A' = scale Y ('C') or A X A' - E X E' = scale Y ('D'); X overwrites Y.
-void sg03ad_(const char* dico, const char* job, const char* fact, const char* trans, const char* uplo,
-             const int* n, double* a, const int* lda, double* e, const int* lde, double* q, const int* ldq,
-             double* z, const int* ldz, double* x, const int* ldx, double* scale, double* sep, double* ferr,
-             double* alphar, double* alphai, double* beta, int* iwork, double* dwork, const int* ldwork, int* info,
-             std::size_t, std::size_t, std::size_t, std::size_t, std::size_t);
+void sg03ad_(const char* dico, const char* job, const char* fact, const char* trans, const char* uplo, const int* n,
+             double* a, const int* lda, double* e, const int* lde, double* q, const int* ldq, double* z, const int* ldz,
+             double* x, const int* ldx, double* scale, double* sep, double* ferr, double* alphar, double* alphai,
+             double* beta, int* iwork, double* dwork, const int* ldwork, int* info, std::size_t, std::size_t,
+             std::size_t, std::size_t, std::size_t);
 // L-infinity norm of C (lambda E - A)^-1 B + D and its peak frequency (Bruinsma-Steinbuch).
 void ab13dd_(const char* dico, const char* jobe, const char* equil, const char* jobd, const int* n, const int* m,
              const int* p, double* fpeak, double* a, const int* lda, double* e, const int* lde, double* b,
              const int* ldb, double* c, const int* ldc, double* d, const int* ldd, double* gpeak, const double* tol,
-             int* iwork, double* dwork, const int* ldwork, std::complex<double>* cwork, const int* lcwork,
-             int* bwork, int* info, std::size_t, std::size_t, std::size_t, std::size_t);
+             int* iwork, double* dwork, const int* ldwork, std::complex<double>* cwork, const int* lcwork, int* bwork,
+             int* info, std::size_t, std::size_t, std::size_t, std::size_t);
 }
 
 namespace sdtk::slicot {
@@ -143,8 +142,7 @@ inline Example darex(int group, int number, const Parameters& par = {}) {
   std::fill(chpar, chpar + 255, ' ');
   int n = 0, m = 0, p = 0, info = 0;
   const int ld = kMax, ldwork = kMax * kMax;
-  std::vector<double> a(ld * ld), b(ld * ld), c(ld * ld), q(ld * ld), r(ld * ld), s(ld * ld), x(ld * ld),
-      dwork(ldwork);
+  std::vector<double> a(ld * ld), b(ld * ld), c(ld * ld), q(ld * ld), r(ld * ld), s(ld * ld), x(ld * ld), dwork(ldwork);
   const char def = par.defaults ? 'D' : 'N';
   bb02ad_(&def, nr, dpar.data(), ipar, bpar, chpar, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
           q.data(), &ld, r.data(), &ld, s.data(), &ld, x.data(), &ld, dwork.data(), &ldwork, &info, 1, 255);
@@ -171,8 +169,8 @@ struct Sb02odResult {
 /// Workspace is allocated once per call size, as a caller of the Fortran routine would.
 class Sb02od {
  public:
-  Sb02odResult operator()(char dico, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
-                          const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R, const Eigen::MatrixXd& S) {
+  Sb02odResult operator()(char dico, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
+                          const Eigen::MatrixXd& R, const Eigen::MatrixXd& S) {
     const int n = static_cast<int>(A.rows()), m = static_cast<int>(B.cols()), p = 0;
     const int n2 = 2 * n, lds = n2 + m, ldwork = std::max({7 * (n2 + 1) + 16, 16 * n, n2 + m, 3 * m}) * 8;
     resize(n, m, ldwork);
@@ -185,10 +183,10 @@ class Sb02od {
     // caller's data, and the next solver's problem, stay as they were.
     q_ = Q;
     r_ = R;
-    sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &n, &m, &p, A.data(), &n, B.data(), &n, q_.data(), &n,
-            r_.data(), &m, cross ? S.data() : B.data(), &n, &r.rcond, r.X.data(), &n, alfar_.data(), alfai_.data(),
-            beta_.data(), s_.data(), &lds, t_.data(), &lds, u_.data(), &n2, &tol, iwork_.data(), dwork_.data(),
-            &ldwork, bwork_.data(), &r.info, 1, 1, 1, 1, 1, 1);
+    sb02od_(&dico, &jobb, &fact, &uplo, &jobl, &sort, &n, &m, &p, A.data(), &n, B.data(), &n, q_.data(), &n, r_.data(),
+            &m, cross ? S.data() : B.data(), &n, &r.rcond, r.X.data(), &n, alfar_.data(), alfai_.data(), beta_.data(),
+            s_.data(), &lds, t_.data(), &lds, u_.data(), &n2, &tol, iwork_.data(), dwork_.data(), &ldwork,
+            bwork_.data(), &r.info, 1, 1, 1, 1, 1, 1);
     return r;
   }
 

@@ -10,9 +10,9 @@
 
 using namespace sdtk;
 using nlohmann::json;
+using test::check_error;
 using test::matrix_from_json;
 using test::relative_difference;
-using test::check_error;
 using test::require_keys;
 using test::run_cli;
 using test::run_json;
@@ -58,8 +58,8 @@ TEST_CASE("sdtk dlqr and dare reproduce dlqr_zoh_Ts_0.005") {
   require_keys(d, {"X", "K", "eig", "residual", "rcond"});
   CHECK(relative_difference(matrix_from_json(d["K"]), matrix_from_json(ref["K"])) < 1e-9);
   const json c = run_json("care --json");
-  CHECK(relative_difference(matrix_from_json(c["K"]),
-                            matrix_from_json(test::qball_reference()["lqr_rho_1"]["K"])) < 1e-9);
+  CHECK(relative_difference(matrix_from_json(c["K"]), matrix_from_json(test::qball_reference()["lqr_rho_1"]["K"])) <
+        1e-9);
 }
 
 TEST_CASE("sdtk dlqr refuses a continuous plant without --Ts and discretizes with it") {
@@ -84,8 +84,8 @@ TEST_CASE("sdtk h2 --json reproduces gamma and writes a controller file that rou
   const double ref = test::qball_reference()["h2_seed_plant"]["gamma"].get<double>();
   const std::string out = scratch().path("h2.yaml");
   const json j = run_json("h2 --json --out " + out);
-  require_keys(j, {"Ak", "Bk", "Ck", "Dk", "Ts", "gamma", "gamma_riccati", "X", "Y", "F", "L", "eig",
-                   "residual_X", "residual_Y", "rcond_X", "rcond_Y", "method", "form"});
+  require_keys(j, {"Ak", "Bk", "Ck", "Dk", "Ts", "gamma", "gamma_riccati", "X", "Y", "F", "L", "eig", "residual_X",
+                   "residual_Y", "rcond_X", "rcond_Y", "method", "form"});
   CHECK(std::abs(j["gamma"].get<double>() - ref) / ref < 1e-9);
   CHECK(std::abs(j["gamma_riccati"].get<double>() - ref) / ref < 1e-9);
   CHECK(j["eig"].size() == 12);
@@ -157,13 +157,16 @@ D21: [[0.1]]
 
 TEST_CASE("bad problem files exit 2 and name the file and the key") {
   const test::Scratch& s = scratch();
-  SECTION("a good file works") { CHECK(run_json("care --json --problem " + s.file("good.yaml", kGoodProblem))["X"].size() == 2); }
+  SECTION("a good file works") {
+    CHECK(run_json("care --json --problem " + s.file("good.yaml", kGoodProblem))["X"].size() == 2);
+  }
   SECTION("missing key") {
     const auto f = s.file("missing.yaml", "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\nQ: [[1, 0], [0, 1]]\n");
     check_error("care --problem " + f, 2, {f, "'R'"});
   }
   SECTION("wrong shape") {
-    const auto f = s.file("shape.yaml", "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\nQ: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\nR: [[1]]\n");
+    const auto f =
+        s.file("shape.yaml", "A: [[0, 1], [0, 0]]\nB: [[0], [1]]\nQ: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\nR: [[1]]\n");
     check_error("care --problem " + f, 2, {f, "'Q'", "3x3"});
   }
   SECTION("NaN entry") {
@@ -195,8 +198,8 @@ TEST_CASE("sdtk lyap and dlyap solve the Octave forms and print X and the residu
   CHECK((A * X + X * A.transpose() + Q).norm() < 1e-13);
   CHECK(l["residual"].get<double>() < 1e-14);
   // Sylvester with a rectangular X, descriptor with E.
-  const json syl = run_json("lyap --json --problem " +
-                            s.file("s.yaml", "A: [[-1, 0], [1, -2]]\nB: [[-3]]\nQ: [[1], [2]]\n"));
+  const json syl =
+      run_json("lyap --json --problem " + s.file("s.yaml", "A: [[-1, 0], [1, -2]]\nB: [[-3]]\nQ: [[1], [2]]\n"));
   CHECK(syl["X"].size() == 2);
   CHECK(syl["X"][0].size() == 1);
   CHECK(syl["equation"] == "A X + X B + Q = 0");
@@ -205,9 +208,9 @@ TEST_CASE("sdtk lyap and dlyap solve the Octave forms and print X and the residu
   CHECK(matrix_from_json(e["X"])(0, 0) == Approx(1.0));  // -1 x 2 + 2 x (-1) + 4 = 0
   CHECK(matrix_from_json(e["X"])(1, 1) == Approx(1.0));
   // SB03MD's example: A'XA - X = C with A not stable, i.e. dlyap(A', -C).
-  const json d = run_json("dlyap --json --problem " +
-                          s.file("d.yaml", "A: [[3, 1, 0], [1, 3, 0], [1, 0, 3]]\n"
-                                           "Q: [[-25, -24, -15], [-24, -32, -8], [-15, -8, -40]]\n"));
+  const json d = run_json("dlyap --json --problem " + s.file("d.yaml",
+                                                             "A: [[3, 1, 0], [1, 3, 0], [1, 0, 3]]\n"
+                                                             "Q: [[-25, -24, -15], [-24, -32, -8], [-15, -8, -40]]\n"));
   const Eigen::MatrixXd Xd = (Eigen::MatrixXd(3, 3) << 2, 1, 1, 1, 3, 0, 1, 0, 4).finished();
   CHECK(relative_difference(matrix_from_json(d["X"]), Xd) < 1e-13);
   // Refusals: unknown key and B with E (exit 2 naming file and key), no unique solution (exit 3).
@@ -263,6 +266,5 @@ TEST_CASE("sdtk kalmd samples the noise by Van Loan and prints the discrete Kalm
   for (const auto& e : j["eig"]) CHECK(std::hypot(e[0].get<double>(), e[1].get<double>()) < 1.0);
   check_error("kalmd --json", 1, {"--Ts"});
   check_error("kalmd --Ts -1", 1, {"--Ts", "out of range"});
-  check_error("kalmd --Ts 0.01 --plant " + scratch().file("dk.yaml", "A: [[1]]\nB: [[1]]\nTs: 0.1\n"), 2,
-              {"discrete"});
+  check_error("kalmd --Ts 0.01 --plant " + scratch().file("dk.yaml", "A: [[1]]\nB: [[1]]\nTs: 0.1\n"), 2, {"discrete"});
 }

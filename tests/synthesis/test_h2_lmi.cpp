@@ -11,8 +11,8 @@ TEST_CASE("LMI gamma equals the Riccati gamma on the seed plant (1e-4 relative)"
   const GeneralizedPlant p = qball::h2_seed_plant(qball::Parameters{});
   const H2Design ric = h2_synthesis(p);
   const H2LmiDesign lmi = h2_lmi(p);
-  INFO("Riccati gamma " << ric.gamma << ", LMI gamma " << lmi.gamma << ", LMI bound " << lmi.bound
-                        << ", CSDP status " << lmi.csdp_status);
+  INFO("Riccati gamma " << ric.gamma << ", LMI gamma " << lmi.gamma << ", LMI bound " << lmi.bound << ", CSDP status "
+                        << lmi.csdp_status);
   CHECK(std::abs(lmi.gamma - ric.gamma) / ric.gamma < 1e-4);
   // The Riccati optimum bounds every stabilizing controller from below. The recovered
   // realization is ill-conditioned (I - P_L Q_L is nearly singular at the optimum), so its

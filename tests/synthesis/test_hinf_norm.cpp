@@ -38,8 +38,8 @@ Reference ab13dd(const StateSpace& sys) {
   int info = 0;
   const char dico = sys.is_discrete() ? 'D' : 'C', jobe = 'I', equil = 'N', jobd = 'D';
   ab13dd_(&dico, &jobe, &equil, &jobd, &n, &m, &p, fpeak, A.data(), &n, E.data(), &lde, B.data(), &n, C.data(), &p,
-          D.data(), &p, gpeak, &tol, iwork.data(), dwork.data(), &ldwork, cwork.data(), &lcwork, bwork.data(), &info,
-          1, 1, 1, 1);
+          D.data(), &p, gpeak, &tol, iwork.data(), dwork.data(), &ldwork, cwork.data(), &lcwork, bwork.data(), &info, 1,
+          1, 1, 1);
   REQUIRE(info == 0);
   REQUIRE(gpeak[1] != 0.0);
   return {gpeak[0] / gpeak[1], fpeak[1] == 0.0 ? std::numeric_limits<double>::infinity() : fpeak[0] / fpeak[1]};
@@ -48,20 +48,20 @@ Reference ab13dd(const StateSpace& sys) {
 double sigma_at(const StateSpace& sys, std::complex<double> s) {
   Eigen::MatrixXcd M = -sys.A.cast<std::complex<double>>();
   M.diagonal().array() += s;
-  const Eigen::MatrixXcd G = sys.C.cast<std::complex<double>>() * M.partialPivLu().solve(sys.B.cast<std::complex<double>>()) +
-                             sys.D.cast<std::complex<double>>();
+  const Eigen::MatrixXcd G =
+      sys.C.cast<std::complex<double>>() * M.partialPivLu().solve(sys.B.cast<std::complex<double>>()) +
+      sys.D.cast<std::complex<double>>();
   return Eigen::JacobiSVD<Eigen::MatrixXcd>(G).singularValues()(0);
 }
 
 /// A stable random system: A shifted left of its spectral abscissa (continuous) or scaled
 /// inside the unit circle (discrete).
 StateSpace random_stable(std::mt19937& rng, int n, int m, int p, double ts) {
-  StateSpace s{random_matrix(rng, n, n), random_matrix(rng, n, m), random_matrix(rng, p, n), random_matrix(rng, p, m), ts};
+  StateSpace s{random_matrix(rng, n, n), random_matrix(rng, n, m), random_matrix(rng, p, n), random_matrix(rng, p, m),
+               ts};
   const Eigen::VectorXcd eig = s.A.eigenvalues();
-  if (ts == 0.0)
-    s.A -= (eig.real().maxCoeff() + 0.3) * MatrixXd::Identity(n, n);
-  else
-    s.A *= 0.95 / eig.cwiseAbs().maxCoeff();
+  if (ts == 0.0) s.A -= (eig.real().maxCoeff() + 0.3) * MatrixXd::Identity(n, n);
+  else s.A *= 0.95 / eig.cwiseAbs().maxCoeff();
   return s;
 }
 
@@ -133,7 +133,8 @@ TEST_CASE("hinf_norm matches AB13DD on random MIMO systems and bounds a frequenc
 }
 
 TEST_CASE("hinf_norm reports unstable systems as infinite and static gains as sigma_max(D)", "[hinf]") {
-  const StateSpace integrator{MatrixXd::Zero(1, 1), MatrixXd::Ones(1, 1), MatrixXd::Ones(1, 1), MatrixXd::Zero(1, 1), 0.0};
+  const StateSpace integrator{MatrixXd::Zero(1, 1), MatrixXd::Ones(1, 1), MatrixXd::Ones(1, 1), MatrixXd::Zero(1, 1),
+                              0.0};
   const auto h = sdtk::hinf_norm(integrator);
   CHECK(h.outcome == sdtk::HinfOutcome::kUnstable);
   CHECK(std::isinf(h.norm));

@@ -18,7 +18,8 @@ namespace {
 
 Eigen::MatrixXd sorted_eigenvalues(const Eigen::VectorXcd& eig) {
   std::vector<std::complex<double>> v(eig.data(), eig.data() + eig.size());
-  std::sort(v.begin(), v.end(), [](auto a, auto b) { return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag(); });
+  std::sort(v.begin(), v.end(),
+            [](auto a, auto b) { return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag(); });
   Eigen::MatrixXd m(v.size(), 2);
   for (std::size_t i = 0; i < v.size(); ++i) m.row(i) << v[i].real(), v[i].imag();
   return m;
@@ -36,8 +37,7 @@ TEST_CASE("lqr with Q = C'C, R = rho reproduces lqr_rho_1 (1e-9 relative)") {
   const RiccatiSolution s = lqr(x, w);
   CHECK(relative_difference(s.K, matrix_from_json(ref["K"])) < 1e-9);
   CHECK(relative_difference(s.X, matrix_from_json(ref["P"])) < 1e-9);
-  CHECK(relative_difference(sorted_eigenvalues(s.closed_loop_eigenvalues),
-                            sorted_eigenvalues([&] {
+  CHECK(relative_difference(sorted_eigenvalues(s.closed_loop_eigenvalues), sorted_eigenvalues([&] {
                               const Eigen::MatrixXd e = matrix_from_json(ref["closed_loop_eig_re_im"]);
                               Eigen::VectorXcd v(e.rows());
                               for (Eigen::Index i = 0; i < e.rows(); ++i) v(i) = {e(i, 0), e(i, 1)};
@@ -112,8 +112,8 @@ TEST_CASE("lqr with a cross weight N equals lqr of the shifted problem") {
 TEST_CASE("lqe matches the analytic scalar Kalman filter") {
   // x' = a x + w, y = x + v: P = r (a + sqrt(a^2 + q / r)), L = P / r.
   const double a = 0.7, q = 2.0, r = 0.5;
-  NoiseModel noise{Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Constant(1, 1, q),
-                   Eigen::MatrixXd::Constant(1, 1, r), {}};
+  NoiseModel noise{
+      Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Constant(1, 1, q), Eigen::MatrixXd::Constant(1, 1, r), {}};
   const KalmanGain k = lqe(Eigen::MatrixXd::Constant(1, 1, a), Eigen::MatrixXd::Ones(1, 1), noise);
   const double P = r * (a + std::sqrt(a * a + q / r));
   CHECK(k.P(0, 0) == Approx(P).epsilon(1e-12));
@@ -147,8 +147,10 @@ TEST_CASE("dlqe gives the predictor and current-estimator gains of MATLAB's kalm
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(2, 5);
   C(0, 0) = 1.0;
   C(1, 2) = 1.0;
-  NoiseModel noise{Eigen::MatrixXd::Identity(5, 5), 1e-2 * Eigen::MatrixXd::Identity(5, 5),
-                   1e-4 * Eigen::MatrixXd::Identity(2, 2), {}};
+  NoiseModel noise{Eigen::MatrixXd::Identity(5, 5),
+                   1e-2 * Eigen::MatrixXd::Identity(5, 5),
+                   1e-4 * Eigen::MatrixXd::Identity(2, 2),
+                   {}};
   const DiscreteKalmanGain k = dlqe(A, C, noise);
   const Eigen::MatrixXd S = C * k.P * C.transpose() + noise.Rn;
   CHECK(relative_difference(k.M, k.P * C.transpose() * S.inverse()) < 1e-10);
@@ -184,7 +186,8 @@ TEST_CASE("dlqe with rank-one process noise through the input (G = B)") {
 
 TEST_CASE("Kalman gains reject inconsistent noise models") {
   const StateSpace x = qball::x_position(qball::Parameters{});
-  NoiseModel noise{Eigen::MatrixXd::Identity(5, 5), Eigen::MatrixXd::Identity(4, 4), Eigen::MatrixXd::Identity(5, 5), {}};
+  NoiseModel noise{
+      Eigen::MatrixXd::Identity(5, 5), Eigen::MatrixXd::Identity(4, 4), Eigen::MatrixXd::Identity(5, 5), {}};
   CHECK_THROWS_WITH(lqe(x.A, x.C, noise), Catch::Contains("Qn"));
   noise.Qn = Eigen::MatrixXd::Identity(5, 5);
   noise.Rn = Eigen::MatrixXd::Identity(2, 2);

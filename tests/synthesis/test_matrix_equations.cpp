@@ -56,9 +56,9 @@ MatrixXd sg03ad(char dico, MatrixXd A, MatrixXd E, MatrixXd Y) {
   double scale = 0, sep = 0, ferr = 0;
   int info = 0;
   const char job = 'X', fact = 'N', trans = 'T', uplo = 'U';
-  sg03ad_(&dico, &job, &fact, &trans, &uplo, &n, A.data(), &n, E.data(), &n, Qz.data(), &n, Z.data(), &n, Y.data(),
-          &n, &scale, &sep, &ferr, ar.data(), ai.data(), beta.data(), iwork.data(), dwork.data(), &ldwork, &info, 1,
-          1, 1, 1, 1);
+  sg03ad_(&dico, &job, &fact, &trans, &uplo, &n, A.data(), &n, E.data(), &n, Qz.data(), &n, Z.data(), &n, Y.data(), &n,
+          &scale, &sep, &ferr, ar.data(), ai.data(), beta.data(), iwork.data(), dwork.data(), &ldwork, &info, 1, 1, 1,
+          1, 1);
   REQUIRE(info == 0);
   MatrixXd X = Y.triangularView<Eigen::Upper>();
   X = (X + X.transpose()).eval();
@@ -168,7 +168,7 @@ TEST_CASE("lyap and dlyap refuse equations without a unique solution and bad sha
   D << 2, 0, 0, 0.5;  // 2 * 0.5 = 1
   CHECK_THROWS_AS(sdtk::dlyap(D, I), sdtk::LyapunovError);
   CHECK_THROWS_AS(sdtk::lyap(A, I, -A), sdtk::LyapunovError);  // eigenvalue of A plus one of B = 0
-  CHECK_THROWS_AS(sdtk::dlyap(D, I, D), sdtk::LyapunovError);   // 2 * 0.5 = 1
+  CHECK_THROWS_AS(sdtk::dlyap(D, I, D), sdtk::LyapunovError);  // 2 * 0.5 = 1
   CHECK_THROWS_AS(sdtk::lyap(A, MatrixXd::Identity(3, 3)), sdtk::InputError);
   CHECK_THROWS_AS(sdtk::lyap(A, I, I, I), sdtk::InputError);
   CHECK_THROWS_AS(sdtk::lyap(MatrixXd(2, 3), I), sdtk::InputError);

@@ -24,7 +24,6 @@ MatrixXd random_spd(std::mt19937& rng, int n) {
   return G * G.transpose() + n * MatrixXd::Identity(n, n);
 }
 
-
 RiccatiFailure care_failure(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
                             const MatrixXd& S = MatrixXd(), const MatrixXd& E = MatrixXd()) {
   try {
@@ -141,8 +140,10 @@ TEST_CASE("Newton refinement never makes the residual worse", "[riccati]") {
     const int n = 10;
     const MatrixXd A = random_matrix(rng, n, n), B = random_matrix(rng, n, 2);
     const MatrixXd Q = MatrixXd::Identity(n, n), R = MatrixXd::Identity(2, 2);
-    const auto plain = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(), {.balance = true, .refinement_steps = 0, .method = sdtk::RiccatiMethod::kSchur});
-    const auto refined = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(), {.balance = true, .refinement_steps = 1, .method = sdtk::RiccatiMethod::kSchur});
+    const auto plain = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(),
+                                  {.balance = true, .refinement_steps = 0, .method = sdtk::RiccatiMethod::kSchur});
+    const auto refined = sdtk::care(A, B, Q, R, MatrixXd(), MatrixXd(),
+                                    {.balance = true, .refinement_steps = 1, .method = sdtk::RiccatiMethod::kSchur});
     CHECK(refined.relative_residual <= plain.relative_residual);
     CHECK(sdtk::test::relative_difference(refined.X, plain.X) < 1e-10);
   }
@@ -229,8 +230,8 @@ TEST_CASE("failure: no stabilizing solution (singular pencil)", "[riccati][failu
   // Scalar DARE with a = 0.5, b = 1, q = r = s = 0: x = a^2 x - (a x)^2 / x holds for every
   // x != 0, and every such x stabilizes (closed loop a - K = 0). The symplectic pencil is
   // singular (det(L - z M) = -b^2 q z = 0 for all z), so there is no unique solution.
-  CHECK(dare_failure(0.5 * MatrixXd::Ones(1, 1), MatrixXd::Ones(1, 1), MatrixXd::Zero(1, 1),
-                     MatrixXd::Zero(1, 1)) == RiccatiFailure::kNoStabilizingSolution);
+  CHECK(dare_failure(0.5 * MatrixXd::Ones(1, 1), MatrixXd::Ones(1, 1), MatrixXd::Zero(1, 1), MatrixXd::Zero(1, 1)) ==
+        RiccatiFailure::kNoStabilizingSolution);
 }
 
 TEST_CASE("failure: DARE with R + B'XB singular", "[riccati][failure]") {
@@ -241,6 +242,5 @@ TEST_CASE("failure: DARE with R + B'XB singular", "[riccati][failure]") {
 
 TEST_CASE("to_string names every failure", "[riccati]") {
   CHECK(std::string(sdtk::to_string(RiccatiFailure::kNotStabilizable)) == "not stabilizable");
-  CHECK(std::string(sdtk::to_string(RiccatiFailure::kBoundaryEigenvalues)) ==
-        "eigenvalues on the stability boundary");
+  CHECK(std::string(sdtk::to_string(RiccatiFailure::kBoundaryEigenvalues)) == "eigenvalues on the stability boundary");
 }

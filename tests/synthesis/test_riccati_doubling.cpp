@@ -36,7 +36,6 @@ Problem random_problem(std::mt19937& rng, int n, int m, bool discrete) {
   return p;
 }
 
-
 template <class F>
 void require_failure(F f, RiccatiFailure expected) {
   try {
@@ -60,7 +59,7 @@ TEST_CASE("dare_doubling reproduces the QBall-X4 dlqr_zoh_Ts_0.005 (1e-9) and th
   const auto qz = sdtk::dare(Ad, Bd, Q, R, MatrixXd(), MatrixXd(), qz_only);
   const auto dyn = sdtk::dare_doubling(Ad, Bd, Q, R);
   const auto fixed = sdtk::dare_doubling_fixed<5, 1>(Eigen::Matrix<double, 5, 5>(Ad), Eigen::Matrix<double, 5, 1>(Bd),
-                                               Eigen::Matrix<double, 5, 5>(Q), Eigen::Matrix<double, 1, 1>(R));
+                                                     Eigen::Matrix<double, 5, 5>(Q), Eigen::Matrix<double, 1, 1>(R));
   for (const auto* s : {&dyn, &fixed}) {
     CHECK(relative_difference(s->X, matrix_from_json(ref["dlqr_zoh_Ts_0.005"]["P"])) < 1e-9);
     CHECK(relative_difference(s->K, matrix_from_json(ref["dlqr_zoh_Ts_0.005"]["K"])) < 1e-9);
@@ -71,8 +70,7 @@ TEST_CASE("dare_doubling reproduces the QBall-X4 dlqr_zoh_Ts_0.005 (1e-9) and th
   }
 }
 
-TEST_CASE("dare_doubling and care_doubling match the QZ solver on random stabilizable problems",
-          "[riccati_doubling]") {
+TEST_CASE("dare_doubling and care_doubling match the QZ solver on random stabilizable problems", "[riccati_doubling]") {
   // The DARE doubling must always succeed. The CARE path goes through a Cayley transform
   // that can cost digits; it must then refuse (so the caller falls back to QZ) rather than
   // return an X with a residual above its 1e-10 acceptance bound.
@@ -101,10 +99,8 @@ TEST_CASE("dare_doubling and care_doubling match the QZ solver on random stabili
       CHECK(relative_difference(s->X, qz.X) < (discrete ? 1e-10 : 1e-8));
       CHECK(relative_difference(s->K, qz.K) < (discrete ? 1e-9 : 1e-8));
       CHECK(s->relative_residual < (discrete ? 1e-12 : 1e-10));
-      if (discrete)
-        CHECK(spectral_radius(s->closed_loop_eigenvalues) < 1.0);
-      else
-        CHECK(max_real_part(s->closed_loop_eigenvalues) < 0.0);
+      if (discrete) CHECK(spectral_radius(s->closed_loop_eigenvalues) < 1.0);
+      else CHECK(max_real_part(s->closed_loop_eigenvalues) < 0.0);
     }
   }
   CHECK(care_solved >= 15);
@@ -119,8 +115,8 @@ TEST_CASE("fixed-size doubling equals the dynamic-size path", "[riccati_doubling
     using R1 = Eigen::Matrix<double, 1, 1>;
     const auto fixed = discrete ? sdtk::dare_doubling_fixed<5, 1>(A5(p.A), B5(p.B), A5(p.Q), R1(p.R), B5(p.S))
                                 : sdtk::care_doubling_fixed<5, 1>(A5(p.A), B5(p.B), A5(p.Q), R1(p.R), B5(p.S));
-    const auto dyn = discrete ? sdtk::dare_doubling(p.A, p.B, p.Q, p.R, p.S)
-                              : sdtk::care_doubling(p.A, p.B, p.Q, p.R, p.S);
+    const auto dyn =
+        discrete ? sdtk::dare_doubling(p.A, p.B, p.Q, p.R, p.S) : sdtk::care_doubling(p.A, p.B, p.Q, p.R, p.S);
     CHECK(relative_difference(fixed.X, dyn.X) < 1e-12);
   }
 }
@@ -140,7 +136,8 @@ TEST_CASE("doubling refuses R not positive definite, bad shapes, asymmetry and N
   require_failure([&] { sdtk::dare_doubling(A_nan, B, Q, MatrixXd::Ones(1, 1)); }, RiccatiFailure::kNonFinite);
 }
 
-TEST_CASE("doubling reports an unstabilizable pair or a boundary eigenvalue as an error and not a wrong X", "[riccati_doubling]") {
+TEST_CASE("doubling reports an unstabilizable pair or a boundary eigenvalue as an error and not a wrong X",
+          "[riccati_doubling]") {
   const MatrixXd Q = MatrixXd::Identity(2, 2), R = MatrixXd::Identity(1, 1);
   // The second state is uncontrollable and unstable (1.5 outside the unit circle, +0.5 right of the axis).
   const MatrixXd B = (MatrixXd(2, 1) << 1, 0).finished();

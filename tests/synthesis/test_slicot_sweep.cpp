@@ -34,7 +34,7 @@ void check_collection(bool continuous) {
     }
     r.ours.residual ? ++solved : ++refused;
     INFO(c.name << " (" << c.parameters << "), n = " << r.n << ": sdtk " << cell(r.ours) << ", SB02OD "
-                 << cell(r.sb02od) << ", Newton-LS " << cell(r.second));
+                << cell(r.sb02od) << ", Newton-LS " << cell(r.second));
     const std::string violation = sdtk::slicot::rule_violation(r);
     const std::string key = fmt::format("{} ({})", c.name, c.parameters);
     if (kOpenCases.count(key)) {
@@ -50,10 +50,12 @@ void check_collection(bool continuous) {
 
 }  // namespace
 
-TEST_CASE("every CAREX example and parameter value meets the rule against SB02OD and Newton", "[riccati][slicot][sweep]") {
+TEST_CASE("every CAREX example and parameter value meets the rule against SB02OD and Newton",
+          "[riccati][slicot][sweep]") {
   check_collection(true);
 }
 
-TEST_CASE("every DAREX example and parameter value meets the rule against SB02OD and Newton", "[riccati][slicot][sweep]") {
+TEST_CASE("every DAREX example and parameter value meets the rule against SB02OD and Newton",
+          "[riccati][slicot][sweep]") {
   check_collection(false);
 }

@@ -62,8 +62,8 @@ struct ZohMatrices {
 };
 /// Ad = e^{A Ts}, Bd = int_0^Ts e^{A s} ds B, from one exponential of [[A B],[0 0]] Ts.
 /// Requires A square, B with A's rows, Ts >= 0 finite (InputError otherwise).
-ZohMatrices zoh_matrices(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                         const Eigen::Ref<const Eigen::MatrixXd>& B, double Ts);
+ZohMatrices zoh_matrices(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                         double Ts);
 
 /// The discrete equivalent of a continuous system (sys.Ts == 0) with period Ts > 0 (s).
 /// Throws InputError for a discrete sys, bad Ts or prewarp frequency, a non-SISO system
@@ -106,7 +106,6 @@ StateSpace discretize_controller(const StateSpace& controller, double Ts, C2dMet
 /// adding `discretized_by` (the method), `Ts` and, for prewarp, `prewarp_rad_s`. The
 /// original `Ts = 0` is required (InputError naming `what` otherwise).
 ControllerFile discretize_controller_file(const ControllerFile& file, double Ts, C2dMethod method,
-                                          const C2dOptions& options = {},
-                                          const std::string& what = "controller");
+                                          const C2dOptions& options = {}, const std::string& what = "controller");
 
 }  // namespace sdtk

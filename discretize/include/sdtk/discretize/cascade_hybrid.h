@@ -40,12 +40,12 @@ struct QballCascadeSetup {
   qball::Parameters parameters;
   std::vector<QballCascadeLoop> loops;
   double Ti_s = 0.002;
-  int ratio = 5;                 ///< To = ratio * Ti
+  int ratio = 5;  ///< To = ratio * Ti
   /// Added to the hover state at the origin at t = 0 (e.g. X = 0.5 m: the compare offset).
   qball::State initial_offset = qball::State::Zero();
   std::vector<CascadeWaypoint> waypoints;  ///< empty: hold the origin
   double duration_s = 15.0;
-  bool record = false;           ///< keep the trajectory at the inner instants
+  bool record = false;  ///< keep the trajectory at the inner instants
 };
 
 struct CascadePoint {
@@ -58,8 +58,8 @@ struct QballCascadeResult {
   /// Time from the last set-point change (t = 0 without waypoints) to the last inner instant
   /// the distance to the position set-point exceeded 1 cm; nullopt when not settled at the end.
   std::optional<double> settling_time_s;
-  double peak_u = 0;             ///< max |u_theta|, |u_phi| over the run, PWM
-  double max_tilt_rad = 0;       ///< max |theta|, |phi|
+  double peak_u = 0;        ///< max |u_theta|, |u_phi| over the run, PWM
+  double max_tilt_rad = 0;  ///< max |theta|, |phi|
   /// Distance to each waypoint at the end of its hold (the next waypoint's t_s or the end), m.
   std::vector<double> waypoint_error_m;
   bool diverged = false;  ///< a tilt beyond 1.5 rad, a position beyond 50 m or a non-finite state

@@ -41,16 +41,16 @@ bool is_emulation(CompareMethod method);
 
 /// One continuous design with what its comparison needs.
 struct CompareDesign {
-  std::string name;         ///< "lqr" or "h2" (the `design` key of the JSON)
-  GeneralizedPlant plant;   ///< continuous; the controller measures y = C2 x (+ D21 w)
-  StateSpace controller;    ///< continuous: xk' = Ak xk + Bk y, u = Ck xk + Dk y
-  QuadraticCost cost;       ///< weights of the cost numbers (and of dlqr / lqrd)
-  Eigen::VectorXd x0;       ///< initial plant state of the cost
+  std::string name;        ///< "lqr" or "h2" (the `design` key of the JSON)
+  GeneralizedPlant plant;  ///< continuous; the controller measures y = C2 x (+ D21 w)
+  StateSpace controller;   ///< continuous: xk' = Ak xk + Bk y, u = Ck xk + Dk y
+  QuadraticCost cost;      ///< weights of the cost numbers (and of dlqr / lqrd)
+  Eigen::VectorXd x0;      ///< initial plant state of the cost
   /// Methods in report order. State feedback designs (static gain): continuous, zoh, dlqr,
   /// lqrd (Tustin of a static gain is the gain itself). Output feedback: continuous, zoh,
   /// tustin, prewarp, dh2.
   std::vector<CompareMethod> methods;
-  bool report_h2 = false;   ///< compute h2 norms (the plant's B1, D21 are its noise model)
+  bool report_h2 = false;  ///< compute h2 norms (the plant's B1, D21 are its noise model)
   /// When set, the nonlinear QBall-X4 X loop is simulated with this ny x 5 measurement of
   /// [X, X', theta, theta', v_theta]; the plant's first five states must be those.
   /// Otherwise the linear plant (A, B2, C2, no disturbance) is simulated with
@@ -89,16 +89,16 @@ std::optional<double> crossover_frequency(const GeneralizedPlant& plant, const S
 std::vector<double> default_rates_hz(double lab_rate_hz);
 
 struct CompareOptions {
-  std::vector<double> rates_hz;      ///< sample rates, Hz (> 0)
-  double lab_rate_hz = 500.0;        ///< the rate the report recommends for (in rates_hz)
-  bool computation_delay = false;    ///< one sample of delay in every sampled loop
-  std::uint64_t seed = 1;            ///< of the disturbed simulation
-  qball::Parameters parameters;      ///< of the nonlinear simulation
+  std::vector<double> rates_hz;    ///< sample rates, Hz (> 0)
+  double lab_rate_hz = 500.0;      ///< the rate the report recommends for (in rates_hz)
+  bool computation_delay = false;  ///< one sample of delay in every sampled loop
+  std::uint64_t seed = 1;          ///< of the disturbed simulation
+  qball::Parameters parameters;    ///< of the nonlinear simulation
   /// Named in the JSON and the report (file, parameters, sources); nullopt: [Thesis, Table 3.1].
   std::optional<QballModel> model;
-  double simulation_s = 15.0;        ///< simulated time of the initial offset, s
+  double simulation_s = 15.0;  ///< simulated time of the initial offset, s
   bool simulate = true;
-  WaypointTask task;                 ///< the lab's task (simulation_task), its own duration
+  WaypointTask task;  ///< the lab's task (simulation_task), its own duration
   /// A method whose task run at the lab rate has a motor at its limit for longer than this
   /// fraction of the run is not recommended.
   double max_saturated_fraction = 0.05;
@@ -117,10 +117,10 @@ struct CompareOptions {
 };
 
 struct RateResult {
-  double Ts_s = 0;                     ///< 0 for the continuous design
+  double Ts_s = 0;  ///< 0 for the continuous design
   bool stable = false;
   std::optional<double> spectral_radius;  ///< nullopt for continuous or no discretization
-  Eigen::VectorXcd poles;              ///< z-plane (s-plane for continuous)
+  Eigen::VectorXcd poles;                 ///< z-plane (s-plane for continuous)
   std::optional<double> cost, cost_ratio, h2_norm;
   /// H2 designs, stable loops: the sampled-data L2-induced norm (upper end of the bracket
   /// of sampled_data_hinf_norm, 1e-6 relative); the continuous loop's H-infinity norm for Ts 0.
@@ -129,10 +129,10 @@ struct RateResult {
   std::optional<HybridMetrics> simulation, simulation_disturbed, simulation_task;
   std::optional<DelayMargin> delay_margin;  ///< sampled loops with a controller (margins.h)
   std::optional<GainMargin> gain_margin;
-  std::optional<RobustStatistics> robust;   ///< with CompareOptions::uncertainty
+  std::optional<RobustStatistics> robust;      ///< with CompareOptions::uncertainty
   std::vector<TrajectoryPoint> response;       ///< undisturbed, at the lab rate (and continuous)
   std::vector<TrajectoryPoint> response_task;  ///< the task, at the lab rate (and continuous)
-  std::string note;                    ///< why a value is missing (discretization failed, ...)
+  std::string note;                            ///< why a value is missing (discretization failed, ...)
 };
 
 struct MethodResult {
@@ -143,8 +143,8 @@ struct MethodResult {
   /// The method does not apply to this design (prewarp without a gain crossover): nothing
   /// is computed for it, `note` says why.
   bool skipped = false;
-  std::string note;                ///< why skipped, or why Ts_max is missing
-  std::vector<RateResult> rates;   ///< in CompareOptions::rates_hz order (one entry, Ts 0, for continuous)
+  std::string note;               ///< why skipped, or why Ts_max is missing
+  std::vector<RateResult> rates;  ///< in CompareOptions::rates_hz order (one entry, Ts 0, for continuous)
 };
 
 /// What a design's simulation metrics are of. The names are the words of the recommendation's
@@ -162,10 +162,10 @@ inline const char* to_string(SimulatedPlant p) { return enum_name(kSimulatedPlan
 
 struct DesignSummary {
   std::string design;
-  double continuous_cost = 0;            ///< J of the continuous loop from x0 (x0'P x0 for LQR)
-  std::optional<double> continuous_h2;   ///< H2 norm of the continuous loop
-  std::optional<double> continuous_hinf;  ///< H-infinity norm of the continuous loop (H2 designs)
-  std::optional<double> prewarp_rad_s;   ///< the crossover used for prewarp
+  double continuous_cost = 0;                              ///< J of the continuous loop from x0 (x0'P x0 for LQR)
+  std::optional<double> continuous_h2;                     ///< H2 norm of the continuous loop
+  std::optional<double> continuous_hinf;                   ///< H-infinity norm of the continuous loop (H2 designs)
+  std::optional<double> prewarp_rad_s;                     ///< the crossover used for prewarp
   SimulatedPlant simulated_plant = SimulatedPlant::kNone;  ///< what the simulation metrics are of
 };
 

@@ -53,11 +53,11 @@ struct HybridMetrics {
   /// Largest excursion past a segment's target in the direction of its step, in % of the
   /// step (the offset: past 0 in % of |X(0)|).
   double overshoot_percent = 0;
-  double peak_u = 0;             ///< max |u| the controller commanded (PWM units; before saturation)
+  double peak_u = 0;  ///< max |u| the controller commanded (PWM units; before saturation)
   /// Largest |X(t) - chord through X(t_k), X(t_k+1)| inside a period, at the integrator's
   /// accepted steps: what the sampled model does not see, m.
   double intersample_error_m = 0;
-  bool diverged = false;  ///< |X| > 100 x the scale or |theta| > 1.5 rad (flipped); run stopped there
+  bool diverged = false;                ///< |X| > 100 x the scale or |theta| > 1.5 rad (flipped); run stopped there
   std::optional<double> diverged_at_s;  ///< when it diverged
   /// Time any motor command is at its limit (held commands: whole periods), s; nullopt for a
   /// linear plant (no limits).
@@ -90,11 +90,11 @@ HybridResult simulate_continuous(const StateSpace& controller, const HybridSetup
 
 /// Setup of simulate_linear: the linear continuous plant from x0, for duration_s.
 struct LinearSimulationSetup {
-  Eigen::VectorXd x0;              ///< initial plant state; x0(0) != 0 (the metrics' scale)
+  Eigen::VectorXd x0;  ///< initial plant state; x0(0) != 0 (the metrics' scale)
   double duration_s = 15.0;
-  bool computation_delay = false;  ///< u[k] applied at t_{k+1} (discrete controllers)
+  bool computation_delay = false;     ///< u[k] applied at t_{k+1} (discrete controllers)
   std::optional<QuadraticCost> cost;  ///< when set, its integral is returned in HybridResult::cost
-  bool record = false;             ///< keep the trajectory (X_m = x_1, theta_rad = NaN)
+  bool record = false;                ///< keep the trajectory (X_m = x_1, theta_rad = NaN)
 };
 
 /// Simulation of the *linear* continuous plant x' = A x + B2 u, y = C2 x of a generalized

@@ -58,8 +58,8 @@ struct DelayMargin {
 /// built from zoh_with_input_delay (delay.h). delay_s = 0 has the eigenvalues of
 /// sample_loop(plant, controller, computation_delay) (plus zeros for an empty pipeline).
 /// Throws InputError as sample_loop, and for a negative or non-finite delay.
-Eigen::MatrixXd delayed_loop_matrix(const GeneralizedPlant& plant, const StateSpace& controller,
-                                    bool computation_delay, double delay_s);
+Eigen::MatrixXd delayed_loop_matrix(const GeneralizedPlant& plant, const StateSpace& controller, bool computation_delay,
+                                    double delay_s);
 
 /// The delay margin (see the top of this file): a scan in steps of scan_step_samples Ts
 /// finds the first delay with spectral radius >= 1, then the crossing is bracketed to

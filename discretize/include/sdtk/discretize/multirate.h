@@ -48,11 +48,11 @@ class RateRatioError : public InputError {
 /// The cascade of the header comment. Both controllers discrete (Ts > 0) for the lifting and
 /// the simulation; both continuous (Ts = 0) for continuous_cascade_cost.
 struct MultirateLoop {
-  Eigen::MatrixXd A, B;   ///< plant, n x n and n x m
-  Eigen::MatrixXd C_inner;  ///< ny_i x n: what the inner controller samples
-  Eigen::MatrixXd C_outer;  ///< ny_o x n: what the outer controller samples
-  StateSpace inner;       ///< inputs [y_i; r] (ny_i + nr), outputs u (m), Ts = Ti
-  StateSpace outer;       ///< inputs y_o (ny_o), outputs v (nv), Ts = To
+  Eigen::MatrixXd A, B;       ///< plant, n x n and n x m
+  Eigen::MatrixXd C_inner;    ///< ny_i x n: what the inner controller samples
+  Eigen::MatrixXd C_outer;    ///< ny_o x n: what the outer controller samples
+  StateSpace inner;           ///< inputs [y_i; r] (ny_i + nr), outputs u (m), Ts = Ti
+  StateSpace outer;           ///< inputs y_o (ny_o), outputs v (nv), Ts = To
   Eigen::MatrixXd reference;  ///< M, nr x nv: r = M v
 
   int states() const { return static_cast<int>(A.rows()); }
@@ -114,7 +114,7 @@ struct DelayMarginSearch {
   double geometric_ratio = 1.05;
   double max_delay_s = 0.5;
   double absolute_tolerance_s = 1e-6;  ///< bisection stops below this bracket width
-  void validate() const;  ///< throws InputError naming the field
+  void validate() const;               ///< throws InputError naming the field
 };
 
 /// The delay at which one loop's extra delay first makes the cascade unstable (the other

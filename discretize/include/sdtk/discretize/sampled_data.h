@@ -38,8 +38,7 @@ struct SampledLoop {
 /// Builds the sampled loop of plant (continuous, uses A, B2, C2) and a discrete controller.
 /// Throws InputError when the plant is discrete, D22 != 0, the controller is continuous or
 /// its dimensions do not match C2 / B2.
-SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& controller,
-                        bool computation_delay = false);
+SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& controller, bool computation_delay = false);
 
 /// The controller-independent parts of the loop algebra at one period Ts (s): the ZOH
 /// plant and the Van Loan integrals over one period of [x; held u] for the cost weights and,
@@ -47,13 +46,13 @@ SampledLoop sample_loop(const GeneralizedPlant& plant, const StateSpace& control
 /// power. Prepared once, they serve every controller evaluated on that plant (the methods
 /// at one rate, the parameter draws of margins.h) without repeating the exponentials.
 struct SampledPlant {
-  GeneralizedPlant plant;            ///< the continuous plant
-  double Ts = 0.0;                   ///< s
-  Eigen::MatrixXd Ad, Bd;            ///< ZOH
-  Eigen::MatrixXd cost_per_period;   ///< (n+m) square, empty when prepared without a cost
-  Eigen::MatrixXd z_per_period;      ///< (n+m) square, of [C1 D12]'[C1 D12]; empty without the H2 terms
-  Eigen::MatrixXd process_noise;     ///< n x n, Van Loan covariance of B1 w over a period
-  double intersample_power = 0.0;    ///< intersample_noise_power(plant, Ts)
+  GeneralizedPlant plant;           ///< the continuous plant
+  double Ts = 0.0;                  ///< s
+  Eigen::MatrixXd Ad, Bd;           ///< ZOH
+  Eigen::MatrixXd cost_per_period;  ///< (n+m) square, empty when prepared without a cost
+  Eigen::MatrixXd z_per_period;     ///< (n+m) square, of [C1 D12]'[C1 D12]; empty without the H2 terms
+  Eigen::MatrixXd process_noise;    ///< n x n, Van Loan covariance of B1 w over a period
+  double intersample_power = 0.0;   ///< intersample_noise_power(plant, Ts)
 };
 
 /// Prepares SampledPlant; `cost` may be null (no cost terms). Throws InputError as
@@ -85,8 +84,8 @@ double sampled_data_cost(const SampledPlant& plant, const SampledLoop& loop,
 /// The same cost for a continuous plant x' = A x + B2 u, y = C2 x, and a continuous
 /// controller (Ts = 0): x0' P x0 with P from the continuous Lyapunov equation of the closed
 /// loop. +infinity when the closed loop is not stable.
-double continuous_loop_cost(const GeneralizedPlant& plant, const StateSpace& controller,
-                            const QuadraticCost& cost, const Eigen::Ref<const Eigen::VectorXd>& x0);
+double continuous_loop_cost(const GeneralizedPlant& plant, const StateSpace& controller, const QuadraticCost& cost,
+                            const Eigen::Ref<const Eigen::VectorXd>& x0);
 
 /// The H2 norm of a hybrid loop, defined as the root mean power of the continuous z(t),
 ///   sqrt( lim_{k->inf} E (1/Ts) int_{t_k}^{t_k+Ts} z(t)'z(t) dt ),
@@ -119,9 +118,9 @@ double intersample_noise_power(const GeneralizedPlant& plant, double Ts);
 
 /// Options of the search for the largest stable sample period.
 struct StabilityLimitSearch {
-  double Ts_min_s = 1e-4;      ///< first period of the scan, s
-  double Ts_max_s = 10.0;      ///< scan end, s; no instability up to here means unbounded
-  double scan_ratio = 1.01;    ///< geometric step of the bracketing scan
+  double Ts_min_s = 1e-4;            ///< first period of the scan, s
+  double Ts_max_s = 10.0;            ///< scan end, s; no instability up to here means unbounded
+  double scan_ratio = 1.01;          ///< geometric step of the bracketing scan
   double relative_tolerance = 1e-6;  ///< bisection stops at (b - a) / a below this
 };
 

@@ -32,7 +32,7 @@ const char* to_string(Loss loss);
 Loss loss_from_string(const std::string& s);
 
 struct FitOptions {
-  Loss loss = Loss::kSquared;  ///< Huber / Cauchy for logs with spikes (scale 1.345 / 2.385 sigma)
+  Loss loss = Loss::kSquared;     ///< Huber / Cauchy for logs with spikes (scale 1.345 / 2.385 sigma)
   std::optional<double> delay_s;  ///< fixed input delay (s); unset: grid + continuous estimate
   double max_delay_s = 0.1;       ///< search range of the estimated delay, s
   int max_iterations = 200;
@@ -62,9 +62,10 @@ enum class FitTermination {
   kIterationLimit,  ///< max_iterations ran out first: the estimate need not be a minimum
   kFailure,         ///< Ceres stopped on a numerical failure (the message says which)
 };
-inline constexpr EnumNames<FitTermination, 3> kFitTerminationNames{{{FitTermination::kConverged, "converged"},
-                                                                   {FitTermination::kIterationLimit, "iteration_limit"},
-                                                                   {FitTermination::kFailure, "failure"}}};
+inline constexpr EnumNames<FitTermination, 3> kFitTerminationNames{
+    {{FitTermination::kConverged, "converged"},
+     {FitTermination::kIterationLimit, "iteration_limit"},
+     {FitTermination::kFailure, "failure"}}};
 /// "converged", "iteration_limit", "failure".
 const char* to_string(FitTermination termination);
 
@@ -97,18 +98,18 @@ struct Estimate {
   /// value -+ 1.96 max(std, std_colored); for a delay whose interval reaches a kink of the
   /// output in the delay (an edge crossing a sample instant), continued across it (asymmetric)
   double ci95_low = 0.0, ci95_high = 0.0;
-  bool estimated = true;      ///< false: held fixed (given by the user, or absent)
+  bool estimated = true;  ///< false: held fixed (given by the user, or absent)
   bool identifiable = true;
   std::string reason;
 };
 
 struct ResidualStatistics {
   int samples = 0;
-  double rms = 0.0;            ///< output units
-  double fit_percent = 0.0;    ///< NRMSE fit, 100 (1 - |y - yhat| / |y - mean y|)
+  double rms = 0.0;                 ///< output units
+  double fit_percent = 0.0;         ///< NRMSE fit, 100 (1 - |y - yhat| / |y - mean y|)
   Eigen::VectorXd autocorrelation;  ///< lags 1..L of the (unweighted) residual
-  double band95 = 0.0;         ///< 1.96 / sqrt(N): whiteness band
-  int outside_band = 0;        ///< lags with |rho| > band95
+  double band95 = 0.0;              ///< 1.96 / sqrt(N): whiteness band
+  int outside_band = 0;             ///< lags with |rho| > band95
 };
 
 struct LogFit {
@@ -117,7 +118,7 @@ struct LogFit {
   std::vector<Estimate> parameters;  ///< offset, x0, delay  |  amplitude, offset, step_time_i
   LogParameters values;              ///< the same as values, for simulate_output
   ResidualStatistics residuals;
-  double weight_scale = 1.0;         ///< noise scale the residuals were divided by (output units)
+  double weight_scale = 1.0;  ///< noise scale the residuals were divided by (output units)
 };
 
 struct FitResult {
@@ -129,13 +130,13 @@ struct FitResult {
   double delta_Kf_correlation = std::numeric_limits<double>::quiet_NaN();
   std::vector<LogFit> logs;
   double start_delta = 0.0, start_Kf = 0.0;  ///< the equation-error start
-  int parameters = 0;          ///< number estimated
+  int parameters = 0;                        ///< number estimated
   int samples = 0;
-  double sigma = 0.0;          ///< residual standard deviation of the weighted residuals
-  double rms = 0.0;            ///< over all logs, output units (meaningful for one unit)
-  double fit_percent = 0.0;    ///< over all logs
+  double sigma = 0.0;        ///< residual standard deviation of the weighted residuals
+  double rms = 0.0;          ///< over all logs, output units (meaningful for one unit)
+  double fit_percent = 0.0;  ///< over all logs
   Loss loss = Loss::kSquared;
-  FitSummary summary;          ///< how the solve ended, iterations, wall time
+  FitSummary summary;  ///< how the solve ended, iterations, wall time
 };
 
 /// Fits the logs: the stages of fit_stages.h in turn (set-up, solve, residuals, uncertainty,

@@ -31,9 +31,9 @@ namespace sdtk::identify::stages {
 /// delay grid 0..max_delay_s (or at the fixed delay). Step logs: the best of a grid of
 /// bandwidths times shifts of the detected step times (`steps`, s); delay_s = 0.
 struct LogStart {
-  double delta = 0.0;    ///< rad/s
-  double gain = 0.0;     ///< output per command unit (command log) or the amplitude (step log)
-  double offset = 0.0;   ///< output units
+  double delta = 0.0;   ///< rad/s
+  double gain = 0.0;    ///< output per command unit (command log) or the amplitude (step log)
+  double offset = 0.0;  ///< output units
   double delay_s = 0.0;
   std::vector<double> steps;
 };
@@ -59,7 +59,7 @@ struct Parameter {
   double* block = nullptr;
   double scale = 1.0;
   Estimate* estimate = nullptr;
-  bool positive_scale = false;  ///< tested against max_relative_std
+  bool positive_scale = false;         ///< tested against max_relative_std
   std::optional<double> lower, upper;  ///< bounds of the value
   double value() const { return *block * scale; }
 };
@@ -144,7 +144,7 @@ struct Uncertainty {
   Eigen::MatrixXd C;                   ///< white: sigma^2 (J'J)^-1 over kept, in block units
   Eigen::MatrixXd C_colored;           ///< sandwich over blocks of correlated residuals
   bool covariance_ok = false;
-  std::vector<double*> blocks;         ///< of the free parameters, for re-evaluating J
+  std::vector<double*> blocks;  ///< of the free parameters, for re-evaluating J
 };
 /// Rank test (singular values of the normalized J below rank_tolerance times the largest),
 /// ceres::Covariance over the rest (the normalized QR where Ceres refuses), the colored

@@ -31,16 +31,16 @@ LogKind log_kind_from_string(const std::string& s, const std::string& context);
 /// header when a cell of its first non-empty line is not a number.
 struct LogSpec {
   LogKind kind = LogKind::kStand;
-  std::string time = "1";             ///< time column
-  std::string input;                  ///< command column (empty for kStep)
-  std::string output = "2";           ///< measured output column
-  double time_scale = 1.0;            ///< column value * time_scale = s (0.001 for ms)
-  double input_scale = 1.0;           ///< command used in the fit = input_scale * column + input_offset
+  std::string time = "1";    ///< time column
+  std::string input;         ///< command column (empty for kStep)
+  std::string output = "2";  ///< measured output column
+  double time_scale = 1.0;   ///< column value * time_scale = s (0.001 for ms)
+  double input_scale = 1.0;  ///< command used in the fit = input_scale * column + input_offset
   double input_offset = 0.0;
-  double output_scale = 1.0;          ///< output = output_scale * column + output_offset
+  double output_scale = 1.0;  ///< output = output_scale * column + output_offset
   double output_offset = 0.0;
-  std::optional<double> from_s;       ///< keep samples with from_s <= t (s, after scaling)
-  std::optional<double> to_s;         ///< ... and t <= to_s
+  std::optional<double> from_s;  ///< keep samples with from_s <= t (s, after scaling)
+  std::optional<double> to_s;    ///< ... and t <= to_s
   std::string input_unit = "command unit";
   std::string output_unit = "N";
   /// For kStep: the command change of the first step (command units), when it is known.
@@ -52,12 +52,12 @@ struct LogSpec {
 
 /// One log in the units of the fit.
 struct MotorLog {
-  std::string name;        ///< the file (or a label), used in messages and reports
+  std::string name;  ///< the file (or a label), used in messages and reports
   LogSpec spec;
-  Eigen::VectorXd t;       ///< s, strictly increasing
-  Eigen::VectorXd u;       ///< command (empty for kStep)
-  Eigen::VectorXd y;       ///< output
-  int first_line = 0;      ///< file line of the first kept sample (for messages)
+  Eigen::VectorXd t;   ///< s, strictly increasing
+  Eigen::VectorXd u;   ///< command (empty for kStep)
+  Eigen::VectorXd y;   ///< output
+  int first_line = 0;  ///< file line of the first kept sample (for messages)
   int last_line = 0;
 
   Eigen::Index size() const { return t.size(); }

@@ -18,10 +18,10 @@ namespace sdtk::identify {
 
 /// The per-log parameters of the model (those not shared between logs).
 struct LogParameters {
-  double offset = 0.0;     ///< output units
-  double x0 = 0.0;         ///< command logs: initial lag state, command units
-  double delay_s = 0.0;    ///< command logs: input delay, s (>= 0)
-  double amplitude = 1.0;  ///< step logs: output change of the first step, output units
+  double offset = 0.0;               ///< output units
+  double x0 = 0.0;                   ///< command logs: initial lag state, command units
+  double delay_s = 0.0;              ///< command logs: input delay, s (>= 0)
+  double amplitude = 1.0;            ///< step logs: output change of the first step, output units
   std::vector<double> step_times_s;  ///< step logs: increasing step times, s
 };
 

@@ -69,7 +69,8 @@ inline InnerDesign parse_inner_design(const std::string& text) {
 struct CascadeOptions {
   double inner_rate_hz = 500.0;  ///< on-board rate (the lab rate)
   double outer_rate_hz = 100.0;  ///< motion-capture rate (OptiTrack)
-  InnerDesign inner_design = InnerDesign::kLqr;  ///< LQR: a static gain has no clock to run ahead when a late sample adds a step
+  InnerDesign inner_design =
+      InnerDesign::kLqr;  ///< LQR: a static gain has no clock to run ahead when a late sample adds a step
   /// Inner H2: weight of the angle in z (1/rad) and of the command, U2 (1/PWM), and the torque
   /// disturbance weight on the rate row (the thesis' W1 entry for theta' is 0.011: with the
   /// measurement noise W2 = 0.01 its estimator poles are at 0.5-0.8 rad/s, which a set-point
@@ -102,14 +103,14 @@ struct LoopDesign {
   /// attitude chain, H2 with the disturbance filter state; outer: with the inner loop closed),
   /// u the loop's command, y what the loop measures (before the set-point is subtracted).
   GeneralizedPlant plant;
-  StateSpace controller;          ///< continuous: e -> command
+  StateSpace controller;                       ///< continuous: e -> command
   CompareMethod method = CompareMethod::kZoh;  ///< compare's recommendation at Ts
   double Ts_s = 0;
-  StateSpace discrete;            ///< the controller flown, period Ts_s
-  std::string reason;             ///< compare's sentence behind the choice
+  StateSpace discrete;               ///< the controller flown, period Ts_s
+  std::string reason;                ///< compare's sentence behind the choice
   std::vector<int> measured_states;  ///< QBall-X4 state indices (qball_x4.h order) it reads
-  std::string command;            ///< "u_theta", "u_phi", "u_psi", "theta_ref", "phi_ref", "u_z"
-  double spectral_radius = 0;     ///< of the sampled loop (plant with its continuous neighbours) at Ts
+  std::string command;               ///< "u_theta", "u_phi", "u_psi", "theta_ref", "phi_ref", "u_z"
+  double spectral_radius = 0;        ///< of the sampled loop (plant with its continuous neighbours) at Ts
 };
 
 struct CascadeDesign {

@@ -30,8 +30,8 @@ struct CascadeAnalysisOptions {
   CascadeOptions design;  ///< rates and weights of the design (lab/cascade.h)
   qball::Parameters parameters;
   bool simulate = true;
-  double simulation_s = 15.0;     ///< initial-offset run
-  double waypoint_hold_s = 5.0;   ///< thesis waypoint task, per waypoint
+  double simulation_s = 15.0;    ///< initial-offset run
+  double waypoint_hold_s = 5.0;  ///< thesis waypoint task, per waypoint
   bool sweep = true;
   std::vector<double> sweep_inner_hz{1000, 500, 250, 200, 100};
   std::vector<double> sweep_outer_hz{200, 100, 50, 25};
@@ -50,12 +50,12 @@ struct CascadePair {
 struct CascadeAxisResult {
   CascadeAxis axis = CascadeAxis::kX;
   std::optional<CascadeLoop> inner_loop, outer_loop;
-  double continuous_cost = 0;  ///< J of the continuous cascade from x0
-  CascadePair flown;           ///< the design's methods (compare's per-loop recommendation)
-  Eigen::VectorXcd poles;      ///< of the flown lifting (z over one outer period)
-  MultirateDelayMargins margins;  ///< of the flown pair
-  std::vector<CascadePair> pairs;  ///< every stable-or-not pair of candidate methods
-  CascadePair recommended;     ///< best on the two-rate loop (see recommend rule in the docs)
+  double continuous_cost = 0;                 ///< J of the continuous cascade from x0
+  CascadePair flown;                          ///< the design's methods (compare's per-loop recommendation)
+  Eigen::VectorXcd poles;                     ///< of the flown lifting (z over one outer period)
+  MultirateDelayMargins margins;              ///< of the flown pair
+  std::vector<CascadePair> pairs;             ///< every stable-or-not pair of candidate methods
+  CascadePair recommended;                    ///< best on the two-rate loop (see recommend rule in the docs)
   MultirateDelayMargins recommended_margins;  ///< of the recommended pair
   std::string reason;
 };
@@ -69,9 +69,9 @@ struct CascadeScenario {
 struct CascadeSweepPoint {
   double inner_hz = 0, outer_hz = 0;
   CascadeAxis axis = CascadeAxis::kX;
-  CascadePair flown;  ///< with the design redone at these rates (its own per-loop picks)
+  CascadePair flown;              ///< with the design redone at these rates (its own per-loop picks)
   MultirateDelayMargins margins;  ///< of that cascade (when stable)
-  std::string note;   ///< why the design failed at these rates
+  std::string note;               ///< why the design failed at these rates
 };
 
 struct CascadeAnalysis {

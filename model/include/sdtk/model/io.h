@@ -74,11 +74,9 @@ std::string text_from_yaml(const YAML::Node& node, const std::string& key, const
 /// The matrix under `key` of `node`; `file` only names the source in messages.
 /// Throws InputError when the key is missing, a row has the wrong length, or an entry is
 /// not a finite number.
-Eigen::MatrixXd matrix_from_yaml(const YAML::Node& node, const std::string& key,
-                                 const std::string& file);
+Eigen::MatrixXd matrix_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file);
 /// Like matrix_from_yaml, but returns std::nullopt when the key is absent.
-std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node,
-                                                         const std::string& key,
+std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node, const std::string& key,
                                                          const std::string& file);
 /// A finite number under `key`; throws InputError naming file, key and line otherwise.
 double scalar_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file);
@@ -94,10 +92,10 @@ nlohmann::json eigenvalues_to_json(const Eigen::Ref<const Eigen::VectorXcd>& eig
 /// What `sdtk identify` recorded about one fitted parameter (the model file's `identified`
 /// map): the value, its unit, whether it is identifiable and from which logs.
 struct IdentifiedParameter {
-  std::string name;   ///< "delta" or "Kf"
+  std::string name;  ///< "delta" or "Kf"
   double value = 0;
   double std = 0;
-  std::string unit;   ///< "rad/s"; Kf: "<output unit> per <command unit>"
+  std::string unit;  ///< "rad/s"; Kf: "<output unit> per <command unit>"
   bool identifiable = true;
   std::string reason;  ///< why not identifiable (empty when it is)
   std::string logs;    ///< the logs it was fitted to
@@ -105,7 +103,7 @@ struct IdentifiedParameter {
 
 /// A QBall-X4 model as read from a file (or [Thesis, Table 3.1]), with where each value came from.
 struct QballModel {
-  std::string file;                ///< empty: [Thesis, Table 3.1]
+  std::string file;  ///< empty: [Thesis, Table 3.1]
   qball::Parameters parameters;
   /// Per parameter (Kf, Ky, delta, m, l, Ixx, Iyy, Izz, g, motor_pwm_min, motor_pwm_max):
   /// "file" or "Table 3.1 default" (the motor range: "assumption: ..." when not in the file).

@@ -84,11 +84,11 @@ std::pair<State, Input> hover(const Parameters& p, double X = 0, double Y = 0, d
 /// Weights of the H2 design [Thesis, (5.80), (5.83)].
 struct H2Weights {
   Eigen::Matrix<double, 5, 1> W1 = (Eigen::Matrix<double, 5, 1>() << 0, 0.0198, 0, 0.011, 0).finished();
-  double W2 = 0.01;          ///< measurement noise weight, W2 = 0.01 I5
-  double U2 = 0.01;          ///< control weight
-  double wind_A = -0.2;      ///< wind filter A_w1, 1/s
-  double wind_B = 0.6;       ///< B_w1
-  double wind_C = 1.0;       ///< C_w1
+  double W2 = 0.01;      ///< measurement noise weight, W2 = 0.01 I5
+  double U2 = 0.01;      ///< control weight
+  double wind_A = -0.2;  ///< wind filter A_w1, 1/s
+  double wind_B = 0.6;   ///< B_w1
+  double wind_C = 1.0;   ///< C_w1
   Eigen::Matrix<double, 5, 1> measured = (Eigen::Matrix<double, 5, 1>() << 1, 0, 1, 0, 0).finished();
 };
 

@@ -43,8 +43,7 @@ struct GeneralizedPlant {
   StateSpace as_state_space() const;
   /// Inverse of as_state_space(): split inputs after `disturbances` columns and outputs
   /// after `performance_outputs` rows.
-  static GeneralizedPlant from_state_space(const StateSpace& sys, int disturbances,
-                                           int performance_outputs);
+  static GeneralizedPlant from_state_space(const StateSpace& sys, int disturbances, int performance_outputs);
 };
 
 /// Closed loop of the generalized plant with the controller K (xk' = Ak xk + Bk y,

@@ -26,9 +26,8 @@ std::vector<std::pair<double, double>> waypoint_square();
 /// in kRampSteps equal steps over ramp_s: a 0.6 m step at once tips the H2 loop over.
 /// Throws InputError unless 0 < hold_s and 0 <= ramp_s < hold_s.
 inline constexpr int kRampSteps = 20;
-std::vector<Setpoint> waypoint_schedule(const qball::Parameters& p,
-                                        const std::vector<std::pair<double, double>>& xy, double hold_s,
-                                        double ramp_s = 0);
+std::vector<Setpoint> waypoint_schedule(const qball::Parameters& p, const std::vector<std::pair<double, double>>& xy,
+                                        double hold_s, double ramp_s = 0);
 
 /// The task as `sdtk run demo` flies it by default: the square, 5 s per waypoint (25 s), 2 s
 /// ramps.

@@ -15,8 +15,8 @@ namespace sdtk::runtime {
 /// the printed values: the round trip is twice them.
 struct DdsperfBaseline {
   bool ran = false;
-  std::string error;         ///< why it did not run
-  long count = 0;            ///< round trips
+  std::string error;           ///< why it did not run
+  long count = 0;              ///< round trips
   double half_rtt_p50_ns = 0;  ///< count-weighted mean of the per-second medians
   double half_rtt_p90_ns = 0;  ///< ... of the per-second 90 % points
   double half_rtt_p99_ns = 0;  ///< the largest per-second 99 % point
@@ -42,13 +42,13 @@ struct BenchRound {
   /// With BenchOptions::flight_file: the cascade right after, cyclictest beside its attitude node.
   nlohmann::json cascade_attitude, cascade_position, cascade_plant;
   CyclictestBaseline cascade_cyclictest;
-  double latency_p50_over_rtt() const;       ///< 0 when ddsperf did not run
+  double latency_p50_over_rtt() const;  ///< 0 when ddsperf did not run
   /// The cascade's inner loop: IMU sample written to its motor command received (the plant's
   /// latency_ns), p50 over the ddsperf round trip; 0 without the cascade or ddsperf.
   double cascade_latency_p50_over_rtt() const;
   /// The attitude node's wake-up p99 over the cyclictest run beside it (0 without either).
   double cascade_wake_p99_over_cyclictest() const;
-  double wake_p99_over_cyclictest() const;   ///< 0 when cyclictest did not run
+  double wake_p99_over_cyclictest() const;  ///< 0 when cyclictest did not run
   /// Sensor-to-command p50 of the secure loop over the plain loop's (0 without the secure loop).
   double secure_latency_p50_over_plain() const;
 };
@@ -60,15 +60,15 @@ struct RuntimeBenchmark {
   /// Rounds alternate the loop with its baselines, so that a machine whose load drifts (a
   /// shared one) loads both alike; ratios are reported per round and as their median.
   std::vector<BenchRound> rounds;
-  long update_flops = 0;       ///< of the loop controller's update (BenchControllers::loop)
-  long h2_update_flops = 0;    ///< of BenchControllers::timed (the lab's: the 6-state H2 X controller)
-  double h2_update_ns = 0;     ///< its measured update time (median of repeated batches)
+  long update_flops = 0;     ///< of the loop controller's update (BenchControllers::loop)
+  long h2_update_flops = 0;  ///< of BenchControllers::timed (the lab's: the 6-state H2 X controller)
+  double h2_update_ns = 0;   ///< its measured update time (median of repeated batches)
   double scalar_flops_per_s = 0;
 };
 
 struct BenchOptions {
   double rate_hz = 500;
-  double duration_s = 5;   ///< of the loop and of each baseline, per round
+  double duration_s = 5;  ///< of the loop and of each baseline, per round
   int rounds = 3;
   int domain = 0;
   int fifo_priority = 80;  ///< the controller's and cyclictest's

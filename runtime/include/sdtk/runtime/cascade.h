@@ -38,7 +38,7 @@
 
 namespace sdtk::runtime {
 
-inline constexpr int kImuChannels = 8;   ///< theta, theta', v_theta, phi, phi', v_phi, psi, psi'
+inline constexpr int kImuChannels = 8;    ///< theta, theta', v_theta, phi, phi', v_phi, psi, psi'
 inline constexpr int kMocapChannels = 3;  ///< X, Y, Z
 /// The position node's set-point: [theta_ref (rad), phi_ref (rad), u_z (PWM), X', Y', Z' (m/s,
 /// its velocity estimate, for the attitude node's brake)]; a 3-entry set-point has no velocity.
@@ -120,7 +120,7 @@ class PositionLoop {
   static constexpr double kNever = -1e300;
   double last_fresh_s_ = kNever;
   double loss_z_ref_ = 0;
-  Eigen::Vector3d hover_at_ = Eigen::Vector3d::Zero();  // levelled: the estimated position it hovers at
+  Eigen::Vector3d hover_at_ = Eigen::Vector3d::Zero();     // levelled: the estimated position it hovers at
   Eigen::Vector3d rejoin_from_ = Eigen::Vector3d::Zero();  // (re)started: the first position measured
   double rejoin_start_s_ = kNever;
   CommandStatus previous_ = CommandStatus::kLevel;
@@ -130,7 +130,7 @@ class PositionLoop {
 struct CascadeNodeOptions {
   NodeConfig dds;
   qball::Parameters parameters;
-  double duration_s = 0;    ///< stop after this long (0: at a signal; lockstep: the plant's last sample)
+  double duration_s = 0;  ///< stop after this long (0: at a signal; lockstep: the plant's last sample)
   bool lockstep = false;
   double wait_s = 10;
   RealtimeOptions realtime;
@@ -139,11 +139,11 @@ struct CascadeNodeOptions {
 };
 
 struct CascadeNodeSummary {
-  std::string node;          ///< "attitude" or "position"
+  std::string node;  ///< "attitude" or "position"
   long steps = 0;
-  long fresh = 0;            ///< steps on a sample of its own period
-  long compensated = 0;      ///< steps on a late sample propagated by its age
-  long without_sample = 0;   ///< steps without a usable sample (watchdog)
+  long fresh = 0;           ///< steps on a sample of its own period
+  long compensated = 0;     ///< steps on a late sample propagated by its age
+  long without_sample = 0;  ///< steps without a usable sample (watchdog)
   long rejected_nonfinite = 0, rejected_stale = 0, rejected_dimension = 0;
   long skipped_backlog = 0;  ///< arrivals left for a newer one (a backlog after a stall)
   /// Samples of another writer while the pinned one is alive (PeerPin: the plant's IMU or
@@ -152,7 +152,7 @@ struct CascadeNodeSummary {
   long rejected_foreign = 0, peer_switches = 0;
   long recoveries = 0;
   std::array<long, kCommandStatuses> status_steps{};  ///< steps per status
-  StopReason stop_reason = StopReason::kDuration;  ///< duration, signal, plant finished
+  StopReason stop_reason = StopReason::kDuration;     ///< duration, signal, plant finished
   double rate_hz = 0;
   RealtimeState realtime;
   Distribution compute_ns, age_ns, wake_error_ns;
@@ -173,9 +173,8 @@ std::vector<HybridSample> simulate_cascade(const qball::Parameters& p, const Fli
                                            const std::vector<Setpoint>& schedule, const qball::State& x0, int samples);
 
 /// Set-points [X, Y, Z] of the waypoints (waypoint_schedule, demo.h) for the position node.
-std::vector<Setpoint> position_schedule(const qball::Parameters& p,
-                                        const std::vector<std::pair<double, double>>& xy, double hold_s,
-                                        double ramp_s);
+std::vector<Setpoint> position_schedule(const qball::Parameters& p, const std::vector<std::pair<double, double>>& xy,
+                                        double hold_s, double ramp_s);
 
 /// Column names of the node logs.
 std::vector<std::string> attitude_log_header();

@@ -37,10 +37,10 @@ class ControllerPolicy {
 
   struct Decision {
     MeasurementVerdict verdict = MeasurementVerdict::kNone;
-    bool fresh = false;          ///< the controller ran on a measurement (fresh or compensated)
+    bool fresh = false;  ///< the controller ran on a measurement (fresh or compensated)
     CommandStatus status = CommandStatus::kOk;
-    std::int64_t compute_ns = 0; ///< the controller update alone (0 unless fresh)
-    double age_ns = 0;           ///< write stamp to now of the measurement used (NaN unless fresh)
+    std::int64_t compute_ns = 0;  ///< the controller update alone (0 unless fresh)
+    double age_ns = 0;            ///< write stamp to now of the measurement used (NaN unless fresh)
   };
 
   /// One period: `m` is the measurement taken (nullptr: none), `now_realtime_ns` the

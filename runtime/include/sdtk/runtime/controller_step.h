@@ -27,8 +27,8 @@ class ControllerStep {
                  std::vector<Setpoint> schedule = {});
 
   int states() const { return n_; }
-  int outputs() const { return ny_; }   ///< measurements the controller reads
-  int inputs() const { return nu_; }    ///< commands it writes
+  int outputs() const { return ny_; }  ///< measurements the controller reads
+  int inputs() const { return nu_; }   ///< commands it writes
   double period_s() const { return Ts_; }
   const InputVector& trim() const { return trim_; }
   /// Floating-point operations of one update(): the matrix-vector product and e = y - r.
@@ -57,11 +57,11 @@ class ControllerStep {
 
   int n_, ny_, nu_;
   double Ts_;
-  Block M_;             // [Ak Bk; Ck Dk]
-  Stacked z_;           // [xk; e]
-  StackedOut next_;     // [xk'; u - u_trim]
+  Block M_;          // [Ak Bk; Ck Dk]
+  Stacked z_;        // [xk; e]
+  StackedOut next_;  // [xk'; u - u_trim]
   InputVector trim_;
-  std::vector<double> from_s_;            // schedule start times, increasing
+  std::vector<double> from_s_;           // schedule start times, increasing
   std::vector<OutputVector> setpoints_;  // r for each, in bounded storage
   OutputVector zero_setpoint_;
   std::size_t current_ = 0;  // index into the schedule, advanced as t_s increases

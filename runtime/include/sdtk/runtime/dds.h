@@ -60,8 +60,7 @@ struct QosSettings {
 /// domain is made without it and warning() says so.
 class Participant {
  public:
-  explicit Participant(dds_domainid_t domain, const std::string& cyclone_config = "",
-                       int receive_fifo_priority = 0);
+  explicit Participant(dds_domainid_t domain, const std::string& cyclone_config = "", int receive_fifo_priority = 0);
   dds_entity_t handle() const { return participant_.handle(); }
   const std::string& warning() const { return warning_; }
 
@@ -74,8 +73,7 @@ class Participant {
 /// A topic of the idlc-generated type described by `descriptor`.
 class Topic {
  public:
-  Topic(const Participant& participant, const dds_topic_descriptor_t* descriptor,
-        const std::string& name);
+  Topic(const Participant& participant, const dds_topic_descriptor_t* descriptor, const std::string& name);
   dds_entity_t handle() const { return topic_.handle(); }
 
  private:
@@ -111,7 +109,8 @@ class Reader {
   /// samples were taken (0: none, and `sample` is untouched).
   template <class T>
   int take_newest(T& sample, dds_sample_info_t* info = nullptr) const {
-    return take_newest_if(sample, [](const T&, const dds_sample_info_t&) { return true; }, info);
+    return take_newest_if(
+        sample, [](const T&, const dds_sample_info_t&) { return true; }, info);
   }
   /// As take_newest, but only the valid samples for which accept(sample, info) is true count
   /// (it sees each one, in arrival order): the newest accepted one is copied.

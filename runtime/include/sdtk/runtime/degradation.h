@@ -120,7 +120,7 @@ class DelayCompensator {
   int max_age_;
   std::vector<Eigen::VectorXd> history_;  // x_m, newest at head_
   std::size_t head_ = 0;
-  int filled_ = 0;                        // valid entries behind head_
+  int filled_ = 0;  // valid entries behind head_
   Eigen::VectorXd anchor_y_, anchor_x_, scratch_;
   bool anchored_ = false;
 };

@@ -46,8 +46,8 @@ struct CompensationSpec {
 struct FlightFile {
   double inner_rate_hz = 500;
   double outer_rate_hz = 100;
-  std::array<std::string, 6> loop_files;       ///< as written in the file (relative paths kept)
-  std::array<ControllerFile, 6> loops;         ///< loaded, in kFlightLoops order
+  std::array<std::string, 6> loop_files;  ///< as written in the file (relative paths kept)
+  std::array<ControllerFile, 6> loops;    ///< loaded, in kFlightLoops order
   std::optional<CompensationSpec> attitude_compensation, position_compensation;
   double tilt_limit_rad = qball::kTiltSetpointLimitRad;
   FallbackSettings fallback;

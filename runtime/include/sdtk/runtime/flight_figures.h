@@ -43,9 +43,9 @@ FlightLogKind flight_log_kind(const CsvTable& table, const std::string& file);
 struct NodeLog {
   FlightLogKind kind;
   std::vector<std::string> files;
-  CsvTable table;            ///< rows of all files, ordered by t_s
-  std::vector<double> t_s;   ///< plant time of each row
-  double period_s = 0;       ///< the node's step period (median over its fresh rows)
+  CsvTable table;           ///< rows of all files, ordered by t_s
+  std::vector<double> t_s;  ///< plant time of each row
+  double period_s = 0;      ///< the node's step period (median over its fresh rows)
 };
 
 struct FlightLogs {
@@ -62,12 +62,12 @@ FlightLogs read_flight_logs(const std::vector<std::string>& paths);
 
 struct FlightPictureOptions {
   std::vector<std::pair<double, double>> waypoints;  ///< (X, Y) m; empty: waypoint_square()
-  double hold_s = 0;        ///< per waypoint; 0: the plant's flight time over the waypoints
-  double ramp_s = 2.0;      ///< set-point ramp of the schedule (set-points without a position log)
+  double hold_s = 0;                                 ///< per waypoint; 0: the plant's flight time over the waypoints
+  double ramp_s = 2.0;           ///< set-point ramp of the schedule (set-points without a position log)
   double tilt_limit_rad = 0.35;  ///< the attitude set-point limit (FlightFile::tilt_limit_rad)
-  double max_age_s = 0.15;  ///< compensated up to this age (FallbackSettings::max_age_s)
+  double max_age_s = 0.15;       ///< compensated up to this age (FallbackSettings::max_age_s)
   qball::Parameters parameters;  ///< pwm_min(), pwm_max()
-  std::string title;        ///< first line of every figure's title
+  std::string title;             ///< first line of every figure's title
   /// Throws InputError naming the field unless hold_s >= 0, 0 <= ramp_s, tilt_limit_rad in
   /// (0, pi/2], max_age_s > 0, all finite, and every waypoint finite.
   void validate() const;
@@ -88,8 +88,21 @@ std::vector<WaypointError> waypoint_errors(const CsvTable& plant, const std::vec
 /// drawn as "fresh"), then kDown (the node logged nothing for more than 5 of its periods: killed,
 /// stopped) and kFailsafe (the plant's watchdog: no command since the band's start, the flight
 /// stopped at its end).
-enum class BandStatus { kFresh, kHold, kSafe, kCompensated, kHoldSetpoint, kLevel, kDescend, kNoSetpoint, kImuLost,
-                        kVehicleLevel, kDown, kFailsafe, kUnknown };
+enum class BandStatus {
+  kFresh,
+  kHold,
+  kSafe,
+  kCompensated,
+  kHoldSetpoint,
+  kLevel,
+  kDescend,
+  kNoSetpoint,
+  kImuLost,
+  kVehicleLevel,
+  kDown,
+  kFailsafe,
+  kUnknown
+};
 /// The band's own names; its other values are CommandStatus's and carry its names.
 inline constexpr EnumNames<BandStatus, 4> kBandOnlyStatusNames{{{BandStatus::kFresh, "fresh"},
                                                                 {BandStatus::kDown, "down"},

@@ -68,8 +68,8 @@ enum class ControllerWake {
   kClock,      ///< on its thread, at free-running deadlines; takes whatever measurement is newest
 };
 inline constexpr EnumNames<ControllerWake, 3> kControllerWakeNames{{{ControllerWake::kArrival, "arrival"},
-                                                                   {ControllerWake::kPhaseLock, "phase-lock"},
-                                                                   {ControllerWake::kClock, "clock"}}};
+                                                                    {ControllerWake::kPhaseLock, "phase-lock"},
+                                                                    {ControllerWake::kClock, "clock"}}};
 /// "arrival", "phase-lock", "clock"; parse_controller_wake throws InputError (naming --wake)
 /// listing them for other text.
 std::string to_string(ControllerWake wake);
@@ -93,7 +93,7 @@ inline const char* to_string(StopReason r) { return enum_name(kStopReasonNames, 
 
 struct ControllerNodeOptions {
   NodeConfig dds;
-  double duration_s = 0;     ///< stop after this long (0: at a signal, or lockstep: the plant's last sample)
+  double duration_s = 0;  ///< stop after this long (0: at a signal, or lockstep: the plant's last sample)
   bool lockstep = false;
   ControllerWake wake = ControllerWake::kArrival;  ///< real time only
   /// wake = arrival: SCHED_FIFO priority of Cyclone's receive thread, which runs the step
@@ -111,37 +111,37 @@ struct ControllerNodeOptions {
   /// The QBall-X4 whose motors saturate (qball::saturate; 4 commands only): the prediction is
   /// driven by the commands the vehicle applies, not by those asked beyond its motor range.
   std::optional<qball::Parameters> actuator_model;
-  int hold_periods = 10;     ///< periods the last command is held before the safe output
-  Eigen::VectorXd safe_output;  ///< empty: the controller's trim (hover for the QBall-X4)
+  int hold_periods = 10;              ///< periods the last command is held before the safe output
+  Eigen::VectorXd safe_output;        ///< empty: the controller's trim (hover for the QBall-X4)
   int max_consecutive_overruns = 50;  ///< more stop the loop
-  double wait_s = 10;        ///< wait this long for the plant to match; lockstep: for each sample
+  double wait_s = 10;                 ///< wait this long for the plant to match; lockstep: for each sample
   RealtimeOptions realtime;
-  std::string log_path;      ///< CSV of every step (controller_log_header()); empty: none
+  std::string log_path;  ///< CSV of every step (controller_log_header()); empty: none
 };
 
 struct ControllerSummary {
-  long steps = 0;            ///< periods executed (each logged)
-  long fresh = 0;            ///< steps computed from a fresh measurement
-  long held = 0;             ///< steps that held the last command
-  long safe = 0;             ///< steps that commanded the safe output
+  long steps = 0;               ///< periods executed (each logged)
+  long fresh = 0;               ///< steps computed from a fresh measurement
+  long held = 0;                ///< steps that held the last command
+  long safe = 0;                ///< steps that commanded the safe output
   long rejected_nonfinite = 0;  ///< measurements with NaN or Inf, rejected
-  long rejected_stale = 0;   ///< measurements taken but too old or not newer than the last
-  long compensated = 0;      ///< late measurements propagated by their age
-  long skipped_backlog = 0;  ///< arrivals left for a newer one (a backlog after a stall)
+  long rejected_stale = 0;      ///< measurements taken but too old or not newer than the last
+  long compensated = 0;         ///< late measurements propagated by their age
+  long skipped_backlog = 0;     ///< arrivals left for a newer one (a backlog after a stall)
   long rejected_dimension = 0;  ///< measurements with the wrong number of outputs
-  long rejected_foreign = 0;  ///< measurements of another plant while the pinned one is alive (PeerPin)
-  long peer_switches = 0;    ///< new plants taken after the pinned one was silent (restarts)
-  long recoveries = 0;       ///< returns to fresh data after hold or safe
-  long missed_periods = 0;   ///< deadlines skipped after overruns
-  long overruns = 0;         ///< steps that ended after the next deadline (arrival: took over a period)
+  long rejected_foreign = 0;    ///< measurements of another plant while the pinned one is alive (PeerPin)
+  long peer_switches = 0;       ///< new plants taken after the pinned one was silent (restarts)
+  long recoveries = 0;          ///< returns to fresh data after hold or safe
+  long missed_periods = 0;      ///< deadlines skipped after overruns
+  long overruns = 0;            ///< steps that ended after the next deadline (arrival: took over a period)
   long max_consecutive_overruns = 0;
   long log_dropped = 0;
   StopReason stop_reason = StopReason::kDuration;  ///< duration, signal, plant finished, overruns
   RealtimeState realtime;
   double rate_hz = 0;
-  Distribution compute_ns;   ///< controller update alone
-  Distribution wake_error_ns;  ///< wake-up minus deadline (real time; arrival: the watchdog's wake-ups)
-  Distribution age_ns;       ///< measurement age when used (write stamp to use)
+  Distribution compute_ns;             ///< controller update alone
+  Distribution wake_error_ns;          ///< wake-up minus deadline (real time; arrival: the watchdog's wake-ups)
+  Distribution age_ns;                 ///< measurement age when used (write stamp to use)
   std::optional<ControllerWake> wake;  ///< none: lockstep (JSON "lockstep")
   /// Phase lock: time from the wake-up to the measurement's arrival, for the steps that waited.
   Distribution arrival_wait_ns;
@@ -162,29 +162,29 @@ ControllerSummary run_controller_node(ControllerStep& step, const ControllerNode
 
 /// Injected measurement faults of the plant node, for tests of the controller's handling.
 struct PlantFaults {
-  double drop_probability = 0;   ///< each measurement independently not published
-  double outage_from_s = -1;     ///< no measurement published in [from, from + for) s
+  double drop_probability = 0;  ///< each measurement independently not published
+  double outage_from_s = -1;    ///< no measurement published in [from, from + for) s
   double outage_for_s = 0;
-  double delay_from_s = -1;      ///< measurements sampled in [from, from + for) s ...
+  double delay_from_s = -1;  ///< measurements sampled in [from, from + for) s ...
   double delay_for_s = 0;
-  double delay_s = 0;            ///< ... are published this much later (stamped at sampling)
-  std::vector<long> nan_at;      ///< sequence numbers whose outputs are NaN
-  std::vector<long> inf_at;      ///< sequence numbers whose outputs are +Inf
+  double delay_s = 0;        ///< ... are published this much later (stamped at sampling)
+  std::vector<long> nan_at;  ///< sequence numbers whose outputs are NaN
+  std::vector<long> inf_at;  ///< sequence numbers whose outputs are +Inf
 };
 
 /// What the plant publishes: the full state for one controller (sdtk_measurement), or the
 /// cascade's on-board measurements at the rate and motion-capture positions at outer_rate_hz.
 enum class PlantStructure { kSingle, kCascade };
 /// The names of `sdtk run plant --structure`.
-inline constexpr EnumNames<PlantStructure, 2> kPlantStructureNames{{{PlantStructure::kSingle, "single"},
-                                                                    {PlantStructure::kCascade, "cascade"}}};
+inline constexpr EnumNames<PlantStructure, 2> kPlantStructureNames{
+    {{PlantStructure::kSingle, "single"}, {PlantStructure::kCascade, "cascade"}}};
 
 struct PlantNodeOptions {
   NodeConfig dds;
   PlantStructure structure = PlantStructure::kSingle;
-  double outer_rate_hz = 100;    ///< cascade: motion-capture rate (rate_hz a whole multiple of it)
-  double mocap_latency_s = 0;    ///< cascade: every motion-capture sample published this much later
-  double imu_outage_from_s = -1; ///< cascade: no on-board measurement in [from, from + for) s
+  double outer_rate_hz = 100;     ///< cascade: motion-capture rate (rate_hz a whole multiple of it)
+  double mocap_latency_s = 0;     ///< cascade: every motion-capture sample published this much later
+  double imu_outage_from_s = -1;  ///< cascade: no on-board measurement in [from, from + for) s
   double imu_outage_for_s = 0;
   /// Real time: once commands have come, none for this long stops the flight (the vehicle's
   /// failsafe: the last command is not applied for ever); stop_reason "watchdog". 0: off.
@@ -194,37 +194,37 @@ struct PlantNodeOptions {
   /// (the last command stays until the watchdog).
   std::optional<FlightFile> leveller_flight;
   qball::Parameters parameters;
-  double rate_hz = 500;          ///< measurement rate; lockstep: 1 / the sample period
-  double duration_s = 10;        ///< simulated time
+  double rate_hz = 500;    ///< measurement rate; lockstep: 1 / the sample period
+  double duration_s = 10;  ///< simulated time
   bool lockstep = false;
-  double wait_s = 10;            ///< wait for the controller to match; lockstep: for each command
-  double noise_std = 0;          ///< Gaussian measurement noise, each output's unit
-  bool wind = false;             ///< the wind disturbance [Thesis, (5.80)] on X and Y
-  unsigned seed = 1;             ///< noise, wind and drops
+  double wait_s = 10;    ///< wait for the controller to match; lockstep: for each command
+  double noise_std = 0;  ///< Gaussian measurement noise, each output's unit
+  bool wind = false;     ///< the wind disturbance [Thesis, (5.80)] on X and Y
+  unsigned seed = 1;     ///< noise, wind and drops
   qball::State initial = qball::hover(qball::Parameters{}).first;
   PlantFaults faults;  ///< cascade: on the motion-capture stream (nan_at, inf_at: its sequence numbers)
   RealtimeOptions realtime{0, -2, false};
-  std::string log_path;          ///< CSV of every sample (plant_log_header()); empty: none
+  std::string log_path;  ///< CSV of every sample (plant_log_header()); empty: none
 };
 
 struct PlantSummary {
-  long samples = 0;      ///< measurements sampled
+  long samples = 0;  ///< measurements sampled
   long published = 0;
-  long dropped = 0;      ///< by drop_probability or the outage
+  long dropped = 0;  ///< by drop_probability or the outage
   long delayed = 0;
-  long corrupted = 0;    ///< NaN / Inf injected
-  long commands = 0;     ///< commands received
-  long answered = 0;     ///< samples answered by an "ok" command (latency measured)
+  long corrupted = 0;         ///< NaN / Inf injected
+  long commands = 0;          ///< commands received
+  long answered = 0;          ///< samples answered by an "ok" command (latency measured)
   long rejected_foreign = 0;  ///< commands of another writer while the pinned one is alive (PeerPin)
-  long peer_switches = 0;    ///< new command writers taken after the pinned one was silent
+  long peer_switches = 0;     ///< new command writers taken after the pinned one was silent
   StopReason stop_reason = StopReason::kDuration;  ///< duration, signal, watchdog
-  double watchdog_at_s = -1;  ///< plant time the watchdog stopped the flight (-1: it did not)
-  double max_tilt_rad = 0;    ///< largest |pitch| or |roll| over the flight
-  long leveller_steps = 0;      ///< samples the vehicle's own leveller commanded (status vehicle-level)
-  long leveller_takeovers = 0;  ///< times it took over from a silent attitude node
+  double watchdog_at_s = -1;                       ///< plant time the watchdog stopped the flight (-1: it did not)
+  double max_tilt_rad = 0;                         ///< largest |pitch| or |roll| over the flight
+  long leveller_steps = 0;                      ///< samples the vehicle's own leveller commanded (status vehicle-level)
+  long leveller_takeovers = 0;                  ///< times it took over from a silent attitude node
   long imu_published = 0, mocap_published = 0;  ///< cascade
   qball::State final_state;
-  Distribution latency_ns;  ///< measurement written to its command received, plant clock
+  Distribution latency_ns;     ///< measurement written to its command received, plant clock
   Distribution wake_error_ns;  ///< real time: wake-up at each sample instant minus the instant
 
   nlohmann::json to_json() const;
@@ -245,7 +245,7 @@ struct HybridSample {
 /// The lockstep loop in one process, without DDS: y_k = x_k, u_k = step.update(t_k, y_k)
 /// for k = 0 .. samples (samples + 1 entries), x_{k+1} = qball::advance(p, x_k, u_k, Ts).
 /// The step must read 15 outputs and write 4 commands (InputError otherwise).
-std::vector<HybridSample> simulate_hybrid(const qball::Parameters& p, ControllerStep& step,
-                                          const qball::State& x0, int samples);
+std::vector<HybridSample> simulate_hybrid(const qball::Parameters& p, ControllerStep& step, const qball::State& x0,
+                                          int samples);
 
 }  // namespace sdtk::runtime

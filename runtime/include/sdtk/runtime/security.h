@@ -70,8 +70,8 @@ std::string cyclone_security_xml(const SecurityFiles& files);
 /// configuration a node passes to its Participant. Returns `base` unchanged when security is
 /// disabled. Throws InputError for a missing file or a domain above 230 (the largest the
 /// security documents can name in Cyclone 0.10), Error when the plugins are missing.
-std::string secure_cyclone_config(const std::string& base, const SecurityConfig& security,
-                                  const std::string& identity, int domain);
+std::string secure_cyclone_config(const std::string& base, const SecurityConfig& security, const std::string& identity,
+                                  int domain);
 
 /// The governance document described in the file comment (unsigned XML).
 std::string governance_xml();
@@ -84,8 +84,8 @@ std::string permissions_xml(const std::string& name, const RoleGrant& grant, con
 struct SecurityInitOptions {
   std::string dir;
   std::vector<std::string> nodes{"plant", "controller", "attitude", "position"};
-  bool force = false;       ///< replace an existing non-empty dir
-  int days = 3650;          ///< validity of the certificates and permissions
+  bool force = false;  ///< replace an existing non-empty dir
+  int days = 3650;     ///< validity of the certificates and permissions
   std::string openssl = "openssl";
 };
 

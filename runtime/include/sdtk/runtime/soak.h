@@ -15,25 +15,25 @@ namespace sdtk::runtime {
 
 /// One /proc sample of one node.
 struct ResourceSample {
-  double t_s = 0;       ///< since the plant started
-  long rss_kib = 0;     ///< VmRSS
-  long fds = 0;         ///< entries of /proc/PID/fd
-  long threads = 0;     ///< Threads
-  long log_bytes = 0;   ///< size of its step log so far
+  double t_s = 0;      ///< since the plant started
+  long rss_kib = 0;    ///< VmRSS
+  long fds = 0;        ///< entries of /proc/PID/fd
+  long threads = 0;    ///< Threads
+  long log_bytes = 0;  ///< size of its step log so far
 };
 
 struct SoakOptions {
   double rate_hz = 1000;
-  double duration_s = 3600;   ///< of the plant's flight
-  double sample_every_s = 10; ///< /proc samples of both nodes
-  double window_s = 60;       ///< latency windows of the logs; the first one is the warm-up
+  double duration_s = 3600;    ///< of the plant's flight
+  double sample_every_s = 10;  ///< /proc samples of both nodes
+  double window_s = 60;        ///< latency windows of the logs; the first one is the warm-up
   int domain = 0;
-  std::string partition;      ///< empty: the nodes' default
-  int fifo_priority = 80;     ///< the controller's SCHED_FIFO priority (0: none)
-  int cpu = -1;               ///< the controller's CPU (-1: the last)
-  std::string work_dir;       ///< logs, summaries, soak_resources.csv, soak_windows.csv
-  std::string sdtk;           ///< the sdtk executable that runs the nodes
-  std::string controller;     ///< controller file at 1 / rate_hz
+  std::string partition;   ///< empty: the nodes' default
+  int fifo_priority = 80;  ///< the controller's SCHED_FIFO priority (0: none)
+  int cpu = -1;            ///< the controller's CPU (-1: the last)
+  std::string work_dir;    ///< logs, summaries, soak_resources.csv, soak_windows.csv
+  std::string sdtk;        ///< the sdtk executable that runs the nodes
+  std::string controller;  ///< controller file at 1 / rate_hz
   /// Called after each sample (time, plant, controller, 1-minute load average): progress.
   std::function<void(double, const ResourceSample&, const ResourceSample&, double)> on_sample;
   /// Throws InputError naming the first option out of range: rate, duration, sample_every_s
@@ -45,11 +45,11 @@ struct SoakOptions {
 /// A step log read back: rows, rows the node made (its summary) and what is missing.
 struct LogCheck {
   std::string path;
-  long rows = 0;          ///< complete data rows in the file
-  long expected = 0;      ///< rows the node made: plant samples, controller steps
-  long gaps = 0;          ///< counter values (plant seq, controller step) missing between rows
-  long incomplete = 0;    ///< rows not as wide as the header, or with a cell that is not a number
-  long queue_dropped = 0; ///< rows the node's log queue dropped (controller summary log_dropped)
+  long rows = 0;           ///< complete data rows in the file
+  long expected = 0;       ///< rows the node made: plant samples, controller steps
+  long gaps = 0;           ///< counter values (plant seq, controller step) missing between rows
+  long incomplete = 0;     ///< rows not as wide as the header, or with a cell that is not a number
+  long queue_dropped = 0;  ///< rows the node's log queue dropped (controller summary log_dropped)
   /// expected - rows: rows made but not in the file, by any cause.
   long lost() const { return expected - rows; }
 };

@@ -38,13 +38,13 @@ namespace sdtk {
 
 /// The assumptions of section 5.2 [Thesis] that can fail (2 and 6 are handled, not required).
 enum class H2Failure {
-  kD11NonZero,              ///< 1) continuous time needs D11 = 0 for a finite H2 norm
-  kNotStabilizable,         ///< 3) (A, B2) has an uncontrollable mode that is not stable
-  kNotDetectable,           ///< 3) (C2, A) has an unobservable mode that is not stable
-  kD12RankDeficient,        ///< 4) D12 does not have full column rank
-  kD21RankDeficient,        ///< 4) D21 does not have full row rank
-  kControlZeroOnBoundary,   ///< 5) [A - jw I, B2; C1, D12] loses column rank (unit circle: z)
-  kSensorZeroOnBoundary,    ///< 5) [A - jw I, B1; C2, D21] loses row rank
+  kD11NonZero,             ///< 1) continuous time needs D11 = 0 for a finite H2 norm
+  kNotStabilizable,        ///< 3) (A, B2) has an uncontrollable mode that is not stable
+  kNotDetectable,          ///< 3) (C2, A) has an unobservable mode that is not stable
+  kD12RankDeficient,       ///< 4) D12 does not have full column rank
+  kD21RankDeficient,       ///< 4) D21 does not have full row rank
+  kControlZeroOnBoundary,  ///< 5) [A - jw I, B2; C1, D12] loses column rank (unit circle: z)
+  kSensorZeroOnBoundary,   ///< 5) [A - jw I, B1; C2, D21] loses row rank
 };
 
 /// "assumption 3: (A, B2) not stabilizable", ...: the assumption's number and its condition
@@ -67,8 +67,7 @@ int assumption_number(H2Failure f);
 
 class H2AssumptionError : public NumericalError {
  public:
-  H2AssumptionError(H2Failure failure, const std::string& message)
-      : NumericalError(message), failure_(failure) {}
+  H2AssumptionError(H2Failure failure, const std::string& message) : NumericalError(message), failure_(failure) {}
   H2Failure failure() const { return failure_; }
 
  private:
@@ -88,20 +87,20 @@ enum class DiscreteH2Form {
   kCurrent,    ///< u[k] uses y[k] too (Dk = L0): the smaller gamma, needs y[k] before u[k]
 };
 /// The names of `sdtk h2 --form`.
-inline constexpr EnumNames<DiscreteH2Form, 2> kDiscreteH2FormNames{{{DiscreteH2Form::kPredictor, "predictor"},
-                                                                    {DiscreteH2Form::kCurrent, "current"}}};
+inline constexpr EnumNames<DiscreteH2Form, 2> kDiscreteH2FormNames{
+    {{DiscreteH2Form::kPredictor, "predictor"}, {DiscreteH2Form::kCurrent, "current"}}};
 
 struct H2Design {
-  StateSpace controller;  ///< Ak, Bk, Ck, Dk, Ts = plant.Ts; realization above
-  Eigen::MatrixXd F;      ///< state feedback, u = F x_hat
-  Eigen::MatrixXd L;      ///< estimator gain (thesis sign)
-  Eigen::MatrixXd L0;     ///< current form: the feedthrough Dk (empty otherwise)
-  RiccatiSolution x;      ///< the X equation (x.X, x.K = -F, residual, rcond)
-  RiccatiSolution y;      ///< the Y equation (y.X is Y, y.K = -L')
-  double gamma = 0;          ///< ||T_zw||_2 from the closed-loop Gramian
-  double gamma_riccati = 0;  ///< from the Riccati formula above
+  StateSpace controller;                     ///< Ak, Bk, Ck, Dk, Ts = plant.Ts; realization above
+  Eigen::MatrixXd F;                         ///< state feedback, u = F x_hat
+  Eigen::MatrixXd L;                         ///< estimator gain (thesis sign)
+  Eigen::MatrixXd L0;                        ///< current form: the feedthrough Dk (empty otherwise)
+  RiccatiSolution x;                         ///< the X equation (x.X, x.K = -F, residual, rcond)
+  RiccatiSolution y;                         ///< the Y equation (y.X is Y, y.K = -L')
+  double gamma = 0;                          ///< ||T_zw||_2 from the closed-loop Gramian
+  double gamma_riccati = 0;                  ///< from the Riccati formula above
   Eigen::VectorXcd closed_loop_eigenvalues;  ///< of the closed-loop A [Thesis, (5.62)], 2n of them
-  bool loop_shifted = false;  ///< D22 != 0 was handled by the loop shift
+  bool loop_shifted = false;                 ///< D22 != 0 was handled by the loop shift
 };
 
 /// The H2-optimal controller of `plant` (continuous or discrete by plant.Ts). Checks the

@@ -38,11 +38,11 @@ struct H2LmiOptions {
 };
 
 struct H2LmiDesign {
-  StateSpace controller;   ///< Ak, Bk, Ck, Dk (= 0), Ts = 0
-  double gamma = 0;        ///< ||T_zw||_2 of the recovered controller, from the Gramian
-  double bound = 0;        ///< sqrt(trace W_L), the LMI objective
-  int csdp_status = 0;     ///< 0 success, 3 partial success (reduced accuracy)
-  Eigen::MatrixXd Q, P, W; ///< the Lyapunov-type decision variables Q_L, P_L, W_L
+  StateSpace controller;    ///< Ak, Bk, Ck, Dk (= 0), Ts = 0
+  double gamma = 0;         ///< ||T_zw||_2 of the recovered controller, from the Gramian
+  double bound = 0;         ///< sqrt(trace W_L), the LMI objective
+  int csdp_status = 0;      ///< 0 success, 3 partial success (reduced accuracy)
+  Eigen::MatrixXd Q, P, W;  ///< the Lyapunov-type decision variables Q_L, P_L, W_L
   Eigen::VectorXcd closed_loop_eigenvalues;
 };
 

@@ -21,8 +21,8 @@ struct NoiseModel {
 
 /// Continuous Kalman filter x_hat' = A x_hat + B u + L (y - C x_hat - D u) (MATLAB lqe).
 struct KalmanGain {
-  Eigen::MatrixXd L;  ///< n x p, L = (P C' + G Nn) Rn^-1
-  Eigen::MatrixXd P;  ///< steady-state error covariance, the stabilizing CARE solution
+  Eigen::MatrixXd L;                       ///< n x p, L = (P C' + G Nn) Rn^-1
+  Eigen::MatrixXd P;                       ///< steady-state error covariance, the stabilizing CARE solution
   Eigen::VectorXcd estimator_eigenvalues;  ///< eigenvalues of A - L C
   double relative_residual = 0;
   double rcond = 0;
@@ -32,10 +32,10 @@ struct KalmanGain {
 ///   predictor  x[k+1|k] = A x[k|k-1] + B u[k] + L (y[k] - C x[k|k-1] - D u[k])
 ///   current    x[k|k]   = x[k|k-1] + M (y[k] - C x[k|k-1] - D u[k])
 struct DiscreteKalmanGain {
-  Eigen::MatrixXd L;  ///< predictor gain (A P C' + G Nn)(C P C' + Rn)^-1
-  Eigen::MatrixXd M;  ///< innovation gain P C' (C P C' + Rn)^-1 of the current estimator
-  Eigen::MatrixXd P;  ///< a priori error covariance of x[k|k-1] (the DARE solution)
-  Eigen::MatrixXd Z;  ///< a posteriori error covariance of x[k|k], P - M (C P C' + Rn) M'
+  Eigen::MatrixXd L;                       ///< predictor gain (A P C' + G Nn)(C P C' + Rn)^-1
+  Eigen::MatrixXd M;                       ///< innovation gain P C' (C P C' + Rn)^-1 of the current estimator
+  Eigen::MatrixXd P;                       ///< a priori error covariance of x[k|k-1] (the DARE solution)
+  Eigen::MatrixXd Z;                       ///< a posteriori error covariance of x[k|k], P - M (C P C' + Rn) M'
   Eigen::VectorXcd estimator_eigenvalues;  ///< eigenvalues of A - L C
   double relative_residual = 0;
   double rcond = 0;
@@ -48,7 +48,7 @@ KalmanGain lqe(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<cons
 
 /// Discrete steady-state Kalman gains; the same preconditions with the unit circle, except
 /// that Rn may be singular when C P C' + Rn is not. Throws RiccatiError.
-DiscreteKalmanGain dlqe(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                        const Eigen::Ref<const Eigen::MatrixXd>& C, const NoiseModel& noise);
+DiscreteKalmanGain dlqe(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& C,
+                        const NoiseModel& noise);
 
 }  // namespace sdtk

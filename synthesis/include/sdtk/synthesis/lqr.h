@@ -32,13 +32,13 @@ LqrWeights bryson_weights(const Eigen::Ref<const Eigen::VectorXd>& x_max,
 
 /// Continuous LQR: care(A, B, Q, R, N). Throws RiccatiError (riccati.h) when a
 /// precondition fails (shapes, R not positive definite, not stabilizable, ...).
-RiccatiSolution lqr(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                    const Eigen::Ref<const Eigen::MatrixXd>& B, const LqrWeights& weights);
+RiccatiSolution lqr(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                    const LqrWeights& weights);
 
 /// Discrete LQR: dare(A, B, Q, R, N), K = (R + B'XB)^-1 (B'XA + N'). R may be singular
 /// as long as R + B'XB is not. Throws RiccatiError.
-RiccatiSolution dlqr(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                     const Eigen::Ref<const Eigen::MatrixXd>& B, const LqrWeights& weights);
+RiccatiSolution dlqr(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                     const LqrWeights& weights);
 
 /// lqr or dlqr on the system's A and B, chosen by sys.Ts (0: continuous).
 RiccatiSolution lqr(const StateSpace& sys, const LqrWeights& weights);

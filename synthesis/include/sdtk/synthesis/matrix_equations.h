@@ -36,8 +36,7 @@ enum class LyapunovFailure {
 
 class LyapunovError : public NumericalError {
  public:
-  LyapunovError(LyapunovFailure failure, const std::string& message)
-      : NumericalError(message), failure_(failure) {}
+  LyapunovError(LyapunovFailure failure, const std::string& message) : NumericalError(message), failure_(failure) {}
   LyapunovFailure failure() const { return failure_; }
 
  private:

@@ -66,8 +66,7 @@ inline const char* to_string(RiccatiFailure f) { return enum_name(kRiccatiFailur
 
 class RiccatiError : public NumericalError {
  public:
-  RiccatiError(RiccatiFailure failure, const std::string& message)
-      : NumericalError(message), failure_(failure) {}
+  RiccatiError(RiccatiFailure failure, const std::string& message) : NumericalError(message), failure_(failure) {}
   RiccatiFailure failure() const { return failure_; }
 
  private:
@@ -82,8 +81,8 @@ enum class RiccatiMethod {
 };
 
 struct RiccatiSolution {
-  Eigen::MatrixXd X;  ///< the stabilizing solution (symmetric)
-  Eigen::MatrixXd K;  ///< the gain, u = -K x
+  Eigen::MatrixXd X;                         ///< the stabilizing solution (symmetric)
+  Eigen::MatrixXd K;                         ///< the gain, u = -K x
   Eigen::VectorXcd closed_loop_eigenvalues;  ///< eigenvalues of (A - B K, E)
   /// ||F(X)||_F divided by the sum of the Frobenius norms of the terms of F (see
   /// care_relative_residual / dare_relative_residual).
@@ -114,19 +113,15 @@ struct RiccatiOptions {
 };
 
 /// Stabilizing solution of the CARE. Empty S means 0, empty E means I. Throws RiccatiError.
-RiccatiSolution care(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                     const Eigen::Ref<const Eigen::MatrixXd>& B,
-                     const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                     const Eigen::Ref<const Eigen::MatrixXd>& R,
+RiccatiSolution care(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                      const Eigen::Ref<const Eigen::MatrixXd>& S = Eigen::MatrixXd(),
                      const Eigen::Ref<const Eigen::MatrixXd>& E = Eigen::MatrixXd(),
                      const RiccatiOptions& options = {});
 
 /// Stabilizing solution of the DARE. Empty S means 0, empty E means I. Throws RiccatiError.
-RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                     const Eigen::Ref<const Eigen::MatrixXd>& B,
-                     const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                     const Eigen::Ref<const Eigen::MatrixXd>& R,
+RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                      const Eigen::Ref<const Eigen::MatrixXd>& S = Eigen::MatrixXd(),
                      const Eigen::Ref<const Eigen::MatrixXd>& E = Eigen::MatrixXd(),
                      const RiccatiOptions& options = {});
@@ -134,38 +129,26 @@ RiccatiSolution dare(const Eigen::Ref<const Eigen::MatrixXd>& A,
 /// Residual matrices F(X) of the equations above (for tests and reports). Same preconditions on
 /// the data as care / dare (RiccatiError otherwise); X must be n x n. dare_residual throws
 /// kSingularClosedLoopR when R + B'XB is singular.
-Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+Eigen::MatrixXd care_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X);
-Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+Eigen::MatrixXd dare_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X);
 
 /// The relative residual that RiccatiSolution reports, for any X:
 ///   CARE  ||F||_F / (||Q||_F + 2 ||A'XE||_F + ||(E'XB + S) K||_F)
 ///   DARE  ||F||_F / (||Q||_F + ||A'XA||_F + ||E'XE||_F + ||(A'XB + S) K||_F)
 /// with K the gain that X defines. Throws like care_residual / dare_residual.
-double care_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+double care_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X);
-double dare_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
-                              const Eigen::Ref<const Eigen::MatrixXd>& S,
-                              const Eigen::Ref<const Eigen::MatrixXd>& E,
+double dare_relative_residual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                              const Eigen::Ref<const Eigen::MatrixXd>& S, const Eigen::Ref<const Eigen::MatrixXd>& E,
                               const Eigen::Ref<const Eigen::MatrixXd>& X);
 
 }  // namespace sdtk

@@ -33,17 +33,13 @@
 namespace sdtk {
 
 /// Stabilizing DARE solution by SDA (see above). Throws RiccatiError.
-RiccatiSolution dare_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+RiccatiSolution dare_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                               const Eigen::Ref<const Eigen::MatrixXd>& S = Eigen::MatrixXd());
 
 /// Stabilizing CARE solution by Cayley transform and SDA (see above). Throws RiccatiError.
-RiccatiSolution care_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                              const Eigen::Ref<const Eigen::MatrixXd>& B,
-                              const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                              const Eigen::Ref<const Eigen::MatrixXd>& R,
+RiccatiSolution care_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                               const Eigen::Ref<const Eigen::MatrixXd>& S = Eigen::MatrixXd());
 
 /// Fixed-size entry points (no conversion from dynamic matrices), same results and errors.
@@ -51,22 +47,20 @@ RiccatiSolution care_doubling(const Eigen::Ref<const Eigen::MatrixXd>& A,
 /// functions above dispatch to the fixed-size kernel themselves for these sizes.
 template <int N, int M>
 RiccatiSolution dare_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
-                              const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
-                              const Eigen::Matrix<double, N, M>& S = Eigen::Matrix<double, N, M>::Zero());
+                                    const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
+                                    const Eigen::Matrix<double, N, M>& S = Eigen::Matrix<double, N, M>::Zero());
 template <int N, int M>
 RiccatiSolution care_doubling_fixed(const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
-                              const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
-                              const Eigen::Matrix<double, N, M>& S = Eigen::Matrix<double, N, M>::Zero());
+                                    const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
+                                    const Eigen::Matrix<double, N, M>& S = Eigen::Matrix<double, N, M>::Zero());
 
-#define SDTK_DOUBLING_SIZE(N, M)                                                                          \
-  extern template RiccatiSolution dare_doubling_fixed<N, M>(                                                   \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
-      const Eigen::Matrix<double, N, M>&);                                                               \
-  extern template RiccatiSolution care_doubling_fixed<N, M>(                                                   \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&,                              \
-      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, M, M>&,                              \
-      const Eigen::Matrix<double, N, M>&);
+#define SDTK_DOUBLING_SIZE(N, M)                                                                                  \
+  extern template RiccatiSolution dare_doubling_fixed<N, M>(                                                      \
+      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&, const Eigen::Matrix<double, N, N>&, \
+      const Eigen::Matrix<double, M, M>&, const Eigen::Matrix<double, N, M>&);                                    \
+  extern template RiccatiSolution care_doubling_fixed<N, M>(                                                      \
+      const Eigen::Matrix<double, N, N>&, const Eigen::Matrix<double, N, M>&, const Eigen::Matrix<double, N, N>&, \
+      const Eigen::Matrix<double, M, M>&, const Eigen::Matrix<double, N, M>&);
 SDTK_DOUBLING_SIZE(2, 1)
 SDTK_DOUBLING_SIZE(5, 1)
 #undef SDTK_DOUBLING_SIZE
