@@ -57,14 +57,14 @@ void AttitudeLoop::set_setpoint(const double* sp, int n, CommandStatus status, d
 
 // The position node is gone: brake the dead-reckoned horizontal velocity (X'' = g theta,
 // Y'' = -g phi), then hover level as the velocity estimate reaches zero; the vertical in
-// braked_collective.
-void AttitudeLoop::brake() {
+// braked_collective. Returns whether it brakes (false: no velocity estimate, level at the hover command).
+bool AttitudeLoop::brake() {
   applied_setpoint_ << 0.0, 0.0, hover_;
-  braking_ = velocity_known_;
-  if (!velocity_known_) return;
+  if (!velocity_known_) return false;
   const double k = fallback_.brake_gain_1_s / vehicle_.g;
   applied_setpoint_(0) = std::clamp(-k * velocity_(0), -tilt_limit_, tilt_limit_);
   applied_setpoint_(1) = std::clamp(k * velocity_(1), -tilt_limit_, tilt_limit_);
+  return true;
 }
 
 // The collective that brakes the dead-reckoned Z' at the brake gain: Z'' = g (c_theta c_phi u_z /
@@ -73,7 +73,6 @@ void AttitudeLoop::brake() {
 // the vertical velocity the vehicle had when the position node fell silent (a descent went on
 // into the floor), and lost lift at the braking tilt.
 double AttitudeLoop::braked_collective(const double* y) const {
-  if (!braking_) return applied_setpoint_(2);
   const double lift = std::max(std::cos(y[0]) * std::cos(y[3]), 0.5);  // the tilt limit keeps it near 1
   const double u = hover_ * (1.0 - fallback_.brake_gain_1_s * velocity_(2) / vehicle_.g) / lift;
   return std::clamp(u, 0.0, 2.0 * hover_);
@@ -110,9 +109,9 @@ void AttitudeLoop::track_applied(const double* u, double* c) {
 CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, double* u) {
   CommandStatus sp_status = setpoint_status_;
   applied_setpoint_ = setpoint_;
-  braking_ = false;
+  bool braking = false;
   if (now_s - setpoint_time_s_ > fallback_.hold_s) {
-    brake();
+    braking = brake();
     sp_status = CommandStatus::kNoSetpoint;
   }
   double y[kImuChannels];
@@ -121,7 +120,7 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   if (!imu && missing_ <= kImuHoldSteps && held_) {
     // A short gap (a late sample) holds the last command: the controller stays at its own period.
     std::copy(last_u_, last_u_ + 4, u);
-    if (!braking_) u[2] = applied_setpoint_(2);  // braking, the last braked collective
+    if (!braking) u[2] = applied_setpoint_(2);  // braking, the last braked collective
     double applied[3];
     track_applied(u, applied);
     if (compensator_) compensator_->advance(applied);
@@ -144,7 +143,7 @@ CommandStatus AttitudeLoop::step(const double* imu, int age, double now_s, doubl
   step_.update_with(y, r, c);
   u[0] = c[0];
   u[1] = c[1];
-  u[2] = braked_collective(y);
+  u[2] = braking ? braked_collective(y) : applied_setpoint_(2);
   u[3] = c[2];
   double applied[3];
   track_applied(u, applied);

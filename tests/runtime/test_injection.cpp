@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 #include <csignal>
 #include <cstdlib>
+#include <functional>
 #include <thread>
 
 #include "node_fixture.h"
@@ -61,6 +62,46 @@ std::string counters(const std::string& path) {
   } catch (const std::exception&) {
     return "(no summary)";
   }
+}
+
+// The genuine controller (LQR, to X = 0.1 m; log c.csv) and plant (5 s; plant.csv), and from
+// 1.5 s a rival plant 3 m away (rival.csv) publishing fresh measurements at the same rate for
+// 2 s; `meanwhile(plant)` runs while the rival flies. The controller is stopped after the plant.
+struct RivalPlantFlight {
+  int controller_rc, plant_rc, rival_rc;
+};
+RivalPlantFlight fly_beside_rival_plant(const test::NodeFixture& f,
+                                        const std::function<void(runtime::ChildProcess&)>& meanwhile) {
+  const std::string controller = f.path("controller.yaml");
+  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
+  auto ctrl =
+      f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
+  auto plant = f.start(
+      "plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"), "--json"}));
+  std::this_thread::sleep_for(1500ms);
+  auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
+                                                         "--log", f.path("rival.csv"), "--json"}));
+  meanwhile(*plant);
+  RivalPlantFlight out{};
+  out.rival_rc = rival->wait(60s);
+  out.plant_rc = plant->wait(60s);
+  ctrl->signal(SIGINT);
+  out.controller_rc = ctrl->wait(30s);
+  return out;
+}
+
+// The controller log's rows computed on a measurement (the others log NaN), each required to be
+// the genuine plant's, near the origin (the rival's are at 3 m); returns how many there are.
+long fresh_rows_near_origin(const std::string& log_path) {
+  const CsvTable c = read_csv_table(log_path);
+  const int cx = c.column("X");
+  long fresh = 0;
+  for (const auto& r : c.rows) {
+    if (std::isnan(r[cx])) continue;
+    ++fresh;
+    REQUIRE(std::abs(r[cx]) < 0.5);
+  }
+  return fresh;
 }
 
 }  // namespace
@@ -120,22 +161,10 @@ TEST_CASE("injection: a rival controller is ignored while the pinned one is aliv
 
 TEST_CASE("injection: a rival plant is ignored by the controller while the pinned plant is alive") {
   test::NodeFixture f(7);
-  const std::string controller = f.path("controller.yaml");
-  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
-  auto ctrl =
-      f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
-  auto plant = f.start(
-      "plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"), "--json"}));
-  std::this_thread::sleep_for(1500ms);
   // The injection of the issue: a second plant, 3 m away, publishing fresh measurements at the
   // same rate. (With a one-sample reader history its sample, arriving just after each genuine
   // one, displaced it under load; the genuine plant looked silent and the rival was taken.)
-  auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
-                                                         "--log", f.path("rival.csv"), "--json"}));
-  const int rival_rc = rival->wait(60s);
-  const int plant_rc = plant->wait(60s);
-  ctrl->signal(SIGINT);
-  const int ctrl_rc = ctrl->wait(30s);
+  const auto [ctrl_rc, plant_rc, rival_rc] = fly_beside_rival_plant(f, [](runtime::ChildProcess&) {});
   INFO(f.errors("plant") << f.errors("rival") << f.errors("controller"));
   INFO("controller counters: " << counters(f.path("controller.json")));
   REQUIRE(plant_rc == 0);
@@ -151,14 +180,10 @@ TEST_CASE("injection: a rival plant is ignored by the controller while the pinne
   // the reader's one-sample history before they were taken; measured: all 401).
   CHECK(cs["rejected_foreign"].get<long>() > 0.8 * static_cast<double>(rival_samples));
   CHECK(cs["peer_switches"] == 0);
-  // Not a single step was computed from the rival's state: the logged measurements are the
-  // genuine plant's, near the origin (the rival's are at 3 m).
-  const CsvTable c = read_csv_table(f.path("c.csv"));
-  const int cx = c.column("X");
-  for (const auto& r : c.rows)
-    if (!std::isnan(r[cx])) REQUIRE(std::abs(r[cx]) < 0.5);
+  // Not a single step was computed from the rival's state.
+  fresh_rows_near_origin(f.path("c.csv"));
   const CsvTable log = read_csv_table(f.path("plant.csv"));
-  CHECK(worst_deviation(controller, "0.1,0", log, 5.0) < kFlightTolerance);
+  CHECK(worst_deviation(f.path("controller.yaml"), "0.1,0", log, 5.0) < kFlightTolerance);
 }
 
 TEST_CASE(
@@ -219,23 +244,13 @@ TEST_CASE("injection: a rival plant is ignored while the pinned plant pauses for
   // peer switch. Here the genuine plant is stopped for 0.3 s (under the 0.5 s peer timeout)
   // while the rival publishes every period: each watchdog step must hold or fall back.
   test::NodeFixture f(7);
-  const std::string controller = f.path("controller.yaml");
-  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
-  auto ctrl =
-      f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
-  auto plant = f.start(
-      "plant", f.node_command("plant", {"--rate", kRate, "--duration", "5", "--log", f.path("plant.csv"), "--json"}));
-  std::this_thread::sleep_for(1500ms);
-  auto rival = f.start("rival", f.node_command("plant", {"--rate", kRate, "--duration", "2", "--initial", "3,3,0",
-                                                         "--log", f.path("rival.csv"), "--json"}));
-  std::this_thread::sleep_for(500ms);
-  plant->signal(SIGSTOP);
-  std::this_thread::sleep_for(300ms);
-  plant->signal(SIGCONT);
-  rival->wait(60s);
-  const int plant_rc = plant->wait(60s);
-  ctrl->signal(SIGINT);
-  const int ctrl_rc = ctrl->wait(30s);
+  const auto flight = fly_beside_rival_plant(f, [](runtime::ChildProcess& plant) {
+    std::this_thread::sleep_for(500ms);
+    plant.signal(SIGSTOP);
+    std::this_thread::sleep_for(300ms);
+    plant.signal(SIGCONT);
+  });
+  const int plant_rc = flight.plant_rc, ctrl_rc = flight.controller_rc;
   INFO(f.errors("plant") << f.errors("rival") << f.errors("controller"));
   INFO("controller counters: " << counters(f.path("controller.json")));
   REQUIRE(plant_rc == 0);
@@ -245,15 +260,7 @@ TEST_CASE("injection: a rival plant is ignored while the pinned plant pauses for
   // The pause was seen: steps without a fresh measurement (60 periods of 5 ms, held then safe).
   CHECK(cs["held"].get<long>() + cs["safe"].get<long>() > 40);
   CHECK(cs["rejected_foreign"].get<long>() > 100);
-  const CsvTable c = read_csv_table(f.path("c.csv"));
-  const int cx = c.column("X");
-  long fresh_rows = 0;
-  for (const auto& r : c.rows) {
-    if (std::isnan(r[cx])) continue;
-    ++fresh_rows;
-    REQUIRE(std::abs(r[cx]) < 0.5);
-  }
-  CHECK(fresh_rows > 400);
+  CHECK(fresh_rows_near_origin(f.path("c.csv")) > 400);
   // And the genuine vehicle flew on level (the rival's state, taken, tilts it at once).
   CHECK(f.summary("plant")["max_tilt_rad"].get<double>() < 0.1);
 }

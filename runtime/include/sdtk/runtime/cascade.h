@@ -62,7 +62,7 @@ class AttitudeLoop {
   std::optional<Eigen::Vector3d> velocity() const { return velocity_known_ ? std::optional(velocity_) : std::nullopt; }
 
  private:
-  void brake();
+  bool brake();
   double braked_collective(const double* y) const;
   void dead_reckon(const double* y);
   void track_applied(const double* u, double* c);
@@ -75,7 +75,7 @@ class AttitudeLoop {
   double collective_lag_, collective_;  // exp(-delta Ts) and the modelled collective rotor state v_z (PWM)
   Eigen::Vector3d setpoint_, applied_setpoint_;
   Eigen::Vector3d velocity_ = Eigen::Vector3d::Zero();
-  bool velocity_known_ = false, braking_ = false;
+  bool velocity_known_ = false;
   // The complementary filter's time constant between the dead-reckoned velocity and the position
   // node's: the tracker's transients (0.1 s) are averaged, the attitude's bias corrected.
   static constexpr double kVelocityBlend_s = 0.5;
