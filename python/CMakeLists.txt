@@ -17,13 +17,14 @@ file(GLOB binding_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cp
 pybind11_add_module(sdtk_python MODULE NO_EXTRAS ${binding_sources})
 set(python_parts "")
 get_property(built_parts GLOBAL PROPERTY SDTK_BUILT_PARTS)
-foreach(part IN ITEMS model synthesis discretize identify)
+foreach(part IN ITEMS model synthesis discretize identify runtime)
   if(part IN_LIST built_parts)
     list(APPEND python_parts sdtk::${part})
   endif()
 endforeach()
 target_link_libraries(sdtk_python PRIVATE ${python_parts} sdtk_warnings)
-target_compile_definitions(sdtk_python PRIVATE SDTK_PYTHON_WITH_IDENTIFY=$<BOOL:${SDTK_BUILD_IDENTIFY}>)
+target_compile_definitions(sdtk_python PRIVATE SDTK_PYTHON_WITH_IDENTIFY=$<BOOL:${SDTK_BUILD_IDENTIFY}>
+                                               SDTK_PYTHON_WITH_RUNTIME=$<BOOL:${SDTK_BUILD_RUNTIME}>)
 set_target_properties(sdtk_python PROPERTIES OUTPUT_NAME _sdtk LIBRARY_OUTPUT_DIRECTORY ${package_dir})
 
 file(GLOB package_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sdtk/*.py)

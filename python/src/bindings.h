@@ -18,6 +18,7 @@ void add_model(py::module_& m);
 void add_synthesis(py::module_& m);
 void add_discretize(py::module_& m);
 void add_identify(py::module_& m);
+void add_runtime(py::module_& m);
 
 /// A 2-D float matrix from a numpy array, a nested list or a scalar (1 x 1). Throws
 /// sdtk::InputError naming `what` for other shapes (a 1-D array of more than one value is

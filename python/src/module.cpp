@@ -70,4 +70,5 @@ PYBIND11_MODULE(_sdtk, m) {
   add_synthesis(m);
   add_discretize(m);
   add_identify(m);
+  add_runtime(m);
 }
