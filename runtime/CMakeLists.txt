@@ -11,6 +11,9 @@ set(runtime_deps sdtk::model CycloneDDS::ddsc Eigen3::Eigen fmt::fmt
 # beside messages.h, which includes it.
 sdtk_add_part(runtime DEPS ${runtime_deps} PRIVATE_DEPS $<BUILD_INTERFACE:sdtk_runtime_idl>)
 target_include_directories(sdtk_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)
+# The scalar flop baseline of `bench runtime` must stay scalar under either compiler.
+set_source_files_properties(src/scalar_flops.cpp PROPERTIES COMPILE_OPTIONS
+  "$<IF:$<CXX_COMPILER_ID:Clang>,-fno-vectorize;-fno-slp-vectorize,-fno-tree-vectorize>")
 if(SDTK_INSTALL)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sdtk_messages.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/sdtk/runtime)
 endif()

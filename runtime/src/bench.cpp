@@ -255,24 +255,6 @@ std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(cons
 
 }  // namespace
 
-__attribute__((optimize("no-tree-vectorize"))) double measure_scalar_flop_rate() {
-  // Eight independent multiply-add chains hide the latency; two flops per element and step.
-  constexpr int kChains = 8;
-  constexpr long kSteps = 20'000'000;
-  volatile double seed = 0.999999;
-  double acc[kChains];
-  for (int c = 0; c < kChains; ++c) acc[c] = 1.0 + c * 1e-3;
-  const double a = seed, b = 1e-7;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (long i = 0; i < kSteps; ++i)
-    for (int c = 0; c < kChains; ++c) acc[c] = acc[c] * a + b;
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  double sink = 0;
-  for (double v : acc) sink += v;
-  seed = sink;  // keep the result alive
-  return 2.0 * kChains * static_cast<double>(kSteps) / s;
-}
-
 nlohmann::json machine_description() {
   std::string cpu = "unknown";
   std::ifstream info("/proc/cpuinfo");
