@@ -88,10 +88,12 @@ StateSpace closed_loop(const GeneralizedPlant& p, const StateSpace& k) {
   StateSpace cl;
   cl.A.resize(n + nk, n + nk);
   cl.A << p.A + p.B2 * k.D * p.C2, p.B2 * k.C, k.B * p.C2, k.A;
+  // Eigen's comma initializer offsets the data pointer of an empty destination, a null one
+  // (undefined behaviour, UBSan: a plant without disturbance inputs or performance outputs).
   cl.B.resize(n + nk, p.disturbances());
-  cl.B << p.B1 + p.B2 * k.D * p.D21, k.B * p.D21;
+  if (cl.B.size() > 0) cl.B << p.B1 + p.B2 * k.D * p.D21, k.B * p.D21;
   cl.C.resize(p.performance_outputs(), n + nk);
-  cl.C << p.C1 + p.D12 * k.D * p.C2, p.D12 * k.C;
+  if (cl.C.size() > 0) cl.C << p.C1 + p.D12 * k.D * p.C2, p.D12 * k.C;
   cl.D = p.D11 + p.D12 * k.D * p.D21;
   cl.Ts = p.Ts;
   return cl;

@@ -5,6 +5,7 @@
 // SB04QD, SG03AD and the L-infinity norm AB13DD.
 // LOGICAL is a 4-byte integer; each CHARACTER argument adds a hidden length at the end.
 #include <Eigen/Dense>
+#include <algorithm>
 #include <array>
 #include <complex>
 #include <cstddef>
@@ -80,6 +81,19 @@ inline std::string trimmed(const char* text, std::size_t length) {
   return s;
 }
 
+/// BB0xAD's CHPAR (CHARACTER*255): blank-filled, and followed by a NUL that Fortran never
+/// reads. gfortran's OPEN copies a file name out of it with strndup, which ASan's strict string
+/// checks (scripts/test --sanitize) read up to a terminating NUL: without one they ran past
+/// the array (a false stack-buffer-overflow in every generated example).
+struct FortranString {
+  static constexpr int kLength = 255;
+  char text[kLength + 1];
+  FortranString() {
+    std::fill(text, text + kLength, ' ');
+    text[kLength] = '\0';
+  }
+};
+
 /// Parameters of a generated example (BB01AD / BB02AD DPAR, IPAR(1), CHPAR). With
 /// `defaults` the generator's own defaults are used (DEF = 'D') and the rest is ignored.
 struct Parameters {
@@ -97,15 +111,14 @@ inline Example carex(int group, int number, const Parameters& par) {
   std::array<double, 7> dpar = par.dpar;
   int bpar[6] = {0, 1, 1, 1, 1, 1};  // B and R (full storage), Q (full storage)
   int vec[9] = {0};
-  char chpar[255];
-  std::fill(chpar, chpar + 255, ' ');
-  std::copy(par.file.begin(), par.file.end(), chpar);
+  FortranString chpar;
+  std::copy(par.file.begin(), par.file.end(), chpar.text);
   int n = 0, m = 0, p = 0, info = 0;
   const int ld = kMax, ldwork = kMax * kMax;
   std::vector<double> a(ld * ld), b(ld * ld), c(ld * ld), g(ld * ld), q(ld * ld), x(ld * ld), dwork(ldwork);
   const char def = par.defaults ? 'D' : 'N';
-  bb01ad_(&def, nr, dpar.data(), ipar, bpar, chpar, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
-          g.data(), &ld, q.data(), &ld, x.data(), &ld, dwork.data(), &ldwork, &info, 1, 255);
+  bb01ad_(&def, nr, dpar.data(), ipar, bpar, chpar.text, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
+          g.data(), &ld, q.data(), &ld, x.data(), &ld, dwork.data(), &ldwork, &info, 1, FortranString::kLength);
   if (info != 0) throw std::runtime_error("BB01AD info " + std::to_string(info));
   using Map = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
   Example e;
@@ -115,7 +128,7 @@ inline Example carex(int group, int number, const Parameters& par) {
   e.R = Map(g.data(), m, m, Eigen::OuterStride<>(ld));
   e.Q = Map(q.data(), n, n, Eigen::OuterStride<>(ld));
   e.S = Eigen::MatrixXd::Zero(n, m);
-  e.info = trimmed(chpar, 255);
+  e.info = trimmed(chpar.text, FortranString::kLength);
   return e;
 }
 
@@ -138,14 +151,14 @@ inline Example darex(int group, int number, const Parameters& par = {}) {
   std::array<double, 7> dpar = par.dpar;
   int bpar[7] = {1, 1, 1, 0, 1, 1, 1};  // Q full, B and R (full), S returned
   int vec[10] = {0};
-  char chpar[255];
-  std::fill(chpar, chpar + 255, ' ');
+  FortranString chpar;
   int n = 0, m = 0, p = 0, info = 0;
   const int ld = kMax, ldwork = kMax * kMax;
   std::vector<double> a(ld * ld), b(ld * ld), c(ld * ld), q(ld * ld), r(ld * ld), s(ld * ld), x(ld * ld), dwork(ldwork);
   const char def = par.defaults ? 'D' : 'N';
-  bb02ad_(&def, nr, dpar.data(), ipar, bpar, chpar, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
-          q.data(), &ld, r.data(), &ld, s.data(), &ld, x.data(), &ld, dwork.data(), &ldwork, &info, 1, 255);
+  bb02ad_(&def, nr, dpar.data(), ipar, bpar, chpar.text, vec, &n, &m, &p, a.data(), &ld, b.data(), &ld, c.data(), &ld,
+          q.data(), &ld, r.data(), &ld, s.data(), &ld, x.data(), &ld, dwork.data(), &ldwork, &info, 1,
+          FortranString::kLength);
   if (info != 0) throw std::runtime_error("BB02AD info " + std::to_string(info));
   using Map = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
   Example e;
@@ -155,7 +168,7 @@ inline Example darex(int group, int number, const Parameters& par = {}) {
   e.R = Map(r.data(), m, m, Eigen::OuterStride<>(ld));
   e.Q = Map(q.data(), n, n, Eigen::OuterStride<>(ld));
   e.S = vec[8] ? Eigen::MatrixXd(Map(s.data(), n, m, Eigen::OuterStride<>(ld))) : Eigen::MatrixXd::Zero(n, m);
-  e.info = trimmed(chpar, 255);
+  e.info = trimmed(chpar.text, FortranString::kLength);
   return e;
 }
 
