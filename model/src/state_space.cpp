@@ -113,12 +113,17 @@ StateSpace block_diagonal(const std::vector<StateSpace>& systems) {
   out.C = Eigen::MatrixXd::Zero(q, n);
   out.D = Eigen::MatrixXd::Zero(q, m);
   out.Ts = systems.empty() ? 0.0 : systems.front().Ts;
+  // An empty block is not placed: Eigen offsets the null data pointer of an empty destination
+  // (undefined behaviour, UBSan: static-gain controllers have no states).
+  auto place = [](Eigen::MatrixXd& dst, int row, int col, const Eigen::MatrixXd& src) {
+    if (src.size() > 0) dst.block(row, col, src.rows(), src.cols()) = src;
+  };
   int i = 0, j = 0, k = 0;
   for (const auto& s : systems) {
-    out.A.block(i, i, s.states(), s.states()) = s.A;
-    out.B.block(i, j, s.states(), s.inputs()) = s.B;
-    out.C.block(k, i, s.outputs(), s.states()) = s.C;
-    out.D.block(k, j, s.outputs(), s.inputs()) = s.D;
+    place(out.A, i, i, s.A);
+    place(out.B, i, j, s.B);
+    place(out.C, k, i, s.C);
+    place(out.D, k, j, s.D);
     i += s.states();
     j += s.inputs();
     k += s.outputs();
