@@ -11,6 +11,7 @@
 #include "command_registry.h"
 #include "compare_report.h"
 #include "sdtk/discretize/compare.h"
+#include "sdtk/lab/qball_designs.h"
 #include "sdtk/model/io.h"
 #include "sdtk/synthesis/h2.h"
 #include "sdtk/synthesis/lqr.h"
@@ -65,7 +66,7 @@ QballModel vehicle_model(const CompareArgs& a) {
 std::vector<CompareDesign> designs_from(const CompareArgs& a, const qball::Parameters& p) {
   std::vector<CompareDesign> designs;
   if (a.plant.empty()) {
-    designs = {qball_lqr_design(p, a.rho), qball_h2_design(p)};
+    designs = {lab::qball_lqr_design(p, a.rho), lab::qball_h2_design(p)};
   } else if (is_generalized_plant_file(a.plant)) {
     const GeneralizedPlant g = load_generalized_plant(a.plant);
     if (g.is_discrete()) throw InputError(fmt::format("{}: Ts must be 0 (a continuous plant)", a.plant));

@@ -1,1 +1,1 @@
-set(BENCH_DEPS sdtk::discretize)
+set(BENCH_DEPS sdtk::lab)

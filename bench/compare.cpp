@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "sdtk/discretize/compare.h"
+#include "sdtk/lab/qball_designs.h"
 #include "sdtk/synthesis/h2.h"
 
 namespace {
@@ -20,7 +21,7 @@ CompareOptions default_options() {
 void BM_DefaultCompare(benchmark::State& state) {
   const qball::Parameters p;
   for (auto _ : state) {
-    const std::vector<CompareDesign> designs = {qball_lqr_design(p), qball_h2_design(p)};
+    const std::vector<CompareDesign> designs = {lab::qball_lqr_design(p), lab::qball_h2_design(p)};
     benchmark::DoNotOptimize(compare(designs, default_options()));
   }
 }
@@ -31,7 +32,7 @@ void BM_DefaultCompareWithoutSimulation(benchmark::State& state) {
   CompareOptions o = default_options();
   o.simulate = false;
   for (auto _ : state) {
-    const std::vector<CompareDesign> designs = {qball_lqr_design(p), qball_h2_design(p)};
+    const std::vector<CompareDesign> designs = {lab::qball_lqr_design(p), lab::qball_h2_design(p)};
     benchmark::DoNotOptimize(compare(designs, o));
   }
 }
@@ -47,7 +48,7 @@ void BM_CompareWithUncertainty(benchmark::State& state) {
   o.uncertainty.relative_covariance << 0.01, -0.0025, -0.0025, 0.0025;
   o.robust_samples = static_cast<int>(state.range(0));
   for (auto _ : state) {
-    const std::vector<CompareDesign> designs = {qball_lqr_design(p), qball_h2_design(p)};
+    const std::vector<CompareDesign> designs = {lab::qball_lqr_design(p), lab::qball_h2_design(p)};
     benchmark::DoNotOptimize(compare(designs, o));
   }
 }
@@ -55,7 +56,7 @@ BENCHMARK(BM_CompareWithUncertainty)->Arg(500)->Unit(benchmark::kSecond)->Iterat
 
 // The margins alone: delay and gain margin of the lab-rate H2 controllers (6 states).
 void BM_MarginsH2LabRate(benchmark::State& state) {
-  const CompareDesign d = qball_h2_design({});
+  const CompareDesign d = lab::qball_h2_design({});
   const StateSpace k = h2_synthesis(sampled_h2_plant(d.plant, 0.002), DiscreteH2Form::kCurrent).controller;
   for (auto _ : state) {
     benchmark::DoNotOptimize(delay_margin(d.plant, k, false));
@@ -65,7 +66,7 @@ void BM_MarginsH2LabRate(benchmark::State& state) {
 BENCHMARK(BM_MarginsH2LabRate)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_LabRateNonlinearRun(benchmark::State& state) {
-  const CompareDesign d = qball_h2_design({});
+  const CompareDesign d = lab::qball_h2_design({});
   HybridSetup s;
   s.measurement = *d.qball_measurement;
   const StateSpace k = h2_synthesis(sampled_h2_plant(d.plant, 0.002)).controller;

@@ -1,5 +1,6 @@
-# The flight lab's QBall-X4 content beyond the model: the cascade of thesis section 5.6 and its
-# analysis (built with every sdtk: `sdtk compare --structure cascade` is part of the main job),
+# The flight lab's QBall-X4 content beyond the model: the X-axis designs `sdtk compare` compares
+# (qball_designs.h), the cascade of thesis section 5.6 and its analysis (built with every sdtk:
+# `sdtk compare` and `sdtk compare --structure cascade` are the main job),
 # and, with runtime, the demo's controller and flight-file composition and the benchmark's
 # controllers (demo.h, demo_flight.h). Above model, synthesis, discretize and runtime, below
 # apps; the runtime does not depend on it (it flies files).

@@ -17,7 +17,7 @@ file(GLOB binding_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cp
 pybind11_add_module(sdtk_python MODULE NO_EXTRAS ${binding_sources})
 set(python_parts "")
 get_property(built_parts GLOBAL PROPERTY SDTK_BUILT_PARTS)
-foreach(part IN ITEMS model synthesis discretize identify)
+foreach(part IN ITEMS model synthesis discretize identify lab)
   if(part IN_LIST built_parts)
     list(APPEND python_parts sdtk::${part})
   endif()

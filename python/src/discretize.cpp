@@ -6,6 +6,7 @@
 #include "sdtk/discretize/compare.h"
 #include "sdtk/discretize/delay.h"
 #include "sdtk/discretize/lqrd.h"
+#include "sdtk/lab/qball_designs.h"
 
 namespace sdtk::python {
 namespace {
@@ -135,7 +136,7 @@ std::vector<CompareDesign> designs_of(const py::object& plant, const py::object&
   if (plant.is_none()) {
     if (x0) throw InputError("compare: x0 applies to a plant given with plant=");
     const qball::Parameters p = model.is_none() ? qball::Parameters{} : model.cast<qball::Parameters>();
-    return {qball_lqr_design(p, rho), qball_h2_design(p)};
+    return {lab::qball_lqr_design(p, rho), lab::qball_h2_design(p)};
   }
   if (!model.is_none()) throw InputError("compare: model (the QBall-X4 parameters) does not apply to plant=");
   CompareDesign d = py::isinstance<GeneralizedPlant>(plant) ? h2_design(plant.cast<GeneralizedPlant>())

@@ -1,1 +1,2 @@
-set(TEST_DEPS sdtk::discretize sdtk::test_support)
+# lab for the QBall-X4 designs (lab/qball_designs.h) the sampled-data tests run on.
+set(TEST_DEPS sdtk::discretize sdtk::lab sdtk::test_support)

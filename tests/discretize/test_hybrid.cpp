@@ -4,10 +4,12 @@
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/discretize/compare.h"
 #include "sdtk/discretize/hybrid.h"
+#include "sdtk/lab/qball_designs.h"
 
 namespace {
 
 using namespace sdtk;
+using sdtk::lab::qball_lqr_design;
 
 HybridSetup lqr_setup() {
   HybridSetup s;

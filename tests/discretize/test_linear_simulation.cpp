@@ -14,6 +14,7 @@
 #include "sdtk/discretize/hybrid.h"
 #include "sdtk/discretize/sampled_data.h"
 #include "sdtk/model/io.h"
+#include "sdtk/lab/qball_designs.h"
 #include "support.h"
 
 namespace {
@@ -21,6 +22,8 @@ namespace {
 using namespace sdtk;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
+using sdtk::lab::qball_h2_design;
+using sdtk::lab::qball_lqr_design;
 
 const qball::Parameters kTable31;
 

@@ -18,12 +18,15 @@
 #include "sdtk/discretize/margins.h"
 #include "sdtk/discretize/van_loan.h"
 #include "sdtk/synthesis/lqr.h"
+#include "sdtk/lab/qball_designs.h"
 #include "support.h"
 
 namespace {
 
 using namespace sdtk;
 using Eigen::MatrixXd;
+using sdtk::lab::qball_h2_design;
+using sdtk::lab::qball_lqr_design;
 
 StateSpace static_gain(const MatrixXd& D, double Ts) {
   return {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, D.cols()), MatrixXd::Zero(D.rows(), 0), D, Ts};

@@ -12,6 +12,7 @@
 #include "sdtk/discretize/matrix_functions.h"
 #include "sdtk/discretize/sampled_data.h"
 #include "sdtk/synthesis/h2.h"
+#include "sdtk/lab/qball_designs.h"
 #include "support.h"
 
 namespace {
@@ -19,6 +20,8 @@ namespace {
 using namespace sdtk;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
+using sdtk::lab::qball_h2_design;
+using sdtk::lab::qball_lqr_design;
 
 // int_0^T x'Qx + 2x'Nu + u'Ru dt of the linear hybrid loop: the plant is propagated exactly on
 // a grid of Ts / substeps (exp of [[A B],[0 0]] h, a different route from Van Loan), the

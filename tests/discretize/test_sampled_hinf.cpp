@@ -14,12 +14,14 @@
 #include "sdtk/discretize/sampled_hinf.h"
 #include "sdtk/synthesis/h2.h"
 #include "sdtk/synthesis/hinf_norm.h"
+#include "sdtk/lab/qball_designs.h"
 
 namespace {
 
 using namespace sdtk;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
+using sdtk::lab::qball_h2_design;
 
 // A lightly damped mass-spring (w_n = sqrt(2) rad/s) with force noise, a weighted control
 // and a noisy position measurement (D21 != 0: the averaging filter is part of the loop).

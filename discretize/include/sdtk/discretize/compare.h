@@ -4,8 +4,10 @@
 // Tustin, prewarped Tustin; direct design by dlqr, lqrd, discrete H2) the numbers that
 // decide which one to fly: poles and spectral radius of the sampled loop, the largest
 // stable period, the exact sampled-data cost, the hybrid H2 norm (sampled_data.h), for the
-// H2 designs the sampled-data L2-induced norm (sampled_hinf.h), and the hybrid simulation (hybrid.h) of the nonlinear QBall-X4, or of the linear plant for designs
-// without the QBall-X4 model.
+// H2 designs the sampled-data L2-induced norm (sampled_hinf.h), and the hybrid simulation
+// (hybrid.h) of the nonlinear QBall-X4, or of the linear plant for designs without the
+// QBall-X4 model. The QBall-X4 designs themselves are lab's (lab/qball_designs.h); the
+// stages of compare() are in compare_stages.h.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <functional>
@@ -67,18 +69,15 @@ struct CompareDesign {
 /// dlqr, lqrd; simulated as the linear plant. Throws InputError for a discrete plant,
 /// RiccatiError when the LQR has no stabilizing solution.
 CompareDesign lqr_design(const StateSpace& plant, double rho = 1.0);
+/// lqr_design's generalized plant of a continuous plant (n states, m inputs): A, B2 = B,
+/// C1 = [C; 0], D12 = [0; sqrt(rho) I_m], C2 = I_n, no noise input (B1, D11, D21 empty),
+/// D22 = 0. Precondition: rho >= 0.
+GeneralizedPlant lqr_plant(const StateSpace& plant, double rho);
 /// The H2 controller of a continuous generalized plant (h2_synthesis), cost z'z (Q = C1'C1,
 /// R = D12'D12, N = C1'D12), x0 = 0.5 on the first state; methods continuous, zoh, tustin,
 /// prewarp, dh2, dh2c, with H2 norms; simulated as the linear plant. Throws InputError for a
 /// discrete plant, H2Error when the synthesis' assumptions fail.
 CompareDesign h2_design(const GeneralizedPlant& plant);
-/// Chapter 4 LQR of the X subsystem [Thesis, (3.32)]: lqr_design(x_position(p), rho) (Q = I5, R = rho,
-/// x0 = [0.5 0 0 0 0]), flown on the nonlinear QBall-X4 with the parameter draws.
-CompareDesign qball_lqr_design(const qball::Parameters& p, double rho = 1.0);
-/// Chapter 5 H2 controller on h2_seed_plant [Thesis, (5.81)-(5.83)]; cost z'z (Q = C1'C1,
-/// R = D12'D12, N = C1'D12), x0 = [0.5 0 0 0 0 0] (wind state 0); X and theta measured.
-CompareDesign qball_h2_design(const qball::Parameters& p);
-
 /// Gain crossover of the loop broken at the plant input, L(s) = -K(s) P22(s): the largest
 /// frequency (rad/s) where the largest singular value of L(jw) falls through 1, searched on
 /// 0.1 .. 1e5 rad/s (600 log-spaced points) and refined by bisection. nullopt when |L| never crosses 1.
