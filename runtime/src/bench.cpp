@@ -27,10 +27,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::string file_in(const std::string& dir, const std::string& name) {
-  return (std::filesystem::path(dir) / name).string();
-}
-
 // Names the files of one rate's round: "500hz_r0".
 std::string round_tag(const BenchOptions& o, int round) { return fmt::format("{}hz_r{}", o.rate_hz, round); }
 
@@ -150,35 +146,13 @@ double time_h2_update(const StateSpace& k) {
 // --secure DIR when `secure` is given); returns their summaries, files named after `tag`.
 std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const std::string& controller,
                                                    const std::string& tag, const std::string& secure) {
-  const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
-  std::vector<std::string> ctrl_cmd{o.sdtk,
-                                    "run",
-                                    "controller",
-                                    "--controller",
-                                    controller,
-                                    "--rate",
-                                    rate,
-                                    "--domain",
-                                    domain,
-                                    "--priority",
-                                    std::to_string(o.fifo_priority),
-                                    "--cpu",
-                                    std::to_string(o.cpu),
-                                    "--json",
-                                    "--log",
-                                    file_in(o.work_dir, "controller_" + tag + ".csv")};
-  std::vector<std::string> plant_cmd{o.sdtk,
-                                     "run",
-                                     "plant",
-                                     "--rate",
-                                     rate,
-                                     "--duration",
-                                     fmt::format("{}", o.duration_s),
-                                     "--domain",
-                                     domain,
-                                     "--json",
-                                     "--log",
-                                     file_in(o.work_dir, "plant_" + tag + ".csv")};
+  const std::string rate = fmt::format("{}", o.rate_hz);
+  std::vector<std::string> ctrl_cmd =
+      node_command(o.sdtk, "controller", {"--controller", controller, "--rate", rate}, o.domain,
+                   file_in(o.work_dir, "controller_" + tag + ".csv"), NodeScheduling{o.fifo_priority, o.cpu});
+  std::vector<std::string> plant_cmd =
+      node_command(o.sdtk, "plant", {"--rate", rate, "--duration", fmt::format("{}", o.duration_s)}, o.domain,
+                   file_in(o.work_dir, "plant_" + tag + ".csv"));
   if (!secure.empty())
     for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--secure", secure});
   ChildProcess ctrl(ctrl_cmd, file_in(o.work_dir, "controller_" + tag + ".json"),
@@ -201,43 +175,20 @@ std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const 
 // cyclictest runs beside) and the position node; returns {attitude, position, plant}.
 std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(const BenchOptions& o,
                                                                             const std::string& tag) {
-  const std::string domain = std::to_string(o.domain);
   const auto named = [&](const std::string& node, const char* ext) {
     return file_in(o.work_dir, node + "_" + tag + ext);
   };
-  std::vector<std::string> attitude_cmd{o.sdtk,
-                                        "run",
-                                        "attitude",
-                                        "--flight",
-                                        o.flight_file,
-                                        "--domain",
-                                        domain,
-                                        "--priority",
-                                        std::to_string(o.fifo_priority),
-                                        "--cpu",
-                                        std::to_string(o.cpu),
-                                        "--json",
-                                        "--log",
-                                        named("attitude", ".csv")};
-  std::vector<std::string> position_cmd{
-      o.sdtk,  "run", "position",   "--flight", o.flight_file, "--domain", domain,
-      "--cpu", "-2",  "--priority", "0",        "--json",      "--log",    named("position", ".csv")};
-  std::vector<std::string> plant_cmd{o.sdtk,
-                                     "run",
-                                     "plant",
-                                     "--structure",
-                                     "cascade",
-                                     "--rate",
-                                     fmt::format("{}", o.rate_hz),
-                                     "--outer-rate",
-                                     fmt::format("{}", o.outer_rate_hz),
-                                     "--duration",
-                                     fmt::format("{}", o.duration_s),
-                                     "--domain",
-                                     domain,
-                                     "--json",
-                                     "--log",
-                                     named("plant", ".csv")};
+  // The position node runs on the ground station: default scheduling, not pinned.
+  const std::vector<std::string> attitude_cmd =
+      node_command(o.sdtk, "attitude", {"--flight", o.flight_file}, o.domain, named("attitude", ".csv"),
+                   NodeScheduling{o.fifo_priority, o.cpu});
+  const std::vector<std::string> position_cmd = node_command(o.sdtk, "position", {"--flight", o.flight_file}, o.domain,
+                                                             named("position", ".csv"), NodeScheduling{0, -2});
+  const std::vector<std::string> plant_cmd =
+      node_command(o.sdtk, "plant",
+                   {"--structure", "cascade", "--rate", fmt::format("{}", o.rate_hz), "--outer-rate",
+                    fmt::format("{}", o.outer_rate_hz), "--duration", fmt::format("{}", o.duration_s)},
+                   o.domain, named("plant", ".csv"));
   ChildProcess attitude(attitude_cmd, named("attitude", ".json"), named("attitude", ".err"));
   ChildProcess position(position_cmd, named("position", ".json"), named("position", ".err"));
   ChildProcess plant(plant_cmd, named("plant", ".json"), named("plant", ".err"));

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <climits>
+#include <filesystem>
 #include <csignal>
 #include <cstring>
 #include <fstream>
@@ -106,6 +107,23 @@ std::string self_executable() {
   const ssize_t n = readlink("/proc/self/exe", buf, sizeof(buf) - 1);
   if (n <= 0) throw Error("cannot read /proc/self/exe");
   return std::string(buf, static_cast<std::size_t>(n));
+}
+
+std::string file_in(const std::string& dir, const std::string& name) {
+  return (std::filesystem::path(dir) / name).string();
+}
+
+std::vector<std::string> node_command(const std::string& sdtk, const std::string& node,
+                                      const std::vector<std::string>& args, int domain, const std::string& log,
+                                      const std::optional<NodeScheduling>& scheduling) {
+  std::vector<std::string> cmd{sdtk, "run", node};
+  cmd.insert(cmd.end(), args.begin(), args.end());
+  cmd.insert(cmd.end(), {"--domain", std::to_string(domain)});
+  if (scheduling)
+    cmd.insert(cmd.end(),
+               {"--priority", std::to_string(scheduling->fifo_priority), "--cpu", std::to_string(scheduling->cpu)});
+  cmd.insert(cmd.end(), {"--json", "--log", log});
+  return cmd;
 }
 
 }  // namespace sdtk::runtime

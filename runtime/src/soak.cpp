@@ -23,8 +23,6 @@ namespace {
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
-std::string file_in(const std::string& dir, const std::string& name) { return (fs::path(dir) / name).string(); }
-
 // VmRSS (kB) and Threads of /proc/PID/status, the entries of /proc/PID/fd; zeros once the
 // process is gone (the sample is then not taken).
 ResourceSample sample_process(pid_t pid, double t_s, const std::string& log) {
@@ -224,33 +222,18 @@ SoakResult run_soak(const SoakOptions& o) {
   r.rate_hz = o.rate_hz;
   r.duration_s = o.duration_s;
   r.window_s = o.window_s;
-  const std::string rate = fmt::format("{}", o.rate_hz), domain = std::to_string(o.domain);
+  const std::string rate = fmt::format("{}", o.rate_hz);
   const std::string plant_log = file_in(o.work_dir, "plant.csv"),
                     controller_log = file_in(o.work_dir, "controller.csv");
   // The controller gets a duration a minute past the plant's, so that its statistics buffers
   // are sized for the flight before it starts (without one it reserves 2^20 steps and grows
   // past them in the loop, docs/testing.md); the plant's end still stops it (SIGINT below).
-  std::vector<std::string> ctrl_cmd{o.sdtk,
-                                    "run",
-                                    "controller",
-                                    "--controller",
-                                    o.controller,
-                                    "--rate",
-                                    rate,
-                                    "--duration",
-                                    fmt::format("{}", o.duration_s + 60),
-                                    "--domain",
-                                    domain,
-                                    "--priority",
-                                    std::to_string(o.fifo_priority),
-                                    "--cpu",
-                                    std::to_string(o.cpu),
-                                    "--json",
-                                    "--log",
-                                    controller_log};
-  std::vector<std::string> plant_cmd{
-      o.sdtk,     "run",  "plant",  "--rate", rate,     "--duration", fmt::format("{}", o.duration_s),
-      "--domain", domain, "--json", "--log",  plant_log};
+  std::vector<std::string> ctrl_cmd =
+      node_command(o.sdtk, "controller",
+                   {"--controller", o.controller, "--rate", rate, "--duration", fmt::format("{}", o.duration_s + 60)},
+                   o.domain, controller_log, NodeScheduling{o.fifo_priority, o.cpu});
+  std::vector<std::string> plant_cmd = node_command(
+      o.sdtk, "plant", {"--rate", rate, "--duration", fmt::format("{}", o.duration_s)}, o.domain, plant_log);
   if (!o.partition.empty())
     for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--partition", o.partition});
   r.nodes = {{"plant", {}}, {"controller", {}}};

@@ -3,6 +3,7 @@
 // cyclictest) run as separate programs, started with posix_spawnp, with stdout and stderr
 // redirected to files and a timeout, so that a hung child cannot hang its parent.
 #include <chrono>
+#include <optional>
 #include <string>
 #include <sys/types.h>
 #include <vector>
@@ -38,5 +39,19 @@ class ChildProcess {
 std::string read_text_file(const std::string& path);
 /// The path of the running executable (/proc/self/exe), to start nodes of the same build.
 std::string self_executable();
+/// The path `dir`/`name`.
+std::string file_in(const std::string& dir, const std::string& name);
+
+/// A real-time node's scheduling on the command line (`--priority`, `--cpu`; realtime.h).
+struct NodeScheduling {
+  int fifo_priority = 0;  ///< SCHED_FIFO priority 1..99; 0 keeps the default policy
+  int cpu = -2;           ///< pinned CPU; -1: the last online CPU; -2: no pinning
+};
+/// The command line of a node that a benchmark or soak starts: `sdtk run <node> <args...>
+/// --domain D [--priority P --cpu C] --json --log LOG` (the JSON summary on stdout, the
+/// steps in LOG; priority and cpu only with `scheduling`).
+std::vector<std::string> node_command(const std::string& sdtk, const std::string& node,
+                                      const std::vector<std::string>& args, int domain, const std::string& log,
+                                      const std::optional<NodeScheduling>& scheduling = std::nullopt);
 
 }  // namespace sdtk::runtime
