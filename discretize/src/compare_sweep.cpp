@@ -66,6 +66,20 @@ LinearSimulationSetup linear_setup(const CompareDesign& d, const CompareOptions&
 
 constexpr const char* kNoDisturbedLinear = "simulation_disturbed and simulation_task: only for the nonlinear QBall-X4";
 
+// A design without the QBall-X4: the linear plant's run from x0 under controller k into r,
+// or the note why there is none.
+void simulate_linear_plant(const CompareDesign& d, const StateSpace& k, const CompareOptions& o, bool record,
+                           RateResult& r) {
+  if (simulates_linear(d, o)) {
+    HybridResult sim = simulate_linear(d.plant, k, linear_setup(d, o, record));
+    r.simulation = sim.metrics;
+    r.response = std::move(sim.trajectory);
+    r.note = kNoDisturbedLinear;
+  } else if (o.simulate) {
+    r.note = "no simulation: x0(0) = 0";
+  }
+}
+
 }  // namespace
 
 StateSpace static_gain(const MatrixXd& D, double Ts) {
@@ -116,13 +130,8 @@ RateResult continuous_result(const CompareDesign& d, const DesignSummary& summar
     r.simulation_task = task.metrics;
     r.response_task = std::move(task.trajectory);
     r.note = "disturbed simulation only for sampled loops";
-  } else if (simulates_linear(d, o)) {
-    HybridResult sim = simulate_linear(d.plant, d.controller, linear_setup(d, o, true));
-    r.simulation = sim.metrics;
-    r.response = std::move(sim.trajectory);
-    r.note = kNoDisturbedLinear;
-  } else if (o.simulate) {
-    r.note = "no simulation: x0(0) = 0";
+  } else {
+    simulate_linear_plant(d, d.controller, o, true, r);
   }
   return r;
 }
@@ -165,13 +174,8 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
     HybridResult task = simulate_hybrid(k, task_setup(d, o, record));
     r.simulation_task = task.metrics;
     r.response_task = std::move(task.trajectory);
-  } else if (simulates_linear(d, o)) {
-    HybridResult sim = simulate_linear(d.plant, k, linear_setup(d, o, record));
-    r.simulation = sim.metrics;
-    r.response = std::move(sim.trajectory);
-    r.note = kNoDisturbedLinear;
-  } else if (o.simulate) {
-    r.note = "no simulation: x0(0) = 0";
+  } else {
+    simulate_linear_plant(d, k, o, record, r);
   }
   return r;
 }
