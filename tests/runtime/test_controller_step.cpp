@@ -87,11 +87,14 @@ TEST_CASE("controller step: update does not allocate") {
   for (int i = 0; i < 100; ++i) step.update(0.002 * i, y.data(), u.data());
   g_count_mallocs = false;
   CHECK(g_mallocs.load() == 0);
-  // The counter works: an allocation while armed is seen.
+  // The counter works: an allocation while armed is seen. The block escapes through a volatile
+  // pointer: clang -O1 (the sanitizer builds) removed an unused malloc/free pair, and the check
+  // failed with 0 allocations seen.
+  static void* volatile block = nullptr;
   g_count_mallocs = true;
-  void* p = std::malloc(64);
+  block = std::malloc(64);
   g_count_mallocs = false;
-  std::free(p);
+  std::free(block);
   CHECK(g_mallocs.load() == 1);
 }
 
