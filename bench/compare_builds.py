@@ -24,7 +24,9 @@ import subprocess
 import sys
 import time
 
-COMPARE_FILTER = "BM_DefaultCompare$|WithoutSimulation|MarginsH2|LabRateNonlinear"
+# Google Benchmark names a case with its settings (BM_DefaultCompare/iterations:3/real_time):
+# "BM_DefaultCompare$" matched nothing, so the whole compare was missing from the table.
+COMPARE_FILTER = "BM_DefaultCompare/|WithoutSimulation|MarginsH2|LabRateNonlinear"
 
 
 def run(cmd, **kw):
