@@ -18,7 +18,14 @@ foreach(doc IN LISTS doc_files)
   # neither another page nor another checkout's suite on this host is met. Serial all the same:
   # their real-time flights (the demos, the security session, the short soak) were seen to miss
   # their timing beside another flight or a CPU-heavy test on two cores (tests/runtime/labels.cmake).
-  set_tests_properties("docs: ${name}" PROPERTIES LABELS docs TIMEOUT 900 RUN_SERIAL TRUE)
+  # A page that imports the Python module is also labelled python: the sanitizer builds have no
+  # module (scripts/test --sanitize leaves the python label out).
+  file(STRINGS ${doc} imports REGEX "import sdtk")
+  set(labels docs)
+  if(imports)
+    list(APPEND labels python)
+  endif()
+  set_tests_properties("docs: ${name}" PROPERTIES LABELS "${labels}" TIMEOUT 900 RUN_SERIAL TRUE)
 endforeach()
 add_test(NAME "docs: marker parser" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run_doc_commands.py --self-test)
 set_tests_properties("docs: marker parser" PROPERTIES LABELS docs)
