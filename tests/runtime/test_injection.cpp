@@ -64,6 +64,13 @@ std::string counters(const std::string& path) {
   }
 }
 
+// The demo's LQR controller at the test rate, saved as controller.yaml in the fixture's folder.
+std::string saved_demo_controller(const test::NodeFixture& f) {
+  const std::string path = f.path("controller.yaml");
+  save_controller(path, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
+  return path;
+}
+
 // The genuine controller (LQR, to X = 0.1 m; log c.csv) and plant (5 s; plant.csv), and from
 // 1.5 s a rival plant 3 m away (rival.csv) publishing fresh measurements at the same rate for
 // 2 s; `meanwhile(plant)` runs while the rival flies. The controller is stopped after the plant.
@@ -72,8 +79,7 @@ struct RivalPlantFlight {
 };
 RivalPlantFlight fly_beside_rival_plant(const test::NodeFixture& f,
                                         const std::function<void(runtime::ChildProcess&)>& meanwhile) {
-  const std::string controller = f.path("controller.yaml");
-  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
+  const std::string controller = saved_demo_controller(f);
   auto ctrl =
       f.start("controller", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c.csv"))));
   auto plant = f.start(
@@ -108,8 +114,7 @@ long fresh_rows_near_origin(const std::string& log_path) {
 
 TEST_CASE("injection: a rival controller is ignored while the pinned one is alive and a restarted one is accepted") {
   test::NodeFixture f(7);
-  const std::string controller = f.path("controller.yaml");
-  save_controller(controller, lab::demo_controller(qball::Parameters{}, lab::DemoDesign::kLqr, kTs));
+  const std::string controller = saved_demo_controller(f);
   auto first =
       f.start("controller1", f.node_command("controller", controller_args(controller, "0.1,0", f.path("c1.csv"))));
   auto plant = f.start(
