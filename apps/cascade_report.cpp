@@ -61,13 +61,14 @@ const char* loop_name(const std::optional<lab::CascadeLoop>& l) { return l ? lab
 
 void write_csv(const CascadeAnalysis& a, const fs::path& dir) {
   auto pairs = open(dir / "cascade_pairs.csv");
-  pairs << "axis,inner_method,outer_method,stable,spectral_radius,cost,cost_ratio,flown,recommended\n";
+  pairs << "axis,inner_method,outer_method,stable,spectral_radius,cost,cost_ratio,flown,recommended,per_loop\n";
   for (const auto& x : a.axes)
     for (const auto& p : x.pairs)
-      pairs << fmt::format("{},{},{},{},{:.10g},{},{},{},{}\n", to_string(x.axis), p.inner ? to_string(*p.inner) : "",
-                           p.outer ? to_string(*p.outer) : "", p.stable, p.spectral_radius, csv(p.cost),
-                           csv(p.cost_ratio), pair_text(p) == pair_text(x.flown),
-                           pair_text(p) == pair_text(x.recommended));
+      pairs << fmt::format("{},{},{},{},{:.10g},{},{},{},{},{}\n", to_string(x.axis),
+                           p.inner ? to_string(*p.inner) : "", p.outer ? to_string(*p.outer) : "", p.stable,
+                           p.spectral_radius, csv(p.cost), csv(p.cost_ratio), pair_text(p) == pair_text(x.flown),
+                           x.recommended.stable && pair_text(p) == pair_text(x.recommended),
+                           pair_text(p) == pair_text(x.per_loop));
   auto sweep = open(dir / "cascade_sweep.csv");
   sweep << "inner_hz,outer_hz,axis,inner_method,outer_method,stable,spectral_radius,cost_ratio,inner_margin_s,"
            "outer_margin_s,note\n";
@@ -84,7 +85,7 @@ void write_csv(const CascadeAnalysis& a, const fs::path& dir) {
                           q.X_m, q.Y_m, q.Z_m, q.theta_rad, q.phi_rad, q.u_theta, q.u_phi);
 }
 
-// The sweep figure: the flown cascade (redesigned at each pair) against the outer rate, one
+// The sweep figure: the flown cascade (the two-rate recommendation redone at each pair) against the outer rate, one
 // colour per inner rate (the same colour in every panel): cost ratio and the two delay margins.
 std::string margin_ms(const LoopDelayMargin& m) { return m.delay_s ? fmt::format("{:.6g}", 1e3 * *m.delay_s) : "nan"; }
 
@@ -93,7 +94,7 @@ void write_figures(const CascadeAnalysis& a, const fs::path& dir) {
   std::string script =
       "set terminal pngcairo size 1800,900 font 'Sans,10'\nset output 'cascade_sweep.png'\nset grid\n"
       "set logscale x\nset xrange [20:250]\nset xtics (25, 50, 100, 200)\nset xlabel 'outer (motion-capture) rate [Hz]'\n"
-      "set key outside right top\nset multiplot layout 2,3 title 'Two-rate cascade of the flown design, redesigned at each "
+      "set key outside right top\nset multiplot layout 2,3 title 'Two-rate cascade as flown (recommended pairs), redesigned at each "
       "(inner, outer) rate pair (exact lifting over the outer period; margin missing: beyond the search or unstable)'\n";
   for (CascadeAxis axis : {CascadeAxis::kX, CascadeAxis::kAltitude, CascadeAxis::kYaw}) {
     auto out = open(dir / fmt::format("cascade_sweep_{}.dat", to_string(axis)));
@@ -139,8 +140,8 @@ void write_markdown(const CascadeAnalysis& a, const fs::path& dir) {
          "To = N Ti, lifted exactly over To (discretize/multirate.h). Cost: int x'x + u'u dt from the axis' first "
          "state at 0.5, over the continuous cascade's. Delay margins: inner = extra delay before the plant input, outer "
          "= age of the motion-capture sample.\n\n";
-  out << "| axis | loops | flown | radius | cost ratio | inner margin [ms] | outer margin [ms] | recommended | cost "
-         "ratio |\n|---|---|---|---|---|---|---|---|---|\n";
+  out << "| axis | loops | flown | radius | cost ratio | inner margin [ms] | outer margin [ms] | per-loop picks | "
+         "cost ratio |\n|---|---|---|---|---|---|---|---|---|\n";
   const auto margin = [](const LoopDelayMargin& m) {
     return m.unbounded ? std::string("> search") : m.delay_s ? fmt::format("{:.2f}", 1e3 * *m.delay_s) : "-";
   };
@@ -148,9 +149,9 @@ void write_markdown(const CascadeAnalysis& a, const fs::path& dir) {
     out << fmt::format("| {} | {} / {} | {} | {:.6f} | {} | {} | {} | {} | {} |\n", to_string(x.axis),
                        loop_name(x.inner_loop), loop_name(x.outer_loop), pair_text(x.flown), x.flown.spectral_radius,
                        text(x.flown.cost_ratio), x.inner_loop ? margin(x.margins.inner) : "-",
-                       x.outer_loop ? margin(x.margins.outer) : "-", pair_text(x.recommended),
-                       text(x.recommended.cost_ratio));
-  out << "\n## Recommendation per loop\n\n";
+                       x.outer_loop ? margin(x.margins.outer) : "-", pair_text(x.per_loop),
+                       text(x.per_loop.cost_ratio));
+  out << "\n## Recommendation per loop (flown)\n\n";
   for (const auto& x : a.axes) out << fmt::format("- **{}**: {}.\n", to_string(x.axis), x.reason);
   out << "\n## Nonlinear QBall-X4, both rates\n\n| scenario | methods | diverged | settling [s] | peak u | max tilt [rad] "
          "| waypoint errors [m] |\n|---|---|---|---|---|---|---|\n";
@@ -183,6 +184,7 @@ nlohmann::json to_json(const CascadeAnalysis& a) {
          {"outer_loop", x.outer_loop ? json(lab::to_string(*x.outer_loop)) : json(nullptr)},
          {"continuous_cost", x.continuous_cost},
          {"flown", to_json(x.flown)},
+         {"per_loop", to_json(x.per_loop)},
          {"poles", eigenvalues_to_json(x.poles)},
          {"delay_margin",
           {{"inner", x.inner_loop ? to_json(x.margins.inner) : json(nullptr)},
@@ -223,7 +225,7 @@ void print_cascade(const CascadeAnalysis& a) {
              d.inner_rate_hz, d.outer_rate_hz, std::lround(d.inner_rate_hz / d.outer_rate_hz),
              lab::to_string(d.inner_design));
   fmt::print("  {:<9} {:<15} {:<11} {:>10} {:>11} {:>12} {:>12}  {}\n", "axis", "loops", "flown", "radius",
-             "cost_ratio", "inner_dm[ms]", "outer_dm[ms]", "recommended (cost ratio)");
+             "cost_ratio", "inner_dm[ms]", "outer_dm[ms]", "per-loop picks (cost ratio)");
   const auto margin = [](bool has, const LoopDelayMargin& m) {
     return !has          ? std::string("-")
            : m.unbounded ? std::string(">max")
@@ -234,8 +236,7 @@ void print_cascade(const CascadeAnalysis& a) {
     fmt::print("  {:<9} {:<15} {:<11} {:>10.6f} {:>11} {:>12} {:>12}  {} ({})\n", to_string(x.axis),
                fmt::format("{}/{}", loop_name(x.inner_loop), loop_name(x.outer_loop)), pair_text(x.flown),
                x.flown.spectral_radius, text(x.flown.cost_ratio), margin(x.inner_loop.has_value(), x.margins.inner),
-               margin(x.outer_loop.has_value(), x.margins.outer), pair_text(x.recommended),
-               text(x.recommended.cost_ratio));
+               margin(x.outer_loop.has_value(), x.margins.outer), pair_text(x.per_loop), text(x.per_loop.cost_ratio));
   fmt::print("\n");
   for (const auto& x : a.axes) fmt::print("fly ({}): {}\n", to_string(x.axis), x.reason);
   if (!a.scenarios.empty()) fmt::print("\nnonlinear QBall-X4 at both rates:\n");
@@ -247,7 +248,7 @@ void print_cascade(const CascadeAnalysis& a) {
                    ? ""
                    : fmt::format(", waypoint errors {:.4f} m", fmt::join(s.result.waypoint_error_m, ", ")));
   if (!a.sweep.empty()) {
-    fmt::print("\nsweep (flown design redone at each pair), X/pitch cost ratio:\n  {:>8}", "inner\\outer");
+    fmt::print("\nsweep (the flown design redone at each pair), X/pitch cost ratio:\n  {:>8}", "inner\\outer");
     for (double fo : a.options.sweep_outer_hz) fmt::print(" {:>9}", fmt::format("{:g}Hz", fo));
     fmt::print("\n");
     for (double fi : a.options.sweep_inner_hz) {

@@ -12,4 +12,4 @@ provenance:
   design: lqr output feedback, inner loop closed (sdtk::lab)
   loop: altitude
   method: dh2c
-  reason: "at 100 Hz dh2c has the smallest h2_norm, 0.243351 among the methods fit to fly (all: zoh 0.252955; tustin 0.245775; prewarp 0.245772; dh2 0.252549; dh2c 0.243351; continuous 0.242925), spectral radius 0.980197, checked on the linear plant only (no vehicle task), settles from the initial offset in 1.58 s on the linear plant, delay margin 129.9 ms (13 periods), gain margin [0, 4.965]"
+  reason: "at 500/100 Hz -+dh2c has cost ratio 1.00188 on the two-rate loop (spectral radius 0.980197), flown; compare's per-loop picks -+dh2c 1.00188; its delay margins: none (no such loop) at the rotors, 129.87 ms of motion-capture latency"

@@ -12,4 +12,4 @@ provenance:
   design: lqr (sdtk::lab)
   loop: yaw
   method: zoh
-  reason: "at 500 Hz zoh has cost_ratio 1.00045, within 0.1 % of the smallest (lqrd 1.00007) and simpler among the methods fit to fly (all: zoh 1.00045; dlqr 1.00007; lqrd 1.00007; continuous 1), spectral radius 0.998002, checked on the linear plant only (no vehicle task), settles from the initial offset in 3.91 s on the linear plant, stable up to Ts = 0.004988 s (2.49 times the lab period), delay margin 3.103 ms (1.55 periods), gain margin [0, 2.494]"
+  reason: "at 500/100 Hz zoh+- has cost ratio 1.00045 on the two-rate loop (spectral radius 0.99005), flown; compare's per-loop picks zoh+- 1.00045; its delay margins: 3.10 ms at the rotors, none (no such loop) of motion-capture latency"

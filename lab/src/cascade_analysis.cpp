@@ -9,6 +9,7 @@
 #include <limits>
 #include <map>
 
+#include "sdtk/discretize/sampled_data.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/qball_x4.h"
 
@@ -174,7 +175,7 @@ std::vector<QballCascadeLoop> vehicle_loops(const qball::Parameters& p, const st
           loop(CascadeLoop::kAltitude, {10}, false, 2, -1, p.hover_command())};
 }
 
-std::map<CascadeLoop, StateSpace> flown_controllers(const CascadeDesign& d) {
+std::map<CascadeLoop, StateSpace> controllers_of(const CascadeDesign& d) {
   std::map<CascadeLoop, StateSpace> k;
   for (const auto& l : d.loops) k[l.loop] = l.discrete;
   return k;
@@ -245,11 +246,13 @@ std::string margin_text(bool has_loop, const LoopDelayMargin& m) {
 }
 
 // The recommendation: the rule over the pairs; a winner that rejection() refuses is skipped and
-// the rule runs again.
-void recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w, const std::vector<std::size_t>& order,
-                    double Ti, double To, std::map<CascadeLoop, StateSpace>& recommended, CascadeAxisResult& r) {
+// the rule runs again. Returns the index of the recommended pair (none: no pair passes).
+std::optional<std::size_t> recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w,
+                                          const std::vector<std::size_t>& order, double Ti, double To,
+                                          std::map<CascadeLoop, StateSpace>& recommended, CascadeAxisResult& r) {
   std::vector<bool> excluded(r.pairs.size(), false);
   std::vector<std::string> rejected;
+  std::optional<std::size_t> chosen;
   while (const CascadePair* best = best_pair(r.pairs, order, excluded)) {
     const std::size_t i = static_cast<std::size_t>(best - r.pairs.data());
     std::map<CascadeLoop, StateSpace> k = recommended;
@@ -259,6 +262,7 @@ void recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w, const st
     if (why.empty()) {
       r.recommended = *best;
       recommended = k;
+      chosen = i;
       break;
     }
     rejected.push_back(fmt::format("{} ({})", pair_name(*best), why));
@@ -268,19 +272,22 @@ void recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w, const st
     return p.cost_ratio ? fmt::format("{:.6g}", *p.cost_ratio) : "unstable";
   };
   const std::string rates = fmt::format("{:g}/{:g} Hz", o.design.inner_rate_hz, o.design.outer_rate_hz);
-  if (!r.recommended.stable)
-    r.reason = fmt::format("no pair of methods gives a stable {} cascade at {} that passes the checks",
-                           to_string(w.spec.axis), rates);
+  if (!chosen)
+    r.reason = fmt::format(
+        "no pair of methods gives a stable {} cascade at {} that passes the checks; compare's per-loop picks {} "
+        "({}) are flown",
+        to_string(w.spec.axis), rates, pair_name(r.per_loop), ratio(r.per_loop));
   else
     r.reason = fmt::format(
-                   "at {} {} has cost ratio {} on the two-rate loop (spectral radius {:.6g}); the flown pair {} "
-                   "(compare's per-loop picks) {}",
+                   "at {} {} has cost ratio {} on the two-rate loop (spectral radius {:.6g}), flown; compare's "
+                   "per-loop picks {} {}",
                    rates, pair_name(r.recommended), ratio(r.recommended), r.recommended.spectral_radius,
-                   pair_name(r.flown), ratio(r.flown)) +
+                   pair_name(r.per_loop), ratio(r.per_loop)) +
                fmt::format("; its delay margins: {} at the rotors, {} of motion-capture latency",
                            margin_text(w.spec.inner.has_value(), r.recommended_margins.inner),
                            margin_text(w.spec.outer.has_value(), r.recommended_margins.outer));
   if (!rejected.empty()) r.reason += fmt::format("; skipped: {}", fmt::join(rejected, ", "));
+  return chosen;
 }
 
 CascadeAxisResult analyze_axis(const CascadeDesign& d, const CascadeAnalysisOptions& o, CascadeAxis a,
@@ -303,31 +310,45 @@ CascadeAxisResult analyze_axis(const CascadeDesign& d, const CascadeAnalysisOpti
   if (outer) w.outer = candidates(*outer);
   const std::size_t ni = std::max<std::size_t>(1, w.inner.size()), no = std::max<std::size_t>(1, w.outer.size());
   std::vector<std::size_t> order;
+  std::size_t per_loop = 0;
   for (std::size_t i = 0; i < ni; ++i)
     for (std::size_t j = 0; j < no; ++j) {
       const Candidate* ci = inner ? &w.inner[i] : nullptr;
       const Candidate* co = outer ? &w.outer[j] : nullptr;
+      if ((!inner || ci->method == inner->method) && (!outer || co->method == outer->method)) per_loop = order.size();
       r.pairs.push_back(evaluate(w.spec, ci, co, Ti, To, r.continuous_cost));
       w.pair_inner.push_back(ci);
       w.pair_outer.push_back(co);
-      if ((!inner || ci->method == inner->method) && (!outer || co->method == outer->method)) r.flown = r.pairs.back();
       order.push_back(order.size());
     }
+  r.per_loop = r.pairs[per_loop];
   // Simplest first: by the sum of the two method positions, then the inner one.
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t x, std::size_t y) { return x / no + x % no < y / no + y % no; });
-  const Candidate* flown_inner = nullptr;
-  const Candidate* flown_outer = nullptr;
-  for (std::size_t i = 0; i < r.pairs.size(); ++i)
-    if (pair_name(r.pairs[i]) == pair_name(r.flown)) {
-      flown_inner = w.pair_inner[i];
-      flown_outer = w.pair_outer[i];
-    }
-  const MultirateLoop flown_loop = pair_loop(w.spec, flown_inner, flown_outer, Ti, To);
+  const std::optional<std::size_t> chosen = recommend_pair(o, w, order, Ti, To, recommended, r);
+  const std::size_t flown = chosen.value_or(per_loop);
+  r.flown = r.pairs[flown];
+  const MultirateLoop flown_loop = pair_loop(w.spec, w.pair_inner[flown], w.pair_outer[flown], Ti, To);
   r.poles = multirate_poles(lift_multirate(flown_loop));
-  r.margins = multirate_delay_margins(flown_loop, o.margin_search);
-  recommend_pair(o, w, order, Ti, To, recommended, r);
+  r.margins = chosen ? r.recommended_margins : multirate_delay_margins(flown_loop, o.margin_search);
   return r;
+}
+
+// The per-loop design with each axis' loops switched to its flown pair (controllers `k`); the
+// loops' reason becomes the axis' and their spectral radius that of the new controller.
+CascadeDesign with_flown_pairs(CascadeDesign d, const std::vector<CascadeAxisResult>& axes,
+                               const std::map<CascadeLoop, StateSpace>& k) {
+  for (const CascadeAxisResult& r : axes)
+    for (const auto& [loop, method] :
+         {std::pair{r.inner_loop, r.flown.inner}, std::pair{r.outer_loop, r.flown.outer}}) {
+      if (!loop) continue;
+      LoopDesign& l = d.loops[static_cast<std::size_t>(*loop)];
+      l.method = *method;
+      l.discrete = k.at(*loop);
+      l.reason = r.reason;
+      l.spectral_radius = spectral_radius(sample_loop(l.plant, l.discrete, false));
+    }
+  return d;
 }
 
 CascadeScenario run_scenario(const CascadeAnalysisOptions& o, const std::map<CascadeLoop, StateSpace>& k,
@@ -343,18 +364,21 @@ CascadeScenario run_scenario(const CascadeAnalysisOptions& o, const std::map<Cas
   return {name, methods, simulate_qball_cascade(s)};
 }
 
+// At each rate pair the flight's design redone (the two-rate recommendation at those rates).
 void add_sweep(const CascadeAnalysisOptions& o, CascadeAnalysis& a) {
   for (double fi : o.sweep_inner_hz)
     for (double fo : o.sweep_outer_hz) {
       const double N = fi / fo;
       if (N < 1.0 - 1e-9 || std::abs(N - std::round(N)) > 1e-9 * N) continue;  // To must be a multiple of Ti
-      CascadeOptions co = o.design;
-      co.inner_rate_hz = fi;
-      co.outer_rate_hz = fo;
-      std::optional<CascadeDesign> d;
+      CascadeAnalysisOptions at = o;
+      at.design.inner_rate_hz = fi;
+      at.design.outer_rate_hz = fo;
+      at.sweep = false;
+      at.scenarios = false;
+      std::optional<CascadeAnalysis> sub;
       std::string note;
       try {
-        d = design_cascade(o.parameters, co);
+        sub = analyze_cascade(at);
       } catch (const NumericalError& e) {
         note = e.what();
       }
@@ -364,23 +388,10 @@ void add_sweep(const CascadeAnalysisOptions& o, CascadeAnalysis& a) {
         p.outer_hz = fo;
         p.axis = axis;
         p.note = note;
-        if (d) {
-          const AxisSpec s = axis_spec(o.parameters, axis);
-          const auto only = [&](std::optional<CascadeLoop> l) -> std::optional<Candidate> {
-            if (!l) return std::nullopt;
-            return Candidate{d->loop(*l).method, d->loop(*l).discrete, ""};
-          };
-          const auto ci = only(s.inner), co_ = only(s.outer);
-          const LoopDesign* li = s.inner ? &d->loop(*s.inner) : nullptr;
-          const LoopDesign* lo = s.outer ? &d->loop(*s.outer) : nullptr;
-          const double Jc = continuous_cascade_cost(
-              axis_loop(s, li ? &li->controller : nullptr, lo ? &lo->controller : nullptr, 0.0, 0.0), axis_cost(s),
-              axis_x0(s));
-          const double Ti = 1.0 / fi, To = std::round(N) / fi;
-          p.flown = evaluate(s, ci ? &*ci : nullptr, co_ ? &*co_ : nullptr, Ti, To, Jc);
-          if (p.flown.stable)
-            p.margins = multirate_delay_margins(pair_loop(s, ci ? &*ci : nullptr, co_ ? &*co_ : nullptr, Ti, To),
-                                                o.margin_search);
+        if (sub) {
+          const CascadeAxisResult& r = sub->axes[static_cast<std::size_t>(axis)];
+          p.flown = r.flown;
+          p.margins = r.margins;
         }
         a.sweep.push_back(p);
       }
@@ -409,17 +420,27 @@ CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& o) {
   validate(o);
   CascadeAnalysis a;
   a.options = o;
-  const CascadeDesign d = design_cascade(o.parameters, o.design);
-  std::map<CascadeLoop, StateSpace> recommended = flown_controllers(d);
+  const CascadeDesign per_loop = design_cascade(o.parameters, o.design);
+  std::map<CascadeLoop, StateSpace> flown = controllers_of(per_loop);
   for (CascadeAxis axis : {CascadeAxis::kX, CascadeAxis::kY, CascadeAxis::kAltitude, CascadeAxis::kYaw})
-    a.axes.push_back(analyze_axis(d, o, axis, recommended));
-  if (o.simulate)
+    a.axes.push_back(analyze_axis(per_loop, o, axis, flown));
+  a.flown = with_flown_pairs(per_loop, a.axes, flown);
+  if (o.simulate && o.scenarios)
     for (const char* scenario : {"initial_offset", "waypoints"}) {
-      a.scenarios.push_back(run_scenario(o, flown_controllers(d), scenario, "flown"));
-      a.scenarios.push_back(run_scenario(o, recommended, scenario, "recommended"));
+      a.scenarios.push_back(run_scenario(o, flown, scenario, "flown"));
+      a.scenarios.push_back(run_scenario(o, controllers_of(per_loop), scenario, "per_loop"));
     }
   if (o.sweep) add_sweep(o, a);
   return a;
+}
+
+CascadeDesign design_flight_cascade(const qball::Parameters& p, const CascadeOptions& options) {
+  CascadeAnalysisOptions o;
+  o.design = options;
+  o.parameters = p;
+  o.sweep = false;
+  o.scenarios = false;
+  return analyze_cascade(o).flown;
 }
 
 }  // namespace sdtk::lab

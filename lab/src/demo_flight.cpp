@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include "sdtk/lab/cascade.h"
+#include "sdtk/lab/cascade_analysis.h"
 
 namespace sdtk::lab {
 
@@ -12,7 +12,7 @@ runtime::FlightFile demo_flight(const qball::Parameters& p, double inner_rate_hz
   co.inner_rate_hz = inner_rate_hz;
   co.outer_rate_hz = outer_rate_hz;
   co.inner_design = parse_inner_design(inner_design);
-  const CascadeDesign d = design_cascade(p, co);
+  const CascadeDesign d = design_flight_cascade(p, co);
   runtime::FlightFile f;
   f.inner_rate_hz = inner_rate_hz;
   f.outer_rate_hz = outer_rate_hz;

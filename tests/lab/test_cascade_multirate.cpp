@@ -1,5 +1,5 @@
 // The lab cascade (lab/cascade.h) as the two-rate loop it flies (discretize/multirate.h): the
-// X axis of the default design lifted over the outer period against the fine-step
+// X axis of the flight's design (design_flight_cascade: the two-rate recommendation) lifted over the outer period against the fine-step
 // simulation of the same loop, and `sdtk compare --structure cascade` against that lifting,
 // its nonlinear scenarios and its option checks.
 #include <catch2/catch.hpp>
@@ -10,7 +10,7 @@
 
 #include "cli_support.h"
 #include "sdtk/discretize/multirate.h"
-#include "sdtk/lab/cascade.h"
+#include "sdtk/lab/cascade_analysis.h"
 
 namespace {
 
@@ -19,9 +19,11 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
 const lab::CascadeDesign& design() {
-  static const lab::CascadeDesign d = lab::design_cascade(qball::Parameters{});
+  static const lab::CascadeDesign d = lab::design_flight_cascade(qball::Parameters{});
   return d;
 }
+
+std::string pair_of(const nlohmann::json& p) { return p["inner_method"].dump() + "+" + p["outer_method"].dump(); }
 
 // X axis: x_position, pitch at 500 Hz on [theta, theta', v_theta] - [theta_ref, 0, 0], X at
 // 100 Hz on X, theta_ref = its output. multirate.h's inner controller reads [y; r].
@@ -89,9 +91,15 @@ TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal 
   REQUIRE(j["axes"].size() == 4);
   for (const auto& a : j["axes"]) {
     INFO(a.dump(1).substr(0, 600));
-    test::require_keys(a, {"axis", "inner_loop", "outer_loop", "continuous_cost", "flown", "poles", "delay_margin",
-                           "pairs", "recommended", "recommended_delay_margin", "reason"});
+    test::require_keys(a, {"axis", "inner_loop", "outer_loop", "continuous_cost", "flown", "per_loop", "poles",
+                           "delay_margin", "pairs", "recommended", "recommended_delay_margin", "reason"});
     CHECK(a["flown"]["stable"] == true);
+    // What is flown is the two-rate recommendation, with its margins; per_loop is one of the pairs.
+    CHECK(pair_of(a["flown"]) == pair_of(a["recommended"]));
+    CHECK(a["delay_margin"] == a["recommended_delay_margin"]);
+    int per_loop_found = 0;
+    for (const auto& p : a["pairs"]) per_loop_found += pair_of(p) == pair_of(a["per_loop"]);
+    CHECK(per_loop_found == 1);
     CHECK(a["flown"]["spectral_radius"].get<double>() < 1.0);
     CHECK(a["recommended"].is_object());
     if (!a["outer_loop"].is_null())  // the recommendation tolerates the fault matrix' 100 ms
@@ -107,6 +115,12 @@ TEST_CASE("compare --structure cascade: the JSON of each axis, the X axis equal 
   const MultirateLifting lifting = lift_multirate(flown_x_axis(), {}, unit_cost());
   CHECK(x["flown"]["spectral_radius"].get<double>() == Approx(spectral_radius(lifting)).epsilon(1e-12));
   CHECK(x["flown"]["cost"].get<double>() == Approx(multirate_cost(lifting, x0())).epsilon(1e-12));
+  // The flight's design flies the JSON's flown methods; per_loop are design_cascade's picks.
+  const lab::CascadeDesign per_loop = lab::design_cascade(qball::Parameters{});
+  CHECK(x["flown"]["inner_method"] == to_string(design().loop(lab::CascadeLoop::kPitch).method));
+  CHECK(x["flown"]["outer_method"] == to_string(design().loop(lab::CascadeLoop::kX).method));
+  CHECK(x["per_loop"]["inner_method"] == to_string(per_loop.loop(lab::CascadeLoop::kPitch).method));
+  CHECK(x["per_loop"]["outer_method"] == to_string(per_loop.loop(lab::CascadeLoop::kX).method));
   const MultirateDelayMargins m = multirate_delay_margins(flown_x_axis());
   CHECK(x["delay_margin"]["inner"]["delay_s"].get<double>() == Approx(*m.inner.delay_s).epsilon(1e-12));
   CHECK(x["delay_margin"]["outer"]["delay_s"].get<double>() == Approx(*m.outer.delay_s).epsilon(1e-12));

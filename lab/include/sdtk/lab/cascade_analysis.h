@@ -5,6 +5,12 @@
 // full axis plant, every pair of discretization methods (the recommendation per loop), the
 // nonlinear two-rate simulation of the whole vehicle (cascade_hybrid.h), and a sweep over
 // (inner, outer) rate pairs. The CLI (apps/cascade_report.cpp) prints and writes it.
+//
+// What is flown: design_cascade (cascade.h) judges each loop at its own rate with a continuous
+// neighbour (the per-loop picks); the two-rate loop then decides. Each axis flies its
+// recommended pair (the rule over every pair, with the delay-margin and nonlinear checks), the
+// per-loop picks only where no pair passes. design_flight_cascade is that design, the one
+// `sdtk run demo` and `--save-flight` fly.
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,7 +35,10 @@ inline const char* to_string(CascadeAxis axis) { return enum_name(kCascadeAxisNa
 struct CascadeAnalysisOptions {
   CascadeOptions design;  ///< rates and weights of the design (lab/cascade.h)
   qball::Parameters parameters;
+  /// The nonlinear checks of the recommendation (the offset flight of each winning pair) and,
+  /// with `scenarios`, the two scenarios of both designs.
   bool simulate = true;
+  bool scenarios = true;
   double simulation_s = 15.0;    ///< initial-offset run
   double waypoint_hold_s = 5.0;  ///< thesis waypoint task, per waypoint
   bool sweep = true;
@@ -51,7 +60,8 @@ struct CascadeAxisResult {
   CascadeAxis axis = CascadeAxis::kX;
   std::optional<CascadeLoop> inner_loop, outer_loop;
   double continuous_cost = 0;                 ///< J of the continuous cascade from x0
-  CascadePair flown;                          ///< the design's methods (compare's per-loop recommendation)
+  CascadePair per_loop;                       ///< compare's pick for each loop at its own rate (design_cascade)
+  CascadePair flown;                          ///< the recommended pair, or per_loop when none passes
   Eigen::VectorXcd poles;                     ///< of the flown lifting (z over one outer period)
   MultirateDelayMargins margins;              ///< of the flown pair
   std::vector<CascadePair> pairs;             ///< every stable-or-not pair of candidate methods
@@ -62,20 +72,21 @@ struct CascadeAxisResult {
 
 struct CascadeScenario {
   std::string name;     ///< "initial_offset" or "waypoints"
-  std::string methods;  ///< "flown" or "recommended"
+  std::string methods;  ///< "flown" (the flight's design) or "per_loop" (design_cascade's picks)
   QballCascadeResult result;
 };
 
 struct CascadeSweepPoint {
   double inner_hz = 0, outer_hz = 0;
   CascadeAxis axis = CascadeAxis::kX;
-  CascadePair flown;              ///< with the design redone at these rates (its own per-loop picks)
+  CascadePair flown;              ///< of the flight's design redone at these rates (design_flight_cascade)
   MultirateDelayMargins margins;  ///< of that cascade (when stable)
   std::string note;               ///< why the design failed at these rates
 };
 
 struct CascadeAnalysis {
   CascadeAnalysisOptions options;
+  CascadeDesign flown;  ///< design_cascade with each axis' loops switched to its flown pair
   std::vector<CascadeAxisResult> axes;
   std::vector<CascadeScenario> scenarios;
   std::vector<CascadeSweepPoint> sweep;
@@ -84,5 +95,9 @@ struct CascadeAnalysis {
 /// Runs the analysis. Throws InputError for bad options, RateRatioError when the outer period
 /// is not an integer multiple of the inner one, NumericalError when the design fails.
 CascadeAnalysis analyze_cascade(const CascadeAnalysisOptions& options);
+
+/// The cascade the runtime flies: analyze_cascade's `flown` design for these options (no sweep,
+/// no scenarios; the nonlinear checks of the recommendation included). Throws as analyze_cascade.
+CascadeDesign design_flight_cascade(const qball::Parameters& p, const CascadeOptions& options = {});
 
 }  // namespace sdtk::lab
