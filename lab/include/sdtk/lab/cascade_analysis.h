@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "sdtk/discretize/cascade_hybrid.h"
+#include "sdtk/lab/cascade_hybrid.h"
 #include "sdtk/discretize/compare.h"
 #include "sdtk/discretize/multirate.h"
 #include "sdtk/lab/cascade.h"

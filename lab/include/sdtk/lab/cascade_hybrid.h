@@ -13,7 +13,7 @@
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/state_space.h"
 
-namespace sdtk {
+namespace sdtk::lab {
 
 /// One discrete loop: e = x(measured) - set-point(measured), output = controller(e).
 struct QballCascadeLoop {
@@ -75,4 +75,4 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& setup);
 /// back to the origin, each held hold_s seconds from t = 0.
 std::vector<CascadeWaypoint> thesis_waypoints(double hold_s = 5.0);
 
-}  // namespace sdtk
+}  // namespace sdtk::lab

@@ -1,4 +1,4 @@
-#include "sdtk/discretize/cascade_hybrid.h"
+#include "sdtk/lab/cascade_hybrid.h"
 
 #include <fmt/format.h>
 
@@ -8,7 +8,7 @@
 #include "sdtk/model/error.h"
 #include "sdtk/model/simulate.h"
 
-namespace sdtk {
+namespace sdtk::lab {
 namespace {
 
 using Eigen::VectorXd;
@@ -146,4 +146,4 @@ QballCascadeResult simulate_qball_cascade(const QballCascadeSetup& s) {
   return r;
 }
 
-}  // namespace sdtk
+}  // namespace sdtk::lab
