@@ -26,22 +26,11 @@ QuadraticCost cost_of(const GeneralizedPlant& g) {
   return {g.C1.transpose() * g.C1, g.D12.transpose() * g.D12, g.C1.transpose() * g.D12};
 }
 
-// A state-feedback generalized plant (C2 = I, no noise model) with z = [W x; r u], as compare's LQR design.
+// A state-feedback generalized plant (C2 = I, no noise model) with z = [W x; r u]: compare's LQR
+// plant (lqr_plant) with C = W and rho = r^2.
 GeneralizedPlant state_feedback_plant(const StateSpace& sys, const VectorXd& state_weights, double control_weight) {
-  const int n = sys.states(), m = sys.inputs();
-  GeneralizedPlant g;
-  g.A = sys.A;
-  g.B1 = MatrixXd::Zero(n, 0);
-  g.B2 = sys.B;
-  g.C1 = MatrixXd::Zero(n + m, n);
-  g.C1.topRows(n) = state_weights.asDiagonal();
-  g.D11 = MatrixXd::Zero(n + m, 0);
-  g.D12 = MatrixXd::Zero(n + m, m);
-  g.D12.bottomRows(m) = control_weight * MatrixXd::Identity(m, m);
-  g.C2 = MatrixXd::Identity(n, n);
-  g.D21 = MatrixXd::Zero(n, 0);
-  g.D22 = MatrixXd::Zero(n, m);
-  return g;
+  const StateSpace weighted{sys.A, sys.B, state_weights.asDiagonal(), MatrixXd::Zero(sys.states(), sys.inputs()), 0.0};
+  return lqr_plant(weighted, control_weight * control_weight);
 }
 
 // The attitude H2 problem in the structure of (5.80)-(5.83): state [angle, rate, v, x_w], the torque
