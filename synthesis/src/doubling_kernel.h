@@ -1,7 +1,8 @@
 #pragma once
 // The structured doubling kernel behind riccati_doubling.h and the default path of care / dare
-// (private to synthesis/src). One template for fixed-size (N, M known: stack storage, no heap
-// allocation until the result is copied out) and dynamic-size (Eigen::Dynamic) data.
+// (private to synthesis/src). One template for fixed-size (N, M known), bounded dynamic-size
+// (N, M dynamic, at most MaxN x MaxM: stack storage too) and dynamic-size (Eigen::Dynamic) data;
+// the first two allocate nothing on the heap until the result is copied out.
 //
 // Stages: (1) the cross term is removed and G = B R^-1 B' formed; (2) CARE only: the Cayley
 // transform to a symplectic pencil; (3) doubling until the step is below 1e-9 relative (the
@@ -41,12 +42,19 @@ constexpr int kNewtonSteps = 2;
 // well-conditioned problems; the residual's own rounding is of that order).
 constexpr double kPolishedResidual = 4 * kEps;
 
-template <int N, int M>
+/// An R x C matrix with at most MR x MC entries: stack storage when MR and MC are fixed, also for
+/// a dynamic R x C (Eigen's storage-order rule for row vectors).
+template <int R, int C, int MR = R, int MC = C>
+using Mat = Eigen::Matrix<double, R, C, (MR == 1 && MC != 1) ? Eigen::RowMajor : Eigen::ColMajor, MR, MC>;
+
+/// N x N, N x M problems with at most MaxN x MaxM entries (MaxN = N, MaxM = M when fixed;
+/// Eigen::Dynamic for heap storage).
+template <int N, int M, int MaxN = N, int MaxM = M>
 struct Kernel {
-  using MatN = Eigen::Matrix<double, N, N>;
-  using MatNM = Eigen::Matrix<double, N, M>;
-  using MatMN = Eigen::Matrix<double, M, N>;
-  using MatM = Eigen::Matrix<double, M, M>;
+  using MatN = Mat<N, N, MaxN, MaxN>;
+  using MatNM = Mat<N, M, MaxN, MaxM>;
+  using MatMN = Mat<M, N, MaxM, MaxN>;
+  using MatM = Mat<M, M, MaxM, MaxM>;
 
   Equation eq;
   const MatN& A;
@@ -61,6 +69,17 @@ struct Kernel {
       : eq(e), A(a), B(b), Q(q), R(r), S(s), n(a.rows()), m(b.cols()), I(MatN::Identity(n, n)) {}
 
   static MatN sym(const MatN& M_) { return 0.5 * (M_ + M_.transpose()); }
+
+  /// l r, coefficient by coefficient for stack-storage sizes: there Eigen's blocked product
+  /// (packing, a kernel tuned for large blocks) costs several times more per flop.
+  template <class L, class Rt>
+  static auto mul(const L& l, const Rt& r) {
+    if constexpr (MaxN != Eigen::Dynamic) {
+      return l.lazyProduct(r);
+    } else {
+      return l * r;
+    }
+  }
 
   /// Gain K(X), residual F(X) and the relative residual (definitions of riccati.h, E = I).
   /// False when the gain's matrix is singular.
@@ -92,11 +111,14 @@ struct Kernel {
 
   /// sum_j T'^j M0 T^j by squaring (Smith), to about 1e-8 relative or kMaxSmith squarings.
   static MatN smith(MatN T, MatN D) {
+    MatN work(T.rows(), T.cols()), increment(T.rows(), T.cols());
     for (int j = 0; j < kMaxSmith; ++j) {
-      const MatN increment = T.transpose() * D * T;
+      work.noalias() = mul(T.transpose(), D);
+      increment.noalias() = mul(work, T);
       D += increment;
       if (!(increment.norm() > 1e-8 * D.norm())) break;
-      T = (T * T).eval();
+      work.noalias() = mul(T, T);
+      T.swap(work);
     }
     return sym(D);
   }
@@ -143,14 +165,28 @@ struct Kernel {
         a.why = fmt::format("the Cayley transform is singular for gamma = {:.3g}", gamma);
         return false;
       }
-      const MatN Q_Ag_inv = Eigen::PartialPivLU<MatN>(Ag.transpose()).solve(Hk).transpose();  // Q A_g^-1 (Q = Q')
+      // The factorizations of A_g and W' serve their transposes too (Q A_g^-1 = (A_g^-T Q)' as
+      // Q = Q'); a transposed solve is evaluated by assignment only.
+      const MatN Ag_inv_t_Q = ag_lu.transpose().solve(Hk);
+      const MatN Q_Ag_inv = Ag_inv_t_Q.transpose();
+      const MatN W_inv_Q_Ag_inv = wt_lu.transpose().solve(Q_Ag_inv);
       Ak = I + 2 * gamma * wt_lu.solve(I);
       Gk = sym(2 * gamma * wt_lu.solve(Ag_inv_G.transpose()).transpose());
-      Hk = sym(2 * gamma * Eigen::PartialPivLU<MatN>(W).solve(Q_Ag_inv));
+      Hk = sym(2 * gamma * W_inv_Q_Ag_inv);
     }
+    return iterate(Ak, Gk, Hk, X, a);
+  }
+
+  /// Stage (3) from A_0, G_0, H_0: the LU of W = I + G_k H_k (one per step, for both solves) and
+  /// the products go into storage made once for all steps.
+  bool iterate(MatN& Ak, MatN& Gk, MatN& Hk, MatN& X, Attempt& a) const {
+    Eigen::PartialPivLU<MatN> w_lu(n);
+    MatN W(n, n), V1(n, n), V2(n, n), T(n, n);
     for (int k = 0; k < kMaxDoublings; ++k) {
       a.doublings = k + 1;
-      const Eigen::PartialPivLU<MatN> w_lu(I + Gk * Hk);
+      W.noalias() = mul(Gk, Hk);
+      W.diagonal().array() += 1.0;
+      w_lu.compute(W);
       // The rcond estimate, not the cheaper spread of the LU's pivots: with the pivots alone the
       // doubling runs on through CAREX 2.7 at eps >= 1e8 (nearly uncontrollable, refused by QZ's
       // PBH test and by SB02OD) and returns an X of rcond 1e-17 ... 1e-20.
@@ -158,24 +194,28 @@ struct Kernel {
         a.why = fmt::format("I + G_k H_k is singular at doubling {} (rcond = {:.3g})", k, w_lu.rcond());
         return false;
       }
-      const MatN V1 = w_lu.solve(Ak);  // W^-1 A_k
-      const MatN H_next = sym(Hk + V1.transpose() * Hk * Ak);
+      V1 = w_lu.solve(Ak);  // W^-1 A_k
+      // H_{k+1} - H_k = A_k' H_k W^-1 A_k, symmetric up to rounding (H_k W^-1 = W^-T H_k).
+      T.noalias() = mul(Hk, V1);
+      W.noalias() = mul(Ak.transpose(), T);
+      Hk += 0.5 * (W + W.transpose());
       // The norm, not only the entries: an iterate near 1e160 (an unstabilizable or boundary
       // mode) overflows the norm, and inf <= inf would pass the convergence test below.
-      const double h_norm = H_next.norm();
+      const double h_norm = Hk.norm();
       if (!std::isfinite(h_norm)) {
         a.why = fmt::format("the iteration diverged at doubling {} (no stabilizing solution)", k);
         return false;
       }
-      const bool converged = (H_next - Hk).norm() <= kStepTolerance * h_norm;
-      Hk = H_next;
-      if (converged) {  // G_k and A_k are not needed any more: their update is skipped
+      if (W.norm() <= kStepTolerance * h_norm) {  // G_k and A_k are not needed any more: no update
         X = Hk;
         return true;
       }
-      const MatN V2 = w_lu.solve(Gk);  // W^-1 G_k
-      Gk = sym(Gk + Ak * V2 * Ak.transpose());
-      Ak = (Ak * V1).eval();
+      V2 = w_lu.solve(Gk);  // W^-1 G_k
+      T.noalias() = mul(Ak, V2);
+      W.noalias() = mul(T, Ak.transpose());
+      Gk += 0.5 * (W + W.transpose());
+      T.noalias() = mul(Ak, V1);
+      Ak.swap(T);
     }
     a.why = fmt::format("no convergence in {} doublings", kMaxDoublings);
     return false;
@@ -207,7 +247,7 @@ struct Kernel {
       relative = relative1;
     }
     const MatN Ac = A - B * K;
-    const Eigen::Matrix<std::complex<double>, N, 1> eig = Eigen::EigenSolver<MatN>(Ac, false).eigenvalues();
+    const typename Eigen::EigenSolver<MatN>::EigenvalueType eig = Eigen::EigenSolver<MatN>(Ac, false).eigenvalues();
     const double margin = std::sqrt(kEps);
     for (Eigen::Index i = 0; i < eig.size(); ++i) {
       const std::complex<double> l = eig(i);
@@ -234,21 +274,25 @@ struct Kernel {
   }
 };
 
+// Problems up to this size run on stack storage (dynamic sizes, fixed maximum: no heap allocation
+// until the result is copied out).
+constexpr int kMaxStackSize = 20;
+
 // Instantiated once, in riccati_fixed.cpp.
 extern template struct Kernel<2, 1>;
 extern template struct Kernel<5, 1>;
+extern template struct Kernel<Eigen::Dynamic, Eigen::Dynamic, kMaxStackSize, kMaxStackSize>;
 
 /// The kernel on validated data (shapes, finiteness, Q and R symmetric, R > 0 checked by the
-/// caller), fixed-size when N, M are.
-template <int N, int M>
-Attempt solve(Equation eq, const Eigen::Matrix<double, N, N>& A, const Eigen::Matrix<double, N, M>& B,
-              const Eigen::Matrix<double, N, N>& Q, const Eigen::Matrix<double, M, M>& R,
-              const Eigen::Matrix<double, N, M>& S) {
-  return Kernel<N, M>(eq, A, B, Q, R, S).run();
+/// caller), fixed-size when N, M are, with stack storage when MaxN, MaxM are.
+template <int N, int M, int MaxN = N, int MaxM = M>
+Attempt solve(Equation eq, const Mat<N, N, MaxN, MaxN>& A, const Mat<N, M, MaxN, MaxM>& B,
+              const Mat<N, N, MaxN, MaxN>& Q, const Mat<M, M, MaxM, MaxM>& R, const Mat<N, M, MaxN, MaxM>& S) {
+  return Kernel<N, M, MaxN, MaxM>(eq, A, B, Q, R, S).run();
 }
 
 /// Dispatch of validated dynamic-size data: the fixed-size kernel for (n, m) = (2, 1), (5, 1),
-/// else the dynamic one (riccati_fixed.cpp).
+/// the stack-storage one for n, m <= kMaxStackSize, else the dynamic one (riccati_fixed.cpp).
 Attempt solve_any_size(Equation eq, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
                        const Eigen::MatrixXd& R, const Eigen::MatrixXd& S);
 
