@@ -70,17 +70,6 @@ struct Kernel {
 
   static MatN sym(const MatN& M_) { return 0.5 * (M_ + M_.transpose()); }
 
-  /// l r, coefficient by coefficient for stack-storage sizes: there Eigen's blocked product
-  /// (packing, a kernel tuned for large blocks) costs several times more per flop.
-  template <class L, class Rt>
-  static auto mul(const L& l, const Rt& r) {
-    if constexpr (MaxN != Eigen::Dynamic) {
-      return l.lazyProduct(r);
-    } else {
-      return l * r;
-    }
-  }
-
   /// Gain K(X), residual F(X) and the relative residual (definitions of riccati.h, E = I).
   /// False when the gain's matrix is singular.
   bool evaluate(const MatN& X, MatMN& K, MatN& F, double& relative) const {
@@ -113,11 +102,11 @@ struct Kernel {
   static MatN smith(MatN T, MatN D) {
     MatN work(T.rows(), T.cols()), increment(T.rows(), T.cols());
     for (int j = 0; j < kMaxSmith; ++j) {
-      work.noalias() = mul(T.transpose(), D);
-      increment.noalias() = mul(work, T);
+      work.noalias() = T.transpose() * D;
+      increment.noalias() = work * T;
       D += increment;
       if (!(increment.norm() > 1e-8 * D.norm())) break;
-      work.noalias() = mul(T, T);
+      work.noalias() = T * T;
       T.swap(work);
     }
     return sym(D);
@@ -165,14 +154,10 @@ struct Kernel {
         a.why = fmt::format("the Cayley transform is singular for gamma = {:.3g}", gamma);
         return false;
       }
-      // The factorizations of A_g and W' serve their transposes too (Q A_g^-1 = (A_g^-T Q)' as
-      // Q = Q'); a transposed solve is evaluated by assignment only.
-      const MatN Ag_inv_t_Q = ag_lu.transpose().solve(Hk);
-      const MatN Q_Ag_inv = Ag_inv_t_Q.transpose();
-      const MatN W_inv_Q_Ag_inv = wt_lu.transpose().solve(Q_Ag_inv);
+      const MatN Q_Ag_inv = Eigen::PartialPivLU<MatN>(Ag.transpose()).solve(Hk).transpose();  // Q A_g^-1 (Q = Q')
       Ak = I + 2 * gamma * wt_lu.solve(I);
       Gk = sym(2 * gamma * wt_lu.solve(Ag_inv_G.transpose()).transpose());
-      Hk = sym(2 * gamma * W_inv_Q_Ag_inv);
+      Hk = sym(2 * gamma * Eigen::PartialPivLU<MatN>(W).solve(Q_Ag_inv));
     }
     return iterate(Ak, Gk, Hk, X, a);
   }
@@ -184,7 +169,7 @@ struct Kernel {
     MatN W(n, n), V1(n, n), V2(n, n), T(n, n);
     for (int k = 0; k < kMaxDoublings; ++k) {
       a.doublings = k + 1;
-      W.noalias() = mul(Gk, Hk);
+      W.noalias() = Gk * Hk;
       W.diagonal().array() += 1.0;
       w_lu.compute(W);
       // The rcond estimate, not the cheaper spread of the LU's pivots: with the pivots alone the
@@ -196,8 +181,8 @@ struct Kernel {
       }
       V1 = w_lu.solve(Ak);  // W^-1 A_k
       // H_{k+1} - H_k = A_k' H_k W^-1 A_k, symmetric up to rounding (H_k W^-1 = W^-T H_k).
-      T.noalias() = mul(Hk, V1);
-      W.noalias() = mul(Ak.transpose(), T);
+      T.noalias() = Hk * V1;
+      W.noalias() = Ak.transpose() * T;
       Hk += 0.5 * (W + W.transpose());
       // The norm, not only the entries: an iterate near 1e160 (an unstabilizable or boundary
       // mode) overflows the norm, and inf <= inf would pass the convergence test below.
@@ -211,10 +196,10 @@ struct Kernel {
         return true;
       }
       V2 = w_lu.solve(Gk);  // W^-1 G_k
-      T.noalias() = mul(Ak, V2);
-      W.noalias() = mul(T, Ak.transpose());
+      T.noalias() = Ak * V2;
+      W.noalias() = T * Ak.transpose();
       Gk += 0.5 * (W + W.transpose());
-      T.noalias() = mul(Ak, V1);
+      T.noalias() = Ak * V1;
       Ak.swap(T);
     }
     a.why = fmt::format("no convergence in {} doublings", kMaxDoublings);
