@@ -134,7 +134,12 @@ TEST_CASE("the fast-sampling lower bounds rise to the lifted sampled-data norm",
         INFO(c.name << (delay ? " delayed" : "") << ": N = " << N << " bound " << bound << ", lifted [" << exact.lower
                     << ", " << exact.norm << "], gap " << gap);
         CHECK(bound <= exact.norm * (1 + 1e-9));  // a lower bound
-        CHECK(bound >= previous * (1 - 1e-9));    // nested input sets: nondecreasing
+        // Nested input sets: nondecreasing, up to the bound's own rounding (the N-substep system's
+        // exponentials and factorizations): for the QBall-X4 case at 100 Hz the bounds of N = 4,
+        // 8, 16 differ by 4e-8, -4e-9 and 1.3e-8 relative, and a change in the last bits of the
+        // H2 controller (session 9's Riccati kernel) turned the 4 -> 8 step from a rise into that
+        // fall; the converging steps before it are 1e-7 and more.
+        CHECK(bound >= previous * (1 - 2e-8));
         // Converging, about 4x per doubling, until the gap reaches the bisection's 1e-6.
         if (previous_gap > 1e-5) CHECK(gap < 0.6 * previous_gap);
         previous = bound;
