@@ -247,21 +247,23 @@ std::string margin_text(bool has_loop, const LoopDelayMargin& m) {
 
 // The recommendation: the rule over the pairs; a winner that rejection() refuses is skipped and
 // the rule runs again. Returns the index of the recommended pair (none: no pair passes).
+// `flown`: the controllers of every loop as flown so far (the per-loop picks, the earlier axes'
+// recommendations), the vehicle of the nonlinear check; a recommended pair replaces this axis'.
 std::optional<std::size_t> recommend_pair(const CascadeAnalysisOptions& o, const AxisWork& w,
                                           const std::vector<std::size_t>& order, double Ti, double To,
-                                          std::map<CascadeLoop, StateSpace>& recommended, CascadeAxisResult& r) {
+                                          std::map<CascadeLoop, StateSpace>& flown, CascadeAxisResult& r) {
   std::vector<bool> excluded(r.pairs.size(), false);
   std::vector<std::string> rejected;
   std::optional<std::size_t> chosen;
   while (const CascadePair* best = best_pair(r.pairs, order, excluded)) {
     const std::size_t i = static_cast<std::size_t>(best - r.pairs.data());
-    std::map<CascadeLoop, StateSpace> k = recommended;
+    std::map<CascadeLoop, StateSpace> k = flown;
     if (w.pair_inner[i]) k[*w.spec.inner] = *w.pair_inner[i]->controller;
     if (w.pair_outer[i]) k[*w.spec.outer] = *w.pair_outer[i]->controller;
     const std::string why = rejection(o, w, i, Ti, To, k, r.recommended_margins);
     if (why.empty()) {
       r.recommended = *best;
-      recommended = k;
+      flown = k;
       chosen = i;
       break;
     }
@@ -291,7 +293,7 @@ std::optional<std::size_t> recommend_pair(const CascadeAnalysisOptions& o, const
 }
 
 CascadeAxisResult analyze_axis(const CascadeDesign& d, const CascadeAnalysisOptions& o, CascadeAxis a,
-                               std::map<CascadeLoop, StateSpace>& recommended) {
+                               std::map<CascadeLoop, StateSpace>& flown) {
   const double Ti = 1.0 / o.design.inner_rate_hz,
                To = Ti * std::lround(o.design.inner_rate_hz / o.design.outer_rate_hz);
   AxisWork w{axis_spec(o.parameters, a), {}, {}, {}, {}};
@@ -325,10 +327,10 @@ CascadeAxisResult analyze_axis(const CascadeDesign& d, const CascadeAnalysisOpti
   // Simplest first: by the sum of the two method positions, then the inner one.
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t x, std::size_t y) { return x / no + x % no < y / no + y % no; });
-  const std::optional<std::size_t> chosen = recommend_pair(o, w, order, Ti, To, recommended, r);
-  const std::size_t flown = chosen.value_or(per_loop);
-  r.flown = r.pairs[flown];
-  const MultirateLoop flown_loop = pair_loop(w.spec, w.pair_inner[flown], w.pair_outer[flown], Ti, To);
+  const std::optional<std::size_t> chosen = recommend_pair(o, w, order, Ti, To, flown, r);
+  const std::size_t i = chosen.value_or(per_loop);
+  r.flown = r.pairs[i];
+  const MultirateLoop flown_loop = pair_loop(w.spec, w.pair_inner[i], w.pair_outer[i], Ti, To);
   r.poles = multirate_poles(lift_multirate(flown_loop));
   r.margins = chosen ? r.recommended_margins : multirate_delay_margins(flown_loop, o.margin_search);
   return r;
