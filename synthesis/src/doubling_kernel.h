@@ -1,8 +1,9 @@
 #pragma once
 // The structured doubling kernel behind riccati_doubling.h and the default path of care / dare
 // (private to synthesis/src). One template for fixed-size (N, M known), bounded dynamic-size
-// (N, M dynamic, at most MaxN x MaxM: stack storage too) and dynamic-size (Eigen::Dynamic) data;
-// the first two allocate nothing on the heap until the result is copied out.
+// (N, M dynamic, at most MaxN x MaxM: the matrices on the stack too) and dynamic-size
+// (Eigen::Dynamic) data; the fixed-size one allocates nothing on the heap until the result is
+// copied out (for the bounded one that is not checked).
 //
 // Stages: (1) the cross term is removed and G = B R^-1 B' formed; (2) CARE only: the Cayley
 // transform to a symplectic pencil; (3) doubling until the step is below 1e-9 relative (the
@@ -166,7 +167,7 @@ struct Kernel {
   /// the products go into storage made once for all steps.
   bool iterate(MatN& Ak, MatN& Gk, MatN& Hk, MatN& X, Attempt& a) const {
     Eigen::PartialPivLU<MatN> w_lu(n);
-    MatN W(n, n), V1(n, n), V2(n, n), T(n, n);
+    MatN W(n, n), V1(n, n), V2(n, n), T(n, n), step(n, n);
     for (int k = 0; k < kMaxDoublings; ++k) {
       a.doublings = k + 1;
       W.noalias() = Gk * Hk;
@@ -182,8 +183,8 @@ struct Kernel {
       V1 = w_lu.solve(Ak);  // W^-1 A_k
       // H_{k+1} - H_k = A_k' H_k W^-1 A_k, symmetric up to rounding (H_k W^-1 = W^-T H_k).
       T.noalias() = Hk * V1;
-      W.noalias() = Ak.transpose() * T;
-      Hk += 0.5 * (W + W.transpose());
+      step.noalias() = Ak.transpose() * T;
+      Hk += 0.5 * (step + step.transpose());
       // The norm, not only the entries: an iterate near 1e160 (an unstabilizable or boundary
       // mode) overflows the norm, and inf <= inf would pass the convergence test below.
       const double h_norm = Hk.norm();
@@ -191,14 +192,14 @@ struct Kernel {
         a.why = fmt::format("the iteration diverged at doubling {} (no stabilizing solution)", k);
         return false;
       }
-      if (W.norm() <= kStepTolerance * h_norm) {  // G_k and A_k are not needed any more: no update
+      if (step.norm() <= kStepTolerance * h_norm) {  // G_k and A_k are not needed any more: no update
         X = Hk;
         return true;
       }
       V2 = w_lu.solve(Gk);  // W^-1 G_k
       T.noalias() = Ak * V2;
-      W.noalias() = T * Ak.transpose();
-      Gk += 0.5 * (W + W.transpose());
+      step.noalias() = T * Ak.transpose();
+      Gk += 0.5 * (step + step.transpose());
       T.noalias() = Ak * V1;
       Ak.swap(T);
     }
@@ -259,8 +260,8 @@ struct Kernel {
   }
 };
 
-// Problems up to this size run on stack storage (dynamic sizes, fixed maximum: no heap allocation
-// until the result is copied out).
+// Problems up to this size run on stack storage (dynamic sizes, fixed maximum: the matrices
+// need no heap).
 constexpr int kMaxStackSize = 20;
 
 // Instantiated once, in riccati_fixed.cpp.
