@@ -54,8 +54,7 @@ DdsperfBaseline parse_ddsperf(const std::string& text) {
   return b;
 }
 
-DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, int round) {
-  const std::string tag = round_tag(o, round);
+DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, const std::string& tag) {
   const std::string domain = std::to_string(o.domain), secs = fmt::format("{}", std::ceil(o.duration_s) + 2);
   try {
     ChildProcess pong({"ddsperf", "-i", domain, "-D", fmt::format("{}", std::ceil(o.duration_s) + 4), "pong"},
@@ -247,11 +246,13 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o, const BenchControl
     BenchRound r;
     const std::string tag = round_tag(o, round);
     r.cyclictest = run_cyclictest(o, tag, [&] { std::tie(r.controller, r.plant) = run_loop(o, controller, tag, ""); });
-    r.ddsperf = run_ddsperf(o, b.payload_bytes, round);
-    if (!o.flight_file.empty())
+    r.ddsperf = run_ddsperf(o, b.payload_bytes, tag);
+    if (!o.flight_file.empty()) {
       r.cascade_cyclictest = run_cyclictest(o, "cascade_" + tag, [&] {
         std::tie(r.cascade_attitude, r.cascade_position, r.cascade_plant) = run_cascade_loop(o, "cascade_" + tag);
       });
+      r.ddsperf_after_cascade = run_ddsperf(o, b.payload_bytes, "after_cascade_" + tag);
+    }
     if (!o.secure_dir.empty())
       std::tie(r.secure_controller, r.secure_plant) = run_loop(o, controller, "secure_" + tag, o.secure_dir);
     b.rounds.push_back(std::move(r));
@@ -270,11 +271,17 @@ double BenchRound::secure_latency_p50_over_plain() const {
   return plain > 0 ? secure_plant["latency_ns"]["p50_ns"].get<double>() / plain : 0.0;
 }
 
+double BenchRound::cascade_rtt_p50_ns() const {
+  double sum = 0;
+  int n = 0;
+  for (const DdsperfBaseline* d : {&ddsperf, &ddsperf_after_cascade})
+    if (d->ran && d->half_rtt_p50_ns > 0) sum += 2 * d->half_rtt_p50_ns, ++n;
+  return n > 0 ? sum / n : 0.0;
+}
+
 double BenchRound::cascade_latency_p50_over_rtt() const {
-  const double rtt50 = 2 * ddsperf.half_rtt_p50_ns;
-  return !cascade_plant.is_null() && ddsperf.ran && rtt50 > 0
-             ? cascade_plant["latency_ns"]["p50_ns"].get<double>() / rtt50
-             : 0.0;
+  const double rtt50 = cascade_rtt_p50_ns();
+  return !cascade_plant.is_null() && rtt50 > 0 ? cascade_plant["latency_ns"]["p50_ns"].get<double>() / rtt50 : 0.0;
 }
 
 double BenchRound::cascade_wake_p99_over_cyclictest() const {
@@ -337,6 +344,8 @@ void add_cascade_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
     j["rounds"][i]["ratios"]["cascade_latency_p50_over_rtt"] = latency_ratios.back();
     j["rounds"][i]["ratios"]["cascade_wake_p99_over_cyclictest"] = wake_ratios.back();
     j["rounds"][i]["cascade_latency_ns"] = r.cascade_plant["latency_ns"];
+    j["rounds"][i]["cascade_rtt_p50_ns"] = r.cascade_rtt_p50_ns();
+    j["rounds"][i]["rtt_after_cascade_p50_ns"] = 2 * r.ddsperf_after_cascade.half_rtt_p50_ns;
     j["rounds"][i]["cascade_cyclictest_p99_ns"] = r.cascade_cyclictest.latency_ns.p99_ns;
   }
   const BenchRound& t = b.rounds[median_round(latency_ratios)];

@@ -286,9 +286,6 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
       if (!wait_for_setpoint(*sp_reader, sp_pin, *sp_waitset, m->source, m->seq / ratio, o.wait_s, stop, sp)) return;
       if (usable_setpoint(sp, s))
         loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
-    } else if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0 && usable_setpoint(sp, s)) {
-      loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status),
-                        now_s);  // a new one
     }
     double age_ns = std::nan("");
     const int age = m ? judge.judge(*m, s, age_ns) : -1;
@@ -312,6 +309,11 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
       row[c++] = age >= 0 ? age_ns : std::nan("");
       log->push(row);
     }
+    // In real time the set-point is taken after the command is out, for the next step: its read
+    // is off the sensor-to-command path, and a set-point that arrives at 100 Hz waits at most one
+    // inner period more (2 ms at 500 Hz, against the loop's 211 ms motion-capture delay margin).
+    if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0 && usable_setpoint(sp, s))
+      loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
   };
 
   ArrivalDriver driver(Ts, peer_timeout_ns(o), step);

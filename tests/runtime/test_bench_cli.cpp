@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "node_fixture.h"
+#include "sdtk/runtime/bench.h"
 
 using namespace sdtk;
 
@@ -55,6 +56,29 @@ TEST_CASE("bench runtime: one short round per rate, every documented key, baseli
   CHECK(c["position"]["steps"].get<long>() > 50);
   CHECK(run["ratios"]["cascade_latency_p50_over_rtt"].get<double>() > 0);
   CHECK(run["rounds"][0]["ratios"].contains("cascade_wake_p99_over_cyclictest"));
+  // The cascade's baseline brackets it: ddsperf ran before and after, and the ratio is over their mean.
+  const auto& round = run["rounds"][0];
+  CHECK(round["rtt_after_cascade_p50_ns"].get<double>() > 0);
+  CHECK(round["cascade_rtt_p50_ns"].get<double>() ==
+        Approx((round["rtt_p50_ns"].get<double>() + round["rtt_after_cascade_p50_ns"].get<double>()) / 2));
+  CHECK(round["ratios"]["cascade_latency_p50_over_rtt"].get<double>() ==
+        Approx(round["cascade_latency_ns"]["p50_ns"].get<double>() / round["cascade_rtt_p50_ns"].get<double>()));
   CHECK(c["extra_latency_p50_ns"].get<double>() ==
         Approx(c["latency_ns"]["p50_ns"].get<double>() - run["latency_ns"]["p50_ns"].get<double>()));
+}
+
+TEST_CASE("bench runtime: the cascade's baseline is the mean of the round trips before and after it") {
+  runtime::BenchRound r;
+  r.cascade_plant = {{"latency_ns", {{"p50_ns", 9e4}}}};
+  CHECK(r.cascade_rtt_p50_ns() == 0.0);  // no baseline: no ratio is made up
+  CHECK(r.cascade_latency_p50_over_rtt() == 0.0);
+  r.ddsperf.ran = true;
+  r.ddsperf.half_rtt_p50_ns = 2e4;
+  CHECK(r.cascade_rtt_p50_ns() == 4e4);  // only the one before ran
+  r.ddsperf_after_cascade.ran = true;
+  r.ddsperf_after_cascade.half_rtt_p50_ns = 5e4;
+  CHECK(r.cascade_rtt_p50_ns() == 7e4);
+  CHECK(r.cascade_latency_p50_over_rtt() == Approx(9.0 / 7.0));
+  r.ddsperf.ran = false;  // only the one after
+  CHECK(r.cascade_rtt_p50_ns() == 1e5);
 }

@@ -39,12 +39,18 @@ struct BenchRound {
   /// With BenchOptions::secure_dir: the same loop with DDS Security, right after (empty otherwise).
   nlohmann::json secure_controller;
   nlohmann::json secure_plant;
-  /// With BenchOptions::flight_file: the cascade right after, cyclictest beside its attitude node.
+  /// With BenchOptions::flight_file: the cascade right after, cyclictest beside its attitude node,
+  /// and ddsperf again after it, so that the cascade's baseline brackets it (ddsperf before and
+  /// after): on a shared VM the round trip drifts by up to 2x between runs seconds apart.
   nlohmann::json cascade_attitude, cascade_position, cascade_plant;
   CyclictestBaseline cascade_cyclictest;
+  DdsperfBaseline ddsperf_after_cascade;
+  /// The cascade's baseline: the mean of the round trip p50s before and after it (the one that
+  /// ran, if only one did; 0 if neither).
+  double cascade_rtt_p50_ns() const;
   double latency_p50_over_rtt() const;  ///< 0 when ddsperf did not run
   /// The cascade's inner loop: IMU sample written to its motor command received (the plant's
-  /// latency_ns), p50 over the ddsperf round trip; 0 without the cascade or ddsperf.
+  /// latency_ns), p50 over cascade_rtt_p50_ns(); 0 without the cascade or ddsperf.
   double cascade_latency_p50_over_rtt() const;
   /// The attitude node's wake-up p99 over the cyclictest run beside it (0 without either).
   double cascade_wake_p99_over_cyclictest() const;
