@@ -83,7 +83,7 @@ std::vector<CompareDesign> designs_from(const CompareArgs& a, const qball::Param
             fmt::format("--x0 has {} entries, the {} plant {} states", a.x0.size(), d.name, d.plant.states()));
       d.x0.setZero();
       for (std::size_t i = 0; i < a.x0.size(); ++i) d.x0(i) = a.x0[i];
-      if (d.qball_measurement && d.x0(0) == 0.0) throw InputError("--x0: the QBall-X4 simulation needs X(0) != 0");
+      if (d.vehicle && d.x0(0) == 0.0) throw InputError("--x0: the QBall-X4 simulation needs X(0) != 0");
     }
   }
   if (!a.controller.empty()) {

@@ -485,7 +485,7 @@ Flight flight_of(const Comparison& c, const RateResult& x, bool task) {
 // offset and the waypoint task (the QBall-X4 designs).
 void flight_figure(const Comparison& c, const fs::path& dir, const std::string& d, std::string& script) {
   const DesignSummary* s = summary_of(c, d);
-  if (!s || s->simulated_plant != SimulatedPlant::kNonlinearQBall) return;
+  if (!s || s->simulated_plant != SimulatedPlant::kVehicle) return;
   std::vector<const MethodResult*> rows;
   for (const auto& r : c.results)
     if (r.design == d && r.method != CompareMethod::kContinuous) rows.push_back(&r);
@@ -629,8 +629,10 @@ void write_design_table(const Comparison& c, const DesignSummary& s, std::ofstre
   if (s.prewarp_rad_s) out << fmt::format(", prewarp at the loop gain crossover {:.6g} rad/s", *s.prewarp_rad_s);
   out << fmt::format(
       ".\n\nAt the lab rate ({:g} Hz; the continuous row is the reference){}:\n\n", c.options.lab_rate_hz,
-      s.simulated_plant == SimulatedPlant::kNone ? ""
-                                                 : fmt::format("; simulation of the {}", to_string(s.simulated_plant)));
+      s.simulated_plant == SimulatedPlant::kNone
+          ? ""
+          : fmt::format("; simulation of the {}",
+                        s.simulated_plant == SimulatedPlant::kVehicle ? s.vehicle : to_string(s.simulated_plant)));
   // The linear plant's first state has the file's units, not metres.
   out << fmt::format(
       "| method | Ts_max [s] | stable | spectral radius | cost | cost ratio | H2 norm | settling [s] | "
@@ -660,7 +662,7 @@ void write_design_table(const Comparison& c, const DesignSummary& s, std::ofstre
   }
   if (!notes.empty()) out << fmt::format("\nNotes:\n\n{}\n", fmt::join(notes, "\n"));
   write_margins_table(c, s, out);
-  if (s.simulated_plant == SimulatedPlant::kNonlinearQBall)
+  if (s.simulated_plant == SimulatedPlant::kVehicle)
     out << fmt::format("\n![flight](flight_{0}.png)\n\n![task](task_{0}.png)\n", s.design);
   out << fmt::format("\n![responses](response_{0}.png)\n\n![poles](poles_{0}.png)\n", s.design);
 }

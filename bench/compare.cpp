@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "sdtk/discretize/compare.h"
+#include "sdtk/lab/axis_hybrid.h"
 #include "sdtk/lab/qball_designs.h"
 #include "sdtk/synthesis/h2.h"
 
@@ -67,10 +68,10 @@ BENCHMARK(BM_MarginsH2LabRate)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_LabRateNonlinearRun(benchmark::State& state) {
   const CompareDesign d = lab::qball_h2_design({});
-  HybridSetup s;
-  s.measurement = *d.qball_measurement;
+  lab::QballAxisSetup s;
+  s.measurement = d.plant.C2.leftCols(5);  // as qball_h2_design flies it (qball_axis_vehicle)
   const StateSpace k = h2_synthesis(sampled_h2_plant(d.plant, 0.002)).controller;
-  for (auto _ : state) benchmark::DoNotOptimize(simulate_hybrid(k, s));
+  for (auto _ : state) benchmark::DoNotOptimize(lab::simulate_qball_axis(k, s));
 }
 BENCHMARK(BM_LabRateNonlinearRun)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -33,8 +33,9 @@ void validate(const std::vector<CompareDesign>& designs, const CompareOptions& o
     if (d.x0.size() != d.plant.states())
       throw InputError(fmt::format("compare: design '{}' x0 has {} entries, the plant {} states", d.name, d.x0.size(),
                                    d.plant.states()));
-    if (d.qball_measurement && (d.plant.states() < 5 || d.qball_measurement->cols() != 5))
-      throw InputError(fmt::format("compare: design '{}' cannot drive the QBall-X4 simulation", d.name));
+    if (d.vehicle && !d.vehicle->simulate)
+      throw InputError(fmt::format("compare: design '{}' has a vehicle without a simulation", d.name));
+    if (d.vehicle && d.vehicle->check) d.vehicle->check(d);
     if (!o.uncertainty.empty() && !d.plant_of)
       throw InputError(fmt::format("compare: parameter uncertainty ({}) needs a parameter model; design '{}' has none",
                                    o.uncertainty.source, d.name));

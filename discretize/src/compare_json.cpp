@@ -105,7 +105,7 @@ nlohmann::json options_json(const Comparison& c) {
   j["max_saturated_fraction"] = c.options.max_saturated_fraction;
   j["max_tilt_rad"] = c.options.max_tilt_rad;
   const bool vehicle = std::any_of(c.summaries.begin(), c.summaries.end(), [](const DesignSummary& s) {
-    return s.simulated_plant == SimulatedPlant::kNonlinearQBall;
+    return s.simulated_plant == SimulatedPlant::kVehicle;
   });
   // The QBall-X4 model the designs and simulations were made with (the CLI sets it unless
   // --plant); a caller's QBall-X4 comparison without one used Table 3.1.

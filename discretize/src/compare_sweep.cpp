@@ -32,27 +32,9 @@ void require_state_feedback(const CompareDesign& d, CompareMethod m) {
                     to_string(m), d.name));
 }
 
-HybridSetup simulation_setup(const CompareDesign& d, const CompareOptions& o) {
-  HybridSetup s;
-  s.parameters = o.parameters;
-  s.measurement = *d.qball_measurement;
-  s.initial_X_m = d.x0(0);
-  s.duration_s = o.simulation_s;
-  s.computation_delay = o.computation_delay;
-  s.seed = o.seed;
-  return s;
-}
-
-HybridSetup task_setup(const CompareDesign& d, const CompareOptions& o, bool record) {
-  HybridSetup s = simulation_setup(d, o);
-  s.task = o.task;
-  s.record = record;
-  return s;
-}
-
 // The linear simulation needs a non-zero first state (its metrics are relative to it).
 bool simulates_linear(const CompareDesign& d, const CompareOptions& o) {
-  return o.simulate && !d.qball_measurement && d.x0.size() > 0 && d.x0(0) != 0.0;
+  return o.simulate && !d.vehicle && d.x0.size() > 0 && d.x0(0) != 0.0;
 }
 
 LinearSimulationSetup linear_setup(const CompareDesign& d, const CompareOptions& o, bool record) {
@@ -66,7 +48,17 @@ LinearSimulationSetup linear_setup(const CompareDesign& d, const CompareOptions&
 
 constexpr const char* kNoDisturbedLinear = "simulation_disturbed and simulation_task: only for the nonlinear QBall-X4";
 
-// A design without the QBall-X4: the linear plant's run from x0 under controller k into r,
+// The vehicle's runs of controller k into r.
+void fly_vehicle(const CompareDesign& d, const StateSpace& k, const CompareOptions& o, bool record, RateResult& r) {
+  VehicleRuns runs = d.vehicle->simulate({d, k, o, record});
+  r.simulation = runs.offset.metrics;
+  r.response = std::move(runs.offset.trajectory);
+  r.simulation_disturbed = runs.disturbed;
+  r.simulation_task = runs.task.metrics;
+  r.response_task = std::move(runs.task.trajectory);
+}
+
+// A design without a vehicle model: the linear plant's run from x0 under controller k into r,
 // or the note why there is none.
 void simulate_linear_plant(const CompareDesign& d, const StateSpace& k, const CompareOptions& o, bool record,
                            RateResult& r) {
@@ -120,15 +112,9 @@ RateResult continuous_result(const CompareDesign& d, const DesignSummary& summar
   r.cost_ratio = 1.0;
   r.h2_norm = summary.continuous_h2;
   r.hinf_norm = summary.continuous_hinf;
-  if (o.simulate && d.qball_measurement) {
-    HybridSetup s = simulation_setup(d, o);
-    s.record = true;
-    HybridResult sim = simulate_continuous(d.controller, s);
-    r.simulation = sim.metrics;
-    r.response = std::move(sim.trajectory);
-    HybridResult task = simulate_continuous(d.controller, task_setup(d, o, true));
-    r.simulation_task = task.metrics;
-    r.response_task = std::move(task.trajectory);
+  if (o.simulate && d.vehicle) {
+    fly_vehicle(d, d.controller, o, true, r);
+    r.simulation_disturbed.reset();
     r.note = "disturbed simulation only for sampled loops";
   } else {
     simulate_linear_plant(d, d.controller, o, true, r);
@@ -162,18 +148,8 @@ RateResult sampled_result(const CompareDesign& d, CompareMethod m, double Ts, co
   r.delay_margin = delay_margin(d.plant, k, o.computation_delay, o.delay_margin);
   r.gain_margin = gain_margin(d.plant, k, o.computation_delay, o.gain_margin);
   if (draws) r.robust = robust_statistics(*draws, k, o.computation_delay, d.x0);
-  if (o.simulate && d.qball_measurement) {
-    HybridSetup s = simulation_setup(d, o);
-    s.record = record;
-    HybridResult clean = simulate_hybrid(k, s);
-    r.simulation = clean.metrics;
-    r.response = std::move(clean.trajectory);
-    s.record = false;
-    s.disturbances = true;
-    r.simulation_disturbed = simulate_hybrid(k, s).metrics;
-    HybridResult task = simulate_hybrid(k, task_setup(d, o, record));
-    r.simulation_task = task.metrics;
-    r.response_task = std::move(task.trajectory);
+  if (o.simulate && d.vehicle) {
+    fly_vehicle(d, k, o, record, r);
   } else {
     simulate_linear_plant(d, k, o, record, r);
   }
@@ -193,9 +169,10 @@ DesignSummary summarize(const CompareDesign& d, const CompareOptions& o) {
   if (std::find(d.methods.begin(), d.methods.end(), CompareMethod::kPrewarp) != d.methods.end())
     s.prewarp_rad_s = crossover_frequency(d.plant, d.controller);
   s.simulated_plant = !o.simulate              ? SimulatedPlant::kNone
-                      : d.qball_measurement    ? SimulatedPlant::kNonlinearQBall
+                      : d.vehicle              ? SimulatedPlant::kVehicle
                       : simulates_linear(d, o) ? SimulatedPlant::kLinear
                                                : SimulatedPlant::kNone;
+  if (s.simulated_plant == SimulatedPlant::kVehicle) s.vehicle = d.vehicle->name;
   return s;
 }
 

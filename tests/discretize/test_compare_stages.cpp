@@ -6,12 +6,16 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "sdtk/discretize/c2d.h"
 #include "sdtk/discretize/compare.h"
 #include "sdtk/discretize/compare_stages.h"
+#include "sdtk/discretize/hybrid.h"
 #include "sdtk/discretize/lqrd.h"
 #include "sdtk/synthesis/lqr.h"
 
@@ -172,6 +176,134 @@ TEST_CASE("compare stages: run_parallel runs every task once and rethrows a fail
   for (const auto& n : runs) CHECK(n.load() == 1);
   std::vector<std::function<void()>> none;
   CHECK_NOTHROW(run_parallel(none));
+}
+
+TEST_CASE("compare stages: without a vehicle each controller is simulated on the linear plant", "[compare]") {
+  const CompareDesign d = lqr_design(double_integrator());
+  REQUIRE_FALSE(d.vehicle);
+  const CompareOptions o = two_rates();
+  const Comparison c = compare({d}, o);
+  CHECK(c.summaries[0].simulated_plant == SimulatedPlant::kLinear);
+  CHECK(c.summaries[0].vehicle.empty());
+  LinearSimulationSetup s;
+  s.x0 = d.x0;
+  s.duration_s = o.simulation_s;
+  for (const auto& r : c.results) {
+    for (const auto& x : r.rates) {
+      INFO(to_string(r.method) << " Ts " << x.Ts_s);
+      REQUIRE(x.simulation);
+      CHECK_FALSE(x.simulation_disturbed);  // no disturbance model
+      CHECK_FALSE(x.simulation_task);       // no task: the vehicle checks pass
+      CHECK_FALSE(x.simulation->saturated_s);
+      const StateSpace k = r.method == CompareMethod::kContinuous
+                               ? d.controller
+                               : discrete_controller(d, r.method, x.Ts_s, std::nullopt);
+      // The run is simulate_linear's from x0 (the same numbers, not a second model).
+      const HybridMetrics direct = simulate_linear(d.plant, k, s).metrics;
+      CHECK(x.simulation->peak_u == direct.peak_u);
+      CHECK(x.simulation->settling_time_s == direct.settling_time_s);
+    }
+  }
+  REQUIRE(c.recommendations[0].method);
+  CHECK_THAT(c.recommendations[0].reason, Contains("checked on the linear plant only"));
+}
+
+namespace {
+
+// A vehicle that records what compare() asks of it and returns runs marked by the period.
+struct CountingVehicle {
+  std::mutex mutex;
+  int checks = 0;
+  std::vector<std::pair<double, bool>> calls;  // (controller Ts, record)
+  bool diverge = false;                        // the task runs diverge
+
+  VehicleSimulation simulation() {
+    VehicleSimulation v;
+    v.name = "counting vehicle";
+    v.check = [this](const CompareDesign&) {
+      std::lock_guard lock(mutex);
+      ++checks;
+    };
+    v.simulate = [this](const VehicleRunRequest& q) {
+      {
+        std::lock_guard lock(mutex);
+        calls.emplace_back(q.controller.Ts, q.record);
+      }
+      VehicleRuns runs;
+      runs.offset.metrics.peak_u = 100.0 + q.controller.Ts;
+      runs.offset.metrics.simulated_s = q.options.simulation_s;
+      if (q.record) runs.offset.trajectory.push_back({0.0, q.design.x0(0), 0.0, 0.0});
+      if (q.controller.is_discrete()) runs.disturbed = runs.offset.metrics;
+      runs.task.metrics.simulated_s = 25.0;
+      runs.task.metrics.diverged = diverge;
+      runs.task.metrics.saturated_s = 0.0;
+      runs.task.metrics.max_tilt_rad = 0.01;
+      return runs;
+    };
+    return v;
+  }
+};
+
+}  // namespace
+
+TEST_CASE("compare stages: a vehicle is checked once and flies every controller once", "[compare]") {
+  CountingVehicle counter;
+  CompareDesign d = lqr_design(double_integrator());
+  d.vehicle = counter.simulation();
+  const CompareOptions o = two_rates();
+  const Comparison c = compare({d}, o);
+  CHECK(counter.checks == 1);
+  // continuous + (zoh, dlqr, lqrd) x 2 rates; recorded: the continuous loop and the lab rate.
+  REQUIRE(counter.calls.size() == 7);
+  int recorded = 0;
+  for (const auto& [Ts, record] : counter.calls) {
+    recorded += record ? 1 : 0;
+    CHECK(record == (Ts == 0.0 || Ts == 1.0 / o.lab_rate_hz));
+  }
+  CHECK(recorded == 4);
+  CHECK(c.summaries[0].simulated_plant == SimulatedPlant::kVehicle);
+  CHECK(c.summaries[0].vehicle == "counting vehicle");
+  for (const auto& r : c.results) {
+    for (const auto& x : r.rates) {
+      INFO(to_string(r.method) << " Ts " << x.Ts_s);
+      REQUIRE(x.simulation);
+      CHECK(x.simulation->peak_u == 100.0 + x.Ts_s);  // the vehicle's numbers, not the linear plant's
+      CHECK(x.simulation_disturbed.has_value() == (x.Ts_s > 0.0));
+      REQUIRE(x.simulation_task);
+      CHECK(x.simulation_task->simulated_s == 25.0);
+      CHECK(x.response.empty() == !(x.Ts_s == 0.0 || x.Ts_s == 1.0 / o.lab_rate_hz));
+    }
+  }
+  REQUIRE(c.recommendations[0].method);
+  CHECK_THAT(c.recommendations[0].reason, Contains("flies the 25 s waypoint task"));
+}
+
+TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and its check refuses early", "[compare]") {
+  CountingVehicle diverging;
+  diverging.diverge = true;
+  CompareDesign d = lqr_design(double_integrator());
+  d.vehicle = diverging.simulation();
+  const Comparison c = compare({d}, two_rates());
+  CHECK_FALSE(c.recommendations[0].method);
+  REQUIRE(c.recommendations[0].excluded.size() == 3);
+  for (const auto& e : c.recommendations[0].excluded) CHECK(e.check == "task");
+  // No simulation asked for: the vehicle is not flown and nothing is simulated.
+  CountingVehicle idle;
+  d.vehicle = idle.simulation();
+  CompareOptions o = two_rates();
+  o.simulate = false;
+  const Comparison none = compare({d}, o);
+  CHECK(idle.calls.empty());
+  CHECK(none.summaries[0].simulated_plant == SimulatedPlant::kNone);
+  // A check that refuses the design stops compare() before any run.
+  CountingVehicle refused;
+  d.vehicle = refused.simulation();
+  d.vehicle->check = [](const CompareDesign& x) { throw InputError("cannot fly " + x.name); };
+  CHECK_THROWS_AS(compare({d}, two_rates()), InputError);
+  CHECK(refused.calls.empty());
+  d.vehicle->simulate = nullptr;
+  d.vehicle->check = nullptr;
+  CHECK_THROWS_AS(compare({d}, two_rates()), InputError);  // a vehicle must simulate
 }
 
 TEST_CASE("compare stages: a later method replaces the best only when better by more than 0.1 %", "[compare]") {

@@ -129,7 +129,7 @@ TEST_CASE("linear simulation: an unstable sampled loop is reported diverged and 
 
 TEST_CASE("compare of a design without the QBall-X4 model simulates its linear plant", "[linear_simulation]") {
   CompareDesign d = qball_lqr_design(kTable31);
-  d.qball_measurement.reset();
+  d.vehicle.reset();
   CompareOptions o;
   o.rates_hz = {500.0, 50.0};
   o.lab_rate_hz = 500.0;

@@ -4,10 +4,11 @@
 // Tustin, prewarped Tustin; direct design by dlqr, lqrd, discrete H2) the numbers that
 // decide which one to fly: poles and spectral radius of the sampled loop, the largest
 // stable period, the exact sampled-data cost, the hybrid H2 norm (sampled_data.h), for the
-// H2 designs the sampled-data L2-induced norm (sampled_hinf.h), and the hybrid simulation
-// (hybrid.h) of the nonlinear QBall-X4, or of the linear plant for designs without the
-// QBall-X4 model. The QBall-X4 designs themselves are lab's (lab/qball_designs.h); the
-// stages of compare() are in compare_stages.h.
+// H2 designs the sampled-data L2-induced norm (sampled_hinf.h), and a hybrid simulation of
+// each controller: on the design's vehicle model when it has one (CompareDesign::vehicle, a
+// callback; the nonlinear QBall-X4 X axis of lab/axis_hybrid.h for the QBall-X4 designs),
+// else of its linear plant (hybrid.h). The QBall-X4 designs themselves are lab's
+// (lab/qball_designs.h); the stages of compare() are in compare_stages.h.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <functional>
@@ -41,6 +42,45 @@ inline const char* to_string(CompareMethod method) { return enum_name(kCompareMe
 /// True for zoh, tustin and prewarp (a continuous controller discretized at each Ts).
 bool is_emulation(CompareMethod method);
 
+struct CompareDesign;
+struct CompareOptions;
+
+/// What compare() asks a vehicle simulation (CompareDesign::vehicle) for: the runs of one
+/// controller of one design.
+struct VehicleRunRequest {
+  const CompareDesign& design;    ///< x0(0): the initial offset of the tracked output
+  const StateSpace& controller;   ///< the continuous design's (Ts = 0) or a sampled one (Ts > 0)
+  const CompareOptions& options;  ///< parameters, simulation_s, computation_delay, seed, task
+  bool record = false;            ///< keep the trajectories (the continuous loop and the lab rate)
+};
+
+/// The runs of one controller on the vehicle, in the RateResult fields they fill.
+struct VehicleRuns {
+  /// From the initial offset for options.simulation_s, undisturbed (simulation, response).
+  HybridResult offset;
+  /// The same with the vehicle's disturbances (simulation_disturbed); nullopt when there is
+  /// no such run (compare() asks for none for the continuous controller).
+  std::optional<HybridMetrics> disturbed;
+  /// The waypoint task options.task (simulation_task, response_task).
+  HybridResult task;
+};
+
+/// A vehicle model compare() flies each controller of a design on, in place of the linear
+/// plant.
+struct VehicleSimulation {
+  /// What the metrics are of, in the report's words ("nonlinear QBall-X4"; DesignSummary::vehicle).
+  std::string name;
+  /// Called by compare() for each design before any work: throws InputError when the
+  /// vehicle cannot be flown by the design (plant or measurement that do not fit). May be empty.
+  std::function<void(const CompareDesign&)> check;
+  /// The runs of request.controller: called once for the continuous controller (record
+  /// true, `disturbed` not used) and once for each sampled method and rate whose
+  /// discretization succeeded (record true at the lab rate), concurrently from compare()'s
+  /// worker threads (it must not share mutable state between calls). What it throws, compare()
+  /// rethrows.
+  std::function<VehicleRuns(const VehicleRunRequest&)> simulate;
+};
+
 /// One continuous design with what its comparison needs.
 struct CompareDesign {
   std::string name;        ///< "lqr" or "h2" (the `design` key of the JSON)
@@ -53,11 +93,13 @@ struct CompareDesign {
   /// tustin, prewarp, dh2.
   std::vector<CompareMethod> methods;
   bool report_h2 = false;  ///< compute h2 norms (the plant's B1, D21 are its noise model)
-  /// When set, the nonlinear QBall-X4 X loop is simulated with this ny x 5 measurement of
-  /// [X, X', theta, theta', v_theta]; the plant's first five states must be those.
-  /// Otherwise the linear plant (A, B2, C2, no disturbance) is simulated with
-  /// simulate_linear from x0, the metrics taken on the first state, when x0(0) != 0.
-  std::optional<Eigen::MatrixXd> qball_measurement;
+  /// When set (and CompareOptions::simulate), every controller is flown on this vehicle
+  /// model: its runs give simulation, simulation_disturbed and simulation_task (the
+  /// vehicle checks of the recommendation). Absent: the linear plant (A, B2, C2, no
+  /// disturbance) is simulated with simulate_linear from x0, the metrics taken on the first
+  /// state, when x0(0) != 0 (no disturbed run, no task: the vehicle checks pass with
+  /// "checked on the linear plant only"); with x0(0) = 0 nothing is simulated.
+  std::optional<VehicleSimulation> vehicle;
   /// The design's plant rebuilt from QBall-X4 parameters (the robustness draws perturb
   /// delta and Kf); empty for plants without a parameter model (no draws).
   std::function<GeneralizedPlant(const qball::Parameters&)> plant_of;
@@ -124,7 +166,7 @@ struct RateResult {
   /// H2 designs, stable loops: the sampled-data L2-induced norm (upper end of the bracket
   /// of sampled_data_hinf_norm, 1e-6 relative); the continuous loop's H-infinity norm for Ts 0.
   std::optional<double> hinf_norm;
-  /// simulation: the initial offset; simulation_task: the waypoint task (QBall-X4 only).
+  /// simulation: the initial offset; simulation_task: the waypoint task (vehicle models only).
   std::optional<HybridMetrics> simulation, simulation_disturbed, simulation_task;
   std::optional<DelayMargin> delay_margin;  ///< sampled loops with a controller (margins.h)
   std::optional<GainMargin> gain_margin;
@@ -149,14 +191,13 @@ struct MethodResult {
 /// What a design's simulation metrics are of. The names are the words of the recommendation's
 /// reason and the report ("simulation of the linear plant").
 enum class SimulatedPlant {
-  kNone,            ///< no simulation (--no-simulate, or a plant neither QBall-X4 nor linear-simulable)
-  kLinear,          ///< the design's linear plant from its initial offset
-  kNonlinearQBall,  ///< the nonlinear QBall-X4 with its motors, the waypoint task
+  kNone,     ///< no simulation (--no-simulate, or neither a vehicle nor a linear-simulable plant)
+  kLinear,   ///< the design's linear plant from its initial offset
+  kVehicle,  ///< the design's vehicle model (CompareDesign::vehicle, named in DesignSummary::vehicle)
 };
-inline constexpr EnumNames<SimulatedPlant, 3> kSimulatedPlantNames{
-    {{SimulatedPlant::kNone, "none"},
-     {SimulatedPlant::kLinear, "linear plant"},
-     {SimulatedPlant::kNonlinearQBall, "nonlinear QBall-X4"}}};
+inline constexpr EnumNames<SimulatedPlant, 3> kSimulatedPlantNames{{{SimulatedPlant::kNone, "none"},
+                                                                    {SimulatedPlant::kLinear, "linear plant"},
+                                                                    {SimulatedPlant::kVehicle, "vehicle"}}};
 inline const char* to_string(SimulatedPlant p) { return enum_name(kSimulatedPlantNames, p); }
 
 struct DesignSummary {
@@ -166,6 +207,7 @@ struct DesignSummary {
   std::optional<double> continuous_hinf;                   ///< H-infinity norm of the continuous loop (H2 designs)
   std::optional<double> prewarp_rad_s;                     ///< the crossover used for prewarp
   SimulatedPlant simulated_plant = SimulatedPlant::kNone;  ///< what the simulation metrics are of
+  std::string vehicle;                                     ///< VehicleSimulation::name for kVehicle, else empty
 };
 
 /// A sampled method that the recommendation does not consider, and why.

@@ -1,49 +1,22 @@
 #pragma once
-// Hybrid simulation of the X-axis loop of the nonlinear QBall-X4 (model/qball_x4.h): the
-// plant is integrated in continuous time (qball::advance: adaptive Dormand-Prince, exact
-// stop at every sample instant, command held), the controller runs at its Ts on samples of
-// [X, X', theta, theta', v_theta]. The other axes stay at hover (u_z = hover command). The
-// commands go through the motor limits of the model (qball::saturate, inside nonlinear_rhs).
+// Hybrid simulation of a linear continuous plant with a discrete controller (the plant
+// integrated in continuous time, exact stop at every sample instant, command held) and the
+// metrics every hybrid run reports, also the vehicle simulations above this part (the
+// QBall-X4 X axis in lab/axis_hybrid.h, flown by `sdtk compare` through
+// CompareDesign::vehicle): settling, overshoot, peak command, inter-sample error,
+// divergence, saturation and tilt, accumulated point by point by HybridMetricsTracker.
 //
-// Two scenarios: the thesis's initial offset (X(0) = initial_X_m, regulated to 0, 5.5.2) and,
-// with `task` set, the lab's task of 5.6 on the X axis: from hover at the origin the X
-// set-points of the waypoint square with its ramps (model/waypoints.h, the schedule the
-// runtime flies), the controller fed e = y - measurement * r(t_k).
-//
-// With disturbances on, the seed's wind [Thesis, (5.80)], x_w' = A_w1 x_w + B_w1 w1 with w1 unit
-// white noise, is sampled exactly (Van Loan) and enters the X rows through W1 C_w1 x_w,
-// held over each period; the measurement gets W2 times unit white noise averaged over the
-// period (covariance W2^2 / Ts per sample), the noise model of sampled_data_h2_norm.
-//
-// simulate_linear does the same for a linear continuous plant (any GeneralizedPlant, no
-// disturbance), the simulation of `sdtk compare --plant`.
+// simulate_linear runs any GeneralizedPlant (no disturbance): the simulation of
+// `sdtk compare --plant`.
 #include <Eigen/Dense>
-#include <cstdint>
+#include <cstddef>
 #include <optional>
 #include <vector>
 
 #include "sdtk/discretize/sampled_data.h"
-#include "sdtk/model/qball_x4.h"
 #include "sdtk/model/state_space.h"
-#include "sdtk/model/waypoints.h"
 
 namespace sdtk {
-
-struct HybridSetup {
-  qball::Parameters parameters;
-  /// ny x 5: y = measurement [X, X', theta, theta', v_theta] (+ noise); I5 for state feedback.
-  Eigen::MatrixXd measurement = Eigen::MatrixXd::Identity(5, 5);
-  double initial_X_m = 0.5;  ///< thesis initial state [0.5 0 0 0 0], hover otherwise
-  double duration_s = 15.0;
-  bool computation_delay = false;  ///< u[k] applied at t_{k+1}
-  bool disturbances = false;       ///< wind through W1 and measurement noise W2
-  qball::H2Weights weights;        ///< W1, W2 and the wind filter
-  std::uint64_t seed = 1;          ///< of the noise generator (std::mt19937_64)
-  bool record = false;             ///< keep the trajectory (for figures)
-  /// The waypoint task instead of the initial offset: X(0) = 0 and the run lasts
-  /// task->duration_s() (initial_X_m and duration_s are not used).
-  std::optional<WaypointTask> task;
-};
 
 /// Metrics of one run. Scale: |X(0)| for the initial offset, the largest X step between
 /// waypoints for the task. Each segment (the offset, or one waypoint) has a target and a step.
@@ -79,14 +52,41 @@ struct HybridResult {
   std::optional<double> cost;
 };
 
-/// The loop with a discrete controller (Ts > 0, inputs = measurement rows, one output).
-/// Throws InputError on dimension mismatch or a continuous controller.
-HybridResult simulate_hybrid(const StateSpace& controller, const HybridSetup& setup);
+/// A part of a run with one target: the initial offset's 0, or one waypoint's value.
+struct MetricsSegment {
+  double from_s = 0;  ///< start time, s (the first segment starts at 0)
+  double target = 0;  ///< the value the tracked output should reach
+  double step = 0;    ///< target minus the previous segment's target (the offset: -X(0))
+};
 
-/// The loop with a continuous controller (Ts = 0), plant and controller integrated together
-/// (Dormand-Prince, output every 1 ms); disturbances are not simulated here (the setup's
-/// flag must be off, InputError otherwise). intersample_error_m is 0 by definition.
-HybridResult simulate_continuous(const StateSpace& controller, const HybridSetup& setup);
+/// Accumulates HybridMetrics over a run of one tracked output X (the first plant state, or
+/// the vehicle's X position) and a tilt angle, point by point in time order. `scale` (> 0)
+/// is the metrics' scale (|X(0)|, or the largest step between segments); `segments` are in
+/// time order, the first from 0. Divergence (the run stops there): X not finite,
+/// |X| > 100 scale, or |tilt| >= 1.5 rad (flipped; pass 0 without a tilt). Throws InputError
+/// when segments is empty or the scale is not positive.
+class HybridMetricsTracker {
+ public:
+  HybridMetricsTracker(std::vector<MetricsSegment> segments, double scale);
+  /// The output X and tilt at t, the set-point X_ref in force there (the 2 % settling band is
+  /// around it). Returns false once the response has diverged.
+  bool add(double t, double X, double X_ref, double tilt_rad);
+  void add_command(double u);     ///< a commanded |u| (peak_u)
+  void add_saturated(double dt);  ///< dt more seconds with a command at its limit
+  void set_diverged(double t);    ///< the caller's own divergence test failed at t
+  /// |X - chord| inside a period (intersample_error_m is the largest).
+  void add_chord_error(double e);
+  /// The metrics of a run that ended at end_t. `vehicle`: saturated_s and max_tilt_rad are
+  /// set (a plant with motor limits and a tilt), nullopt otherwise (a linear plant).
+  HybridMetrics finish(double end_t, bool vehicle);
+
+ private:
+  std::vector<MetricsSegment> segments_;
+  double scale_;
+  double last_outside_ = 0.0, max_tilt_ = 0.0, saturated_ = 0.0;
+  std::size_t segment_ = 0;
+  HybridMetrics m_;
+};
 
 /// Setup of simulate_linear: the linear continuous plant from x0, for duration_s.
 struct LinearSimulationSetup {

@@ -1,8 +1,8 @@
 #pragma once
 // The QBall-X4 designs `sdtk compare` compares by default (the thesis' X-axis loop): the
 // general designs of discretize/compare.h made on the model's plants, flown on the nonlinear
-// QBall-X4 (CompareDesign::qball_measurement) and rebuilt for the parameter draws
-// (CompareDesign::plant_of).
+// QBall-X4's X axis (CompareDesign::vehicle = qball_axis_vehicle, lab/axis_hybrid.h) and
+// rebuilt for the parameter draws (CompareDesign::plant_of).
 #include "sdtk/discretize/compare.h"
 #include "sdtk/model/qball_x4.h"
 
