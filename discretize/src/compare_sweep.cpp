@@ -172,7 +172,10 @@ DesignSummary summarize(const CompareDesign& d, const CompareOptions& o) {
                       : d.vehicle              ? SimulatedPlant::kVehicle
                       : simulates_linear(d, o) ? SimulatedPlant::kLinear
                                                : SimulatedPlant::kNone;
-  if (s.simulated_plant == SimulatedPlant::kVehicle) s.vehicle = d.vehicle->name;
+  if (s.simulated_plant == SimulatedPlant::kVehicle) {
+    s.vehicle = d.vehicle->name;
+    if (d.vehicle->command_limit) s.command_limit = d.vehicle->command_limit(o);
+  }
   return s;
 }
 

@@ -30,12 +30,12 @@ std::string offset_sentence(const RateResult& at, SimulatedPlant plant) {
   return "";
 }
 
-// What the design asks of the motors in the task against what they give: "the motors give
-// |u_theta| <= 0.0286 PWM at hover; the task runs ask up to 3.48 PWM (122 x)".
+// What the design asks of the vehicle's actuators in the task against what they give (its
+// command_limit): "the motors give |u_theta| <= 0.0286 PWM at hover; the task runs ask up to
+// 3.48 PWM (122 x)".
 std::string limits_sentence(const Comparison& c, const DesignSummary& s) {
-  if (s.simulated_plant != SimulatedPlant::kVehicle) return "";
-  const qball::Parameters& p = c.options.parameters;
-  const double available = std::min(p.hover_command() - p.pwm_min(), p.pwm_max() - p.hover_command());
+  if (s.simulated_plant != SimulatedPlant::kVehicle || !s.command_limit) return "";
+  const double available = *s.command_limit;
   // The continuous loop's run is the design's own demand (a diverging sampled run's peak is
   // its runaway, not a demand).
   double asked = 0.0;

@@ -247,6 +247,10 @@ VehicleSimulation qball_axis_vehicle(const MatrixXd& measurement) {
       throw InputError(fmt::format("compare: design '{}' cannot drive the QBall-X4 simulation", d.name));
   };
   v.simulate = [measurement](const VehicleRunRequest& q) { return fly_axis(measurement, q); };
+  v.command_limit = [](const CompareOptions& o) {
+    const qball::Parameters& p = o.parameters;
+    return std::min(p.hover_command() - p.pwm_min(), p.pwm_max() - p.hover_command());
+  };
   return v;
 }
 }  // namespace sdtk::lab

@@ -238,6 +238,7 @@ struct CountingVehicle {
       runs.task.metrics.diverged = diverge;
       runs.task.metrics.saturated_s = 0.0;
       runs.task.metrics.max_tilt_rad = 0.01;
+      runs.task.metrics.peak_u = 1.0;  // what the design asks of the actuators
       return runs;
     };
     return v;
@@ -276,6 +277,7 @@ TEST_CASE("compare stages: a vehicle is checked once and flies every controller 
   }
   REQUIRE(c.recommendations[0].method);
   CHECK_THAT(c.recommendations[0].reason, Contains("flies the 25 s waypoint task"));
+  CHECK_FALSE(c.summaries[0].command_limit);  // the vehicle gives none
 }
 
 TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and its check refuses early", "[compare]") {
@@ -287,6 +289,14 @@ TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and i
   CHECK_FALSE(c.recommendations[0].method);
   REQUIRE(c.recommendations[0].excluded.size() == 3);
   for (const auto& e : c.recommendations[0].excluded) CHECK(e.check == "task");
+  // Without a command limit nothing is said of the actuators; with one below the continuous
+  // design's demand in the task (peak |u| 1) the reason says so.
+  CHECK_THAT(c.recommendations[0].reason, !Contains("actuator limits"));
+  d.vehicle->command_limit = [](const CompareOptions&) { return 0.25; };
+  const Comparison limited = compare({d}, two_rates());
+  CHECK(limited.summaries[0].command_limit == 0.25);
+  CHECK_THAT(limited.recommendations[0].reason,
+             Contains("asks up to 1 PWM (4 x): it needs more than the actuator limits"));
   // No simulation asked for: the vehicle is not flown and nothing is simulated.
   CountingVehicle idle;
   d.vehicle = idle.simulation();

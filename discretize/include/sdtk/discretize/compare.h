@@ -79,6 +79,11 @@ struct VehicleSimulation {
   /// worker threads (it must not share mutable state between calls). What it throws, compare()
   /// rethrows.
   std::function<VehicleRuns(const VehicleRunRequest&)> simulate;
+  /// The largest |u| the vehicle's actuators give about its operating point, in the
+  /// controller's units, for the options' parameters (the QBall-X4: the smaller side of the
+  /// motor range about hover). May be empty: the recommendation then does not compare the
+  /// continuous design's demand in the task with it.
+  std::function<double(const CompareOptions&)> command_limit;
 };
 
 /// One continuous design with what its comparison needs.
@@ -208,6 +213,7 @@ struct DesignSummary {
   std::optional<double> prewarp_rad_s;                     ///< the crossover used for prewarp
   SimulatedPlant simulated_plant = SimulatedPlant::kNone;  ///< what the simulation metrics are of
   std::string vehicle;                                     ///< VehicleSimulation::name for kVehicle, else empty
+  std::optional<double> command_limit;                     ///< VehicleSimulation::command_limit, when it has one
 };
 
 /// A sampled method that the recommendation does not consider, and why.

@@ -64,6 +64,8 @@ HybridResult simulate_qball_axis_continuous(const StateSpace& controller, const 
 /// when asked); a continuous controller through simulate_qball_axis_continuous, without the
 /// disturbed run. Its check refuses (InputError) a design whose plant has fewer than 5 states
 /// (the first five must be [X, X', theta, theta', v_theta]) or a measurement without 5 columns.
+/// Its command limit is the smaller side of the motor range about hover,
+/// min(hover - pwm_min, pwm_max - hover) of the options' parameters.
 VehicleSimulation qball_axis_vehicle(const Eigen::MatrixXd& measurement);
 
 }  // namespace sdtk::lab
