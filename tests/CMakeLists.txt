@@ -49,6 +49,18 @@ foreach(dir IN LISTS built_parts ITEMS apps)
   endif()
 endforeach()
 
+# The doubling kernel's heap allocations on its bounded stack-storage path: its own executable,
+# since it replaces malloc and its kin to count them (forwarding to glibc's); not under a
+# sanitizer, which replaces them itself. It includes the kernel's private header.
+if(TARGET sdtk::synthesis AND NOT SDTK_SANITIZE)
+  add_executable(test_synthesis_allocations synthesis/allocations/test_doubling_allocations.cpp
+                                            $<TARGET_OBJECTS:sdtk_catch_main>)
+  target_link_libraries(test_synthesis_allocations PRIVATE Catch2::Catch2 sdtk_warnings sdtk::synthesis)
+  target_include_directories(test_synthesis_allocations PRIVATE ${PROJECT_SOURCE_DIR}/synthesis/src)
+  catch_discover_tests(test_synthesis_allocations TEST_PREFIX "synthesis: " EXTRA_ARGS --warn NoTests
+                       PROPERTIES LABELS synthesis)
+endif()
+
 add_subdirectory(package)
 add_subdirectory(docs)
 

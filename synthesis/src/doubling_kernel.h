@@ -2,8 +2,9 @@
 // The structured doubling kernel behind riccati_doubling.h and the default path of care / dare
 // (private to synthesis/src). One template for fixed-size (N, M known), bounded dynamic-size
 // (N, M dynamic, at most MaxN x MaxM: the matrices on the stack too) and dynamic-size
-// (Eigen::Dynamic) data; the fixed-size one allocates nothing on the heap until the result is
-// copied out (for the bounded one that is not checked).
+// (Eigen::Dynamic) data; the fixed-size and the bounded ones allocate nothing on the heap but
+// the result they copy out (X, K, the closed-loop eigenvalues: 3 allocations per solve, counted
+// by tests/synthesis/allocations; docs/riccati.md, Session 10).
 //
 // Stages: (1) the cross term is removed and G = B R^-1 B' formed; (2) CARE only: the Cayley
 // transform to a symplectic pencil; (3) doubling until the step is below 1e-9 relative (the

@@ -16,9 +16,10 @@
 // iteration. Then up to two Newton steps ([Hewer1971] / [Kleinman1968]) on the true residual, each
 // correction from a Smith iteration (CARE: after a Cayley transform of the closed loop), kept
 // only if it lowers the residual. The work is done in fixed-size Eigen matrices for (n, m) =
-// (2, 1) and (5, 1) (no heap allocation until the result is copied out), in dynamic-size ones
-// on stack storage for n, m <= 20 (the matrices; that nothing else allocates is not checked), in
-// heap-allocated ones above.
+// (2, 1) and (5, 1) and in dynamic-size ones on stack storage for n, m <= 20 (in both, the
+// kernel allocates nothing on the heap but the result it copies out; these entry points add a
+// fixed number for their dynamic inputs' copies and R's check, 12 in all per solve, whatever the
+// doublings and Newton steps: docs/riccati.md, Session 10), in heap-allocated ones above.
 //
 // Preconditions (each checked, RiccatiError with the matching RiccatiFailure): A n x n, B n x m,
 // Q n x n, R m x m, S n x m (empty S means 0); all finite (kNonFinite); Q and R symmetric
