@@ -193,3 +193,21 @@ TEST_CASE("sdtk compare --plant FILE reports the linear simulation metrics", "[l
   CHECK(got["peak_u"].get<double>() == Approx(want.peak_u).epsilon(1e-9));
   CHECK(got["intersample_error_m"].get<double>() == Approx(want.intersample_error_m).epsilon(1e-6));
 }
+
+TEST_CASE("the metrics tracker refuses a run without a segment or a positive scale", "[linear_simulation]") {
+  CHECK_THROWS_AS(HybridMetricsTracker({}, 1.0), InputError);
+  CHECK_THROWS_AS(HybridMetricsTracker({{0.0, 0.0, -0.5}}, 0.0), InputError);
+  CHECK_THROWS_AS(HybridMetricsTracker({{0.0, 0.0, -0.5}}, std::nan("")), InputError);
+  // One offset segment from X(0) = 0.5: 0.05 past the target is 10 % overshoot; a tilt of
+  // 1.5 rad is a flip, the run's end (that point's tilt is not counted).
+  HybridMetricsTracker t({{0.0, 0.0, -0.5}}, 0.5);
+  CHECK(t.add(0.0, 0.5, 0.0, 0.0));
+  CHECK(t.add(1.0, -0.05, 0.0, 0.1));
+  CHECK(t.add(2.0, 0.001, 0.0, 0.0));
+  CHECK_FALSE(t.add(3.0, 0.0, 0.0, 1.5));  // flipped
+  const HybridMetrics m = t.finish(3.0, true);
+  CHECK(m.overshoot_percent == Approx(10.0));
+  CHECK(m.diverged);
+  CHECK(m.diverged_at_s == 3.0);
+  CHECK(m.max_tilt_rad == 0.1);
+}
