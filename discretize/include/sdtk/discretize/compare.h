@@ -139,7 +139,9 @@ struct CompareOptions {
   double lab_rate_hz = 500.0;      ///< the rate the report recommends for (in rates_hz)
   bool computation_delay = false;  ///< one sample of delay in every sampled loop
   std::uint64_t seed = 1;          ///< of the disturbed simulation
-  qball::Parameters parameters;    ///< of the nonlinear simulation
+  /// The QBall-X4 parameters the vehicle simulation reads (VehicleRunRequest::options) and
+  /// the parameter draws perturb (uncertainty).
+  qball::Parameters parameters;
   /// Named in the JSON and the report (file, parameters, sources); nullopt: [Thesis, Table 3.1].
   std::optional<QballModel> model;
   double simulation_s = 15.0;  ///< simulated time of the initial offset, s
