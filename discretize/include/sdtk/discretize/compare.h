@@ -79,6 +79,11 @@ struct VehicleSimulation {
   /// worker threads (it must not share mutable state between calls). What it throws, compare()
   /// rethrows.
   std::function<VehicleRuns(const VehicleRunRequest&)> simulate;
+  /// The largest |u| the vehicle's actuators give about its operating point, in the
+  /// controller's units, for the options' parameters (the QBall-X4: the smaller side of the
+  /// motor range about hover). May be empty: the recommendation then does not compare the
+  /// continuous design's demand in the task with it.
+  std::function<double(const CompareOptions&)> command_limit;
 };
 
 /// One continuous design with what its comparison needs.
@@ -134,7 +139,9 @@ struct CompareOptions {
   double lab_rate_hz = 500.0;      ///< the rate the report recommends for (in rates_hz)
   bool computation_delay = false;  ///< one sample of delay in every sampled loop
   std::uint64_t seed = 1;          ///< of the disturbed simulation
-  qball::Parameters parameters;    ///< of the nonlinear simulation
+  /// The QBall-X4 parameters the vehicle simulation reads (VehicleRunRequest::options) and
+  /// the parameter draws perturb (uncertainty).
+  qball::Parameters parameters;
   /// Named in the JSON and the report (file, parameters, sources); nullopt: [Thesis, Table 3.1].
   std::optional<QballModel> model;
   double simulation_s = 15.0;  ///< simulated time of the initial offset, s
@@ -208,6 +215,7 @@ struct DesignSummary {
   std::optional<double> prewarp_rad_s;                     ///< the crossover used for prewarp
   SimulatedPlant simulated_plant = SimulatedPlant::kNone;  ///< what the simulation metrics are of
   std::string vehicle;                                     ///< VehicleSimulation::name for kVehicle, else empty
+  std::optional<double> command_limit;                     ///< VehicleSimulation::command_limit, when it has one
 };
 
 /// A sampled method that the recommendation does not consider, and why.
