@@ -280,12 +280,16 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
   PeerPin sp_pin(peer_timeout_ns(o));
   const std::int64_t start = monotonic_ns();
 
+  // The set-point in sp, if usable, from now_s on.
+  const auto apply_setpoint = [&](double now_s) {
+    if (usable_setpoint(sp, s))
+      loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
+  };
   const auto step = [&](const Measurement* m, std::int64_t wake, std::int64_t) {
     const double now_s = o.lockstep && m ? m->sample_time_s : static_cast<double>(wake - start) * 1e-9;
     if (o.lockstep && m && m->seq % ratio == 0) {
       if (!wait_for_setpoint(*sp_reader, sp_pin, *sp_waitset, m->source, m->seq / ratio, o.wait_s, stop, sp)) return;
-      if (usable_setpoint(sp, s))
-        loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
+      apply_setpoint(now_s);
     }
     double age_ns = std::nan("");
     const int age = m ? judge.judge(*m, s, age_ns) : -1;
@@ -312,8 +316,7 @@ CascadeNodeSummary run_attitude_node(const FlightFile& flight, const CascadeNode
     // In real time the set-point is taken after the command is out, for the next step: its read
     // is off the sensor-to-command path, and a set-point that arrives at 100 Hz waits at most one
     // inner period more (2 ms at 500 Hz, against the loop's 211 ms motion-capture delay margin).
-    if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0 && usable_setpoint(sp, s))
-      loop.set_setpoint(sp.u, static_cast<int>(sp.n_inputs), static_cast<CommandStatus>(sp.status), now_s);
+    if (!o.lockstep && take_setpoint(*sp_reader, sp_pin, sp) > 0) apply_setpoint(now_s);
   };
 
   ArrivalDriver driver(Ts, peer_timeout_ns(o), step);
