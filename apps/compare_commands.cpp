@@ -314,14 +314,13 @@ void add_compare(CLI::App& app) {
     o.computation_delay = a.delay;
     o.seed = a.seed;
     const QballModel model = vehicle_model(a);
-    o.parameters = model.parameters;
-    if (a.plant.empty()) o.model = model;
+    if (a.plant.empty()) o.model_json = to_json(model);
     o.simulation_s = a.duration;
     o.simulate = !a.no_simulation;
-    if (!a.uncertainty.empty()) o.uncertainty = uncertainty_from_fit(a.uncertainty);
+    if (!a.uncertainty.empty()) o.uncertainty = uncertainty_from_fit(a.uncertainty, lab::qball_parameter_names());
     if (vary->count() > 0) {
       try {
-        o.uncertainty = uncertainty_from_vary(a.vary);
+        o.uncertainty = uncertainty_from_vary(a.vary, lab::qball_parameter_names());
       } catch (const InputError& e) {
         throw CLI::ValidationError("--vary", e.what());
       }
@@ -330,12 +329,12 @@ void add_compare(CLI::App& app) {
     o.max_saturated_fraction = a.max_saturated_fraction;
     o.max_tilt_rad = a.max_tilt_rad;
     o.validate();
-    const std::vector<CompareDesign> designs = designs_from(a, o.parameters);
+    const std::vector<CompareDesign> designs = designs_from(a, model.parameters);
     ProgressBar bar;
     const Comparison c = compare(designs, o, bar);
     const std::string model_line =
         !a.plant.empty() ? fmt::format("plant: {} (linear, simulated as such)", a.plant) : model_summary(model);
-    if (!a.out.empty()) write_compare_report(c, a.out, model_line);
+    if (!a.out.empty()) write_compare_report(c, a.out, model_line, model.parameters);
     if (a.json) {
       print_json(to_json(c));
     } else {

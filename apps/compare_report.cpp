@@ -251,7 +251,8 @@ double X_at(const std::vector<TrajectoryPoint>& trace, double t) {
 // The response figure of one design and scenario: X (with the set-point for the task), X minus
 // the continuous loop's X, and u on an axis scaled after the first 0.25 s (the t = 0 kick of
 // the offset would flatten everything else), with the motor limits of u_theta at hover.
-void response_figure(const Comparison& c, const fs::path& dir, const std::string& d, bool task, std::string& script) {
+void response_figure(const Comparison& c, const qball::Parameters& vehicle, const fs::path& dir, const std::string& d,
+                     bool task, std::string& script) {
   constexpr double kSkip_s = 0.25;
   const std::string stem = fmt::format("{}_{}", task ? "task" : "response", d);
   const fs::path file = dir / (stem + ".dat");
@@ -298,8 +299,8 @@ void response_figure(const Comparison& c, const fs::path& dir, const std::string
   out << "nan nan nan nan 0\n";
   const DesignSummary* s = summary_of(c, d);
   const bool linear = s && s->simulated_plant == SimulatedPlant::kLinear;
-  const double lo = c.options.parameters.pwm_min() - c.options.parameters.hover_command();
-  const double hi = c.options.parameters.pwm_max() - c.options.parameters.hover_command();
+  const double lo = vehicle.pwm_min() - vehicle.hover_command();
+  const double hi = vehicle.pwm_max() - vehicle.hover_command();
   // Axes from the median series, so that one run-away trace (marked, titled) does not flatten
   // the others.
   const double u_max = 1.15 * std::max({median(u_late), linear ? 0.0 : 1.1 * std::max(-lo, hi), 1e-12});
@@ -553,14 +554,14 @@ void ts_max_figure(const Comparison& c, const fs::path& dir, std::string& script
       1.0 / c.options.lab_rate_hz);
 }
 
-void write_figures(const Comparison& c, const fs::path& dir) {
+void write_figures(const Comparison& c, const qball::Parameters& vehicle, const fs::path& dir) {
   std::string script = "set terminal pngcairo size 1200,800 font 'Sans,11'\nset grid\nset key outside right\n";
   std::set<std::string> designs;
   for (const auto& r : c.results) designs.insert(r.design);
   for (const auto& d : designs) {
     script += "set terminal pngcairo size 1200,1050 font 'Sans,11'\n";
-    response_figure(c, dir, d, false, script);
-    response_figure(c, dir, d, true, script);
+    response_figure(c, vehicle, dir, d, false, script);
+    response_figure(c, vehicle, dir, d, true, script);
     script += "set terminal pngcairo size 1200,800 font 'Sans,11'\n";
     flight_figure(c, dir, d, script);
     poles_figure(c, dir, d, script);
@@ -691,13 +692,14 @@ void write_markdown(const Comparison& c, const fs::path& dir, const std::string&
 
 }  // namespace
 
-void write_compare_report(const Comparison& c, const std::string& dir, const std::string& model_line) {
+void write_compare_report(const Comparison& c, const std::string& dir, const std::string& model_line,
+                          const qball::Parameters& vehicle) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(fmt::format("compare --out: cannot create {}: {}", dir, ec.message()));
   write_csv(c, dir);
   write_markdown(c, dir, model_line);
-  write_figures(c, dir);
+  write_figures(c, vehicle, dir);
 }
 
 }  // namespace sdtk::cli

@@ -46,7 +46,8 @@ void BM_CompareWithUncertainty(benchmark::State& state) {
   const qball::Parameters p;
   CompareOptions o = default_options();
   o.uncertainty.source = "bench: delta 10 %, Kf 5 %, correlation -0.5";
-  o.uncertainty.relative_covariance << 0.01, -0.0025, -0.0025, 0.0025;
+  o.uncertainty.names = lab::qball_parameter_names();
+  o.uncertainty.relative_covariance = (Eigen::Matrix2d() << 0.01, -0.0025, -0.0025, 0.0025).finished();
   o.robust_samples = static_cast<int>(state.range(0));
   for (auto _ : state) {
     const std::vector<CompareDesign> designs = {lab::qball_lqr_design(p), lab::qball_h2_design(p)};

@@ -3,6 +3,7 @@
 #include "sdtk/discretize/compare.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -39,6 +40,10 @@ void validate(const std::vector<CompareDesign>& designs, const CompareOptions& o
     if (!o.uncertainty.empty() && !d.plant_of)
       throw InputError(fmt::format("compare: parameter uncertainty ({}) needs a parameter model; design '{}' has none",
                                    o.uncertainty.source, d.name));
+    if (!o.uncertainty.empty() && o.uncertainty.names != d.parameter_names)
+      throw InputError(fmt::format(
+          "compare: parameter uncertainty ({}) is over [{}]; design '{}' has the parameters [{}]", o.uncertainty.source,
+          fmt::join(o.uncertainty.names, ", "), d.name, fmt::join(d.parameter_names, ", ")));
   }
   o.delay_margin.validate();
   o.gain_margin.validate();

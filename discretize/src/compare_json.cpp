@@ -90,12 +90,12 @@ nlohmann::json options_json(const Comparison& c) {
   j["computation_delay"] = c.options.computation_delay;
   j["seed"] = c.options.seed;
   j["simulation_s"] = c.options.simulate ? nlohmann::json(c.options.simulation_s) : nlohmann::json(nullptr);
-  const Eigen::Matrix2d& rc = c.options.uncertainty.relative_covariance;
-  j["uncertainty"] = c.options.uncertainty.empty()
-                         ? nlohmann::json(nullptr)
-                         : nlohmann::json{{"source", c.options.uncertainty.source},
-                                          {"samples", c.options.robust_samples},
-                                          {"relative_covariance", {{rc(0, 0), rc(0, 1)}, {rc(1, 0), rc(1, 1)}}}};
+  j["uncertainty"] =
+      c.options.uncertainty.empty()
+          ? nlohmann::json(nullptr)
+          : nlohmann::json{{"source", c.options.uncertainty.source},
+                           {"samples", c.options.robust_samples},
+                           {"relative_covariance", matrix_to_json(c.options.uncertainty.relative_covariance)}};
   j["delay_margin_cap_samples"] = c.options.delay_margin.max_delay_samples;
   j["gain_margin_search"] = {c.options.gain_margin.min_gain, c.options.gain_margin.max_gain};
   j["task"] = {{"waypoints_m", c.options.task.xy},
@@ -104,14 +104,7 @@ nlohmann::json options_json(const Comparison& c) {
                {"duration_s", c.options.task.duration_s()}};
   j["max_saturated_fraction"] = c.options.max_saturated_fraction;
   j["max_tilt_rad"] = c.options.max_tilt_rad;
-  const bool vehicle = std::any_of(c.summaries.begin(), c.summaries.end(), [](const DesignSummary& s) {
-    return s.simulated_plant == SimulatedPlant::kVehicle;
-  });
-  // The QBall-X4 model the designs and simulations were made with (the CLI sets it unless
-  // --plant); a caller's QBall-X4 comparison without one used Table 3.1.
-  j["model"] = c.options.model ? to_json(*c.options.model)
-               : vehicle       ? to_json(default_qball_model())
-                               : nlohmann::json(nullptr);
+  j["model"] = c.options.model_json;  // the caller's (the CLI's QBall-X4 model unless --plant)
   return j;
 }
 

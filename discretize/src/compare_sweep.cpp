@@ -174,7 +174,7 @@ DesignSummary summarize(const CompareDesign& d, const CompareOptions& o) {
                                                : SimulatedPlant::kNone;
   if (s.simulated_plant == SimulatedPlant::kVehicle) {
     s.vehicle = d.vehicle->name;
-    if (d.vehicle->command_limit) s.command_limit = d.vehicle->command_limit(o);
+    s.command_limit = d.vehicle->command_limit;
   }
   return s;
 }
@@ -201,16 +201,15 @@ MethodResult method_slot(const CompareDesign& d, CompareMethod m, const DesignSu
 DrawnPlants draw_plants(const std::vector<CompareDesign>& designs, const CompareOptions& o) {
   DrawnPlants draws(designs.size(), std::vector<std::vector<SampledPlant>>(o.rates_hz.size()));
   if (o.uncertainty.empty()) return draws;
-  const std::vector<qball::Parameters> parameters =
-      draw_parameters(o.parameters, o.uncertainty, o.robust_samples, o.seed);
+  const std::vector<Eigen::VectorXd> scales = draw_scales(o.uncertainty, o.robust_samples, o.seed);
   std::vector<std::function<void()>> tasks;
   for (std::size_t di = 0; di < designs.size(); ++di)
     for (std::size_t i = 0; i < o.rates_hz.size(); ++i)
-      tasks.push_back([&designs, &draws, &parameters, di, i, Ts = 1.0 / o.rates_hz[i]] {
+      tasks.push_back([&designs, &draws, &scales, di, i, Ts = 1.0 / o.rates_hz[i]] {
         const CompareDesign& d = designs[di];
         auto& plants = draws[di][i];
-        plants.reserve(parameters.size());
-        for (const auto& p : parameters) plants.push_back(sample_plant(d.plant_of(p), Ts, &d.cost, d.report_h2));
+        plants.reserve(scales.size());
+        for (const auto& s : scales) plants.push_back(sample_plant(d.plant_of(s), Ts, &d.cost, d.report_h2));
       });
   run_parallel(tasks);
   return draws;

@@ -197,7 +197,77 @@ GainMargin gain_margin(const GeneralizedPlant& plant, const StateSpace& k, bool 
   return g;
 }
 
-ParameterUncertainty uncertainty_from_fit(const std::string& path) {
+namespace {
+
+// "delta or Kf", "a, b or c" (`last` joins the last two).
+std::string listed(const std::vector<std::string>& names, const char* last) {
+  std::string s;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    s += (i == 0 ? "" : i + 1 == names.size() ? fmt::format(" {} ", last) : ", ") + names[i];
+  return s;
+}
+
+// "neither delta nor Kf" for two names, else `others` and the list ("not one of a, b or c").
+std::string neither(const std::vector<std::string>& names, const char* others) {
+  if (names.size() == 2) return fmt::format("neither {} nor {}", names[0], names[1]);
+  return fmt::format("{} {}", others, listed(names, "or"));
+}
+
+// The readers' names: the parameter model's, so a caller's mistake, not the user's input.
+void require_names(const std::vector<std::string>& names, const char* what) {
+  if (names.empty()) throw InputError(fmt::format("{}: no parameter names", what));
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (names[i].empty()) throw InputError(fmt::format("{}: parameter name {} is empty", what, i));
+    for (std::size_t j = 0; j < i; ++j)
+      if (names[i] == names[j]) throw InputError(fmt::format("{}: parameter {} is named twice", what, names[i]));
+  }
+}
+
+int name_index(const std::vector<std::string>& names, const std::string& name) {
+  const auto it = std::find(names.begin(), names.end(), name);
+  return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+}
+
+// Index of each of `names` in the file's covariance order, -1 when not listed (held fixed).
+std::vector<int> covariance_indices(const nlohmann::json& listed_names, const std::vector<std::string>& names,
+                                    const std::string& where) {
+  std::vector<int> index(names.size(), -1);
+  for (std::size_t i = 0; i < listed_names.size(); ++i) {
+    const std::string n = listed_names[i].is_string() ? listed_names[i].get<std::string>() : "";
+    const int which = name_index(names, n);
+    if (which >= 0 && index[which] >= 0)
+      throw InputError(
+          fmt::format("{}: covariance.parameters lists {} twice (entries {} and {})", where, n, index[which], i));
+    if (which >= 0) index[which] = static_cast<int>(i);
+    else
+      throw InputError(fmt::format("{}: covariance.parameters[{}] = {} is {}", where, i, listed_names[i].dump(),
+                                   neither(names, "not one of")));
+  }
+  if (std::all_of(index.begin(), index.end(), [](int i) { return i < 0; }))
+    throw InputError(fmt::format("{}: covariance lists {}", where, neither(names, "none of")));
+  return index;
+}
+
+// The eigen-solvers here and in draw_scales read one triangle only: an asymmetric matrix
+// would lose its other off-diagonal entries silently.
+void require_covariance(const MatrixXd& c, const std::vector<std::string>& names, const std::vector<int>& index,
+                        const nlohmann::json& matrix, const std::string& where) {
+  for (Eigen::Index a = 0; a < c.rows(); ++a)
+    for (Eigen::Index b = a + 1; b < c.cols(); ++b)
+      if (std::abs(c(a, b) - c(b, a)) > 1e-9 * c.cwiseAbs().maxCoeff())
+        throw InputError(fmt::format("{}: covariance.matrix is not symmetric (the {}-{} entries differ: {} and {})",
+                                     where, names[a], names[b], matrix[index[a]][index[b]].dump(),
+                                     matrix[index[b]][index[a]].dump()));
+  const Eigen::SelfAdjointEigenSolver<MatrixXd> eig(c);
+  if (!c.allFinite() || eig.eigenvalues().minCoeff() < -1e-12 * eig.eigenvalues().cwiseAbs().maxCoeff())
+    throw InputError(
+        fmt::format("{}: covariance.matrix is not a covariance (not symmetric positive semidefinite)", where));
+}
+
+}  // namespace
+
+ParameterUncertainty uncertainty_from_fit(const std::string& path, const std::vector<std::string>& names) {
+  require_names(names, "uncertainty_from_fit");
   // The readers' file rules: a missing file, a directory or an oversized file is InputError
   // naming the path (exit 2), not the option parser's exit 1.
   std::ifstream in = open_input_file(path, input_limits().max_file_bytes);
@@ -210,65 +280,42 @@ ParameterUncertainty uncertainty_from_fit(const std::string& path) {
   }
   const std::string where = path;
   const auto& cov = key(j, "covariance", where + " (written by sdtk identify --out)");
-  const auto& names = key(cov, "parameters", where + ": covariance");
+  const auto& listed_names = key(cov, "parameters", where + ": covariance");
   const auto& values = key(cov, "values", where + ": covariance");
   const auto& matrix = key(cov, "matrix", where + ": covariance");
-  if (!names.is_array() || !values.is_array() || !matrix.is_array() || values.size() != names.size() ||
-      matrix.size() != names.size())
+  if (!listed_names.is_array() || !values.is_array() || !matrix.is_array() || values.size() != listed_names.size() ||
+      matrix.size() != listed_names.size())
     throw InputError(fmt::format("{}: covariance: parameters, values and matrix must be lists of one size", where));
-  // Index of delta and Kf in the file's order (a parameter held fixed is not listed).
-  int index[2] = {-1, -1};
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    const std::string n = names[i].is_string() ? names[i].get<std::string>() : "";
-    const int which = n == "delta" ? 0 : n == "Kf" ? 1 : -1;
-    if (which >= 0 && index[which] >= 0)
-      throw InputError(
-          fmt::format("{}: covariance.parameters lists {} twice (entries {} and {})", where, n, index[which], i));
-    if (which >= 0) index[which] = static_cast<int>(i);
-    else
-      throw InputError(
-          fmt::format("{}: covariance.parameters[{}] = {} is neither delta nor Kf", where, i, names[i].dump()));
-  }
-  ParameterUncertainty u;
-  u.source = path;
-  const char* label[2] = {"delta", "Kf"};
-  for (int a = 0; a < 2; ++a) {
-    for (int b = 0; b < 2; ++b) {
+  const std::vector<int> index = covariance_indices(listed_names, names, where);
+  const Eigen::Index n = static_cast<Eigen::Index>(names.size());
+  ParameterUncertainty u{names, MatrixXd::Zero(n, n), path};
+  for (Eigen::Index a = 0; a < n; ++a) {
+    for (Eigen::Index b = 0; b < n; ++b) {
       if (index[a] < 0 || index[b] < 0) continue;
       const auto& row = matrix[index[a]];
-      const auto& entry = row.is_array() && row.size() == names.size() ? row[index[b]] : nlohmann::json();
+      const auto& entry = row.is_array() && row.size() == listed_names.size() ? row[index[b]] : nlohmann::json();
       if (!entry.is_number())
         throw InputError(
             fmt::format("{}: covariance.matrix[{}][{}] (of {} and {}) is {}: no standard error (not "
                         "identifiable); give the uncertainty with --vary instead",
-                        where, index[a], index[b], label[a], label[b], entry.dump()));
+                        where, index[a], index[b], names[a], names[b], entry.dump()));
       const double va = values[index[a]].is_number() ? values[index[a]].get<double>() : 0.0;
       const double vb = values[index[b]].is_number() ? values[index[b]].get<double>() : 0.0;
       if (!(va > 0.0) || !(vb > 0.0) || !std::isfinite(va) || !std::isfinite(vb))
         throw InputError(
-            fmt::format("{}: covariance.values: {} and {} must be positive and finite", where, label[a], label[b]));
+            fmt::format("{}: covariance.values: {} and {} must be positive and finite", where, names[a], names[b]));
       u.relative_covariance(a, b) = entry.get<double>() / (va * vb);
     }
   }
-  if (index[0] < 0 && index[1] < 0) throw InputError(fmt::format("{}: covariance lists neither delta nor Kf", where));
-  // The eigen-solvers here and in draw_parameters read one triangle only: an asymmetric matrix
-  // would lose its other off-diagonal entry silently.
-  const Eigen::Matrix2d& c = u.relative_covariance;
-  if (std::abs(c(0, 1) - c(1, 0)) > 1e-9 * c.cwiseAbs().maxCoeff())
-    throw InputError(fmt::format("{}: covariance.matrix is not symmetric (the delta-Kf entries differ: {} and {})",
-                                 where, matrix[index[0]][index[1]].dump(), matrix[index[1]][index[0]].dump()));
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(u.relative_covariance);
-  if (!u.relative_covariance.allFinite() ||
-      eig.eigenvalues().minCoeff() < -1e-12 * eig.eigenvalues().cwiseAbs().maxCoeff())
-    throw InputError(
-        fmt::format("{}: covariance.matrix is not a covariance (not symmetric positive semidefinite)", where));
+  require_covariance(u.relative_covariance, names, index, matrix, where);
   return u;
 }
 
-ParameterUncertainty uncertainty_from_vary(const std::string& spec) {
-  ParameterUncertainty u;
-  u.source = spec;
-  bool seen[2] = {false, false};
+ParameterUncertainty uncertainty_from_vary(const std::string& spec, const std::vector<std::string>& names) {
+  require_names(names, "uncertainty_from_vary");
+  const Eigen::Index n = static_cast<Eigen::Index>(names.size());
+  ParameterUncertainty u{names, MatrixXd::Zero(n, n), spec};
+  std::vector<bool> seen(names.size(), false);
   // getline drops a last empty entry: "delta=5%," would pass for "delta=5%".
   if (!spec.empty() && spec.back() == ',') throw InputError(fmt::format("--vary: '{}' ends with an empty entry", spec));
   std::stringstream items(spec);
@@ -276,9 +323,9 @@ ParameterUncertainty uncertainty_from_vary(const std::string& spec) {
   while (std::getline(items, item, ',')) {
     const auto eq = item.find('=');
     const std::string name = item.substr(0, eq);
-    const int i = name == "delta" ? 0 : name == "Kf" ? 1 : -1;
+    const int i = name_index(names, name);
     if (eq == std::string::npos || i < 0)
-      throw InputError(fmt::format("--vary: '{}' is not NAME=PERCENT% with NAME delta or Kf", item));
+      throw InputError(fmt::format("--vary: '{}' is not NAME=PERCENT% with NAME {}", item, listed(names, "or")));
     if (seen[i]) throw InputError(fmt::format("--vary: {} is given twice", name));
     seen[i] = true;
     std::string value = item.substr(eq + 1);
@@ -296,36 +343,41 @@ ParameterUncertainty uncertainty_from_vary(const std::string& spec) {
       throw InputError(fmt::format("--vary: '{}': the percentage must be a number in [0, 100]", item));
     u.relative_covariance(i, i) = (percent / 100.0) * (percent / 100.0);
   }
-  if (!seen[0] && !seen[1]) throw InputError("--vary: give delta=P% and/or Kf=P%");
+  if (std::none_of(seen.begin(), seen.end(), [](bool s) { return s; })) {
+    std::vector<std::string> entries;
+    for (const auto& name : names) entries.push_back(name + "=P%");
+    throw InputError(fmt::format("--vary: give {}", listed(entries, "and/or")));
+  }
   return u;
 }
 
-std::vector<qball::Parameters> draw_parameters(const qball::Parameters& nominal, const ParameterUncertainty& u,
-                                               int samples, std::uint64_t seed) {
+std::vector<Eigen::VectorXd> draw_scales(const ParameterUncertainty& u, int samples, std::uint64_t seed) {
   if (samples < 1) throw InputError(fmt::format("robustness: {} samples; at least 1", samples));
-  nominal.validate("robustness: nominal parameters");
+  const Eigen::Index n = static_cast<Eigen::Index>(u.names.size());
+  if (n == 0) throw InputError(fmt::format("robustness ({}): no parameter names", u.source));
+  if (u.relative_covariance.rows() != n || u.relative_covariance.cols() != n || !u.relative_covariance.allFinite())
+    throw InputError(fmt::format("robustness ({}): the relative covariance ({}x{}) must be {}x{} and finite", u.source,
+                                 u.relative_covariance.rows(), u.relative_covariance.cols(), n, n));
   // A symmetric root (semidefinite allowed: a parameter held fixed has no variance).
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(u.relative_covariance);
-  const Eigen::Matrix2d root =
+  const Eigen::SelfAdjointEigenSolver<MatrixXd> eig(u.relative_covariance);
+  const MatrixXd root =
       eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() * eig.eigenvectors().transpose();
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal;
-  std::vector<qball::Parameters> out;
+  std::vector<Eigen::VectorXd> out;
   out.reserve(samples);
+  Eigen::VectorXd z(n);
   for (int s = 0; s < samples; ++s) {
     for (int attempt = 0;; ++attempt) {
       if (attempt == 10000)
-        throw InputError(
-            fmt::format("robustness ({}): the uncertainty is so large that almost no draw has delta and "
-                        "Kf positive",
-                        u.source));
-      const Eigen::Vector2d z(normal(rng), normal(rng));
-      const Eigen::Vector2d e = root * z;
-      qball::Parameters p = nominal;
-      p.delta = nominal.delta * (1.0 + e(0));
-      p.Kf = nominal.Kf * (1.0 + e(1));
-      if (p.delta > 0.0 && p.Kf > 0.0) {
-        out.push_back(p);
+        throw InputError(fmt::format("robustness ({}): the uncertainty is so large that almost no draw has {} positive",
+                                     u.source, listed(u.names, "and")));
+      // Last entry first: the order GCC gave the two-parameter Vector2d(normal(rng), normal(rng))
+      // this replaced (right to left), so that a seed keeps its draws.
+      for (Eigen::Index i = n - 1; i >= 0; --i) z(i) = normal(rng);
+      Eigen::VectorXd scale = (root * z).array() + 1.0;
+      if ((scale.array() > 0.0).all()) {
+        out.push_back(std::move(scale));
         break;
       }
     }

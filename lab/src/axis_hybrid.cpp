@@ -207,9 +207,9 @@ HybridResult simulate_qball_axis_continuous(const StateSpace& k, const QballAxis
 
 namespace {
 
-QballAxisSetup axis_setup(const MatrixXd& measurement, const VehicleRunRequest& q) {
+QballAxisSetup axis_setup(const MatrixXd& measurement, const qball::Parameters& p, const VehicleRunRequest& q) {
   QballAxisSetup s;
-  s.parameters = q.options.parameters;
+  s.parameters = p;
   s.measurement = measurement;
   s.initial_X_m = q.design.x0(0);
   s.duration_s = q.options.simulation_s;
@@ -219,8 +219,8 @@ QballAxisSetup axis_setup(const MatrixXd& measurement, const VehicleRunRequest& 
   return s;
 }
 
-VehicleRuns fly_axis(const MatrixXd& measurement, const VehicleRunRequest& q) {
-  QballAxisSetup s = axis_setup(measurement, q);
+VehicleRuns fly_axis(const MatrixXd& measurement, const qball::Parameters& p, const VehicleRunRequest& q) {
+  QballAxisSetup s = axis_setup(measurement, p, q);
   QballAxisSetup task = s;
   task.task = q.options.task;
   VehicleRuns runs;
@@ -239,18 +239,15 @@ VehicleRuns fly_axis(const MatrixXd& measurement, const VehicleRunRequest& q) {
 
 }  // namespace
 
-VehicleSimulation qball_axis_vehicle(const MatrixXd& measurement) {
+VehicleSimulation qball_axis_vehicle(const MatrixXd& measurement, const qball::Parameters& p) {
   VehicleSimulation v;
   v.name = "nonlinear QBall-X4";
   v.check = [cols = measurement.cols()](const CompareDesign& d) {
     if (d.plant.states() < kAxisStates || cols != kAxisStates)
       throw InputError(fmt::format("compare: design '{}' cannot drive the QBall-X4 simulation", d.name));
   };
-  v.simulate = [measurement](const VehicleRunRequest& q) { return fly_axis(measurement, q); };
-  v.command_limit = [](const CompareOptions& o) {
-    const qball::Parameters& p = o.parameters;
-    return std::min(p.hover_command() - p.pwm_min(), p.pwm_max() - p.hover_command());
-  };
+  v.simulate = [measurement, p](const VehicleRunRequest& q) { return fly_axis(measurement, p, q); };
+  v.command_limit = std::min(p.hover_command() - p.pwm_min(), p.pwm_max() - p.hover_command());
   return v;
 }
 }  // namespace sdtk::lab

@@ -137,11 +137,10 @@ CompareDesign state_feedback_design(const std::string& name, GeneralizedPlant pl
 }
 
 // compare at the loop's rate alone, then the recommended controller.
-LoopDesign finish_loop(CascadeLoop loop, const CompareDesign& d, double rate_hz, const qball::Parameters& p) {
+LoopDesign finish_loop(CascadeLoop loop, const CompareDesign& d, double rate_hz) {
   CompareOptions co;
   co.rates_hz = {rate_hz};
   co.lab_rate_hz = rate_hz;
-  co.parameters = p;
   co.simulation_s = 5.0;
   const Comparison c = compare({d}, co);
   const Recommendation& r = c.recommendations.at(0);
@@ -170,7 +169,7 @@ LoopDesign inner_loop(const qball::Parameters& p, CascadeLoop loop, const Cascad
                                   state_feedback_plant(chain, Eigen::Vector3d(o.attitude_weight, o.rate_weight, 0.0),
                                                        o.attitude_control_weight),
                                   0.1);
-  LoopDesign l = finish_loop(loop, d, o.inner_rate_hz, p);
+  LoopDesign l = finish_loop(loop, d, o.inner_rate_hz);
   l.measured_states = loop == CascadeLoop::kPitch ? std::vector<int>{2, 3, 4} : std::vector<int>{7, 8, 9};
   l.command = loop == CascadeLoop::kPitch ? "u_theta" : "u_phi";
   return l;
@@ -180,7 +179,7 @@ LoopDesign yaw_loop(const qball::Parameters& p, const CascadeOptions& o) {
   LoopDesign l =
       finish_loop(CascadeLoop::kYaw,
                   state_feedback_design("yaw", state_feedback_plant(qball::yaw(p), Eigen::Vector2d(1, 1), 1.0), 0.1),
-                  o.inner_rate_hz, p);
+                  o.inner_rate_hz);
   l.measured_states = {13, 14};
   l.command = "u_psi";
   return l;
@@ -190,7 +189,7 @@ LoopDesign position_loop(const qball::Parameters& p, CascadeLoop loop, const Loo
                          const CascadeOptions& o) {
   const StateSpace chain = loop == CascadeLoop::kX ? qball::x_position(p) : qball::y_position(p);
   const GeneralizedPlant g = outer_plant(close_inner(chain, inner.controller), o, o.tilt_command_weight);
-  LoopDesign l = finish_loop(loop, output_feedback_design(to_string(loop), g, 0.3), o.outer_rate_hz, p);
+  LoopDesign l = finish_loop(loop, output_feedback_design(to_string(loop), g, 0.3), o.outer_rate_hz);
   l.measured_states = {loop == CascadeLoop::kX ? 0 : 5};
   l.command = loop == CascadeLoop::kX ? "theta_ref" : "phi_ref";
   return l;
@@ -198,7 +197,7 @@ LoopDesign position_loop(const qball::Parameters& p, CascadeLoop loop, const Loo
 
 LoopDesign altitude_loop(const qball::Parameters& p, const CascadeOptions& o) {
   const GeneralizedPlant g = outer_plant(qball::altitude(p), o, o.thrust_command_weight);
-  LoopDesign l = finish_loop(CascadeLoop::kAltitude, output_feedback_design("altitude", g, 0.3), o.outer_rate_hz, p);
+  LoopDesign l = finish_loop(CascadeLoop::kAltitude, output_feedback_design("altitude", g, 0.3), o.outer_rate_hz);
   l.measured_states = {10};
   l.command = "u_z";
   return l;

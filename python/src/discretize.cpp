@@ -166,10 +166,8 @@ py::dict compare_py(double rate_hz, const std::optional<std::vector<double>>& ra
   o.simulation_s = duration_s.value_or(15.0);
   o.seed = seed.value_or(1);
   const std::vector<CompareDesign> designs = designs_of(plant, model, rho, x0);
-  if (plant.is_none()) {
-    o.parameters = model.is_none() ? qball::Parameters{} : model.cast<qball::Parameters>();
-    o.model = argument_model(o.parameters);
-  }
+  if (plant.is_none())
+    o.model_json = to_json(argument_model(model.is_none() ? qball::Parameters{} : model.cast<qball::Parameters>()));
   Comparison c;
   {
     py::gil_scoped_release release;  // compare() runs worker threads for seconds

@@ -292,7 +292,7 @@ TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and i
   // Without a command limit nothing is said of the actuators; with one below the continuous
   // design's demand in the task (peak |u| 1) the reason says so.
   CHECK_THAT(c.recommendations[0].reason, !Contains("actuator limits"));
-  d.vehicle->command_limit = [](const CompareOptions&) { return 0.25; };
+  d.vehicle->command_limit = 0.25;
   const Comparison limited = compare({d}, two_rates());
   CHECK(limited.summaries[0].command_limit == 0.25);
   CHECK_THAT(limited.recommendations[0].reason,

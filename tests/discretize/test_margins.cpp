@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <fstream>
 #include <iterator>
+#include <random>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "cli_support.h"
@@ -27,6 +28,7 @@ using namespace sdtk;
 using Eigen::MatrixXd;
 using sdtk::lab::qball_h2_design;
 using sdtk::lab::qball_lqr_design;
+using sdtk::lab::qball_parameter_names;
 
 StateSpace static_gain(const MatrixXd& D, double Ts) {
   return {MatrixXd::Zero(0, 0), MatrixXd::Zero(0, D.cols()), MatrixXd::Zero(D.rows(), 0), D, Ts};
@@ -267,35 +269,36 @@ TEST_CASE("gain margins agree with the Nyquist crossings of the discrete loop", 
 }
 
 TEST_CASE("vary and fit.json uncertainty: parsing, refusals, relative covariance", "[margins]") {
-  const ParameterUncertainty v = uncertainty_from_vary("delta=10%,Kf=5%");
+  const ParameterUncertainty v = uncertainty_from_vary("delta=10%,Kf=5%", qball_parameter_names());
+  CHECK(v.names == qball_parameter_names());
   CHECK(v.relative_covariance(0, 0) == Approx(0.01));
   CHECK(v.relative_covariance(1, 1) == Approx(0.0025));
   CHECK(v.relative_covariance(0, 1) == 0.0);
   for (const char* bad : {"delta=10", "m=5%", "delta=10%,delta=5%", "delta=-1%", "delta=abc%", "", "Kf=200%",
                           "delta=5%,", ",delta=5%", "delta=5%,,Kf=1%"}) {
     INFO(bad);
-    CHECK_THROWS_AS(uncertainty_from_vary(bad), InputError);
+    CHECK_THROWS_AS(uncertainty_from_vary(bad, qball_parameter_names()), InputError);
   }
   test::Scratch dir("sdtk_test_margins_fit_");
   const auto fit = dir.file("fit.json", R"({"covariance": {"parameters": ["delta", "Kf"], "values": [20.0, 100.0],
       "matrix": [[4.0, -10.0], [-10.0, 100.0]]}})");
-  const ParameterUncertainty u = uncertainty_from_fit(fit);
+  const ParameterUncertainty u = uncertainty_from_fit(fit, qball_parameter_names());
   CHECK(u.relative_covariance(0, 0) == Approx(0.01));
   CHECK(u.relative_covariance(0, 1) == Approx(-0.005));
   CHECK(u.relative_covariance(1, 1) == Approx(0.01));
   const auto missing = dir.file("nocov.json", R"({"parameters": {}})");
-  CHECK_THROWS_WITH(uncertainty_from_fit(missing), Catch::Contains("covariance"));
+  CHECK_THROWS_WITH(uncertainty_from_fit(missing, qball_parameter_names()), Catch::Contains("covariance"));
   const auto unidentifiable = dir.file("null.json", R"({"covariance": {"parameters": ["delta", "Kf"],
       "values": [20.0, 100.0], "matrix": [[4.0, null], [null, null]]}})");
-  CHECK_THROWS_WITH(uncertainty_from_fit(unidentifiable), Catch::Contains("not identifiable"));
+  CHECK_THROWS_WITH(uncertainty_from_fit(unidentifiable, qball_parameter_names()), Catch::Contains("not identifiable"));
   // One triangle would be read and the other dropped: an asymmetric matrix is refused, and so
   // is a parameter listed twice (the second would replace the first).
   const auto asymmetric = dir.file("asym.json", R"({"covariance": {"parameters": ["delta", "Kf"],
       "values": [20.0, 100.0], "matrix": [[4.0, -10.0], [0.0, 100.0]]}})");
-  CHECK_THROWS_WITH(uncertainty_from_fit(asymmetric), Catch::Contains("not symmetric"));
+  CHECK_THROWS_WITH(uncertainty_from_fit(asymmetric, qball_parameter_names()), Catch::Contains("not symmetric"));
   const auto twice = dir.file("twice.json", R"({"covariance": {"parameters": ["delta", "delta"],
       "values": [20.0, 10.0], "matrix": [[4.0, 0.0], [0.0, 1.0]]}})");
-  CHECK_THROWS_WITH(uncertainty_from_fit(twice), Catch::Contains("lists delta twice"));
+  CHECK_THROWS_WITH(uncertainty_from_fit(twice, qball_parameter_names()), Catch::Contains("lists delta twice"));
 }
 
 TEST_CASE("fit.json with a number past the range of double is not JSON for sdtk", "[margins]") {
@@ -304,12 +307,12 @@ TEST_CASE("fit.json with a number past the range of double is not JSON for sdtk"
   test::Scratch dir("sdtk_test_margins_overflow_");
   const auto crash =
       dir.file("crash.json", "{\": [0]f#t\":6666666666666633333333333332e66666666666666666666666666elta\":");
-  CHECK_THROWS_AS(uncertainty_from_fit(crash), InputError);
-  CHECK_THROWS_WITH(uncertainty_from_fit(crash),
+  CHECK_THROWS_AS(uncertainty_from_fit(crash, qball_parameter_names()), InputError);
+  CHECK_THROWS_WITH(uncertainty_from_fit(crash, qball_parameter_names()),
                     Catch::Contains("crash.json: not JSON") && Catch::Contains("overflow"));
   const auto big =
       dir.file("big.json", R"({"covariance": {"parameters": ["delta"], "values": [1e400], "matrix": [[1]]}})");
-  CHECK_THROWS_WITH(uncertainty_from_fit(big), Catch::Contains("big.json: not JSON"));
+  CHECK_THROWS_WITH(uncertainty_from_fit(big, qball_parameter_names()), Catch::Contains("big.json: not JSON"));
 }
 
 TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within their sampling error", "[margins]") {
@@ -318,11 +321,11 @@ TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within t
   const CompareDesign d = qball_lqr_design(nominal);
   const double Ts = 1.0 / 130.0;
   const StateSpace k = static_gain(d.controller.D, Ts);
-  const ParameterUncertainty u = uncertainty_from_vary("delta=20%,Kf=20%");
+  const ParameterUncertainty u = uncertainty_from_vary("delta=20%,Kf=20%", d.parameter_names);
   const auto plants = [&](int n, std::uint64_t seed) {
     std::vector<SampledPlant> out;
-    for (const auto& p : draw_parameters(nominal, u, n, seed))
-      out.push_back(sample_plant(d.plant_of(p), Ts, &d.cost, false));
+    for (const auto& scale : draw_scales(u, n, seed))
+      out.push_back(sample_plant(d.plant_of(scale), Ts, &d.cost, false));
     return out;
   };
   const auto few = plants(500, 7), again = plants(500, 7), other = plants(500, 8), many = plants(5000, 7);
@@ -353,7 +356,95 @@ TEST_CASE("robustness draws: reproducible with a seed, 500 against 5000 within t
   CHECK(all.cost_p50 == Approx(quantile(0.5)).epsilon(1e-3));
   // Unstable draws count as +infinity: with more than 5 % unstable the 95th percentile is null.
   CHECK_FALSE(all.cost_p95);
-  CHECK_THROWS_AS(draw_parameters(nominal, u, 0, 1), InputError);
+  CHECK_THROWS_AS(draw_scales(u, 0, 1), InputError);
+}
+
+TEST_CASE("uncertainty over any named parameters: vary and fit.json read the names the caller gives", "[margins]") {
+  const std::vector<std::string> names = {"a", "b", "c"};
+  const ParameterUncertainty v = uncertainty_from_vary("c=20%,a=10%", names);
+  CHECK(v.names == names);
+  REQUIRE(v.relative_covariance.rows() == 3);
+  REQUIRE(v.relative_covariance.cols() == 3);
+  CHECK(v.relative_covariance(0, 0) == Approx(0.01));
+  CHECK(v.relative_covariance(1, 1) == 0.0);  // b not given: held at its nominal value
+  CHECK(v.relative_covariance(2, 2) == Approx(0.04));
+  CHECK(v.relative_covariance(0, 2) == 0.0);
+  CHECK_THROWS_WITH(uncertainty_from_vary("delta=10%", names), Catch::Contains("with NAME a, b or c"));
+  CHECK_THROWS_WITH(uncertainty_from_vary("", names), Catch::Contains("give a=P%, b=P% and/or c=P%"));
+  // The QBall-X4's two names keep the messages users see.
+  CHECK_THROWS_WITH(uncertainty_from_vary("m=5%", qball_parameter_names()),
+                    Catch::Contains("is not NAME=PERCENT% with NAME delta or Kf"));
+  CHECK_THROWS_WITH(uncertainty_from_vary("", qball_parameter_names()), Catch::Contains("give delta=P% and/or Kf=P%"));
+  // The names are the parameter model's: none, an empty one or one twice is refused.
+  for (const std::vector<std::string>& bad : {std::vector<std::string>{}, {"a", ""}, {"a", "b", "a"}}) {
+    CHECK_THROWS_AS(uncertainty_from_vary("a=1%", bad), InputError);
+    CHECK_THROWS_AS(uncertainty_from_fit("unused.json", bad), InputError);
+  }
+  test::Scratch dir("sdtk_test_margins_names_");
+  const auto fit = dir.file("fit3.json", R"({"covariance": {"parameters": ["c", "a"], "values": [2.0, 10.0],
+      "matrix": [[0.16, -0.4], [-0.4, 4.0]]}})");
+  const ParameterUncertainty u = uncertainty_from_fit(fit, names);
+  CHECK(u.relative_covariance(0, 0) == Approx(0.04));   // a: 4 / 10^2
+  CHECK(u.relative_covariance(2, 2) == Approx(0.04));   // c: 0.16 / 2^2
+  CHECK(u.relative_covariance(0, 2) == Approx(-0.02));  // -0.4 / (10 2)
+  CHECK(u.relative_covariance(2, 0) == Approx(-0.02));
+  CHECK(u.relative_covariance.row(1).isZero());
+  CHECK(u.relative_covariance.col(1).isZero());
+  CHECK_THROWS_WITH(uncertainty_from_fit(fit, {"a", "b"}), Catch::Contains("is neither a nor b"));
+  CHECK_THROWS_WITH(uncertainty_from_fit(fit, {"a", "b", "d"}), Catch::Contains("is not one of a, b or d"));
+  const auto none = dir.file("none.json", R"({"covariance": {"parameters": [], "values": [], "matrix": []}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(none, qball_parameter_names()),
+                    Catch::Contains("covariance lists neither delta nor Kf"));
+  const auto asymmetric = dir.file("asym3.json", R"({"covariance": {"parameters": ["a", "b", "c"],
+      "values": [1.0, 1.0, 1.0], "matrix": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.5], [0.0, 0.4, 1.0]]}})");
+  CHECK_THROWS_WITH(uncertainty_from_fit(asymmetric, names), Catch::Contains("the b-c entries differ: 0.5 and 0.4"));
+}
+
+TEST_CASE("draw_scales: 1 + R z with z filled from its last entry, truncated to positive scales", "[margins]") {
+  // A diagonal covariance has R = diag(sigma): the scales are 1 + sigma_i z_i exactly, and z's
+  // last entry takes the generator's first normal number (the order the draws always had).
+  const ParameterUncertainty u{{"a", "b"}, (MatrixXd(2, 2) << 0.04, 0.0, 0.0, 0.0025).finished(), "test"};
+  const auto scales = draw_scales(u, 3, 11);
+  REQUIRE(scales.size() == 3);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  for (const auto& s : scales) {
+    REQUIRE(s.size() == 2);
+    const double z1 = normal(rng), z0 = normal(rng);
+    CHECK(s(0) == Approx(1.0 + 0.2 * z0).epsilon(1e-15));
+    CHECK(s(1) == Approx(1.0 + 0.05 * z1).epsilon(1e-15));
+  }
+  // Large deviations: every draw redrawn until each scale is positive; the statistics of the
+  // kept ones are those of the truncated normal (mean above 1).
+  const ParameterUncertainty wide{{"a", "b", "c"}, MatrixXd::Identity(3, 3), "wide"};
+  const auto many = draw_scales(wide, 2000, 3);
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(3);
+  for (const auto& s : many) {
+    CHECK((s.array() > 0.0).all());
+    mean += s / static_cast<double>(many.size());
+  }
+  // E[1 + z | z > -1] = 1 + phi(1) / Phi(1) = 1.2876; standard error about 0.017.
+  for (int i = 0; i < 3; ++i) CHECK(mean(i) == Approx(1.2876).margin(0.08));
+  CHECK(draw_scales(wide, 5, 9) == draw_scales(wide, 5, 9));
+  ParameterUncertainty wrong = u;
+  wrong.relative_covariance = MatrixXd::Identity(3, 3);
+  CHECK_THROWS_WITH(draw_scales(wrong, 1, 1), Catch::Contains("must be 2x2"));
+  wrong.names.clear();
+  CHECK_THROWS_AS(draw_scales(wrong, 1, 1), InputError);
+}
+
+TEST_CASE("compare refuses an uncertainty over other parameters than the design's parameter model", "[margins]") {
+  const CompareDesign d = qball_lqr_design({});
+  CHECK(d.parameter_names == qball_parameter_names());
+  CompareOptions o;
+  o.rates_hz = {500.0};
+  o.simulate = false;
+  o.uncertainty = uncertainty_from_vary("a=10%", {"a"});
+  o.robust_samples = 5;
+  CHECK_THROWS_WITH(compare({d}, o), Catch::Contains("is over [a]; design 'lqr' has the parameters [delta, Kf]"));
+  CompareDesign without = lqr_design(qball::x_position({}));
+  o.uncertainty = uncertainty_from_vary("delta=10%", qball_parameter_names());
+  CHECK_THROWS_WITH(compare({without}, o), Catch::Contains("needs a parameter model; design 'lqr' has none"));
 }
 
 TEST_CASE("intersample noise power equals a quadrature of the state covariance over the period", "[margins]") {

@@ -188,6 +188,44 @@ TEST_CASE("the QBall-X4 vehicle refuses a design it cannot fly before compare ru
   o.rates_hz = {500.0};
   o.lab_rate_hz = 500.0;
   CHECK_THROWS_WITH(compare({two_states}, o), Catch::Contains("cannot drive the QBall-X4 simulation"));
-  d.vehicle = lab::qball_axis_vehicle(Eigen::MatrixXd::Identity(3, 3));
+  d.vehicle = lab::qball_axis_vehicle(Eigen::MatrixXd::Identity(3, 3), {});
   CHECK_THROWS_WITH(compare({d}, o), Catch::Contains("cannot drive the QBall-X4 simulation"));
+}
+
+TEST_CASE("the QBall-X4 designs carry their parameters: the vehicle's and the draws' plants", "[axis_hybrid]") {
+  qball::Parameters p;
+  p.Kf *= 1.3;  // a model other than Table 3.1
+  p.motor_pwm_max = 2.5 * p.hover_command();
+  const CompareDesign d = qball_lqr_design(p);
+  REQUIRE(d.vehicle);
+  // The command limit is the smaller side of this model's motor range about hover.
+  REQUIRE(d.vehicle->command_limit);
+  CHECK(*d.vehicle->command_limit ==
+        Approx(std::min(p.hover_command() - p.pwm_min(), p.pwm_max() - p.hover_command())));
+  // Unit scales rebuild the nominal plant; scales multiply delta and Kf.
+  CHECK(d.parameter_names == lab::qball_parameter_names());
+  const GeneralizedPlant nominal = d.plant_of(Eigen::Vector2d(1.0, 1.0));
+  CHECK(nominal.A == d.plant.A);
+  CHECK(nominal.B2 == d.plant.B2);
+  const qball::Parameters q = lab::scaled_parameters(p, Eigen::Vector2d(0.5, 2.0));
+  CHECK(q.delta == 0.5 * p.delta);
+  CHECK(q.Kf == 2.0 * p.Kf);
+  CHECK(q.m == p.m);
+  CHECK(d.plant_of(Eigen::Vector2d(0.5, 2.0)).A == lqr_plant(qball::x_position(q), 1.0).A);
+  const qball::Parameters h = lab::scaled_parameters(p, Eigen::Vector2d(1.0, 0.1));  // hover above the motor range
+  CHECK(h.Kf == Approx(0.1 * p.Kf));
+  CHECK_THROWS_AS(lab::scaled_parameters(p, Eigen::Vector3d(1.0, 1.0, 1.0)), InputError);
+  CHECK_THROWS_AS(lab::scaled_parameters(p, Eigen::Vector2d(0.0, 1.0)), InputError);
+  qball::Parameters bad = p;
+  bad.delta = -1.0;
+  CHECK_THROWS_WITH(lab::scaled_parameters(bad, Eigen::Vector2d(1.0, 1.0)), Catch::Contains("nominal parameters"));
+  // The vehicle flies this model: a run with the design's parameters equals a direct run.
+  CompareOptions o;
+  o.simulation_s = 2.0;
+  const StateSpace k = static_gain(d.controller.D, 0.002);
+  const VehicleRuns runs = d.vehicle->simulate({d, k, o, false});
+  lab::QballAxisSetup s;
+  s.parameters = p;
+  s.duration_s = 2.0;
+  CHECK(runs.offset.metrics.peak_u == lab::simulate_qball_axis(k, s).metrics.peak_u);
 }

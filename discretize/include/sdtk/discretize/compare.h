@@ -7,8 +7,10 @@
 // H2 designs the sampled-data L2-induced norm (sampled_hinf.h), and a hybrid simulation of
 // each controller: on the design's vehicle model when it has one (CompareDesign::vehicle, a
 // callback; the nonlinear QBall-X4 X axis of lab/axis_hybrid.h for the QBall-X4 designs),
-// else of its linear plant (hybrid.h). The QBall-X4 designs themselves are lab's
-// (lab/qball_designs.h); the stages of compare() are in compare_stages.h.
+// else of its linear plant (hybrid.h), and, with a parameter uncertainty, on plants rebuilt
+// from drawn parameter scales (CompareDesign::plant_of, margins.h). Nothing here knows a
+// particular vehicle: the QBall-X4 designs, their vehicle and their parameter model are the
+// lab part's (lab/include/sdtk/lab/); the stages of compare() are in compare_stages.h.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <functional>
@@ -23,7 +25,6 @@
 #include "sdtk/discretize/sampled_hinf.h"
 #include "sdtk/model/enum_names.h"
 #include "sdtk/model/io.h"
-#include "sdtk/model/qball_x4.h"
 #include "sdtk/model/waypoints.h"
 
 namespace sdtk {
@@ -50,7 +51,7 @@ struct CompareOptions;
 struct VehicleRunRequest {
   const CompareDesign& design;    ///< x0(0): the initial offset of the tracked output
   const StateSpace& controller;   ///< the continuous design's (Ts = 0) or a sampled one (Ts > 0)
-  const CompareOptions& options;  ///< parameters, simulation_s, computation_delay, seed, task
+  const CompareOptions& options;  ///< simulation_s, computation_delay, seed, task
   bool record = false;            ///< keep the trajectories (the continuous loop and the lab rate)
 };
 
@@ -80,10 +81,11 @@ struct VehicleSimulation {
   /// rethrows.
   std::function<VehicleRuns(const VehicleRunRequest&)> simulate;
   /// The largest |u| the vehicle's actuators give about its operating point, in the
-  /// controller's units, for the options' parameters (the QBall-X4: the smaller side of the
-  /// motor range about hover). May be empty: the recommendation then does not compare the
-  /// continuous design's demand in the task with it.
-  std::function<double(const CompareOptions&)> command_limit;
+  /// controller's units (the QBall-X4: the smaller side of the motor range about hover).
+  /// nullopt: the recommendation then does not compare the continuous design's demand in the
+  /// task with it. The vehicle's model (its parameters) is the simulation's own: the
+  /// callbacks carry it.
+  std::optional<double> command_limit;
 };
 
 /// One continuous design with what its comparison needs.
@@ -105,9 +107,14 @@ struct CompareDesign {
   /// state, when x0(0) != 0 (no disturbed run, no task: the vehicle checks pass with
   /// "checked on the linear plant only"); with x0(0) = 0 nothing is simulated.
   std::optional<VehicleSimulation> vehicle;
-  /// The design's plant rebuilt from QBall-X4 parameters (the robustness draws perturb
-  /// delta and Kf); empty for plants without a parameter model (no draws).
-  std::function<GeneralizedPlant(const qball::Parameters&)> plant_of;
+  /// The design's parameter model, for the robustness draws (CompareOptions::uncertainty):
+  /// the uncertain parameters' names (the uncertainty must be over exactly these, in this
+  /// order; {"delta", "Kf"} for the QBall-X4 designs) and the plant rebuilt with parameter i
+  /// scaled by scale(i) (parameter_names.size() entries, each > 0; all ones: the nominal
+  /// plant), called concurrently from compare()'s worker threads. Empty for plants without
+  /// a parameter model (no draws).
+  std::vector<std::string> parameter_names;
+  std::function<GeneralizedPlant(const Eigen::VectorXd& scale)> plant_of;
 };
 
 /// LQR state feedback u = -K x for a continuous plant (n states, m inputs; its C weights the
@@ -139,11 +146,10 @@ struct CompareOptions {
   double lab_rate_hz = 500.0;      ///< the rate the report recommends for (in rates_hz)
   bool computation_delay = false;  ///< one sample of delay in every sampled loop
   std::uint64_t seed = 1;          ///< of the disturbed simulation
-  /// The QBall-X4 parameters the vehicle simulation reads (VehicleRunRequest::options) and
-  /// the parameter draws perturb (uncertainty).
-  qball::Parameters parameters;
-  /// Named in the JSON and the report (file, parameters, sources); nullopt: [Thesis, Table 3.1].
-  std::optional<QballModel> model;
+  /// The vehicle model the designs were made with, as the caller describes it: written as
+  /// the JSON's `model` (the CLI: the QBall-X4 model's to_json, model/io.h; docs/compare.md).
+  /// null: none named.
+  nlohmann::json model_json;
   double simulation_s = 15.0;  ///< simulated time of the initial offset, s
   bool simulate = true;
   WaypointTask task;  ///< the lab's task (simulation_task), its own duration
@@ -156,7 +162,8 @@ struct CompareOptions {
   DelayMarginOptions delay_margin;
   GainMarginOptions gain_margin;
   /// When set, every sampled controller is also evaluated on robust_samples plants rebuilt
-  /// from parameters drawn around `parameters` (margins.h); designs need plant_of.
+  /// by its design's plant_of from parameter scales drawn by draw_scales (margins.h, seeded
+  /// by `seed`); every design needs a parameter model over uncertainty.names.
   ParameterUncertainty uncertainty;
   int robust_samples = 500;
   /// Throws InputError naming the field for a fraction outside [0, 1] or a tilt outside

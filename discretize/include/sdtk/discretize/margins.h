@@ -11,8 +11,10 @@
 //  - gain margin: the interval [lower, upper] of factors k on the plant input (u_plant = k u)
 //    that contains 1 and over which the loop stays stable.
 //  - robust statistics: stability, cost and hybrid H2 norm of the nominal controller on
-//    plants rebuilt from parameter draws (delta, Kf of the QBall-X4), drawn from the
-//    covariance of an identification (`identify --out` fit.json) or from given percentages.
+//    plants rebuilt from parameter draws: named parameters of the design's parameter model
+//    (CompareDesign::plant_of; delta and Kf for the lab part's QBall-X4 designs)
+//    scaled by factors drawn from the relative covariance of an identification
+//    (`identify --out` fit.json) or from given percentages.
 //
 // Works cited (docs/references.md): [AstromWittenmark1997, sec. 2.3] (sampling a plant with a
 // time delay, the modified z-transform); [VanLoan1978].
@@ -23,7 +25,6 @@
 #include <vector>
 
 #include "sdtk/discretize/sampled_data.h"
-#include "sdtk/model/qball_x4.h"
 
 namespace sdtk {
 
@@ -98,33 +99,40 @@ struct GainMargin {
 GainMargin gain_margin(const GeneralizedPlant& plant, const StateSpace& controller, bool computation_delay,
                        const GainMarginOptions& options = {});
 
-/// Parameter uncertainty of the QBall-X4 model: the relative deviations
-/// e = (delta / delta_0 - 1, Kf / Kf_0 - 1) are drawn jointly Gaussian with mean 0 and this
-/// covariance (a draw with delta <= 0 or Kf <= 0 is redrawn: truncated to positive values).
-/// Relative, so that it applies to the nominal model of the design whatever units the
-/// identification had (a flight log's Kf is specific force per command unit).
+/// Uncertainty of n named parameters p_1 .. p_n of a parameter model: the relative deviations
+/// e_i = p_i / p_i0 - 1 from the nominal values are drawn jointly Gaussian with mean 0 and
+/// this covariance, and the model is evaluated at the scales 1 + e_i (a draw with some
+/// 1 + e_i <= 0 is redrawn: truncated to positive parameters). Relative, so that it applies to
+/// the nominal model of the design whatever units the identification had (a flight log's Kf
+/// is specific force per command unit).
 struct ParameterUncertainty {
-  Eigen::Matrix2d relative_covariance = Eigen::Matrix2d::Zero();
-  std::string source;  ///< "FILE" (fit.json) or "delta=10%,Kf=5%"
+  std::vector<std::string> names;       ///< the parameters, in the order of the scales ({"delta", "Kf"})
+  Eigen::MatrixXd relative_covariance;  ///< n x n (names.size()), of e, symmetric positive semidefinite
+  std::string source;                   ///< "FILE" (fit.json) or "delta=10%,Kf=5%"
   bool empty() const { return source.empty(); }
 };
 
 /// From the `covariance` of `sdtk identify --out DIR` fit.json (relative to the fitted
-/// values, docs/identify.md). Throws InputError naming the file and key when it cannot be
-/// read, has no covariance, or a parameter is not identifiable (no standard error); a
-/// parameter not estimated (held fixed) gets no variance.
-ParameterUncertainty uncertainty_from_fit(const std::string& path);
+/// values, docs/identify.md), for the parameters `names` (non-empty, distinct, none empty;
+/// InputError otherwise): every parameter the file lists must be one of them. Throws
+/// InputError naming the file and key when it cannot be read, has no covariance, lists a
+/// parameter twice or none of `names`, or a parameter is not identifiable (no standard
+/// error), or the matrix is not symmetric positive semidefinite; a parameter of `names` not
+/// estimated (held fixed, not listed) gets no variance.
+ParameterUncertainty uncertainty_from_fit(const std::string& path, const std::vector<std::string>& names);
 
 /// From "delta=10%,Kf=5%": independent relative standard deviations (the percentages are
-/// 1 sigma). Names delta and Kf, each at most once, values finite in [0, 100] %; throws
-/// InputError naming the entry otherwise.
-ParameterUncertainty uncertainty_from_vary(const std::string& spec);
+/// 1 sigma) of the parameters `names` (non-empty, distinct, none empty; InputError
+/// otherwise). Each entry names one of them, each at most once, values finite in [0, 100] %;
+/// throws InputError naming the entry otherwise.
+ParameterUncertainty uncertainty_from_vary(const std::string& spec, const std::vector<std::string>& names);
 
-/// `samples` parameter sets: the nominal with delta and Kf scaled by 1 + e, e drawn as
-/// documented at ParameterUncertainty, from a std::mt19937_64 seeded with `seed` (the same
-/// seed gives the same draws). Throws InputError for samples < 1.
-std::vector<qball::Parameters> draw_parameters(const qball::Parameters& nominal, const ParameterUncertainty& u,
-                                               int samples, std::uint64_t seed);
+/// `samples` vectors of scales 1 + e (n = u.names.size() entries each), e drawn as documented
+/// at ParameterUncertainty: e = R z with R the symmetric square root of the covariance and z
+/// standard normal from a std::mt19937_64 seeded with `seed`, filled from its last entry to
+/// its first (the same seed gives the same draws, on every compiler). Throws InputError for
+/// samples < 1, no names, or a covariance that is not n x n and finite.
+std::vector<Eigen::VectorXd> draw_scales(const ParameterUncertainty& u, int samples, std::uint64_t seed);
 
 /// What the draws give for one controller (cost and H2 norm percentiles over all draws, an
 /// unstable draw counting as +infinity, so a percentile is nullopt when it falls on one).

@@ -56,16 +56,16 @@ HybridResult simulate_qball_axis(const StateSpace& controller, const QballAxisSe
 /// flag must be off, InputError otherwise). intersample_error_m is 0 by definition.
 HybridResult simulate_qball_axis_continuous(const StateSpace& controller, const QballAxisSetup& setup);
 
-/// The nonlinear QBall-X4 X axis as compare()'s vehicle (name "nonlinear QBall-X4"), measured
-/// through `measurement` (ny x 5 of [X, X', theta, theta', v_theta]). For a request it runs,
-/// with the request's options (parameters, simulation_s, computation_delay, seed) and the
-/// design's X(0) = x0(0): the initial offset (recorded when asked), for a discrete controller
-/// the same with disturbances (not recorded), and the waypoint task options.task (recorded
-/// when asked); a continuous controller through simulate_qball_axis_continuous, without the
-/// disturbed run. Its check refuses (InputError) a design whose plant has fewer than 5 states
-/// (the first five must be [X, X', theta, theta', v_theta]) or a measurement without 5 columns.
-/// Its command limit is the smaller side of the motor range about hover,
-/// min(hover - pwm_min, pwm_max - hover) of the options' parameters.
-VehicleSimulation qball_axis_vehicle(const Eigen::MatrixXd& measurement);
+/// The nonlinear QBall-X4 X axis of the parameters p as compare()'s vehicle (name "nonlinear
+/// QBall-X4"), measured through `measurement` (ny x 5 of [X, X', theta, theta', v_theta]).
+/// For a request it runs, with p, the request's options (simulation_s, computation_delay,
+/// seed) and the design's X(0) = x0(0): the initial offset (recorded when asked), for a
+/// discrete controller the same with disturbances (not recorded), and the waypoint task
+/// options.task (recorded when asked); a continuous controller through
+/// simulate_qball_axis_continuous, without the disturbed run. Its check refuses (InputError) a
+/// design whose plant has fewer than 5 states (the first five must be [X, X', theta, theta',
+/// v_theta]) or a measurement without 5 columns. Its command limit is the smaller side of the
+/// motor range about hover, min(hover - pwm_min, pwm_max - hover) of p.
+VehicleSimulation qball_axis_vehicle(const Eigen::MatrixXd& measurement, const qball::Parameters& p);
 
 }  // namespace sdtk::lab
