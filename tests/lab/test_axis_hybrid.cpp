@@ -222,7 +222,7 @@ TEST_CASE("the QBall-X4 designs carry their parameters: the vehicle's and the dr
   // The vehicle flies this model: a run with the design's parameters equals a direct run.
   CompareOptions o;
   o.simulation_s = 2.0;
-  const StateSpace k = static_gain(d.controller.D, 0.002);
+  const StateSpace k = compare_stages::static_gain(d.controller.D, 0.002);
   const VehicleRuns runs = d.vehicle->simulate({d, k, o, false});
   lab::QballAxisSetup s;
   s.parameters = p;
