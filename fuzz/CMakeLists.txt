@@ -33,6 +33,9 @@ foreach(src IN LISTS harnesses)
   get_filename_component(stem ${src} NAME_WE)
   string(REGEX REPLACE "^fuzz_" "" name ${stem})
   file(STRINGS ${src} includes REGEX "^#include \"sdtk/[a-z_]+/")
+  # The parts come from the includes: an edited harness re-runs the configure (session 11: a
+  # harness that gained a lab include failed to compile in an existing build tree).
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${src})
   set(parts "")
   set(usable TRUE)
   foreach(line IN LISTS includes)

@@ -46,7 +46,8 @@ LinearSimulationSetup linear_setup(const CompareDesign& d, const CompareOptions&
   return s;
 }
 
-constexpr const char* kNoDisturbedLinear = "simulation_disturbed and simulation_task: only for the nonlinear QBall-X4";
+constexpr const char* kNoDisturbedLinear =
+    "simulation_disturbed and simulation_task: only on a vehicle model (the linear plant is flown without disturbance or task)";
 
 // The vehicle's runs of controller k into r.
 void fly_vehicle(const CompareDesign& d, const StateSpace& k, const CompareOptions& o, bool record, RateResult& r) {
