@@ -261,8 +261,8 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o, const BenchControl
 }
 
 double BenchRound::latency_p50_over_rtt() const {
-  const double rtt50 = 2 * ddsperf.half_rtt_p50_ns;
-  return ddsperf.ran && rtt50 > 0 ? plant["latency_ns"]["p50_ns"].get<double>() / rtt50 : 0.0;
+  const double rtt50 = ddsperf.rtt_p50_ns();
+  return rtt50 > 0 ? plant["latency_ns"]["p50_ns"].get<double>() / rtt50 : 0.0;
 }
 
 double BenchRound::secure_latency_p50_over_plain() const {
@@ -275,7 +275,7 @@ double BenchRound::cascade_rtt_p50_ns() const {
   double sum = 0;
   int n = 0;
   for (const DdsperfBaseline* d : {&ddsperf, &ddsperf_after_cascade})
-    if (d->ran && d->half_rtt_p50_ns > 0) sum += 2 * d->half_rtt_p50_ns, ++n;
+    if (d->rtt_p50_ns() > 0) sum += d->rtt_p50_ns(), ++n;
   return n > 0 ? sum / n : 0.0;
 }
 
@@ -345,7 +345,7 @@ void add_cascade_loop(nlohmann::json& j, const RuntimeBenchmark& b) {
     j["rounds"][i]["ratios"]["cascade_wake_p99_over_cyclictest"] = wake_ratios.back();
     j["rounds"][i]["cascade_latency_ns"] = r.cascade_plant["latency_ns"];
     j["rounds"][i]["cascade_rtt_p50_ns"] = r.cascade_rtt_p50_ns();
-    j["rounds"][i]["rtt_after_cascade_p50_ns"] = 2 * r.ddsperf_after_cascade.half_rtt_p50_ns;
+    j["rounds"][i]["rtt_after_cascade_p50_ns"] = r.ddsperf_after_cascade.rtt_p50_ns();
     j["rounds"][i]["cascade_cyclictest_p99_ns"] = r.cascade_cyclictest.latency_ns.p99_ns;
   }
   const BenchRound& t = b.rounds[median_round(latency_ratios)];
@@ -378,7 +378,7 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
                        {{"latency_p50_over_rtt", r.latency_p50_over_rtt()},
                         {"wake_p99_over_cyclictest", r.wake_p99_over_cyclictest()}}},
                       {"latency_ns", r.plant["latency_ns"]},
-                      {"rtt_p50_ns", 2 * r.ddsperf.half_rtt_p50_ns},
+                      {"rtt_p50_ns", r.ddsperf.rtt_p50_ns()},
                       {"wake_error_ns", r.controller["wake_error_ns"]},
                       {"cyclictest_p99_ns", r.cyclictest.latency_ns.p99_ns}});
   }
@@ -400,7 +400,7 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
         {"half_rtt_p90_ns", t.ddsperf.half_rtt_p90_ns},
         {"half_rtt_p99_ns", t.ddsperf.half_rtt_p99_ns},
         {"half_rtt_max_ns", t.ddsperf.half_rtt_max_ns},
-        {"rtt_p50_ns", 2 * t.ddsperf.half_rtt_p50_ns}}},
+        {"rtt_p50_ns", t.ddsperf.rtt_p50_ns()}}},
       {"cyclictest",
        {{"ran", t.cyclictest.ran}, {"error", t.cyclictest.error}, {"latency_ns", to_json(t.cyclictest.latency_ns)}}},
       {"flops",

@@ -21,6 +21,8 @@ struct DdsperfBaseline {
   double half_rtt_p90_ns = 0;  ///< ... of the per-second 90 % points
   double half_rtt_p99_ns = 0;  ///< the largest per-second 99 % point
   double half_rtt_max_ns = 0;
+  /// The round trip's p50 (ddsperf prints half round trips); 0 when it did not run.
+  double rtt_p50_ns() const { return ran ? 2 * half_rtt_p50_ns : 0.0; }
 };
 
 /// cyclictest's histogram (1 us bins) as a distribution of wake-up latency.
