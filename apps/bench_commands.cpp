@@ -28,6 +28,7 @@ struct BenchArgs {
   int domain = 0;
   int priority = 80;
   int cpu = -1;
+  std::string placement = "shared";
   std::string out_dir;
   bool json = false;
   std::string secure;
@@ -37,6 +38,17 @@ std::string row(const char* name, const nlohmann::json& d) {
   return fmt::format("  {:<20} p50 {:>9}  p90 {:>9}  p99 {:>9}  p99.9 {:>9}  max {:>9}", name,
                      format_duration_ns(d["p50_ns"]), format_duration_ns(d["p90_ns"]), format_duration_ns(d["p99_ns"]),
                      format_duration_ns(d["p99_9_ns"]), format_duration_ns(d["max_ns"]));
+}
+
+// "shared (CPU 1)", "split (vehicle CPU 1, plant CPU 0)", "free".
+std::string placement_text(const nlohmann::json& p) {
+  const int vehicle = p["vehicle_cpu"].get<int>(), ground = p["ground_cpu"].get<int>();
+  switch (parse_enum(kPlacementNames, p["name"].get<std::string>(), "placement")) {
+    case Placement::kShared: return fmt::format("shared (CPU {})", vehicle);
+    case Placement::kSplit: return fmt::format("split (vehicle CPU {}, plant CPU {})", vehicle, ground);
+    case Placement::kFree: break;
+  }
+  return "free";
 }
 
 void print_histogram(const char* name, const nlohmann::json& d) {
@@ -64,6 +76,16 @@ void print_cascade(const nlohmann::json& j) {
 void run_bench_runtime(const BenchArgs& a) {
   for (const char* node : {"plant", "controller"})  // before anything is written
     if (!a.secure.empty()) security_files(a.secure, node);
+  BenchOptions base;
+  base.duration_s = a.duration_s;
+  base.rounds = a.rounds;
+  base.domain = a.domain;
+  base.fifo_priority = a.priority;
+  base.cpu = a.cpu;
+  base.placement = parse_enum(kPlacementNames, a.placement, "--placement");
+  base.sdtk = self_executable();
+  base.secure_dir = a.secure;
+  base.validate();  // before anything is written
   OutputFolder folder(a.out_dir, "sdtk-bench-");
   const std::string dir = folder.path();
   const std::vector<double> rates = a.rates.empty() ? std::vector<double>{100, 200, 500, 1000} : a.rates;
@@ -74,16 +96,9 @@ void run_bench_runtime(const BenchArgs& a) {
     fmt::print("machine: {} ({} CPUs), {} {}\n", machine["cpu"].get<std::string>(), machine["online_cpus"].get<long>(),
                machine["kernel"].get<std::string>(), machine["kernel_version"].get<std::string>());
   for (double rate : rates) {
-    BenchOptions o;
+    BenchOptions o = base;
     o.rate_hz = rate;
-    o.duration_s = a.duration_s;
-    o.rounds = a.rounds;
-    o.domain = a.domain;
-    o.fifo_priority = a.priority;
-    o.cpu = a.cpu;
     o.work_dir = dir;
-    o.sdtk = self_executable();
-    o.secure_dir = a.secure;
     // The lab's structure beside the single loop: the demo's cascade at this inner rate.
     o.flight_file = (std::filesystem::path(dir) / fmt::format("flight_{}hz.yaml", rate)).string();
     save_flight(o.flight_file, lab::demo_flight(qball::Parameters{}, rate, o.outer_rate_hz, "lqr"));
@@ -91,8 +106,8 @@ void run_bench_runtime(const BenchArgs& a) {
     const auto j = to_json(results.back());
     runs.push_back(j);
     if (a.json) continue;
-    fmt::print("\n{} Hz, {} round(s) of {} s, payload {} B, controller {}\n", rate, a.rounds, a.duration_s,
-               j["payload_bytes"].get<long>(),
+    fmt::print("\n{} Hz, {} round(s) of {} s, payload {} B, placement {}, controller {}\n", rate, a.rounds,
+               a.duration_s, j["payload_bytes"].get<long>(), placement_text(j["placement"]),
                j["controller"]["realtime"]["fifo"].get<bool>()
                    ? fmt::format("SCHED_FIFO {}", j["controller"]["realtime"]["priority"].get<int>())
                    : std::string("default scheduling"));
@@ -171,6 +186,11 @@ void register_bench(CLI::App& app) {
   r->add_option("--cpu", a->cpu, "CPU of the controller and cyclictest (-1: the last)")
       ->capture_default_str()
       ->check(CLI::Range(-1, 4095));
+  r->add_option("--placement", a->placement,
+                "where the processes run, the loop's and ddsperf's alike: shared (all on --cpu), split (the "
+                "plant side on another CPU), free (the scheduler decides)")
+      ->capture_default_str()
+      ->check(CLI::IsMember(enum_name_strings(kPlacementNames)));
   auto* out =
       r->add_option("--out", a->out_dir, "folder of the logs and raw baseline output (default: a new temporary one)");
   deprecated_alias(r, "--out-dir", out, a->out_dir);

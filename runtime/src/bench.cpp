@@ -59,10 +59,11 @@ DdsperfBaseline run_ddsperf(const BenchOptions& o, std::size_t payload, const st
   try {
     ChildProcess pong({"ddsperf", "-i", domain, "-D", fmt::format("{}", std::ceil(o.duration_s) + 4), "pong"},
                       file_in(o.work_dir, "ddsperf_pong_" + tag + ".txt"),
-                      file_in(o.work_dir, "ddsperf_pong_" + tag + ".err"));
+                      file_in(o.work_dir, "ddsperf_pong_" + tag + ".err"), {}, o.vehicle_placement_cpu());
     ChildProcess ping(
         {"ddsperf", "-i", domain, "-D", secs, "ping", fmt::format("{}Hz", o.rate_hz), "size", std::to_string(payload)},
-        file_in(o.work_dir, "ddsperf_ping_" + tag + ".txt"), file_in(o.work_dir, "ddsperf_ping_" + tag + ".err"));
+        file_in(o.work_dir, "ddsperf_ping_" + tag + ".txt"), file_in(o.work_dir, "ddsperf_ping_" + tag + ".err"), {},
+        o.ground_placement_cpu());
     ping.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s + 30) * 1000)));
     pong.signal(SIGTERM);
     pong.wait(5s);
@@ -83,7 +84,7 @@ CyclictestBaseline run_cyclictest(const BenchOptions& o, const std::string& tag,
   CyclictestBaseline b;
   const long interval_us = std::lround(1e6 / o.rate_hz);
   const long loops = std::max(1L, std::lround(o.duration_s * o.rate_hz));
-  const int cpu = o.cpu >= 0 ? o.cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1;
+  const int cpu = o.vehicle_cpu();
   std::vector<std::string> cmd{"cyclictest",          "-q", "-m",     "-i", std::to_string(interval_us), "-l",
                                std::to_string(loops), "-h", "100000", "-a", std::to_string(cpu)};
   if (o.fifo_priority > 0) cmd.insert(cmd.end(), {"-p", std::to_string(o.fifo_priority), "--policy=fifo"});
@@ -92,7 +93,7 @@ CyclictestBaseline run_cyclictest(const BenchOptions& o, const std::string& tag,
   const std::string err = file_in(o.work_dir, "cyclictest_" + tag + ".err");
   std::unique_ptr<ChildProcess> c;
   try {
-    c = std::make_unique<ChildProcess>(cmd, out, err);
+    c = std::make_unique<ChildProcess>(cmd, out, err, std::vector<std::string>{}, o.vehicle_placement_cpu());
   } catch (const Error& e) {  // not installed: the loop still runs, without this baseline
     b.error = e.what();
     alongside();
@@ -141,6 +142,11 @@ double time_h2_update(const StateSpace& k) {
   return per_update[per_update.size() / 2];
 }
 
+// The vehicle-side node's --priority and --cpu: pinned inside its placement (free: as asked).
+NodeScheduling vehicle_scheduling(const BenchOptions& o) {
+  return {o.fifo_priority, o.placement == Placement::kFree ? o.cpu : o.vehicle_cpu()};
+}
+
 // The loop: both nodes in real time, the controller with the requested scheduling (with
 // --secure DIR when `secure` is given); returns their summaries, files named after `tag`.
 std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const std::string& controller,
@@ -148,16 +154,16 @@ std::pair<nlohmann::json, nlohmann::json> run_loop(const BenchOptions& o, const 
   const std::string rate = fmt::format("{}", o.rate_hz);
   std::vector<std::string> ctrl_cmd =
       node_command(o.sdtk, "controller", {"--controller", controller, "--rate", rate}, o.domain,
-                   file_in(o.work_dir, "controller_" + tag + ".csv"), NodeScheduling{o.fifo_priority, o.cpu});
+                   file_in(o.work_dir, "controller_" + tag + ".csv"), vehicle_scheduling(o));
   std::vector<std::string> plant_cmd =
       node_command(o.sdtk, "plant", {"--rate", rate, "--duration", fmt::format("{}", o.duration_s)}, o.domain,
                    file_in(o.work_dir, "plant_" + tag + ".csv"));
   if (!secure.empty())
     for (auto* c : {&ctrl_cmd, &plant_cmd}) c->insert(c->end(), {"--secure", secure});
   ChildProcess ctrl(ctrl_cmd, file_in(o.work_dir, "controller_" + tag + ".json"),
-                    file_in(o.work_dir, "controller_" + tag + ".err"));
+                    file_in(o.work_dir, "controller_" + tag + ".err"), {}, o.vehicle_placement_cpu());
   ChildProcess plant(plant_cmd, file_in(o.work_dir, "plant_" + tag + ".json"),
-                     file_in(o.work_dir, "plant_" + tag + ".err"));
+                     file_in(o.work_dir, "plant_" + tag + ".err"), {}, o.ground_placement_cpu());
   const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
   ctrl.signal(SIGINT);
   const int crc = ctrl.wait(15s);
@@ -177,10 +183,9 @@ std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(cons
   const auto named = [&](const std::string& node, const char* ext) {
     return file_in(o.work_dir, node + "_" + tag + ext);
   };
-  // The position node runs on the ground station: default scheduling, not pinned.
-  const std::vector<std::string> attitude_cmd =
-      node_command(o.sdtk, "attitude", {"--flight", o.flight_file}, o.domain, named("attitude", ".csv"),
-                   NodeScheduling{o.fifo_priority, o.cpu});
+  // The position node runs on the ground station: default scheduling, not pinned itself.
+  const std::vector<std::string> attitude_cmd = node_command(o.sdtk, "attitude", {"--flight", o.flight_file}, o.domain,
+                                                             named("attitude", ".csv"), vehicle_scheduling(o));
   const std::vector<std::string> position_cmd = node_command(o.sdtk, "position", {"--flight", o.flight_file}, o.domain,
                                                              named("position", ".csv"), NodeScheduling{0, -2});
   const std::vector<std::string> plant_cmd =
@@ -188,9 +193,11 @@ std::tuple<nlohmann::json, nlohmann::json, nlohmann::json> run_cascade_loop(cons
                    {"--structure", "cascade", "--rate", fmt::format("{}", o.rate_hz), "--outer-rate",
                     fmt::format("{}", o.outer_rate_hz), "--duration", fmt::format("{}", o.duration_s)},
                    o.domain, named("plant", ".csv"));
-  ChildProcess attitude(attitude_cmd, named("attitude", ".json"), named("attitude", ".err"));
-  ChildProcess position(position_cmd, named("position", ".json"), named("position", ".err"));
-  ChildProcess plant(plant_cmd, named("plant", ".json"), named("plant", ".err"));
+  ChildProcess attitude(attitude_cmd, named("attitude", ".json"), named("attitude", ".err"), {},
+                        o.vehicle_placement_cpu());
+  ChildProcess position(position_cmd, named("position", ".json"), named("position", ".err"), {},
+                        o.ground_placement_cpu());
+  ChildProcess plant(plant_cmd, named("plant", ".json"), named("plant", ".err"), {}, o.ground_placement_cpu());
   const int prc = plant.wait(std::chrono::milliseconds(static_cast<long>((o.duration_s * 3 + 30) * 1000)));
   for (ChildProcess* c : {&attitude, &position}) c->signal(SIGINT);
   const int arc = attitude.wait(15s), qrc = position.wait(15s);
@@ -226,6 +233,24 @@ nlohmann::json machine_description() {
 void BenchOptions::validate() const {
   if (!(rate_hz > 0) || !(duration_s > 0)) throw InputError("bench: rate and duration must be positive");
   if (rounds < 1) throw InputError("bench: at least one round");
+  const long online = sysconf(_SC_NPROCESSORS_ONLN);
+  if (cpu < -1 || cpu >= online)
+    throw InputError(fmt::format("bench: --cpu {} is not an online CPU (this machine has 0 to {})", cpu, online - 1));
+  if (placement == Placement::kSplit && online < 2)
+    throw InputError("bench: --placement split needs two online CPUs; this machine has one");
+}
+
+int BenchOptions::vehicle_cpu() const { return cpu >= 0 ? cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1; }
+
+int BenchOptions::vehicle_placement_cpu() const { return placement == Placement::kFree ? -1 : vehicle_cpu(); }
+
+int BenchOptions::ground_placement_cpu() const {
+  switch (placement) {
+    case Placement::kShared: return vehicle_cpu();
+    case Placement::kSplit: return vehicle_cpu() == 0 ? 1 : 0;
+    case Placement::kFree: break;
+  }
+  return -1;
 }
 
 RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o, const BenchControllers& controllers) {
@@ -235,6 +260,9 @@ RuntimeBenchmark run_runtime_benchmark(const BenchOptions& o, const BenchControl
   b.rate_hz = o.rate_hz;
   b.duration_s = o.duration_s;
   b.payload_bytes = sizeof(Measurement);
+  b.placement = o.placement;
+  b.vehicle_cpu = o.vehicle_placement_cpu();
+  b.ground_cpu = o.ground_placement_cpu();
   const std::string controller = file_in(o.work_dir, fmt::format("controller_{}hz.yaml", o.rate_hz));
   save_controller(controller, controllers.loop);
   b.update_flops = ControllerStep(controllers.loop.controller, controllers.loop_trim).flops();
@@ -388,6 +416,10 @@ nlohmann::json to_json(const RuntimeBenchmark& b) {
       {"rate_hz", b.rate_hz},
       {"duration_s", b.duration_s},
       {"payload_bytes", b.payload_bytes},
+      {"placement",
+       {{"name", enum_name(kPlacementNames, b.placement)},
+        {"vehicle_cpu", b.vehicle_cpu},
+        {"ground_cpu", b.ground_cpu}}},
       {"compute_ns", t.controller["compute_ns"]},
       {"latency_ns", t.plant["latency_ns"]},
       {"wake_error_ns", t.controller["wake_error_ns"]},

@@ -2,6 +2,8 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <pthread.h>
+#include <sched.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -19,10 +21,39 @@
 extern char** environ;
 
 namespace sdtk::runtime {
+namespace {
+
+// The calling thread on `cpu` (>= 0) while it lives, its own affinity again after: a child
+// spawned meanwhile inherits the one CPU (posix_spawn has no affinity attribute).
+class ThreadOnCpu {
+ public:
+  explicit ThreadOnCpu(int cpu) : active_(cpu >= 0) {
+    if (!active_) return;
+    if (const int rc = pthread_getaffinity_np(pthread_self(), sizeof(saved_), &saved_); rc != 0)
+      throw Error(fmt::format("cannot read this thread's CPU affinity: {}", std::strerror(rc)));
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(cpu, &one);
+    if (const int rc = pthread_setaffinity_np(pthread_self(), sizeof(one), &one); rc != 0)
+      throw Error(fmt::format("cannot place a process on CPU {}: {}", cpu, std::strerror(rc)));
+  }
+  ~ThreadOnCpu() {
+    if (active_) pthread_setaffinity_np(pthread_self(), sizeof(saved_), &saved_);
+  }
+  ThreadOnCpu(const ThreadOnCpu&) = delete;
+  ThreadOnCpu& operator=(const ThreadOnCpu&) = delete;
+
+ private:
+  bool active_;
+  cpu_set_t saved_{};
+};
+
+}  // namespace
 
 ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::string& out_path,
-                           const std::string& err_path, const std::vector<std::string>& env) {
+                           const std::string& err_path, const std::vector<std::string>& env, int cpu) {
   if (argv.empty()) throw Error("ChildProcess: no program given");
+  const ThreadOnCpu placed(cpu);  // first: its refusal leaves nothing to release
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   const std::string out = out_path.empty() ? "/dev/null" : out_path;

@@ -143,6 +143,8 @@ TEST_CASE("run nodes refuse scheduling and DDS values out of range before any DD
           {"bench runtime --domain -3", "bench runtime --duration 0.1 --domain -3", 1, {"--domain"}},
           {"bench runtime --priority 120", "bench runtime --duration 0.1 --priority 120", 1, {"--priority"}},
           {"bench runtime --cpu -2", "bench runtime --duration 0.1 --cpu -2", 1, {"--cpu"}},
+          {"bench runtime --placement", "bench runtime --duration 0.1 --placement apart", 1, {"--placement", "apart"}},
+          {"bench runtime --cpu offline", "bench runtime --duration 0.1 --cpu 4000", 2, {"--cpu 4000", "online CPU"}},
       });
 }
 

@@ -2,12 +2,14 @@
 // loop and both baselines really ran. No time is asserted: that is the benchmark's business.
 #include <catch2/catch.hpp>
 #include <cstdlib>
+#include <sched.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
 #include "node_fixture.h"
 #include "sdtk/runtime/bench.h"
+#include "sdtk/runtime/process.h"
 
 using namespace sdtk;
 
@@ -25,9 +27,15 @@ TEST_CASE("bench runtime: one short round per rate, every documented key, baseli
   const auto& run = j["runs"][0];
   for (const char* k :
        {"rate_hz", "duration_s", "payload_bytes", "compute_ns", "latency_ns", "wake_error_ns", "plant_wake_error_ns",
-        "ddsperf", "cyclictest", "flops", "ratios", "rounds", "controller", "plant", "cascade"})
+        "ddsperf", "cyclictest", "flops", "ratios", "rounds", "controller", "plant", "cascade", "placement"})
     CHECK(run.contains(k));
   CHECK(run["rate_hz"] == 200.0);
+  // The default placement: every process on the last CPU, the controller pinned there too.
+  const int last = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1;
+  CHECK(run["placement"]["name"] == "shared");
+  CHECK(run["placement"]["vehicle_cpu"] == last);
+  CHECK(run["placement"]["ground_cpu"] == last);
+  CHECK(run["controller"]["realtime"]["cpu"] == last);
   REQUIRE(run["rounds"].size() == 1);
   // About 200 samples in the second; every one answered but a few around start and end.
   CHECK(run["latency_ns"]["count"].get<long>() > 150);
@@ -81,4 +89,42 @@ TEST_CASE("bench runtime: the cascade's baseline is the mean of the round trips 
   CHECK(r.cascade_latency_p50_over_rtt() == Approx(9.0 / 7.0));
   r.ddsperf.ran = false;  // only the one after
   CHECK(r.cascade_rtt_p50_ns() == 1e5);
+}
+
+TEST_CASE("bench runtime: a child starts on the CPU it is given and the parent keeps its own") {
+  const int last = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1;
+  cpu_set_t before;
+  REQUIRE(sched_getaffinity(0, sizeof(before), &before) == 0);
+  test::NodeFixture f(2);
+  const std::string out = f.path("status.txt");
+  {
+    runtime::ChildProcess child({"cat", "/proc/self/status"}, out, "", {}, last);
+    REQUIRE(child.wait(std::chrono::seconds(10)) == 0);
+  }
+  CHECK_THAT(runtime::read_text_file(out), Catch::Contains("Cpus_allowed_list:\t" + std::to_string(last) + "\n"));
+  cpu_set_t after;
+  REQUIRE(sched_getaffinity(0, sizeof(after), &after) == 0);
+  CHECK(CPU_EQUAL(&before, &after));
+}
+
+TEST_CASE("bench runtime: the placements put the plant side where they say") {
+  runtime::BenchOptions o;
+  o.cpu = 0;
+  CHECK(o.vehicle_placement_cpu() == 0);
+  CHECK(o.ground_placement_cpu() == 0);  // shared, the default
+  o.placement = runtime::Placement::kFree;
+  CHECK(o.vehicle_placement_cpu() == -1);
+  CHECK(o.ground_placement_cpu() == -1);
+  o.placement = runtime::Placement::kSplit;
+  if (sysconf(_SC_NPROCESSORS_ONLN) < 2) {
+    CHECK_THROWS_AS(o.validate(), InputError);
+    return;
+  }
+  CHECK_NOTHROW(o.validate());
+  CHECK(o.vehicle_placement_cpu() == 0);
+  CHECK(o.ground_placement_cpu() == 1);
+  o.cpu = 1;
+  CHECK(o.ground_placement_cpu() == 0);
+  o.cpu = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
+  CHECK_THROWS_WITH(o.validate(), Catch::Contains("not an online CPU"));
 }

@@ -6,10 +6,24 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "sdtk/model/enum_names.h"
 #include "sdtk/model/io.h"
 #include "sdtk/runtime/stats.h"
 
 namespace sdtk::runtime {
+
+/// Where the benchmark's processes run. The loop and its ddsperf baseline are placed alike, so
+/// that a ratio compares one placement with itself: on a VM a hop between vCPUs costs tens of
+/// microseconds (docs/runtime.md, session 11), and left to the scheduler the loop and ddsperf
+/// each draw their own placement.
+enum class Placement {
+  kShared,  ///< every process on the one CPU `cpu` (a vehicle computer's single core)
+  kSplit,   ///< vehicle side (controller or attitude node, ddsperf pong, cyclictest) on `cpu`,
+            ///< the plant, the position node and ddsperf ping on another CPU (two hosts)
+  kFree,    ///< the scheduler places every process; only the nodes' own --cpu pinning
+};
+inline constexpr EnumNames<Placement, 3> kPlacementNames{
+    {{Placement::kShared, "shared"}, {Placement::kSplit, "split"}, {Placement::kFree, "free"}}};
 
 /// ddsperf's latency lines (one per second). ddsperf prints half the round trip; these are
 /// the printed values: the round trip is twice them.
@@ -65,6 +79,9 @@ struct RuntimeBenchmark {
   double rate_hz = 0;
   double duration_s = 0;
   std::size_t payload_bytes = 0;  ///< sizeof(Measurement)
+  Placement placement = Placement::kShared;
+  int vehicle_cpu = -1;  ///< where the vehicle side started (-1: placed by the scheduler)
+  int ground_cpu = -1;   ///< where the ground side started (-1: placed by the scheduler)
   /// Rounds alternate the loop with its baselines, so that a machine whose load drifts (a
   /// shared one) loads both alike; ratios are reported per round and as their median.
   std::vector<BenchRound> rounds;
@@ -81,8 +98,9 @@ struct BenchOptions {
   int domain = 0;
   int fifo_priority = 80;  ///< the controller's and cyclictest's
   int cpu = -1;            ///< the controller's and cyclictest's (-1: last CPU)
-  std::string work_dir;    ///< logs and summaries
-  std::string sdtk;        ///< the sdtk executable that runs the nodes
+  Placement placement = Placement::kShared;
+  std::string work_dir;  ///< logs and summaries
+  std::string sdtk;      ///< the sdtk executable that runs the nodes
   /// A DDS Security directory (sdtk security init) with plant and controller identities: each
   /// round then also flies the loop with --secure, after the plain loop and ddsperf.
   std::string secure_dir;
@@ -91,8 +109,16 @@ struct BenchOptions {
   /// at outer_rate_hz) with cyclictest beside the attitude node. Empty: the single loop only.
   std::string flight_file;
   double outer_rate_hz = 100;
-  /// Throws InputError unless rate_hz and duration_s are positive and rounds >= 1.
+  /// Throws InputError unless rate_hz and duration_s are positive and rounds >= 1, cpu is an
+  /// online CPU, and a split placement has a second one.
   void validate() const;
+  /// The CPU of the vehicle side: cpu, or the last online one for -1.
+  int vehicle_cpu() const;
+  /// The CPU the vehicle side's processes start on; -1 (none) for the free placement.
+  int vehicle_placement_cpu() const;
+  /// The CPU the ground side's processes (plant, position node, ddsperf ping) start on: the
+  /// vehicle's when shared, another online CPU when split, -1 (none) when free.
+  int ground_placement_cpu() const;
 };
 
 /// The controllers of the benchmark, designed by the caller (sdtk::lab::bench_controllers).

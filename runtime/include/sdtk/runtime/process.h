@@ -14,9 +14,11 @@ class ChildProcess {
  public:
   /// Starts argv[0] (searched in PATH) with argv; the environment is the parent's plus
   /// `env` entries ("NAME=value", replacing the parent's). stdout and stderr go to the
-  /// given files (empty: /dev/null). Throws Error when it cannot be started.
+  /// given files (empty: /dev/null). With `cpu` >= 0 the child starts with that one CPU as its
+  /// affinity, which every thread it creates inherits (a node's and Cyclone's threads alike).
+  /// Throws Error when it cannot be started or placed.
   ChildProcess(const std::vector<std::string>& argv, const std::string& stdout_path,
-               const std::string& stderr_path = "", const std::vector<std::string>& env = {});
+               const std::string& stderr_path = "", const std::vector<std::string>& env = {}, int cpu = -1);
   /// Kills (SIGKILL) and reaps a child that is still running.
   ~ChildProcess();
   ChildProcess(const ChildProcess&) = delete;
