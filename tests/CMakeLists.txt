@@ -30,7 +30,17 @@ function(sdtk_add_test name)
     catch_discover_tests(test_${name} TEST_PREFIX "${name}: " TEST_SPEC "[faults]" EXTRA_ARGS --warn NoTests
                          TEST_LIST test_${name}_faults_TESTS PROPERTIES LABELS faults RUN_SERIAL TRUE TIMEOUT 300)
   else()
-    catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS ${name})
+    # [heavy]: cases that fly the nonlinear vehicle or a fine-step simulation for minutes under
+    # the sanitizers (seconds in Release); also labelled heavy, which CI's ASan step leaves out.
+    catch_discover_tests(test_${name} TEST_PREFIX "${name}: " TEST_SPEC "~[heavy]" EXTRA_ARGS --warn NoTests
+                         PROPERTIES LABELS ${name})
+    catch_discover_tests(test_${name} TEST_PREFIX "${name}: " TEST_SPEC "[heavy]" EXTRA_ARGS --warn NoTests
+                         TEST_LIST test_${name}_heavy_TESTS PROPERTIES LABELS ${name})
+    file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${name}_heavy_labels.cmake
+         "foreach(t IN LISTS test_${name}_heavy_TESTS)\n"
+         "  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${name};heavy\")\n"
+         "endforeach()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/${name}_heavy_labels.cmake)
   endif()
   # tests/<name>/labels.cmake, if present, runs in ctest after the discovered tests are defined
   # (their names are in test_<name>_TESTS): extra labels and RUN_SERIAL for real-time flights.

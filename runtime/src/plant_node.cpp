@@ -1,4 +1,5 @@
 #include <fmt/format.h>
+#include <sched.h>
 
 #include <algorithm>
 #include <array>
@@ -223,6 +224,13 @@ class SamplePublisher {
       if (!in_window(t, o_.imu_outage_from_s, o_.imu_outage_for_s)) {
         imu_->write(&m_);
         ++s.imu_published;
+        // The attitude node's receive thread (default policy, cascade_nodes.cpp) runs now, not
+        // after the simulator's bookkeeping and motion-capture write: a vehicle's IMU does not
+        // compete with its controller for a CPU. Measured on one shared CPU: the inner loop's
+        // p50 from 1.14x to 1.05x the round trip; not done for the single loop, whose SCHED_FIFO
+        // receive thread preempts the simulator anyway, and where it measured 1.05x to 1.11x
+        // (docs/runtime.md, session 12).
+        if (!o_.lockstep) sched_yield();
       }
       if (k % ratio_ != 0 && !last) return;
       fill(static_cast<unsigned long long>(k / ratio_), t, x, kMocapStates.data(), kMocapChannels, last);

@@ -139,7 +139,7 @@ TEST_CASE("compare stages: discrete_controller refuses what does not apply", "[c
   CHECK_THROWS_AS(discrete_controller(output, CompareMethod::kLqrd, Ts, std::nullopt), InputError);
 }
 
-TEST_CASE("compare stages: a failed discretization is a not-stable rate with its note", "[compare]") {
+TEST_CASE("compare stages: a failed discretization is a not-stable rate with its note", "[compare][heavy]") {
   const CompareDesign d = lqr_design(double_integrator());
   const CompareOptions o = two_rates();
   DesignSummary s = summarize(d, o);
@@ -178,7 +178,7 @@ TEST_CASE("compare stages: run_parallel runs every task once and rethrows a fail
   CHECK_NOTHROW(run_parallel(none));
 }
 
-TEST_CASE("compare stages: without a vehicle each controller is simulated on the linear plant", "[compare]") {
+TEST_CASE("compare stages: without a vehicle each controller is simulated on the linear plant", "[compare][heavy]") {
   const CompareDesign d = lqr_design(double_integrator());
   REQUIRE_FALSE(d.vehicle);
   const CompareOptions o = two_rates();
@@ -247,7 +247,7 @@ struct CountingVehicle {
 
 }  // namespace
 
-TEST_CASE("compare stages: a vehicle is checked once and flies every controller once", "[compare]") {
+TEST_CASE("compare stages: a vehicle is checked once and flies every controller once", "[compare][heavy]") {
   CountingVehicle counter;
   CompareDesign d = lqr_design(double_integrator());
   d.vehicle = counter.simulation();
@@ -280,7 +280,7 @@ TEST_CASE("compare stages: a vehicle is checked once and flies every controller 
   CHECK_FALSE(c.summaries[0].command_limit);  // the vehicle gives none
 }
 
-TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and its check refuses early", "[compare]") {
+TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and its check refuses early", "[compare][heavy]") {
   CountingVehicle diverging;
   diverging.diverge = true;
   CompareDesign d = lqr_design(double_integrator());

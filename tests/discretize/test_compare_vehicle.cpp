@@ -34,7 +34,7 @@ bool flies(const json& j, const json& task) {
 
 }  // namespace
 
-TEST_CASE("default compare recommends no method that diverges or saturates in the waypoint task", "[compare]") {
+TEST_CASE("default compare recommends no method that diverges or saturates in the waypoint task", "[compare][heavy]") {
   const json j = test::run_json("compare --json");
   REQUIRE(j["recommendations"].size() == 2);
   CHECK(j["max_saturated_fraction"].get<double>() == 0.05);
@@ -208,7 +208,7 @@ D21: [[0, 0.01]]
 
 }  // namespace
 
-TEST_CASE("compare --plant on user generalized plants exits 0 and notes the skipped methods", "[compare]") {
+TEST_CASE("compare --plant on user generalized plants exits 0 and notes the skipped methods", "[compare][heavy]") {
   test::Scratch scratch("sdtk_compare_plants_");
   int skipped = 0;
   for (const auto& p : kUserPlants) {

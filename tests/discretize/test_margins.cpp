@@ -234,7 +234,7 @@ TEST_CASE("delay margin: capped for a loop that tolerates any delay, validated o
   CHECK_THROWS_AS(g.validate(), InputError);
 }
 
-TEST_CASE("gain margins agree with the Nyquist crossings of the discrete loop", "[margins]") {
+TEST_CASE("gain margins agree with the Nyquist crossings of the discrete loop", "[margins][heavy]") {
   const CompareDesign lqr = qball_lqr_design({});
   const CompareDesign h2 = qball_h2_design({});
   struct Case {

@@ -70,7 +70,7 @@ TEST_CASE("continuous LQR cost from x0 is x0' P x0 of the reference", "[sampled_
   CHECK(J == Approx(d.x0.dot(P * d.x0)).epsilon(1e-9));
 }
 
-TEST_CASE("exact sampled-data cost equals a fine-step simulation of the linear hybrid loop", "[sampled_data]") {
+TEST_CASE("exact sampled-data cost equals a fine-step simulation of the linear hybrid loop", "[sampled_data][heavy]") {
   // Simpson on Ts/200 steps: quadrature error far below 1e-8 relative; the horizon runs until
   // the slowest mode has decayed by e^-25 (rho^k), so 1e-7 relative is the stated tolerance.
   int checked = 0;
