@@ -163,7 +163,7 @@ TEST_CASE("compare --structure cascade: inapplicable and out-of-range options ar
   test::check_error("compare --structure tree", 1, {"--structure"});
 }
 
-TEST_CASE("compare --structure cascade --out: report, CSV and the rate-pair sweep figure", "[lab][multirate]") {
+TEST_CASE("compare --structure cascade --out: report, CSV and the rate-pair sweep figure", "[lab][multirate][heavy]") {
   test::Scratch scratch("sdtk_cascade_out_");
   const std::string dir = scratch.path("report");
   const nlohmann::json j = test::run_json("compare --structure cascade --no-simulation --json --out " + dir);
