@@ -280,7 +280,8 @@ TEST_CASE("compare stages: a vehicle is checked once and flies every controller 
   CHECK_FALSE(c.summaries[0].command_limit);  // the vehicle gives none
 }
 
-TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and its check refuses early", "[compare][heavy]") {
+TEST_CASE("compare stages: the vehicle's task runs gate the recommendation and its check refuses early",
+          "[compare][heavy]") {
   CountingVehicle diverging;
   diverging.diverge = true;
   CompareDesign d = lqr_design(double_integrator());
