@@ -13,6 +13,7 @@
 #include "sdtk/discretize/compare.h"
 #include "sdtk/lab/qball_designs.h"
 #include "sdtk/model/io.h"
+#include "sdtk/model/qball_model.h"
 #include "sdtk/synthesis/h2.h"
 #include "sdtk/synthesis/lqr.h"
 

@@ -12,6 +12,7 @@
 #include "sdtk/identify/simulate.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
+#include "sdtk/model/qball_model.h"
 
 namespace sdtk::cli {
 namespace {

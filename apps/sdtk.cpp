@@ -9,7 +9,7 @@
 
 #include "command_registry.h"
 #include "sdtk/model/error.h"
-#include "sdtk/model/io.h"
+#include "sdtk/model/qball_model.h"
 
 namespace sdtk::cli {
 

@@ -23,6 +23,7 @@
 #include "sdtk/synthesis/lyapunov.h"
 #include "sdtk/synthesis/matrix_equations.h"
 #include "sdtk/synthesis/riccati.h"
+#include "sdtk/synthesis/riccati_problem.h"
 
 namespace sdtk::cli {
 namespace {

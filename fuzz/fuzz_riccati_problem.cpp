@@ -1,6 +1,6 @@
-// libFuzzer harness: the Riccati problem file reader (sdtk riccati), harness.h.
+// libFuzzer harness: the Riccati problem file reader (sdtk care/dare --problem), harness.h.
 #include "harness.h"
-#include "sdtk/model/io.h"
+#include "sdtk/synthesis/riccati_problem.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   return sdtk::fuzz::read_file_input(data, size, "riccati_problem.yaml",

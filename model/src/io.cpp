@@ -17,48 +17,12 @@
 namespace sdtk {
 namespace {
 
-std::string where(const std::string& file, const std::string& key, const YAML::Node& node) {
-  if (node.Mark().is_null()) return fmt::format("{}: key '{}'", file, key);
-  return fmt::format("{}:{}: key '{}'", file, node.Mark().line + 1, key);
-}
-
-double number(const YAML::Node& v, const std::string& context) {
-  if (!v.IsScalar()) throw InputError(fmt::format("{}: expected a number", context));
-  double x;
-  try {
-    x = v.as<double>();
-  } catch (const YAML::Exception&) {
-    throw InputError(fmt::format("{}: '{}' is not a number", context, v.Scalar()));
-  }
-  if (!std::isfinite(x)) throw InputError(fmt::format("{}: entry {} is not finite", context, v.Scalar()));
-  return x;
-}
-
-void check_symmetric(const Eigen::MatrixXd& m, const std::string& file, const std::string& key) {
-  if (m.rows() != m.cols())
-    throw InputError(fmt::format("{}: key '{}' is {}x{}, must be square", file, key, m.rows(), m.cols()));
-  const double scale = std::max(1.0, m.cwiseAbs().maxCoeff());
-  if ((m - m.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale)
-    throw InputError(fmt::format("{}: key '{}' is not symmetric", file, key));
-}
-
-void require_shape(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols, const std::string& file,
-                   const std::string& key, const std::string& why) {
-  if (m.rows() != rows || m.cols() != cols)
-    throw InputError(
-        fmt::format("{}: key '{}' is {}x{}, expected {}x{} ({})", file, key, m.rows(), m.cols(), rows, cols, why));
-}
-
 double optional_ts(const YAML::Node& root, const std::string& file) {
   if (!root["Ts"]) return 0.0;
   const double ts = scalar_from_yaml(root, "Ts", file);
   if (ts < 0.0) throw InputError(fmt::format("{}: key 'Ts' = {} must be >= 0 s", file, ts));
   return ts;
 }
-
-}  // namespace
-
-namespace {
 
 // SDTK_MAX_...: a positive integer, or the default when unset.
 template <typename T>
@@ -283,11 +247,36 @@ void check_keys(const YAML::Node& node, std::initializer_list<const char*> known
   }
 }
 
+std::string yaml_location(const std::string& file, const std::string& key, const YAML::Node& node) {
+  if (node.Mark().is_null()) return fmt::format("{}: key '{}'", file, key);
+  return fmt::format("{}:{}: key '{}'", file, node.Mark().line + 1, key);
+}
+
+double number_from_yaml(const YAML::Node& v, const std::string& context) {
+  if (!v.IsScalar()) throw InputError(fmt::format("{}: expected a number", context));
+  double x;
+  try {
+    x = v.as<double>();
+  } catch (const YAML::Exception&) {
+    throw InputError(fmt::format("{}: '{}' is not a number", context, v.Scalar()));
+  }
+  if (!std::isfinite(x)) throw InputError(fmt::format("{}: entry {} is not finite", context, v.Scalar()));
+  return x;
+}
+
+void require_yaml_shape(const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols, const std::string& file,
+                        const std::string& key, const std::string& why) {
+  if (m.rows() != rows || m.cols() != cols)
+    throw InputError(
+        fmt::format("{}: key '{}' is {}x{}, expected {}x{} ({})", file, key, m.rows(), m.cols(), rows, cols, why));
+}
+
 std::string text_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file) {
   const YAML::Node v = node[key];
   if (!v) throw InputError(fmt::format("{}: missing key '{}'", file, key));
   if (!v.IsScalar())
-    throw InputError(fmt::format("{}: expected a single value (text), not a list or a map", where(file, key, v)));
+    throw InputError(
+        fmt::format("{}: expected a single value (text), not a list or a map", yaml_location(file, key, v)));
   return v.Scalar();
 }
 
@@ -295,8 +284,8 @@ std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node,
                                                          const std::string& file) {
   const YAML::Node v = node[key];
   if (!v) return std::nullopt;
-  const std::string ctx = where(file, key, v);
-  if (v.IsScalar()) return Eigen::MatrixXd::Constant(1, 1, number(v, ctx));
+  const std::string ctx = yaml_location(file, key, v);
+  if (v.IsScalar()) return Eigen::MatrixXd::Constant(1, 1, number_from_yaml(v, ctx));
   if (!v.IsSequence()) throw InputError(fmt::format("{}: expected a matrix (list of rows)", ctx));
   if (v.size() == 0) return Eigen::MatrixXd(0, 0);
   const long limit = input_limits().max_matrix_dim;
@@ -308,7 +297,7 @@ std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node,
                     ctx, v[0].IsSequence() ? v.size() : 1, width, limit));
   if (v[0].IsScalar()) {  // a flat list is a row vector
     Eigen::MatrixXd m(1, v.size());
-    for (std::size_t j = 0; j < v.size(); ++j) m(0, j) = number(v[j], fmt::format("{} entry {}", ctx, j + 1));
+    for (std::size_t j = 0; j < v.size(); ++j) m(0, j) = number_from_yaml(v[j], fmt::format("{} entry {}", ctx, j + 1));
     return m;
   }
   const std::size_t cols = v[0].size();
@@ -318,7 +307,7 @@ std::optional<Eigen::MatrixXd> optional_matrix_from_yaml(const YAML::Node& node,
       throw InputError(fmt::format("{}: row {} has {} entries, row 1 has {}", ctx, i + 1,
                                    v[i].IsSequence() ? v[i].size() : 1, cols));
     for (std::size_t j = 0; j < cols; ++j)
-      m(i, j) = number(v[i][j], fmt::format("{} row {} column {}", ctx, i + 1, j + 1));
+      m(i, j) = number_from_yaml(v[i][j], fmt::format("{} row {} column {}", ctx, i + 1, j + 1));
   }
   return m;
 }
@@ -332,7 +321,7 @@ Eigen::MatrixXd matrix_from_yaml(const YAML::Node& node, const std::string& key,
 double scalar_from_yaml(const YAML::Node& node, const std::string& key, const std::string& file) {
   const YAML::Node v = node[key];
   if (!v) throw InputError(fmt::format("{}: missing key '{}'", file, key));
-  return number(v, where(file, key, v));
+  return number_from_yaml(v, yaml_location(file, key, v));
 }
 
 void emit_matrix(YAML::Emitter& out, const Eigen::Ref<const Eigen::MatrixXd>& m) {
@@ -363,243 +352,19 @@ nlohmann::json eigenvalues_to_json(const Eigen::Ref<const Eigen::VectorXcd>& eig
   return out;
 }
 
-namespace {
-
-constexpr const char* kTableDefault = "Table 3.1 default";
-constexpr const char* kLimitAssumption =
-    "assumption (the thesis states no range): 0 to twice the hover command, thrust-to-weight 2";
-
-std::string string_at(const YAML::Node& v, const std::string& context) {
-  if (!v.IsScalar()) throw InputError(fmt::format("{}: expected a string", context));
-  return v.Scalar();
-}
-
-bool bool_at(const YAML::Node& v, const std::string& context) {
-  try {
-    if (v.IsScalar()) return v.as<bool>();
-  } catch (const YAML::Exception&) {
-  }
-  throw InputError(fmt::format("{}: expected true or false", context));
-}
-
-IdentifiedParameter identified_entry(const std::string& name, const YAML::Node& n, const std::string& path) {
-  const std::string key = "identified." + name;
-  if (!n.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, key, n)));
-  IdentifiedParameter e;
-  e.name = name;
-  for (const auto& kv : n) {
-    const auto k = kv.first.as<std::string>();
-    const std::string ctx = where(path, key + "." + k, kv.second);
-    if (k == "value") e.value = number(kv.second, ctx);
-    else if (k == "std") e.std = kv.second.IsNull() ? 0.0 : number(kv.second, ctx);
-    else if (k == "unit") e.unit = string_at(kv.second, ctx);
-    else if (k == "identifiable") e.identifiable = bool_at(kv.second, ctx);
-    else if (k == "reason") e.reason = string_at(kv.second, ctx);
-    else if (k == "logs") e.logs = string_at(kv.second, ctx);
-    else throw InputError(fmt::format("{}: unknown key (known: value, std, unit, identifiable, reason, logs)", ctx));
-  }
-  if (!n["value"] || !n["unit"] || !n["identifiable"])
-    throw InputError(fmt::format("{}: needs value, unit and identifiable", where(path, key, n)));
-  return e;
-}
-
-// Model files written before the `identified` map carry the fit only as provenance text,
-// "fitted: <value> <unit> (std ...)" or "fitted: <value> rad/s, std ...", with "NOT
-// IDENTIFIABLE: <reason>"; read them into the same record.
-std::optional<IdentifiedParameter> legacy_identified(const std::string& name, const QballModel& m) {
-  const auto it = m.provenance.find(name);
-  if (it == m.provenance.end() || it->second.rfind("fitted: ", 0) != 0) return std::nullopt;
-  const std::string& text = it->second;
-  IdentifiedParameter e;
-  e.name = name;
-  e.value = name == "Kf" ? m.parameters.Kf : m.parameters.delta;
-  const std::size_t unit_start = text.find(' ', 8) + 1;
-  const std::size_t unit_end = name == "Kf" ? text.find(" (std", unit_start) : text.find(',', unit_start);
-  e.unit = unit_start == 0 || unit_end == std::string::npos ? "" : text.substr(unit_start, unit_end - unit_start);
-  const std::size_t flag = text.find("NOT IDENTIFIABLE");
-  e.identifiable = flag == std::string::npos;
-  if (!e.identifiable) e.reason = text.substr(std::min(text.size(), flag + 18));
-  if (const auto logs = m.provenance.find("logs"); logs != m.provenance.end()) e.logs = logs->second;
-  return e;
-}
-
-// Whether the model uses the identified value (identify keeps the base model's Kf when the
-// fit is in other units, and records the fit only).
-bool applied(const IdentifiedParameter& e, const qball::Parameters& p) {
-  return e.value == (e.name == "Kf" ? p.Kf : p.delta);
-}
-
-void check_kf_unit(const IdentifiedParameter& e, const qball::Parameters& p, const std::string& where_text) {
-  if (e.name != "Kf" || !applied(e, p) || e.unit == kKfUnit) return;
-  throw InputError(fmt::format(
-      "{}: Kf was identified{} in '{}', but the model's Kf is {} per rotor; a flight log's gain is specific force "
-      "per command unit, not the rotor thrust gain. Identify Kf from a thrust-stand log in N against the PWM "
-      "command (sdtk identify --output-unit N --input-unit 'PWM unit'), or remove Kf from 'parameters' and "
-      "'identified' to keep Table 3.1's",
-      where_text, e.logs.empty() ? "" : " from " + e.logs, e.unit, kKfUnit));
-}
-
-}  // namespace
-
-QballModel default_qball_model() {
-  QballModel m;
-  for (const char* k : {"Kf", "Ky", "delta", "m", "l", "Ixx", "Iyy", "Izz", "g"}) m.source[k] = kTableDefault;
-  m.source["motor_pwm_min"] = m.source["motor_pwm_max"] = kLimitAssumption;
-  return m;
-}
-
-QballModel load_qball_model(const std::string& path) {
-  const YAML::Node root = load_yaml_file(path);
-  check_keys(root, {"model", "parameters", "actuator_limits", "provenance", "identified"}, path);
-  const YAML::Node params = root["parameters"];
-  if (!params || !params.IsMap()) throw InputError(fmt::format("{}: missing map 'parameters'", path));
-  QballModel m = default_qball_model();
-  m.file = path;
-  qball::Parameters& p = m.parameters;
-  std::map<std::string, double*> fields = {{"Kf", &p.Kf},   {"Ky", &p.Ky},   {"delta", &p.delta},
-                                           {"m", &p.m},     {"l", &p.l},     {"Ixx", &p.Ixx},
-                                           {"Iyy", &p.Iyy}, {"Izz", &p.Izz}, {"g", &p.g}};
-  check_keys(params, {"Kf", "Ky", "delta", "m", "l", "Ixx", "Iyy", "Izz", "g"}, path, "parameters");
-  for (const auto& kv : params) {
-    const auto key = kv.first.as<std::string>();
-    auto it = fields.find(key);
-    *it->second = number(kv.second, where(path, "parameters." + key, kv.second));
-    m.source[key] = "file";
-  }
-  if (const YAML::Node lim = root["actuator_limits"]) {
-    if (!lim.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, "actuator_limits", lim)));
-    for (const auto& kv : lim) {
-      const auto key = kv.first.as<std::string>();
-      const std::string ctx = where(path, "actuator_limits." + key, kv.second);
-      if (key == "motor_pwm_min") p.motor_pwm_min = number(kv.second, ctx);
-      else if (key == "motor_pwm_max") p.motor_pwm_max = number(kv.second, ctx);
-      else throw InputError(fmt::format("{}: unknown key (known: motor_pwm_min, motor_pwm_max)", ctx));
-      m.source[key] = "file";
-    }
-  }
-  if (const YAML::Node prov = root["provenance"]) {
-    if (!prov.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, "provenance", prov)));
-    for (const auto& kv : prov)
-      m.provenance[kv.first.as<std::string>()] =
-          string_at(kv.second, where(path, "provenance." + kv.first.as<std::string>(), kv.second));
-  }
-  if (const YAML::Node id = root["identified"]) {
-    if (!id.IsMap()) throw InputError(fmt::format("{}: expected a map", where(path, "identified", id)));
-    for (const auto& kv : id) {
-      const auto name = kv.first.as<std::string>();
-      if (name != "delta" && name != "Kf")
-        throw InputError(
-            fmt::format("{}: unknown key (known: delta, Kf)", where(path, "identified." + name, kv.first)));
-      m.identified.push_back(identified_entry(name, kv.second, path));
-      check_kf_unit(m.identified.back(), p, where(path, "identified.Kf.unit", kv.second["unit"]));
-    }
-  } else {
-    for (const char* name : {"delta", "Kf"})
-      if (auto e = legacy_identified(name, m)) {
-        m.identified.push_back(*e);
-        check_kf_unit(*e, p, where(path, std::string("provenance.") + name, root["provenance"][name]));
-      }
-  }
-  p.validate(path);
-  return m;
-}
-
-qball::Parameters load_qball_parameters(const std::string& path, std::vector<std::string>* from_file) {
-  const QballModel m = load_qball_model(path);
-  if (from_file)
-    for (const auto& [key, source] : m.source)
-      if (source == "file") from_file->push_back(key);
-  return m.parameters;
-}
-
-void save_qball_parameters(const std::string& path, const qball::Parameters& p,
-                           const std::map<std::string, std::string>& provenance,
-                           const std::vector<IdentifiedParameter>& identified) {
-  p.validate(path);
-  YAML::Emitter out;
-  out.SetDoublePrecision(17);
-  out << YAML::BeginMap << YAML::Key << "model" << YAML::Value << "qball_x4";
-  out << YAML::Key << "parameters" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "Kf" << YAML::Value << p.Kf << YAML::Comment("N per PWM unit");
-  out << YAML::Key << "Ky" << YAML::Value << p.Ky << YAML::Comment("N m");
-  out << YAML::Key << "delta" << YAML::Value << p.delta << YAML::Comment("rad/s");
-  out << YAML::Key << "m" << YAML::Value << p.m << YAML::Comment("kg");
-  out << YAML::Key << "l" << YAML::Value << p.l << YAML::Comment("m");
-  out << YAML::Key << "Ixx" << YAML::Value << p.Ixx << YAML::Comment("kg m^2");
-  out << YAML::Key << "Iyy" << YAML::Value << p.Iyy << YAML::Comment("kg m^2");
-  out << YAML::Key << "Izz" << YAML::Value << p.Izz << YAML::Comment("kg m^2");
-  out << YAML::Key << "g" << YAML::Value << p.g << YAML::Comment("m/s^2");
-  out << YAML::EndMap;
-  if (p.motor_pwm_min || p.motor_pwm_max) {
-    out << YAML::Key << "actuator_limits" << YAML::Value << YAML::BeginMap;
-    if (p.motor_pwm_min) out << YAML::Key << "motor_pwm_min" << YAML::Value << *p.motor_pwm_min;
-    if (p.motor_pwm_max) out << YAML::Key << "motor_pwm_max" << YAML::Value << *p.motor_pwm_max;
-    out << YAML::EndMap;
-  }
-  if (!provenance.empty()) {
-    out << YAML::Key << "provenance" << YAML::Value << YAML::BeginMap;
-    for (const auto& [k, v] : provenance) out << YAML::Key << k << YAML::Value << v;
-    out << YAML::EndMap;
-  }
-  if (!identified.empty()) {
-    out << YAML::Key << "identified" << YAML::Value << YAML::BeginMap;
-    for (const auto& e : identified) {
-      out << YAML::Key << e.name << YAML::Value << YAML::BeginMap;
-      out << YAML::Key << "value" << YAML::Value << e.value << YAML::Key << "std" << YAML::Value << e.std;
-      out << YAML::Key << "unit" << YAML::Value << e.unit << YAML::Key << "identifiable" << YAML::Value
-          << e.identifiable;
-      out << YAML::Key << "reason" << YAML::Value << e.reason << YAML::Key << "logs" << YAML::Value << e.logs;
-      out << YAML::EndMap;
-    }
-    out << YAML::EndMap;
-  }
-  out << YAML::EndMap;
-  write_output_file(path, std::string(out.c_str()) + "\n");
-}
-
-nlohmann::json to_json(const QballModel& m) {
-  const qball::Parameters& p = m.parameters;
-  nlohmann::json identified = nlohmann::json::array();
-  for (const auto& e : m.identified)
-    identified.push_back({{"parameter", e.name},
-                          {"value", e.value},
-                          {"std", e.std},
-                          {"unit", e.unit},
-                          {"identifiable", e.identifiable},
-                          {"reason", e.reason},
-                          {"logs", e.logs},
-                          {"applied", applied(e, p)}});
-  return {{"file", m.file.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.file)},
-          {"parameters",
-           {{"Kf", p.Kf},
-            {"Ky", p.Ky},
-            {"delta", p.delta},
-            {"m", p.m},
-            {"l", p.l},
-            {"Ixx", p.Ixx},
-            {"Iyy", p.Iyy},
-            {"Izz", p.Izz},
-            {"g", p.g},
-            {"motor_pwm_min", p.pwm_min()},
-            {"motor_pwm_max", p.pwm_max()},
-            {"hover_command", p.hover_command()}}},
-          {"source", m.source},
-          {"identified", identified}};
-}
-
 StateSpace load_state_space(const std::string& path) {
   const YAML::Node root = load_yaml_file(path);
   check_keys(root, {"A", "B", "C", "D", "Ts", "provenance"}, path);
   StateSpace s;
   s.A = matrix_from_yaml(root, "A", path);
-  require_shape(s.A, s.A.rows(), s.A.rows(), path, "A", "A must be square");
+  require_yaml_shape(s.A, s.A.rows(), s.A.rows(), path, "A", "A must be square");
   const auto n = s.A.rows();
   s.B = matrix_from_yaml(root, "B", path);
-  require_shape(s.B, n, s.B.cols(), path, "B", "rows of A");
+  require_yaml_shape(s.B, n, s.B.cols(), path, "B", "rows of A");
   s.C = optional_matrix_from_yaml(root, "C", path).value_or(Eigen::MatrixXd::Identity(n, n));
-  require_shape(s.C, s.C.rows(), n, path, "C", "columns of A");
+  require_yaml_shape(s.C, s.C.rows(), n, path, "C", "columns of A");
   s.D = optional_matrix_from_yaml(root, "D", path).value_or(Eigen::MatrixXd::Zero(s.C.rows(), s.B.cols()));
-  require_shape(s.D, s.C.rows(), s.B.cols(), path, "D", "rows of C by columns of B");
+  require_yaml_shape(s.D, s.C.rows(), s.B.cols(), path, "D", "rows of C by columns of B");
   s.Ts = optional_ts(root, path);
   return s;
 }
@@ -614,20 +379,20 @@ GeneralizedPlant load_generalized_plant(const std::string& path) {
   check_keys(root, {"A", "B1", "B2", "C1", "C2", "D11", "D12", "D21", "D22", "Ts", "provenance"}, path);
   GeneralizedPlant g;
   g.A = matrix_from_yaml(root, "A", path);
-  require_shape(g.A, g.A.rows(), g.A.rows(), path, "A", "A must be square");
+  require_yaml_shape(g.A, g.A.rows(), g.A.rows(), path, "A", "A must be square");
   const auto n = g.A.rows();
   g.B1 = matrix_from_yaml(root, "B1", path);
-  require_shape(g.B1, n, g.B1.cols(), path, "B1", "rows of A");
+  require_yaml_shape(g.B1, n, g.B1.cols(), path, "B1", "rows of A");
   g.B2 = matrix_from_yaml(root, "B2", path);
-  require_shape(g.B2, n, g.B2.cols(), path, "B2", "rows of A");
+  require_yaml_shape(g.B2, n, g.B2.cols(), path, "B2", "rows of A");
   g.C1 = matrix_from_yaml(root, "C1", path);
-  require_shape(g.C1, g.C1.rows(), n, path, "C1", "columns of A");
+  require_yaml_shape(g.C1, g.C1.rows(), n, path, "C1", "columns of A");
   g.C2 = matrix_from_yaml(root, "C2", path);
-  require_shape(g.C2, g.C2.rows(), n, path, "C2", "columns of A");
+  require_yaml_shape(g.C2, g.C2.rows(), n, path, "C2", "columns of A");
   const auto nw = g.B1.cols(), nu = g.B2.cols(), nz = g.C1.rows(), ny = g.C2.rows();
   auto block = [&](const char* key, Eigen::Index r, Eigen::Index c, const char* why) {
     auto m = optional_matrix_from_yaml(root, key, path).value_or(Eigen::MatrixXd::Zero(r, c));
-    require_shape(m, r, c, path, key, why);
+    require_yaml_shape(m, r, c, path, key, why);
     return m;
   };
   g.D11 = block("D11", nz, nw, "rows of C1 by columns of B1");
@@ -636,29 +401,6 @@ GeneralizedPlant load_generalized_plant(const std::string& path) {
   g.D22 = block("D22", ny, nu, "rows of C2 by columns of B2");
   g.Ts = optional_ts(root, path);
   return g;
-}
-
-RiccatiProblem load_riccati_problem(const std::string& path) {
-  const YAML::Node root = load_yaml_file(path);
-  check_keys(root, {"A", "B", "Q", "R", "S", "E", "provenance"}, path);
-  RiccatiProblem p;
-  p.A = matrix_from_yaml(root, "A", path);
-  require_shape(p.A, p.A.rows(), p.A.rows(), path, "A", "A must be square");
-  const auto n = p.A.rows();
-  p.B = matrix_from_yaml(root, "B", path);
-  require_shape(p.B, n, p.B.cols(), path, "B", "rows of A");
-  const auto m = p.B.cols();
-  p.Q = matrix_from_yaml(root, "Q", path);
-  require_shape(p.Q, n, n, path, "Q", "n x n with n the order of A");
-  check_symmetric(p.Q, path, "Q");
-  p.R = matrix_from_yaml(root, "R", path);
-  require_shape(p.R, m, m, path, "R", "m x m with m the columns of B");
-  check_symmetric(p.R, path, "R");
-  p.S = optional_matrix_from_yaml(root, "S", path).value_or(Eigen::MatrixXd::Zero(n, m));
-  require_shape(p.S, n, m, path, "S", "rows of A by columns of B");
-  p.E = optional_matrix_from_yaml(root, "E", path).value_or(Eigen::MatrixXd::Identity(n, n));
-  require_shape(p.E, n, n, path, "E", "same as A");
-  return p;
 }
 
 void save_controller(const std::string& path, const ControllerFile& c) {
@@ -693,14 +435,14 @@ ControllerFile load_controller(const std::string& path) {
   k.D = matrix_from_yaml(root, "Dk", path);
   const auto nu = k.D.rows(), ny = k.D.cols();
   k.A = optional_matrix_from_yaml(root, "Ak", path).value_or(Eigen::MatrixXd(0, 0));
-  require_shape(k.A, k.A.rows(), k.A.rows(), path, "Ak", "Ak must be square");
+  require_yaml_shape(k.A, k.A.rows(), k.A.rows(), path, "Ak", "Ak must be square");
   const auto n = k.A.rows();
   k.B = optional_matrix_from_yaml(root, "Bk", path).value_or(Eigen::MatrixXd(0, ny));
   if (k.B.size() == 0) k.B.resize(n, ny);
-  require_shape(k.B, n, ny, path, "Bk", "rows of Ak by columns of Dk");
+  require_yaml_shape(k.B, n, ny, path, "Bk", "rows of Ak by columns of Dk");
   k.C = optional_matrix_from_yaml(root, "Ck", path).value_or(Eigen::MatrixXd(nu, 0));
   if (k.C.size() == 0) k.C.resize(nu, n);
-  require_shape(k.C, nu, n, path, "Ck", "rows of Dk by columns of Ak");
+  require_yaml_shape(k.C, nu, n, path, "Ck", "rows of Dk by columns of Ak");
   if (const auto prov = root["provenance"]; prov && prov.IsMap()) {
     for (const auto& kv : prov) c.provenance[kv.first.Scalar()] = text_from_yaml(prov, kv.first.Scalar(), path);
   }

@@ -7,6 +7,7 @@
 #include "sdtk/discretize/delay.h"
 #include "sdtk/discretize/lqrd.h"
 #include "sdtk/lab/qball_designs.h"
+#include "sdtk/model/qball_model.h"
 
 namespace sdtk::python {
 namespace {

@@ -1,10 +1,11 @@
 // sdtk.StateSpace, sdtk.GeneralizedPlant, sdtk.qball (Table 3.1 and the subsystems of chapter 3)
-// and the file readers and writers of model/io.h.
+// and the file readers and writers of model/io.h and model/qball_model.h.
 #include <fmt/format.h>
 
 #include "bindings.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
+#include "sdtk/model/qball_model.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/state_space.h"
 
@@ -158,16 +159,6 @@ void add_files(py::module_& m) {
   m.def("load_generalized_plant", &load_generalized_plant, py::arg("path"),
         "A generalized plant file: A, B1, B2, C1, C2 required; D11, D12, D21, D22 default to 0; Ts.");
   m.def("is_generalized_plant_file", &is_generalized_plant_file, py::arg("path"));
-  m.def(
-      "load_riccati_problem",
-      [](const std::string& path) {
-        const RiccatiProblem p = load_riccati_problem(path);
-        py::dict d;
-        d["A"] = p.A, d["B"] = p.B, d["Q"] = p.Q, d["R"] = p.R, d["S"] = p.S, d["E"] = p.E;
-        return d;
-      },
-      py::arg("path"),
-      "A Riccati problem file as a dict of A, B, Q, R, S (default 0), E (default I): care(**problem) solves it.");
   py::class_<ControllerFile>(m, "ControllerFile", "A controller (StateSpace of Ak, Bk, Ck, Dk, Ts) and its provenance.")
       .def(py::init<>())
       .def_readwrite("controller", &ControllerFile::controller)

@@ -1,5 +1,5 @@
 // care, dare, lqr, dlqr, lqe, dlqe, h2, h2norm (synthesis/) with their results as classes whose
-// fields are numpy arrays.
+// fields are numpy arrays; the Riccati problem file (load_riccati_problem).
 #include <fmt/format.h>
 
 #include <limits>
@@ -14,6 +14,7 @@
 #include "sdtk/synthesis/lqr.h"
 #include "sdtk/synthesis/lyapunov.h"
 #include "sdtk/synthesis/riccati.h"
+#include "sdtk/synthesis/riccati_problem.h"
 
 namespace sdtk::python {
 namespace {
@@ -76,6 +77,16 @@ void add_riccati(py::module_& m) {
         py::arg("E") = none, kCareDoc);
   m.def("dare", &dare_py, py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("S") = none,
         py::arg("E") = none, kDareDoc);
+  m.def(
+      "load_riccati_problem",
+      [](const std::string& path) {
+        const RiccatiProblem p = load_riccati_problem(path);
+        py::dict d;
+        d["A"] = p.A, d["B"] = p.B, d["Q"] = p.Q, d["R"] = p.R, d["S"] = p.S, d["E"] = p.E;
+        return d;
+      },
+      py::arg("path"),
+      "A Riccati problem file as a dict of A, B, Q, R, S (default 0), E (default I): care(**problem) solves it.");
   m.def(
       "lqr",
       [](const py::object& A, const py::object& B, const py::object& Q, const py::object& R, const py::object& N) {

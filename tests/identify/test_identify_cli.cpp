@@ -6,7 +6,7 @@
 #include <fmt/format.h>
 #include <fstream>
 
-#include "sdtk/model/io.h"
+#include "sdtk/model/qball_model.h"
 #include "support.h"
 
 namespace fs = std::filesystem;

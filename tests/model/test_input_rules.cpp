@@ -12,6 +12,7 @@
 #include "cli_support.h"
 #include "sdtk/model/error.h"
 #include "sdtk/model/io.h"
+#include "sdtk/model/qball_model.h"
 
 using namespace sdtk;
 using Catch::Contains;
@@ -59,11 +60,11 @@ TEST_CASE("A lowercase ts in a plant file is refused with file, line and the kno
   CHECK_THAT(msg, Contains("A, B, C, D, Ts"));
 }
 
+// The Riccati problem reader's case is in synthesis, beside the reader (tests/synthesis/test_riccati_problem.cpp).
 TEST_CASE("Every reader refuses an unknown key") {
   const std::vector<std::pair<std::string, std::function<void(const std::string&)>>> readers = {
       {"plant", [](const std::string& f) { load_state_space(f); }},
       {"generalized plant", [](const std::string& f) { load_generalized_plant(f); }},
-      {"problem", [](const std::string& f) { load_riccati_problem(f); }},
       {"controller", [](const std::string& f) { load_controller(f); }},
       {"model", [](const std::string& f) { load_qball_parameters(f); }},
   };

@@ -1,7 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include "sdtk/model/error.h"
-#include "sdtk/model/io.h"
+#include "sdtk/model/qball_model.h"
 #include "sdtk/model/qball_x4.h"
 #include "sdtk/model/simulate.h"
 #include "cli_support.h"  // Scratch

@@ -147,7 +147,7 @@ struct CompareOptions {
   bool computation_delay = false;  ///< one sample of delay in every sampled loop
   std::uint64_t seed = 1;          ///< of the disturbed simulation
   /// The vehicle model the designs were made with, as the caller describes it: written as
-  /// the JSON's `model` (the CLI: the QBall-X4 model's to_json, model/io.h; docs/compare.md).
+  /// the JSON's `model` (the CLI: the QBall-X4 model's to_json, model/qball_model.h; docs/compare.md).
   /// null: none named.
   nlohmann::json model_json;
   double simulation_s = 15.0;  ///< simulated time of the initial offset, s

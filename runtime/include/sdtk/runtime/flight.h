@@ -28,6 +28,7 @@
 #include <string>
 
 #include "sdtk/model/io.h"
+#include "sdtk/model/qball_x4.h"
 #include "sdtk/runtime/degradation.h"
 
 namespace sdtk::runtime {
