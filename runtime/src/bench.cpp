@@ -20,6 +20,7 @@
 #include "sdtk/runtime/controller_step.h"
 #include "sdtk/runtime/messages.h"
 #include "sdtk/runtime/process.h"
+#include "sdtk/runtime/realtime.h"
 
 namespace sdtk::runtime {
 
@@ -240,7 +241,7 @@ void BenchOptions::validate() const {
     throw InputError("bench: --placement split needs two online CPUs; this machine has one");
 }
 
-int BenchOptions::vehicle_cpu() const { return cpu >= 0 ? cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1; }
+int BenchOptions::vehicle_cpu() const { return resolve_cpu(cpu); }
 
 int BenchOptions::vehicle_placement_cpu() const { return placement == Placement::kFree ? -1 : vehicle_cpu(); }
 

@@ -13,6 +13,8 @@
 
 namespace sdtk::runtime {
 
+int resolve_cpu(int cpu) { return cpu >= 0 ? cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1; }
+
 RealtimeState apply_realtime(const RealtimeOptions& o) {
   RealtimeState s;
   // Without SCHED_FIFO the kernel may end a sleep up to the timer slack (50 us by default)
@@ -36,7 +38,7 @@ RealtimeState apply_realtime(const RealtimeOptions& o) {
           fmt::format("mlockall not permitted ({}); pages may fault in the loop", std::strerror(errno)));
   }
   if (o.cpu != -2) {
-    const int cpu = o.cpu >= 0 ? o.cpu : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)) - 1;
+    const int cpu = resolve_cpu(o.cpu);
     cpu_set_t set;
     CPU_ZERO(&set);
     CPU_SET(cpu, &set);

@@ -24,6 +24,9 @@ struct RealtimeState {
   std::vector<std::string> warnings;
 };
 
+/// The CPU a `cpu` option names: itself when >= 0, the last online CPU for -1.
+int resolve_cpu(int cpu);
+
 /// Applies the options to the calling thread (and, for mlockall, the process); the thread's
 /// timer slack is always set to 1 ns, so that its sleeps end at their deadlines.
 RealtimeState apply_realtime(const RealtimeOptions& options);
